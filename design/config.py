@@ -1,0 +1,394 @@
+"""Axis configuration: one TOML file per axis read into frozen dataclasses.
+
+Every value that does not come from the paper is marked in the TOML file as an assumption,
+with its reason. Loading validates the whole file before anything is solved and reports
+each problem with the name of its key (:class:`ConfigError`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .plant import GRAVITY, PendulumParams, x_from_physical
+
+__all__ = [
+    "ConfigError",
+    "AxisConfig",
+    "Grid",
+    "Physical",
+    "PlantConfig",
+    "ControllerConfig",
+    "EstimatorConfig",
+    "ScenarioConfig",
+    "ObjectiveConfig",
+    "GainBounds",
+    "SolverConfig",
+    "Case",
+    "AXES",
+    "CONFIG_DIR",
+    "load_axis",
+    "config_from_dict",
+]
+
+CONFIG_DIR = Path(__file__).parent / "axes"
+AXES = ("pitch", "roll")
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, unknown or out of range; the message names the key."""
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The paper's scheduling grid (paper eq. 16 and 21, PAPER.md §5)."""
+
+    x3: tuple[float, ...]
+    x2_halfwidth: tuple[float, ...]
+    x2_points: int = 41
+
+    def points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(level, X2, X3) of every grid point, level-major, X2 ascending within a level."""
+        level, x2, x3 = [], [], []
+        for k, (c, a) in enumerate(zip(self.x3, self.x2_halfwidth)):
+            row = np.linspace(-a, a, self.x2_points)
+            level.append(np.full(row.size, k))
+            x2.append(row)
+            x3.append(np.full(row.size, c))
+        return np.concatenate(level), np.concatenate(x2), np.concatenate(x3)
+
+
+@dataclass(frozen=True)
+class Physical:
+    """Physical assumptions behind X1 at each luggage level (not in the paper)."""
+
+    empty_mass: float
+    empty_cp: float
+    luggage_cg_depth: float
+    luggage_mass: tuple[float, ...]
+
+    def x1(self, x3_levels) -> np.ndarray:
+        """X1 = -g (M CP) / J per level, with J = 1/X3 from the grid (paper eq. 4)."""
+        m_cp = self.empty_mass * self.empty_cp + np.asarray(self.luggage_mass) * self.luggage_cg_depth
+        return -GRAVITY * m_cp * np.asarray(x3_levels)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    damping: float
+    torque_limit: float
+    torque_lag: float
+    pivot_height: float
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    sample_time: float
+    d_filter: float
+    loop_delay: float
+    integrator_limit: float
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    w1: tuple[float, float]
+    w2_cos_factor: float
+    w3: tuple[float, float]
+    smoothing_time_constant: float
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    tilt_deg: float
+    start: float
+    ramp: float
+    hold: float
+    duration: float
+    step: float
+
+
+@dataclass(frozen=True)
+class ObjectiveConfig:
+    effort_weight: float
+    noise_weight: float
+    noise_theta: float
+    noise_omega: float
+    disturbance_torque: float
+    max_sensitivity: float
+    frequency_min: float
+    frequency_max: float
+    frequency_points: int
+    scale: float
+
+
+@dataclass(frozen=True)
+class GainBounds:
+    """Bounds of one gain; ``fixed`` set means the gain is not optimised."""
+
+    lower: float = 0.0
+    upper: float = 0.0
+    fixed: float | None = None
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (self.fixed, self.fixed) if self.fixed is not None else (self.lower, self.upper)
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    ipopt: dict = field(default_factory=dict)
+    starts: tuple[tuple[float, float, float], ...] = ()
+    max_wall_time: float = 30.0
+    jit: bool = True
+
+
+@dataclass(frozen=True)
+class Case:
+    """One experiment case (paper §4, Table 2) as physical properties of this axis."""
+
+    name: str
+    mass: float
+    cp: float
+    ch: float
+    inertia: float
+
+    @property
+    def x(self) -> np.ndarray:
+        return x_from_physical(PendulumParams(self.mass, self.cp, self.ch, self.inertia))
+
+
+@dataclass(frozen=True)
+class AxisConfig:
+    axis: str
+    grid: Grid
+    physical: Physical
+    plant: PlantConfig
+    controller: ControllerConfig
+    estimator: EstimatorConfig
+    scenario: ScenarioConfig
+    objective: ObjectiveConfig
+    gains: dict[str, GainBounds]
+    surfaces: dict[str, str]
+    solver: SolverConfig
+    cases: tuple[Case, ...]
+
+    @property
+    def x_empty(self) -> np.ndarray:
+        """X of the empty box: level 0 of the grid with X2 = 0."""
+        return np.array([self.physical.x1(self.grid.x3)[0], 0.0, self.grid.x3[0]])
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def digest(self) -> str:
+        """SHA-256 of the configuration's canonical JSON: the cache and provenance key."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def replace(self, **changes) -> "AxisConfig":
+        return dataclasses.replace(self, **changes)
+
+
+# --------------------------------------------------------------------------------------
+# Loading and validation
+
+_SECTIONS = {
+    "grid": Grid,
+    "physical": Physical,
+    "plant": PlantConfig,
+    "controller": ControllerConfig,
+    "estimator": EstimatorConfig,
+    "scenario": ScenarioConfig,
+    "objective": ObjectiveConfig,
+    "solver": SolverConfig,
+}
+_GAINS = ("kp", "ki", "kd")
+_MODELS = ("poly51", "poly45", "poly43", "fixed")
+
+
+def _build(cls, data: Any, where: str):
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a table")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"{where}.{unknown[0]}: unknown key")
+    required = {f.name for f in dataclasses.fields(cls)
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
+    missing = sorted(required - set(data))
+    if missing:
+        raise ConfigError(f"{where}.{missing[0]}: missing")
+    values = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        v = data[f.name]
+        if isinstance(v, list):
+            v = tuple(tuple(x) if isinstance(x, list) else x for x in v)
+        values[f.name] = v
+    return cls(**values)
+
+
+def _number(value, key: str, *, positive=False, nonneg=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{key}: must be a finite number, got {value!r}")
+    if positive and not value > 0:
+        raise ConfigError(f"{key}: must be > 0, got {value!r}")
+    if nonneg and value < 0:
+        raise ConfigError(f"{key}: must be >= 0, got {value!r}")
+    return float(value)
+
+
+def _validate(cfg: AxisConfig) -> None:
+    g = cfg.grid
+    if len(g.x3) < 2:
+        raise ConfigError(f"grid.x3: needs at least two levels, got {len(g.x3)}")
+    if len(g.x2_halfwidth) != len(g.x3):
+        raise ConfigError(f"grid.x2_halfwidth: {len(g.x2_halfwidth)} values for {len(g.x3)} levels of grid.x3")
+    for k, v in enumerate(g.x3):
+        _number(v, f"grid.x3[{k}]", positive=True)
+    for k, v in enumerate(g.x2_halfwidth):
+        _number(v, f"grid.x2_halfwidth[{k}]", positive=True)
+    if isinstance(g.x2_points, bool) or not isinstance(g.x2_points, int) or g.x2_points < 2:
+        raise ConfigError(f"grid.x2_points: must be an integer >= 2, got {g.x2_points!r}")
+    ph = cfg.physical
+    _number(ph.empty_mass, "physical.empty_mass", positive=True)
+    _number(ph.empty_cp, "physical.empty_cp")
+    _number(ph.luggage_cg_depth, "physical.luggage_cg_depth")
+    if len(ph.luggage_mass) != len(g.x3):
+        raise ConfigError(f"physical.luggage_mass: {len(ph.luggage_mass)} values for {len(g.x3)} levels")
+    for k, v in enumerate(ph.luggage_mass):
+        _number(v, f"physical.luggage_mass[{k}]", nonneg=True)
+    if np.any(ph.x1(g.x3) >= 0):
+        raise ConfigError("physical: X1 must be negative at every level (centre of gravity below the axis)")
+    for section, obj in (("plant", cfg.plant), ("controller", cfg.controller), ("scenario", cfg.scenario)):
+        for f in dataclasses.fields(obj):
+            key = f"{section}.{f.name}"
+            v = getattr(obj, f.name)
+            if section == "scenario" and f.name in ("tilt_deg", "start", "hold"):
+                _number(v, key, nonneg=f.name != "tilt_deg")
+            elif section == "controller" and f.name == "loop_delay":
+                _number(v, key, nonneg=True)
+            elif section == "plant" and f.name == "pivot_height":
+                _number(v, key)
+            else:
+                _number(v, key, positive=True)
+    hold = max(a / c for a, c in zip(g.x2_halfwidth, g.x3))
+    if cfg.plant.torque_limit <= hold:
+        raise ConfigError(f"plant.torque_limit: {cfg.plant.torque_limit} N m is not above the grid's largest "
+                          f"holding torque {hold:.3f} N m (max x2_halfwidth / x3)")
+    sc = cfg.scenario
+    if sc.start + 2 * sc.ramp + sc.hold >= sc.duration:
+        raise ConfigError("scenario.duration: must be longer than start + 2 ramp + hold")
+    if sc.step > sc.duration / 10:
+        raise ConfigError("scenario.step: too coarse for scenario.duration")
+    ob = cfg.objective
+    for f in dataclasses.fields(ob):
+        key = f"objective.{f.name}"
+        v = getattr(ob, f.name)
+        if f.name == "frequency_points":
+            if isinstance(v, bool) or not isinstance(v, int) or v < 2:
+                raise ConfigError(f"{key}: must be an integer >= 2, got {v!r}")
+        elif f.name in ("max_sensitivity", "frequency_min", "frequency_max", "scale"):
+            _number(v, key, positive=True)
+        else:
+            _number(v, key, nonneg=True)
+    if ob.max_sensitivity <= 1:
+        raise ConfigError("objective.max_sensitivity: must be > 1")
+    if ob.frequency_max <= ob.frequency_min:
+        raise ConfigError("objective.frequency_max: must be above objective.frequency_min")
+    es = cfg.estimator
+    for key, pair in (("estimator.w1", es.w1), ("estimator.w3", es.w3)):
+        if len(pair) != 2:
+            raise ConfigError(f"{key}: expected [coefficient, torque scale]")
+        _number(pair[0], key)
+        _number(pair[1], key, positive=True)
+    _number(es.w2_cos_factor, "estimator.w2_cos_factor")
+    _number(es.smoothing_time_constant, "estimator.smoothing_time_constant", positive=True)
+    for name in _GAINS:
+        b = cfg.gains[name]
+        if b.fixed is not None:
+            _number(b.fixed, f"gains.{name}.fixed", nonneg=True)
+        else:
+            _number(b.lower, f"gains.{name}.lower", nonneg=True)
+            _number(b.upper, f"gains.{name}.upper", positive=True)
+            if b.upper <= b.lower:
+                raise ConfigError(f"gains.{name}.upper: must be above gains.{name}.lower")
+        model = cfg.surfaces[name]
+        if model not in _MODELS:
+            raise ConfigError(f"surfaces.{name}: unknown model {model!r}, expected one of {_MODELS}")
+        if (model == "fixed") != (b.fixed is not None):
+            raise ConfigError(f"surfaces.{name}: 'fixed' goes with gains.{name}.fixed and only with it")
+    if not cfg.solver.starts:
+        raise ConfigError("solver.starts: needs at least one starting point [kp, ki, kd]")
+    for k, s in enumerate(cfg.solver.starts):
+        if len(s) != 3:
+            raise ConfigError(f"solver.starts[{k}]: expected [kp, ki, kd]")
+    _number(cfg.solver.max_wall_time, "solver.max_wall_time", positive=True)
+    if not isinstance(cfg.solver.jit, bool):
+        raise ConfigError(f"solver.jit: must be true or false, got {cfg.solver.jit!r}")
+    if not isinstance(cfg.solver.ipopt, dict):
+        raise ConfigError("solver.ipopt: expected a table of IPOPT options")
+    for c in cfg.cases:
+        for f in ("mass", "inertia"):
+            _number(getattr(c, f), f"cases.{c.name}.{f}", positive=True)
+        for f in ("cp", "ch"):
+            _number(getattr(c, f), f"cases.{c.name}.{f}")
+
+
+def config_from_dict(data: dict) -> AxisConfig:
+    """Build and validate an :class:`AxisConfig` from a parsed TOML document."""
+    if not isinstance(data, dict):
+        raise ConfigError("configuration: expected a table")
+    top = {"axis", "gains", "surfaces", "cases", *_SECTIONS}
+    unknown = sorted(set(data) - top)
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: unknown key")
+    for key in sorted(top - {"cases"}):
+        if key not in data:
+            raise ConfigError(f"{key}: missing")
+    if data["axis"] not in AXES:
+        raise ConfigError(f"axis: must be one of {AXES}, got {data['axis']!r}")
+    sections = {name: _build(cls, data[name], name) for name, cls in _SECTIONS.items()}
+    for name in ("gains", "surfaces"):
+        if not isinstance(data[name], dict):
+            raise ConfigError(f"{name}: expected a table")
+        unknown = sorted(set(data[name]) - set(_GAINS))
+        if unknown:
+            raise ConfigError(f"{name}.{unknown[0]}: unknown key")
+        for g in _GAINS:
+            if g not in data[name]:
+                raise ConfigError(f"{name}.{g}: missing")
+    gains = {g: _build(GainBounds, data["gains"][g], f"gains.{g}") for g in _GAINS}
+    cases_data = data.get("cases", {})
+    if not isinstance(cases_data, dict):
+        raise ConfigError("cases: expected a table of cases")
+    cases = tuple(_build(Case, {"name": n, **v}, f"cases.{n}") for n, v in cases_data.items())
+    cfg = AxisConfig(axis=data["axis"], gains=gains, surfaces=dict(data["surfaces"]), cases=cases, **sections)
+    _validate(cfg)
+    return cfg
+
+
+def load_axis(axis_or_path: str | Path) -> AxisConfig:
+    """Load ``design/axes/<axis>.toml`` (or a TOML file by path) and validate it."""
+    path = Path(axis_or_path)
+    if str(axis_or_path) in AXES:
+        path = CONFIG_DIR / f"{axis_or_path}.toml"
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such configuration file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    try:
+        return config_from_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None

@@ -1,0 +1,100 @@
+"""Linearised loop of one axis: frequency response, sensitivity peak, phase margin, stability.
+
+Around the level box (theta = 0, PAPER.md §1 linearised) the loop transfer function is::
+
+    L(s) = C(s) P(s) lag(s) exp(-s Td)
+    C(s) = Kp + Ki/s + Kd s/(Tf s + 1)      (PID with filtered derivative)
+    P(s) = X3 / (s^2 + X3 Dm s - X1)        (pendulum with motor damping)
+    lag(s) = 1 / (tau s + 1)                (current loop)
+
+:func:`loop_response` is written in real arithmetic so that the same lines give the CasADi
+constraint of the optimiser and the numpy analysis of its result. Imports numpy only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["LoopConstants", "loop_response", "sensitivity_peak", "phase_margin_deg", "is_stable"]
+
+
+@dataclass(frozen=True)
+class LoopConstants:
+    """Fixed parts of the loop: Dm, current-loop lag, derivative filter, dead time (SI)."""
+
+    damping: float
+    torque_lag: float
+    d_filter: float
+    delay: float
+
+
+def loop_response(kp, ki, kd, x1, x3, w, c: LoopConstants, ops=np):
+    """Real and imaginary part of L(jw) at the frequencies ``w`` (rad/s).
+
+    ``ops`` provides ``cos`` and ``sin`` of the constant frequency grid only; the gains and
+    the plant may be numpy values or CasADi symbols.
+    """
+    tf, tau, td = c.d_filter, c.torque_lag, c.delay
+    # C(jw) = Kp + Ki/(jw) + Kd jw/(1 + jw Tf)
+    c_re = kp + kd * w**2 * tf / (1 + (w * tf) ** 2)
+    c_im = -ki / w + kd * w / (1 + (w * tf) ** 2)
+    # P(jw) = X3 / ((-w^2 - X1) + j w X3 Dm)
+    d_re, d_im = -(w**2) - x1, w * x3 * c.damping
+    den = d_re**2 + d_im**2
+    p_re, p_im = x3 * d_re / den, -x3 * d_im / den
+    # lag(jw) exp(-jw Td) = (1 - jw tau)/(1 + (w tau)^2) * (cos w Td - j sin w Td)
+    cw, sw = ops.cos(w * td), ops.sin(w * td)
+    lag = 1 / (1 + (w * tau) ** 2)
+    g_re = lag * (cw - w * tau * sw)
+    g_im = lag * (-sw - w * tau * cw)
+    pg_re, pg_im = p_re * g_re - p_im * g_im, p_re * g_im + p_im * g_re
+    return c_re * pg_re - c_im * pg_im, c_re * pg_im + c_im * pg_re
+
+
+def _dense_grid(w_min=1e-2, w_max=1e4, n=4000):
+    return np.logspace(np.log10(w_min), np.log10(w_max), n)
+
+
+def sensitivity_peak(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
+    """Ms = max |1 / (1 + L(jw))| on a dense grid."""
+    w = _dense_grid() if w is None else w
+    re, im = loop_response(kp, ki, kd, x1, x3, w, c)
+    return float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2)))
+
+
+def phase_margin_deg(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
+    """Smallest phase margin over the gain crossovers |L| = 1 (deg); inf if |L| never crosses 1."""
+    w = _dense_grid() if w is None else w
+    re, im = loop_response(kp, ki, kd, x1, x3, w, c)
+    mag = np.hypot(re, im)
+    cross = np.nonzero((mag[:-1] - 1) * (mag[1:] - 1) <= 0)[0]
+    if cross.size == 0:
+        return float("inf")
+    margins = []
+    for k in cross:
+        # linear interpolation of the crossing in log w
+        f = (1 - mag[k]) / (mag[k + 1] - mag[k]) if mag[k + 1] != mag[k] else 0.0
+        r = re[k] + f * (re[k + 1] - re[k])
+        i = im[k] + f * (im[k + 1] - im[k])
+        # angular distance of L(jw_c) from -1: the classical margin 180 + phase for phase in
+        # (-360, 0), and well defined at the extra crossings around the pendulum resonance
+        margins.append(180.0 - abs(np.degrees(np.arctan2(i, r))))
+    return float(min(margins))
+
+
+def is_stable(kp, ki, kd, x1, x3, c: LoopConstants) -> bool:
+    """Closed-loop stability of the linearised loop, dead time as a 2nd-order Pade approximant."""
+    tf, tau, td = c.d_filter, c.torque_lag, c.delay
+    # L = num/den as polynomials in s (highest power first)
+    c_num = np.polyadd(np.polymul([kp, ki], [tf, 1]), [kd, 0, 0])  # (Kp s + Ki)(Tf s + 1) + Kd s^2
+    c_den = np.polymul([1, 0], [tf, 1])
+    p_num = [x3]
+    p_den = [1, x3 * c.damping, -x1]
+    pade_num = [td**2 / 12, -td / 2, 1]
+    pade_den = [td**2 / 12, td / 2, 1]
+    num = np.polymul(np.polymul(c_num, p_num), pade_num)
+    den = np.polymul(np.polymul(np.polymul(c_den, p_den), [tau, 1]), pade_den)
+    poles = np.roots(np.polyadd(den, num))
+    return bool(np.all(poles.real < 0))

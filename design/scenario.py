@@ -1,0 +1,84 @@
+"""Motion-platform profiles: the disturbance every design point and simulation sees.
+
+The platform tilts by ``amplitude`` along a quintic ramp (zero velocity and acceleration at
+both ends), holds, and returns along the same ramp (DESIGN.md, "What each grid point
+optimises"). Profiles are plain numpy; the optimiser samples them on its time grid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PlatformProfile", "quintic", "response_metrics"]
+
+
+def quintic(tau):
+    """Quintic smooth step s(tau) on [0, 1] and its first two derivatives in tau."""
+    tau = np.clip(tau, 0.0, 1.0)
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    ds = 30 * tau**2 * (1 - tau) ** 2
+    dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
+    return s, ds, dds
+
+
+@dataclass(frozen=True)
+class PlatformProfile:
+    """Tilt ``amplitude`` (rad) starting at ``start`` (s), ramps of ``ramp`` s, ``hold`` s between.
+
+    ``amplitude = 0`` gives a still platform.
+    """
+
+    amplitude: float
+    start: float
+    ramp: float
+    hold: float
+
+    def __post_init__(self):
+        if not all(math.isfinite(v) for v in (self.amplitude, self.start, self.ramp, self.hold)):
+            raise ValueError("platform profile values must be finite")
+        if self.ramp <= 0 or self.hold < 0 or self.start < 0:
+            raise ValueError(f"platform profile needs ramp > 0, hold >= 0, start >= 0: {self}")
+
+    @property
+    def end(self) -> float:
+        """Time at which the platform is back at zero."""
+        return self.start + 2 * self.ramp + self.hold
+
+    def __call__(self, t):
+        """Platform angle, rate and acceleration (rad, rad/s, rad/s^2) at times ``t``."""
+        t = np.asarray(t, dtype=float)
+        up = quintic((t - self.start) / self.ramp)
+        down = quintic((t - self.start - self.ramp - self.hold) / self.ramp)
+        a, r = self.amplitude, self.ramp
+        phi = a * (up[0] - down[0])
+        phi_dot = a * (up[1] - down[1]) / r
+        phi_ddot = a * (up[2] - down[2]) / r**2
+        return phi, phi_dot, phi_ddot
+
+
+def response_metrics(t, theta, profile: PlatformProfile, band_fraction: float = 0.05) -> tuple[float, float]:
+    """Overshoot and settling of the box tilt under a platform motion (paper §4, Table 2).
+
+    Overshoot is the largest |theta| from the start of the platform motion on (deg).
+    Settling uses a band of ``band_fraction`` of the platform tilt and is measured from the
+    start of each platform motion (tilt out, return) to the last time |theta| is outside
+    the band before the next motion starts; the longer of the two is returned (s), as the
+    paper's "longest settling time".
+    """
+    t = np.asarray(t, dtype=float)
+    theta = np.abs(np.asarray(theta, dtype=float))
+    band = band_fraction * abs(profile.amplitude)
+    after = t >= profile.start
+    overshoot = float(np.degrees(theta[after].max())) if np.any(after) else 0.0
+    starts = (profile.start, profile.start + profile.ramp + profile.hold)
+    ends = (starts[1], np.inf)
+    settling = 0.0
+    for t0, t1 in zip(starts, ends):
+        window = (t >= t0) & (t < t1)
+        outside = np.nonzero(window & (theta > band))[0]
+        if outside.size:
+            settling = max(settling, float(t[outside[-1]] - t0))
+    return overshoot, settling

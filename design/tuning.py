@@ -1,0 +1,311 @@
+"""Per-point PID tuning: one CasADi NLP per axis, solved by IPOPT at every grid point.
+
+The problem at a plant X = [X1, X2, X3] (DESIGN.md, "What each grid point optimises")::
+
+    min_K  J(K) = int theta^2 dt + int theta_d^2 dt
+                  + rho int ((Tc - T_hold) / T_max)^2 dt
+                  + nu T (Kp^2 s_theta^2 + Kd^2 s_omega^2) / T_max^2
+    s.t.   |1 + L(jw_i)|^2 >= 1 / Ms^2   on a log grid of w_i
+           K_lower <= K <= K_upper        (roll: Kp fixed at 1.2, paper §3.1)
+
+* ``theta`` is the box tilt in the design scenario, simulated on the full nonlinear plant of
+  :mod:`design.plant` (base excitation, torque lag and saturation) under a continuous PID
+  with filtered derivative on the gyro: the luggage's offset torque acts from t = 0 with
+  the box level and the integrator empty, then the platform tilts and returns. This is the
+  paper's "sum of errors".
+* ``theta_d`` is the response of the linearised loop to an unmodelled constant torque
+  ``d0`` of unknown sign. By superposition, averaging the scenario over +d0 and -d0 adds
+  exactly this term, so it keeps the problem symmetric in X2 while giving the integrator a
+  reason to exist where the luggage holds no offset (X2 = 0): without it the optimum is
+  Ki = 0 there, a schedule that can never remove friction or cable torque (DESIGN.md).
+* The effort term penalises torque beyond the holding torque T_hold = -X2/X3; the noise term
+  is the torque variance that IMU noise causes through Kp and Kd. Without these two the
+  optimum runs to the gain bounds; the Ms constraint is the robustness that MATLAB's
+  looptune / systune enforce with margin goals.
+
+The whole 5 s trajectory is one CasADi ``mapaccum`` over a fixed-step RK4 step, so the NLP is
+built once per axis with the plant as parameter ``p`` and solved many times, warm-started
+from the neighbouring point (single shooting, three decision variables).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import asdict, dataclass
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+
+from . import plant
+from .config import AxisConfig
+from .loop import LoopConstants, is_stable, loop_response, phase_margin_deg, sensitivity_peak
+from .scenario import PlatformProfile, response_metrics
+
+__all__ = ["CASADI_OPS", "TuningProblem", "PointResult", "design_profile", "loop_constants",
+           "SolveFailure", "SUCCESS_STATUSES"]
+
+CASADI_OPS = SimpleNamespace(sin=ca.sin, cos=ca.cos, fmin=ca.fmin, fmax=ca.fmax)
+"""Elementary operations for CasADi symbols, the counterpart of ``plant.NUMPY_OPS``."""
+
+SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+_IPOPT_DEFAULTS = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": 0,
+    "ipopt.hessian_approximation": "limited-memory",
+    "ipopt.tol": 1e-8,
+    "ipopt.max_iter": 500,
+}
+"""Quiet IPOPT defaults; the axis configuration and the caller override them, in that order."""
+
+# Closed-loop state of the design simulation.
+_LOOP = ("theta", "omega", "torque", "integral", "omega_f")
+STATES = tuple(f"{v}_{c}" for c in "abd" for v in _LOOP) + ("cost_theta", "cost_effort")
+
+
+class SolveFailure(RuntimeError):
+    """A grid point could not be solved from any starting gains."""
+
+
+def design_profile(cfg: AxisConfig) -> PlatformProfile:
+    sc = cfg.scenario
+    return PlatformProfile(math.radians(sc.tilt_deg), sc.start, sc.ramp, sc.hold)
+
+
+def loop_constants(cfg: AxisConfig) -> LoopConstants:
+    return LoopConstants(cfg.plant.damping, cfg.plant.torque_lag, cfg.controller.d_filter,
+                         cfg.controller.loop_delay)
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """Everything recorded about one grid point (one row of surfaces/<axis>_points.csv)."""
+
+    level: int
+    x1: float
+    x2: float
+    x3: float
+    kp: float
+    ki: float
+    kd: float
+    objective: float
+    status: str
+    success: bool
+    iterations: int
+    seconds: float
+    retries: int
+    at_bound: str
+    ms: float
+    phase_margin_deg: float
+    stable: bool
+    overshoot_deg: float
+    settling_s: float
+
+    def to_row(self) -> dict:
+        return asdict(self)
+
+    @property
+    def gains(self) -> np.ndarray:
+        return np.array([self.kp, self.ki, self.kd])
+
+
+def _channel(z, pl, k, x, cfg: AxisConfig, ops):
+    """One nonlinear closed loop: state (theta, omega, Tm, integral, omega_f) -> derivatives,
+    plus theta^2 and the normalised effort beyond the holding torque."""
+    th, om, tm, integ, wf = z
+    limit, lag, tf = cfg.plant.torque_limit, cfg.plant.torque_lag, cfg.controller.d_filter
+    command = k[0] * (-th) + integ - k[2] * wf
+    dom = plant.box_acceleration(x, th, om, tm, pl[0], pl[1], pl[2], cfg.plant.damping,
+                                 cfg.plant.pivot_height, ops=ops)
+    effort = (plant.saturate(command, limit, ops) - plant.holding_torque(x[1], x[2])) / limit
+    rates = [om, dom, plant.torque_rate(tm, command, limit, lag, ops), k[1] * (-th), (om - wf) / tf]
+    return rates, th**2, effort**2
+
+
+def _rhs(z, pl, k, x, d0, cfg: AxisConfig, ops):
+    """Continuous closed loop of the design scenario (state layout: :data:`STATES`).
+
+    Channels ``a`` and ``b`` see the platform tilt in opposite directions (stairs up and
+    down); the equations are odd in (theta, phi, X2), so averaging the two makes the cost
+    exactly symmetric in X2. Channel ``d`` is the linearised loop under the constant
+    torque ``d0``: theta_d'' = X1 theta_d + X3 (Tm_d - Dm omega_d + d0).
+    """
+    ra, ea, ua = _channel([z[i] for i in range(0, 5)], pl, k, x, cfg, ops)
+    rb, eb, ub = _channel([z[i] for i in range(5, 10)], [-pl[i] for i in range(3)], k, x, cfg, ops)
+    thd, omd, tmd, intd, wfd = (z[i] for i in range(10, 15))
+    command_d = k[0] * (-thd) + intd - k[2] * wfd
+    domd = x[0] * thd + x[2] * (tmd - cfg.plant.damping * omd + d0)
+    rd = [omd, domd, (command_d - tmd) / cfg.plant.torque_lag, k[1] * (-thd), (omd - wfd) / cfg.controller.d_filter]
+    return ra + rb + rd + [(ea + eb) / 2 + thd**2, (ua + ub) / 2]
+
+
+_JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+
+
+def _nlpsol(nlp, options, jit):
+    """IPOPT solver, its functions compiled to C when ``jit`` (about 5x faster per point);
+    falls back to CasADi's virtual machine when no C compiler works here."""
+    if jit:
+        try:
+            return ca.nlpsol("tune", "ipopt", nlp, {**options, **_JIT_OPTIONS})
+        except RuntimeError as exc:
+            warnings.warn(f"CasADi JIT compilation failed, solving without it: {exc}", RuntimeWarning)
+    return ca.nlpsol("tune", "ipopt", nlp, options)
+
+
+class TuningProblem:
+    """The NLP of one axis, built once; :meth:`solve_point` runs it at one plant X.
+
+    Parameters
+    ----------
+    cfg : AxisConfig
+        The axis configuration (scenario, objective, bounds, solver options).
+    ipopt_options : dict, optional
+        Overrides merged over the configuration's options, which are merged over the quiet
+        defaults: ``{**defaults, **cfg.solver.ipopt, **ipopt_options}``.
+    """
+
+    def __init__(self, cfg: AxisConfig, ipopt_options: dict | None = None):
+        self.cfg = cfg
+        self.options = {**_IPOPT_DEFAULTS, "ipopt.max_wall_time": cfg.solver.max_wall_time,
+                        **cfg.solver.ipopt, **(ipopt_options or {})}
+        ob, sc = cfg.objective, cfg.scenario
+        self.dt = sc.step
+        self.n_steps = int(round(sc.duration / sc.step))
+        self.time = np.arange(self.n_steps + 1) * self.dt
+        self.profile = design_profile(cfg)
+        self.constants = loop_constants(cfg)
+        self.frequencies = np.logspace(np.log10(ob.frequency_min), np.log10(ob.frequency_max),
+                                       ob.frequency_points)
+
+        nz = len(STATES)
+        k = ca.SX.sym("K", 3)
+        x = ca.SX.sym("p", 3)
+        z = ca.SX.sym("z", nz)
+        u = ca.SX.sym("u", 9)
+        d0 = ob.disturbance_torque
+
+        def f(zz, pl):
+            return ca.vertcat(*_rhs(zz, pl, k, x, d0, cfg, CASADI_OPS))
+
+        h = self.dt
+        k1 = f(z, u[0:3])
+        k2 = f(z + h / 2 * k1, u[3:6])
+        k3 = f(z + h / 2 * k2, u[3:6])
+        k4 = f(z + h * k3, u[6:9])
+        step = ca.Function("rk4", [z, u, k, x], [z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+
+        t = self.time[:-1]
+        pl = [np.vstack(self.profile(tt)) for tt in (t, t + h / 2, t + h)]
+        self._platform = np.vstack(pl)  # 9 x n: (phi, phi', phi'') at t, t+h/2, t+h
+
+        kk = ca.MX.sym("K", 3)
+        xx = ca.MX.sym("p", 3)
+        traj = step.mapaccum("trajectory", self.n_steps)(
+            ca.DM.zeros(nz), ca.DM(self._platform), ca.repmat(kk, 1, self.n_steps), ca.repmat(xx, 1, self.n_steps))
+        self._trajectory = ca.Function("trajectory", [kk, xx], [traj])
+        zt = traj[:, -1]
+        noise = sc.duration * (kk[0] ** 2 * ob.noise_theta**2 + kk[2] ** 2 * ob.noise_omega**2)
+        terms = ca.vertcat(zt[15], ob.effort_weight * zt[16], ob.noise_weight * noise / cfg.plant.torque_limit**2)
+        self._terms = ca.Function("terms", [kk, xx], [terms])
+        re, im = loop_response(kk[0], kk[1], kk[2], xx[0], xx[2], ca.DM(self.frequencies), self.constants, ops=ca)
+        g = (1 + re) ** 2 + im**2
+        self._g_min = 1.0 / ob.max_sensitivity**2
+        nlp = {"x": kk, "p": xx, "f": ob.scale * ca.sum1(terms), "g": g}
+        self.solver = _nlpsol(nlp, self.options, cfg.solver.jit)
+        bounds = [cfg.gains[n].bounds for n in ("kp", "ki", "kd")]
+        self.lbx = np.array([b[0] for b in bounds])
+        self.ubx = np.array([b[1] for b in bounds])
+        self.fixed = np.array([cfg.gains[n].fixed is not None for n in ("kp", "ki", "kd")])
+
+    # ----------------------------------------------------------------------------------
+    def objective_terms(self, gains, x) -> np.ndarray:
+        """The three parts of J (error, effort, noise) for gains [Kp, Ki, Kd] at plant X."""
+        return np.array(self._terms(gains, x)).ravel()
+
+    def objective(self, gains, x) -> float:
+        """J(K) at plant X, unscaled."""
+        return float(self.objective_terms(gains, x).sum())
+
+    def constraint_margin(self, gains, x) -> float:
+        """min_i |1 + L(jw_i)|^2 - 1/Ms^2: >= 0 when the Ms constraint holds on the grid."""
+        re, im = loop_response(*gains, x[0], x[2], self.frequencies, self.constants)
+        return float(np.min((1 + re) ** 2 + im**2) - self._g_min)
+
+    def trajectory(self, gains, x) -> dict[str, np.ndarray]:
+        """Closed-loop states over the design scenario (time from 0, including the start)."""
+        z = np.array(self._trajectory(gains, x))
+        z = np.hstack([np.zeros((z.shape[0], 1)), z])
+        out = {name: z[i] for i, name in enumerate(STATES)}
+        out["time"] = self.time
+        out["platform"] = self.profile(self.time)[0]
+        return out
+
+    def response_metrics(self, gains, x) -> tuple[float, float]:
+        """Overshoot (deg) and settling time (s) in the design scenario, the worse of the two
+        tilt directions (:func:`design.scenario.response_metrics`)."""
+        tr = self.trajectory(gains, x)
+        theta = np.maximum(np.abs(tr["theta_a"]), np.abs(tr["theta_b"]))
+        return response_metrics(tr["time"], theta, self.profile)
+
+    # ----------------------------------------------------------------------------------
+    def _solve_once(self, x, start):
+        start = np.where(self.fixed, self.lbx, np.clip(start, self.lbx, self.ubx))
+        sol = self.solver(x0=start, p=x, lbx=self.lbx, ubx=self.ubx, lbg=self._g_min, ubg=np.inf)
+        stats = self.solver.stats()
+        gains = np.array(sol["x"]).ravel()
+        return gains, stats["return_status"], int(stats["iter_count"])
+
+    def _acceptable(self, gains, status, x) -> bool:
+        return (status in SUCCESS_STATUSES and bool(np.all(np.isfinite(gains)))
+                and self.constraint_margin(gains, x) >= -1e-6
+                and is_stable(*gains, x[0], x[2], self.constants))
+
+    def solve_point(self, x, warm_start=None, level: int = -1, inject_failure: bool = False) -> PointResult:
+        """Solve at plant X = [X1, X2, X3], first from ``warm_start``, then from the
+        configured starts. Raises :class:`SolveFailure` naming the point if none succeeds.
+
+        ``inject_failure`` makes every attempt count as failed (fault-injection tests).
+        """
+        x = np.asarray(x, dtype=float)
+        starts = ([np.asarray(warm_start, float)] if warm_start is not None else []) + \
+            [np.asarray(s, float) for s in self.cfg.solver.starts]
+        t0 = time.perf_counter()
+        iterations, attempts = 0, []
+        for n, start in enumerate(starts):
+            gains, status, its = self._solve_once(x, start)
+            iterations += its
+            ok = not inject_failure and self._acceptable(gains, status, x)
+            attempts.append(status)
+            if ok:
+                break
+        else:
+            raise SolveFailure(f"{self.cfg.axis}: grid point X2 = {x[1]:.6g}, X3 = {x[2]:.6g} (level {level}) "
+                               f"failed from {len(starts)} starts: {', '.join(attempts)}")
+        seconds = time.perf_counter() - t0
+        overshoot, settling = self.response_metrics(gains, x)
+        c = self.constants
+        return PointResult(
+            level=level, x1=float(x[0]), x2=float(x[1]), x3=float(x[2]),
+            kp=float(gains[0]), ki=float(gains[1]), kd=float(gains[2]),
+            objective=self.objective(gains, x), status=status, success=True,
+            iterations=iterations, seconds=seconds, retries=n, at_bound=self.active_bounds(gains),
+            ms=sensitivity_peak(*gains, x[0], x[2], c), phase_margin_deg=phase_margin_deg(*gains, x[0], x[2], c),
+            stable=True, overshoot_deg=overshoot, settling_s=settling)
+
+    def active_bounds(self, gains, rtol=1e-4) -> str:
+        """Names of the optimised gains sitting at a bound, e.g. ``"ki_lower"``; "" if none."""
+        names = []
+        for name, g, lo, hi, fixed in zip(("kp", "ki", "kd"), gains, self.lbx, self.ubx, self.fixed):
+            if fixed:
+                continue
+            tol = rtol * max(1.0, hi - lo)
+            if g <= lo + tol:
+                names.append(f"{name}_lower")
+            elif g >= hi - tol:
+                names.append(f"{name}_upper")
+        return ";".join(names)
