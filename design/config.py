@@ -72,12 +72,14 @@ class Physical:
 
     empty_mass: float
     empty_cp: float
-    luggage_cg_depth: float
+    luggage_cg_depth: float | tuple[float, ...]
     luggage_mass: tuple[float, ...]
 
     def x1(self, x3_levels) -> np.ndarray:
-        """X1 = -g (M CP) / J per level, with J = 1/X3 from the grid (paper eq. 4)."""
-        m_cp = self.empty_mass * self.empty_cp + np.asarray(self.luggage_mass) * self.luggage_cg_depth
+        """X1 = -g (M CP) / J per level, with J = 1/X3 from the grid (paper eq. 4).
+
+        ``luggage_cg_depth`` is one depth for every level or one per level (m)."""
+        m_cp = self.empty_mass * self.empty_cp + np.asarray(self.luggage_mass) * np.asarray(self.luggage_cg_depth)
         return -GRAVITY * m_cp * np.asarray(x3_levels)
 
 
@@ -117,6 +119,7 @@ class ScenarioConfig:
 
 @dataclass(frozen=True)
 class ObjectiveConfig:
+    tilt_weight: float
     effort_weight: float
     noise_weight: float
     noise_theta: float
@@ -131,11 +134,13 @@ class ObjectiveConfig:
 
 @dataclass(frozen=True)
 class GainBounds:
-    """Bounds of one gain; ``fixed`` set means the gain is not optimised."""
+    """Bounds of one gain; ``fixed`` set means the gain is not optimised. ``typical`` is the
+    gain's order of magnitude: the optimiser works on gain / typical."""
 
     lower: float = 0.0
     upper: float = 0.0
     fixed: float | None = None
+    typical: float = 1.0
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -262,7 +267,11 @@ def _validate(cfg: AxisConfig) -> None:
     ph = cfg.physical
     _number(ph.empty_mass, "physical.empty_mass", positive=True)
     _number(ph.empty_cp, "physical.empty_cp")
-    _number(ph.luggage_cg_depth, "physical.luggage_cg_depth")
+    depths = ph.luggage_cg_depth if isinstance(ph.luggage_cg_depth, tuple) else (ph.luggage_cg_depth,)
+    if isinstance(ph.luggage_cg_depth, tuple) and len(depths) != len(g.x3):
+        raise ConfigError(f"physical.luggage_cg_depth: {len(depths)} values for {len(g.x3)} levels")
+    for k, v in enumerate(depths):
+        _number(v, f"physical.luggage_cg_depth[{k}]" if len(depths) > 1 else "physical.luggage_cg_depth")
     if len(ph.luggage_mass) != len(g.x3):
         raise ConfigError(f"physical.luggage_mass: {len(ph.luggage_mass)} values for {len(g.x3)} levels")
     for k, v in enumerate(ph.luggage_mass):
@@ -315,6 +324,7 @@ def _validate(cfg: AxisConfig) -> None:
     _number(es.smoothing_time_constant, "estimator.smoothing_time_constant", positive=True)
     for name in _GAINS:
         b = cfg.gains[name]
+        _number(b.typical, f"gains.{name}.typical", positive=True)
         if b.fixed is not None:
             _number(b.fixed, f"gains.{name}.fixed", nonneg=True)
         else:

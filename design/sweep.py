@@ -10,6 +10,7 @@ nothing changed solves nothing and an interrupted sweep resumes where it stopped
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -25,7 +26,7 @@ from .atomic import atomic_write_text
 from .config import AxisConfig
 from .tuning import PointResult, SolveFailure, TuningProblem
 
-__all__ = ["sweep", "row_order", "DEFAULT_CACHE", "SweepFailed", "POINT_COLUMNS"]
+__all__ = ["sweep", "row_order", "cache_key", "DEFAULT_CACHE", "SweepFailed", "POINT_COLUMNS"]
 
 DEFAULT_CACHE = Path(".cache") / "points"
 POINT_COLUMNS = [f.name for f in fields(PointResult)]
@@ -50,8 +51,21 @@ def row_order(n: int) -> list[tuple[int, int | None]]:
     return order
 
 
+_RESULT_MODULES = ("plant.py", "scenario.py", "loop.py", "tuning.py", "sweep.py")
+
+
+def cache_key(cfg: AxisConfig) -> str:
+    """Digest of the configuration and of the source of every module that shapes a point's
+    result, so that changing the objective or the plant invalidates the cache."""
+    h = hashlib.sha256(cfg.digest().encode())
+    here = Path(__file__).parent
+    for name in _RESULT_MODULES:
+        h.update((here / name).read_bytes())
+    return h.hexdigest()
+
+
 def _cache_dir(cfg: AxisConfig, cache: Path | None) -> Path | None:
-    return None if cache is None else Path(cache) / f"{cfg.axis}-{cfg.digest()[:16]}"
+    return None if cache is None else Path(cache) / f"{cfg.axis}-{cache_key(cfg)[:16]}"
 
 
 _PROBLEMS: dict[str, TuningProblem] = {}

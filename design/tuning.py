@@ -2,17 +2,19 @@
 
 The problem at a plant X = [X1, X2, X3] (DESIGN.md, "What each grid point optimises")::
 
-    min_K  J(K) = int theta^2 dt + int theta_d^2 dt
-                  + rho int ((Tc - T_hold) / T_max)^2 dt
+    min_K  J(K) = w_tilt (int theta_a^2 + int theta_b^2) / 2 + int theta_c^2 + int theta_d^2
+                  + rho int ((Tc - T_hold) / T_max)^2 dt   (same weights per channel)
                   + nu T (Kp^2 s_theta^2 + Kd^2 s_omega^2) / T_max^2
     s.t.   |1 + L(jw_i)|^2 >= 1 / Ms^2   on a log grid of w_i
            K_lower <= K <= K_upper        (roll: Kp fixed at 1.2, paper §3.1)
 
-* ``theta`` is the box tilt in the design scenario, simulated on the full nonlinear plant of
-  :mod:`design.plant` (base excitation, torque lag and saturation) under a continuous PID
-  with filtered derivative on the gyro: the luggage's offset torque acts from t = 0 with
-  the box level and the integrator empty, then the platform tilts and returns. This is the
-  paper's "sum of errors".
+* ``theta_a``, ``theta_b`` are the box tilt while the platform tilts and returns, in either
+  direction, from the level box holding its luggage (the paper's experiment); ``theta_c``
+  is the sag when the luggage's offset torque appears with the integrator empty (luggage
+  just loaded or shifted). All three run on the full nonlinear plant of :mod:`design.plant`
+  (base excitation, torque lag and saturation) under a continuous PID with filtered
+  derivative on the gyro. Together they are the paper's "sum of errors"; ``w_tilt`` says
+  how much the platform test counts against the sag.
 * ``theta_d`` is the response of the linearised loop to an unmodelled constant torque
   ``d0`` of unknown sign. By superposition, averaging the scenario over +d0 and -d0 adds
   exactly this term, so it keeps the problem symmetric in X2 while giving the integrator a
@@ -64,7 +66,7 @@ _IPOPT_DEFAULTS = {
 
 # Closed-loop state of the design simulation.
 _LOOP = ("theta", "omega", "torque", "integral", "omega_f")
-STATES = tuple(f"{v}_{c}" for c in "abd" for v in _LOOP) + ("cost_theta", "cost_effort")
+STATES = tuple(f"{v}_{c}" for c in "abcd" for v in _LOOP) + ("cost_theta", "cost_effort")
 
 
 class SolveFailure(RuntimeError):
@@ -115,7 +117,7 @@ class PointResult:
 
 def _channel(z, pl, k, x, cfg: AxisConfig, ops):
     """One nonlinear closed loop: state (theta, omega, Tm, integral, omega_f) -> derivatives,
-    plus theta^2 and the normalised effort beyond the holding torque."""
+    plus theta^2 and the squared normalised effort beyond the holding torque."""
     th, om, tm, integ, wf = z
     limit, lag, tf = cfg.plant.torque_limit, cfg.plant.torque_lag, cfg.controller.d_filter
     command = k[0] * (-th) + integ - k[2] * wf
@@ -129,18 +131,37 @@ def _channel(z, pl, k, x, cfg: AxisConfig, ops):
 def _rhs(z, pl, k, x, d0, cfg: AxisConfig, ops):
     """Continuous closed loop of the design scenario (state layout: :data:`STATES`).
 
-    Channels ``a`` and ``b`` see the platform tilt in opposite directions (stairs up and
-    down); the equations are odd in (theta, phi, X2), so averaging the two makes the cost
-    exactly symmetric in X2. Channel ``d`` is the linearised loop under the constant
-    torque ``d0``: theta_d'' = X1 theta_d + X3 (Tm_d - Dm omega_d + d0).
+    * ``a``, ``b``: the platform tilts in opposite directions (stairs up and down) with the
+      box level and the integrator holding the luggage's torque (the paper's experiment).
+      The equations are odd in (theta, phi, X2), so the pair makes the cost symmetric in X2.
+    * ``c``: the luggage's offset torque appears with the box level and the integrator
+      empty (luggage just loaded or shifted), platform still.
+    * ``d``: the linearised loop under the constant torque ``d0`` of unknown sign:
+      theta_d'' = X1 theta_d + X3 (Tm_d - Dm omega_d + d0).
     """
+    ob = cfg.objective
+    still = [0.0, 0.0, 0.0]
     ra, ea, ua = _channel([z[i] for i in range(0, 5)], pl, k, x, cfg, ops)
     rb, eb, ub = _channel([z[i] for i in range(5, 10)], [-pl[i] for i in range(3)], k, x, cfg, ops)
-    thd, omd, tmd, intd, wfd = (z[i] for i in range(10, 15))
+    rc, ec, uc = _channel([z[i] for i in range(10, 15)], still, k, x, cfg, ops)
+    thd, omd, tmd, intd, wfd = (z[i] for i in range(15, 20))
     command_d = k[0] * (-thd) + intd - k[2] * wfd
     domd = x[0] * thd + x[2] * (tmd - cfg.plant.damping * omd + d0)
     rd = [omd, domd, (command_d - tmd) / cfg.plant.torque_lag, k[1] * (-thd), (omd - wfd) / cfg.controller.d_filter]
-    return ra + rb + rd + [(ea + eb) / 2 + thd**2, (ua + ub) / 2]
+    cost_theta = ob.tilt_weight * (ea + eb) / 2 + ec + thd**2
+    cost_effort = ob.tilt_weight * (ua + ub) / 2 + uc
+    return ra + rb + rc + rd + [cost_theta, cost_effort]
+
+
+def initial_state(x) -> np.ndarray:
+    """Start of the design scenario: everything at rest and level; the tilt channels hold
+    the luggage's torque in the integrator and the motor, the others start empty."""
+    z0 = np.zeros(len(STATES))
+    hold = float(plant.holding_torque(x[1], x[2]))
+    for c in "ab":
+        z0[STATES.index(f"torque_{c}")] = hold
+        z0[STATES.index(f"integral_{c}")] = hold
+    return z0
 
 
 _JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
@@ -205,17 +226,26 @@ class TuningProblem:
 
         kk = ca.MX.sym("K", 3)
         xx = ca.MX.sym("p", 3)
+        self.typical = np.array([cfg.gains[n].typical for n in ("kp", "ki", "kd")])
+        kn = ca.MX.sym("k", 3)  # decision variable K / typical: IPOPT sees gains of order 1
+        z0 = ca.MX.zeros(nz, 1)
+        hold = plant.holding_torque(xx[1], xx[2])
+        for name in ("torque_a", "integral_a", "torque_b", "integral_b"):
+            z0[STATES.index(name)] = hold
         traj = step.mapaccum("trajectory", self.n_steps)(
-            ca.DM.zeros(nz), ca.DM(self._platform), ca.repmat(kk, 1, self.n_steps), ca.repmat(xx, 1, self.n_steps))
+            z0, ca.DM(self._platform), ca.repmat(kk, 1, self.n_steps), ca.repmat(xx, 1, self.n_steps))
         self._trajectory = ca.Function("trajectory", [kk, xx], [traj])
         zt = traj[:, -1]
         noise = sc.duration * (kk[0] ** 2 * ob.noise_theta**2 + kk[2] ** 2 * ob.noise_omega**2)
-        terms = ca.vertcat(zt[15], ob.effort_weight * zt[16], ob.noise_weight * noise / cfg.plant.torque_limit**2)
+        terms = ca.vertcat(zt[20], ob.effort_weight * zt[21], ob.noise_weight * noise / cfg.plant.torque_limit**2)
         self._terms = ca.Function("terms", [kk, xx], [terms])
-        re, im = loop_response(kk[0], kk[1], kk[2], xx[0], xx[2], ca.DM(self.frequencies), self.constants, ops=ca)
-        g = (1 + re) ** 2 + im**2
         self._g_min = 1.0 / ob.max_sensitivity**2
-        nlp = {"x": kk, "p": xx, "f": ob.scale * ca.sum1(terms), "g": g}
+        gains = kn * self.typical
+        # the constraint is built on the gains directly, apart from the trajectory, so that
+        # evaluating g or its Jacobian never integrates the scenario
+        re, im = loop_response(gains[0], gains[1], gains[2], xx[0], xx[2], ca.DM(self.frequencies),
+                               self.constants, ops=ca)
+        nlp = {"x": kn, "p": xx, "f": ob.scale * ca.sum1(self._terms(gains, xx)), "g": (1 + re) ** 2 + im**2}
         self.solver = _nlpsol(nlp, self.options, cfg.solver.jit)
         bounds = [cfg.gains[n].bounds for n in ("kp", "ki", "kd")]
         self.lbx = np.array([b[0] for b in bounds])
@@ -239,15 +269,15 @@ class TuningProblem:
     def trajectory(self, gains, x) -> dict[str, np.ndarray]:
         """Closed-loop states over the design scenario (time from 0, including the start)."""
         z = np.array(self._trajectory(gains, x))
-        z = np.hstack([np.zeros((z.shape[0], 1)), z])
+        z = np.hstack([initial_state(x)[:, None], z])
         out = {name: z[i] for i, name in enumerate(STATES)}
         out["time"] = self.time
         out["platform"] = self.profile(self.time)[0]
         return out
 
     def response_metrics(self, gains, x) -> tuple[float, float]:
-        """Overshoot (deg) and settling time (s) in the design scenario, the worse of the two
-        tilt directions (:func:`design.scenario.response_metrics`)."""
+        """Overshoot (deg) and settling time (s) under the platform tilt, the worse of the two
+        directions (:func:`design.scenario.response_metrics`)."""
         tr = self.trajectory(gains, x)
         theta = np.maximum(np.abs(tr["theta_a"]), np.abs(tr["theta_b"]))
         return response_metrics(tr["time"], theta, self.profile)
@@ -255,9 +285,10 @@ class TuningProblem:
     # ----------------------------------------------------------------------------------
     def _solve_once(self, x, start):
         start = np.where(self.fixed, self.lbx, np.clip(start, self.lbx, self.ubx))
-        sol = self.solver(x0=start, p=x, lbx=self.lbx, ubx=self.ubx, lbg=self._g_min, ubg=np.inf)
+        t = self.typical
+        sol = self.solver(x0=start / t, p=x, lbx=self.lbx / t, ubx=self.ubx / t, lbg=self._g_min, ubg=np.inf)
         stats = self.solver.stats()
-        gains = np.array(sol["x"]).ravel()
+        gains = np.array(sol["x"]).ravel() * t
         return gains, stats["return_status"], int(stats["iter_count"])
 
     def _acceptable(self, gains, status, x) -> bool:

@@ -1,0 +1,46 @@
+# Gain-surface design toolchain. `make help` lists the targets.
+# Every target sets up its own environment (.venv) from pyproject.toml on first use.
+
+PYTHON  ?= python3
+VENV    := .venv
+PY      := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed-stamp
+AXES    := pitch roll
+CODE    := $(wildcard design/*.py) $(wildcard design/axes/*.toml)
+SURFACES := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv surfaces/paper/$(a).json)
+
+.DEFAULT_GOAL := all
+.PHONY: all help surfaces test reproduce check clean distclean
+
+all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
+
+help: ## list the targets
+	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F ':.*## ' '{printf "  %-12s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev,dask]'
+	touch $@
+
+surfaces: $(SURFACES) ## sweep both axes, fit and export surfaces/<axis>.json (cached per point)
+
+$(SURFACES) &: $(CODE) | $(STAMP)
+	$(PY) -m design surfaces --axis $(AXES)
+
+check: $(STAMP) ## validate every surface JSON against the runtime's loader
+	$(PY) -m design check surfaces/*.json surfaces/paper/*.json
+
+reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
+	$(PY) -m design reproduce table1
+	$(PY) -m design reproduce table2
+
+test: $(STAMP) ## run the test suite
+	$(PY) -m pytest -q
+
+clean: ## remove the per-point cache and Python caches
+	rm -rf .cache .pytest_cache
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean ## also remove the virtual environment
+	rm -rf $(VENV)
