@@ -33,6 +33,7 @@ __all__ = [
     "GainBounds",
     "SolverConfig",
     "Case",
+    "ExperimentConfig",
     "AXES",
     "CONFIG_DIR",
     "load_axis",
@@ -156,6 +157,15 @@ class SolverConfig:
 
 
 @dataclass(frozen=True)
+class ExperimentConfig:
+    """Table 2 runs (paper §4): settle with the luggage loaded, then the platform motion."""
+
+    settle: float
+    after: float
+    band_fraction: float
+
+
+@dataclass(frozen=True)
 class Case:
     """One experiment case (paper §4, Table 2) as physical properties of this axis."""
 
@@ -183,6 +193,7 @@ class AxisConfig:
     gains: dict[str, GainBounds]
     surfaces: dict[str, str]
     solver: SolverConfig
+    experiment: ExperimentConfig
     cases: tuple[Case, ...]
 
     @property
@@ -214,6 +225,7 @@ _SECTIONS = {
     "scenario": ScenarioConfig,
     "objective": ObjectiveConfig,
     "solver": SolverConfig,
+    "experiment": ExperimentConfig,
 }
 _GAINS = ("kp", "ki", "kd")
 _MODELS = ("poly51", "poly45", "poly43", "fixed")
@@ -347,6 +359,10 @@ def _validate(cfg: AxisConfig) -> None:
         raise ConfigError(f"solver.jit: must be true or false, got {cfg.solver.jit!r}")
     if not isinstance(cfg.solver.ipopt, dict):
         raise ConfigError("solver.ipopt: expected a table of IPOPT options")
+    ex = cfg.experiment
+    _number(ex.settle, "experiment.settle", nonneg=True)
+    _number(ex.after, "experiment.after", positive=True)
+    _number(ex.band_fraction, "experiment.band_fraction", positive=True)
     for c in cfg.cases:
         for f in ("mass", "inertia"):
             _number(getattr(c, f), f"cases.{c.name}.{f}", positive=True)

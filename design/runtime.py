@@ -31,6 +31,7 @@ __all__ = [
     "SmoothingFilter",
     "AdaptiveController",
     "check_file",
+    "estimate_batch",
 ]
 
 SCHEMA_ID = "gimbal-gain-surface/1"
@@ -512,3 +513,34 @@ class AdaptiveController:
         u = self.pid.step(theta, theta_dot)
         self.state = ControllerState(np.array(x_est), np.array(x_f), gains, clamped, self.pid.saturated, u)
         return u
+
+
+def estimate_batch(x_empty, n, theta_ddot, w=None) -> np.ndarray:
+    """:func:`estimate` over many samples at once: ``n`` (k, 3), ``theta_ddot`` (k,), ``w``
+    (k, 3) or None; returns (k, 3). Same formulas, vectorised (the estimator is memoryless)."""
+    x_empty = np.asarray(x_empty, dtype=float)
+    n = np.atleast_2d(np.asarray(n, dtype=float))
+    acc = np.asarray(theta_ddot, dtype=float).ravel()
+    e = acc - n @ x_empty
+    ok = np.all(np.isfinite(n), axis=1) & np.isfinite(acc)
+    e = np.where(ok, e, 0.0)
+    n = np.where(ok[:, None], n, 0.0)
+    if w is None:
+        nn = np.sum(n * n, axis=1)
+        scale = np.divide(e, nn, out=np.zeros_like(e), where=nn > 0)
+        return x_empty + n * scale[:, None]
+    w = np.where(ok[:, None], np.asarray(w, dtype=float), 0.0)
+    n_star = np.concatenate([w + n, -w], axis=1)
+    ns2 = np.sum(n_star * n_star, axis=1)
+    good = ns2 > 0
+    safe = np.where(good, ns2, 1.0)
+    q = n_star * (np.where(good, e, 0.0) / safe)[:, None]
+    r = np.eye(6)[None] - n_star[:, :, None] * n_star[:, None, :] / safe[:, None, None]
+    a = r[:, 0:3, 0:3] - r[:, 3:6, 0:3]
+    b = q[:, 3:6] - q[:, 0:3]
+    v = np.einsum("kij,kj->ki", np.linalg.pinv(a, rcond=1e-12), b)
+    dx = q + np.einsum("kij,kj->ki", r[:, :, 0:3], v)
+    out = x_empty + dx[:, 0:3]
+    bad = ~np.all(np.isfinite(out), axis=1) | ~good
+    out[bad] = x_empty
+    return out

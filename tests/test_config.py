@@ -1,0 +1,80 @@
+"""Bad configuration stops before any solve, with a message that names the key."""
+
+import copy
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+from design.config import CONFIG_DIR, ConfigError, config_from_dict, load_axis
+
+
+def _data(axis="pitch"):
+    return tomllib.loads((CONFIG_DIR / f"{axis}.toml").read_text())
+
+
+@pytest.mark.parametrize("mutate, key", [
+    (lambda d: d["physical"].update(empty_mass=-2.5), "physical.empty_mass"),
+    (lambda d: d["physical"].update(empty_mass=0.0), "physical.empty_mass"),
+    (lambda d: d["plant"].update(torque_limit=0.5), "plant.torque_limit"),
+    (lambda d: d["plant"].update(torque_limit=-1.0), "plant.torque_limit"),
+    (lambda d: d["plant"].update(torque_lag=0.0), "plant.torque_lag"),
+    (lambda d: d["grid"].update(x3=[], x2_halfwidth=[]), "grid.x3"),
+    (lambda d: d["grid"].update(x3=[10.32], x2_halfwidth=[9.5]), "grid.x3"),
+    (lambda d: d["grid"].update(x2_halfwidth=[9.5, 9.0]), "grid.x2_halfwidth"),
+    (lambda d: d["grid"].update(x3=[10.32, -9.699, 9.017, 8.190, 7.236, 6.215]), "grid.x3[1]"),
+    (lambda d: d["plant"].update(dampning=0.02), "plant.dampning"),
+    (lambda d: d.update(colour="red"), "colour"),
+    (lambda d: d["plant"].pop("damping"), "plant.damping"),
+    (lambda d: d["gains"]["kd"].update(lower=5.0, upper=1.0), "gains.kd.upper"),
+    (lambda d: d["surfaces"].update(kp="lowess"), "surfaces.kp"),
+    (lambda d: d["objective"].update(max_sensitivity=0.9), "objective.max_sensitivity"),
+    (lambda d: d["cases"]["5kg"].update(inertia=0.0), "cases.5kg.inertia"),
+    (lambda d: d["physical"].update(empty_cp=-0.5), "physical"),
+])
+def test_bad_configuration_names_the_key(mutate, key):
+    data = copy.deepcopy(_data())
+    mutate(data)
+    with pytest.raises(ConfigError) as info:
+        config_from_dict(data)
+    assert str(info.value).startswith(key), str(info.value)
+
+
+def test_torque_limit_message_gives_holding_torque():
+    data = _data()
+    data["plant"]["torque_limit"] = 0.8
+    with pytest.raises(ConfigError, match=r"holding torque 0\.928"):  # 9.5 / 10.32 (PAPER.md §5)
+        config_from_dict(data)
+
+
+def test_shipped_configurations_load():
+    for axis in ("pitch", "roll"):
+        cfg = load_axis(axis)
+        assert cfg.axis == axis
+        assert len(cfg.grid.points()[1]) == 246
+    # roll empty box is Table 1's (paper §2.4): X1 = -M g CP / J = -44.333, X3 = 98.039
+    roll = load_axis("roll")
+    assert roll.x_empty[0] == pytest.approx(-44.333, abs=5e-4)
+    assert roll.gains["kp"].fixed == 1.2
+
+
+def test_digest_changes_with_content():
+    a = load_axis("pitch")
+    data = _data()
+    data["plant"]["damping"] = 0.03
+    assert config_from_dict(data).digest() != a.digest()
+    assert load_axis("pitch").digest() == a.digest()
+
+
+def test_cli_bad_configuration_exits_2_before_solving(tmp_path):
+    data = (CONFIG_DIR / "pitch.toml").read_text().replace("empty_mass = 2.5", "empty_mass = -2.5")
+    path = tmp_path / "bad.toml"
+    path.write_text(data)
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "design", "surfaces", "--axis", str(path), "--out", str(out),
+                          "--no-cache"], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2
+    assert "physical.empty_mass" in run.stderr
+    assert "Traceback" not in run.stderr
+    assert not out.exists()
