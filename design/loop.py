@@ -88,8 +88,12 @@ def is_stable(kp, ki, kd, x1, x3, c: LoopConstants) -> bool:
     """Closed-loop stability of the linearised loop, dead time as a 2nd-order Pade approximant."""
     tf, tau, td = c.d_filter, c.torque_lag, c.delay
     # L = num/den as polynomials in s (highest power first)
-    c_num = np.polyadd(np.polymul([kp, ki], [tf, 1]), [kd, 0, 0])  # (Kp s + Ki)(Tf s + 1) + Kd s^2
-    c_den = np.polymul([1, 0], [tf, 1])
+    if ki == 0:  # PD: no integrator pole to cancel against the plant
+        c_num = np.polyadd(np.polymul([kp], [tf, 1]), [kd, 0])  # Kp (Tf s + 1) + Kd s
+        c_den = [tf, 1]
+    else:
+        c_num = np.polyadd(np.polymul([kp, ki], [tf, 1]), [kd, 0, 0])  # (Kp s + Ki)(Tf s + 1) + Kd s^2
+        c_den = np.polymul([1, 0], [tf, 1])
     p_num = [x3]
     p_den = [1, x3 * c.damping, -x1]
     pade_num = [td**2 / 12, -td / 2, 1]
@@ -97,4 +101,5 @@ def is_stable(kp, ki, kd, x1, x3, c: LoopConstants) -> bool:
     num = np.polymul(np.polymul(c_num, p_num), pade_num)
     den = np.polymul(np.polymul(np.polymul(c_den, p_den), [tau, 1]), pade_den)
     poles = np.roots(np.polyadd(den, num))
-    return bool(np.all(poles.real < 0))
+    # a vanishing Ki leaves a pole at -O(Ki) that round-off can put at +1e-14: not a real mode
+    return bool(np.all(poles.real < 1e-9))

@@ -81,10 +81,14 @@ def estimate(x_empty, n, theta_ddot, w=None) -> np.ndarray:
     r = np.eye(6) - np.outer(n_star, n_star) / ns2        # R = I - F^+ F
     a = r[0:3, 0:3] - r[3:6, 0:3]                         # eq. 14: X*(p) = X*(p + 3)
     b = q[3:6] - q[0:3]
-    v = np.linalg.pinv(a, rcond=1e-12) @ b                # eq. 15 (pseudo-inverse: safe when w^T N = 0)
+    v = np.linalg.pinv(a, rcond=1e-12) @ b                # eq. 15 (pseudo-inverse: finite when w^T N = 0)
     dx = q + r[:, 0:3] @ v
     out = x_empty + dx[0:3]
-    return out if np.all(np.isfinite(out)) else x_empty.copy()
+    # A is singular exactly when w^T N = 0 (PAPER.md §2): the refinement then no longer fits
+    # the sample, and the plain least-squares answer is the right one
+    if not (np.all(np.isfinite(out)) and abs(n @ dx[0:3] - e) <= 1e-9 * (1.0 + abs(e))):
+        return estimate(x_empty, n, theta_ddot)
+    return out
 
 
 def _estimator_section(source) -> dict:
@@ -541,6 +545,8 @@ def estimate_batch(x_empty, n, theta_ddot, w=None) -> np.ndarray:
     v = np.einsum("kij,kj->ki", np.linalg.pinv(a, rcond=1e-12), b)
     dx = q + np.einsum("kij,kj->ki", r[:, :, 0:3], v)
     out = x_empty + dx[:, 0:3]
-    bad = ~np.all(np.isfinite(out), axis=1) | ~good
-    out[bad] = x_empty
+    fits = np.abs(np.sum(n * dx[:, 0:3], axis=1) - e) <= 1e-9 * (1.0 + np.abs(e))
+    bad = ~np.all(np.isfinite(out), axis=1) | ~good | ~fits
+    if np.any(bad):
+        out[bad] = estimate_batch(x_empty, n[bad], np.where(ok[bad], acc[bad], np.nan))
     return out

@@ -104,7 +104,8 @@ def _solve_row(cfg: AxisConfig, level: int, cache: Path | None, inject: frozense
             problem = problem or _problem(cfg)
             warm = gains.get(warm_index)
             try:
-                row = problem.solve_point(x, warm, level, inject_failure=(level, index) in inject).to_row()
+                row = problem.solve_point(x, warm, level, inject_failure=(level, index) in inject,
+                                          explore=warm_index is None).to_row()
             except SolveFailure as exc:
                 failures.append(str(exc))
                 rows[index] = _failed_row(level, x, str(exc))

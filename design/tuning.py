@@ -3,7 +3,7 @@
 The problem at a plant X = [X1, X2, X3] (DESIGN.md, "What each grid point optimises")::
 
     min_K  J(K) = w_tilt (int theta_a^2 + int theta_b^2) / 2 + int theta_c^2 + int theta_d^2
-                  + rho int ((Tc - T_hold) / T_max)^2 dt   (same weights per channel)
+                  + rho (int e_a^2 + int e_b^2) / 2,   e = (Tc - T_hold) / T_max
                   + nu T (Kp^2 s_theta^2 + Kd^2 s_omega^2) / T_max^2
     s.t.   |1 + L(jw_i)|^2 >= 1 / Ms^2   on a log grid of w_i
            K_lower <= K <= K_upper        (roll: Kp fixed at 1.2, paper §3.1)
@@ -20,8 +20,9 @@ The problem at a plant X = [X1, X2, X3] (DESIGN.md, "What each grid point optimi
   exactly this term, so it keeps the problem symmetric in X2 while giving the integrator a
   reason to exist where the luggage holds no offset (X2 = 0): without it the optimum is
   Ki = 0 there, a schedule that can never remove friction or cable torque (DESIGN.md).
-* The effort term penalises torque beyond the holding torque T_hold = -X2/X3; the noise term
-  is the torque variance that IMU noise causes through Kp and Kd. Without these two the
+* The effort term penalises torque beyond the holding torque T_hold = -X2/X3 while the
+  platform moves; the noise term is the torque variance that IMU noise causes through Kp
+  and Kd. Without these two the
   optimum runs to the gain bounds; the Ms constraint is the robustness that MATLAB's
   looptune / systune enforce with margin goals.
 
@@ -149,7 +150,10 @@ def _rhs(z, pl, k, x, d0, cfg: AxisConfig, ops):
     domd = x[0] * thd + x[2] * (tmd - cfg.plant.damping * omd + d0)
     rd = [omd, domd, (command_d - tmd) / cfg.plant.torque_lag, k[1] * (-thd), (omd - wfd) / cfg.controller.d_filter]
     cost_theta = ob.tilt_weight * (ea + eb) / 2 + ec + thd**2
-    cost_effort = ob.tilt_weight * (ua + ub) / 2 + uc
+    # effort only where the torque starts and ends at the holding torque (the tilt channels):
+    # in c and d the command must rise from 0 to the offset, and penalising that deficit would
+    # reward integral action for speed, not penalise effort
+    cost_effort = (ua + ub) / 2
     return ra + rb + rc + rd + [cost_theta, cost_effort]
 
 
@@ -296,35 +300,44 @@ class TuningProblem:
                 and self.constraint_margin(gains, x) >= -1e-6
                 and is_stable(*gains, x[0], x[2], self.constants))
 
-    def solve_point(self, x, warm_start=None, level: int = -1, inject_failure: bool = False) -> PointResult:
+    def solve_point(self, x, warm_start=None, level: int = -1, inject_failure: bool = False,
+                    explore: bool = False) -> PointResult:
         """Solve at plant X = [X1, X2, X3], first from ``warm_start``, then from the
-        configured starts. Raises :class:`SolveFailure` naming the point if none succeeds.
+        configured starts until one succeeds. Raises :class:`SolveFailure` naming the point
+        if none does.
 
-        ``inject_failure`` makes every attempt count as failed (fault-injection tests).
+        ``explore`` solves from every start and keeps the lowest objective (the seed of a
+        row: the problem has more than one local optimum). ``inject_failure`` makes every
+        attempt count as failed (fault-injection tests).
         """
         x = np.asarray(x, dtype=float)
         starts = ([np.asarray(warm_start, float)] if warm_start is not None else []) + \
             [np.asarray(s, float) for s in self.cfg.solver.starts]
         t0 = time.perf_counter()
-        iterations, attempts = 0, []
+        iterations, attempts, best = 0, [], None
         for n, start in enumerate(starts):
             gains, status, its = self._solve_once(x, start)
             iterations += its
-            ok = not inject_failure and self._acceptable(gains, status, x)
             attempts.append(status)
-            if ok:
+            if inject_failure or not self._acceptable(gains, status, x):
+                continue
+            j = self.objective(gains, x)
+            if best is None or j < best[0]:
+                best = (j, gains, status, n)
+            if not explore:
                 break
-        else:
+        if best is None:
             raise SolveFailure(f"{self.cfg.axis}: grid point X2 = {x[1]:.6g}, X3 = {x[2]:.6g} (level {level}) "
                                f"failed from {len(starts)} starts: {', '.join(attempts)}")
+        objective, gains, status, n = best
         seconds = time.perf_counter() - t0
         overshoot, settling = self.response_metrics(gains, x)
         c = self.constants
         return PointResult(
             level=level, x1=float(x[0]), x2=float(x[1]), x3=float(x[2]),
             kp=float(gains[0]), ki=float(gains[1]), kd=float(gains[2]),
-            objective=self.objective(gains, x), status=status, success=True,
-            iterations=iterations, seconds=seconds, retries=n, at_bound=self.active_bounds(gains),
+            objective=objective, status=status, success=True,
+            iterations=iterations, seconds=seconds, retries=0 if explore else n, at_bound=self.active_bounds(gains),
             ms=sensitivity_peak(*gains, x[0], x[2], c), phase_margin_deg=phase_margin_deg(*gains, x[0], x[2], c),
             stable=True, overshoot_deg=overshoot, settling_s=settling)
 
