@@ -1,0 +1,74 @@
+"""The paper's Table 1 and Table 2 reproduced in simulation, and closed-loop fault recovery."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from design import reproduce
+from design.config import load_axis
+from design.experiments import run_case
+from design.simulate import Faults
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return reproduce.table1()
+
+
+def test_table1_estimates_to_every_printed_digit(table1):
+    # Table 1 of the paper (PAPER.md §4)
+    assert np.round(table1["plain"]["x"], 3).tolist() == [-44.333, -33.351, 84.945]
+    assert np.round(table1["nss"]["x"], 3).tolist() == [-64.552, -6.740, 17.164]
+    assert np.round(table1["nss"]["error_pct"], 3).tolist() == [0.928, 0.925, 0.925]
+    assert np.round(table1["plain"]["error_pct"][2], 3) == 399.479
+    # The printed plain error rates 31.960 and 399.427 % are not reached at one instant of
+    # the simulation: 31.960 holds until t = 218.08 s, 399.427 only from t = 219.06 s. Ours
+    # at t = 220 s (31.959, 399.428) differ from the print by one unit in the last digit.
+    np.testing.assert_allclose(table1["plain"]["error_pct"][:2], [31.960, 399.427], atol=1.5e-3)
+    for form in ("plain", "nss"):
+        assert table1[form]["rmse"] < 1e-9  # paper: 4.378e-13 and 8.438e-13
+
+
+def test_table1_cli_json():
+    run = subprocess.run([sys.executable, "-m", "design", "reproduce", "table1", "--json"], capture_output=True,
+                         text=True, check=True, cwd=ROOT, timeout=120)
+    data = json.loads(run.stdout)
+    assert set(data) >= {"plain", "nss"}
+    assert set(data["plain"]) == {"x", "error_pct", "rmse"}
+    assert round(data["nss"]["x"][1], 3) == -6.740
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_table2_adaptive_meets_envelope_and_beats_fixed(axis):
+    # paper §4 summary: every overshoot <= 2 deg and every settling time <= 2.45 s
+    cfg = load_axis(axis)
+    for case in cfg.cases:
+        adaptive, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces")
+        fixed, _ = run_case(cfg, case, "fixed", ROOT / "surfaces")
+        assert adaptive["finite"]
+        assert adaptive["overshoot_deg"] <= 2.0, (case.name, adaptive)
+        assert adaptive["settling_s"] <= 2.45, (case.name, adaptive)
+        assert adaptive["ise"] <= fixed["ise"], (case.name, adaptive["ise"], fixed["ise"])
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_nan_imu_samples_never_give_a_non_finite_torque(axis):
+    cfg = load_axis(axis)
+    case = next(c for c in cfg.cases if c.name == "3kg-offset")
+    t0 = cfg.experiment.settle + 0.5  # in the middle of the platform's tilt
+    row, log = run_case(cfg, case, "adaptive", ROOT / "surfaces", faults=Faults(imu_nan=[(t0, t0 + 0.05)]))
+    assert np.all(np.isfinite(log["command"])) and np.all(np.isfinite(log["torque"]))
+    assert np.max(np.abs(log["command"])) <= cfg.plant.torque_limit
+    during = (log["time"] >= t0) & (log["time"] < t0 + 0.05)
+    held = log.loc[during, "command"].to_numpy()
+    assert np.all(held == held[0])  # the last safe output is held through the dropout
+    clean, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces")
+    assert abs(np.degrees(log["theta"].iloc[-1])) < 0.2       # recovered: level again
+    assert row["overshoot_deg"] <= clean["overshoot_deg"] + 1.0
