@@ -121,6 +121,7 @@ class ScenarioConfig:
 @dataclass(frozen=True)
 class ObjectiveConfig:
     tilt_weight: float
+    robust_weight: float
     effort_weight: float
     noise_weight: float
     noise_theta: float
@@ -322,6 +323,8 @@ def _validate(cfg: AxisConfig) -> None:
             _number(v, key, positive=True)
         else:
             _number(v, key, nonneg=True)
+    if ob.robust_weight > 1:
+        raise ConfigError(f"objective.robust_weight: must be in [0, 1], got {ob.robust_weight!r}")
     if ob.max_sensitivity <= 1:
         raise ConfigError("objective.max_sensitivity: must be > 1")
     if ob.frequency_max <= ob.frequency_min:

@@ -67,7 +67,7 @@ _IPOPT_DEFAULTS = {
 
 # Closed-loop state of the design simulation.
 _LOOP = ("theta", "omega", "torque", "integral", "omega_f")
-STATES = tuple(f"{v}_{c}" for c in "abcd" for v in _LOOP) + ("cost_theta", "cost_effort")
+STATES = tuple(f"{v}_{c}" for c in "abcdef" for v in _LOOP) + ("cost_theta", "cost_effort")
 
 
 class SolveFailure(RuntimeError):
@@ -129,7 +129,7 @@ def _channel(z, pl, k, x, cfg: AxisConfig, ops):
     return rates, th**2, effort**2
 
 
-def _rhs(z, pl, k, x, d0, cfg: AxisConfig, ops):
+def _rhs(z, pl, k, x, xh, d0, cfg: AxisConfig, ops):
     """Continuous closed loop of the design scenario (state layout: :data:`STATES`).
 
     * ``a``, ``b``: the platform tilts in opposite directions (stairs up and down) with the
@@ -139,6 +139,8 @@ def _rhs(z, pl, k, x, d0, cfg: AxisConfig, ops):
       empty (luggage just loaded or shifted), platform still.
     * ``d``: the linearised loop under the constant torque ``d0`` of unknown sign:
       theta_d'' = X1 theta_d + X3 (Tm_d - Dm omega_d + d0).
+    * ``e``, ``f``: the platform test on the companion plant ``xh`` (:meth:`TuningProblem.companion`),
+      weighted by ``robust_weight`` against ``a``, ``b``.
     """
     ob = cfg.objective
     still = [0.0, 0.0, 0.0]
@@ -149,22 +151,30 @@ def _rhs(z, pl, k, x, d0, cfg: AxisConfig, ops):
     command_d = k[0] * (-thd) + intd - k[2] * wfd
     domd = x[0] * thd + x[2] * (tmd - cfg.plant.damping * omd + d0)
     rd = [omd, domd, (command_d - tmd) / cfg.plant.torque_lag, k[1] * (-thd), (omd - wfd) / cfg.controller.d_filter]
-    cost_theta = ob.tilt_weight * (ea + eb) / 2 + ec + thd**2
+    r = ob.robust_weight
+    if r > 0:
+        re_, ee, ue = _channel([z[i] for i in range(20, 25)], pl, k, xh, cfg, ops)
+        rf, ef, uf = _channel([z[i] for i in range(25, 30)], [-pl[i] for i in range(3)], k, xh, cfg, ops)
+    else:
+        re_, rf, ee, ef, ue, uf = [0.0] * 5, [0.0] * 5, 0.0, 0.0, 0.0, 0.0
+    cost_theta = ob.tilt_weight * ((1 - r) * (ea + eb) + r * (ee + ef)) / 2 + ec + thd**2
     # effort only where the torque starts and ends at the holding torque (the tilt channels):
     # in c and d the command must rise from 0 to the offset, and penalising that deficit would
     # reward integral action for speed, not penalise effort
-    cost_effort = (ua + ub) / 2
-    return ra + rb + rc + rd + [cost_theta, cost_effort]
+    cost_effort = ((1 - r) * (ua + ub) + r * (ue + uf)) / 2
+    return ra + rb + rc + rd + re_ + rf + [cost_theta, cost_effort]
 
 
-def initial_state(x) -> np.ndarray:
-    """Start of the design scenario: everything at rest and level; the tilt channels hold
-    the luggage's torque in the integrator and the motor, the others start empty."""
+def initial_state(p) -> np.ndarray:
+    """Start of the design scenario for parameters p = [X, X_companion]: everything at rest
+    and level; the tilt channels hold their plant's luggage torque in the integrator and the
+    motor, the others start empty."""
     z0 = np.zeros(len(STATES))
-    hold = float(plant.holding_torque(x[1], x[2]))
-    for c in "ab":
-        z0[STATES.index(f"torque_{c}")] = hold
-        z0[STATES.index(f"integral_{c}")] = hold
+    for channels, (x2, x3) in (("ab", (p[1], p[2])), ("ef", (p[4], p[5]))):
+        hold = float(plant.holding_torque(x2, x3))
+        for c in channels:
+            z0[STATES.index(f"torque_{c}")] = hold
+            z0[STATES.index(f"integral_{c}")] = hold
     return z0
 
 
@@ -209,13 +219,13 @@ class TuningProblem:
 
         nz = len(STATES)
         k = ca.SX.sym("K", 3)
-        x = ca.SX.sym("p", 3)
+        x = ca.SX.sym("p", 6)  # plant X and the companion plant's X
         z = ca.SX.sym("z", nz)
         u = ca.SX.sym("u", 9)
         d0 = ob.disturbance_torque
 
         def f(zz, pl):
-            return ca.vertcat(*_rhs(zz, pl, k, x, d0, cfg, CASADI_OPS))
+            return ca.vertcat(*_rhs(zz, pl, k, x[0:3], x[3:6], d0, cfg, CASADI_OPS))
 
         h = self.dt
         k1 = f(z, u[0:3])
@@ -229,19 +239,20 @@ class TuningProblem:
         self._platform = np.vstack(pl)  # 9 x n: (phi, phi', phi'') at t, t+h/2, t+h
 
         kk = ca.MX.sym("K", 3)
-        xx = ca.MX.sym("p", 3)
+        xx = ca.MX.sym("p", 6)
         self.typical = np.array([cfg.gains[n].typical for n in ("kp", "ki", "kd")])
         kn = ca.MX.sym("k", 3)  # decision variable K / typical: IPOPT sees gains of order 1
         z0 = ca.MX.zeros(nz, 1)
-        hold = plant.holding_torque(xx[1], xx[2])
-        for name in ("torque_a", "integral_a", "torque_b", "integral_b"):
-            z0[STATES.index(name)] = hold
+        for channels, hold in (("ab", plant.holding_torque(xx[1], xx[2])), ("ef", plant.holding_torque(xx[4], xx[5]))):
+            for c in channels:
+                z0[STATES.index(f"torque_{c}")] = hold
+                z0[STATES.index(f"integral_{c}")] = hold
         traj = step.mapaccum("trajectory", self.n_steps)(
             z0, ca.DM(self._platform), ca.repmat(kk, 1, self.n_steps), ca.repmat(xx, 1, self.n_steps))
         self._trajectory = ca.Function("trajectory", [kk, xx], [traj])
         zt = traj[:, -1]
         noise = sc.duration * (kk[0] ** 2 * ob.noise_theta**2 + kk[2] ** 2 * ob.noise_omega**2)
-        terms = ca.vertcat(zt[20], ob.effort_weight * zt[21], ob.noise_weight * noise / cfg.plant.torque_limit**2)
+        terms = ca.vertcat(zt[STATES.index("cost_theta")], ob.effort_weight * zt[STATES.index("cost_effort")], ob.noise_weight * noise / cfg.plant.torque_limit**2)
         self._terms = ca.Function("terms", [kk, xx], [terms])
         self._g_min = 1.0 / ob.max_sensitivity**2
         gains = kn * self.typical
@@ -255,11 +266,30 @@ class TuningProblem:
         self.lbx = np.array([b[0] for b in bounds])
         self.ubx = np.array([b[1] for b in bounds])
         self.fixed = np.array([cfg.gains[n].fixed is not None for n in ("kp", "ki", "kd")])
+        order = np.argsort(cfg.grid.x3)
+        self._heavy = (float(cfg.physical.x1(cfg.grid.x3)[order[0]]), float(cfg.grid.x3[order[0]]),
+                       float(cfg.grid.x2_halfwidth[order[0]]))
+
+    def companion(self, x) -> np.ndarray:
+        """The heaviest luggage level's plant with the same holding torque -X2/X3.
+
+        At rest the estimator sees only the holding torque (theta'' = 0 gives X2 + X3 Tm = 0),
+        so in service the gains of grid point X also drive every plant with that torque; the
+        heaviest one has the least authority per unit torque. Its X2 is clamped into the
+        level's range.
+        """
+        x1h, x3h, ah = self._heavy
+        x2h = float(np.clip(-plant.holding_torque(x[1], x[2]) * x3h, -ah, ah))
+        return np.array([x1h, x2h, x3h])
+
+    def _params(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        return np.concatenate([x[:3], self.companion(x)])
 
     # ----------------------------------------------------------------------------------
     def objective_terms(self, gains, x) -> np.ndarray:
         """The three parts of J (error, effort, noise) for gains [Kp, Ki, Kd] at plant X."""
-        return np.array(self._terms(gains, x)).ravel()
+        return np.array(self._terms(gains, self._params(x))).ravel()
 
     def objective(self, gains, x) -> float:
         """J(K) at plant X, unscaled."""
@@ -272,8 +302,9 @@ class TuningProblem:
 
     def trajectory(self, gains, x) -> dict[str, np.ndarray]:
         """Closed-loop states over the design scenario (time from 0, including the start)."""
-        z = np.array(self._trajectory(gains, x))
-        z = np.hstack([initial_state(x)[:, None], z])
+        p = self._params(x)
+        z = np.array(self._trajectory(gains, p))
+        z = np.hstack([initial_state(p)[:, None], z])
         out = {name: z[i] for i, name in enumerate(STATES)}
         out["time"] = self.time
         out["platform"] = self.profile(self.time)[0]
@@ -290,7 +321,7 @@ class TuningProblem:
     def _solve_once(self, x, start):
         start = np.where(self.fixed, self.lbx, np.clip(start, self.lbx, self.ubx))
         t = self.typical
-        sol = self.solver(x0=start / t, p=x, lbx=self.lbx / t, ubx=self.ubx / t, lbg=self._g_min, ubg=np.inf)
+        sol = self.solver(x0=start / t, p=self._params(x), lbx=self.lbx / t, ubx=self.ubx / t, lbg=self._g_min, ubg=np.inf)
         stats = self.solver.stats()
         gains = np.array(sol["x"]).ravel() * t
         return gains, stats["return_status"], int(stats["iter_count"])

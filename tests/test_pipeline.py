@@ -23,7 +23,10 @@ def _validate(path):
 @pytest.fixture(scope="module")
 def small_configs():
     return [reduced_config("pitch", levels=(0, 2, 5), points=5),
-            reduced_config("roll", levels=(0, 1, 2, 3, 4, 5), points=5)]
+            # poly45 is degree 5 in y: on fewer than 41 points a row the fit through all six
+            # levels swings below 0 between the two lightest (the stage then refuses to
+            # export, as it must); four levels keep the reduced fit well posed
+            reduced_config("roll", levels=(0, 2, 3, 5), points=9)]
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +41,7 @@ def first_run(small_configs, tmp_path_factory):
 def test_reduced_pipeline_end_to_end(first_run):
     out, _, results, seconds = first_run
     assert seconds < 60, seconds
-    for axis, n in (("pitch", 15), ("roll", 30)):
+    for axis, n in (("pitch", 15), ("roll", 36)):
         table = results[axis]["table"]
         assert len(table) == n and table["success"].all()
         for column in ("x2", "x3", "kp", "ki", "kd", "success", "at_bound", "objective", "status",
@@ -75,3 +78,24 @@ def test_committed_surfaces_validate():
     for path in ("pitch.json", "roll.json", "paper/pitch.json", "paper/roll.json"):
         _validate(ROOT / "surfaces" / path)
         GainSchedule.load(ROOT / "surfaces" / path).check_domain()
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_committed_design_meets_acceptance(axis):
+    """Issue criteria on the committed surfaces: every point solved, <= 5 % at a bound,
+    R2 >= 0.98 for every scheduled gain, positive over the domain."""
+    import pandas as pd
+
+    from design.config import load_axis
+    from design.pipeline import domain_samples
+
+    table = pd.read_csv(ROOT / "surfaces" / f"{axis}_points.csv", keep_default_na=False)
+    assert len(table) == 246 and table["success"].all()
+    assert (table["at_bound"] != "").mean() <= 0.05
+    doc = json.loads((ROOT / "surfaces" / f"{axis}.json").read_text())
+    assert doc["failed_points"] == []
+    assert doc["provenance"]["config_sha256"] == load_axis(axis).digest()  # surfaces match the config
+    for gain, fit in doc["fit"].items():
+        assert fit["r2"] >= 0.98, (gain, fit)
+    x2, x3 = domain_samples(load_axis(axis), density=8)
+    assert GainSchedule(doc).gains_array(x2, x3).min() > 0
