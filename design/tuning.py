@@ -33,7 +33,10 @@ from the neighbouring point (single shooting, three decision variables).
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import tempfile
 import time
 import warnings
 from dataclasses import asdict, dataclass
@@ -178,7 +181,13 @@ def initial_state(p) -> np.ndarray:
     return z0
 
 
-_JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}}
+def _jit_options() -> dict:
+    """CasADi JIT through the system C compiler, its generated sources and objects in a
+    private temporary folder (by default they land in the working directory)."""
+    folder = os.path.join(tempfile.gettempdir(), "design-jit")  # CasADi names its files uniquely
+    os.makedirs(folder, exist_ok=True)                             # and removes them when done
+    return {"jit": True, "compiler": "shell", "jit_name": "jit_tmp",  # relative: CasADi prefixes the folder
+            "jit_options": {"flags": ["-O2"], "verbose": False, "directory": folder + os.sep}}
 
 
 def _nlpsol(nlp, options, jit):
@@ -186,7 +195,11 @@ def _nlpsol(nlp, options, jit):
     falls back to CasADi's virtual machine when no C compiler works here."""
     if jit:
         try:
-            return ca.nlpsol("tune", "ipopt", nlp, {**options, **_JIT_OPTIONS})
+            jit_options = _jit_options()
+            # some generated sources follow the working directory: compile inside the folder
+            # (compilation happens here, in the constructor; each sweep worker is a process)
+            with contextlib.chdir(jit_options["jit_options"]["directory"]):
+                return ca.nlpsol("tune", "ipopt", nlp, {**options, **jit_options})
         except RuntimeError as exc:
             warnings.warn(f"CasADi JIT compilation failed, solving without it: {exc}", RuntimeWarning)
     return ca.nlpsol("tune", "ipopt", nlp, options)
