@@ -53,7 +53,7 @@ def _cmd_surfaces(args) -> int:
 
 
 def _cmd_check(args) -> int:
-    from .runtime import SurfaceFileError, check_file
+    from .runtime import check_file
 
     bad = 0
     for path in args.files:

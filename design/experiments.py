@@ -32,7 +32,7 @@ def experiment_profile(cfg: AxisConfig) -> PlatformProfile:
     return PlatformProfile(math.radians(sc.tilt_deg), cfg.experiment.settle, sc.ramp, sc.hold)
 
 
-def _controller(cfg: AxisConfig, name: str, x_true, surfaces: Path, oracle_gains=None):
+def _controller(cfg: AxisConfig, name: str, surfaces: Path, oracle_gains=None):
     dt, c = cfg.controller.sample_time, cfg.controller
     if name == "adaptive":
         return AdaptiveController.from_json(surfaces / f"{cfg.axis}.json", dt)
@@ -55,7 +55,7 @@ def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, 
     """Simulate one case with one controller; (metrics row, time series)."""
     x_true = case.x
     profile = experiment_profile(cfg)
-    ctrl = _controller(cfg, controller, x_true, surfaces, oracle)
+    ctrl = _controller(cfg, controller, surfaces, oracle)
     duration = profile.end + cfg.experiment.after
     log = simulate(PlantSetup.from_config(cfg, x_true), ctrl, profile, duration, cfg.controller.sample_time,
                    **sim_options)

@@ -86,7 +86,7 @@ def _failed_row(level, x, message) -> dict:
     return row
 
 
-def _solve_row(cfg: AxisConfig, level: int, cache: Path | None, inject: frozenset, allow_failures: bool):
+def _solve_row(cfg: AxisConfig, level: int, cache: Path | None, inject: frozenset):
     """Solve one luggage level; returns (rows, number solved now, failure messages)."""
     x3 = cfg.grid.x3[level]
     x1 = float(cfg.physical.x1(cfg.grid.x3)[level])
@@ -154,7 +154,7 @@ def sweep(cfg: AxisConfig, *, n_jobs: int = -1, backend: str = "loky", cache: Pa
     cache_dir = _cache_dir(cfg, cache)
     inject = frozenset(tuple(p) for p in inject_failures)
     levels = list(range(len(cfg.grid.x3)))
-    jobs = (delayed(_solve_row)(cfg, level, cache_dir, inject, allow_failures) for level in levels)
+    jobs = (delayed(_solve_row)(cfg, level, cache_dir, inject) for level in levels)
     n_workers = 1 if backend == "sequential" else min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), len(levels))
     parallel = Parallel(n_jobs=n_workers, backend=backend, return_as="generator_unordered")
     all_rows, solved, failures = [], 0, []

@@ -1,7 +1,6 @@
 """The paper's Table 1 and Table 2 reproduced in simulation, and closed-loop fault recovery."""
 
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path

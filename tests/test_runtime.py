@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from design import plant
-from design.config import load_axis
 from design.runtime import PID, AdaptiveController, GainSchedule, estimate, estimate_batch, weights
 
 ROOT = Path(__file__).resolve().parents[1]
