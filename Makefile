@@ -10,7 +10,9 @@ CODE    := $(wildcard design/*.py) $(wildcard design/axes/*.toml)
 SURFACES := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv surfaces/paper/$(a).json)
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces test reproduce check clean distclean
+REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf
+
+.PHONY: all help surfaces reports test reproduce check clean distclean
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
@@ -27,6 +29,14 @@ surfaces: $(SURFACES) ## sweep both axes, fit and export surfaces/<axis>.json (c
 
 $(SURFACES) &: $(CODE) | $(STAMP)
 	$(PY) -m design surfaces --axis $(AXES)
+
+reports: $(REPORTS) ## render the review PDFs (axis reports with validation, reproduction)
+
+reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json $(CODE) | $(STAMP)
+	$(PY) -m design report --axis $*
+
+reports/reproduction.pdf: $(SURFACES) $(CODE) | $(STAMP)
+	$(PY) -m design report --axis --reproduction
 
 check: $(STAMP) ## validate every surface JSON against the runtime's loader
 	$(PY) -m design check surfaces/*.json surfaces/paper/*.json

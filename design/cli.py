@@ -64,6 +64,31 @@ def _cmd_check(args) -> int:
     return 2 if bad else 0
 
 
+def _cmd_report(args) -> int:
+    from .config import load_axis
+    from .report import axis_report, reproduction_report
+    from .runtime import GainSchedule
+    from .validation import validate_between, x1_sensitivity
+
+    surfaces, out = Path(args.surfaces), Path(args.out)
+    for axis in args.axis:
+        cfg = load_axis(axis)
+        schedule = GainSchedule.load(surfaces / f"{cfg.axis}.json")
+        validation = validate_between(cfg, schedule, args.density, n_jobs=args.jobs, progress=True)
+        pages = axis_report(cfg, out / f"{cfg.axis}.pdf", surfaces, validation, x1_sensitivity(cfg))
+        print(f"wrote {out / (cfg.axis + '.pdf')} ({pages} pages)", file=sys.stderr)
+    if args.reproduction:
+        from .experiments import table2
+        from .reproduce import table1
+
+        t1, series = table1(series=True)
+        logs: dict = {}
+        t2 = table2(surfaces=surfaces, logs=logs)
+        pages = reproduction_report(out / "reproduction.pdf", t1, series, t2, logs)
+        print(f"wrote {out / 'reproduction.pdf'} ({pages} pages)", file=sys.stderr)
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from . import reproduce
 
@@ -91,6 +116,15 @@ def main(argv=None) -> int:
     p = sub.add_parser("check", help="validate surface JSON files (exit 2 on any problem)")
     p.add_argument("files", nargs="+")
     p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("report", help="render the review PDFs into reports/")
+    p.add_argument("--axis", nargs="*", default=["pitch", "roll"], help="axes to report (default: pitch roll)")
+    p.add_argument("--reproduction", action="store_true", help="also reports/reproduction.pdf")
+    p.add_argument("--surfaces", default="surfaces")
+    p.add_argument("--out", default="reports")
+    p.add_argument("--density", type=int, default=2, help="validation grid: this many times denser in X2 and X3")
+    p.add_argument("--jobs", type=int, default=-1)
+    p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")
     p.add_argument("table", choices=["table1", "table2"])

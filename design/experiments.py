@@ -69,7 +69,9 @@ def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, 
     return row, log
 
 
-def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES) -> dict:
+def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None = None) -> dict:
+    """All cases, axes and controllers. ``logs``, if given, receives the adaptive runs' time
+    series as ``logs[axis][case]`` (the reproduction report's Figures 9-11)."""
     rows, ratios = [], []
     for axis in axes:
         cfg = load_axis(axis)
@@ -77,7 +79,9 @@ def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES) -> dict:
             oracle = oracle_gains(cfg, case.x)
             case_rows = {}
             for name in CONTROLLERS:
-                row, _ = run_case(cfg, case, name, surfaces, oracle)
+                row, log = run_case(cfg, case, name, surfaces, oracle)
+                if logs is not None and name == "adaptive":
+                    logs.setdefault(axis, {})[case.name] = log.iloc[::5].reset_index(drop=True)
                 if name == "oracle":
                     row["gains"] = list(oracle)
                 rows.append(row)

@@ -15,7 +15,7 @@ from .runtime import estimate_batch
 from .scenario import PlatformProfile
 from .simulate import FixedGainController, PlantSetup, simulate
 
-__all__ = ["TABLE1", "table1", "main"]
+__all__ = ["TABLE1", "PAPER_TABLE1", "table1", "main"]
 
 # Paper §2.4 and Table 1 (PAPER.md §4): roll axis, loaded box, fixed PID, 15 deg robot step.
 TABLE1 = {
@@ -33,8 +33,10 @@ TABLE1 = {
 }
 
 
-def table1(duration: float | None = None) -> dict:
-    """Simulate paper §2.4 and estimate X with both estimator forms; Table 1's columns."""
+def table1(duration: float | None = None, series: bool = False):
+    """Simulate paper §2.4 and estimate X with both estimator forms; Table 1's columns.
+
+    With ``series`` also returns the time series (every 100th sample) for Figure 3."""
     c = TABLE1
     duration = c["duration"] if duration is None else duration
     x_empty = plant.x_from_physical(c["empty"])
@@ -49,8 +51,11 @@ def table1(duration: float | None = None) -> dict:
     n = np.column_stack(plant.regressor(log["theta"].to_numpy(), log["torque"].to_numpy(), alpha_dot, c["damping"]))
     acc = log["theta_ddot"].to_numpy()
     out = {"time_s": duration, "x_empty": x_empty.tolist(), "x_loaded": x_loaded.tolist()}
+    keep = log.iloc[::100, :][["time", "theta", "platform", "torque"]].reset_index(drop=True)
     for name, w in (("plain", None), ("nss", np.broadcast_to(c["weights"], n.shape))):
         est = estimate_batch(x_empty, n, acc, w)
+        for k in range(3):
+            keep[f"{name}_x{k + 1}"] = est[::100, k]
         model = np.sum(n * est, axis=1)
         x = est[-1]
         out[name] = {
@@ -58,10 +63,10 @@ def table1(duration: float | None = None) -> dict:
             "error_pct": (100 * np.abs(x - x_loaded) / np.abs(x_loaded)).tolist(),
             "rmse": float(np.sqrt(np.mean((acc - model) ** 2))),
         }
-    return out
+    return (out, keep) if series else out
 
 
-_PAPER_TABLE1 = {  # Table 1 as printed (PAPER.md §4)
+PAPER_TABLE1 = {  # Table 1 as printed (PAPER.md §4)
     "plain": {"x": [-44.333, -33.351, 84.945], "error_pct": [31.960, 399.427, 399.479], "rmse": 4.378e-13},
     "nss": {"x": [-64.552, -6.740, 17.164], "error_pct": [0.928, 0.925, 0.925], "rmse": 8.438e-13},
 }
@@ -75,10 +80,10 @@ def _print_table1(r: dict) -> None:
     for name in ("plain", "nss"):
         tag = "X_est" if name == "plain" else "X_est NSS"
         print(f"{tag:14s}" + "".join(f"{v:12.3f}" for v in r[name]["x"]) + "   ours")
-        print(f"{'':14s}" + "".join(f"{v:12.3f}" for v in _PAPER_TABLE1[name]["x"]) + "   paper")
+        print(f"{'':14s}" + "".join(f"{v:12.3f}" for v in PAPER_TABLE1[name]["x"]) + "   paper")
         print(f"{'  error %':14s}" + "".join(f"{v:12.3f}" for v in r[name]["error_pct"]) + "   ours")
-        print(f"{'':14s}" + "".join(f"{v:12.3f}" for v in _PAPER_TABLE1[name]["error_pct"]) + "   paper")
-        print(f"{'  RMS error':14s}{r[name]['rmse']:12.3e}   (paper {_PAPER_TABLE1[name]['rmse']:.3e})")
+        print(f"{'':14s}" + "".join(f"{v:12.3f}" for v in PAPER_TABLE1[name]["error_pct"]) + "   paper")
+        print(f"{'  RMS error':14s}{r[name]['rmse']:12.3e}   (paper {PAPER_TABLE1[name]['rmse']:.3e})")
 
 
 def main(which: str, as_json: bool = False) -> int:

@@ -1,0 +1,95 @@
+"""Validation of a gain schedule between grid points, and sensitivity of the optima to X1.
+
+MATLAB's advice for gain schedules: check the scheduled gains between the design points,
+not only at them. Here the closed-loop cost of the surface's gains is compared with gains
+optimised at the same point, on a grid ``density`` times denser in X2 and in X3 than the
+design grid (``density = 2``: four times as many grid cells), with the linearised loop's Ms
+and phase margin. Points are solved through :func:`design.sweep.sweep`, so they are cached.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+
+from .config import AxisConfig
+from .loop import phase_margin_deg, sensitivity_peak
+from .runtime import GainSchedule
+from .sweep import DEFAULT_CACHE, sweep
+from .tuning import TuningProblem, loop_constants
+
+__all__ = ["dense_config", "validate_between", "x1_sensitivity"]
+
+
+def dense_config(cfg: AxisConfig, density: int = 2) -> AxisConfig:
+    """The axis configuration on a grid ``density`` times denser in X2 and in X3.
+
+    New luggage levels interpolate X3, the X2 half-width and the luggage mass linearly
+    between the design levels (X1 follows from the physical assumptions)."""
+    g, ph = cfg.grid, cfg.physical
+    k = np.arange(len(g.x3))
+    fine = np.linspace(0, len(g.x3) - 1, (len(g.x3) - 1) * density + 1)
+    interp = lambda seq: tuple(float(v) for v in np.interp(fine, k, np.asarray(seq, float)))  # noqa: E731
+    grid = dataclasses.replace(g, x3=interp(g.x3), x2_halfwidth=interp(g.x2_halfwidth),
+                               x2_points=(g.x2_points - 1) * density + 1)
+    depth = ph.luggage_cg_depth
+    physical = dataclasses.replace(ph, luggage_mass=interp(ph.luggage_mass),
+                                   luggage_cg_depth=interp(depth) if isinstance(depth, tuple) else depth)
+    return cfg.replace(grid=grid, physical=physical)
+
+
+def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, *, n_jobs: int = -1,
+                     cache=DEFAULT_CACHE, progress: bool = False, problem: TuningProblem | None = None) -> pd.DataFrame:
+    """Cost of the scheduled gains against the point optimum on the denser grid.
+
+    Returns one row per point: x1, x2, x3, the optimised and scheduled gains, ``cost_increase_pct``
+    = 100 (J(K_schedule) / J(K_opt) - 1), and the Ms and phase margin of the scheduled gains.
+    """
+    dense = dense_config(cfg, density)
+    table = sweep(dense, n_jobs=n_jobs, cache=cache, progress=progress)
+    problem = problem or TuningProblem(cfg)
+    c = loop_constants(cfg)
+    gains = schedule.gains_array(table["x2"], table["x3"])
+    rows = []
+    for k, r in enumerate(table.itertuples()):
+        x = np.array([r.x1, r.x2, r.x3])
+        ks = gains[:, k]
+        j_opt, j_s = r.objective, problem.objective(ks, x)
+        rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": r.kp, "ki_opt": r.ki, "kd_opt": r.kd,
+                     "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
+                     "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0),
+                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": phase_margin_deg(*ks, r.x1, r.x3, c),
+                     "on_design_grid": bool(np.isclose(r.x3, cfg.grid.x3, rtol=0, atol=1e-9).any()
+                                            and (round(k % dense.grid.x2_points) % density == 0))})
+    out = pd.DataFrame(rows)
+    out.attrs["density"] = density
+    return out
+
+
+def x1_sensitivity(cfg: AxisConfig, factors=(0.5, 1.0, 1.5), levels=(0, 2, 5), fractions=(0.0, 0.5, 1.0),
+                   problem: TuningProblem | None = None) -> pd.DataFrame:
+    """Optimised gains with X1 scaled by ``factors`` at a few grid points.
+
+    The paper does not schedule on X1 (its regressor sin(theta) ~ 0 makes it unobservable);
+    that is safe only if the optima move little when X1 changes. Also reports the cost of
+    keeping the nominal gains on the perturbed plant (``cost_increase_pct``).
+    """
+    problem = problem or TuningProblem(cfg)
+    x1s = cfg.physical.x1(cfg.grid.x3)
+    rows = []
+    for level in levels:
+        for frac in fractions:
+            x_nom = np.array([x1s[level], frac * cfg.grid.x2_halfwidth[level], cfg.grid.x3[level]])
+            nominal = problem.solve_point(x_nom, explore=True)
+            for f in factors:
+                x = x_nom * [f, 1, 1]
+                r = nominal if f == 1.0 else problem.solve_point(x, nominal.gains, explore=True)
+                j_nominal_gains = problem.objective(nominal.gains, x)
+                rows.append({"level": level, "x1": x[0], "x2": x[1], "x3": x[2], "x1_factor": f,
+                             "kp": r.kp, "ki": r.ki, "kd": r.kd,
+                             **{f"d{g}_pct": 100 * (getattr(r, g) / getattr(nominal, g) - 1) if getattr(nominal, g) else 0.0
+                                for g in ("kp", "ki", "kd")},
+                             "cost_increase_pct": 100 * (j_nominal_gains / r.objective - 1)})
+    return pd.DataFrame(rows)

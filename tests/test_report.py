@@ -1,0 +1,94 @@
+"""Review reports built from small fixtures: page counts, numbers in the PDF text, determinism."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from pypdf import PdfReader
+
+from conftest import reduced_config
+from design.pipeline import run_surfaces
+from design.report import axis_report, reproduction_report
+from design.runtime import GainSchedule
+
+
+def _text(path) -> str:
+    return "\n".join(page.extract_text() for page in PdfReader(str(path)).pages)
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    cfg = reduced_config("pitch", levels=(0, 2, 5), points=5)
+    out = tmp_path_factory.mktemp("surfaces")
+    run_surfaces([cfg], out, cache=tmp_path_factory.mktemp("cache"), progress=False)
+    return cfg, out
+
+
+def _validation(cfg, out):
+    """A small stand-in validation table (the real one solves a dense grid)."""
+    sched = GainSchedule.load(out / "pitch.json")
+    x2 = np.array([0.0, 1.0, -2.0])
+    x3 = np.array([10.0, 8.0, 7.0])
+    g = sched.gains_array(x2, x3)
+    v = pd.DataFrame({"x1": -10.0, "x2": x2, "x3": x3, "kp": g[0], "ki": g[1], "kd": g[2], "kp_opt": g[0] * 1.01,
+                      "ki_opt": g[1], "kd_opt": g[2], "objective_opt": 1.0, "objective": [1.0123, 1.0456, 1.0789],
+                      "cost_increase_pct": [1.23, 4.56, 7.89], "ms": [1.2, 1.3, 1.4],
+                      "phase_margin_deg": [50.0, 45.0, 40.0], "on_design_grid": False})
+    v.attrs["density"] = 2
+    return v
+
+
+def _sensitivity():
+    return pd.DataFrame({"level": [0, 0], "x1": [-5.0, -15.0], "x2": [0.0, 0.0], "x3": [10.32, 10.32],
+                         "x1_factor": [0.5, 1.5], "kp": [3.9, 3.8], "ki": [5.3, 4.8], "kd": [1.24, 1.25],
+                         "dkp_pct": [2.627, -2.016], "dki_pct": [5.358, -4.871], "dkd_pct": [-0.257, 0.314],
+                         "cost_increase_pct": [0.032, 0.022]})
+
+
+def test_axis_report_pages_and_numbers(small, tmp_path):
+    cfg, out = small
+    path = tmp_path / "pitch.pdf"
+    pages = axis_report(cfg, path, out, _validation(cfg, out), _sensitivity())
+    # cover, configuration (2 pages), 3 surfaces, fit, validation map + table, paper comparison, X1
+    assert pages == len(PdfReader(str(path)).pages) == 11
+    text = _text(path)
+    doc = json.loads((out / "pitch.json").read_text())
+    for g in ("kp", "ki", "kd"):
+        assert f"{doc['fit'][g]['r2']:.4g}" in text
+    assert "7.89" in text and "5.358" in text  # worst validation point, X1 sensitivity table
+    assert doc["provenance"]["config_sha256"] in text
+    assert "assumption" in text  # the configuration's stated assumptions are printed
+
+
+def test_axis_report_is_byte_identical_when_rebuilt(small, tmp_path):
+    cfg, out = small
+    a, b = tmp_path / "a.pdf", tmp_path / "b.pdf"
+    axis_report(cfg, a, out, _validation(cfg, out), _sensitivity())
+    axis_report(cfg, b, out, _validation(cfg, out), _sensitivity())
+    assert a.read_bytes() == b.read_bytes()
+    assert b"CreationDate" not in a.read_bytes()
+
+
+def test_reproduction_report(tmp_path):
+    t = np.linspace(0, 10, 50)
+    series = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "platform": 0.2 + 0 * t, "torque": 0.39 + 0 * t,
+                           **{f"{f}_x{k}": t * 0 + k for f in ("plain", "nss") for k in (1, 2, 3)}})
+    t1 = {"time_s": 220.0, "x_empty": [-44.333, 0.0, 98.039], "x_loaded": [-65.156, -6.678, 17.007],
+          "plain": {"x": [-44.333, -33.351, 84.945], "error_pct": [31.959, 399.428, 399.479], "rmse": 6e-15},
+          "nss": {"x": [-64.552, -6.74, 17.164], "error_pct": [0.928, 0.925, 0.925], "rmse": 9e-14}}
+    log = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "platform": 0.3 + 0 * t, "theta_ddot": np.cos(t),
+                        "theta_ddot_model": np.cos(t), "kp": 4 + 0 * t, "ki": 5 + 0 * t, "kd": 1 + 0 * t, "torque": 0.1 + 0 * t})
+    rows = [{"axis": "pitch", "case": "5kg", "controller": c, "overshoot_deg": v, "settling_s": 1.14, "ise": 8.7e-4}
+            for c, v in (("adaptive", 1.893), ("fixed", 4.671))]
+    t2 = {"rows": rows, "ise_ratio": [{"axis": "pitch", "case": "5kg", "ise_adaptive_over_oracle": 1.04}],
+          "definitions": {"pitch": {"ramp_s": 1.0, "hold_s": 1.0, "settle_before_s": 5.0, "band": "5 % of the tilt",
+                                    "settling": "from the start of each motion"}}}
+    path = tmp_path / "reproduction.pdf"
+    pages = reproduction_report(path, t1, series, t2, {"pitch": {"5kg": log}})
+    assert pages == len(PdfReader(str(path)).pages) == 4  # Figure 3, Table 1, one case, Table 2
+    text = _text(path)
+    for number in ("-33.351", "399.427", "31.959", "-6.740", "0.928", "1.893", "4.671"):
+        assert number in text, number
