@@ -22,7 +22,7 @@ help: ## list the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev,dask]'
+	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $@
 
 surfaces: $(SURFACES) ## sweep both axes, fit and export surfaces/<axis>.json (cached per point)

@@ -118,7 +118,11 @@ def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
         "Gains: " + ", ".join(f"{g} {doc['gains'][g].get('model', 'fixed ' + str(doc['gains'][g].get('fixed')))}"
                               for g in ("kp", "ki", "kd")) + "   (units: N m/rad, N m/(rad s), N m s/rad)",
     ]
-    fig.text(0.06, 0.90, "\n".join(lines), fontsize=8, va="top")
+    failed = doc.get("failed_points") or []
+    if failed:
+        lines.append("FAILED POINTS, fitted without (--allow-failures): " +
+                     "; ".join(f"level {int(p[0])} X2 = {p[1]:.4g} X3 = {p[2]:.4g}" for p in failed))
+    fig.text(0.06, 0.90, "\n".join(textwrap.fill(line, 130) for line in lines), fontsize=8, va="top")
     ax = fig.add_axes([0.06, 0.55, 0.88, 0.2])
     _table(ax, ["gain", "model", "R2", "RMSE", "max error"],
            [[g, doc["gains"][g]["model"], doc["fit"][g]["r2"], doc["fit"][g]["rmse"], doc["fit"][g]["max_error"]]

@@ -336,7 +336,9 @@ class TuningProblem:
         t = self.typical
         sol = self.solver(x0=start / t, p=self._params(x), lbx=self.lbx / t, ubx=self.ubx / t, lbg=self._g_min, ubg=np.inf)
         stats = self.solver.stats()
-        gains = np.array(sol["x"]).ravel() * t
+        # IPOPT may end up to ~1e-8 outside a bound (bound_relax_factor): a Ki of -5e-8 would be
+        # an unstable integrator, so the solution is put back onto its bounds
+        gains = np.clip(np.array(sol["x"]).ravel() * t, self.lbx, self.ubx)
         return gains, stats["return_status"], int(stats["iter_count"])
 
     def _acceptable(self, gains, status, x) -> bool:

@@ -97,5 +97,17 @@ def test_committed_design_meets_acceptance(axis):
     assert doc["provenance"]["config_sha256"] == load_axis(axis).digest()  # surfaces match the config
     for gain, fit in doc["fit"].items():
         assert fit["r2"] >= 0.98, (gain, fit)
-    x2, x3 = domain_samples(load_axis(axis), density=8)
-    assert GainSchedule(doc).gains_array(x2, x3).min() > 0
+    cfg = load_axis(axis)
+    x2, x3 = domain_samples(cfg, density=8)
+    schedule = GainSchedule(doc)
+    assert schedule.gains_array(x2, x3).min() > 0
+    # robustness between grid points: Ms of the scheduled gains <= 2 over a 4x denser sampling
+    from design.loop import sensitivity_peak
+    from design.tuning import loop_constants
+
+    x2, x3 = domain_samples(cfg, density=4)
+    order = np.argsort(cfg.grid.x3)
+    x1 = np.interp(x3, np.asarray(cfg.grid.x3)[order], cfg.physical.x1(cfg.grid.x3)[order])
+    gains = schedule.gains_array(x2, x3)
+    ms = [sensitivity_peak(*gains[:, k], x1[k], x3[k], loop_constants(cfg)) for k in range(0, x2.size, 5)]
+    assert max(ms) <= 2.0, max(ms)

@@ -2,7 +2,6 @@
 
 import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -92,3 +91,16 @@ def test_reproduction_report(tmp_path):
     text = _text(path)
     for number in ("-33.351", "399.427", "31.959", "-6.740", "0.928", "1.893", "4.671"):
         assert number in text, number
+
+
+def test_failed_points_are_listed_on_the_cover(small, tmp_path):
+    cfg, out = small
+    surfaces = tmp_path / "surfaces"
+    shutil.copytree(out, surfaces)
+    doc = json.loads((surfaces / "pitch.json").read_text())
+    doc["failed_points"] = [[1, 3.6, 8.19]]
+    (surfaces / "pitch.json").write_text(json.dumps(doc))
+    path = tmp_path / "pitch.pdf"
+    axis_report(cfg, path, surfaces)
+    text = _text(path)
+    assert "FAILED POINTS" in text and "X2 = 3.6 X3 = 8.19" in text
