@@ -261,6 +261,15 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
         return _reproduction_report(Path(path), table1, table1_series, table2, case_logs)
 
 
+def _tilt_panel(ax, t, theta, platform, platform_label: str, title: str):
+    """Box tilt against the platform (robot) tilt, in degrees."""
+    ax.plot(t, np.degrees(theta), label="box tilt")
+    ax.plot(t, np.degrees(platform), "--", label=platform_label)
+    ax.set_ylabel("angle (deg)")
+    ax.legend()
+    ax.set_title(title)
+
+
 def _reproduction_report(path, t1, series, t2, case_logs) -> int:
     from .reproduce import PAPER_TABLE1
 
@@ -268,11 +277,8 @@ def _reproduction_report(path, t1, series, t2, case_logs) -> int:
     # Figure 3
     fig, axes = plt.subplots(4, 1, figsize=A4, sharex=True)
     t = series["time"]
-    axes[0].plot(t, np.degrees(series["theta"]), label="box tilt theta")
-    axes[0].plot(t, np.degrees(series["platform"]), "--", label="robot tilt")
-    axes[0].set_ylabel("angle (deg)")
-    axes[0].legend()
-    axes[0].set_title("Figure 3: section 2.4 simulation (roll, loaded box, fixed PID 1.2 / 0.2 / 0.5)")
+    _tilt_panel(axes[0], t, series["theta"], series["platform"], "robot tilt",
+                "Figure 3: section 2.4 simulation (roll, loaded box, fixed PID 1.2 / 0.2 / 0.5)")
     axes[1].plot(t, series["torque"])
     axes[1].set_ylabel("motor torque (N m)")
     for k, ax in enumerate(axes[2:], start=1):
@@ -303,11 +309,8 @@ def _reproduction_report(path, t1, series, t2, case_logs) -> int:
         for case, log in case_logs.get(axis, {}).items():
             fig, axes = plt.subplots(4, 1, figsize=A4, sharex=True)
             t = log["time"]
-            axes[0].plot(t, np.degrees(log["theta"]), label="box tilt")
-            axes[0].plot(t, np.degrees(log["platform"]), "--", label="platform tilt")
-            axes[0].set_ylabel("angle (deg)")
-            axes[0].legend()
-            axes[0].set_title(f"{axis}, {case}: adaptive controller with our surfaces")
+            _tilt_panel(axes[0], t, log["theta"], log["platform"], "platform tilt",
+                        f"{axis}, {case}: adaptive controller with our surfaces")
             axes[1].plot(t, log["theta_ddot"], label="theta'' real")
             axes[1].plot(t, log["theta_ddot_model"], "--", label="theta'' estimated (N^T X)")
             axes[1].set_ylabel("acceleration (rad/s^2)")
