@@ -60,9 +60,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": r.kp, "ki_opt": r.ki, "kd_opt": r.kd,
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
                      "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0),
-                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": phase_margin_deg(*ks, r.x1, r.x3, c),
-                     "on_design_grid": bool(np.isclose(r.x3, cfg.grid.x3, rtol=0, atol=1e-9).any()
-                                            and (round(k % dense.grid.x2_points) % density == 0))})
+                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": phase_margin_deg(*ks, r.x1, r.x3, c)})
     out = pd.DataFrame(rows)
     out.attrs["density"] = density
     return out

@@ -35,7 +35,7 @@ def _validation(cfg, out):
     v = pd.DataFrame({"x1": -10.0, "x2": x2, "x3": x3, "kp": g[0], "ki": g[1], "kd": g[2], "kp_opt": g[0] * 1.01,
                       "ki_opt": g[1], "kd_opt": g[2], "objective_opt": 1.0, "objective": [1.0123, 1.0456, 1.0789],
                       "cost_increase_pct": [1.23, 4.56, 7.89], "ms": [1.2, 1.3, 1.4],
-                      "phase_margin_deg": [50.0, 45.0, 40.0], "on_design_grid": False})
+                      "phase_margin_deg": [50.0, 45.0, 40.0]})
     v.attrs["density"] = 2
     return v
 
