@@ -68,14 +68,16 @@ def _cmd_report(args) -> int:
     from .config import load_axis
     from .report import axis_report, reproduction_report
     from .runtime import GainSchedule
+    from .tuning import TuningProblem
     from .validation import validate_between, x1_sensitivity
 
     surfaces, out = Path(args.surfaces), Path(args.out)
     for axis in args.axis:
         cfg = load_axis(axis)
         schedule = GainSchedule.load(surfaces / f"{cfg.axis}.json")
-        validation = validate_between(cfg, schedule, args.density, n_jobs=args.jobs, progress=True)
-        pages = axis_report(cfg, out / f"{cfg.axis}.pdf", surfaces, validation, x1_sensitivity(cfg))
+        problem = TuningProblem(cfg)  # one NLP for the validation costs and the X1 study
+        validation = validate_between(cfg, schedule, args.density, n_jobs=args.jobs, progress=True, problem=problem)
+        pages = axis_report(cfg, out / f"{cfg.axis}.pdf", surfaces, validation, x1_sensitivity(cfg, problem=problem))
         print(f"wrote {out / (cfg.axis + '.pdf')} ({pages} pages)", file=sys.stderr)
     if args.reproduction:
         from .experiments import table2

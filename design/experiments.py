@@ -43,11 +43,11 @@ def _controller(cfg: AxisConfig, name: str, surfaces: Path, oracle_gains=None):
                                integrator_limit=c.integrator_limit)
 
 
-def oracle_gains(cfg: AxisConfig, x_true) -> tuple[float, float, float]:
-    """Gains optimised by the design NLP for the true plant of the case."""
+def oracle_gains(cfg: AxisConfig, x_true, problem=None) -> tuple[float, float, float]:
+    """Gains optimised by the design NLP (``problem``, built here if None) for the true plant."""
     from .tuning import TuningProblem
 
-    return tuple(TuningProblem(cfg).solve_point(x_true).gains)
+    return tuple((problem or TuningProblem(cfg)).solve_point(x_true).gains)
 
 
 def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, oracle=None,
@@ -74,9 +74,12 @@ def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None 
     series as ``logs[axis][case]`` (the reproduction report's Figures 9-11)."""
     rows, ratios = [], []
     for axis in axes:
+        from .tuning import TuningProblem
+
         cfg = load_axis(axis)
+        problem = TuningProblem(cfg)  # one NLP per axis for every case's oracle
         for case in cfg.cases:
-            oracle = oracle_gains(cfg, case.x)
+            oracle = oracle_gains(cfg, case.x, problem)
             case_rows = {}
             for name in CONTROLLERS:
                 row, log = run_case(cfg, case, name, surfaces, oracle)

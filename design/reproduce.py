@@ -47,8 +47,8 @@ def table1(duration: float | None = None, series: bool = False):
     ctrl = FixedGainController(*c["pid"], sample_time=c["sample_time"], d_filter=0.0, torque_limit=1e3,
                                integrator_limit=1e3)
     log = simulate(setup, ctrl, profile, duration, c["sample_time"])
-    alpha_dot = log["theta_dot"].to_numpy() - np.gradient(log["platform"].to_numpy(), c["sample_time"])
-    n = np.column_stack(plant.regressor(log["theta"].to_numpy(), log["torque"].to_numpy(), alpha_dot, c["damping"]))
+    n = np.column_stack(plant.regressor(log["theta"].to_numpy(), log["torque"].to_numpy(), log["alpha_dot"].to_numpy(),
+                                        c["damping"]))
     acc = log["theta_ddot"].to_numpy()
     out = {"time_s": duration, "x_empty": x_empty.tolist(), "x_loaded": x_loaded.tolist()}
     keep = log.iloc[::100, :][["time", "theta", "platform", "torque"]].reset_index(drop=True)

@@ -92,7 +92,7 @@ def simulate(setup: PlantSetup, controller, profile: PlatformProfile, duration: 
     Returns
     -------
     pandas.DataFrame
-        time, theta, theta_dot, platform, torque (applied), command, theta_ddot (real),
+        time, theta, theta_dot, platform, alpha_dot (true), torque (applied), command, theta_ddot (real),
         theta_ddot_model (N^T X_estimate), x1_est..x3_est, x1_f..x3_f, kp, ki, kd.
     """
     n = int(round(duration / sample_time))
@@ -102,7 +102,7 @@ def simulate(setup: PlantSetup, controller, profile: PlatformProfile, duration: 
     state = np.array([theta0, 0.0, torque0])
     command = torque0
     stuck_alpha = 0.0
-    cols = {k: np.empty(n) for k in ("time", "theta", "theta_dot", "platform", "torque", "command",
+    cols = {k: np.empty(n) for k in ("time", "theta", "theta_dot", "platform", "alpha_dot", "torque", "command",
                                      "theta_ddot", "theta_ddot_model", "x1_est", "x2_est", "x3_est",
                                      "x1_f", "x2_f", "x3_f", "kp", "ki", "kd")}
     has_state = hasattr(controller, "state")
@@ -126,6 +126,7 @@ def simulate(setup: PlantSetup, controller, profile: PlatformProfile, duration: 
             stuck_alpha = alpha_dot
         command = controller.step(m_th, m_om, m_acc, alpha_dot, torque=tm)
         cols["time"][k], cols["theta"][k], cols["theta_dot"][k], cols["platform"][k] = t, th, om, phi
+        cols["alpha_dot"][k] = om - dphi  # true encoder rate (the controller may have seen it stuck)
         cols["torque"][k], cols["command"][k], cols["theta_ddot"][k] = tm, command, acc
         if has_state:
             s = controller.state
