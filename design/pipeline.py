@@ -19,7 +19,7 @@ from .config import AxisConfig
 from .export import surface_document, tool_versions, write_document
 from .paper import paper_surfaces
 from .surface import Surface, fit_surface
-from .sweep import DEFAULT_CACHE, sweep
+from .sweep import DEFAULT_CACHE, sweep_axes
 
 __all__ = ["PipelineError", "fit_axis", "domain_samples", "check_positive", "write_paper_surfaces",
            "run_surfaces"]
@@ -115,10 +115,13 @@ def run_surfaces(cfgs: list[AxisConfig], out_dir: Path = Path("surfaces"), *, n_
                  inject_failures: dict | None = None, progress: bool = True) -> dict[str, dict]:
     """Run the whole `surfaces` stage; returns per axis the table, surfaces and output paths."""
     out_dir = Path(out_dir)
+    # all axes in one pool of workers; a failed point (without allow_failures) raises here,
+    # before anything is written
+    tables = sweep_axes(cfgs, n_jobs=n_jobs, backend=backend, cache=cache, allow_failures=allow_failures,
+                        inject_failures=inject_failures, progress=progress)
     results = {}
     for cfg in cfgs:
-        table = sweep(cfg, n_jobs=n_jobs, backend=backend, cache=cache, allow_failures=allow_failures,
-                      inject_failures=(inject_failures or {}).get(cfg.axis, ()), progress=progress)
+        table = tables[cfg.axis]
         surfaces = fit_axis(cfg, table)
         lows = check_positive(cfg, surfaces, f"{cfg.axis} (design)")
         failed = table.loc[~table["success"].astype(bool), ["level", "x2", "x3"]]
@@ -133,6 +136,9 @@ def run_surfaces(cfgs: list[AxisConfig], out_dir: Path = Path("surfaces"), *, n_
                              "paths": [points_path, json_path, paper_path]}
         if progress:
             fits = ", ".join(f"{g} R2 {s.r2:.4f}" for g, s in surfaces.items() if isinstance(s, Surface))
-            print(f"[{cfg.axis}] {len(table)} points ({table.attrs['solved']} solved now) in "
-                  f"{table.attrs['seconds']:.1f} s; {fits}; wrote {json_path}", file=sys.stderr)
+            print(f"[{cfg.axis}] {len(table)} points ({table.attrs['solved']} solved now); {fits}; "
+                  f"wrote {json_path}", file=sys.stderr)
+    if progress:
+        seconds = next(iter(tables.values())).attrs["seconds"] if tables else 0.0
+        print(f"sweep of {sum(len(t) for t in tables.values())} points in {seconds:.1f} s", file=sys.stderr)
     return results

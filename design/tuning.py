@@ -65,6 +65,10 @@ _IPOPT_DEFAULTS = {
     "ipopt.hessian_approximation": "limited-memory",
     "ipopt.tol": 1e-8,
     "ipopt.max_iter": 500,
+    # a fixed gain (lbx = ubx, roll's Kp) as an equality constraint instead of IPOPT's default
+    # "make_parameter": the same iterates with half the objective-gradient evaluations
+    "ipopt.fixed_variable_treatment": "make_constraint",
+    "calc_lam_p": False,  # the multipliers of the parameters are never used
 }
 """Quiet IPOPT defaults; the axis configuration and the caller override them, in that order."""
 
@@ -190,19 +194,19 @@ def _jit_options() -> dict:
             "jit_options": {"flags": ["-O2"], "verbose": False, "directory": folder + os.sep}}
 
 
-def _nlpsol(nlp, options, jit):
-    """IPOPT solver, its functions compiled to C when ``jit`` (about 5x faster per point);
-    falls back to CasADi's virtual machine when no C compiler works here."""
+def _compiled(build, jit: bool):
+    """``build(options)`` with CasADi's JIT options when ``jit`` (compiled to C, about 5x
+    faster per point); falls back to CasADi's virtual machine when no C compiler works here."""
     if jit:
         try:
-            jit_options = _jit_options()
+            options = _jit_options()
             # some generated sources follow the working directory: compile inside the folder
             # (compilation happens here, in the constructor; each sweep worker is a process)
-            with contextlib.chdir(jit_options["jit_options"]["directory"]):
-                return ca.nlpsol("tune", "ipopt", nlp, {**options, **jit_options})
+            with contextlib.chdir(options["jit_options"]["directory"]):
+                return build(options)
         except RuntimeError as exc:
             warnings.warn(f"CasADi JIT compilation failed, solving without it: {exc}", RuntimeWarning)
-    return ca.nlpsol("tune", "ipopt", nlp, options)
+    return build({})
 
 
 class TuningProblem:
@@ -262,19 +266,21 @@ class TuningProblem:
                 z0[STATES.index(f"integral_{c}")] = hold
         traj = step.mapaccum("trajectory", self.n_steps)(
             z0, ca.DM(self._platform), ca.repmat(kk, 1, self.n_steps), ca.repmat(xx, 1, self.n_steps))
-        self._trajectory = ca.Function("trajectory", [kk, xx], [traj])
+        jit = cfg.solver.jit
         zt = traj[:, -1]
         noise = sc.duration * (kk[0] ** 2 * ob.noise_theta**2 + kk[2] ** 2 * ob.noise_omega**2)
         terms = ca.vertcat(zt[STATES.index("cost_theta")], ob.effort_weight * zt[STATES.index("cost_effort")], ob.noise_weight * noise / cfg.plant.torque_limit**2)
-        self._terms = ca.Function("terms", [kk, xx], [terms])
+        terms_of = ca.Function("terms", [kk, xx], [terms])
+        # the trajectory and the parts of J at given gains (response metrics, validation)
+        self._evaluate = _compiled(lambda o: ca.Function("evaluate", [kk, xx], [traj, terms], o), jit)
         self._g_min = 1.0 / ob.max_sensitivity**2
         gains = kn * self.typical
         # the constraint is built on the gains directly, apart from the trajectory, so that
         # evaluating g or its Jacobian never integrates the scenario
         re, im = loop_response(gains[0], gains[1], gains[2], xx[0], xx[2], ca.DM(self.frequencies),
                                self.constants, ops=ca)
-        nlp = {"x": kn, "p": xx, "f": ob.scale * ca.sum1(self._terms(gains, xx)), "g": (1 + re) ** 2 + im**2}
-        self.solver = _nlpsol(nlp, self.options, cfg.solver.jit)
+        nlp = {"x": kn, "p": xx, "f": ob.scale * ca.sum1(terms_of(gains, xx)), "g": (1 + re) ** 2 + im**2}
+        self.solver = _compiled(lambda o: ca.nlpsol("tune", "ipopt", nlp, {**self.options, **o}), jit)
         bounds = [cfg.gains[n].bounds for n in ("kp", "ki", "kd")]
         self.lbx = np.array([b[0] for b in bounds])
         self.ubx = np.array([b[1] for b in bounds])
@@ -302,7 +308,7 @@ class TuningProblem:
     # ----------------------------------------------------------------------------------
     def objective_terms(self, gains, x) -> np.ndarray:
         """The three parts of J (error, effort, noise) for gains [Kp, Ki, Kd] at plant X."""
-        return np.array(self._terms(gains, self._params(x))).ravel()
+        return np.array(self._evaluate(gains, self._params(x))[1]).ravel()
 
     def objective(self, gains, x) -> float:
         """J(K) at plant X, unscaled."""
@@ -316,7 +322,7 @@ class TuningProblem:
     def trajectory(self, gains, x) -> dict[str, np.ndarray]:
         """Closed-loop states over the design scenario (time from 0, including the start)."""
         p = self._params(x)
-        z = np.array(self._trajectory(gains, p))
+        z = np.array(self._evaluate(gains, p)[0])
         z = np.hstack([initial_state(p)[:, None], z])
         out = {name: z[i] for i, name in enumerate(STATES)}
         out["time"] = self.time
