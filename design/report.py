@@ -130,10 +130,13 @@ def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
     if validation is not None:
         ax = fig.add_axes([0.06, 0.30, 0.88, 0.2])
         v = validation
-        _table(ax, ["points", "density", "cost increase median %", "max %", "Ms max", "PM min (deg)"],
-               [[str(len(v)), f"{v.attrs.get('density', '?')}x", float(v.cost_increase_pct.median()),
+        _table(ax, ["points", "density", "re-solved", "cost increase median %", "max %", "Ms max", "PM min (deg)"],
+               [[str(len(v)), f"{v.attrs.get('density', '?')}x", str(v.attrs.get("resolved", 0)),
+                 float(v.cost_increase_pct.median()),
                  float(v.cost_increase_pct.max()), float(v.ms.max()), float(v.phase_margin_deg.min())]],
                "Validation between grid points (scheduled gains against point optima)")
+        fig.text(0.06, 0.27, "re-solved: points where the scheduled gains beat the dense sweep's optimum (a worse "
+                 "local branch), solved again from the scheduled gains; the lower optimum is kept.", fontsize=7)
     fig.text(0.06, 0.12, "Every assumption is listed, with its reason, in the configuration on the next pages.",
              fontsize=8)
     out.save(fig)

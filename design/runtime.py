@@ -11,10 +11,12 @@ is 0 (level), the error is ``e = 0 - theta``, and a positive torque drives theta
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -36,6 +38,10 @@ __all__ = [
 
 SCHEMA_ID = "gimbal-gain-surface/1"
 
+MATH_OPS = SimpleNamespace(sin=math.sin, cos=math.cos, fmin=min, fmax=max)
+"""Elementary operations for plain floats: the per-sample path of the plant's formulas
+without numpy's per-call overhead (the counterpart of ``plant.NUMPY_OPS``)."""
+
 
 # --------------------------------------------------------------------------------------
 # Estimator (paper eq. 5-15, PAPER.md §2)
@@ -52,43 +58,45 @@ def estimate(x_empty, n, theta_ddot, w=None) -> np.ndarray:
     theta_ddot : float
         Measured angular acceleration of the box (IMU).
     w : array_like (3,), optional
-        None: the paper's least squares (eq. 8) in its memoryless form,
-        dX = N e / (N^T N) with e = theta'' - N^T X_empty, the minimum-norm solution of
-        N^T dX = e. Otherwise the null-space refinement (eq. 9-15) with weights w.
+        None: the paper's least squares (eq. 8) in its memoryless form. Otherwise the
+        null-space refinement (eq. 9-15) with weights w.
 
     Returns
     -------
     numpy.ndarray (3,)
         X estimate; ``x_empty`` itself when the sample carries no information (N = 0) or
         any input is not finite.
+
+    Notes
+    -----
+    With e = theta'' - N^T X_empty, both forms return the X that fits the sample exactly
+    (N^T X = theta''), differing in the direction of the correction:
+
+    * least squares (eq. 8): dX = N e / (N^T N), the minimum-norm solution of N^T dX = e;
+    * null-space refinement (eq. 9-15): dX = w e / (w^T N). With N* = [w + N, -w] (eq. 9),
+      R = I - N* N*^T / |N*|^2 and A = R[0:3, 0:3] - R[3:6, 0:3] = I - (2w + N)(w + N)^T / |N*|^2
+      (eq. 14), Sherman-Morrison solves eq. 15 in closed form and eq. 11 reduces to this
+      correction along w. A is singular exactly when w^T N = 0 (PAPER.md §2); there the
+      refinement is undefined and the least-squares answer is returned. The literal 6 x 6
+      construction is kept in the tests as the oracle of this form.
     """
-    x_empty = np.asarray(x_empty, dtype=float)
-    n = np.asarray(n, dtype=float)
-    if not (np.all(np.isfinite(x_empty)) and np.all(np.isfinite(n)) and math.isfinite(theta_ddot)):
-        return x_empty.copy()
-    e = float(theta_ddot - n @ x_empty)
-    if w is None:
-        nn = float(n @ n)
-        return x_empty + (n * (e / nn) if nn > 0 else 0.0)
-    w = np.asarray(w, dtype=float)
-    if not np.all(np.isfinite(w)):
-        return x_empty.copy()
-    n_star = np.concatenate([w + n, -w])                  # eq. 9: N* (6)
-    ns2 = float(n_star @ n_star)
-    if not ns2 > 0:
-        return x_empty.copy()
-    q = n_star * (e / ns2)                                # Q = F^+ Z, F = N* N*^T, Z = N* e
-    r = np.eye(6) - np.outer(n_star, n_star) / ns2        # R = I - F^+ F
-    a = r[0:3, 0:3] - r[3:6, 0:3]                         # eq. 14: X*(p) = X*(p + 3)
-    b = q[3:6] - q[0:3]
-    v = np.linalg.pinv(a, rcond=1e-12) @ b                # eq. 15 (pseudo-inverse: finite when w^T N = 0)
-    dx = q + r[:, 0:3] @ v
-    out = x_empty + dx[0:3]
-    # A is singular exactly when w^T N = 0 (PAPER.md §2): the refinement then no longer fits
-    # the sample, and the plain least-squares answer is the right one
-    if not (np.all(np.isfinite(out)) and abs(n @ dx[0:3] - e) <= 1e-9 * (1.0 + abs(e))):
-        return estimate(x_empty, n, theta_ddot)
-    return out
+    x0, x1, x2 = (float(v) for v in x_empty)
+    n0, n1, n2 = (float(v) for v in n)
+    if not all(math.isfinite(v) for v in (x0, x1, x2, n0, n1, n2, theta_ddot)):
+        return np.array([x0, x1, x2])
+    e = float(theta_ddot) - (n0 * x0 + n1 * x1 + n2 * x2)
+    if w is not None:
+        w0, w1, w2 = (float(v) for v in w)
+        if not all(math.isfinite(v) for v in (w0, w1, w2)):
+            return np.array([x0, x1, x2])
+        wn = w0 * n0 + w1 * n1 + w2 * n2
+        norm2 = (w0 + n0) ** 2 + (w1 + n1) ** 2 + (w2 + n2) ** 2 + w0 * w0 + w1 * w1 + w2 * w2  # |N*|^2
+        if abs(wn) > 1e-12 * norm2:
+            k = e / wn
+            return np.array([x0 + w0 * k, x1 + w1 * k, x2 + w2 * k])
+    nn = n0 * n0 + n1 * n1 + n2 * n2
+    k = e / nn if nn > 0 else 0.0
+    return np.array([x0 + n0 * k, x1 + n1 * k, x2 + n2 * k])
 
 
 def _estimator_section(source) -> dict:
@@ -100,15 +108,25 @@ def _estimator_section(source) -> dict:
     return {"w1": es.w1, "w2": es.w2_cos_factor, "w3": es.w3}
 
 
+def _weight_factors(source) -> tuple[float, float, float]:
+    """(c1 / s1, w2 factor, c3 / s3) of w = [c1 Tm / s1, w2 cos(theta), c3 Tm / s3]."""
+    es = _estimator_section(source)
+    (c1, s1), (c3, s3) = es["w1"], es["w3"]
+    return c1 / s1, float(es["w2"]), c3 / s3
+
+
+def _weights(factors, theta, torque) -> tuple[float, float, float]:
+    k1, k2, k3 = factors
+    return k1 * torque, k2 * math.cos(theta), k3 * torque
+
+
 def weights(source, theta, torque) -> np.ndarray:
     """Null-space weights w = [w1, w2, w3] (paper eq. 25-26) with the signed motor torque.
 
     pitch: w1 = 1.2 Tm / 0.9, w2 = cos(theta) / 2, w3 = 0.3 Tm / 0.9 (roll: 1.2/0.4, 5.3/0.4).
     ``source`` is an axis configuration or a loaded surface document (dict).
     """
-    es = _estimator_section(source)
-    (c1, s1), (c3, s3) = es["w1"], es["w3"]
-    return np.array([c1 * torque / s1, es["w2"] * math.cos(theta), c3 * torque / s3])
+    return np.array(_weights(_weight_factors(source), theta, torque))
 
 
 # --------------------------------------------------------------------------------------
@@ -290,6 +308,8 @@ class GainSchedule:
         self.document = doc
         self.source = source
         self.x3_levels, self.x2_halfwidth, self._gains = parsed
+        self._levels = [float(v) for v in self.x3_levels]       # the per-sample path in floats
+        self._halfwidths = [float(v) for v in self.x2_halfwidth]
         self.axis = doc["axis"]
         self.x_empty = np.array(doc["plant"]["x_empty"], dtype=float)
         self.damping = float(doc["plant"]["damping"])
@@ -319,22 +339,28 @@ class GainSchedule:
         x2, x3 = float(x2), float(x3)
         if not (math.isfinite(x2) and math.isfinite(x3)):
             raise ValueError(f"GainSchedule.clamp: non-finite input X2 = {x2!r}, X3 = {x3!r}")
-        x3c = min(max(x3, self.x3_levels[0]), self.x3_levels[-1])
-        a = float(np.interp(x3c, self.x3_levels, self.x2_halfwidth))
+        levels, widths = self._levels, self._halfwidths
+        x3c = min(max(x3, levels[0]), levels[-1])
+        k = min(bisect.bisect_right(levels, x3c), len(levels) - 1) - 1   # levels[k] <= x3c <= levels[k + 1]
+        t = (x3c - levels[k]) / (levels[k + 1] - levels[k])
+        a = (1.0 - t) * widths[k] + t * widths[k + 1]                       # half-width, linear in X3
         x2c = min(max(x2, -a), a)
         return x2c, x3c, (x2c != x2 or x3c != x3)
 
     def _evaluate(self, name, x2, x3):
         kind, *rest = self._gains[name]
         if kind == "fixed":
-            return np.full(np.shape(x2), rest[0])
+            return np.full(np.shape(x2), rest[0]) if isinstance(x2, np.ndarray) else rest[0]
         (xm, xs, ym, ys), terms = rest
         return evaluate_terms(terms, (x2 - xm) / xs, (x3 - ym) / ys)
 
     def gains(self, x2, x3) -> tuple[float, float, float]:
         """(kp, ki, kd) at (X2, X3) after clamping into the domain."""
         x2c, x3c, _ = self.clamp(x2, x3)
-        return tuple(float(self._evaluate(g, np.float64(x2c), np.float64(x3c))) for g in ("kp", "ki", "kd"))
+        return self._gains_at(x2c, x3c)
+
+    def _gains_at(self, x2c: float, x3c: float) -> tuple[float, float, float]:
+        return tuple(float(self._evaluate(g, x2c, x3c)) for g in ("kp", "ki", "kd"))
 
     def gains_array(self, x2, x3) -> np.ndarray:
         """Vectorised :meth:`gains`: array (3, n) for arrays of X2 and X3 (clamped)."""
@@ -426,7 +452,8 @@ class PID:
         e = setpoint - theta
         p = self.kp * e
         d = -self.kd * self._rate_f
-        grown = float(np.clip(self.integral + self.ki * e * self.dt, -self.integrator_limit, self.integrator_limit))
+        limit = self.integrator_limit
+        grown = min(max(self.integral + self.ki * e * self.dt, -limit), limit)
         unclamped = p + grown + d
         saturated = abs(unclamped) > self.output_limit
         if saturated and abs(grown) > abs(self.integral):
@@ -434,7 +461,7 @@ class PID:
         self.integral = grown
         u = p + self.integral + d
         self.saturated = abs(u) > self.output_limit
-        self.output = float(np.clip(u, -self.output_limit, self.output_limit))
+        self.output = min(max(u, -self.output_limit), self.output_limit)
         self._components = (p, self.integral, d)
         return self.output
 
@@ -481,6 +508,8 @@ class AdaptiveController:
         ctrl = doc.get("controller", {})
         self.schedule = schedule
         self.refine = refine
+        self._weight_factors = _weight_factors(doc)
+        self._x_empty = tuple(float(v) for v in schedule.x_empty)
         self.dt = float(sample_time)
         self.filter = SmoothingFilter(schedule.x_empty, doc["estimator"]["smoothing_time_constant"], self.dt)
         gains = schedule.gains(schedule.x_empty[1], schedule.x_empty[2])
@@ -505,12 +534,12 @@ class AdaptiveController:
         applied = self.pid.output if torque is None or not math.isfinite(torque) else float(torque)
         sensors_ok = all(math.isfinite(v) for v in (theta, theta_dot, theta_ddot, alpha_dot))
         if sensors_ok:
-            n = np.array(regressor(theta, applied, alpha_dot, self.schedule.damping))
-            w = weights(self.schedule.document, theta, applied) if self.refine else None
-            x_est = estimate(self.schedule.x_empty, n, theta_ddot, w)
+            n = regressor(theta, applied, alpha_dot, self.schedule.damping, ops=MATH_OPS)
+            w = _weights(self._weight_factors, theta, applied) if self.refine else None
+            x_est = estimate(self._x_empty, n, theta_ddot, w)
             x_f = self.filter.update(x_est)
             x2c, x3c, clamped = self.schedule.clamp(x_f[1], x_f[2])
-            gains = self.schedule.gains(x2c, x3c)
+            gains = self.schedule._gains_at(x2c, x3c)
             self.pid.set_gains(*gains)
         else:
             x_est, x_f, gains, clamped = self.state.x_estimate, self.filter.value, self.state.gains, self.state.clamped
@@ -525,28 +554,18 @@ def estimate_batch(x_empty, n, theta_ddot, w=None) -> np.ndarray:
     x_empty = np.asarray(x_empty, dtype=float)
     n = np.atleast_2d(np.asarray(n, dtype=float))
     acc = np.asarray(theta_ddot, dtype=float).ravel()
-    e = acc - n @ x_empty
     ok = np.all(np.isfinite(n), axis=1) & np.isfinite(acc)
-    e = np.where(ok, e, 0.0)
     n = np.where(ok[:, None], n, 0.0)
-    if w is None:
-        nn = np.sum(n * n, axis=1)
-        scale = np.divide(e, nn, out=np.zeros_like(e), where=nn > 0)
-        return x_empty + n * scale[:, None]
-    w = np.where(ok[:, None], np.asarray(w, dtype=float), 0.0)
-    n_star = np.concatenate([w + n, -w], axis=1)
-    ns2 = np.sum(n_star * n_star, axis=1)
-    good = ns2 > 0
-    safe = np.where(good, ns2, 1.0)
-    q = n_star * (np.where(good, e, 0.0) / safe)[:, None]
-    r = np.eye(6)[None] - n_star[:, :, None] * n_star[:, None, :] / safe[:, None, None]
-    a = r[:, 0:3, 0:3] - r[:, 3:6, 0:3]
-    b = q[:, 3:6] - q[:, 0:3]
-    v = np.einsum("kij,kj->ki", np.linalg.pinv(a, rcond=1e-12), b)
-    dx = q + np.einsum("kij,kj->ki", r[:, :, 0:3], v)
-    out = x_empty + dx[:, 0:3]
-    fits = np.abs(np.sum(n * dx[:, 0:3], axis=1) - e) <= 1e-9 * (1.0 + np.abs(e))
-    bad = ~np.all(np.isfinite(out), axis=1) | ~good | ~fits
-    if np.any(bad):
-        out[bad] = estimate_batch(x_empty, n[bad], np.where(ok[bad], acc[bad], np.nan))
-    return out
+    e = np.where(ok, acc - n @ x_empty, 0.0)
+    nn = np.sum(n * n, axis=1)
+    direction, denominator = n, nn  # least squares: dX = N e / (N^T N)
+    if w is not None:
+        w = np.asarray(w, dtype=float)
+        wn = np.sum(w * n, axis=1)
+        norm2 = np.sum((w + n) ** 2, axis=1) + np.sum(w * w, axis=1)
+        refine = np.abs(wn) > 1e-12 * norm2  # else least squares
+        direction = np.where(refine[:, None], w, n)
+        denominator = np.where(refine, wn, nn)
+        ok &= np.all(np.isfinite(w), axis=1)
+    scale = np.divide(e, denominator, out=np.zeros_like(e), where=ok & (denominator != 0))
+    return x_empty + direction * scale[:, None]

@@ -35,12 +35,23 @@ def poly_terms(model: str) -> list[tuple[int, int]]:
 
 
 def evaluate_terms(terms, x, y):
-    """sum c x^i y^j over ``terms`` = [(i, j, c), ...] at normalised x, y (broadcasting)."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    out = np.zeros(np.broadcast(x, y).shape)
+    """sum c x^i y^j over ``terms`` = [(i, j, c), ...] at normalised x, y.
+
+    Python floats in, a float out (the runtime's per-sample path, no numpy overhead);
+    arrays in, an array out (broadcasting). Powers are built by repeated multiplication,
+    the same arithmetic on both paths.
+    """
+    px, py = [1.0], [1.0]
+    for i, j, _ in terms:
+        while len(px) <= i:
+            px.append(px[-1] * x)
+        while len(py) <= j:
+            py.append(py[-1] * y)
+    out = 0.0
     for i, j, c in terms:
-        out = out + c * x**i * y**j
+        out = out + c * px[i] * py[j]
+    if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+        out = out + np.zeros(np.broadcast(x, y).shape)
     return out
 
 

@@ -18,7 +18,7 @@ from .config import AxisConfig
 from .loop import phase_margin_deg, sensitivity_peak
 from .runtime import GainSchedule
 from .sweep import DEFAULT_CACHE, sweep
-from .tuning import TuningProblem, loop_constants
+from .tuning import SolveFailure, TuningProblem, loop_constants
 
 __all__ = ["dense_config", "validate_between", "x1_sensitivity"]
 
@@ -46,6 +46,12 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
 
     Returns one row per point: x1, x2, x3, the optimised and scheduled gains, ``cost_increase_pct``
     = 100 (J(K_schedule) / J(K_opt) - 1), and the Ms and phase margin of the scheduled gains.
+
+    The problem has more than one local optimum, and the dense sweep's warm-start chain can
+    follow a worse branch than the design grid's did. Where the scheduled gains cost less than
+    the dense optimum, the point is solved again from the scheduled gains and the lower of the
+    two optima is kept (``resolved`` is True there), so that a cost increase is measured
+    against the best optimum found, never against a worse branch. ``attrs["resolved"]`` counts them.
     """
     dense = dense_config(cfg, density)
     table = sweep(dense, n_jobs=n_jobs, cache=cache, progress=progress)
@@ -56,13 +62,21 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
     for k, r in enumerate(table.itertuples()):
         x = np.array([r.x1, r.x2, r.x3])
         ks = gains[:, k]
-        j_opt, j_s = r.objective, problem.objective(ks, x)
-        rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": r.kp, "ki_opt": r.ki, "kd_opt": r.kd,
+        k_opt, j_opt, j_s = np.array([r.kp, r.ki, r.kd]), r.objective, problem.objective(ks, x)
+        resolved = False
+        if j_s < j_opt:
+            try:
+                again = problem.solve_point(x, ks)
+            except SolveFailure:
+                again = None
+            if again is not None and again.objective < j_opt:
+                k_opt, j_opt, resolved = again.gains, again.objective, True
+        rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": k_opt[0], "ki_opt": k_opt[1], "kd_opt": k_opt[2],
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
-                     "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0),
+                     "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved,
                      "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": phase_margin_deg(*ks, r.x1, r.x3, c)})
     out = pd.DataFrame(rows)
-    out.attrs["density"] = density
+    out.attrs.update(density=density, resolved=int(out["resolved"].sum()))
     return out
 
 
