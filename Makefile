@@ -12,7 +12,7 @@ SURFACES := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv surf
 .DEFAULT_GOAL := all
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf
 
-.PHONY: all help surfaces reports test reproduce check clean distclean
+.PHONY: all help surfaces reports test bench reproduce check clean distclean
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
@@ -22,7 +22,7 @@ help: ## list the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet -e '.[dev,dask]'
 	touch $@
 
 surfaces: $(SURFACES) ## sweep both axes, fit and export surfaces/<axis>.json (cached per point)
@@ -47,6 +47,9 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 
 test: $(STAMP) ## run the test suite
 	$(PY) -m pytest -q
+
+bench: $(STAMP) ## benchmarks (about 15 min): reports/bench.json and a table; not part of `make test`
+	$(PY) -m design bench --out reports/bench.json
 
 clean: ## remove the per-point cache and Python caches
 	rm -rf .cache .pytest_cache

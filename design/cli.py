@@ -32,8 +32,11 @@ def _cmd_surfaces(args) -> int:
         if not args.scheduler:
             print("error: --backend dask needs --scheduler ADDRESS", file=sys.stderr)
             return 2
-        from distributed import Client
-
+        try:
+            from distributed import Client
+        except ImportError:
+            print("error: --backend dask needs dask and distributed: pip install '.[dask]'", file=sys.stderr)
+            return 2
         client = Client(args.scheduler)
     try:
         run_surfaces(cfgs, Path(args.out), n_jobs=args.jobs, backend=args.backend,
@@ -91,6 +94,12 @@ def _cmd_report(args) -> int:
     return 0
 
 
+def _cmd_bench(args) -> int:
+    from . import bench
+
+    return bench.main(Path(args.out), n_jobs=args.jobs)
+
+
 def _cmd_reproduce(args) -> int:
     from . import reproduce
 
@@ -127,6 +136,11 @@ def main(argv=None) -> int:
     p.add_argument("--density", type=int, default=2, help="validation grid: this many times denser in X2 and X3")
     p.add_argument("--jobs", type=int, default=-1)
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("bench", help="benchmarks: per-point solve against SciPy, sweep scaling, runtime")
+    p.add_argument("--out", default="reports/bench.json")
+    p.add_argument("--jobs", type=int, default=-1)
+    p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")
     p.add_argument("table", choices=["table1", "table2"])

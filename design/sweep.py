@@ -162,7 +162,7 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
         If a point fails and ``allow_failures`` is false; every solved point stays cached.
         ``table`` is the first failing axis's table.
     """
-    from joblib import Parallel, delayed
+    from joblib import Parallel, delayed, parallel_config
 
     t0 = time.perf_counter()
     names = [c.axis for c in cfgs]
@@ -172,8 +172,15 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
     dirs = {c.axis: _cache_dir(c, cache) for c in cfgs}
     levels = [(c, level) for level in range(max(len(c.grid.x3) for c in cfgs)) for c in cfgs if level < len(c.grid.x3)]
     n_tasks = 2 * len(levels)
-    n_workers = 1 if backend == "sequential" else min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), n_tasks)
-    parallel = Parallel(n_jobs=n_workers, backend=backend, return_as="generator_unordered", batch_size=1)
+    if backend == "sequential":
+        n_workers = 1
+    elif backend == "dask":
+        n_workers = n_jobs  # -1: every worker of the cluster
+    else:
+        n_workers = min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), n_tasks)
+    # through parallel_config, which registers joblib's dask backend on first use
+    with parallel_config(backend=backend, n_jobs=n_workers):
+        parallel = Parallel(return_as="generator_unordered", batch_size=1)
     rows = {c.axis: {} for c in cfgs}
     solved = dict.fromkeys(names, 0)
     failures = {c.axis: [] for c in cfgs}

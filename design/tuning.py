@@ -51,7 +51,8 @@ from .loop import LoopConstants, is_stable, loop_response, phase_margin_deg, sen
 from .scenario import PlatformProfile, response_metrics
 
 __all__ = ["CASADI_OPS", "TuningProblem", "PointResult", "design_profile", "loop_constants",
-           "SolveFailure", "SUCCESS_STATUSES"]
+           "SolveFailure", "SUCCESS_STATUSES", "STATES", "closed_loop_rhs", "objective_terms", "companion",
+           "scenario_params", "initial_state"]
 
 CASADI_OPS = SimpleNamespace(sin=ca.sin, cos=ca.cos, fmin=ca.fmin, fmax=ca.fmax)
 """Elementary operations for CasADi symbols, the counterpart of ``plant.NUMPY_OPS``."""
@@ -136,7 +137,7 @@ def _channel(z, pl, k, x, cfg: AxisConfig, ops):
     return rates, th**2, effort**2
 
 
-def _rhs(z, pl, k, x, xh, d0, cfg: AxisConfig, ops):
+def closed_loop_rhs(z, pl, k, x, xh, d0, cfg: AxisConfig, ops):
     """Continuous closed loop of the design scenario (state layout: :data:`STATES`).
 
     * ``a``, ``b``: the platform tilts in opposite directions (stairs up and down) with the
@@ -146,7 +147,7 @@ def _rhs(z, pl, k, x, xh, d0, cfg: AxisConfig, ops):
       empty (luggage just loaded or shifted), platform still.
     * ``d``: the linearised loop under the constant torque ``d0`` of unknown sign:
       theta_d'' = X1 theta_d + X3 (Tm_d - Dm omega_d + d0).
-    * ``e``, ``f``: the platform test on the companion plant ``xh`` (:meth:`TuningProblem.companion`),
+    * ``e``, ``f``: the platform test on the companion plant ``xh`` (:func:`companion`),
       weighted by ``robust_weight`` against ``a``, ``b``.
     """
     ob = cfg.objective
@@ -172,13 +173,43 @@ def _rhs(z, pl, k, x, xh, d0, cfg: AxisConfig, ops):
     return ra + rb + rc + rd + re_ + rf + [cost_theta, cost_effort]
 
 
-def initial_state(p) -> np.ndarray:
+def objective_terms(cfg: AxisConfig, z_end, gains, ops=np):
+    """The three parts of J (error, effort, noise) from the state at the end of the design
+    scenario (layout :data:`STATES`, cost integrals included) and the gains [Kp, Ki, Kd]."""
+    ob, sc = cfg.objective, cfg.scenario
+    noise = sc.duration * (gains[0] ** 2 * ob.noise_theta**2 + gains[2] ** 2 * ob.noise_omega**2)
+    return (z_end[STATES.index("cost_theta")], ob.effort_weight * z_end[STATES.index("cost_effort")],
+            ob.noise_weight * noise / cfg.plant.torque_limit**2)
+
+
+def companion(cfg: AxisConfig, x) -> np.ndarray:
+    """The heaviest luggage level's plant with the same holding torque -X2/X3 as plant X.
+
+    At rest the estimator sees only the holding torque (theta'' = 0 gives X2 + X3 Tm = 0),
+    so in service the gains of grid point X also drive every plant with that torque; the
+    heaviest one has the least authority per unit torque. Its X2 is clamped into the
+    level's range.
+    """
+    heavy = int(np.argmin(cfg.grid.x3))
+    x1h, x3h = float(cfg.physical.x1(cfg.grid.x3)[heavy]), float(cfg.grid.x3[heavy])
+    ah = float(cfg.grid.x2_halfwidth[heavy])
+    x2h = float(np.clip(-plant.holding_torque(x[1], x[2]) * x3h, -ah, ah))
+    return np.array([x1h, x2h, x3h])
+
+
+def scenario_params(cfg: AxisConfig, x) -> np.ndarray:
+    """Parameters p = [X, X_companion] of the design scenario at plant X."""
+    x = np.asarray(x, dtype=float)
+    return np.concatenate([x[:3], companion(cfg, x)])
+
+
+def initial_state(p, zeros=np.zeros):
     """Start of the design scenario for parameters p = [X, X_companion]: everything at rest
     and level; the tilt channels hold their plant's luggage torque in the integrator and the
-    motor, the others start empty."""
-    z0 = np.zeros(len(STATES))
+    motor, the others start empty. ``zeros(n)`` makes the state (numpy, or CasADi symbols)."""
+    z0 = zeros(len(STATES))
     for channels, (x2, x3) in (("ab", (p[1], p[2])), ("ef", (p[4], p[5]))):
-        hold = float(plant.holding_torque(x2, x3))
+        hold = plant.holding_torque(x2, x3)
         for c in channels:
             z0[STATES.index(f"torque_{c}")] = hold
             z0[STATES.index(f"integral_{c}")] = hold
@@ -242,7 +273,7 @@ class TuningProblem:
         d0 = ob.disturbance_torque
 
         def f(zz, pl):
-            return ca.vertcat(*_rhs(zz, pl, k, x[0:3], x[3:6], d0, cfg, CASADI_OPS))
+            return ca.vertcat(*closed_loop_rhs(zz, pl, k, x[0:3], x[3:6], d0, cfg, CASADI_OPS))
 
         h = self.dt
         k1 = f(z, u[0:3])
@@ -259,17 +290,11 @@ class TuningProblem:
         xx = ca.MX.sym("p", 6)
         self.typical = np.array([cfg.gains[n].typical for n in ("kp", "ki", "kd")])
         kn = ca.MX.sym("k", 3)  # decision variable K / typical: IPOPT sees gains of order 1
-        z0 = ca.MX.zeros(nz, 1)
-        for channels, hold in (("ab", plant.holding_torque(xx[1], xx[2])), ("ef", plant.holding_torque(xx[4], xx[5]))):
-            for c in channels:
-                z0[STATES.index(f"torque_{c}")] = hold
-                z0[STATES.index(f"integral_{c}")] = hold
+        z0 = initial_state(xx, lambda n: ca.MX.zeros(n, 1))
         traj = step.mapaccum("trajectory", self.n_steps)(
             z0, ca.DM(self._platform), ca.repmat(kk, 1, self.n_steps), ca.repmat(xx, 1, self.n_steps))
         jit = cfg.solver.jit
-        zt = traj[:, -1]
-        noise = sc.duration * (kk[0] ** 2 * ob.noise_theta**2 + kk[2] ** 2 * ob.noise_omega**2)
-        terms = ca.vertcat(zt[STATES.index("cost_theta")], ob.effort_weight * zt[STATES.index("cost_effort")], ob.noise_weight * noise / cfg.plant.torque_limit**2)
+        terms = ca.vertcat(*objective_terms(cfg, traj[:, -1], kk))
         terms_of = ca.Function("terms", [kk, xx], [terms])
         # the trajectory and the parts of J at given gains (response metrics, validation)
         self._evaluate = _compiled(lambda o: ca.Function("evaluate", [kk, xx], [traj, terms], o), jit)
@@ -285,30 +310,15 @@ class TuningProblem:
         self.lbx = np.array([b[0] for b in bounds])
         self.ubx = np.array([b[1] for b in bounds])
         self.fixed = np.array([cfg.gains[n].fixed is not None for n in ("kp", "ki", "kd")])
-        order = np.argsort(cfg.grid.x3)
-        self._heavy = (float(cfg.physical.x1(cfg.grid.x3)[order[0]]), float(cfg.grid.x3[order[0]]),
-                       float(cfg.grid.x2_halfwidth[order[0]]))
 
     def companion(self, x) -> np.ndarray:
-        """The heaviest luggage level's plant with the same holding torque -X2/X3.
-
-        At rest the estimator sees only the holding torque (theta'' = 0 gives X2 + X3 Tm = 0),
-        so in service the gains of grid point X also drive every plant with that torque; the
-        heaviest one has the least authority per unit torque. Its X2 is clamped into the
-        level's range.
-        """
-        x1h, x3h, ah = self._heavy
-        x2h = float(np.clip(-plant.holding_torque(x[1], x[2]) * x3h, -ah, ah))
-        return np.array([x1h, x2h, x3h])
-
-    def _params(self, x) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        return np.concatenate([x[:3], self.companion(x)])
+        """:func:`companion` of this axis."""
+        return companion(self.cfg, x)
 
     # ----------------------------------------------------------------------------------
     def objective_terms(self, gains, x) -> np.ndarray:
         """The three parts of J (error, effort, noise) for gains [Kp, Ki, Kd] at plant X."""
-        return np.array(self._evaluate(gains, self._params(x))[1]).ravel()
+        return np.array(self._evaluate(gains, scenario_params(self.cfg, x))[1]).ravel()
 
     def objective(self, gains, x) -> float:
         """J(K) at plant X, unscaled."""
@@ -321,7 +331,7 @@ class TuningProblem:
 
     def trajectory(self, gains, x) -> dict[str, np.ndarray]:
         """Closed-loop states over the design scenario (time from 0, including the start)."""
-        p = self._params(x)
+        p = scenario_params(self.cfg, x)
         z = np.array(self._evaluate(gains, p)[0])
         z = np.hstack([initial_state(p)[:, None], z])
         out = {name: z[i] for i, name in enumerate(STATES)}
@@ -340,7 +350,7 @@ class TuningProblem:
     def _solve_once(self, x, start):
         start = np.where(self.fixed, self.lbx, np.clip(start, self.lbx, self.ubx))
         t = self.typical
-        sol = self.solver(x0=start / t, p=self._params(x), lbx=self.lbx / t, ubx=self.ubx / t, lbg=self._g_min, ubg=np.inf)
+        sol = self.solver(x0=start / t, p=scenario_params(self.cfg, x), lbx=self.lbx / t, ubx=self.ubx / t, lbg=self._g_min, ubg=np.inf)
         stats = self.solver.stats()
         # IPOPT may end up to ~1e-8 outside a bound (bound_relax_factor): a Ki of -5e-8 would be
         # an unstable integrator, so the solution is put back onto its bounds

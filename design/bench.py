@@ -1,0 +1,309 @@
+"""Benchmarks (``make bench``): the per-point solve against a SciPy baseline, the sweep, its
+scaling, and the runtime. Writes ``reports/bench.json`` and prints a table.
+
+The baseline solves the same problem as :class:`design.tuning.TuningProblem` the way a
+Python user would without CasADi: the same closed loop (:func:`design.tuning.closed_loop_rhs`
+on numpy), integrated by ``scipy.integrate.solve_ivp`` (RK45) inside
+``scipy.optimize.minimize`` with SLSQP, finite-difference gradients, the same Ms constraint
+at the same frequencies, the same bounds and the same scaling of the gains. Both solvers
+start from the same gains; their optima are compared with one evaluator (the SciPy
+objective, so that the fixed-step RK4 of the CasADi graph is not what decides).
+
+Benchmarks are not tests: CI runs ``make test``; the figures in the README come from here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+from . import plant
+from .atomic import atomic_write_text
+from .config import AxisConfig, load_axis
+from .loop import loop_response
+from .tuning import (TuningProblem, closed_loop_rhs, design_profile, initial_state, loop_constants,
+                     objective_terms, scenario_params)
+
+__all__ = ["ScipyProblem", "bench_points", "run_bench", "main"]
+
+GAINS = ("kp", "ki", "kd")
+
+
+class ScipyProblem:
+    """The tuning problem of one axis in numpy/SciPy: solve_ivp for J, SLSQP for the optimum.
+
+    Parameters
+    ----------
+    cfg : AxisConfig
+    rtol, atol : float
+        solve_ivp tolerances. The default 1e-8 / 1e-10 keeps the integration noise in J near
+        1e-8 relative, below what the finite-difference step ``fd_step`` resolves.
+    fd_step : float
+        SLSQP's finite-difference step on the scaled gains K / typical (``eps``).
+    """
+
+    def __init__(self, cfg: AxisConfig, rtol: float = 1e-8, atol: float = 1e-10, fd_step: float = 1e-4):
+        self.cfg = cfg
+        self.rtol, self.atol, self.fd_step = rtol, atol, fd_step
+        self.profile = design_profile(cfg)
+        self.constants = loop_constants(cfg)
+        ob = cfg.objective
+        self.frequencies = np.logspace(np.log10(ob.frequency_min), np.log10(ob.frequency_max), ob.frequency_points)
+        self.g_min = 1.0 / ob.max_sensitivity**2
+        self.typical = np.array([cfg.gains[g].typical for g in GAINS])
+        self.lbx = np.array([cfg.gains[g].bounds[0] for g in GAINS])
+        self.ubx = np.array([cfg.gains[g].bounds[1] for g in GAINS])
+        self.simulations = 0
+
+    def objective(self, gains, x) -> float:
+        """J(K) at plant X: the design scenario integrated by solve_ivp."""
+        from scipy.integrate import solve_ivp
+
+        cfg = self.cfg
+        p = scenario_params(cfg, x)
+        k = [float(v) for v in gains]
+        xa, xh = [float(v) for v in p[:3]], [float(v) for v in p[3:]]
+        d0 = cfg.objective.disturbance_torque
+
+        def rhs(t, z):
+            phi = self.profile(t)
+            return closed_loop_rhs(z.tolist(), [float(v) for v in phi], k, xa, xh, d0, cfg, plant.NUMPY_OPS)
+
+        sol = solve_ivp(rhs, (0.0, cfg.scenario.duration), initial_state(p), method="RK45",
+                        rtol=self.rtol, atol=self.atol)
+        self.simulations += 1
+        if not sol.success:
+            return math.inf
+        return float(sum(objective_terms(cfg, sol.y[:, -1], k)))
+
+    def constraint(self, gains, x) -> np.ndarray:
+        """|1 + L(jw_i)|^2 - 1/Ms^2 >= 0 at every frequency of the grid."""
+        re, im = loop_response(*gains, x[0], x[2], self.frequencies, self.constants)
+        return (1 + re) ** 2 + im**2 - self.g_min
+
+    def solve(self, x, start, maxiter: int = 100) -> dict:
+        """SLSQP from ``start``; returns gains, J, constraint margin, iterations, simulations."""
+        from scipy.optimize import minimize
+
+        x = np.asarray(x, dtype=float)
+        t, scale = self.typical, self.cfg.objective.scale
+        fixed = self.lbx == self.ubx
+        free = ~fixed
+        base = np.where(fixed, self.lbx, np.clip(start, self.lbx, self.ubx))
+
+        def gains_of(v):
+            g = base.copy()
+            g[free] = v * t[free]
+            return g
+
+        self.simulations = 0
+        t0 = time.perf_counter()
+        res = minimize(lambda v: scale * self.objective(gains_of(v), x), base[free] / t[free], method="SLSQP",
+                       bounds=list(zip(self.lbx[free] / t[free], self.ubx[free] / t[free])),
+                       constraints=[{"type": "ineq", "fun": lambda v: self.constraint(gains_of(v), x)}],
+                       options={"maxiter": maxiter, "ftol": 1e-9, "eps": self.fd_step})
+        gains = np.clip(gains_of(res.x), self.lbx, self.ubx)
+        return {"gains": gains, "objective": self.objective(gains, x), "seconds": time.perf_counter() - t0,
+                "margin": float(np.min(self.constraint(gains, x))), "iterations": int(res.nit),
+                "simulations": self.simulations, "success": bool(res.success), "message": str(res.message)}
+
+
+def bench_points(cfg: AxisConfig) -> list[np.ndarray]:
+    """Four grid points of an axis: the heaviest and the empty level, at X2 = 0 and at half
+    the level's X2 range."""
+    order = np.argsort(cfg.grid.x3)
+    x1 = cfg.physical.x1(cfg.grid.x3)
+    points = []
+    for level in (int(order[0]), int(order[-1])):
+        for frac in (0.0, 0.5):
+            points.append(np.array([x1[level], frac * cfg.grid.x2_halfwidth[level], cfg.grid.x3[level]]))
+    return points
+
+
+def _scipy_point(cfg, x, start):
+    return ScipyProblem(cfg).solve(x, start)
+
+
+def _per_point(cfgs, n_jobs, progress) -> list[dict]:
+    """Ours (fast options, compiled), the plain CasADi solve (no JIT, IPOPT's own handling
+    of fixed gains) and the SciPy baseline at the same points from the same start."""
+    from joblib import Parallel, delayed
+
+    rows, scipy_jobs = [], []
+    for cfg in cfgs:
+        start = np.asarray(cfg.solver.starts[0], float)
+        t0 = time.perf_counter()
+        fast = TuningProblem(cfg)
+        build_fast = time.perf_counter() - t0
+        # the plain solve: CasADi's virtual machine, IPOPT's own handling of fixed gains
+        plain = TuningProblem(cfg.replace(solver=dataclasses.replace(cfg.solver, jit=False)),
+                              {"ipopt.fixed_variable_treatment": "make_parameter", "calc_lam_p": True})
+        evaluator = ScipyProblem(cfg)
+        for x in bench_points(cfg):
+            t0 = time.perf_counter()
+            ours = fast.solve_point(x, start)
+            seconds = time.perf_counter() - t0
+            reference = plain.solve_point(x, start)
+            rows.append({"axis": cfg.axis, "x": [float(v) for v in x], "casadi_s": seconds,
+                         "casadi_build_s": build_fast, "casadi_gains": ours.gains.tolist(),
+                         "casadi_objective": ours.objective, "plain_objective": reference.objective,
+                         "plain_s": reference.seconds,
+                         "casadi_objective_scipy_eval": evaluator.objective(ours.gains, x)})
+            scipy_jobs.append(delayed(_scipy_point)(cfg, x, start))
+    if progress:
+        print(f"bench: {len(scipy_jobs)} SciPy baseline solves on {n_jobs} workers ...", file=sys.stderr, flush=True)
+    for row, res in zip(rows, Parallel(n_jobs=n_jobs)(scipy_jobs)):
+        row.update(scipy_s=res["seconds"], scipy_gains=res["gains"].tolist(), scipy_objective=res["objective"],
+                   scipy_margin=res["margin"], scipy_iterations=res["iterations"],
+                   scipy_simulations=res["simulations"], scipy_success=res["success"])
+        row["objective_ratio"] = row["casadi_objective_scipy_eval"] / row["scipy_objective"]
+        row["plain_ratio"] = row["casadi_objective"] / row["plain_objective"]
+    return rows
+
+
+def _scaled(cfg: AxisConfig, x2_points: int | None = None, density: int | None = None) -> AxisConfig:
+    from .validation import dense_config
+
+    if density:
+        return dense_config(cfg, density)
+    return cfg.replace(grid=dataclasses.replace(cfg.grid, x2_points=x2_points))
+
+
+def _timed_sweep(cfgs, n_jobs, cache) -> tuple[float, int]:
+    from .sweep import sweep_axes
+
+    t0 = time.perf_counter()
+    tables = sweep_axes(cfgs, n_jobs=n_jobs, cache=cache, progress=False)
+    return time.perf_counter() - t0, sum(len(t) for t in tables.values())
+
+
+def _sweeps(cfgs, progress) -> dict:
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        out["sweep_cold_s"], out["sweep_points"] = _timed_sweep(cfgs, -1, Path(cache))
+        out["sweep_warm_s"], _ = _timed_sweep(cfgs, -1, Path(cache))
+    if progress:
+        print(f"bench: sweep cold {out['sweep_cold_s']:.1f} s, warm {out['sweep_warm_s']:.2f} s", file=sys.stderr)
+    scaling = []
+    for label, kwargs in (("quarter", {"x2_points": 11}), ("half", {"x2_points": 21}), ("full", {}),
+                          ("4x denser", {"density": 2})):
+        grid = [_scaled(c, **kwargs) if kwargs else c for c in cfgs]
+        for workers in ((1, 2) if label == "full" else (2,)):
+            seconds, points = _timed_sweep(grid, workers, None)
+            scaling.append({"grid": label, "workers": workers, "points": points, "seconds": seconds,
+                            "s_per_point": seconds / points})
+            if progress:
+                print(f"bench: {label} grid, {workers} worker(s): {points} points in {seconds:.1f} s",
+                      file=sys.stderr, flush=True)
+    out["scaling"] = scaling
+    return out
+
+
+def _runtime(surfaces: Path) -> dict:
+    from .runtime import AdaptiveController, GainSchedule
+
+    rng = np.random.default_rng(0)
+    path = surfaces / "pitch.json"
+    ctrl = AdaptiveController.from_json(path, 0.001)
+    n = 20000
+    samples = rng.normal(0, [0.02, 0.1, 1.0, 0.2], (n, 4)).tolist()
+    it = iter(samples * 3)
+    step_s = min(timeit.repeat(lambda: ctrl.step(*next(it)), number=n, repeat=3)) / n
+    schedule = GainSchedule.load(path)
+    pts = rng.uniform([-4.0, 3.0], [4.0, 8.0], (n, 2)).tolist()
+    it2 = iter(pts * 3)
+    gains_s = min(timeit.repeat(lambda: schedule.gains(*next(it2)), number=n, repeat=3)) / n
+    x2 = rng.uniform(-5, 5, 10**6)
+    x3 = rng.uniform(2, 9, 10**6)
+    t0 = time.perf_counter()
+    schedule.gains_array(x2, x3)
+    vec = time.perf_counter() - t0
+    return {"step_us": step_s * 1e6, "gains_us": gains_s * 1e6, "gains_1e6_vectorised_s": vec}
+
+
+def _machine() -> dict:
+    import casadi
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform(), "casadi": casadi.__version__,
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+
+
+def run_bench(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), n_jobs: int = -1,
+              progress: bool = True) -> dict:
+    """Every measurement of the bench; see the module docstring."""
+    cfgs = [load_axis(a) for a in axes]
+    workers = n_jobs if n_jobs > 0 else (os.cpu_count() or 1)
+    points = _per_point(cfgs, workers, progress)
+    casadi_s = float(np.mean([r["casadi_s"] for r in points]))
+    scipy_s = float(np.mean([r["scipy_s"] for r in points]))
+    out = {
+        "machine": _machine(),
+        "casadi_s_per_point": casadi_s,
+        "scipy_s_per_point": scipy_s,
+        "speedup": scipy_s / casadi_s,
+        "objective_ratio_max": float(max(r["objective_ratio"] for r in points)),
+        "plain_objective_ratio_max_deviation": float(max(abs(r["plain_ratio"] - 1) for r in points)),
+        "points": points,
+    }
+    out.update(_sweeps(cfgs, progress))
+    out.update(_runtime(Path(surfaces)))
+    return out
+
+
+def table(result: dict) -> str:
+    """The human table of a bench result."""
+    m = result["machine"]
+    lines = [f"Bench on {m['cpu']} ({m['cores']} cores), Python {m['python']}, CasADi {m['casadi']}, {m['date']}",
+             "",
+             "Per point (same points, same start)      CasADi/IPOPT   SciPy SLSQP+solve_ivp",
+             f"  seconds per point                      {result['casadi_s_per_point']:12.3f}   "
+             f"{result['scipy_s_per_point']:12.1f}",
+             f"  speed-up                               {result['speedup']:12.0f}x",
+             f"  objective ratio ours / SciPy (max)     {result['objective_ratio_max']:12.5f}",
+             f"  fast vs plain CasADi solve (max dev.)  {result['plain_objective_ratio_max_deviation']:12.2e}",
+             "",
+             "  axis   X2       X3      ours s   SciPy s  sims  J ours/SciPy"]
+    for r in result["points"]:
+        lines.append(f"  {r['axis']:<6} {r['x'][1]:7.3f} {r['x'][2]:7.3f} {r['casadi_s']:8.3f} "
+                     f"{r['scipy_s']:9.1f} {r['scipy_simulations']:5d}  {r['objective_ratio']:.5f}")
+    lines += ["", f"Sweep, both axes ({result['sweep_points']} points): cold {result['sweep_cold_s']:.1f} s, "
+                  f"warm {result['sweep_warm_s']:.2f} s", "", "  grid        workers  points  seconds  s/point"]
+    for s in result["scaling"]:
+        lines.append(f"  {s['grid']:<11} {s['workers']:7d} {s['points']:7d} {s['seconds']:8.1f} {s['s_per_point']:8.4f}")
+    one = next(s for s in result["scaling"] if s["grid"] == "full" and s["workers"] == 1)
+    two = next(s for s in result["scaling"] if s["grid"] == "full" and s["workers"] == 2)
+    lines += [f"  2 workers / 1 worker: {one['seconds'] / two['seconds']:.2f}x faster", "",
+              f"Runtime: AdaptiveController.step {result['step_us']:.1f} us, GainSchedule.gains "
+              f"{result['gains_us']:.1f} us, 1e6 gains vectorised {result['gains_1e6_vectorised_s']:.2f} s"]
+    return "\n".join(lines)
+
+
+def main(out: Path = Path("reports") / "bench.json", n_jobs: int = -1) -> int:
+    result = run_bench(n_jobs=n_jobs)
+    atomic_write_text(Path(out), json.dumps(result, indent=2, sort_keys=True) + "\n")
+    print(table(result))
+    print(f"\nwrote {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,81 @@
+"""Performance-related code paths (not timings, which `make bench` measures): the SciPy
+baseline solves the same problem, the sweep's scheduling keeps every result, and the dask
+backend gives the same surfaces as local processes."""
+
+import json
+
+import numpy as np
+import pytest
+
+import design.config
+from conftest import reduced_config
+from design.bench import ScipyProblem, bench_points
+from design.cli import main as cli_main
+from design.sweep import row_chains, row_order, sweep_axes
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_scipy_baseline_is_the_same_problem(axis, request):
+    """The baseline's objective (solve_ivp, adaptive RK45) and constraint agree with the
+    CasADi graph's (fixed-step RK4) at the same gains and plant: same problem, different
+    integrators, so J agrees to the RK4 step's accuracy and g exactly."""
+    cfg = request.getfixturevalue(f"{axis}_cfg")
+    problem = request.getfixturevalue(f"{axis}_problem")
+    baseline = ScipyProblem(cfg)
+    gains = np.where(problem.fixed, problem.lbx, np.asarray(cfg.solver.starts[0], float))
+    for x in bench_points(cfg)[1::2]:  # X2 != 0: the luggage's offset torque is in play
+        j_casadi, j_scipy = problem.objective(gains, x), baseline.objective(gains, x)
+        assert j_scipy == pytest.approx(j_casadi, rel=1e-6)
+        assert baseline.constraint(gains, x).min() == pytest.approx(problem.constraint_margin(gains, x), abs=1e-12)
+    # and the objective responds to the gains (not a constant)
+    assert baseline.objective(gains * [1, 1, 1.2], x) != pytest.approx(j_scipy, rel=1e-4)
+
+
+def test_half_row_chains_cover_the_row_in_warm_start_order():
+    for n in (1, 2, 5, 41):
+        chains = row_chains(n)
+        assert sorted(i for c in chains for i, _ in c) == list(range(n))
+        mid = n // 2
+        assert chains[0] == [(mid, None)]
+        for chain in chains[1:]:
+            seen = {mid}
+            for index, warm in chain:  # each point starts from a point already solved
+                assert warm in seen and abs(index - warm) == 1
+                seen.add(index)
+        assert row_order(n) == [p for c in chains for p in c]
+
+
+def test_one_pool_for_both_axes_equals_separate_sweeps(tmp_path):
+    cfgs = [reduced_config("pitch", levels=(0, 5), points=3), reduced_config("roll", levels=(0, 5), points=3)]
+    together = sweep_axes(cfgs, n_jobs=2, cache=None, progress=False)
+    for cfg in cfgs:
+        alone = sweep_axes([cfg], backend="sequential", cache=None, progress=False)[cfg.axis]
+        cols = ["level", "x2", "x3", "kp", "ki", "kd", "objective", "iterations"]
+        assert together[cfg.axis][cols].equals(alone[cols])
+        assert len(alone) == 6 and alone["success"].all()
+    with pytest.raises(ValueError, match="axis names must differ"):
+        sweep_axes([cfgs[0], cfgs[0]], cache=None, progress=False)
+
+
+def test_dask_backend_gives_the_same_surfaces(tmp_path, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    original = design.config.load_axis
+    small = {"pitch": dict(levels=(0, 2, 5), points=5)}
+    monkeypatch.setattr(design.config, "load_axis", lambda a: reduced_config(a, **small[a]) if a in small else original(a))
+    assert cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path / "local"), "--no-cache"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        code = cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path / "dask"), "--no-cache",
+                         "--backend", "dask", "--scheduler", cluster.scheduler_address])
+        # the work ran on the cluster: 3 levels = 3 middle points + 6 half-rows
+        ran = {k: dict(v.state_counts) for k, v in cluster.scheduler.task_prefixes.items() if "_chain_task" in k}
+    assert code == 0
+    assert sum(c.get("memory", 0) for c in ran.values()) == 9, ran
+    local = json.loads((tmp_path / "local" / "pitch.json").read_text())
+    remote = json.loads((tmp_path / "dask" / "pitch.json").read_text())
+    assert remote == local
+    assert (tmp_path / "dask" / "pitch_points.csv").exists()
+
+
+def test_dask_backend_needs_a_scheduler(capsys):
+    assert cli_main(["surfaces", "--axis", "pitch", "--backend", "dask"]) == 2
+    assert "--scheduler" in capsys.readouterr().err
