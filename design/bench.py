@@ -180,8 +180,13 @@ def _scaled(cfg: AxisConfig, x2_points: int | None = None, density: int | None =
 
 
 def _timed_sweep(cfgs, n_jobs, cache) -> tuple[float, int]:
+    """Wall time of one sweep from fresh worker processes (start-up and NLP compilation
+    included, as in `make surfaces`), and its number of points."""
+    from joblib.externals.loky import get_reusable_executor
+
     from .sweep import sweep_axes
 
+    get_reusable_executor().shutdown(wait=True)  # no worker keeps a compiled NLP from a previous run
     t0 = time.perf_counter()
     tables = sweep_axes(cfgs, n_jobs=n_jobs, cache=cache, progress=False)
     return time.perf_counter() - t0, sum(len(t) for t in tables.values())
@@ -206,6 +211,15 @@ def _sweeps(cfgs, progress) -> dict:
                 print(f"bench: {label} grid, {workers} worker(s): {points} points in {seconds:.1f} s",
                       file=sys.stderr, flush=True)
     out["scaling"] = scaling
+    # time against points, 2 workers: a straight line (the intercept is start-up and compilation)
+    two = [r for r in scaling if r["workers"] == 2]
+    n, t = np.array([r["points"] for r in two], float), np.array([r["seconds"] for r in two])
+    slope, intercept = np.polyfit(n, t, 1)
+    r2 = 1 - np.sum((t - (intercept + slope * n)) ** 2) / np.sum((t - t.mean()) ** 2)
+    out["scaling_fit"] = {"intercept_s": float(intercept), "s_per_point": float(slope), "r2": float(r2)}
+    one = next(r for r in scaling if r["grid"] == "full" and r["workers"] == 1)
+    full = next(r for r in two if r["grid"] == "full")
+    out["two_worker_speedup"] = one["seconds"] / full["seconds"]
     return out
 
 
@@ -289,9 +303,9 @@ def table(result: dict) -> str:
                   f"warm {result['sweep_warm_s']:.2f} s", "", "  grid        workers  points  seconds  s/point"]
     for s in result["scaling"]:
         lines.append(f"  {s['grid']:<11} {s['workers']:7d} {s['points']:7d} {s['seconds']:8.1f} {s['s_per_point']:8.4f}")
-    one = next(s for s in result["scaling"] if s["grid"] == "full" and s["workers"] == 1)
-    two = next(s for s in result["scaling"] if s["grid"] == "full" and s["workers"] == 2)
-    lines += [f"  2 workers / 1 worker: {one['seconds'] / two['seconds']:.2f}x faster", "",
+    fit = result["scaling_fit"]
+    lines += [f"  2 workers: seconds = {fit['intercept_s']:.1f} + {fit['s_per_point']:.4f} x points (R2 {fit['r2']:.4f})",
+              f"  2 workers against 1: {result['two_worker_speedup']:.2f}x faster", "",
               f"Runtime: AdaptiveController.step {result['step_us']:.1f} us, GainSchedule.gains "
               f"{result['gains_us']:.1f} us, 1e6 gains vectorised {result['gains_1e6_vectorised_s']:.2f} s"]
     return "\n".join(lines)

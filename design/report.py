@@ -130,13 +130,18 @@ def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
     if validation is not None:
         ax = fig.add_axes([0.06, 0.30, 0.88, 0.2])
         v = validation
-        _table(ax, ["points", "density", "re-solved", "cost increase median %", "max %", "Ms max", "PM min (deg)"],
+        feasible = v[v["meets_ms"]] if "meets_ms" in v else v
+        _table(ax, ["points", "density", "re-solved", "beyond Ms", "median %", "max %", "Ms max", "PM min (deg)"],
                [[str(len(v)), f"{v.attrs.get('density', '?')}x", str(v.attrs.get("resolved", 0)),
-                 float(v.cost_increase_pct.median()),
-                 float(v.cost_increase_pct.max()), float(v.ms.max()), float(v.phase_margin_deg.min())]],
-               "Validation between grid points (scheduled gains against point optima)")
-        fig.text(0.06, 0.27, "re-solved: points where the scheduled gains beat the dense sweep's optimum (a worse "
-                 "local branch), solved again from the scheduled gains; the lower optimum is kept.", fontsize=7)
+                 str(len(v) - len(feasible)), float(feasible.cost_increase_pct.median()),
+                 float(feasible.cost_increase_pct.max()), float(v.ms.max()), float(v.phase_margin_deg.min())]],
+               "Validation between grid points: cost increase of the scheduled gains against the point optimum")
+        note = (f"Cost increase over the points where the scheduled gains meet the design's Ms <= "
+                f"{cfg.objective.max_sensitivity:g} ({len(feasible)} of {len(v)}); beyond Ms: points where they do not "
+                f"(there they cost less than the constrained optimum, by robustness; Ms max is over all points). "
+                "re-solved: points where the scheduled gains beat the dense sweep's optimum, solved again from "
+                "the scheduled gains; the lower optimum is kept.")
+        fig.text(0.06, 0.27, textwrap.fill(note, 150), fontsize=7, va="top")
     fig.text(0.06, 0.12, "Every assumption is listed, with its reason, in the configuration on the next pages.",
              fontsize=8)
     out.save(fig)
@@ -300,7 +305,7 @@ def _reproduction_report(path, t1, series, t2, case_logs) -> int:
     for form, label in (("plain", "X_est"), ("nss", "X_est NSS")):
         rows.append([f"{label} ours", *t1[form]["x"], *t1[form]["error_pct"], t1[form]["rmse"]])
         rows.append([f"{label} paper", *PAPER_TABLE1[form]["x"], *PAPER_TABLE1[form]["error_pct"], PAPER_TABLE1[form]["rmse"]])
-    rows = [[r[0]] + [v if isinstance(v, str) else f"{v:.3f}" if abs(v) > 1e-6 or v == 0 else f"{v:.3e}" for v in r[1:]]
+    rows = [[r[0]] + [v if isinstance(v, str) else f"{v + 0.0:.3f}" if abs(v) > 1e-6 or v == 0 else f"{v:.3e}" for v in r[1:]]  # + 0.0: no "-0.000"
             for r in rows]
     _table(ax, ["", "X1", "X2", "X3", "err X1 %", "err X2 %", "err X3 %", "RMS error"], rows,
            f"Table 1: estimator check, values at t = {t1['time_s']:g} s (ours beside the paper's)")

@@ -76,7 +76,7 @@ def _print_table1(r: dict) -> None:
     print(f"Table 1 (roll, section 2.4 simulation, values at t = {r['time_s']:g} s)")
     print(f"{'':14s}{'X1':>12s}{'X2':>12s}{'X3':>12s}")
     for label, key in (("X_empty", "x_empty"), ("X_loaded", "x_loaded")):
-        print(f"{label:14s}" + "".join(f"{v:12.3f}" for v in r[key]))
+        print(f"{label:14s}" + "".join(f"{v + 0.0:12.3f}" for v in r[key]))
     for name in ("plain", "nss"):
         tag = "X_est" if name == "plain" else "X_est NSS"
         print(f"{tag:14s}" + "".join(f"{v:12.3f}" for v in r[name]["x"]) + "   ours")

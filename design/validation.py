@@ -52,6 +52,8 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
     the dense optimum, the point is solved again from the scheduled gains and the lower of the
     two optima is kept (``resolved`` is True there), so that a cost increase is measured
     against the best optimum found, never against a worse branch. ``attrs["resolved"]`` counts them.
+    A cost increase can still be negative where the scheduled gains break the point's Ms
+    constraint (``meets_ms`` False): they buy cost with robustness the optimum may not spend.
     """
     dense = dense_config(cfg, density)
     table = sweep(dense, n_jobs=n_jobs, cache=cache, progress=progress)
@@ -64,7 +66,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         ks = gains[:, k]
         k_opt, j_opt, j_s = np.array([r.kp, r.ki, r.kd]), r.objective, problem.objective(ks, x)
         resolved = False
-        if j_s < j_opt:
+        if j_s < j_opt:  # the schedule beats the dense optimum: look for a better optimum from it
             try:
                 again = problem.solve_point(x, ks)
             except SolveFailure:
@@ -74,6 +76,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": k_opt[0], "ki_opt": k_opt[1], "kd_opt": k_opt[2],
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
                      "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved,
+                     "meets_ms": problem.constraint_margin(ks, x) >= -1e-6,
                      "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": phase_margin_deg(*ks, r.x1, r.x3, c)})
     out = pd.DataFrame(rows)
     out.attrs.update(density=density, resolved=int(out["resolved"].sum()))

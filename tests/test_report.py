@@ -35,8 +35,9 @@ def _validation(cfg, out):
     v = pd.DataFrame({"x1": -10.0, "x2": x2, "x3": x3, "kp": g[0], "ki": g[1], "kd": g[2], "kp_opt": g[0] * 1.01,
                       "ki_opt": g[1], "kd_opt": g[2], "objective_opt": 1.0, "objective": [1.0123, 1.0456, 1.0789],
                       "cost_increase_pct": [1.23, 4.56, 7.89], "ms": [1.2, 1.3, 1.4],
-                      "phase_margin_deg": [50.0, 45.0, 40.0]})
-    v.attrs["density"] = 2
+                      "phase_margin_deg": [50.0, 45.0, 40.0], "resolved": [False, True, False],
+                      "meets_ms": [True, True, False]})
+    v.attrs.update(density=2, resolved=1)
     return v
 
 
@@ -58,6 +59,10 @@ def test_axis_report_pages_and_numbers(small, tmp_path):
     for g in ("kp", "ki", "kd"):
         assert f"{doc['fit'][g]['r2']:.4g}" in text
     assert "7.89" in text and "5.358" in text  # worst validation point, X1 sensitivity table
+    # the cover's validation summary: cost increase over the points meeting Ms (max 4.56, the
+    # point beyond Ms is counted apart)
+    cover = PdfReader(str(path)).pages[0].extract_text()
+    assert "4.56" in cover and "7.89" not in cover and "beyond Ms" in cover
     assert doc["provenance"]["config_sha256"] in text
     assert "assumption" in text  # the configuration's stated assumptions are printed
 
