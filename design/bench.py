@@ -59,7 +59,6 @@ class ScipyProblem:
         self.constants = loop_constants(cfg)
         ob = cfg.objective
         self.frequencies = np.logspace(np.log10(ob.frequency_min), np.log10(ob.frequency_max), ob.frequency_points)
-        self.g_min = 1.0 / ob.max_sensitivity**2
         self.typical = np.array([cfg.gains[g].typical for g in GAINS])
         self.lbx = np.array([cfg.gains[g].bounds[0] for g in GAINS])
         self.ubx = np.array([cfg.gains[g].bounds[1] for g in GAINS])
@@ -89,7 +88,7 @@ class ScipyProblem:
     def constraint(self, gains, x) -> np.ndarray:
         """|1 + L(jw_i)|^2 - 1/Ms^2 >= 0 at every frequency of the grid."""
         re, im = loop_response(*gains, x[0], x[2], self.frequencies, self.constants)
-        return (1 + re) ** 2 + im**2 - self.g_min
+        return (1 + re) ** 2 + im**2 - 1.0 / self.cfg.max_sensitivity_at(x[2]) ** 2
 
     def solve(self, x, start, maxiter: int = 100) -> dict:
         """SLSQP from ``start``; returns gains, J, constraint margin, iterations, simulations."""

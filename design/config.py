@@ -127,7 +127,7 @@ class ObjectiveConfig:
     noise_theta: float
     noise_omega: float
     disturbance_torque: float
-    max_sensitivity: float
+    max_sensitivity: float | tuple[float, ...]  # one bound, or one per luggage level (grid order)
     frequency_min: float
     frequency_max: float
     frequency_points: int
@@ -201,6 +201,15 @@ class AxisConfig:
     def x_empty(self) -> np.ndarray:
         """X of the empty box: level 0 of the grid with X2 = 0."""
         return np.array([self.physical.x1(self.grid.x3)[0], 0.0, self.grid.x3[0]])
+
+    def max_sensitivity_at(self, x3: float) -> float:
+        """The Ms bound of a plant with this X3: ``objective.max_sensitivity``, or, given one
+        per luggage level, linear in X3 between the levels (constant beyond them)."""
+        ms = self.objective.max_sensitivity
+        if not isinstance(ms, tuple):
+            return float(ms)
+        order = np.argsort(self.grid.x3)
+        return float(np.interp(x3, np.asarray(self.grid.x3)[order], np.asarray(ms, dtype=float)[order]))
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -319,14 +328,21 @@ def _validate(cfg: AxisConfig) -> None:
         if f.name == "frequency_points":
             if isinstance(v, bool) or not isinstance(v, int) or v < 2:
                 raise ConfigError(f"{key}: must be an integer >= 2, got {v!r}")
-        elif f.name in ("max_sensitivity", "frequency_min", "frequency_max", "scale"):
+        elif f.name == "max_sensitivity":
+            values = v if isinstance(v, tuple) else (v,)
+            if isinstance(v, tuple) and len(v) != len(g.x3):
+                raise ConfigError(f"{key}: {len(v)} values for {len(g.x3)} levels")
+            for k, m in enumerate(values):
+                where = f"{key}[{k}]" if isinstance(v, tuple) else key
+                _number(m, where)
+                if m <= 1:
+                    raise ConfigError(f"{where}: must be > 1, got {m!r}")
+        elif f.name in ("frequency_min", "frequency_max", "scale"):
             _number(v, key, positive=True)
         else:
             _number(v, key, nonneg=True)
     if ob.robust_weight > 1:
         raise ConfigError(f"objective.robust_weight: must be in [0, 1], got {ob.robust_weight!r}")
-    if ob.max_sensitivity <= 1:
-        raise ConfigError("objective.max_sensitivity: must be > 1")
     if ob.frequency_max <= ob.frequency_min:
         raise ConfigError("objective.frequency_max: must be above objective.frequency_min")
     es = cfg.estimator

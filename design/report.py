@@ -136,8 +136,10 @@ def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
                  str(len(v) - len(feasible)), float(feasible.cost_increase_pct.median()),
                  float(feasible.cost_increase_pct.max()), float(v.ms.max()), float(v.phase_margin_deg.min())]],
                "Validation between grid points: cost increase of the scheduled gains against the point optimum")
-        note = (f"Cost increase over the points where the scheduled gains meet the design's Ms <= "
-                f"{cfg.objective.max_sensitivity:g} ({len(feasible)} of {len(v)}); beyond Ms: points where they do not "
+        ms = cfg.objective.max_sensitivity
+        bound = f"{ms:g}" if not isinstance(ms, tuple) else "bound (" + ", ".join(f"{m:g}" for m in ms) + " by level)"
+        note = (f"Cost increase over the points where the scheduled gains meet the design's Ms {bound} "
+                f"({len(feasible)} of {len(v)}); beyond Ms: points where they do not "
                 f"(there they cost less than the constrained optimum, by robustness; Ms max is over all points). "
                 "re-solved: points where the scheduled gains beat the dense sweep's optimum, solved again from "
                 "the scheduled gains; the lower optimum is kept.")

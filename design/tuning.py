@@ -298,7 +298,6 @@ class TuningProblem:
         terms_of = ca.Function("terms", [kk, xx], [terms])
         # the trajectory and the parts of J at given gains (response metrics, validation)
         self._evaluate = _compiled(lambda o: ca.Function("evaluate", [kk, xx], [traj, terms], o), jit)
-        self._g_min = 1.0 / ob.max_sensitivity**2
         gains = kn * self.typical
         # the constraint is built on the gains directly, apart from the trajectory, so that
         # evaluating g or its Jacobian never integrates the scenario
@@ -324,10 +323,14 @@ class TuningProblem:
         """J(K) at plant X, unscaled."""
         return float(self.objective_terms(gains, x).sum())
 
+    def _g_min(self, x) -> float:
+        """Lower bound of |1 + L(jw)|^2: 1 / Ms^2 with the Ms bound of plant X."""
+        return 1.0 / self.cfg.max_sensitivity_at(x[2]) ** 2
+
     def constraint_margin(self, gains, x) -> float:
         """min_i |1 + L(jw_i)|^2 - 1/Ms^2: >= 0 when the Ms constraint holds on the grid."""
         re, im = loop_response(*gains, x[0], x[2], self.frequencies, self.constants)
-        return float(np.min((1 + re) ** 2 + im**2) - self._g_min)
+        return float(np.min((1 + re) ** 2 + im**2) - self._g_min(x))
 
     def trajectory(self, gains, x) -> dict[str, np.ndarray]:
         """Closed-loop states over the design scenario (time from 0, including the start)."""
@@ -350,7 +353,8 @@ class TuningProblem:
     def _solve_once(self, x, start):
         start = np.where(self.fixed, self.lbx, np.clip(start, self.lbx, self.ubx))
         t = self.typical
-        sol = self.solver(x0=start / t, p=scenario_params(self.cfg, x), lbx=self.lbx / t, ubx=self.ubx / t, lbg=self._g_min, ubg=np.inf)
+        sol = self.solver(x0=start / t, p=scenario_params(self.cfg, x), lbx=self.lbx / t, ubx=self.ubx / t,
+                          lbg=self._g_min(x), ubg=np.inf)
         stats = self.solver.stats()
         # IPOPT may end up to ~1e-8 outside a bound (bound_relax_factor): a Ki of -5e-8 would be
         # an unstable integrator, so the solution is put back onto its bounds

@@ -30,6 +30,8 @@ def _data(axis="pitch"):
     (lambda d: d["gains"]["kd"].update(lower=5.0, upper=1.0), "gains.kd.upper"),
     (lambda d: d["surfaces"].update(kp="lowess"), "surfaces.kp"),
     (lambda d: d["objective"].update(max_sensitivity=0.9), "objective.max_sensitivity"),
+    (lambda d: d["objective"].update(max_sensitivity=[2.0, 2.0]), "objective.max_sensitivity: 2 values for 6"),
+    (lambda d: d["objective"].update(max_sensitivity=[2.0, 2.0, 0.8, 2.0, 2.0, 2.0]), "objective.max_sensitivity[2]"),
     (lambda d: d["cases"]["5kg"].update(inertia=0.0), "cases.5kg.inertia"),
     (lambda d: d["physical"].update(empty_cp=-0.5), "physical"),
 ])
@@ -39,6 +41,15 @@ def test_bad_configuration_names_the_key(mutate, key):
     with pytest.raises(ConfigError) as info:
         config_from_dict(data)
     assert str(info.value).startswith(key), str(info.value)
+
+
+def test_per_level_ms_bound_is_linear_in_x3_between_levels():
+    cfg = load_axis("roll")  # [1.9, 1.75, 1.8, ...] at X3 = 98.039, 66.445, 50.251, ...
+    assert cfg.max_sensitivity_at(98.039) == pytest.approx(1.9)
+    assert cfg.max_sensitivity_at(66.445) == pytest.approx(1.75)
+    assert cfg.max_sensitivity_at((98.039 + 66.445) / 2) == pytest.approx(1.825)
+    assert cfg.max_sensitivity_at(200.0) == pytest.approx(1.9)  # constant beyond the grid
+    assert load_axis("pitch").max_sensitivity_at(7.0) == 2.0
 
 
 def test_torque_limit_message_gives_holding_torque():

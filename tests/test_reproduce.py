@@ -10,7 +10,7 @@ import pytest
 
 from design import reproduce
 from design.config import load_axis
-from design.experiments import FIXED_GAINS, run_case
+from design.experiments import run_case
 from design.simulate import Faults
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,16 +46,9 @@ def test_table1_cli_json():
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_table2_adaptive_meets_envelope_and_beats_fixed(axis):
-    # paper §4 summary: every overshoot <= 2 deg and every settling time <= 2.45 s.
-    # "Never worse than fixed" in Table 2's own metrics, overshoot and settling, wherever the
-    # fixed PID meets the design's robustness target Ms <= 2. The one case where it does not,
-    # the empty roll box (fixed Ms 2.06), is asserted as such: there the fixed PID overshoots
-    # 0.500 deg against our 0.513 deg, bought with less robustness (our Ms 1.79).
-    from design.loop import sensitivity_peak
-    from design.tuning import loop_constants
-
+    # paper §4 summary: every overshoot <= 2 deg and every settling time <= 2.45 s; and never
+    # worse than the fixed PID in Table 2's own metrics, overshoot and settling
     cfg = load_axis(axis)
-    c = loop_constants(cfg)
     for case in cfg.cases:
         adaptive, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces")
         fixed, _ = run_case(cfg, case, "fixed", ROOT / "surfaces")
@@ -63,12 +56,7 @@ def test_table2_adaptive_meets_envelope_and_beats_fixed(axis):
         assert adaptive["overshoot_deg"] <= 2.0, (case.name, adaptive)
         assert adaptive["settling_s"] <= 2.45, (case.name, adaptive)
         assert adaptive["settling_s"] <= fixed["settling_s"], (case.name, adaptive, fixed)
-        x = case.x
-        if sensitivity_peak(*FIXED_GAINS, x[0], x[2], c) <= 2.0:
-            assert adaptive["overshoot_deg"] <= fixed["overshoot_deg"], (case.name, adaptive, fixed)
-        else:
-            assert (axis, case.name) == ("roll", "empty")
-            assert adaptive["overshoot_deg"] <= fixed["overshoot_deg"] + 0.02
+        assert adaptive["overshoot_deg"] <= fixed["overshoot_deg"], (case.name, adaptive, fixed)
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
