@@ -27,7 +27,8 @@ def dense_config(cfg: AxisConfig, density: int = 2) -> AxisConfig:
     """The axis configuration on a grid ``density`` times denser in X2 and in X3.
 
     New luggage levels interpolate X3, the X2 half-width and the luggage mass linearly
-    between the design levels (X1 follows from the physical assumptions)."""
+    between the design levels (X1 follows from the physical assumptions); a per-level Ms
+    bound is taken at each new level's X3 (:meth:`AxisConfig.max_sensitivity_at`)."""
     g, ph = cfg.grid, cfg.physical
     k = np.arange(len(g.x3))
     fine = np.linspace(0, len(g.x3) - 1, (len(g.x3) - 1) * density + 1)
@@ -37,7 +38,10 @@ def dense_config(cfg: AxisConfig, density: int = 2) -> AxisConfig:
     depth = ph.luggage_cg_depth
     physical = dataclasses.replace(ph, luggage_mass=interp(ph.luggage_mass),
                                    luggage_cg_depth=interp(depth) if isinstance(depth, tuple) else depth)
-    return cfg.replace(grid=grid, physical=physical)
+    objective = cfg.objective
+    if isinstance(objective.max_sensitivity, tuple):  # per level: the bound at each new level's X3
+        objective = dataclasses.replace(objective, max_sensitivity=tuple(cfg.max_sensitivity_at(x) for x in grid.x3))
+    return cfg.replace(grid=grid, physical=physical, objective=objective)
 
 
 def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, *, n_jobs: int = -1,

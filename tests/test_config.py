@@ -5,6 +5,7 @@ import subprocess
 import sys
 import tomllib
 
+import numpy as np
 import pytest
 
 from design.config import CONFIG_DIR, ConfigError, config_from_dict, load_axis
@@ -89,3 +90,14 @@ def test_cli_bad_configuration_exits_2_before_solving(tmp_path):
     assert "physical.empty_mass" in run.stderr
     assert "Traceback" not in run.stderr
     assert not out.exists()
+
+
+def test_dense_config_carries_the_per_level_ms_bound():
+    from design.validation import dense_config
+
+    cfg = load_axis("roll")
+    dense = dense_config(cfg, 2)
+    assert len(dense.grid.x3) == len(dense.objective.max_sensitivity) == 11
+    assert dense.objective.max_sensitivity[::2] == pytest.approx(cfg.objective.max_sensitivity)
+    for x3 in np.linspace(min(cfg.grid.x3), max(cfg.grid.x3), 23):
+        assert dense.max_sensitivity_at(x3) == pytest.approx(cfg.max_sensitivity_at(x3))
