@@ -37,7 +37,7 @@ def test_solution_is_a_local_optimum(axis, level, frac, request):
             assert problem.objective(k, x) >= j0 * (1 - 1e-7), (rel, signs)
     assert checked >= 6  # feasible perturbations (Ki ~ 0 or Ms active remove some)
     assert r.at_bound == ""
-    assert r.ms <= problem.cfg.objective.max_sensitivity * 1.01
+    assert r.ms <= problem.cfg.max_sensitivity_at(x[2]) * 1.01
 
 
 def test_optimum_symmetric_in_x2(pitch_problem, pitch_cfg):
