@@ -48,7 +48,7 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 test: $(STAMP) ## run the test suite
 	$(PY) -m pytest -q
 
-bench: $(STAMP) ## benchmarks (about 15 min): reports/bench.json and a table; not part of `make test`
+bench: $(STAMP) ## benchmarks (about 10 min): reports/bench.json and a table; not part of `make test`
 	$(PY) -m design bench --out reports/bench.json
 
 clean: ## remove the per-point cache and Python caches
