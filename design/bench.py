@@ -31,8 +31,8 @@ from . import plant
 from .atomic import atomic_write_text
 from .config import AxisConfig, load_axis
 from .loop import loop_response
-from .tuning import (TuningProblem, closed_loop_rhs, design_profile, initial_state, loop_constants,
-                     objective_terms, scenario_params)
+from .tuning import (TuningProblem, closed_loop_rhs, design_profile, frequency_grid, initial_state,
+                     loop_constants, objective_terms, scenario_params)
 
 __all__ = ["ScipyProblem", "bench_points", "run_bench", "main"]
 
@@ -57,8 +57,7 @@ class ScipyProblem:
         self.rtol, self.atol, self.fd_step = rtol, atol, fd_step
         self.profile = design_profile(cfg)
         self.constants = loop_constants(cfg)
-        ob = cfg.objective
-        self.frequencies = np.logspace(np.log10(ob.frequency_min), np.log10(ob.frequency_max), ob.frequency_points)
+        self.frequencies = frequency_grid(cfg)
         self.typical = np.array([cfg.gains[g].typical for g in GAINS])
         self.lbx = np.array([cfg.gains[g].bounds[0] for g in GAINS])
         self.ubx = np.array([cfg.gains[g].bounds[1] for g in GAINS])

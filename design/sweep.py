@@ -184,7 +184,8 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
     rows = {c.axis: {} for c in cfgs}
     solved = dict.fromkeys(names, 0)
     failures = {c.axis: [] for c in cfgs}
-    open_chains = {}
+    chains = {(c.axis, level): row_chains(c.grid.x2_points) for c, level in levels}
+    open_chains = {key: len(chain) for key, chain in chains.items()}  # chains not yet returned, per row
 
     def collect(results):
         for axis, level, chain_rows, n_solved, fails in results:
@@ -201,8 +202,6 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
     def task(cfg, level, chain, start):
         return delayed(_chain_task)(cfg, level, chain, start, dirs[cfg.axis], inject[cfg.axis])
 
-    chains = {(c.axis, level): row_chains(c.grid.x2_points) for c, level in levels}
-    open_chains.update({key: 3 for key in chains})
     # round 1: the middle point of every row; round 2: the half-rows, warm-started from it
     collect(parallel(task(c, level, chains[c.axis, level][0], {}) for c, level in levels))
     seeds = {}
@@ -219,11 +218,10 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
         table = table.sort_values(["level", "x2"], kind="stable").reset_index(drop=True)
         table.attrs.update(solved=solved[axis], seconds=seconds)
         tables[axis] = table
-    if not allow_failures:
-        for axis in names:
-            if failures[axis]:
-                fails = sorted(f for a in names for f in failures[a])
-                raise SweepFailed(f"{len(fails)} grid point(s) failed:\n  " + "\n  ".join(fails), tables[axis])
+    failing = [axis for axis in names if failures[axis]]
+    if failing and not allow_failures:
+        fails = sorted(f for axis in failing for f in failures[axis])
+        raise SweepFailed(f"{len(fails)} grid point(s) failed:\n  " + "\n  ".join(fails), tables[failing[0]])
     return tables
 
 

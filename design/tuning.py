@@ -52,7 +52,7 @@ from .scenario import PlatformProfile, response_metrics
 
 __all__ = ["CASADI_OPS", "TuningProblem", "PointResult", "design_profile", "loop_constants",
            "SolveFailure", "SUCCESS_STATUSES", "STATES", "closed_loop_rhs", "objective_terms", "companion",
-           "scenario_params", "initial_state"]
+           "scenario_params", "frequency_grid", "initial_state"]
 
 CASADI_OPS = SimpleNamespace(sin=ca.sin, cos=ca.cos, fmin=ca.fmin, fmax=ca.fmax)
 """Elementary operations for CasADi symbols, the counterpart of ``plant.NUMPY_OPS``."""
@@ -173,7 +173,7 @@ def closed_loop_rhs(z, pl, k, x, xh, d0, cfg: AxisConfig, ops):
     return ra + rb + rc + rd + re_ + rf + [cost_theta, cost_effort]
 
 
-def objective_terms(cfg: AxisConfig, z_end, gains, ops=np):
+def objective_terms(cfg: AxisConfig, z_end, gains):
     """The three parts of J (error, effort, noise) from the state at the end of the design
     scenario (layout :data:`STATES`, cost integrals included) and the gains [Kp, Ki, Kd]."""
     ob, sc = cfg.objective, cfg.scenario
@@ -195,6 +195,12 @@ def companion(cfg: AxisConfig, x) -> np.ndarray:
     ah = float(cfg.grid.x2_halfwidth[heavy])
     x2h = float(np.clip(-plant.holding_torque(x[1], x[2]) * x3h, -ah, ah))
     return np.array([x1h, x2h, x3h])
+
+
+def frequency_grid(cfg: AxisConfig) -> np.ndarray:
+    """The log-spaced frequencies (rad/s) at which the Ms constraint is imposed."""
+    ob = cfg.objective
+    return np.logspace(np.log10(ob.frequency_min), np.log10(ob.frequency_max), ob.frequency_points)
 
 
 def scenario_params(cfg: AxisConfig, x) -> np.ndarray:
@@ -262,8 +268,7 @@ class TuningProblem:
         self.time = np.arange(self.n_steps + 1) * self.dt
         self.profile = design_profile(cfg)
         self.constants = loop_constants(cfg)
-        self.frequencies = np.logspace(np.log10(ob.frequency_min), np.log10(ob.frequency_max),
-                                       ob.frequency_points)
+        self.frequencies = frequency_grid(cfg)
 
         nz = len(STATES)
         k = ca.SX.sym("K", 3)
@@ -332,6 +337,10 @@ class TuningProblem:
         re, im = loop_response(*gains, x[0], x[2], self.frequencies, self.constants)
         return float(np.min((1 + re) ** 2 + im**2) - self._g_min(x))
 
+    def meets_constraint(self, gains, x) -> bool:
+        """Whether gains meet the Ms constraint of plant X, to IPOPT's feasibility (1e-6)."""
+        return self.constraint_margin(gains, x) >= -1e-6
+
     def trajectory(self, gains, x) -> dict[str, np.ndarray]:
         """Closed-loop states over the design scenario (time from 0, including the start)."""
         p = scenario_params(self.cfg, x)
@@ -363,7 +372,7 @@ class TuningProblem:
 
     def _acceptable(self, gains, status, x) -> bool:
         return (status in SUCCESS_STATUSES and bool(np.all(np.isfinite(gains)))
-                and self.constraint_margin(gains, x) >= -1e-6
+                and self.meets_constraint(gains, x)
                 and is_stable(*gains, x[0], x[2], self.constants))
 
     def solve_point(self, x, warm_start=None, level: int = -1, inject_failure: bool = False,

@@ -80,7 +80,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": k_opt[0], "ki_opt": k_opt[1], "kd_opt": k_opt[2],
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
                      "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved,
-                     "meets_ms": problem.constraint_margin(ks, x) >= -1e-6,
+                     "meets_ms": problem.meets_constraint(ks, x),
                      "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": phase_margin_deg(*ks, r.x1, r.x3, c)})
     out = pd.DataFrame(rows)
     out.attrs.update(density=density, resolved=int(out["resolved"].sum()))
