@@ -1,17 +1,25 @@
 # Gain-surface design toolchain. `make help` lists the targets.
 # Every target sets up its own environment (.venv) from pyproject.toml on first use.
+# Each output depends on the files of the stage that makes it, as design/stages.py lists them
+# (the same list keys the per-point cache): editing a module rebuilds only what it shapes.
 
 PYTHON  ?= python3
 VENV    := .venv
 PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed-stamp
 AXES    := pitch roll
-CODE    := $(wildcard design/*.py) $(wildcard design/axes/*.toml)
-SURFACES := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv surfaces/paper/$(a).json)
+TOMLS   := $(foreach a,$(AXES),design/axes/$(a).toml)
+stage    = $(shell $(PYTHON) design/stages.py $(1))
 
-.DEFAULT_GOAL := all
+SURFACES_CODE := $(call stage,surfaces)
+PAPER_CODE    := $(call stage,paper)
+REPORTS_CODE  := $(call stage,reports)
+
+OURS    := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv)
+PAPER   := $(foreach a,$(AXES),surfaces/paper/$(a).json)
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf
 
+.DEFAULT_GOAL := all
 .PHONY: all help surfaces reports test bench reproduce check clean distclean
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
@@ -25,17 +33,20 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev,dask]'
 	touch $@
 
-surfaces: $(SURFACES) ## sweep both axes, fit and export surfaces/<axis>.json (cached per point)
+surfaces: $(OURS) $(PAPER) ## sweep both axes, fit and export surfaces/<axis>.json (cached per point)
 
-$(SURFACES) &: $(CODE) | $(STAMP)
+$(OURS) &: $(SURFACES_CODE) $(TOMLS) | $(STAMP)
 	$(PY) -m design surfaces --axis $(AXES)
+
+$(PAPER) &: $(PAPER_CODE) $(TOMLS) | $(STAMP)
+	$(PY) -m design paper-surfaces --axis $(AXES)
 
 reports: $(REPORTS) ## render the review PDFs (axis reports with validation, reproduction)
 
-reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json $(CODE) | $(STAMP)
+reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json design/axes/%.toml $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis $*
 
-reports/reproduction.pdf: $(SURFACES) $(CODE) | $(STAMP)
+reports/reproduction.pdf: $(OURS) $(PAPER) $(TOMLS) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis --reproduction
 
 check: $(STAMP) ## validate every surface JSON against the runtime's loader

@@ -2,7 +2,7 @@
 scaling, and the runtime. Writes ``reports/bench.json`` and prints a table.
 
 The baseline solves the same problem as :class:`design.tuning.TuningProblem` the way a
-Python user would without CasADi: the same closed loop (:func:`design.tuning.closed_loop_rhs`
+Python user would without CasADi: the same closed loop (:func:`design.closedloop.closed_loop_rhs`
 on numpy), integrated by ``scipy.integrate.solve_ivp`` (RK45) inside
 ``scipy.optimize.minimize`` with SLSQP, finite-difference gradients, the same Ms constraint
 at the same frequencies, the same bounds and the same scaling of the gains. Both solvers
@@ -29,15 +29,12 @@ import numpy as np
 
 from . import plant
 from .atomic import atomic_write_text
-from .config import AxisConfig, load_axis
+from .closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
+from .config import GAIN_NAMES, AxisConfig, load_axis
 from .loop import loop_response
-from .tuning import (TuningProblem, closed_loop_rhs, design_profile, frequency_grid, initial_state,
-                     loop_constants, objective_terms, scenario_params)
+from .tuning import TuningProblem
 
 __all__ = ["ScipyProblem", "bench_points", "run_bench", "main"]
-
-GAINS = ("kp", "ki", "kd")
-
 
 class ScipyProblem:
     """The tuning problem of one axis in numpy/SciPy: solve_ivp for J, SLSQP for the optimum.
@@ -55,12 +52,12 @@ class ScipyProblem:
     def __init__(self, cfg: AxisConfig, rtol: float = 1e-8, atol: float = 1e-10, fd_step: float = 1e-4):
         self.cfg = cfg
         self.rtol, self.atol, self.fd_step = rtol, atol, fd_step
-        self.profile = design_profile(cfg)
-        self.constants = loop_constants(cfg)
-        self.frequencies = frequency_grid(cfg)
-        self.typical = np.array([cfg.gains[g].typical for g in GAINS])
-        self.lbx = np.array([cfg.gains[g].bounds[0] for g in GAINS])
-        self.ubx = np.array([cfg.gains[g].bounds[1] for g in GAINS])
+        self.profile = cfg.design_profile()
+        self.constants = cfg.loop_constants
+        self.frequencies = cfg.objective.frequencies()
+        self.typical = np.array([cfg.gains[g].typical for g in GAIN_NAMES])
+        self.lbx = np.array([cfg.gains[g].bounds[0] for g in GAIN_NAMES])
+        self.ubx = np.array([cfg.gains[g].bounds[1] for g in GAIN_NAMES])
         self.simulations = 0
 
     def objective(self, gains, x) -> float:
@@ -120,12 +117,8 @@ def bench_points(cfg: AxisConfig) -> list[np.ndarray]:
     """Four grid points of an axis: the heaviest and the empty level, at X2 = 0 and at half
     the level's X2 range."""
     order = np.argsort(cfg.grid.x3)
-    x1 = cfg.physical.x1(cfg.grid.x3)
-    points = []
-    for level in (int(order[0]), int(order[-1])):
-        for frac in (0.0, 0.5):
-            points.append(np.array([x1[level], frac * cfg.grid.x2_halfwidth[level], cfg.grid.x3[level]]))
-    return points
+    return [cfg.point(level, frac * cfg.grid.x2_halfwidth[level])
+            for level in (int(order[0]), int(order[-1])) for frac in (0.0, 0.5)]
 
 
 def _scipy_point(cfg, x, start):
@@ -222,7 +215,8 @@ def _sweeps(cfgs, progress) -> dict:
 
 
 def _runtime(surfaces: Path) -> dict:
-    from .runtime import AdaptiveController, GainSchedule
+    from .runtime.controller import AdaptiveController
+    from .runtime.schedule import GainSchedule
 
     rng = np.random.default_rng(0)
     path = surfaces / "pitch.json"

@@ -1,7 +1,8 @@
 """Command line: ``python -m design <command>``, the one entry point behind every Make target.
 
 Exit codes: 0 success, 1 a stage failed (solver failure, unfit surface), 2 bad input
-(configuration or surface file), with one line per problem and no traceback.
+(configuration or surface file), 128 + N when stopped by signal N (130 Ctrl-C, 143
+SIGTERM), with one line per problem and no traceback.
 """
 
 from __future__ import annotations
@@ -13,50 +14,52 @@ from pathlib import Path
 __all__ = ["main"]
 
 
-def _parse_injection(values) -> dict:
-    out: dict[str, list] = {}
-    for v in values or ():
-        axis, level, index = v.split(":")
-        out.setdefault(axis, []).append((int(level), int(index)))
-    return out
+class UsageError(Exception):
+    """The command line asks for something that cannot be done (exit 2)."""
+
+
+def _dask_client(args):
+    """A distributed.Client for ``--backend dask``, or None."""
+    if args.backend != "dask":
+        return None
+    if not args.scheduler:
+        raise UsageError("--backend dask needs --scheduler ADDRESS")
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UsageError("--backend dask needs dask and distributed: pip install '.[dask]'") from None
+    return Client(args.scheduler)
 
 
 def _cmd_surfaces(args) -> int:
     from .config import load_axis
-    from .pipeline import PipelineError, run_surfaces
-    from .sweep import DEFAULT_CACHE, SweepFailed
+    from .pipeline import run_surfaces
+    from .sweep import DEFAULT_CACHE
 
     cfgs = [load_axis(a) for a in args.axis]  # every configuration is checked before any solve
-    client = None
-    if args.backend == "dask":
-        if not args.scheduler:
-            print("error: --backend dask needs --scheduler ADDRESS", file=sys.stderr)
-            return 2
-        try:
-            from distributed import Client
-        except ImportError:
-            print("error: --backend dask needs dask and distributed: pip install '.[dask]'", file=sys.stderr)
-            return 2
-        client = Client(args.scheduler)
+    client = _dask_client(args)
     try:
         run_surfaces(cfgs, Path(args.out), n_jobs=args.jobs, backend=args.backend,
                      cache=None if args.no_cache else Path(args.cache or DEFAULT_CACHE),
-                     allow_failures=args.allow_failures, inject_failures=_parse_injection(args.inject_failure))
-    except SweepFailed as exc:
-        print(f"error: {exc}\nno surface written; solved points are kept in the cache "
-              f"(--allow-failures fits without the failed ones)", file=sys.stderr)
-        return 1
-    except PipelineError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+                     allow_failures=args.allow_failures)
     finally:
         if client is not None:
             client.close()
     return 0
 
 
+def _cmd_paper(args) -> int:
+    from .config import load_axis
+    from .paper import write_paper_surfaces
+
+    for axis in args.axis:
+        path = write_paper_surfaces(load_axis(axis), Path(args.out))
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
 def _cmd_check(args) -> int:
-    from .runtime import check_file
+    from .runtime.schedule import check_file
 
     bad = 0
     for path in args.files:
@@ -68,29 +71,13 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .config import load_axis
-    from .report import axis_report, reproduction_report
-    from .runtime import GainSchedule
-    from .tuning import TuningProblem
-    from .validation import validate_between, x1_sensitivity
+    from .review import review_axis, review_reproduction
 
     surfaces, out = Path(args.surfaces), Path(args.out)
     for axis in args.axis:
-        cfg = load_axis(axis)
-        schedule = GainSchedule.load(surfaces / f"{cfg.axis}.json")
-        problem = TuningProblem(cfg)  # one NLP for the validation costs and the X1 study
-        validation = validate_between(cfg, schedule, args.density, n_jobs=args.jobs, progress=True, problem=problem)
-        pages = axis_report(cfg, out / f"{cfg.axis}.pdf", surfaces, validation, x1_sensitivity(cfg, problem=problem))
-        print(f"wrote {out / (cfg.axis + '.pdf')} ({pages} pages)", file=sys.stderr)
+        review_axis(axis, surfaces, out, args.density, args.jobs)
     if args.reproduction:
-        from .experiments import table2
-        from .reproduce import table1
-
-        t1, series = table1(series=True)
-        logs: dict = {}
-        t2 = table2(surfaces=surfaces, logs=logs)
-        pages = reproduction_report(out / "reproduction.pdf", t1, series, t2, logs)
-        print(f"wrote {out / 'reproduction.pdf'} ({pages} pages)", file=sys.stderr)
+        review_reproduction(surfaces, out)
     return 0
 
 
@@ -106,23 +93,25 @@ def _cmd_reproduce(args) -> int:
     return reproduce.main(args.table, as_json=args.json)
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m design", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("surfaces", help="sweep, fit and export the gain surfaces")
-    p.add_argument("--axis", nargs="+", default=["pitch", "roll"],
-                   help="axis names or TOML paths (default: pitch roll)")
+    p.add_argument("--axis", nargs="+", default=["pitch", "roll"], help="axis names or TOML paths (default: pitch roll)")
     p.add_argument("--out", default="surfaces", help="output folder (default: surfaces)")
     p.add_argument("--jobs", type=int, default=-1, help="parallel workers (default: all cores)")
     p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"])
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.add_argument("--cache", help="per-point cache folder (default: .cache/points)")
     p.add_argument("--no-cache", action="store_true", help="solve every point, cache nothing")
-    p.add_argument("--allow-failures", action="store_true",
-                   help="fit without points that failed; they are listed in the JSON")
-    p.add_argument("--inject-failure", action="append", metavar="AXIS:LEVEL:INDEX", help=argparse.SUPPRESS)
+    p.add_argument("--allow-failures", action="store_true", help="fit without points that failed; they are listed in the JSON")
     p.set_defaults(func=_cmd_surfaces)
+
+    p = sub.add_parser("paper-surfaces", help="export the paper's published surfaces (surfaces/paper/<axis>.json)")
+    p.add_argument("--axis", nargs="+", default=["pitch", "roll"])
+    p.add_argument("--out", default="surfaces")
+    p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser("check", help="validate surface JSON files (exit 2 on any problem)")
     p.add_argument("files", nargs="+")
@@ -146,12 +135,28 @@ def main(argv=None) -> int:
     p.add_argument("table", choices=["table1", "table2"])
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_cmd_reproduce)
+    return parser
 
-    args = parser.parse_args(argv)
+
+def _failures():
+    """(exception type, exit code, line printed): how a stage's refusal reaches the user."""
     from .config import ConfigError
+    from .pipeline import PipelineError
+    from .sweep import SweepFailed, SweepInterrupted
 
+    return ((ConfigError, lambda e: 2, "configuration error: {}"), (UsageError, lambda e: 2, "error: {}"),
+            (SweepFailed, lambda e: 1, "error: {}\nno surface written; solved points are kept in the cache "
+                                       "(--allow-failures fits without the failed ones)"),
+            (PipelineError, lambda e: 1, "error: {}"), (SweepInterrupted, lambda e: 128 + e.signum, "{}"))
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
     try:
         return args.func(args)
-    except ConfigError as exc:
-        print(f"configuration error: {exc}", file=sys.stderr)
-        return 2
+    except Exception as exc:
+        for kind, code, line in _failures():
+            if isinstance(exc, kind):
+                print(line.format(exc), file=sys.stderr)
+                return code(exc)
+        raise

@@ -11,6 +11,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +19,11 @@ from typing import Any
 
 import numpy as np
 
+from .loop import LoopConstants
 from .plant import GRAVITY, PendulumParams, x_from_physical
+from .runtime.contract import AXES, GAIN_NAMES
+from .runtime.domain import Domain
+from .scenario import PlatformProfile
 
 __all__ = [
     "ConfigError",
@@ -41,7 +46,6 @@ __all__ = [
 ]
 
 CONFIG_DIR = Path(__file__).parent / "axes"
-AXES = ("pitch", "roll")
 
 
 class ConfigError(ValueError):
@@ -56,15 +60,27 @@ class Grid:
     x2_halfwidth: tuple[float, ...]
     x2_points: int = 41
 
+    def row(self, level: int) -> np.ndarray:
+        """X2 of the grid points of one luggage level: ``linspace(-a, a, x2_points)``."""
+        a = self.x2_halfwidth[level]
+        return np.linspace(-a, a, self.x2_points)
+
     def points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(level, X2, X3) of every grid point, level-major, X2 ascending within a level."""
-        level, x2, x3 = [], [], []
-        for k, (c, a) in enumerate(zip(self.x3, self.x2_halfwidth)):
-            row = np.linspace(-a, a, self.x2_points)
-            level.append(np.full(row.size, k))
-            x2.append(row)
-            x3.append(np.full(row.size, c))
-        return np.concatenate(level), np.concatenate(x2), np.concatenate(x3)
+        rows = [self.row(k) for k in range(len(self.x3))]
+        level = [np.full(r.size, k) for k, r in enumerate(rows)]
+        x3 = [np.full(r.size, c) for c, r in zip(self.x3, rows)]
+        return np.concatenate(level), np.concatenate(rows), np.concatenate(x3)
+
+    @property
+    def domain(self) -> Domain:
+        """The trapezoid the grid spans (levels sorted by X3), the scheduler's domain."""
+        return Domain.from_levels(self.x3, self.x2_halfwidth, self.x2_points)
+
+    @property
+    def holding_torque_max(self) -> float:
+        """The largest holding torque in the grid, max a / X3 (N m; PAPER.md §5)."""
+        return max(a / c for a, c in zip(self.x2_halfwidth, self.x3))
 
 
 @dataclass(frozen=True)
@@ -117,6 +133,11 @@ class ScenarioConfig:
     duration: float
     step: float
 
+    def profile(self, start: float | None = None) -> PlatformProfile:
+        """The platform tilt of the design scenario (starting at ``start`` if given)."""
+        return PlatformProfile(math.radians(self.tilt_deg), self.start if start is None else start,
+                               self.ramp, self.hold)
+
 
 @dataclass(frozen=True)
 class ObjectiveConfig:
@@ -132,6 +153,10 @@ class ObjectiveConfig:
     frequency_max: float
     frequency_points: int
     scale: float
+
+    def frequencies(self) -> np.ndarray:
+        """The log-spaced frequencies (rad/s) at which the Ms constraint is imposed."""
+        return np.logspace(np.log10(self.frequency_min), np.log10(self.frequency_max), self.frequency_points)
 
 
 @dataclass(frozen=True)
@@ -200,7 +225,30 @@ class AxisConfig:
     @property
     def x_empty(self) -> np.ndarray:
         """X of the empty box: level 0 of the grid with X2 = 0."""
-        return np.array([self.physical.x1(self.grid.x3)[0], 0.0, self.grid.x3[0]])
+        return self.point(0, 0.0)
+
+    @property
+    def x1_levels(self) -> np.ndarray:
+        """X1 of every luggage level, in grid order (:meth:`Physical.x1`)."""
+        return self.physical.x1(self.grid.x3)
+
+    @property
+    def loop_constants(self) -> LoopConstants:
+        """Dm, current-loop lag, derivative filter and dead time of the linearised loop."""
+        return LoopConstants(self.plant.damping, self.plant.torque_lag, self.controller.d_filter,
+                             self.controller.loop_delay)
+
+    def design_profile(self) -> PlatformProfile:
+        """The platform motion of the design scenario."""
+        return self.scenario.profile()
+
+    def experiment_profile(self) -> PlatformProfile:
+        """The platform motion of the Table 2 runs: the design tilt after ``experiment.settle``."""
+        return self.scenario.profile(start=self.experiment.settle)
+
+    def point(self, level: int, x2: float) -> np.ndarray:
+        """X = [X1, X2, X3] of the plant at luggage level ``level`` with this X2."""
+        return np.array([self.x1_levels[level], x2, self.grid.x3[level]])
 
     def max_sensitivity_at(self, x3: float) -> float:
         """The Ms bound of a plant with this X3: ``objective.max_sensitivity``, or, given one
@@ -237,17 +285,21 @@ _SECTIONS = {
     "solver": SolverConfig,
     "experiment": ExperimentConfig,
 }
-_GAINS = ("kp", "ki", "kd")
-_MODELS = ("poly51", "poly45", "poly43", "fixed")
+_GAINS = GAIN_NAMES
+MAX_DEGREE = 5
+"""Surface models: MATLAB's polyIJ with I, J <= 5 (the paper's poly51, poly45, poly43 among them), or fixed."""
+
+
+def _known(data: dict, names: set, prefix: str) -> None:
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key")
 
 
 def _build(cls, data: Any, where: str):
     if not isinstance(data, dict):
         raise ConfigError(f"{where}: expected a table")
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ConfigError(f"{where}.{unknown[0]}: unknown key")
+    _known(data, {f.name for f in dataclasses.fields(cls)}, f"{where}.")
     required = {f.name for f in dataclasses.fields(cls)
                 if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
     missing = sorted(required - set(data))
@@ -274,45 +326,58 @@ def _number(value, key: str, *, positive=False, nonneg=False) -> float:
     return float(value)
 
 
-def _validate(cfg: AxisConfig) -> None:
-    g = cfg.grid
+def _integer(value, key: str, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"{key}: must be an integer >= {minimum}, got {value!r}")
+
+
+def _levels(values, key: str, levels: int, **checks) -> None:
+    """One finite number per luggage level under ``key``."""
+    if len(values) != levels:
+        raise ConfigError(f"{key}: {len(values)} values for {levels} levels")
+    for k, v in enumerate(values):
+        _number(v, f"{key}[{k}]", **checks)
+
+
+def _check_grid(g: Grid) -> None:
     if len(g.x3) < 2:
         raise ConfigError(f"grid.x3: needs at least two levels, got {len(g.x3)}")
     if len(g.x2_halfwidth) != len(g.x3):
         raise ConfigError(f"grid.x2_halfwidth: {len(g.x2_halfwidth)} values for {len(g.x3)} levels of grid.x3")
-    for k, v in enumerate(g.x3):
-        _number(v, f"grid.x3[{k}]", positive=True)
-    for k, v in enumerate(g.x2_halfwidth):
-        _number(v, f"grid.x2_halfwidth[{k}]", positive=True)
-    if isinstance(g.x2_points, bool) or not isinstance(g.x2_points, int) or g.x2_points < 2:
-        raise ConfigError(f"grid.x2_points: must be an integer >= 2, got {g.x2_points!r}")
-    ph = cfg.physical
+    _levels(g.x3, "grid.x3", len(g.x3), positive=True)
+    _levels(g.x2_halfwidth, "grid.x2_halfwidth", len(g.x3), positive=True)
+    _integer(g.x2_points, "grid.x2_points", 2)
+
+
+def _per_level(value, key: str, levels: int) -> tuple[tuple[str, Any], ...]:
+    """(key, value) of a setting given once or once per luggage level."""
+    if not isinstance(value, tuple):
+        return ((key, value),)
+    if len(value) != levels:
+        raise ConfigError(f"{key}: {len(value)} values for {levels} levels")
+    return tuple((f"{key}[{k}]", v) for k, v in enumerate(value))
+
+
+def _check_physical(ph: Physical, g: Grid) -> None:
     _number(ph.empty_mass, "physical.empty_mass", positive=True)
     _number(ph.empty_cp, "physical.empty_cp")
-    depths = ph.luggage_cg_depth if isinstance(ph.luggage_cg_depth, tuple) else (ph.luggage_cg_depth,)
-    if isinstance(ph.luggage_cg_depth, tuple) and len(depths) != len(g.x3):
-        raise ConfigError(f"physical.luggage_cg_depth: {len(depths)} values for {len(g.x3)} levels")
-    for k, v in enumerate(depths):
-        _number(v, f"physical.luggage_cg_depth[{k}]" if len(depths) > 1 else "physical.luggage_cg_depth")
-    if len(ph.luggage_mass) != len(g.x3):
-        raise ConfigError(f"physical.luggage_mass: {len(ph.luggage_mass)} values for {len(g.x3)} levels")
-    for k, v in enumerate(ph.luggage_mass):
-        _number(v, f"physical.luggage_mass[{k}]", nonneg=True)
+    for key, v in _per_level(ph.luggage_cg_depth, "physical.luggage_cg_depth", len(g.x3)):
+        _number(v, key)
+    _levels(ph.luggage_mass, "physical.luggage_mass", len(g.x3), nonneg=True)
     if np.any(ph.x1(g.x3) >= 0):
         raise ConfigError("physical: X1 must be negative at every level (centre of gravity below the axis)")
+
+
+_SIGNED = {"scenario.tilt_deg", "plant.pivot_height"}                           # any finite number
+_NONNEG = {"scenario.start", "scenario.hold", "controller.loop_delay"}          # >= 0; the rest > 0
+
+
+def _check_numbers(cfg: AxisConfig) -> None:
     for section, obj in (("plant", cfg.plant), ("controller", cfg.controller), ("scenario", cfg.scenario)):
         for f in dataclasses.fields(obj):
             key = f"{section}.{f.name}"
-            v = getattr(obj, f.name)
-            if section == "scenario" and f.name in ("tilt_deg", "start", "hold"):
-                _number(v, key, nonneg=f.name != "tilt_deg")
-            elif section == "controller" and f.name == "loop_delay":
-                _number(v, key, nonneg=True)
-            elif section == "plant" and f.name == "pivot_height":
-                _number(v, key)
-            else:
-                _number(v, key, positive=True)
-    hold = max(a / c for a, c in zip(g.x2_halfwidth, g.x3))
+            _number(getattr(obj, f.name), key, positive=key not in _SIGNED | _NONNEG, nonneg=key in _NONNEG)
+    hold = cfg.grid.holding_torque_max
     if cfg.plant.torque_limit <= hold:
         raise ConfigError(f"plant.torque_limit: {cfg.plant.torque_limit} N m is not above the grid's largest "
                           f"holding torque {hold:.3f} N m (max x2_halfwidth / x3)")
@@ -321,31 +386,27 @@ def _validate(cfg: AxisConfig) -> None:
         raise ConfigError("scenario.duration: must be longer than start + 2 ramp + hold")
     if sc.step > sc.duration / 10:
         raise ConfigError("scenario.step: too coarse for scenario.duration")
-    ob = cfg.objective
+
+
+def _check_objective(ob: ObjectiveConfig, levels: int) -> None:
     for f in dataclasses.fields(ob):
         key = f"objective.{f.name}"
         v = getattr(ob, f.name)
         if f.name == "frequency_points":
-            if isinstance(v, bool) or not isinstance(v, int) or v < 2:
-                raise ConfigError(f"{key}: must be an integer >= 2, got {v!r}")
+            _integer(v, key, 2)
         elif f.name == "max_sensitivity":
-            values = v if isinstance(v, tuple) else (v,)
-            if isinstance(v, tuple) and len(v) != len(g.x3):
-                raise ConfigError(f"{key}: {len(v)} values for {len(g.x3)} levels")
-            for k, m in enumerate(values):
-                where = f"{key}[{k}]" if isinstance(v, tuple) else key
-                _number(m, where)
-                if m <= 1:
+            for where, m in _per_level(v, key, levels):
+                if _number(m, where) <= 1:
                     raise ConfigError(f"{where}: must be > 1, got {m!r}")
-        elif f.name in ("frequency_min", "frequency_max", "scale"):
-            _number(v, key, positive=True)
         else:
-            _number(v, key, nonneg=True)
+            _number(v, key, positive=f.name in ("frequency_min", "frequency_max", "scale"), nonneg=True)
     if ob.robust_weight > 1:
         raise ConfigError(f"objective.robust_weight: must be in [0, 1], got {ob.robust_weight!r}")
     if ob.frequency_max <= ob.frequency_min:
         raise ConfigError("objective.frequency_max: must be above objective.frequency_min")
-    es = cfg.estimator
+
+
+def _check_estimator(es: EstimatorConfig) -> None:
     for key, pair in (("estimator.w1", es.w1), ("estimator.w3", es.w3)):
         if len(pair) != 2:
             raise ConfigError(f"{key}: expected [coefficient, torque scale]")
@@ -353,6 +414,9 @@ def _validate(cfg: AxisConfig) -> None:
         _number(pair[1], key, positive=True)
     _number(es.w2_cos_factor, "estimator.w2_cos_factor")
     _number(es.smoothing_time_constant, "estimator.smoothing_time_constant", positive=True)
+
+
+def _check_gains(cfg: AxisConfig) -> None:
     for name in _GAINS:
         b = cfg.gains[name]
         _number(b.typical, f"gains.{name}.typical", positive=True)
@@ -364,29 +428,46 @@ def _validate(cfg: AxisConfig) -> None:
             if b.upper <= b.lower:
                 raise ConfigError(f"gains.{name}.upper: must be above gains.{name}.lower")
         model = cfg.surfaces[name]
-        if model not in _MODELS:
-            raise ConfigError(f"surfaces.{name}: unknown model {model!r}, expected one of {_MODELS}")
+        if model != "fixed" and not (isinstance(model, str) and re.fullmatch(f"poly[0-{MAX_DEGREE}][0-{MAX_DEGREE}]", model)):
+            raise ConfigError(f"surfaces.{name}: unknown model {model!r}, expected 'fixed' or polyIJ with I, J <= "
+                              f"{MAX_DEGREE}")
         if (model == "fixed") != (b.fixed is not None):
             raise ConfigError(f"surfaces.{name}: 'fixed' goes with gains.{name}.fixed and only with it")
-    if not cfg.solver.starts:
+
+
+def _check_solver(so: SolverConfig) -> None:
+    if not so.starts:
         raise ConfigError("solver.starts: needs at least one starting point [kp, ki, kd]")
-    for k, s in enumerate(cfg.solver.starts):
+    for k, s in enumerate(so.starts):
         if len(s) != 3:
             raise ConfigError(f"solver.starts[{k}]: expected [kp, ki, kd]")
-    _number(cfg.solver.max_wall_time, "solver.max_wall_time", positive=True)
-    if not isinstance(cfg.solver.jit, bool):
-        raise ConfigError(f"solver.jit: must be true or false, got {cfg.solver.jit!r}")
-    if not isinstance(cfg.solver.ipopt, dict):
+    _number(so.max_wall_time, "solver.max_wall_time", positive=True)
+    if not isinstance(so.jit, bool):
+        raise ConfigError(f"solver.jit: must be true or false, got {so.jit!r}")
+    if not isinstance(so.ipopt, dict):
         raise ConfigError("solver.ipopt: expected a table of IPOPT options")
-    ex = cfg.experiment
+
+
+def _check_experiment(ex: ExperimentConfig, cases: tuple[Case, ...]) -> None:
     _number(ex.settle, "experiment.settle", nonneg=True)
     _number(ex.after, "experiment.after", positive=True)
     _number(ex.band_fraction, "experiment.band_fraction", positive=True)
-    for c in cfg.cases:
+    for c in cases:
         for f in ("mass", "inertia"):
             _number(getattr(c, f), f"cases.{c.name}.{f}", positive=True)
         for f in ("cp", "ch"):
             _number(getattr(c, f), f"cases.{c.name}.{f}")
+
+
+def _validate(cfg: AxisConfig) -> None:
+    _check_grid(cfg.grid)
+    _check_physical(cfg.physical, cfg.grid)
+    _check_numbers(cfg)
+    _check_objective(cfg.objective, len(cfg.grid.x3))
+    _check_estimator(cfg.estimator)
+    _check_gains(cfg)
+    _check_solver(cfg.solver)
+    _check_experiment(cfg.experiment, cfg.cases)
 
 
 def config_from_dict(data: dict) -> AxisConfig:
@@ -394,9 +475,7 @@ def config_from_dict(data: dict) -> AxisConfig:
     if not isinstance(data, dict):
         raise ConfigError("configuration: expected a table")
     top = {"axis", "gains", "surfaces", "cases", *_SECTIONS}
-    unknown = sorted(set(data) - top)
-    if unknown:
-        raise ConfigError(f"{unknown[0]}: unknown key")
+    _known(data, top, "")
     for key in sorted(top - {"cases"}):
         if key not in data:
             raise ConfigError(f"{key}: missing")
@@ -406,9 +485,7 @@ def config_from_dict(data: dict) -> AxisConfig:
     for name in ("gains", "surfaces"):
         if not isinstance(data[name], dict):
             raise ConfigError(f"{name}: expected a table")
-        unknown = sorted(set(data[name]) - set(_GAINS))
-        if unknown:
-            raise ConfigError(f"{name}.{unknown[0]}: unknown key")
+        _known(data[name], set(_GAINS), f"{name}.")
         for g in _GAINS:
             if g not in data[name]:
                 raise ConfigError(f"{name}.{g}: missing")

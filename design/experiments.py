@@ -9,27 +9,21 @@ for ``experiment.settle`` s, then the platform tilts and returns.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from .config import AxisConfig, load_axis
-from .runtime import AdaptiveController
-from .scenario import PlatformProfile, response_metrics
+from .paper import PAPER_FIXED_PID, TABLE2_ENVELOPE
+from .runtime.controller import AdaptiveController
+from .scenario import response_metrics
 from .simulate import FixedGainController, PlantSetup, simulate
 
-__all__ = ["CONTROLLERS", "FIXED_GAINS", "experiment_profile", "run_case", "table2", "main"]
+__all__ = ["CONTROLLERS", "run_case", "oracle_gains", "table2", "main"]
 
 CONTROLLERS = ("adaptive", "adaptive-paper", "fixed", "oracle")
-FIXED_GAINS = (1.2, 0.2, 0.5)  # the paper's fixed PID of §2.4
 SURFACES = Path("surfaces")
-
-
-def experiment_profile(cfg: AxisConfig) -> PlatformProfile:
-    sc = cfg.scenario
-    return PlatformProfile(math.radians(sc.tilt_deg), cfg.experiment.settle, sc.ramp, sc.hold)
 
 
 def _controller(cfg: AxisConfig, name: str, surfaces: Path, oracle_gains=None):
@@ -38,7 +32,7 @@ def _controller(cfg: AxisConfig, name: str, surfaces: Path, oracle_gains=None):
         return AdaptiveController.from_json(surfaces / f"{cfg.axis}.json", dt)
     if name == "adaptive-paper":
         return AdaptiveController.from_json(surfaces / "paper" / f"{cfg.axis}.json", dt)
-    gains = FIXED_GAINS if name == "fixed" else oracle_gains
+    gains = PAPER_FIXED_PID if name == "fixed" else oracle_gains
     return FixedGainController(*gains, sample_time=dt, d_filter=c.d_filter, torque_limit=cfg.plant.torque_limit,
                                integrator_limit=c.integrator_limit)
 
@@ -54,7 +48,7 @@ def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, 
              **sim_options) -> tuple[dict, pd.DataFrame]:
     """Simulate one case with one controller; (metrics row, time series)."""
     x_true = case.x
-    profile = experiment_profile(cfg)
+    profile = cfg.experiment_profile()
     ctrl = _controller(cfg, controller, surfaces, oracle)
     duration = profile.end + cfg.experiment.after
     log = simulate(PlantSetup.from_config(cfg, x_true), ctrl, profile, duration, cfg.controller.sample_time,
@@ -104,7 +98,7 @@ def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None 
                                "x": [float(v) for v in k.x]} for k in c.cases}}
         for a, c in cfgs.items()}
     return {"rows": rows, "ise_ratio": ratios, "definitions": definitions,
-            "envelope": {"overshoot_deg": 2.0, "settling_s": 2.45}}
+            "envelope": dict(TABLE2_ENVELOPE)}
 
 
 def main(as_json: bool = False) -> int:
@@ -112,7 +106,9 @@ def main(as_json: bool = False) -> int:
     if as_json:
         print(json.dumps(r, indent=2))
         return 0
-    print("Table 2 (simulation; paper envelope: overshoot <= 2 deg, settling <= 2.45 s)")
+    env = r["envelope"]
+    print(f"Table 2 (simulation; paper envelope: overshoot <= {env['overshoot_deg']:g} deg, "
+          f"settling <= {env['settling_s']:g} s)")
     print(f"{'axis':6s} {'case':11s} {'controller':15s} {'overshoot deg':>14s} {'settling s':>11s} {'ISE rad^2 s':>12s}")
     for row in r["rows"]:
         print(f"{row['axis']:6s} {row['case']:11s} {row['controller']:15s} {row['overshoot_deg']:14.2f} "

@@ -1,8 +1,9 @@
-"""Export: the surface JSON of DESIGN.md ("The JSON contract", schema gimbal-gain-surface/1).
+"""Export: the surface JSON of DESIGN.md ("The JSON contract", ``surfaces/schema.json``).
 
 Output is canonical (fixed key order, Python's shortest round-trip float repr, no
 timestamps), so the same configuration gives byte-identical files, and it is written
-atomically.
+atomically. NaN and infinity are refused: a document never carries a number the runtime
+would have to guess about.
 """
 
 from __future__ import annotations
@@ -14,12 +15,11 @@ from pathlib import Path
 
 from .atomic import atomic_write_text
 from .config import AxisConfig
+from .runtime.contract import GAIN_NAMES, SCHEMA_ID
 from .surface import Surface
 
-__all__ = ["SCHEMA_ID", "surface_document", "dumps", "write_document", "tool_versions"]
+__all__ = ["SCHEMA_ID", "GAIN_UNITS", "surface_document", "dumps", "write_document", "tool_versions"]
 
-SCHEMA_ID = "gimbal-gain-surface/1"
-GAIN_NAMES = ("kp", "ki", "kd")
 GAIN_UNITS = {"kp": "N m/rad", "ki": "N m/(rad s)", "kd": "N m s/rad"}
 
 
@@ -49,7 +49,7 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
                      provenance: dict | None = None, failed_points: list | None = None,
                      note: str | None = None) -> dict:
     """The JSON document of one axis (a plain dict, ready for :func:`dumps`)."""
-    order = sorted(range(len(cfg.grid.x3)), key=lambda k: cfg.grid.x3[k])
+    domain = cfg.grid.domain
     es = cfg.estimator
     doc = {
         "schema": SCHEMA_ID,
@@ -57,10 +57,7 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
         "source": source,
         "units": {"angle": "rad", "torque": "N m", "time": "s"},
         "gain_units": GAIN_UNITS,
-        "domain": {
-            "x3": [float(cfg.grid.x3[k]) for k in order],
-            "x2_halfwidth": [float(cfg.grid.x2_halfwidth[k]) for k in order],
-        },
+        "domain": {"x3": list(domain.x3), "x2_halfwidth": list(domain.x2_halfwidth), "x2_points": domain.x2_points},
         "gains": {g: _gain_entry(gains[g]) for g in GAIN_NAMES},
         "plant": {
             "x_empty": [float(v) for v in cfg.x_empty],
@@ -74,6 +71,7 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
         "controller": {
             "d_filter": cfg.controller.d_filter,
             "integrator_limit": cfg.controller.integrator_limit,
+            "gain_bounds": {g: [float(v) for v in cfg.gains[g].bounds] for g in GAIN_NAMES},
         },
     }
     fits = {g: {"r2": s.r2, "rmse": s.rmse, "max_error": s.max_error}
@@ -94,7 +92,7 @@ _SCALAR_LIST = re.compile(r"\[\s*([^\[\]{}]*?)\s*\]")
 
 def dumps(doc: dict) -> str:
     """Canonical JSON text: indented, lists of numbers on one line, insertion order kept,
-    trailing newline; NaN and infinity refused."""
+    trailing newline; NaN and infinity refused (ValueError)."""
     text = json.dumps(doc, indent=2, allow_nan=False)
     return _SCALAR_LIST.sub(lambda m: "[" + ", ".join(v.strip() for v in m.group(1).split(",")) + "]", text) + "\n"
 

@@ -13,16 +13,16 @@ constraint of the optimiser and the numpy analysis of its result. Imports numpy 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 __all__ = ["LoopConstants", "loop_response", "sensitivity_peak", "phase_margin_deg", "is_stable"]
 
 
-@dataclass(frozen=True)
-class LoopConstants:
-    """Fixed parts of the loop: Dm, current-loop lag, derivative filter, dead time (SI)."""
+class LoopConstants(NamedTuple):
+    """Fixed parts of the loop (SI): Dm (N m s/rad), current-loop lag, derivative filter and
+    dead time (s)."""
 
     damping: float
     torque_lag: float

@@ -7,9 +7,25 @@ x y^2 terms; they are taken as 0. The paper does not state the angle unit of the
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from .config import AxisConfig
+from .export import surface_document, write_document
 from .surface import Normalisation, Surface, poly_terms
 
-__all__ = ["PAPER_NORMALISATION", "PAPER_COEFFICIENTS", "PAPER_FIXED", "paper_surfaces"]
+__all__ = ["PAPER_NORMALISATION", "PAPER_COEFFICIENTS", "PAPER_FIXED", "PAPER_FIXED_PID", "TABLE2_ENVELOPE",
+           "PAPER_NOTE", "paper_surfaces", "write_paper_surfaces"]
+
+PAPER_FIXED_PID = (1.2, 0.2, 0.5)
+"""The fixed PID of the paper's simulation (§2.4, Table 1) and its comparison (Kp, Ki, Kd)."""
+
+TABLE2_ENVELOPE = {"overshoot_deg": 2.0, "settling_s": 2.45}
+"""The paper's summary of Table 2 (§4): every overshoot <= 2 deg, every settling time <= 2.45 s."""
+
+PAPER_NOTE = ("The paper's published surfaces (Sim & Jin 2022, eq. 17-20 and 22-24, signs restored), "
+              "with its printed normalisation constants. The paper does not state the angle unit of its "
+              "gains: the coefficients are exported as printed and read here as rad. X1 of x_empty, the "
+              "torque limit and the filter constants are this toolchain's assumptions, not the paper's.")
 
 # Printed normalisation (paper eq. 17 and 22): x = (X2 - mean)/std, y = (X3 - mean)/std.
 PAPER_NORMALISATION = {
@@ -38,7 +54,7 @@ PAPER_COEFFICIENTS = {
     },
 }
 
-PAPER_FIXED = {"roll": {"kp": 1.2}}  # paper §3.1: roll P gain fixed at 1.2
+PAPER_FIXED = {"roll": {"kp": PAPER_FIXED_PID[0]}}  # paper §3.1: roll P gain fixed at 1.2
 
 
 def paper_surfaces(axis: str) -> dict[str, Surface | float]:
@@ -50,3 +66,11 @@ def paper_surfaces(axis: str) -> dict[str, Surface | float]:
         out[gain] = Surface(model, PAPER_NORMALISATION[axis],
                             tuple((i, j, float(c)) for (i, j), c in zip(powers, coefs)))
     return out
+
+
+def write_paper_surfaces(cfg: AxisConfig, out_dir: Path) -> Path:
+    """The `paper` stage: ``<out_dir>/paper/<axis>.json``, the paper's surfaces with this
+    axis's settings (domain, plant, estimator, controller)."""
+    path = Path(out_dir) / "paper" / f"{cfg.axis}.json"
+    write_document(path, surface_document(cfg, paper_surfaces(cfg.axis), source="paper", note=PAPER_NOTE))
+    return path

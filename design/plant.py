@@ -10,9 +10,9 @@ used for design and validation"): the pivot sits at height ``h`` above the platf
 rotation axis and accelerates with the platform angle ``phi(t)``, the motor torque lags the
 command through a first-order current loop and saturates at the torque limit.
 
-Every function here takes an ``ops`` namespace (``NUMPY_OPS`` or the CasADi one built in
-:mod:`design.tuning`) so that the optimiser and the simulator integrate the same equations.
-This module imports numpy and the standard library only, so the runtime can use it.
+Every function here takes an ``ops`` namespace (``NUMPY_OPS`` or ``CASADI_OPS`` of
+:mod:`design.closedloop`) so that the optimiser and the simulator integrate the same
+equations. The estimator's regressor N is the runtime's (:func:`design.runtime.regressor`).
 """
 
 from __future__ import annotations
@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
+
+from .runtime.estimator import regressor
 
 __all__ = [
     "GRAVITY",
@@ -92,11 +94,6 @@ def physical_from_x(x, mass: float, g: float = GRAVITY) -> PendulumParams:
 def holding_torque(x2, x3):
     """Motor torque that holds the box level, M g CH = -X2 / X3 (N m)."""
     return -x2 / x3
-
-
-def regressor(theta, torque, alpha_dot, damping, ops=NUMPY_OPS):
-    """N = [sin theta, cos theta, Tm - Dm alpha'] of paper eq. 4."""
-    return ops.sin(theta), ops.cos(theta), torque - damping * alpha_dot
 
 
 def model_acceleration(x, theta, torque, alpha_dot, damping, ops=NUMPY_OPS):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -20,10 +21,11 @@ import pandas as pd  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
 from .atomic import atomic_write_bytes  # noqa: E402
-from .config import CONFIG_DIR, AxisConfig  # noqa: E402
-from .runtime import GainSchedule  # noqa: E402
+from .config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
+from .paper import PAPER_FIXED_PID, TABLE2_ENVELOPE  # noqa: E402
+from .runtime.schedule import GainSchedule  # noqa: E402
 
-__all__ = ["axis_report", "reproduction_report", "A4"]
+__all__ = ["AxisInputs", "axis_report", "reproduction_report", "A4"]
 
 A4 = (8.27, 11.69)
 GAIN_LABEL = {"kp": "Kp (N m/rad)", "ki": "Ki (N m/(rad s))", "kd": "Kd (N m s/rad)"}
@@ -73,38 +75,63 @@ def _table(ax, header: list[str], rows: list[list], title: str | None = None, si
         ax.set_title(title, loc="left")
 
 
-def _scheduled(doc: dict) -> list[str]:
-    return [g for g in ("kp", "ki", "kd") if "model" in doc["gains"][g]]
-
-
 # --------------------------------------------------------------------------------------
 # Axis report
+
+@dataclass
+class AxisInputs:
+    """Everything the pages of one axis report read."""
+
+    cfg: AxisConfig
+    doc_path: Path
+    doc: dict
+    schedule: GainSchedule
+    paper: GainSchedule
+    points: pd.DataFrame
+    validation: pd.DataFrame | None = None
+    sensitivity: pd.DataFrame | None = None
+
+    @classmethod
+    def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None) -> "AxisInputs":
+        doc_path = surfaces / f"{cfg.axis}.json"
+        schedule = GainSchedule.load(doc_path)
+        return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(surfaces / "paper" / f"{cfg.axis}.json"),
+                   pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False), validation, sensitivity)
+
+    @property
+    def scheduled(self) -> list[str]:
+        """The gains that are surfaces (not fixed)."""
+        return [g for g in GAIN_NAMES if "model" in self.doc["gains"][g]]
+
 
 def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), validation: pd.DataFrame | None = None,
                 sensitivity: pd.DataFrame | None = None) -> int:
     """Write the review report of one axis; returns the page count."""
+    r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity)
     with plt.rc_context(_RC):
-        return _axis_report(cfg, Path(path), Path(surfaces), validation, sensitivity)
+        out = _Pdf(Path(path), f"Gain surfaces, {cfg.axis} axis")
+        _cover_page(out, r)
+        _text_pages(out, f"Configuration design/axes/{cfg.axis}.toml",
+                    (CONFIG_DIR / f"{cfg.axis}.toml").read_text().splitlines())
+        for g in r.scheduled:
+            _surface_page(out, r, g)
+        _fit_page(out, r)
+        if validation is not None:
+            _validation_map_page(out, r)
+            _validation_table_page(out, r)
+        _paper_page(out, r)
+        if sensitivity is not None:
+            _x1_page(out, r)
+        out.close()
+    return out.pages
 
 
-def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
-    import json
-
-    doc_path = surfaces / f"{cfg.axis}.json"
-    doc = json.loads(doc_path.read_text())
-    schedule = GainSchedule(doc, str(doc_path))
-    paper = GainSchedule.load(surfaces / "paper" / f"{cfg.axis}.json")
-    points = pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False)
-    gains = _scheduled(doc)
-    out = _Pdf(path, f"Gain surfaces, {cfg.axis} axis")
-
-    # 1. cover
+def _cover_lines(r: AxisInputs) -> list[str]:
+    cfg, doc, points = r.cfg, r.doc, r.points
     prov = doc.get("provenance", {})
     solver = prov.get("solver", {})
-    fig = plt.figure(figsize=A4)
-    fig.text(0.06, 0.95, f"Gain-surface design review: {cfg.axis} axis", fontsize=16, weight="bold", va="top")
     lines = [
-        f"Surfaces: {doc_path}   schema {doc['schema']}   source {doc['source']}",
+        f"Surfaces: {r.doc_path}   schema {doc['schema']}   source {doc['source']}",
         f"Configuration: design/axes/{cfg.axis}.toml   sha256 {prov.get('config_sha256', '?')}",
         "Tools: " + ", ".join(f"{k} {v}" for k, v in prov.get("tools", {}).items()),
         "",
@@ -116,27 +143,33 @@ def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
         f" - {points['phase_margin_deg'].max():.1f} deg   design-scenario overshoot <= {points['overshoot_deg'].max():.2f} deg",
         "",
         "Gains: " + ", ".join(f"{g} {doc['gains'][g].get('model', 'fixed ' + str(doc['gains'][g].get('fixed')))}"
-                              for g in ("kp", "ki", "kd")) + "   (units: N m/rad, N m/(rad s), N m s/rad)",
+                              for g in GAIN_NAMES) + "   (units: N m/rad, N m/(rad s), N m s/rad)",
     ]
     failed = doc.get("failed_points") or []
     if failed:
         lines.append("FAILED POINTS, fitted without (--allow-failures): " +
                      "; ".join(f"level {int(p[0])} X2 = {p[1]:.4g} X3 = {p[2]:.4g}" for p in failed))
-    fig.text(0.06, 0.90, "\n".join(textwrap.fill(line, 130) for line in lines), fontsize=8, va="top")
-    ax = fig.add_axes([0.06, 0.55, 0.88, 0.2])
-    _table(ax, ["gain", "model", "R2", "RMSE", "max error"],
-           [[g, doc["gains"][g]["model"], doc["fit"][g]["r2"], doc["fit"][g]["rmse"], doc["fit"][g]["max_error"]]
-            for g in gains], "Fit of the surfaces to the optimised points")
-    if validation is not None:
-        ax = fig.add_axes([0.06, 0.30, 0.88, 0.2])
-        v = validation
+    return lines
+
+
+def _cover_page(out: _Pdf, r: AxisInputs) -> None:
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.95, f"Gain-surface design review: {r.cfg.axis} axis", fontsize=16, weight="bold", va="top")
+    fig.text(0.06, 0.90, "\n".join(textwrap.fill(line, 130) for line in _cover_lines(r)), fontsize=8, va="top")
+    fit = r.doc["fit"]
+    _table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2", "RMSE", "max error"],
+           [[g, r.doc["gains"][g]["model"], fit[g]["r2"], fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
+           "Fit of the surfaces to the optimised points")
+    if r.validation is not None:
+        v = r.validation
         feasible = v[v["meets_ms"]] if "meets_ms" in v else v
-        _table(ax, ["points", "density", "re-solved", "beyond Ms", "median %", "max %", "Ms max", "PM min (deg)"],
+        _table(fig.add_axes([0.06, 0.30, 0.88, 0.2]),
+               ["points", "density", "re-solved", "beyond Ms", "median %", "max %", "Ms max", "PM min (deg)"],
                [[str(len(v)), f"{v.attrs.get('density', '?')}x", str(v.attrs.get("resolved", 0)),
                  str(len(v) - len(feasible)), float(feasible.cost_increase_pct.median()),
                  float(feasible.cost_increase_pct.max()), float(v.ms.max()), float(v.phase_margin_deg.min())]],
                "Validation between grid points: cost increase of the scheduled gains against the point optimum")
-        ms = cfg.objective.max_sensitivity
+        ms = r.cfg.objective.max_sensitivity
         bound = f"{ms:g}" if not isinstance(ms, tuple) else "bound (" + ", ".join(f"{m:g}" for m in ms) + " by level)"
         note = (f"Cost increase over the points where the scheduled gains meet the design's Ms {bound} "
                 f"({len(feasible)} of {len(v)}); beyond Ms: points where they do not "
@@ -148,88 +181,97 @@ def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
              fontsize=8)
     out.save(fig)
 
-    # configuration with its assumptions
-    _text_pages(out, f"Configuration design/axes/{cfg.axis}.toml", (CONFIG_DIR / f"{cfg.axis}.toml").read_text().splitlines())
 
-    # 2. surfaces: 3D with the optimised points, and contour over the domain
-    x3g = np.linspace(min(cfg.grid.x3), max(cfg.grid.x3), 60)
-    frac = np.linspace(-1, 1, 81)
-    a = np.interp(x3g, schedule.x3_levels, schedule.x2_halfwidth)
-    X2 = frac[None, :] * a[:, None]
-    X3 = np.repeat(x3g[:, None], frac.size, axis=1)
-    for g in gains:
-        k = ("kp", "ki", "kd").index(g)
-        Z = schedule.gains_array(X2.ravel(), X3.ravel())[k].reshape(X2.shape)
-        fig = plt.figure(figsize=A4)
-        ax = fig.add_subplot(2, 1, 1, projection="3d")
-        ax.plot_surface(X2, X3, Z, cmap="viridis", alpha=0.75, linewidth=0)
-        ax.scatter(points["x2"], points["x3"], points[g], s=3, c="k", depthshade=False, label="optimised points")
-        ax.set_xlabel("X2 (1/s^2)")
-        ax.set_ylabel("X3 (1/(kg m^2))")
-        ax.set_zlabel(GAIN_LABEL[g])
-        ax.set_title(f"{cfg.axis}: {g} surface ({doc['gains'][g]['model']}) and optimised points")
-        ax.legend(loc="upper left")
-        ax = fig.add_subplot(2, 1, 2)
-        cs = ax.contourf(X2, X3, Z, levels=15, cmap="viridis")
-        ax.contour(X2, X3, Z, levels=15, colors="k", linewidths=0.3)
-        ax.plot(points["x2"], points["x3"], "k.", ms=1.5, label="design grid")
-        fig.colorbar(cs, ax=ax, label=GAIN_LABEL[g])
-        ax.set_xlabel("X2 (1/s^2)")
-        ax.set_ylabel("X3 (1/(kg m^2))")
-        ax.set_title(f"{g} over the X2-X3 domain")
-        ax.legend(loc="upper right")
-        fig.tight_layout()
-        out.save(fig)
+def _xy_labels(ax) -> None:
+    ax.set_xlabel("X2 (1/s^2)")
+    ax.set_ylabel("X3 (1/(kg m^2))")
 
-    # 3. fit diagnostics
-    fig, axes = plt.subplots(len(gains), 1, figsize=A4, squeeze=False)
-    fitted = schedule.gains_array(points["x2"], points["x3"])
-    for ax, g in zip(axes[:, 0], gains):
-        res = points[g].to_numpy() - fitted[("kp", "ki", "kd").index(g)]
-        lim = np.max(np.abs(res))
-        sc = ax.scatter(points["x2"], points["x3"], c=res, cmap="coolwarm", vmin=-lim, vmax=lim, s=12)
-        fig.colorbar(sc, ax=ax, label=f"residual {GAIN_LABEL[g]}")
-        f = doc["fit"][g]
-        ax.set_title(f"{g}: optimised - surface   R2 {f['r2']:.4f}   RMSE {f['rmse']:.3g}   max {f['max_error']:.3g}")
-        ax.set_xlabel("X2 (1/s^2)")
-        ax.set_ylabel("X3 (1/(kg m^2))")
+
+def _domain_grid(r: AxisInputs, n3: int = 60, n2: int = 81) -> tuple[np.ndarray, np.ndarray]:
+    """(X2, X3) as 2-D arrays over the domain: n3 rows in X3, n2 columns across each row."""
+    domain = r.schedule.domain
+    x3 = np.linspace(domain.x3[0], domain.x3[-1], n3)
+    a = np.array([domain.halfwidth(c) for c in x3])
+    return np.linspace(-1, 1, n2)[None, :] * a[:, None], np.repeat(x3[:, None], n2, axis=1)
+
+
+def _surface_page(out: _Pdf, r: AxisInputs, g: str) -> None:
+    X2, X3 = _domain_grid(r)
+    Z = r.schedule.gains_array(X2.ravel(), X3.ravel())[GAIN_NAMES.index(g)].reshape(X2.shape)
+    points, model = r.points, r.doc["gains"][g]["model"]
+    fig = plt.figure(figsize=A4)
+    ax = fig.add_subplot(2, 1, 1, projection="3d")
+    ax.plot_surface(X2, X3, Z, cmap="viridis", alpha=0.75, linewidth=0)
+    ax.scatter(points["x2"], points["x3"], points[g], s=3, c="k", depthshade=False, label="optimised points")
+    _xy_labels(ax)
+    ax.set_zlabel(GAIN_LABEL[g])
+    ax.set_title(f"{r.cfg.axis}: {g} surface ({model}) and optimised points")
+    ax.legend(loc="upper left")
+    ax = fig.add_subplot(2, 1, 2)
+    cs = ax.contourf(X2, X3, Z, levels=15, cmap="viridis")
+    ax.contour(X2, X3, Z, levels=15, colors="k", linewidths=0.3)
+    ax.plot(points["x2"], points["x3"], "k.", ms=1.5, label="design grid")
+    fig.colorbar(cs, ax=ax, label=GAIN_LABEL[g])
+    _xy_labels(ax)
+    ax.set_title(f"{g} over the X2-X3 domain")
+    ax.legend(loc="upper right")
     fig.tight_layout()
     out.save(fig)
 
-    # 4. validation between grid points
-    if validation is not None:
-        v = validation
-        fig, axes = plt.subplots(3, 1, figsize=A4)
-        for ax, col, label, cmap in ((axes[0], "cost_increase_pct", "cost increase against the point optimum (%)", "magma_r"),
-                                     (axes[1], "ms", "Ms of the scheduled gains", "viridis"),
-                                     (axes[2], "phase_margin_deg", "phase margin of the scheduled gains (deg)", "viridis")):
-            sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6)
-            fig.colorbar(sc, ax=ax, label=label)
-            ax.set_xlabel("X2 (1/s^2)")
-            ax.set_ylabel("X3 (1/(kg m^2))")
-            ax.set_title(label)
-        worst = v.nlargest(8, "cost_increase_pct")
-        axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="r", ms=9, label="worst 8")
-        axes[0].legend(loc="upper right")
-        fig.tight_layout()
-        out.save(fig)
-        fig = plt.figure(figsize=A4)
-        ax = fig.add_axes([0.04, 0.5, 0.92, 0.45])
-        cols = ["x2", "x3", "kp", "ki", "kd", "kp_opt", "ki_opt", "kd_opt", "cost_increase_pct", "ms", "phase_margin_deg"]
-        _table(ax, ["X2", "X3", "kp", "ki", "kd", "kp opt", "ki opt", "kd opt", "cost +%", "Ms", "PM deg"],
-               worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=6.5)
-        out.save(fig)
 
-    # 5. ours against the paper's
-    levels = sorted(cfg.grid.x3, reverse=True)
-    all_gains = [g for g in ("kp", "ki", "kd") if g in gains or "model" in paper.document["gains"][g]]
-    fig, axes = plt.subplots(len(all_gains), 2, figsize=A4, squeeze=False)
-    for row, g in enumerate(all_gains):
-        k = ("kp", "ki", "kd").index(g)
-        for col, (sched, name) in enumerate(((schedule, "ours"), (paper, "paper (as printed)"))):
+def _fit_page(out: _Pdf, r: AxisInputs) -> None:
+    fig, axes = plt.subplots(len(r.scheduled), 1, figsize=A4, squeeze=False)
+    fitted = r.schedule.gains_array(r.points["x2"], r.points["x3"])
+    for ax, g in zip(axes[:, 0], r.scheduled):
+        res = r.points[g].to_numpy() - fitted[GAIN_NAMES.index(g)]
+        lim = np.max(np.abs(res))
+        sc = ax.scatter(r.points["x2"], r.points["x3"], c=res, cmap="coolwarm", vmin=-lim, vmax=lim, s=12)
+        fig.colorbar(sc, ax=ax, label=f"residual {GAIN_LABEL[g]}")
+        f = r.doc["fit"][g]
+        ax.set_title(f"{g}: optimised - surface   R2 {f['r2']:.4f}   RMSE {f['rmse']:.3g}   max {f['max_error']:.3g}")
+        _xy_labels(ax)
+    fig.tight_layout()
+    out.save(fig)
+
+
+def _validation_map_page(out: _Pdf, r: AxisInputs) -> None:
+    v = r.validation
+    fig, axes = plt.subplots(3, 1, figsize=A4)
+    for ax, col, label, cmap in ((axes[0], "cost_increase_pct", "cost increase against the point optimum (%)", "magma_r"),
+                                 (axes[1], "ms", "Ms of the scheduled gains", "viridis"),
+                                 (axes[2], "phase_margin_deg", "phase margin of the scheduled gains (deg)", "viridis")):
+        sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6)
+        fig.colorbar(sc, ax=ax, label=label)
+        _xy_labels(ax)
+        ax.set_title(label)
+    worst = v.nlargest(8, "cost_increase_pct")
+    axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="r", ms=9, label="worst 8")
+    axes[0].legend(loc="upper right")
+    fig.tight_layout()
+    out.save(fig)
+
+
+def _validation_table_page(out: _Pdf, r: AxisInputs) -> None:
+    v = r.validation
+    worst = v.nlargest(8, "cost_increase_pct")
+    fig = plt.figure(figsize=A4)
+    cols = ["x2", "x3", "kp", "ki", "kd", "kp_opt", "ki_opt", "kd_opt", "cost_increase_pct", "ms", "phase_margin_deg"]
+    _table(fig.add_axes([0.04, 0.5, 0.92, 0.45]),
+           ["X2", "X3", "kp", "ki", "kd", "kp opt", "ki opt", "kd opt", "cost +%", "Ms", "PM deg"],
+           worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=6.5)
+    out.save(fig)
+
+
+def _paper_page(out: _Pdf, r: AxisInputs) -> None:
+    levels = sorted(r.cfg.grid.x3, reverse=True)
+    gains = [g for g in GAIN_NAMES if g in r.scheduled or "model" in r.paper.document["gains"][g]]
+    fig, axes = plt.subplots(len(gains), 2, figsize=A4, squeeze=False)
+    for row, g in enumerate(gains):
+        k = GAIN_NAMES.index(g)
+        for col, (sched, name) in enumerate(((r.schedule, "ours"), (r.paper, "paper (as printed)"))):
             ax = axes[row, col]
             for lvl, c in zip(levels, plt.cm.plasma(np.linspace(0, 0.85, len(levels)))):
-                half = float(np.interp(lvl, sched.x3_levels, sched.x2_halfwidth))
+                half = sched.domain.halfwidth(lvl)
                 x2 = np.linspace(-half, half, 81)
                 ax.plot(x2, sched.gains_array(x2, np.full_like(x2, lvl))[k], color=c, label=f"X3 = {lvl:g}")
             ax.set_title(f"{g}, {name}")
@@ -237,28 +279,26 @@ def _axis_report(cfg, path, surfaces, validation, sensitivity) -> int:
             ax.set_ylabel(GAIN_LABEL[g])
             if row == 0 and col == 0:
                 ax.legend(ncol=2)
-    fig.suptitle(f"{cfg.axis}: gains along X2 for each luggage level (paper: angle unit not stated)")
+    fig.suptitle(f"{r.cfg.axis}: gains along X2 for each luggage level (paper: angle unit not stated)")
     fig.tight_layout()
     out.save(fig)
 
-    # 6. sensitivity to X1
-    if sensitivity is not None:
-        s = sensitivity
-        fig = plt.figure(figsize=A4)
-        ax = fig.add_axes([0.04, 0.35, 0.92, 0.6])
-        _table(ax, ["level", "X2", "X1 factor", "X1", "kp", "ki", "kd", "dkp %", "dki %", "dkd %", "cost +%"],
-               [[str(int(r.level)), r.x2, r.x1_factor, r.x1, r.kp, r.ki, r.kd, r.dkp_pct, r.dki_pct, r.dkd_pct,
-                 r.cost_increase_pct] for r in s.itertuples()],
-               "Sensitivity of the optimised gains to X1 (the reason X1 is not a scheduling variable)", size=6.5)
-        pert = s[s.x1_factor != 1.0]
-        _para(fig, 0.06, 0.33, f"dkp, dki, dkd: change of the optimised gains against X1 factor 1; cost +%: the "
-              f"closed-loop cost of keeping the nominal gains on the perturbed plant, against its own optimum. With X1 "
-              f"scaled by {sorted(set(pert.x1_factor))}, the optimised gains change by at most "
-              f"{pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the nominal gains costs at "
-              f"most {pert.cost_increase_pct.max():.2f} %.")
-        out.save(fig)
-    out.close()
-    return out.pages
+
+def _x1_page(out: _Pdf, r: AxisInputs) -> None:
+    s = r.sensitivity
+    fig = plt.figure(figsize=A4)
+    _table(fig.add_axes([0.04, 0.35, 0.92, 0.6]),
+           ["level", "X2", "X1 factor", "X1", "kp", "ki", "kd", "dkp %", "dki %", "dkd %", "cost +%"],
+           [[str(int(q.level)), q.x2, q.x1_factor, q.x1, q.kp, q.ki, q.kd, q.dkp_pct, q.dki_pct, q.dkd_pct,
+             q.cost_increase_pct] for q in s.itertuples()],
+           "Sensitivity of the optimised gains to X1 (the reason X1 is not a scheduling variable)", size=6.5)
+    pert = s[s.x1_factor != 1.0]
+    _para(fig, 0.06, 0.33, f"dkp, dki, dkd: change of the optimised gains against X1 factor 1; cost +%: the "
+          f"closed-loop cost of keeping the nominal gains on the perturbed plant, against its own optimum. With X1 "
+          f"scaled by {sorted(set(pert.x1_factor))}, the optimised gains change by at most "
+          f"{pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the nominal gains costs at "
+          f"most {pert.cost_increase_pct.max():.2f} %.")
+    out.save(fig)
 
 
 # --------------------------------------------------------------------------------------
@@ -268,7 +308,19 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
                         case_logs: dict) -> int:
     """Figure 3 and Table 1, Figures 9-11 and Table 2 of the paper, reproduced."""
     with plt.rc_context(_RC):
-        return _reproduction_report(Path(path), table1, table1_series, table2, case_logs)
+        out = _Pdf(Path(path), "Reproduction of Sim & Jin (2022), Tables 1 and 2")
+        _figure3_page(out, table1, table1_series)
+        _table1_page(out, table1)
+        for axis in ("pitch", "roll"):
+            for case, log in case_logs.get(axis, {}).items():
+                _case_page(out, axis, case, log)
+        _table2_page(out, table2)
+        out.close()
+    return out.pages
+
+
+def _pid_text() -> str:
+    return " / ".join(f"{g:g}" for g in PAPER_FIXED_PID)
 
 
 def _tilt_panel(ax, t, theta, platform, platform_label: str, title: str):
@@ -280,15 +332,11 @@ def _tilt_panel(ax, t, theta, platform, platform_label: str, title: str):
     ax.set_title(title)
 
 
-def _reproduction_report(path, t1, series, t2, case_logs) -> int:
-    from .reproduce import PAPER_TABLE1
-
-    out = _Pdf(path, "Reproduction of Sim & Jin (2022), Tables 1 and 2")
-    # Figure 3
+def _figure3_page(out: _Pdf, t1: dict, series: pd.DataFrame) -> None:
     fig, axes = plt.subplots(4, 1, figsize=A4, sharex=True)
     t = series["time"]
     _tilt_panel(axes[0], t, series["theta"], series["platform"], "robot tilt",
-                "Figure 3: section 2.4 simulation (roll, loaded box, fixed PID 1.2 / 0.2 / 0.5)")
+                f"Figure 3: section 2.4 simulation (roll, loaded box, fixed PID {_pid_text()})")
     axes[1].plot(t, series["torque"])
     axes[1].set_ylabel("motor torque (N m)")
     for k, ax in enumerate(axes[2:], start=1):
@@ -300,54 +348,58 @@ def _reproduction_report(path, t1, series, t2, case_logs) -> int:
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
     out.save(fig)
-    # Table 1
+
+
+def _table1_page(out: _Pdf, t1: dict) -> None:
+    from .reproduce import PAPER_TABLE1
+
     fig = plt.figure(figsize=A4)
-    ax = fig.add_axes([0.05, 0.55, 0.9, 0.4])
     rows = [["X_empty", *t1["x_empty"], "", "", "", ""], ["X_loaded", *t1["x_loaded"], "", "", "", ""]]
     for form, label in (("plain", "X_est"), ("nss", "X_est NSS")):
         rows.append([f"{label} ours", *t1[form]["x"], *t1[form]["error_pct"], t1[form]["rmse"]])
         rows.append([f"{label} paper", *PAPER_TABLE1[form]["x"], *PAPER_TABLE1[form]["error_pct"], PAPER_TABLE1[form]["rmse"]])
     rows = [[r[0]] + [v if isinstance(v, str) else f"{v + 0.0:.3f}" if abs(v) > 1e-6 or v == 0 else f"{v:.3e}" for v in r[1:]]  # + 0.0: no "-0.000"
             for r in rows]
-    _table(ax, ["", "X1", "X2", "X3", "err X1 %", "err X2 %", "err X3 %", "RMS error"], rows,
-           f"Table 1: estimator check, values at t = {t1['time_s']:g} s (ours beside the paper's)")
+    _table(fig.add_axes([0.05, 0.55, 0.9, 0.4]), ["", "X1", "X2", "X3", "err X1 %", "err X2 %", "err X3 %", "RMS error"],
+           rows, f"Table 1: estimator check, values at t = {t1['time_s']:g} s (ours beside the paper's)")
     _para(fig, 0.05, 0.5, "The printed plain error rates 31.960 and 399.427 % are not reached at one instant of the "
           "simulation: 31.960 holds until t = 218.08 s, 399.427 only from t = 219.06 s.")
     out.save(fig)
-    # Figures 9-11
-    for axis in ("pitch", "roll"):
-        for case, log in case_logs.get(axis, {}).items():
-            fig, axes = plt.subplots(4, 1, figsize=A4, sharex=True)
-            t = log["time"]
-            _tilt_panel(axes[0], t, log["theta"], log["platform"], "platform tilt",
-                        f"{axis}, {case}: adaptive controller with our surfaces")
-            axes[1].plot(t, log["theta_ddot"], label="theta'' real")
-            axes[1].plot(t, log["theta_ddot_model"], "--", label="theta'' estimated (N^T X)")
-            axes[1].set_ylabel("acceleration (rad/s^2)")
-            axes[1].legend()
-            for g in ("kp", "ki", "kd"):
-                axes[2].plot(t, log[g], label=g)
-            axes[2].set_ylabel("scheduled gains (SI)")
-            axes[2].set_yscale("log")
-            axes[2].legend(ncol=3)
-            axes[3].plot(t, log["torque"])
-            axes[3].set_ylabel("motor torque (N m)")
-            axes[3].set_xlabel("time (s)")
-            fig.tight_layout()
-            out.save(fig)
-    # Table 2
+
+
+def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame) -> None:
+    fig, axes = plt.subplots(4, 1, figsize=A4, sharex=True)
+    t = log["time"]
+    _tilt_panel(axes[0], t, log["theta"], log["platform"], "platform tilt",
+                f"{axis}, {case}: adaptive controller with our surfaces")
+    axes[1].plot(t, log["theta_ddot"], label="theta'' real")
+    axes[1].plot(t, log["theta_ddot_model"], "--", label="theta'' estimated (N^T X)")
+    axes[1].set_ylabel("acceleration (rad/s^2)")
+    axes[1].legend()
+    for g in GAIN_NAMES:
+        axes[2].plot(t, log[g], label=g)
+    axes[2].set_ylabel("scheduled gains (SI)")
+    axes[2].set_yscale("log")
+    axes[2].legend(ncol=3)
+    axes[3].plot(t, log["torque"])
+    axes[3].set_ylabel("motor torque (N m)")
+    axes[3].set_xlabel("time (s)")
+    fig.tight_layout()
+    out.save(fig)
+
+
+def _table2_page(out: _Pdf, t2: dict) -> None:
+    env = t2.get("envelope", TABLE2_ENVELOPE)
     fig = plt.figure(figsize=A4)
-    ax = fig.add_axes([0.05, 0.3, 0.9, 0.65])
-    _table(ax, ["axis", "case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"],
+    _table(fig.add_axes([0.05, 0.3, 0.9, 0.65]),
+           ["axis", "case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"],
            [[r["axis"], r["case"], r["controller"], r["overshoot_deg"], r["settling_s"], r["ise"]] for r in t2["rows"]],
-           "Table 2: platform experiments in simulation (paper envelope: overshoot <= 2 deg, settling <= 2.45 s)",
-           size=6.5)
+           f"Table 2: platform experiments in simulation (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, "
+           f"settling <= {env['settling_s']:g} s)", size=6.5)
     d = t2["definitions"]["pitch"]
     _para(fig, 0.05, 0.27, "ISE adaptive / oracle: " + ", ".join(f"{q['axis']} {q['case']} {q['ise_adaptive_over_oracle']:.2f}"
                                                                for q in t2["ise_ratio"]))
     _para(fig, 0.05, 0.21, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after {d['settle_before_s']:g} s "
           f"settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']}. Oracle: gains optimised by the "
-          f"design NLP for the case's true plant; fixed: the paper's 1.2 / 0.2 / 0.5.")
+          f"design NLP for the case's true plant; fixed: the paper's {_pid_text()}.")
     out.save(fig)
-    out.close()
-    return out.pages

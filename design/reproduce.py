@@ -11,7 +11,9 @@ import math
 import numpy as np
 
 from . import plant
-from .runtime import estimate_batch
+from .config import PlantConfig
+from .paper import PAPER_FIXED_PID
+from .runtime.estimator import estimate_batch, regressor
 from .scenario import PlatformProfile
 from .simulate import FixedGainController, PlantSetup, simulate
 
@@ -21,7 +23,7 @@ __all__ = ["TABLE1", "PAPER_TABLE1", "table1", "main"]
 TABLE1 = {
     "empty": plant.PendulumParams(mass=0.718, cp=0.0642, ch=0.0, inertia=0.0102),
     "loaded": plant.PendulumParams(mass=5.718, cp=0.0683, ch=0.007, inertia=0.0588),
-    "pid": (1.2, 0.2, 0.5),
+    "pid": PAPER_FIXED_PID,
     "damping": 0.02,
     "step_deg": 15.0,
     "weights": (1.5, 0.5, 6.0),   # the simulation's fixed null-space weights (PAPER.md §3)
@@ -42,12 +44,12 @@ def table1(duration: float | None = None, series: bool = False):
     x_empty = plant.x_from_physical(c["empty"])
     x_loaded = plant.x_from_physical(c["loaded"])
     # the paper's model simulation: no pivot offset, no torque lag, no saturation
-    setup = PlantSetup(tuple(x_loaded), c["damping"], torque_limit=1e3, torque_lag=0.0, pivot_height=0.0)
+    setup = PlantSetup(tuple(x_loaded), PlantConfig(c["damping"], torque_limit=1e3, torque_lag=0.0, pivot_height=0.0))
     profile = PlatformProfile(math.radians(c["step_deg"]), start=0.0, ramp=c["step_ramp"], hold=1e9)
     ctrl = FixedGainController(*c["pid"], sample_time=c["sample_time"], d_filter=0.0, torque_limit=1e3,
                                integrator_limit=1e3)
     log = simulate(setup, ctrl, profile, duration, c["sample_time"])
-    n = np.column_stack(plant.regressor(log["theta"].to_numpy(), log["torque"].to_numpy(), log["alpha_dot"].to_numpy(),
+    n = np.column_stack(regressor(log["theta"].to_numpy(), log["torque"].to_numpy(), log["alpha_dot"].to_numpy(),
                                         c["damping"]))
     acc = log["theta_ddot"].to_numpy()
     out = {"time_s": duration, "x_empty": x_empty.tolist(), "x_loaded": x_loaded.tolist()}

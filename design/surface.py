@@ -6,53 +6,19 @@ squares, the polynomial of degree <= I in x, <= J in y and total degree <= max(I
 coefficient order is by ascending total degree, and within one degree by descending power
 of x: poly51 is p00 p10 p01 p20 p11 p30 p21 p40 p31 p50 p41.
 
-This module is numpy only; :func:`evaluate_terms` is shared with the runtime.
+The term order and the evaluation are the runtime's (:mod:`design.runtime.terms`), so that
+what is fitted here is exactly what a consumer evaluates.
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
+from .runtime.terms import evaluate_terms, poly_terms
+
 __all__ = ["poly_terms", "Normalisation", "Surface", "fit_surface", "evaluate_terms"]
-
-
-def poly_terms(model: str) -> list[tuple[int, int]]:
-    """(i, j) powers of x and y of a MATLAB ``polyIJ`` model, in MATLAB's coefficient order."""
-    m = re.fullmatch(r"poly([0-9])([0-9])", model)
-    if not m:
-        raise ValueError(f"unknown surface model {model!r}: expected 'polyIJ' with 0 <= I, J <= 9")
-    deg_x, deg_y = int(m.group(1)), int(m.group(2))
-    terms = []
-    for total in range(max(deg_x, deg_y) + 1):
-        for i in range(min(total, deg_x), -1, -1):
-            j = total - i
-            if j <= deg_y:
-                terms.append((i, j))
-    return terms
-
-
-def evaluate_terms(terms, x, y):
-    """sum c x^i y^j over ``terms`` = [(i, j, c), ...] at normalised x, y.
-
-    Python floats in, a float out (the runtime's per-sample path, no numpy overhead);
-    arrays in, an array out (broadcasting). Powers are built by repeated multiplication,
-    the same arithmetic on both paths.
-    """
-    px, py = [1.0], [1.0]
-    for i, j, _ in terms:
-        while len(px) <= i:
-            px.append(px[-1] * x)
-        while len(py) <= j:
-            py.append(py[-1] * y)
-    out = 0.0
-    for i, j, c in terms:
-        out = out + c * px[i] * py[j]
-    if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
-        out = out + np.zeros(np.broadcast(x, y).shape)
-    return out
 
 
 @dataclass(frozen=True)

@@ -6,19 +6,28 @@ in two rounds on one pool of workers for all axes: first the middle point of eve
 (solved from every configured start, the lowest optimum kept), then the two half-rows of
 every row, each a chain of warm starts from that middle point. Half-rows are small and
 similar in size, so both cores stay busy to the end. Rows run through joblib on local
-processes (``backend="dask"`` runs them on a dask.distributed cluster instead). Each solved
-point is written to the cache at once, keyed by the configuration's digest and the point's
-position, so a second sweep with nothing changed solves nothing and an interrupted sweep
-resumes where it stopped.
+processes (``backend="dask"`` runs them on a dask.distributed cluster instead).
+
+Each solved point is written to the cache at once, keyed by everything that determines it:
+the numbers the NLP is built from (:meth:`TuningProblem.fingerprint`), the point's
+parameters, Ms bound and starting gains, and the source of every module of the ``points``
+stage (:mod:`design.stages`). A second sweep with nothing changed solves nothing, an
+interrupted sweep resumes where it stopped, and no change to the code or the configuration
+can return a stale optimum.
+
+Ctrl-C or SIGTERM stops the workers and raises :class:`SweepInterrupted`; the points solved
+so far are cached.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
 import os
-import sys
+import signal
+import threading
 import time
 from dataclasses import fields
 from pathlib import Path
@@ -26,11 +35,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from . import stages
 from .atomic import atomic_write_text
+from .closedloop import scenario_params
 from .config import AxisConfig
-from .tuning import PointResult, SolveFailure, TuningProblem
+from .progress import Progress
+from .tuning import PointResult, SolveFailure, TuningProblem, fingerprint
 
-__all__ = ["sweep", "sweep_axes", "row_order", "row_chains", "cache_key", "DEFAULT_CACHE", "SweepFailed", "POINT_COLUMNS"]
+__all__ = ["sweep", "sweep_axes", "row_order", "row_chains", "point_key", "DEFAULT_CACHE", "SweepFailed",
+           "SweepInterrupted", "POINT_COLUMNS"]
 
 DEFAULT_CACHE = Path(".cache") / "points"
 POINT_COLUMNS = [f.name for f in fields(PointResult)]
@@ -45,41 +58,62 @@ class SweepFailed(RuntimeError):
         self.table = table
 
 
-def row_order(n: int) -> list[tuple[int, int | None]]:
-    """(index, warm-start index) pairs of a row of ``n`` points: the middle first, then
-    outwards on each side, each point starting from its inner neighbour."""
-    return [(i, w) for chain in row_chains(n) for i, w in chain]
+class SweepInterrupted(RuntimeError):
+    """The sweep was stopped by a signal after ``done`` of ``total`` points (all cached)."""
 
+    def __init__(self, done: int, total: int, signum: int):
+        super().__init__(f"interrupted after {done} of {total} points; they are cached, run again to resume")
+        self.done, self.total, self.signum = done, total, signum
+
+
+class _Signal(KeyboardInterrupt):
+    """SIGINT or SIGTERM in the main process (a KeyboardInterrupt, so joblib aborts its pool)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+_STOP: dict[str, int] = {}
+"""The signal that stopped the sweep of this process, once it came. A signal that arrives
+while IPOPT runs in this process (one worker: joblib runs the chains here) is turned by
+CasADi into a failed solve, so the chains also look at this after every point."""
+
+
+def _check_stop() -> None:
+    if "signum" in _STOP:
+        raise _Signal(_STOP["signum"])
+
+
+# --------------------------------------------------------------------------------------
+# Work units and the cache key
 
 def row_chains(n: int) -> list[list[tuple[int, int | None]]]:
-    """:func:`row_order` as three chains: the middle point, then each half-row outwards."""
+    """The (index, warm-start index) chains of a row of ``n`` points: the middle point, then
+    each half-row outwards, each point starting from its inner neighbour."""
     mid = n // 2
     return [[(mid, None)], [(i, i - 1) for i in range(mid + 1, n)], [(i, i + 1) for i in range(mid - 1, -1, -1)]]
 
 
-_RESULT_MODULES = ("plant.py", "scenario.py", "loop.py", "tuning.py", "sweep.py")
+def row_order(n: int) -> list[tuple[int, int | None]]:
+    """:func:`row_chains` as one list."""
+    return [p for chain in row_chains(n) for p in chain]
 
 
-def cache_key(cfg: AxisConfig) -> str:
-    """Digest of the configuration and of the source of every module that shapes a point's
-    result, so that changing the objective or the plant invalidates the cache."""
-    h = hashlib.sha256(cfg.digest().encode())
-    here = Path(__file__).parent
-    for name in _RESULT_MODULES:
-        h.update((here / name).read_bytes())
-    return h.hexdigest()
-
-
-def _cache_dir(cfg: AxisConfig, cache: Path | None) -> Path | None:
-    return None if cache is None else Path(cache) / f"{cfg.axis}-{cache_key(cfg)[:16]}"
+def point_key(cfg: AxisConfig, problem: str, code: str, x, warm_start, explore: bool) -> str:
+    """Cache key of one solve: the NLP's ``problem`` fingerprint, the ``code`` digest of the
+    points stage, and everything the solve receives at this point."""
+    starts = ([list(map(float, warm_start))] if warm_start is not None else []) + [list(s) for s in cfg.solver.starts]
+    data = {"problem": problem, "code": code, "p": scenario_params(cfg, x).tolist(),
+            "ms": cfg.max_sensitivity_at(x[2]), "starts": starts, "explore": bool(explore)}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
 _PROBLEMS: dict[str, TuningProblem] = {}
 
 
-def _problem(cfg: AxisConfig) -> TuningProblem:
-    """The axis's NLP, built once per worker process and configuration."""
-    key = cfg.digest()
+def _problem(cfg: AxisConfig, key: str) -> TuningProblem:
+    """The axis's NLP, built once per worker process and fingerprint."""
     if key not in _PROBLEMS:
         _PROBLEMS[key] = TuningProblem(cfg)
     return _PROBLEMS[key]
@@ -92,46 +126,234 @@ def _failed_row(level, x, message) -> dict:
     return row
 
 
-def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | None, inject: frozenset):
+# --------------------------------------------------------------------------------------
+# Worker side
+
+_WORKER = {"ready": False}
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(0.2)
+    os._exit(1)  # the main process is gone (SIGKILL): do not solve for nobody
+
+
+def _worker_setup(main_pid: int) -> None:
+    """Once per worker process: Ctrl-C is the main process's to handle (it stops the pool),
+    and the worker ends by itself if the main process dies."""
+    if _WORKER["ready"] or os.getpid() == main_pid:
+        return
+    _WORKER["ready"] = True
+    with contextlib.suppress(ValueError):  # not the main thread (dask): nothing to do
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
+
+
+def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | None, keys: tuple[str, str], report):
     """Solve a chain of points of one level, each warm-started from the gains of the point
     named in the chain (from ``start`` or solved earlier in the chain); returns
-    (rows by index, number solved now, failure messages)."""
-    x3 = cfg.grid.x3[level]
-    x1 = float(cfg.physical.x1(cfg.grid.x3)[level])
-    x2s = np.linspace(-cfg.grid.x2_halfwidth[level], cfg.grid.x2_halfwidth[level], cfg.grid.x2_points)
+    (rows by index, number solved now, failure messages). ``report(1)`` after each point."""
+    x2s = cfg.grid.row(level)
     rows: dict[int, dict] = {}
     gains = dict(start)
     solved, failures = 0, []
-    problem = None
     for index, warm_index in chain:
-        x = np.array([x1, x2s[index], x3])
-        path = None if cache is None else cache / f"L{level}_I{index:03d}.json"
+        _check_stop()
+        x = cfg.point(level, x2s[index])
+        warm, explore = gains.get(warm_index), warm_index is None
+        path = None if cache is None else cache / f"{point_key(cfg, *keys, x, warm, explore)}.json"
         if path is not None and path.exists():
-            row = json.loads(path.read_text())
+            row = {**json.loads(path.read_text()), "level": level, "x1": x[0], "x2": x[1], "x3": x[2]}
         else:
-            problem = problem or _problem(cfg)
             try:
-                row = problem.solve_point(x, gains.get(warm_index), level, inject_failure=(level, index) in inject,
-                                          explore=warm_index is None).to_row()
+                row = _problem(cfg, keys[0]).solve_point(x, warm, level, explore=explore).to_row()
             except SolveFailure as exc:
                 failures.append(str(exc))
                 rows[index] = _failed_row(level, x, str(exc))
+                report(1)
                 continue
             solved += 1
             if path is not None:
                 atomic_write_text(path, json.dumps(row, sort_keys=True))
         rows[index] = row
         gains[index] = np.array([row["kp"], row["ki"], row["kd"]])
+        report(1)
     return rows, solved, failures
 
 
-def _chain_task(cfg, level, chain, start, cache, inject):
-    return (cfg.axis, level, *_solve_chain(cfg, level, chain, start, cache, inject))
+def _reporter(endpoint):
+    """``report(n)``: send n finished points to the main process (:class:`_Channel`)."""
+    if endpoint is None:
+        return lambda n: None
+    from multiprocessing.connection import Client
+
+    address, key = endpoint
+    if _WORKER.get("address") != address:  # one connection per worker process and sweep
+        conn = Client(address, authkey=key)
+        conn.send(("pid", os.getpid()))
+        _WORKER.update(address=address, conn=conn)
+    return _WORKER["conn"].send
+
+
+def _chain_task(cfg, level, chain, start, cache, keys, endpoint, main_pid):
+    _worker_setup(main_pid)
+    return (cfg.axis, level, *_solve_chain(cfg, level, chain, start, cache, keys, _reporter(endpoint)))
+
+
+# --------------------------------------------------------------------------------------
+# Main side
+
+@contextlib.contextmanager
+def _signals_interrupt():
+    """SIGINT and SIGTERM raise :class:`_Signal` in the main thread for the duration."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        _STOP["signum"] = signum
+        raise _Signal(signum)
+
+    _STOP.clear()
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+class _Channel:
+    """A local socket the worker processes report to: their pid once, then the number of
+    points they finish (read into ``progress`` by threads of this process). With it the
+    main process can stop its workers itself: a dask cluster's workers, possibly on other
+    machines, report per chain instead (``address`` None)."""
+
+    def __init__(self, progress: Progress, local: bool):
+        self.progress, self.pids, self.address = progress, set(), None
+        self._lock, self._closed = threading.Lock(), False
+        if not local:
+            return
+        from multiprocessing.connection import Listener
+
+        self.key = os.urandom(16)
+        self._listener = Listener(authkey=self.key)
+        self.address = self._listener.address
+        threading.Thread(target=self._accept, daemon=True).start()
+
+    def _accept(self):
+        with contextlib.suppress(OSError):  # the listener is closed
+            while True:
+                threading.Thread(target=self._read, args=(self._listener.accept(),), daemon=True).start()
+
+    def _read(self, conn):
+        with contextlib.suppress(EOFError, OSError), conn:
+            while True:
+                message = conn.recv()
+                with self._lock:
+                    if isinstance(message, tuple):
+                        if message[1] != os.getpid():  # one worker: joblib runs the chains here
+                            self.pids.add(message[1])
+                    elif not self._closed:  # a report read after the sweep ended is not news
+                        self.progress.update(message)
+
+    @property
+    def endpoint(self):
+        """What a worker needs to connect: (address, key), or None."""
+        return None if self.address is None else (self.address, self.key)
+
+    def stop_workers(self, timeout: float = 10.0) -> None:
+        """Kill the worker processes that reported and wait until they have exited."""
+        for pid in self.pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        deadline, alive = time.monotonic() + timeout, set(self.pids)
+        while alive and time.monotonic() < deadline:
+            for pid in list(alive):
+                try:
+                    if os.waitpid(pid, os.WNOHANG)[0]:
+                        alive.discard(pid)
+                except ChildProcessError:  # reaped already (or not our child: gone either way)
+                    alive.discard(pid)
+            time.sleep(0.01)
+
+    def close(self, done: int | None = None):
+        """Stop listening; ``done``, if given, is the final count of points (reports still in
+        flight are then counted here, once)."""
+        with self._lock:
+            self._closed = True
+            if done is not None and done > self.progress.done:
+                self.progress.update(done - self.progress.done)
+        if self.address is not None:
+            self._listener.close()
+
+
+def _workers(backend: str, n_jobs: int, n_tasks: int) -> int:
+    if backend == "sequential":
+        return 1
+    if backend == "dask":
+        return n_jobs  # -1: every worker of the cluster
+    return min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), n_tasks)
+
+
+class _Run:
+    """One sweep over several axes: its work units, what came back, and its pool."""
+
+    def __init__(self, cfgs: list[AxisConfig], cache: Path | None, bar: Progress, channel: _Channel):
+        code = stages.digest("points")
+        self.cfgs, self.bar, self.channel = cfgs, bar, channel
+        self.keys = {c.axis: (fingerprint(c), code) for c in cfgs}
+        self.dirs = {c.axis: None if cache is None else Path(cache) / c.axis for c in cfgs}
+        for d in self.dirs.values():
+            if d is not None:
+                d.mkdir(parents=True, exist_ok=True)
+        self.levels = [(c, level) for level in range(max(len(c.grid.x3) for c in cfgs)) for c in cfgs
+                       if level < len(c.grid.x3)]
+        self.chains = {(c.axis, level): row_chains(c.grid.x2_points) for c, level in self.levels}
+        self.rows = {c.axis: {} for c in cfgs}
+        self.solved = {c.axis: 0 for c in cfgs}
+        self.failures = {c.axis: [] for c in cfgs}
+
+    def _task(self, cfg, level, chain, start):
+        from joblib import delayed
+
+        return delayed(_chain_task)(cfg, level, chain, start, self.dirs[cfg.axis], self.keys[cfg.axis],
+                                    self.channel.endpoint, os.getpid())
+
+    def _collect(self, results) -> None:
+        for axis, level, chain_rows, n_solved, fails in results:
+            self.rows[axis].update({(level, i): r for i, r in chain_rows.items()})
+            self.solved[axis] += n_solved
+            self.failures[axis] += fails
+            if self.channel.endpoint is None:
+                self.bar.update(len(chain_rows))
+
+    def _seed(self, cfg, level) -> dict:
+        """The middle point's gains, the warm start of both half-rows (none if it failed)."""
+        mid = self.chains[cfg.axis, level][0][0][0]
+        r = self.rows[cfg.axis][level, mid]
+        return {mid: np.array([r["kp"], r["ki"], r["kd"]])} if r["success"] else {}
+
+    def run(self, parallel) -> None:
+        """Round 1: the middle point of every row; round 2: the half-rows, warm-started from it."""
+        self._collect(parallel(self._task(c, level, self.chains[c.axis, level][0], {}) for c, level in self.levels))
+        seeds = {(c.axis, level): self._seed(c, level) for c, level in self.levels}
+        self._collect(parallel(self._task(c, level, self.chains[c.axis, level][side], seeds[c.axis, level])
+                               for c, level in self.levels for side in (1, 2)))
+
+    def tables(self, seconds: float) -> dict[str, pd.DataFrame]:
+        tables = {}
+        for cfg in self.cfgs:
+            rows = self.rows[cfg.axis]
+            table = pd.DataFrame([rows[k] for k in sorted(rows)], columns=POINT_COLUMNS)
+            table = table.sort_values(["level", "x2"], kind="stable").reset_index(drop=True)
+            table.attrs.update(solved=self.solved[cfg.axis], seconds=seconds)
+            tables[cfg.axis] = table
+        return tables
 
 
 def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky", cache: Path | None = DEFAULT_CACHE,
-               inject_failures: dict | None = None, allow_failures: bool = False,
-               progress: bool = True) -> dict[str, pd.DataFrame]:
+               allow_failures: bool = False, progress: bool = True, label: str | None = None) -> dict[str, pd.DataFrame]:
     """Optimise the gains at every grid point of every axis in ``cfgs``, in one pool.
 
     Parameters
@@ -145,10 +367,10 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
         ``distributed.Client`` connected by the caller, see :mod:`design.cli`).
     cache : Path or None
         Root of the per-point cache; None disables it.
-    inject_failures : dict, optional
-        Axis name -> iterable of (level, index): points made to fail (fault-injection tests).
     allow_failures : bool
         Keep going when points fail; failed rows have ``success = False`` and NaN gains.
+    progress : bool
+        A progress bar (or log lines) per point on stderr, labelled ``label``.
 
     Returns
     -------
@@ -161,73 +383,40 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
     SweepFailed
         If a point fails and ``allow_failures`` is false; every solved point stays cached.
         ``table`` is the first failing axis's table.
+    SweepInterrupted
+        On SIGINT or SIGTERM; the workers are stopped and every solved point is cached.
     """
-    from joblib import Parallel, delayed, parallel_config
+    from joblib import Parallel, parallel_config
 
-    t0 = time.perf_counter()
     names = [c.axis for c in cfgs]
     if len(set(names)) != len(names):
         raise ValueError(f"sweep_axes: axis names must differ, got {names}")
-    inject = {c.axis: frozenset(tuple(p) for p in (inject_failures or {}).get(c.axis, ())) for c in cfgs}
-    dirs = {c.axis: _cache_dir(c, cache) for c in cfgs}
-    levels = [(c, level) for level in range(max(len(c.grid.x3) for c in cfgs)) for c in cfgs if level < len(c.grid.x3)]
-    n_tasks = 2 * len(levels)
-    if backend == "sequential":
-        n_workers = 1
-    elif backend == "dask":
-        n_workers = n_jobs  # -1: every worker of the cluster
-    else:
-        n_workers = min(n_jobs if n_jobs > 0 else (os.cpu_count() or 1), n_tasks)
-    # through parallel_config, which registers joblib's dask backend on first use
-    with parallel_config(backend=backend, n_jobs=n_workers):
-        parallel = Parallel(return_as="generator_unordered", batch_size=1)
-    rows = {c.axis: {} for c in cfgs}
-    solved = dict.fromkeys(names, 0)
-    failures = {c.axis: [] for c in cfgs}
-    chains = {(c.axis, level): row_chains(c.grid.x2_points) for c, level in levels}
-    open_chains = {key: len(chain) for key, chain in chains.items()}  # chains not yet returned, per row
-
-    def collect(results):
-        for axis, level, chain_rows, n_solved, fails in results:
-            rows[axis].update({(level, i): r for i, r in chain_rows.items()})
-            solved[axis] += n_solved
-            failures[axis] += fails
-            open_chains[axis, level] -= 1
-            if progress and open_chains[axis, level] == 0:
-                done = sum(1 for (a, _), n in open_chains.items() if a == axis and n == 0)
-                total = sum(1 for a, _ in open_chains if a == axis)
-                print(f"[{axis}] {done}/{total} levels, {len(rows[axis])} points ({solved[axis]} solved now), "
-                      f"{time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
-
-    def task(cfg, level, chain, start):
-        return delayed(_chain_task)(cfg, level, chain, start, dirs[cfg.axis], inject[cfg.axis])
-
-    # round 1: the middle point of every row; round 2: the half-rows, warm-started from it
-    collect(parallel(task(c, level, chains[c.axis, level][0], {}) for c, level in levels))
-    seeds = {}
-    for c, level in levels:
-        mid = chains[c.axis, level][0][0][0]
-        r = rows[c.axis][level, mid]
-        seeds[c.axis, level] = {mid: np.array([r["kp"], r["ki"], r["kd"]])} if r["success"] else {}
-    collect(parallel(task(c, level, chains[c.axis, level][side], seeds[c.axis, level])
-                     for c, level in levels for side in (1, 2)))
-    seconds = time.perf_counter() - t0
-    tables = {}
-    for axis in names:
-        table = pd.DataFrame([rows[axis][k] for k in sorted(rows[axis])], columns=POINT_COLUMNS)
-        table = table.sort_values(["level", "x2"], kind="stable").reset_index(drop=True)
-        table.attrs.update(solved=solved[axis], seconds=seconds)
-        tables[axis] = table
-    failing = [axis for axis in names if failures[axis]]
+    t0 = time.perf_counter()
+    total = sum(c.grid.x2_points * len(c.grid.x3) for c in cfgs)
+    with _signals_interrupt(), Progress(total, label or ", ".join(names), enabled=progress) as bar:
+        channel = _Channel(bar, local=backend != "dask")
+        run = _Run(cfgs, cache, bar, channel)
+        try:
+            # through parallel_config, which registers joblib's dask backend on first use
+            with parallel_config(backend=backend, n_jobs=_workers(backend, n_jobs, 2 * len(run.levels))):
+                run.run(Parallel(return_as="generator_unordered", batch_size=1))
+        except BaseException:
+            channel.close()
+            if "signum" not in _STOP:
+                raise
+            channel.stop_workers()  # whatever the signal broke on its way (joblib, CasADi), it is a stop
+            raise SweepInterrupted(bar.done, total, _STOP["signum"]) from None
+        channel.close(done=sum(map(len, run.rows.values())))
+    tables = run.tables(time.perf_counter() - t0)
+    failing = [axis for axis in names if run.failures[axis]]
     if failing and not allow_failures:
-        fails = sorted(f for axis in failing for f in failures[axis])
+        fails = sorted(f for axis in failing for f in run.failures[axis])
         raise SweepFailed(f"{len(fails)} grid point(s) failed:\n  " + "\n  ".join(fails), tables[failing[0]])
     return tables
 
 
 def sweep(cfg: AxisConfig, *, n_jobs: int = -1, backend: str = "loky", cache: Path | None = DEFAULT_CACHE,
-          inject_failures=(), allow_failures: bool = False, progress: bool = True) -> pd.DataFrame:
-    """:func:`sweep_axes` for one axis; ``inject_failures`` is an iterable of (level, index)."""
-    return sweep_axes([cfg], n_jobs=n_jobs, backend=backend, cache=cache,
-                      inject_failures={cfg.axis: inject_failures}, allow_failures=allow_failures,
-                      progress=progress)[cfg.axis]
+          allow_failures: bool = False, progress: bool = True, label: str | None = None) -> pd.DataFrame:
+    """:func:`sweep_axes` for one axis."""
+    return sweep_axes([cfg], n_jobs=n_jobs, backend=backend, cache=cache, allow_failures=allow_failures,
+                      progress=progress, label=label)[cfg.axis]

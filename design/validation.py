@@ -14,11 +14,11 @@ import dataclasses
 import numpy as np
 import pandas as pd
 
-from .config import AxisConfig
+from .config import GAIN_NAMES, AxisConfig
 from .loop import phase_margin_deg, sensitivity_peak
-from .runtime import GainSchedule
+from .runtime.schedule import GainSchedule
 from .sweep import DEFAULT_CACHE, sweep
-from .tuning import SolveFailure, TuningProblem, loop_constants
+from .tuning import SolveFailure, TuningProblem
 
 __all__ = ["dense_config", "validate_between", "x1_sensitivity"]
 
@@ -60,9 +60,9 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
     constraint (``meets_ms`` False): they buy cost with robustness the optimum may not spend.
     """
     dense = dense_config(cfg, density)
-    table = sweep(dense, n_jobs=n_jobs, cache=cache, progress=progress)
+    table = sweep(dense, n_jobs=n_jobs, cache=cache, progress=progress, label=f"{cfg.axis} validation")
     problem = problem or TuningProblem(cfg)
-    c = loop_constants(cfg)
+    c = cfg.loop_constants
     gains = schedule.gains_array(table["x2"], table["x3"])
     rows = []
     for k, r in enumerate(table.itertuples()):
@@ -96,11 +96,10 @@ def x1_sensitivity(cfg: AxisConfig, factors=(0.5, 1.0, 1.5), levels=(0, 2, 5), f
     keeping the nominal gains on the perturbed plant (``cost_increase_pct``).
     """
     problem = problem or TuningProblem(cfg)
-    x1s = cfg.physical.x1(cfg.grid.x3)
     rows = []
     for level in levels:
         for frac in fractions:
-            x_nom = np.array([x1s[level], frac * cfg.grid.x2_halfwidth[level], cfg.grid.x3[level]])
+            x_nom = cfg.point(level, frac * cfg.grid.x2_halfwidth[level])
             nominal = problem.solve_point(x_nom, explore=True)
             for f in factors:
                 x = x_nom * [f, 1, 1]
@@ -109,6 +108,6 @@ def x1_sensitivity(cfg: AxisConfig, factors=(0.5, 1.0, 1.5), levels=(0, 2, 5), f
                 rows.append({"level": level, "x1": x[0], "x2": x[1], "x3": x[2], "x1_factor": f,
                              "kp": r.kp, "ki": r.ki, "kd": r.kd,
                              **{f"d{g}_pct": 100 * (getattr(r, g) / getattr(nominal, g) - 1) if getattr(nominal, g) else 0.0
-                                for g in ("kp", "ki", "kd")},
+                                for g in GAIN_NAMES},
                              "cost_increase_pct": 100 * (j_nominal_gains / r.objective - 1)})
     return pd.DataFrame(rows)

@@ -1,16 +1,23 @@
-"""The `surfaces` stage end to end on reduced grids: files, schema, cache, determinism."""
+"""The `surfaces` stage end to end on reduced grids: files, schema, cache, determinism, refusals."""
 
+import dataclasses
 import json
-import time
+import math
 from pathlib import Path
 
 import jsonschema
 import numpy as np
+import pandas as pd
 import pytest
 
 from conftest import reduced_config
-from design.pipeline import run_surfaces
+from design.cli import main as cli_main
+from design.config import Physical, load_axis
+from design.export import dumps, write_document
+from design.loop import sensitivity_peak
+from design.pipeline import PipelineError, check_positive, fit_axis, run_surfaces
 from design.runtime import GainSchedule
+from design.sweep import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = json.loads((ROOT / "surfaces" / "schema.json").read_text())
@@ -20,94 +27,124 @@ def _validate(path):
     jsonschema.validate(json.loads(Path(path).read_text()), SCHEMA, cls=jsonschema.Draft202012Validator)
 
 
-@pytest.fixture(scope="module")
-def small_configs():
-    return [reduced_config("pitch", levels=(0, 2, 5), points=5),
-            # poly45 is degree 5 in y: on fewer than 41 points a row the fit through all six
-            # levels swings below 0 between the two lightest (the stage then refuses to
-            # export, as it must); four levels keep the reduced fit well posed
-            reduced_config("roll", levels=(0, 2, 3, 5), points=9)]
-
-
-@pytest.fixture(scope="module")
-def first_run(small_configs, tmp_path_factory):
-    out = tmp_path_factory.mktemp("surfaces")
-    cache = tmp_path_factory.mktemp("cache")
-    t0 = time.perf_counter()
-    results = run_surfaces(small_configs, out, cache=cache, progress=False)
-    return out, cache, results, time.perf_counter() - t0
-
-
-def test_reduced_pipeline_end_to_end(first_run):
-    out, _, results, seconds = first_run
-    assert seconds < 60, seconds
-    for axis, n in (("pitch", 15), ("roll", 36)):
+def test_reduced_pipeline_end_to_end(reduced_run):
+    out, _, results = reduced_run
+    for axis, n in (("pitch", 15), ("roll", 15)):
         table = results[axis]["table"]
         assert len(table) == n and table["success"].all()
-        for column in ("x2", "x3", "kp", "ki", "kd", "success", "at_bound", "objective", "status",
-                       "iterations", "seconds", "ms", "phase_margin_deg"):
-            assert column in table.columns
+        assert (out / f"{axis}_points.csv").read_text().splitlines()[0] == ",".join(table.columns)
         for path in (out / f"{axis}.json", out / "paper" / f"{axis}.json"):
             _validate(path)
-            schedule = GainSchedule.load(path)
-            assert all(np.isfinite(schedule.gains(0.0, float(np.mean(schedule.x3_levels)))))
-        csv = (out / f"{axis}_points.csv").read_text().splitlines()
-        assert len(csv) == n + 1 and csv[0].startswith("level,x1,x2,x3,kp,ki,kd")
+            GainSchedule.load(path)  # parses and passes the domain check
         # the exported surface reproduces its own points to within the fit's max error
         doc = json.loads((out / f"{axis}.json").read_text())
-        schedule = GainSchedule(doc)
-        fitted = schedule.gains_array(table["x2"], table["x3"])
+        fitted = GainSchedule(doc).gains_array(table["x2"], table["x3"])
         for k, gain in enumerate(("kp", "ki", "kd")):
-            if gain in doc.get("fit", {}):
+            if gain in doc["fit"]:
                 err = np.max(np.abs(fitted[k] - table[gain].to_numpy()))
                 assert err == pytest.approx(doc["fit"][gain]["max_error"], rel=1e-6)
+        assert doc["provenance"]["solver"] == {"points": n, "solved": n, "failed": 0, "retried": 0,
+                                               "at_bound": int((table["at_bound"] != "").sum()),
+                                               "iterations": int(table["iterations"].sum())}
     assert json.loads((out / "roll.json").read_text())["gains"]["kp"] == {"fixed": 1.2}
 
 
-def test_second_run_solves_nothing_and_is_byte_identical(first_run, small_configs, tmp_path):
-    out, cache, _, _ = first_run
-    out2 = tmp_path / "again"
-    results = run_surfaces(small_configs, out2, cache=cache, progress=False)
+def test_second_run_solves_nothing_and_is_byte_identical(reduced_run, reduced_configs, tmp_path):
+    out, cache, _ = reduced_run
+    results = run_surfaces(reduced_configs, tmp_path, cache=cache, progress=False)
     assert all(r["table"].attrs["solved"] == 0 for r in results.values())
-    for name in ("pitch.json", "roll.json", "paper/pitch.json", "paper/roll.json",
-                 "pitch_points.csv", "roll_points.csv"):
-        assert (out2 / name).read_bytes() == (out / name).read_bytes(), name
+    for name in ("pitch.json", "roll.json", "pitch_points.csv", "roll_points.csv"):
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
+
+
+def test_cache_never_returns_a_stale_optimum(tmp_path, monkeypatch):
+    """A change to a derivation that shapes the NLP's numbers (here X1 from the physical
+    table, in config.py, with the configuration file unchanged) re-solves every point."""
+    cfg = reduced_config("pitch", levels=(0, 5), points=2)
+    cfg = cfg.replace(solver=dataclasses.replace(cfg.solver, starts=cfg.solver.starts[:1]))
+    first = sweep(cfg, backend="sequential", cache=tmp_path, progress=False)
+    assert first.attrs["solved"] == 4
+    assert sweep(cfg, backend="sequential", cache=tmp_path, progress=False).attrs["solved"] == 0
+    original = Physical.x1
+    monkeypatch.setattr(Physical, "x1", lambda self, x3: 1.01 * original(self, x3))
+    changed = sweep(cfg, backend="sequential", cache=tmp_path, progress=False)
+    assert changed.attrs["solved"] == 4
+    np.testing.assert_allclose(changed["x1"], 1.01 * first["x1"], rtol=1e-15)
+    assert not np.allclose(changed["kp"], first["kp"], rtol=1e-9)
+
+
+def test_cache_key_covers_the_points_stage_source(monkeypatch):
+    from design import stages, sweep as sweep_module
+
+    cfg = reduced_config("pitch", levels=(0, 5), points=3)
+    x = cfg.point(0, 0.0)
+    key = sweep_module.point_key(cfg, "problem", stages.digest("points"), x, None, True)
+    assert key != sweep_module.point_key(cfg, "problem", "other source", x, None, True)
+    assert key != sweep_module.point_key(cfg, "problem", stages.digest("points"), x, [1.0, 2.0, 3.0], False)
+    files = stages.files("points")
+    for module in ("config", "plant", "closedloop", "tuning", "loop", "scenario", "sweep", "integrate"):
+        assert f"design/{module}.py" in files
 
 
 def test_committed_surfaces_validate():
     for path in ("pitch.json", "roll.json", "paper/pitch.json", "paper/roll.json"):
         _validate(ROOT / "surfaces" / path)
-        GainSchedule.load(ROOT / "surfaces" / path).check_domain()
+        GainSchedule.load(ROOT / "surfaces" / path)
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_committed_design_meets_acceptance(axis):
     """Issue criteria on the committed surfaces: every point solved, <= 5 % at a bound,
-    R2 >= 0.98 for every scheduled gain, positive over the domain."""
-    import pandas as pd
-
-    from design.config import load_axis
-    from design.pipeline import domain_samples
-
+    R2 >= 0.98 for every scheduled gain, positive over the domain, Ms <= 2 between points."""
+    cfg = load_axis(axis)
     table = pd.read_csv(ROOT / "surfaces" / f"{axis}_points.csv", keep_default_na=False)
     assert len(table) == 246 and table["success"].all()
     assert (table["at_bound"] != "").mean() <= 0.05
     doc = json.loads((ROOT / "surfaces" / f"{axis}.json").read_text())
     assert doc["failed_points"] == []
-    assert doc["provenance"]["config_sha256"] == load_axis(axis).digest()  # surfaces match the config
+    assert doc["provenance"]["config_sha256"] == cfg.digest()  # surfaces match the config
     for gain, fit in doc["fit"].items():
         assert fit["r2"] >= 0.98, (gain, fit)
-    cfg = load_axis(axis)
-    x2, x3 = domain_samples(cfg, density=8)
     schedule = GainSchedule(doc)
+    x2, x3 = cfg.grid.domain.samples(8)
     assert schedule.gains_array(x2, x3).min() > 0
     # robustness between grid points: Ms of the scheduled gains <= 2 over a 4x denser sampling
-    from design.loop import sensitivity_peak
-    from design.tuning import loop_constants
-
-    x2, x3 = domain_samples(cfg, density=4)
+    x2, x3 = cfg.grid.domain.samples(4)
     order = np.argsort(cfg.grid.x3)
-    x1 = np.interp(x3, np.asarray(cfg.grid.x3)[order], cfg.physical.x1(cfg.grid.x3)[order])
+    x1 = np.interp(x3, np.asarray(cfg.grid.x3)[order], cfg.x1_levels[order])
     gains = schedule.gains_array(x2, x3)
-    ms = [sensitivity_peak(*gains[:, k], x1[k], x3[k], loop_constants(cfg)) for k in range(0, x2.size, 5)]
+    ms = [sensitivity_peak(*gains[:, k], x1[k], x3[k], cfg.loop_constants) for k in range(0, x2.size, 5)]
     assert max(ms) <= 2.0, max(ms)
+
+
+def test_a_surface_not_positive_over_the_domain_is_not_exported(reduced_run, reduced_configs, tmp_path, monkeypatch,
+                                                                  capsys):
+    _, cache, results = reduced_run
+    cfg = reduced_configs[0]
+    surfaces = fit_axis(cfg, results["pitch"]["table"])
+    lows = check_positive(cfg, surfaces, "pitch")
+    assert all(v > 0 for v in lows.values())
+    # the table's Ki lowered by more than its minimum: the fitted Ki surface dips below 0
+    shifted = results["pitch"]["table"].assign(ki=lambda t: t["ki"] - 1.5 * t["ki"].min() - 1.0)
+    with pytest.raises(PipelineError, match=r"pitch: surface ki is -[0-9.]+ <= 0 at X2 = .*; not exported"):
+        check_positive(cfg, fit_axis(cfg, shifted), "pitch")
+    # through the CLI: exit 1, one line, nothing written
+    import design.pipeline
+
+    monkeypatch.setattr(design.pipeline, "fit_axis", lambda c, t: fit_axis(c, shifted))
+    monkeypatch.setattr("design.config.load_axis", lambda a: cfg)
+    code = cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path), "--cache", str(cache), "--backend",
+                     "sequential"])
+    err = capsys.readouterr().err
+    assert code == 1 and "error: pitch (design): surface ki is" in err and "not exported" in err
+    assert not (tmp_path / "pitch.json").exists() and not (tmp_path / "pitch_points.csv").exists()
+
+
+def test_json_writer_refuses_non_finite_numbers(tmp_path):
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    doc["gains"]["kp"]["terms"][0][2] = math.nan
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        dumps(doc)
+    with pytest.raises(ValueError):
+        write_document(tmp_path / "x.json", doc)
+    assert not (tmp_path / "x.json").exists() and list(tmp_path.iterdir()) == []  # no partial file left

@@ -6,7 +6,8 @@ import pytest
 
 from design import plant
 from design.scenario import PlatformProfile, quintic
-from design.tuning import CASADI_OPS
+from design.closedloop import CASADI_OPS
+from design.integrate import rk4_step
 
 
 def test_table1_x_from_physical():
@@ -79,3 +80,15 @@ def test_platform_profile_quintic_and_derivatives():
     np.testing.assert_allclose(s, [0, 0.5, 1])
     np.testing.assert_allclose(ds[[0, 2]], 0)
     np.testing.assert_allclose(dds, 0, atol=1e-12)
+
+
+def test_rk4_step_is_fourth_order():
+    """z' = -z over 1 s in 10 steps: the error of RK4 falls 2^4 times per halving of h."""
+    def run(n):
+        z = np.array([1.0])
+        for _ in range(n):
+            z = rk4_step(lambda y, u: -y, z, 1.0 / n, None, None, None)
+        return abs(z[0] - np.exp(-1.0))
+
+    assert run(10) / run(20) == pytest.approx(16, rel=0.05)
+    assert run(10) < 4e-7

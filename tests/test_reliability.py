@@ -1,8 +1,6 @@
-"""Bad input gets a clear error; faults never produce a bad gain, a NaN torque or a partial file."""
+"""Faults never produce a bad gain or a partial file: solver failures, kills and signals."""
 
-import copy
 import json
-import math
 import os
 import signal
 import subprocess
@@ -10,144 +8,166 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
 
-from design.runtime import GainSchedule, SurfaceFileError
+from design.cli import main as cli_main
+from design.tuning import TuningProblem
 
 ROOT = Path(__file__).resolve().parents[1]
-GOOD = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
 
 
-def _mutations():
-    def m(f):
-        doc = copy.deepcopy(GOOD)
-        f(doc)
-        return doc
-
-    return [
-        ("schema", m(lambda d: d.update(schema="gimbal-gain-surface/2"))),
-        ("gains.kp.model", m(lambda d: d["gains"]["kp"].pop("model"))),
-        ("gains.ki.model", m(lambda d: d["gains"]["ki"].update(model="spline"))),
-        ("gains.kd.terms", m(lambda d: d["gains"]["kd"]["terms"].pop())),
-        ("gains.kd.terms", m(lambda d: d["gains"]["kd"]["terms"][3].__setitem__(0, 7))),
-        ("gains.kp.terms[2]", m(lambda d: d["gains"]["kp"]["terms"][2].__setitem__(2, "0.5"))),
-        ("gains.kp.terms[0]", m(lambda d: d["gains"]["kp"]["terms"][0].__setitem__(2, math.nan))),
-        ("gains.ki.x.std", m(lambda d: d["gains"]["ki"]["x"].update(std=0.0))),
-        ("gains.ki.y.std", m(lambda d: d["gains"]["ki"]["y"].update(std=-1.4))),
-        ("domain.x3", m(lambda d: d["domain"].update(x3=d["domain"]["x3"][::-1]))),
-        ("domain.x2_halfwidth", m(lambda d: d["domain"]["x2_halfwidth"].pop())),
-        ("gains.kx", m(lambda d: d["gains"].update(kx={"fixed": 1.0}))),
-        ("plant.torque_limit", m(lambda d: d["plant"].update(torque_limit=0.0))),
-    ]
+def _sub(text: str, old: str, new: str) -> str:
+    assert text.count(old) == 1, f"{old!r} is not in the configuration once"
+    return text.replace(old, new)
 
 
-@pytest.mark.parametrize("field, doc", _mutations(), ids=[f for f, _ in _mutations()])
-def test_bad_surface_file_names_file_and_field(tmp_path, field, doc):
-    path = tmp_path / "bad.json"
-    path.write_text(json.dumps(doc))  # NaN is written as the JSON extension NaN
-    with pytest.raises(SurfaceFileError) as info:
-        GainSchedule.load(path)
-    assert isinstance(info.value, ValueError)
-    assert str(path) in str(info.value) and field in str(info.value), str(info.value)
-
-
-def test_not_json(tmp_path):
-    path = tmp_path / "broken.json"
-    path.write_text('{"schema": "gimbal-gain-surface/1", ')
-    with pytest.raises(SurfaceFileError, match="broken.json: not JSON"):
-        GainSchedule.load(path)
-
-
-def test_check_command(tmp_path):
-    bad = tmp_path / "bad.json"
-    doc = copy.deepcopy(GOOD)
-    doc["gains"]["ki"]["x"]["std"] = 0
-    doc["domain"]["x3"] = doc["domain"]["x3"][::-1]
-    bad.write_text(json.dumps(doc))
-    good = [str(ROOT / "surfaces" / p) for p in ("pitch.json", "roll.json", "paper/pitch.json", "paper/roll.json")]
-    ok = subprocess.run([sys.executable, "-m", "design", "check", *good], capture_output=True, text=True, cwd=ROOT)
-    assert ok.returncode == 0 and ok.stdout == "" and ok.stderr == ""
-    run = subprocess.run([sys.executable, "-m", "design", "check", good[0], str(bad)], capture_output=True, text=True,
-                         cwd=ROOT)
-    assert run.returncode == 2
-    lines = run.stdout.strip().splitlines()
-    assert len(lines) == 2, lines
-    assert all(line.startswith(f"{bad}: ") for line in lines)
-    assert any("gains.ki.x.std" in line for line in lines) and any("domain.x3" in line for line in lines)
-    assert "Traceback" not in run.stderr
-
-
-# --------------------------------------------------------------------------------------
-# Solver faults, interruption, determinism (on a reduced pitch grid: 3 levels x 5 points)
-
-def _reduced_toml(tmp_path, points=5) -> Path:
+def _reduced_toml(tmp_path, points=5, model="poly51", one_start=False) -> Path:
+    """design/axes/pitch.toml on 3 luggage levels (empty, 2 kg, 5 kg), ``points`` X2 values,
+    surface ``model`` and all configured starts or the first only: by default the session's
+    reduced pitch configuration (conftest.REDUCED)."""
     text = (ROOT / "design" / "axes" / "pitch.toml").read_text()
-    text = text.replace("x3 = [10.32, 9.699, 9.017, 8.190, 7.236, 6.215]", "x3 = [10.32, 8.190, 6.215]")
-    text = text.replace("x2_halfwidth = [9.5, 9.0, 8.2, 7.2, 6.5, 5.5]", "x2_halfwidth = [9.5, 7.2, 5.5]")
-    text = text.replace("x2_points = 41", f"x2_points = {points}")
-    text = text.replace("luggage_mass = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]", "luggage_mass = [0.0, 3.0, 5.0]")
+    if one_start:
+        text = _sub(text, "starts = [[3.0, 3.0, 0.6], [6.0, 20.0, 1.0], [1.5, 0.5, 0.3]]", "starts = [[3.0, 3.0, 0.6]]")
+    for gain in ("kp", "ki", "kd"):
+        text = _sub(text, f'{gain} = "poly51"', f'{gain} = "{model}"')
+    text = _sub(text, "x3 = [10.32, 9.699, 9.017, 8.190, 7.236, 6.215]", "x3 = [10.32, 9.017, 6.215]")
+    text = _sub(text, "x2_halfwidth = [9.5, 9.0, 8.2, 7.2, 6.5, 5.5]", "x2_halfwidth = [9.5, 8.2, 5.5]")
+    text = _sub(text, "x2_points = 41", f"x2_points = {points}")
+    text = _sub(text, "luggage_mass = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]", "luggage_mass = [0.0, 2.0, 5.0]")
     path = tmp_path / "pitch_small.toml"
     path.write_text(text)
     return path
 
 
-def _surfaces(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "design", "surfaces", *map(str, args)], capture_output=True,
-                          text=True, cwd=ROOT, timeout=timeout)
-
-
-def test_injected_solver_failure_stops_run_and_keeps_cache(tmp_path):
-    cfg = _reduced_toml(tmp_path)
+def test_solver_failure_stops_run_names_point_and_keeps_cache(tmp_path, monkeypatch, capsys):
+    """A point that fails from every start (its warm start and the configured one): exit 1
+    naming it, no surface, every other point cached; --allow-failures fits without it and
+    lists it."""
+    cfg = _reduced_toml(tmp_path, points=3, model="poly21", one_start=True)  # 6 terms: fitted from 8 points
     out, cache = tmp_path / "out", tmp_path / "cache"
-    run = _surfaces("--axis", cfg, "--out", out, "--cache", cache, "--inject-failure", "pitch:1:3")
-    assert run.returncode == 1, run.stderr
-    assert "X2 = 3.6, X3 = 8.19 (level 1) failed from 4 starts" in run.stderr  # warm start + 3 configured
-    assert "Traceback" not in run.stderr
+    solve_once = TuningProblem._solve_once
+
+    def failing(self, x, start):
+        gains, status, its = solve_once(self, x, start)
+        return (gains, "Injected_Failure", its) if np.allclose(x[1:], [8.2, 9.017]) else (gains, status, its)
+
+    monkeypatch.setattr(TuningProblem, "_solve_once", failing)
+    args = ["surfaces", "--axis", str(cfg), "--out", str(out), "--cache", str(cache), "--backend", "sequential"]
+    assert cli_main(args) == 1
+    err = capsys.readouterr().err
+    assert "X2 = 8.2, X3 = 9.017 (level 1) failed from 2 starts: Injected_Failure, Injected_Failure" in err
     assert not (out / "pitch.json").exists() and not (out / "pitch_points.csv").exists()
-    assert len(list(cache.rglob("*.json"))) == 14  # every other point is kept
-    run = _surfaces("--axis", cfg, "--out", out, "--cache", cache, "--inject-failure", "pitch:1:3", "--allow-failures")
-    assert run.returncode == 0, run.stderr
+    assert len(list(cache.rglob("*.json"))) == 8  # every other point is kept
+    assert cli_main(args + ["--allow-failures"]) == 0
+    err = capsys.readouterr().err
     doc = json.loads((out / "pitch.json").read_text())
-    assert len(doc["failed_points"]) == 1
-    assert doc["failed_points"][0] == pytest.approx([1, 3.6, 8.19], rel=1e-12)
+    assert doc["failed_points"] == [[1, pytest.approx(8.2, rel=1e-12), pytest.approx(9.017, rel=1e-12)]]
     assert doc["provenance"]["solver"]["failed"] == 1
-    assert "0 solved now" in run.stderr  # the 14 good points came from the cache
+    assert "9 points (0 solved now)" in err  # the 8 good points came from the cache
 
 
-def test_killed_sweep_leaves_no_partial_file_and_resumes(tmp_path):
-    cfg = _reduced_toml(tmp_path, points=9)
-    out, cache = tmp_path / "out", tmp_path / "cache"
-    proc = subprocess.Popen([sys.executable, "-m", "design", "surfaces", "--axis", str(cfg), "--out", str(out),
-                             "--cache", str(cache), "--jobs", "1"], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list(cache.rglob("L*.json"))) < 5:
+def _start(cfg, out, cache, *extra):
+    return subprocess.Popen([sys.executable, "-m", "design", "surfaces", "--axis", str(cfg), "--out", str(out),
+                             "--cache", str(cache), *extra], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+
+
+def _alive_in_session(sid: int) -> list[str]:
+    """Processes of session ``sid`` that are not zombies (Linux /proc)."""
+    alive = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                fields = Path(f"/proc/{d}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[3]) == sid and fields[0] != "Z":
+                alive.append(d)
+    return alive
+
+
+def _none_left(sid: int, timeout: float = 5.0) -> bool:
+    """Whether every process of session ``sid`` has exited within ``timeout`` seconds."""
+    deadline = time.time() + timeout
+    while _alive_in_session(sid) and time.time() < deadline:
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    done = len(list(cache.rglob("L*.json")))
-    assert 5 <= done < 27
-    for f in cache.rglob("L*.json"):
+    return not _alive_in_session(sid)
+
+
+# way of stopping: (signal, to the whole process group, exit code, workers); with one worker
+# joblib runs the chains in the main process, so there the signal interrupts IPOPT itself
+SIGNALS = {"ctrl-c": (signal.SIGINT, True, 130, 2), "sigint-main": (signal.SIGINT, False, 130, 2),
+           "sigterm-one-worker": (signal.SIGTERM, False, 143, 1), "sigkill": (signal.SIGKILL, False, -9, 2)}
+
+
+@pytest.fixture(scope="module")
+def interrupted(tmp_path_factory):
+    """One sweep per way of stopping it, side by side: Ctrl-C (SIGINT to the process group),
+    SIGINT or SIGTERM to the main process alone, SIGKILL; each once 2 points are cached.
+    Per way: (config, output folder, cache, return code, stderr, processes of the session
+    still alive 5 s later)."""
+    runs = {}
+    for how in SIGNALS:
+        tmp = tmp_path_factory.mktemp(how)
+        cfg = _reduced_toml(tmp)
+        jobs = str(SIGNALS[how][3])
+        runs[how] = (cfg, tmp / "out", tmp / "cache", _start(cfg, tmp / "out", tmp / "cache", "--jobs", jobs))
+    pending, deadline = dict(runs), time.time() + 120
+    while pending and time.time() < deadline:  # each run is stopped as soon as it has cached 2 points
+        for how, (cfg, out, cache, proc) in list(pending.items()):
+            if len(list(cache.rglob("*.json"))) >= 2:
+                signum, group, *_ = SIGNALS[how]
+                (os.killpg if group else os.kill)(proc.pid, signum)
+                del pending[how]
+        time.sleep(0.02)
+    results = {}
+    for how, (cfg, out, cache, proc) in runs.items():
+        proc.wait(timeout=60)
+        results[how] = (cfg, out, cache, proc.returncode, proc.stderr.read(), not _none_left(proc.pid))
+    return results
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="process accounting through /proc")
+@pytest.mark.parametrize("how", sorted(SIGNALS))
+def test_interrupted_sweep_stops_cleanly(interrupted, how):
+    """Ctrl-C, SIGINT or SIGTERM: the workers stop, one line, exit 128 + signal, no
+    traceback, nothing left running, no partial file. After SIGKILL of the main process its
+    workers end by themselves."""
+    cfg, out, cache, code, err, left = interrupted[how]
+    assert code == SIGNALS[how][2], err
+    assert not left
+    done = len(list(cache.rglob("*.json")))
+    assert 2 <= done < 15
+    for f in cache.rglob("*.json"):
         json.loads(f.read_text())  # every cached point is complete
+    if how != "sigkill":
+        assert "Traceback" not in err
+        last = err.strip().splitlines()[-1]
+        assert last.startswith("interrupted after ") and last.endswith(" of 15 points; they are cached, run again "
+                                                                       "to resume"), err
     assert not (out / "pitch.json").exists() and not (out / "pitch_points.csv").exists()
-    run = _surfaces("--axis", cfg, "--out", out, "--cache", cache)
+
+
+def test_interrupted_sweep_resumes(interrupted):
+    cfg, out, cache, *_ = interrupted["ctrl-c"]
+    done = len(list(cache.rglob("*.json")))
+    run = subprocess.run([sys.executable, "-m", "design", "surfaces", "--axis", str(cfg), "--out", str(out),
+                          "--cache", str(cache)], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr
-    assert f"27 points ({27 - done} solved now)" in run.stderr
+    assert f"15 points ({15 - done} solved now)" in run.stderr
     json.loads((out / "pitch.json").read_text())
 
 
-def test_two_cold_runs_identical_but_for_timing(tmp_path):
+def test_cold_run_is_identical_to_the_cached_one_but_for_timing(tmp_path, reduced_run):
+    """A cold run from the command line (no cache, its own workers) gives the same JSON bytes
+    and the same point table, but for solve times, as the session's cached two-axis run."""
     cfg = _reduced_toml(tmp_path)
-    outs = []
-    for k in range(2):
-        out = tmp_path / f"out{k}"
-        run = _surfaces("--axis", cfg, "--out", out, "--no-cache")
-        assert run.returncode == 0, run.stderr
-        outs.append(out)
-    assert (outs[0] / "pitch.json").read_bytes() == (outs[1] / "pitch.json").read_bytes()
-    import pandas as pd
-
-    a, b = (pd.read_csv(o / "pitch_points.csv", keep_default_na=False) for o in outs)
+    out = tmp_path / "out"
+    assert cli_main(["surfaces", "--axis", str(cfg), "--out", str(out), "--no-cache"]) == 0
+    assert (out / "pitch.json").read_bytes() == (reduced_run[0] / "pitch.json").read_bytes()
+    a, b = (pd.read_csv(o / "pitch_points.csv", keep_default_na=False) for o in (out, reduced_run[0]))
     assert list(a.columns) == list(b.columns)
     differ = [c for c in a.columns if not a[c].equals(b[c])]
-    assert set(differ) <= {"seconds"}, differ
+    assert differ == ["seconds"], differ

@@ -8,8 +8,6 @@ import pandas as pd
 import pytest
 from pypdf import PdfReader
 
-from conftest import reduced_config
-from design.pipeline import run_surfaces
 from design.report import axis_report, reproduction_report
 from design.runtime import GainSchedule
 
@@ -19,11 +17,17 @@ def _text(path) -> str:
 
 
 @pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    cfg = reduced_config("pitch", levels=(0, 2, 5), points=5)
-    out = tmp_path_factory.mktemp("surfaces")
-    run_surfaces([cfg], out, cache=tmp_path_factory.mktemp("cache"), progress=False)
-    return cfg, out
+def small(reduced_run, reduced_configs, tmp_path_factory):
+    """The session's reduced pitch surfaces with one failed point listed (as --allow-failures
+    writes it), and the axis report built from them: (cfg, surfaces folder, pdf path, pages)."""
+    cfg, surfaces = reduced_configs[0], tmp_path_factory.mktemp("report-surfaces")
+    shutil.copytree(reduced_run[0], surfaces, dirs_exist_ok=True)
+    doc = json.loads((surfaces / "pitch.json").read_text())
+    doc["failed_points"] = [[1, 3.6, 8.19]]
+    (surfaces / "pitch.json").write_text(json.dumps(doc))
+    path = tmp_path_factory.mktemp("report") / "pitch.pdf"
+    pages = axis_report(cfg, path, surfaces, _validation(cfg, surfaces), _sensitivity())
+    return cfg, surfaces, path, pages
 
 
 def _validation(cfg, out):
@@ -48,10 +52,8 @@ def _sensitivity():
                          "cost_increase_pct": [0.032, 0.022]})
 
 
-def test_axis_report_pages_and_numbers(small, tmp_path):
-    cfg, out = small
-    path = tmp_path / "pitch.pdf"
-    pages = axis_report(cfg, path, out, _validation(cfg, out), _sensitivity())
+def test_axis_report_pages_and_numbers(small):
+    cfg, out, path, pages = small
     # cover, configuration (2 pages), 3 surfaces, fit, validation map + table, paper comparison, X1
     assert pages == len(PdfReader(str(path)).pages) == 11
     text = _text(path)
@@ -63,17 +65,17 @@ def test_axis_report_pages_and_numbers(small, tmp_path):
     # point beyond Ms is counted apart)
     cover = PdfReader(str(path)).pages[0].extract_text()
     assert "4.56" in cover and "7.89" not in cover and "beyond Ms" in cover
+    assert "FAILED POINTS" in cover and "X2 = 3.6 X3 = 8.19" in cover
     assert doc["provenance"]["config_sha256"] in text
     assert "assumption" in text  # the configuration's stated assumptions are printed
 
 
 def test_axis_report_is_byte_identical_when_rebuilt(small, tmp_path):
-    cfg, out = small
-    a, b = tmp_path / "a.pdf", tmp_path / "b.pdf"
-    axis_report(cfg, a, out, _validation(cfg, out), _sensitivity())
-    axis_report(cfg, b, out, _validation(cfg, out), _sensitivity())
-    assert a.read_bytes() == b.read_bytes()
-    assert b"CreationDate" not in a.read_bytes()
+    cfg, out, path, _ = small
+    again = tmp_path / "again.pdf"
+    axis_report(cfg, again, out, _validation(cfg, out), _sensitivity())
+    assert again.read_bytes() == path.read_bytes()
+    assert b"CreationDate" not in again.read_bytes()
 
 
 def test_reproduction_report(tmp_path):
@@ -96,16 +98,3 @@ def test_reproduction_report(tmp_path):
     text = _text(path)
     for number in ("-33.351", "399.427", "31.959", "-6.740", "0.928", "1.893", "4.671"):
         assert number in text, number
-
-
-def test_failed_points_are_listed_on_the_cover(small, tmp_path):
-    cfg, out = small
-    surfaces = tmp_path / "surfaces"
-    shutil.copytree(out, surfaces)
-    doc = json.loads((surfaces / "pitch.json").read_text())
-    doc["failed_points"] = [[1, 3.6, 8.19]]
-    (surfaces / "pitch.json").write_text(json.dumps(doc))
-    path = tmp_path / "pitch.pdf"
-    axis_report(cfg, path, surfaces)
-    text = _text(path)
-    assert "FAILED POINTS" in text and "X2 = 3.6 X3 = 8.19" in text

@@ -1,8 +1,6 @@
 """The paper's Table 1 and Table 2 reproduced in simulation, and closed-loop fault recovery."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,14 +9,10 @@ import pytest
 from design import reproduce
 from design.config import load_axis
 from design.experiments import run_case
+from design.paper import TABLE2_ENVELOPE
 from design.simulate import Faults
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def table1():
-    return reproduce.table1()
 
 
 def test_table1_estimates_to_every_printed_digit(table1):
@@ -32,16 +26,20 @@ def test_table1_estimates_to_every_printed_digit(table1):
     # at t = 220 s (31.959, 399.428) differ from the print by one unit in the last digit.
     np.testing.assert_allclose(table1["plain"]["error_pct"][:2], [31.960, 399.427], atol=1.5e-3)
     for form in ("plain", "nss"):
-        assert table1[form]["rmse"] < 1e-9  # paper: 4.378e-13 and 8.438e-13
+        assert table1[form]["rmse"] < 1e-12  # paper: 4.378e-13 and 8.438e-13
 
 
-def test_table1_cli_json():
-    run = subprocess.run([sys.executable, "-m", "design", "reproduce", "table1", "--json"], capture_output=True,
-                         text=True, check=True, cwd=ROOT, timeout=120)
-    data = json.loads(run.stdout)
-    assert set(data) >= {"plain", "nss"}
-    assert set(data["plain"]) == {"x", "error_pct", "rmse"}
-    assert round(data["nss"]["x"][1], 3) == -6.740
+def test_table1_command_output(table1, monkeypatch, capsys):
+    """`python -m design reproduce table1 [--json]` prints the simulation's numbers, ours
+    beside the paper's (the simulation itself is the session's, not run again)."""
+    monkeypatch.setattr(reproduce, "table1", lambda: table1)
+    assert reproduce.main("table1", as_json=True) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["nss"]["x"] == table1["nss"]["x"] and set(data["plain"]) == {"x", "error_pct", "rmse"}
+    assert reproduce.main("table1") == 0
+    text = capsys.readouterr().out
+    assert "X_est NSS          -64.552      -6.740      17.164   ours" in text
+    assert "-0.000" not in text
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
@@ -53,8 +51,8 @@ def test_table2_adaptive_meets_envelope_and_beats_fixed(axis):
         adaptive, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces")
         fixed, _ = run_case(cfg, case, "fixed", ROOT / "surfaces")
         assert adaptive["finite"]
-        assert adaptive["overshoot_deg"] <= 2.0, (case.name, adaptive)
-        assert adaptive["settling_s"] <= 2.45, (case.name, adaptive)
+        assert adaptive["overshoot_deg"] <= TABLE2_ENVELOPE["overshoot_deg"], (case.name, adaptive)
+        assert adaptive["settling_s"] <= TABLE2_ENVELOPE["settling_s"], (case.name, adaptive)
         assert adaptive["settling_s"] <= fixed["settling_s"], (case.name, adaptive, fixed)
         assert adaptive["overshoot_deg"] <= fixed["overshoot_deg"], (case.name, adaptive, fixed)
 
@@ -71,5 +69,7 @@ def test_nan_imu_samples_never_give_a_non_finite_torque(axis):
     held = log.loc[during, "command"].to_numpy()
     assert np.all(held == held[0])  # the last safe output is held through the dropout
     clean, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces")
-    assert abs(np.degrees(log["theta"].iloc[-1])) < 0.2       # recovered: level again
-    assert row["overshoot_deg"] <= clean["overshoot_deg"] + 1.0
+    assert abs(np.degrees(log["theta"].iloc[-1])) < 0.01       # recovered: level again
+    # 50 ms blind in the middle of the tilt costs little (measured: +0.001 deg pitch, +0.007 roll)
+    assert row["overshoot_deg"] <= clean["overshoot_deg"] + 0.05
+    assert row["settling_s"] <= clean["settling_s"] + 0.05

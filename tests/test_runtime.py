@@ -1,10 +1,13 @@
-"""The numpy-only runtime: estimator, weights, scheduler, PID, adaptive controller.
+"""The numpy-only runtime: estimator, weights, filter, domain, scheduler, PID, adaptive controller.
 
 Sign convention throughout: error e = 0 - theta; a positive torque drives theta positive.
 """
 
+import ast
 import json
 import math
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -13,18 +16,74 @@ import numpy as np
 import pytest
 
 from design import plant
-from design.runtime import PID, AdaptiveController, GainSchedule, estimate, estimate_batch, weights
+from design.runtime import (PID, AdaptiveController, Domain, GainSchedule, SmoothingFilter, estimate, estimate_batch,
+                            regressor, weight_factors, weights)
 
 ROOT = Path(__file__).resolve().parents[1]
+RUNTIME = ROOT / "design" / "runtime"
 X_EMPTY_T1 = plant.x_from_physical(plant.PendulumParams(0.718, 0.0642, 0.0, 0.0102))
 X_LOADED_T1 = plant.x_from_physical(plant.PendulumParams(5.718, 0.0683, 0.007, 0.0588))
 
 
 def test_runtime_imports_numpy_only():
-    code = ("import sys, design.runtime; heavy = {'casadi', 'scipy', 'pandas', 'matplotlib', 'joblib'}; "
-            "print(sorted(heavy & set(sys.modules)))")
+    code = ("import sys, design.runtime; heavy = {'casadi', 'scipy', 'pandas', 'matplotlib', 'joblib', 'tqdm'}; "
+            "print(sorted(heavy & set(sys.modules)), sorted(m for m in sys.modules if m.startswith('design.') "
+            "and not m.startswith('design.runtime')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
-    assert out.stdout.strip() == "[]"
+    assert out.stdout.strip() == "[] []"
+
+
+def test_runtime_source_imports_nothing_else_of_design():
+    for path in RUNTIME.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                assert node.level <= 1 and not (node.module or "").startswith("design"), (path.name, node.module)
+            if isinstance(node, ast.Import):
+                assert all(a.name in {"numpy"} or a.name.split(".")[0] in sys.stdlib_module_names
+                           for a in node.names), (path.name, [a.name for a in node.names])
+
+
+def _numpy_only_python(folder: Path) -> Path:
+    """A Python whose only package beyond the standard library is numpy: a venv without
+    pip whose site-packages holds links to this environment's numpy."""
+    venv = folder / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    site = next(venv.glob("lib/python*/site-packages"))
+    import numpy
+
+    src = Path(numpy.__file__).parent
+    for name in [src.name] + [p.name for p in src.parent.glob("numpy.libs")]:
+        (site / name).symlink_to(src.parent / name)
+    return venv / "bin" / "python"
+
+
+def test_runtime_lifts_out_into_another_project(tmp_path):
+    """design/runtime/ copied with an empty design/__init__.py into a folder of its own runs
+    with numpy only, and gives exactly the in-tree results."""
+    project = tmp_path / "sim"
+    shutil.copytree(RUNTIME, project / "design" / "runtime", ignore=shutil.ignore_patterns("__pycache__"))
+    (project / "design" / "__init__.py").write_text("")
+    shutil.copy(ROOT / "surfaces" / "pitch.json", project / "pitch.json")
+    python = _numpy_only_python(tmp_path)
+    script = """
+import json, sys
+from design.runtime import AdaptiveController, GainSchedule
+s = GainSchedule.load("pitch.json")
+gains = [s.gains(x2, x3) for x2, x3 in [(-4.9, 8.19), (0.0, 10.32), (30.0, 1.0)]]
+c = AdaptiveController.from_json("pitch.json", sample_time=0.001)
+torques = [c.step(0.01 * k, -0.02, 0.5, 0.1) for k in range(50)]
+print(json.dumps({"gains": gains, "torques": torques, "modules": sorted(m.split(".")[0] for m in sys.modules
+                  if m.split(".")[0] not in sys.stdlib_module_names)}))
+"""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    run = subprocess.run([str(python), "-c", script], cwd=project, capture_output=True, text=True, env=env, timeout=60)
+    assert run.returncode == 0, run.stderr
+    out = json.loads(run.stdout)
+    assert set(out["modules"]) - {"__main__"} == {"design", "numpy"}, out["modules"]
+    s = GainSchedule.load(ROOT / "surfaces" / "pitch.json")
+    assert out["gains"] == [list(s.gains(x2, x3)) for x2, x3 in [(-4.9, 8.19), (0.0, 10.32), (30.0, 1.0)]]
+    c = AdaptiveController.from_json(ROOT / "surfaces" / "pitch.json", sample_time=0.001)
+    assert out["torques"] == [c.step(0.01 * k, -0.02, 0.5, 0.1) for k in range(50)]
 
 
 # --------------------------------------------------------------------------------------
@@ -35,7 +94,7 @@ def test_table1_steady_state_single_sample():
     # plain gives [-44.333, -33.353, 84.943], NSS (w = [1.5, 0.5, 6]) [-64.552, -6.740, 17.164]
     tm = -X_LOADED_T1[1] / X_LOADED_T1[2]
     assert tm == pytest.approx(0.3927, abs=5e-5)
-    n = np.array(plant.regressor(0.0, tm, 0.0, 0.02))
+    n = np.array(regressor(0.0, tm, 0.0, 0.02))
     np.testing.assert_allclose(estimate(X_EMPTY_T1, n, 0.0), [-44.333, -33.353, 84.943], atol=5e-4)
     np.testing.assert_allclose(estimate(X_EMPTY_T1, n, 0.0, [1.5, 0.5, 6.0]), [-64.552, -6.740, 17.164], atol=5e-4)
 
@@ -72,7 +131,7 @@ def test_memoryless_form_matches_accumulated_form(rng, weighted):
     theta = rng.normal(0, 0.2, k)
     tm = rng.normal(0.2, 0.2, k)
     ad = rng.normal(0, 0.5, k)
-    ns = np.column_stack(plant.regressor(theta, tm, ad, 0.02))
+    ns = np.column_stack(regressor(theta, tm, ad, 0.02))
     accs = ns @ X_LOADED_T1 + rng.normal(0, 0.5, k)
     ws = np.column_stack([1.5 + 0 * tm, 0.5 + 0 * tm, 6.0 + 0 * tm]) if weighted else None
     oracle = _literal_accumulated(X_EMPTY_T1, ns, accs, ws)
@@ -83,39 +142,50 @@ def test_memoryless_form_matches_accumulated_form(rng, weighted):
     np.testing.assert_allclose(np.sum(ns * fast, axis=1), accs, atol=1e-9)
 
 
-def test_estimator_finite_when_weights_orthogonal_or_zero():
-    n = np.array([0.0, 1.0, 0.0])       # zero torque
-    w = np.array([0.0, 0.0, 0.0])       # torque-proportional weights at zero torque: w^T N = 0
-    for ww in (w, [1.0, 0.0, 0.0], [0.0, -0.5, 0.0]):
-        x = estimate(X_EMPTY_T1, n, 3.0, ww)
-        assert np.all(np.isfinite(x))
-        assert n @ x == pytest.approx(3.0, abs=1e-9) or np.allclose(x, X_EMPTY_T1)
-    np.testing.assert_array_equal(estimate(X_EMPTY_T1, [0, 0, 0], 1.0), X_EMPTY_T1)
+def test_estimator_at_orthogonal_or_zero_weights():
+    """w^T N = 0 makes the refinement undefined (PAPER.md §2): least squares instead, which
+    fits the sample along N; w^T N != 0 corrects along w. Both fit theta'' exactly."""
+    n = np.array([0.0, 1.0, 0.0])       # zero torque: N = [0, 1, 0]
+    e = 3.0 - n @ X_EMPTY_T1
+    for w in ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]):       # w^T N = 0: dX = N e / |N|^2
+        np.testing.assert_allclose(estimate(X_EMPTY_T1, n, 3.0, w), X_EMPTY_T1 + n * e, rtol=1e-15)
+    w = np.array([0.2, -0.5, 0.1])                      # w^T N = -0.5: dX = w e / (w^T N)
+    x = estimate(X_EMPTY_T1, n, 3.0, w)
+    np.testing.assert_allclose(x, X_EMPTY_T1 + w * e / -0.5, rtol=1e-15)
+    assert n @ x == pytest.approx(3.0, rel=1e-15)
+    np.testing.assert_array_equal(estimate(X_EMPTY_T1, [0, 0, 0], 1.0), X_EMPTY_T1)  # no information
     np.testing.assert_array_equal(estimate(X_EMPTY_T1, [0, 1, math.nan], 1.0, [1, 1, 1]), X_EMPTY_T1)
 
 
-def test_mirrored_luggage_gives_mirrored_estimate(roll_cfg):
+def test_mirrored_luggage_gives_mirrored_estimate():
     """CH -> -CH with signed-torque weights: X2 -> -X2, X1 and X3 unchanged (PAPER.md §3:
     X2 = -7.569 and +7.569 at steady state with the roll weights of eq. 26)."""
+    doc = json.loads((ROOT / "surfaces" / "roll.json").read_text())
+    factors = weight_factors(doc["estimator"])
     x_empty = np.array([-44.333, 0.0, 98.039])
-    results = []
-    for sign in (1, -1):
-        tm = sign * 0.3927
-        w = weights(roll_cfg, 0.0, tm)
-        results.append(estimate(x_empty, plant.regressor(0.0, tm, 0.0, 0.02), 0.0, w))
-    a, b = results
+    a, b = (estimate(x_empty, regressor(0.0, tm, 0.0, 0.02), 0.0, weights(factors, 0.0, tm)) for tm in (0.3927, -0.3927))
     assert a[1] == pytest.approx(-7.569, abs=5e-4)
     assert b[1] == pytest.approx(-a[1], rel=1e-12)
     assert (b[0], b[2]) == pytest.approx((a[0], a[2]), rel=1e-12)
     assert a[2] > 0
 
 
-def test_weights_formula(pitch_cfg):
+def test_weights_formula():
     # paper eq. 25: w1 = 1.2 Tm / 0.9, w2 = cos(theta)/2, w3 = 0.3 Tm / 0.9
-    w = weights(pitch_cfg, 0.1, -0.45)
-    np.testing.assert_allclose(w, [1.2 * -0.45 / 0.9, math.cos(0.1) / 2, 0.3 * -0.45 / 0.9])
     doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
-    np.testing.assert_allclose(weights(doc, 0.1, -0.45), w)
+    w = weights(weight_factors(doc["estimator"]), 0.1, -0.45)
+    np.testing.assert_allclose(w, [1.2 * -0.45 / 0.9, math.cos(0.1) / 2, 0.3 * -0.45 / 0.9], rtol=1e-15)
+
+
+def test_smoothing_filter_sequence_nan_and_reset():
+    f = SmoothingFilter([1.0, 2.0, 3.0], time_constant=0.009, sample_time=0.001)  # alpha = 0.1
+    np.testing.assert_allclose(f.update([2.0, 2.0, 3.0]), [1.1, 2.0, 3.0], rtol=1e-15)
+    np.testing.assert_allclose(f.update([2.0, 2.0, 3.0]), [1.19, 2.0, 3.0], rtol=1e-15)
+    np.testing.assert_allclose(f.update([math.nan, 0.0, 0.0]), [1.19, 2.0, 3.0], rtol=1e-15)  # refused whole
+    f.reset()
+    np.testing.assert_array_equal(f.value, [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match="time_constant"):
+        SmoothingFilter([0, 0, 0], time_constant=0.0, sample_time=0.001)
 
 
 # --------------------------------------------------------------------------------------
@@ -168,37 +238,54 @@ def test_pid_bumpless_ki_change():
 def test_pid_non_finite_measurement_keeps_state():
     pid = PID(1.0, 1.0, 0.1, sample_time=0.01, d_filter=0.01, output_limit=2.0)
     u = pid.step(0.3, 0.1)
-    state = (pid.integral, pid._rate_f)
+    state = (pid.integral, pid.components)
     for bad in (math.nan, math.inf):
         assert pid.step(bad, 0.0) == u
         assert pid.step(0.0, bad) == u
-    assert (pid.integral, pid._rate_f) == state
+    assert (pid.integral, pid.components) == state
+    assert pid.step(0.3, 0.1) == pytest.approx(u - 0.3 * 0.01)  # the rate filter kept its value: only I moved
     with pytest.raises(ValueError, match="ki"):
         pid.set_gains(1.0, math.nan, 0.0)
 
 
 # --------------------------------------------------------------------------------------
-# Scheduler
+# Domain and scheduler
+
+def test_domain_clamps_into_the_trapezoid():
+    d = Domain([6.0, 8.0, 10.0], [5.0, 7.0, 9.0], x2_points=5)
+    assert d.clamp(0.0, 20.0) == (0.0, 10.0, True)
+    assert d.clamp(100.0, 7.0) == (6.0, 7.0, True)          # half-width linear in X3: 5 + (7-6)/2 * 2
+    assert d.clamp(-5.5, 6.5) == (-5.5, 6.5, False)
+    assert d.halfwidth(9.0) == 8.0 and d.halfwidth(-1.0) == 5.0
+    x2 = np.array([0.0, 100.0, -5.5, 3.0])
+    x3 = np.array([20.0, 7.0, 6.5, 1.0])
+    a2, a3, flags = d.clamp_array(x2, x3)
+    for k in range(4):
+        assert (a2[k], a3[k], bool(flags[k])) == d.clamp(x2[k], x3[k])  # the same arithmetic, bit for bit
+    s2, s3 = d.samples(2)
+    assert s2.size == s3.size == 5 * 9                        # 5 rows in X3, (5 - 1) 2 + 1 across each
+    assert np.all(np.abs(s2) <= np.array([d.halfwidth(c) for c in s3]))
+    np.testing.assert_allclose(np.unique(s3), [6.0, 7.0, 8.0, 9.0, 10.0])
+    for bad, match in (((6.0, 6.0), "ascending"), ((6.0,), "two levels"), ((6.0, -1.0), "positive")):
+        with pytest.raises(ValueError, match=match):
+            Domain(bad, [1.0] * len(bad))
+    with pytest.raises(ValueError, match="non-finite"):
+        d.clamp(math.nan, 7.0)
+
 
 @pytest.mark.parametrize("path", ["pitch.json", "roll.json", "paper/pitch.json", "paper/roll.json"])
 def test_schedule_clamps_and_never_extrapolates(path):
     s = GainSchedule.load(ROOT / "surfaces" / path)
-    lo, hi = s.x3_levels[0], s.x3_levels[-1]
-    a_hi = s.x2_halfwidth[-1]
-    assert s.clamp(0.0, hi + 50) == (0.0, hi, True)
-    assert s.clamp(10 * a_hi, hi) == (a_hi, hi, True)
-    x2c, x3c, clamped = s.clamp(0.5 * a_hi, 0.5 * (lo + hi))
-    assert not clamped
+    lo, hi = s.domain.x3[0], s.domain.x3[-1]
+    a_hi = s.domain.x2_halfwidth[-1]
     assert s.gains(100.0, 1e3) == s.gains(a_hi, hi)
-    assert s.gains(-100.0, -5.0) == s.gains(-s.x2_halfwidth[0], lo)
-    mid = 0.5 * (lo + hi)
-    a_mid = float(np.interp(mid, s.x3_levels, s.x2_halfwidth))
-    assert s.clamp(a_mid * 1.01, mid)[0] == pytest.approx(a_mid)  # trapezoid interpolated linearly
+    assert s.gains(-100.0, -5.0) == s.gains(-s.domain.x2_halfwidth[0], lo)
+    assert s.lookup(100.0, 1e3)[1] and not s.lookup(0.5 * a_hi, hi)[1]
     x2 = np.linspace(-2 * a_hi, 2 * a_hi, 7)
     x3 = np.linspace(lo - 1, hi + 1, 7)
     vec = s.gains_array(x2, x3)
     for k in range(7):
-        assert tuple(vec[:, k]) == pytest.approx(s.gains(x2[k], x3[k]), rel=1e-12)
+        assert tuple(vec[:, k]) == s.gains(x2[k], x3[k])
     with pytest.raises(ValueError, match="non-finite"):
         s.gains(math.nan, lo)
 
@@ -214,10 +301,44 @@ def test_paper_schedule_matches_printed_polynomial():
     assert GainSchedule.load(ROOT / "surfaces" / "paper" / "roll.json").gains(0.0, 40.0)[0] == 1.2
 
 
-def test_adaptive_controller_steady_state_and_state():
-    ctrl = AdaptiveController.from_json(ROOT / "surfaces" / "roll.json", sample_time=0.001)
+# --------------------------------------------------------------------------------------
+# Adaptive controller
+
+@pytest.fixture
+def roll_controller():
+    return AdaptiveController.from_json(ROOT / "surfaces" / "roll.json", sample_time=0.001)
+
+
+def test_adaptive_controller_steady_state_and_state(roll_controller):
+    ctrl = roll_controller
     u = ctrl.step(0.01, 0.0, 0.0, 0.0)
     assert math.isfinite(u) and abs(u) <= ctrl.schedule.torque_limit
     assert u < 0                                           # positive tilt -> negative torque
-    assert ctrl.state.gains == pytest.approx(ctrl.schedule.gains(*ctrl.state.x_filtered[1:]))
+    assert ctrl.state.gains == ctrl.schedule.gains(*ctrl.state.x_filtered[1:])
     assert ctrl.step(math.nan, 0.0, 0.0, 0.0) == u         # non-finite IMU: last safe output
+
+
+def test_adaptive_controller_reset_is_a_fresh_controller(roll_controller):
+    samples = [(0.02 * math.sin(k / 30), 0.01, 0.3 * math.cos(k / 20), 0.05) for k in range(300)]
+    first = [roll_controller.step(*s) for s in samples]
+    assert roll_controller.state.gains != roll_controller.schedule.gains(*roll_controller.schedule.x_empty[1:])
+    roll_controller.reset()
+    assert roll_controller.state.gains == roll_controller.schedule.gains(*roll_controller.schedule.x_empty[1:])
+    assert [roll_controller.step(*s) for s in samples] == first
+
+
+def test_adaptive_controller_estimator_forms_and_measured_torque(roll_controller):
+    """refine=False runs the least-squares estimator; a measured torque replaces the
+    previous output in the regressor."""
+    s = roll_controller.schedule
+    factors = weight_factors(s.estimator)
+    theta, rate, acc, alpha = 0.01, 0.02, 0.4, 0.03
+    roll_controller.step(theta, rate, acc, alpha, torque=0.25)
+    n = regressor(theta, 0.25, alpha, s.damping)
+    np.testing.assert_array_equal(roll_controller.state.x_estimate,
+                                  estimate(s.x_empty, n, acc, weights(factors, theta, 0.25)))
+    plain = AdaptiveController(s, sample_time=0.001, refine=False)
+    u0 = plain.step(theta, rate, acc, alpha)                       # applied torque: the initial 0 output
+    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, 0.0, alpha, s.damping), acc))
+    plain.step(theta, rate, acc, alpha)                            # now the previous output u0
+    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, u0, alpha, s.damping), acc))

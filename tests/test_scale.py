@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import design.config
-from conftest import reduced_config
+from conftest import REDUCED, reduced_config
 from design.bench import ScipyProblem, bench_points
 from design.cli import main as cli_main
 from design.sweep import row_chains, row_order, sweep_axes
@@ -45,24 +45,26 @@ def test_half_row_chains_cover_the_row_in_warm_start_order():
         assert row_order(n) == [p for c in chains for p in c]
 
 
-def test_one_pool_for_both_axes_equals_separate_sweeps(tmp_path):
-    cfgs = [reduced_config("pitch", levels=(0, 5), points=3), reduced_config("roll", levels=(0, 5), points=3)]
-    together = sweep_axes(cfgs, n_jobs=2, cache=None, progress=False)
-    for cfg in cfgs:
-        alone = sweep_axes([cfg], backend="sequential", cache=None, progress=False)[cfg.axis]
+def test_one_pool_for_both_axes_equals_separate_sweeps(reduced_run, reduced_configs):
+    """The session's run (both axes in one pool of workers) gives the table of a sweep of the
+    roll axis alone, without a cache (pitch alone, from the command line: test_reliability's
+    cold-run test)."""
+    together = {axis: r["table"] for axis, r in reduced_run[2].items()}
+    for cfg in reduced_configs[1:]:
+        alone = sweep_axes([cfg], n_jobs=2, cache=None, progress=False)[cfg.axis]
         cols = ["level", "x2", "x3", "kp", "ki", "kd", "objective", "iterations"]
         assert together[cfg.axis][cols].equals(alone[cols])
-        assert len(alone) == 6 and alone["success"].all()
+        assert len(alone) == 15 and alone["success"].all()
     with pytest.raises(ValueError, match="axis names must differ"):
-        sweep_axes([cfgs[0], cfgs[0]], cache=None, progress=False)
+        sweep_axes([reduced_configs[0], reduced_configs[0]], cache=None, progress=False)
 
 
-def test_dask_backend_gives_the_same_surfaces(tmp_path, monkeypatch):
+def test_dask_backend_gives_the_same_surfaces(tmp_path, monkeypatch, reduced_run):
+    """The CLI on a distributed.LocalCluster writes the surfaces of the session's local run."""
     distributed = pytest.importorskip("distributed")
     original = design.config.load_axis
-    small = {"pitch": dict(levels=(0, 2, 5), points=5)}
-    monkeypatch.setattr(design.config, "load_axis", lambda a: reduced_config(a, **small[a]) if a in small else original(a))
-    assert cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path / "local"), "--no-cache"]) == 0
+    monkeypatch.setattr(design.config, "load_axis",
+                        lambda a: reduced_config("pitch", **REDUCED["pitch"]) if a == "pitch" else original(a))
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         code = cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path / "dask"), "--no-cache",
                          "--backend", "dask", "--scheduler", cluster.scheduler_address])
@@ -70,9 +72,7 @@ def test_dask_backend_gives_the_same_surfaces(tmp_path, monkeypatch):
         ran = {k: dict(v.state_counts) for k, v in cluster.scheduler.task_prefixes.items() if "_chain_task" in k}
     assert code == 0
     assert sum(c.get("memory", 0) for c in ran.values()) == 9, ran
-    local = json.loads((tmp_path / "local" / "pitch.json").read_text())
-    remote = json.loads((tmp_path / "dask" / "pitch.json").read_text())
-    assert remote == local
+    assert (tmp_path / "dask" / "pitch.json").read_bytes() == (reduced_run[0] / "pitch.json").read_bytes()
     assert (tmp_path / "dask" / "pitch_points.csv").exists()
 
 

@@ -76,6 +76,16 @@ def test_fit_refuses_nan_and_too_few_points():
         fit_surface([0, 1, 2], [1, 2, 3], [1, 2, 3], "poly51")
 
 
+def test_paper_normalisation_is_the_grid_s_to_the_printed_digits():
+    """The printed constants (eq. 17, 22) round the grid's own normalisation."""
+    for axis, norm in PAPER_NORMALISATION.items():
+        _, x2, x3 = load_axis(axis).grid.points()
+        ours = Normalisation.from_points(x2, x3)
+        for printed, exact in ((norm.x_std, ours.x_std), (norm.y_mean, ours.y_mean), (norm.y_std, ours.y_std)):
+            digits = 3 - int(np.floor(np.log10(printed)))
+            assert round(exact, digits) == printed, (axis, printed, exact)
+
+
 @pytest.mark.parametrize("axis, ranges", [
     # PAPER.md §6 sanity check of the restored signs over the grid
     ("pitch", {"kp": ("2.03", "5.10"), "ki": ("0.048", "0.128"), "kd": ("0.59", "1.14")}),
@@ -91,4 +101,3 @@ def test_paper_surfaces_positive_with_printed_ranges(axis, ranges):
         assert v.min() > 0
         assert v.min() == pytest.approx(float(lo), abs=half_digit(lo)), gain
         assert v.max() == pytest.approx(float(hi), abs=half_digit(hi)), gain
-    assert PAPER_NORMALISATION["pitch"].x_std == 4.610

@@ -5,13 +5,12 @@ import itertools
 import numpy as np
 import pytest
 
-from design.loop import LoopConstants, is_stable, loop_response, phase_margin_deg, sensitivity_peak
-from design.tuning import SolveFailure, TuningProblem
+from design.closedloop import LAYOUT, STATES, initial_state, scenario_params
+from design.tuning import IPOPT_DEFAULTS, SolveFailure, TuningProblem, fingerprint, merged_options
 
 
 def _point(cfg, level, frac):
-    x1 = cfg.physical.x1(cfg.grid.x3)[level]
-    return np.array([x1, frac * cfg.grid.x2_halfwidth[level], cfg.grid.x3[level]])
+    return cfg.point(level, frac * cfg.grid.x2_halfwidth[level])
 
 
 @pytest.mark.parametrize("axis, level, frac", [("pitch", 0, 0.0), ("pitch", 3, 0.6), ("pitch", 5, -1.0),
@@ -37,7 +36,11 @@ def test_solution_is_a_local_optimum(axis, level, frac, request):
             assert problem.objective(k, x) >= j0 * (1 - 1e-7), (rel, signs)
     assert checked >= 6  # feasible perturbations (Ki ~ 0 or Ms active remove some)
     assert r.at_bound == ""
-    assert r.ms <= problem.cfg.max_sensitivity_at(x[2]) * 1.01
+    # the Ms bound holds on the constraint's 120 frequencies to IPOPT's feasibility (1e-6 in
+    # |1 + L|^2); between them (the recorded Ms is on 4000) the peak can sit up to 0.3 % higher
+    # (measured 1.9053 against 1.9 on the empty roll box): the spacing of the constraint grid
+    assert problem.meets_constraint(k0, x)
+    assert r.ms <= problem.cfg.max_sensitivity_at(x[2]) * 1.004
 
 
 def test_optimum_symmetric_in_x2(pitch_problem, pitch_cfg):
@@ -69,28 +72,45 @@ def test_roll_keeps_kp_fixed(roll_problem, roll_cfg):
 
 
 def test_ipopt_options_merge(pitch_cfg):
-    p = TuningProblem(pitch_cfg, {"ipopt.max_iter": 7})
-    assert p.options["ipopt.max_iter"] == 7
-    assert p.options["ipopt.print_level"] == 0  # defaults survive an override
-    assert p.options["ipopt.tol"] == pitch_cfg.solver.ipopt["ipopt.tol"]
+    o = merged_options(pitch_cfg, {"ipopt.max_iter": 7})
+    assert o["ipopt.max_iter"] == 7
+    assert o["ipopt.print_level"] == IPOPT_DEFAULTS["ipopt.print_level"] == 0  # defaults survive an override
+    assert o["ipopt.tol"] == pitch_cfg.solver.ipopt["ipopt.tol"]                 # the configuration's survive
+    assert o["ipopt.max_wall_time"] == pitch_cfg.solver.max_wall_time
+    assert fingerprint(pitch_cfg, {"ipopt.max_iter": 7}) != fingerprint(pitch_cfg)
+    assert fingerprint(pitch_cfg) == fingerprint(pitch_cfg.replace())
 
 
-def test_failure_names_the_point(pitch_problem, pitch_cfg):
+def test_fingerprint_is_the_nlp_and_not_the_grid(pitch_cfg):
+    import dataclasses
+
+    grid = dataclasses.replace(pitch_cfg.grid, x2_points=11)
+    assert fingerprint(pitch_cfg.replace(grid=grid)) == fingerprint(pitch_cfg)  # p carries the plant
+    tilt = dataclasses.replace(pitch_cfg.scenario, tilt_deg=19.0)
+    assert fingerprint(pitch_cfg.replace(scenario=tilt)) != fingerprint(pitch_cfg)
+
+
+def test_failure_names_the_point(pitch_problem, pitch_cfg, monkeypatch):
     x = _point(pitch_cfg, 1, 0.25)
-    with pytest.raises(SolveFailure, match=r"X2 = 2\.25, X3 = 9\.699 \(level 1\)"):
-        pitch_problem.solve_point(x, level=1, inject_failure=True)
+    monkeypatch.setattr(pitch_problem, "_solve_once", lambda x, start: (np.asarray(start), "Infeasible_Problem_Detected", 3))
+    with pytest.raises(SolveFailure, match=r"X2 = 2\.25, X3 = 9\.699 \(level 1\) failed from 4 starts: "
+                                           r"Infeasible_Problem_Detected, Infeasible"):
+        pitch_problem.solve_point(x, warm_start=[3.0, 3.0, 0.6], level=1)
 
 
-def test_loop_response_matches_transfer_function():
-    c = LoopConstants(damping=0.02, torque_lag=0.01, d_filter=0.01, delay=0.0015)
-    kp, ki, kd, x1, x3 = 4.0, 6.0, 0.9, -20.0, 8.0
-    w = np.logspace(-1, 3, 50)
-    s = 1j * w
-    ctrl = kp + ki / s + kd * s / (c.d_filter * s + 1)
-    loop = ctrl * x3 / (s**2 + x3 * c.damping * s - x1) / (c.torque_lag * s + 1) * np.exp(-s * c.delay)
-    re, im = loop_response(kp, ki, kd, x1, x3, w, c)
-    np.testing.assert_allclose(re + 1j * im, loop, rtol=1e-12)
-    assert sensitivity_peak(kp, ki, kd, x1, x3, c) == pytest.approx(np.max(1 / np.abs(1 + loop)), rel=0.05)
-    assert 0 < phase_margin_deg(kp, ki, kd, x1, x3, c) < 90
-    assert is_stable(kp, ki, kd, x1, x3, c)
-    assert not is_stable(-kp, ki, kd, x1, x3, c)  # positive feedback
+def test_state_layout_is_named(pitch_cfg):
+    assert len(LAYOUT) == len(STATES) == 6 * 5 + 2
+    assert STATES[LAYOUT.index("theta", "a")] == "theta_a" and LAYOUT.index("cost_effort") == 31
+    p = scenario_params(pitch_cfg, _point(pitch_cfg, 2, 0.5))
+    z0 = initial_state(p)
+    hold = -p[1] / p[2]
+    for c in "abef":  # the tilt channels start holding their plant's luggage torque
+        h = hold if c in "ab" else -p[4] / p[5]
+        assert z0[LAYOUT.index("torque", c)] == z0[LAYOUT.index("integral", c)] == pytest.approx(h)
+    assert np.all(np.array(LAYOUT.channel(z0, "c")) == 0) and np.all(np.array(LAYOUT.channel(z0, "d")) == 0)
+
+
+def test_a_point_solved_twice_gives_the_same_optimum(pitch_problem, pitch_cfg):
+    x = _point(pitch_cfg, 4, 0.3)
+    a, b = pitch_problem.solve_point(x, explore=True), TuningProblem(pitch_cfg).solve_point(x, explore=True)
+    assert (a.kp, a.ki, a.kd, a.objective) == (b.kp, b.ki, b.kd, b.objective)  # deterministic, bit for bit

@@ -1,0 +1,43 @@
+"""Runtime of the adaptive gimbal controller: estimator, smoothing filter, gain scheduler and
+anti-windup PID for one axis, reading ``surfaces/<axis>.json``.
+
+This package imports numpy and the standard library only, and nothing else of ``design``:
+a simulation or a firmware project copies the folder ``design/runtime/`` (with an empty
+``design/__init__.py`` beside it) and uses it as it is.
+
+    from design.runtime import AdaptiveController, GainSchedule
+
+    schedule = GainSchedule.load("surfaces/pitch.json")
+    kp, ki, kd = schedule.gains(x2=-4.9, x3=8.19)
+    ctrl = AdaptiveController.from_json("surfaces/pitch.json", sample_time=0.001)
+    torque = ctrl.step(theta, theta_dot, theta_ddot, alpha_dot)
+
+Modules: ``contract`` (schema id, gain and axis names), ``terms`` (polyIJ term order and
+evaluation), ``domain`` (the trapezoid), ``schedule`` (document parsing, GainSchedule),
+``estimator`` (with the smoothing filter), ``pid``, ``controller``. The names below are
+loaded from them on first use, so importing one module does not import the others.
+"""
+
+import importlib
+
+_EXPORTS = {
+    "AXES": "contract", "GAIN_NAMES": "contract", "SCHEMA_ID": "contract",
+    "evaluate_terms": "terms", "poly_terms": "terms",
+    "Domain": "domain",
+    "GainSchedule": "schedule", "SurfaceFileError": "schedule", "check_document": "schedule", "check_file": "schedule", "read_document": "schedule",
+    "MATH_OPS": "estimator", "SmoothingFilter": "estimator", "estimate": "estimator", "estimate_batch": "estimator",
+    "regressor": "estimator", "weight_factors": "estimator", "weights": "estimator",
+    "PID": "pid",
+    "AdaptiveController": "controller", "ControllerState": "controller",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__

@@ -1,0 +1,107 @@
+"""The scheduling domain: the trapezoid of the design grid in (X2, X3).
+
+The grid has luggage levels X3 and, at each level, X2 in [-a, a] (paper eq. 16 and 21,
+PAPER.md §5). Between two levels the half-width a is linear in X3. A consumer clamps
+(X2, X3) into this domain before it evaluates a surface and never extrapolates
+(DESIGN.md, "The JSON contract"). The scalar and the array paths do the same arithmetic.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+
+import numpy as np
+
+__all__ = ["Domain"]
+
+
+class Domain:
+    """The trapezoid domain of one axis.
+
+    Parameters
+    ----------
+    x3 : sequence of float
+        Luggage levels X3 (1/(kg m^2)), strictly ascending, positive.
+    x2_halfwidth : sequence of float
+        Half-width a of the X2 range at each level (1/s^2), positive.
+    x2_points : int
+        Points per level of the design grid (``linspace(-a, a, x2_points)``).
+    """
+
+    def __init__(self, x3, x2_halfwidth, x2_points: int = 41):
+        levels = tuple(float(v) for v in x3)
+        widths = tuple(float(v) for v in x2_halfwidth)
+        if len(levels) < 2:
+            raise ValueError(f"x3: needs at least two levels, got {len(levels)}")
+        if len(widths) != len(levels):
+            raise ValueError(f"x2_halfwidth: {len(widths)} values for {len(levels)} levels of x3")
+        if not all(math.isfinite(v) and v > 0 for v in levels + widths):
+            raise ValueError("x3 and x2_halfwidth must be finite and positive")
+        if any(b <= a for a, b in zip(levels, levels[1:])):
+            raise ValueError("x3: levels must be strictly ascending")
+        if isinstance(x2_points, bool) or not isinstance(x2_points, int) or x2_points < 2:
+            raise ValueError(f"x2_points: must be an integer >= 2, got {x2_points!r}")
+        self.x3, self.x2_halfwidth, self.x2_points = levels, widths, x2_points
+        self._x3 = np.array(levels)
+        self._widths = np.array(widths)
+
+    @classmethod
+    def from_levels(cls, x3, x2_halfwidth, x2_points: int = 41) -> "Domain":
+        """The domain of levels given in any order (a configuration lists them by luggage)."""
+        order = sorted(range(len(x3)), key=lambda k: x3[k])
+        return cls([x3[k] for k in order], [x2_halfwidth[k] for k in order], x2_points)
+
+    def __repr__(self):
+        return f"Domain(x3={list(self.x3)}, x2_halfwidth={list(self.x2_halfwidth)}, x2_points={self.x2_points})"
+
+    def __eq__(self, other):
+        return isinstance(other, Domain) and (self.x3, self.x2_halfwidth, self.x2_points) == \
+            (other.x3, other.x2_halfwidth, other.x2_points)
+
+    def _halfwidth(self, x3c: float) -> float:
+        levels, widths = self.x3, self.x2_halfwidth
+        k = min(bisect.bisect_right(levels, x3c), len(levels) - 1) - 1   # levels[k] <= x3c <= levels[k + 1]
+        t = (x3c - levels[k]) / (levels[k + 1] - levels[k])
+        return (1.0 - t) * widths[k] + t * widths[k + 1]
+
+    def halfwidth(self, x3) -> float:
+        """Half-width a of the X2 range at X3 (clamped into the levels' range)."""
+        return self._halfwidth(min(max(float(x3), self.x3[0]), self.x3[-1]))
+
+    def clamp(self, x2, x3) -> tuple[float, float, bool]:
+        """(X2, X3) clamped into the domain, and whether clamping changed them.
+
+        Raises ValueError for a non-finite input (there is no nearest point to NaN)."""
+        x2, x3 = float(x2), float(x3)
+        if not (math.isfinite(x2) and math.isfinite(x3)):
+            raise ValueError(f"Domain.clamp: non-finite input X2 = {x2!r}, X3 = {x3!r}")
+        x3c = min(max(x3, self.x3[0]), self.x3[-1])
+        a = self._halfwidth(x3c)
+        x2c = min(max(x2, -a), a)
+        return x2c, x3c, (x2c != x2 or x3c != x3)
+
+    def clamp_array(self, x2, x3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`clamp` for arrays (broadcast together): clamped X2, X3 and the flags."""
+        x2, x3 = np.broadcast_arrays(np.asarray(x2, dtype=float), np.asarray(x3, dtype=float))
+        if not (np.all(np.isfinite(x2)) and np.all(np.isfinite(x3))):
+            raise ValueError("Domain.clamp_array: non-finite input")
+        levels, widths = self._x3, self._widths
+        x3c = np.minimum(np.maximum(x3, levels[0]), levels[-1])
+        k = np.minimum(np.searchsorted(levels, x3c, side="right"), len(levels) - 1) - 1
+        t = (x3c - levels[k]) / (levels[k + 1] - levels[k])
+        a = (1.0 - t) * widths[k] + t * widths[k + 1]
+        x2c = np.minimum(np.maximum(x2, -a), a)
+        return x2c, x3c, (x2c != x2) | (x3c != x3)
+
+    def samples(self, density: int = 4) -> tuple[np.ndarray, np.ndarray]:
+        """(X2, X3) on a grid ``density`` times denser than the design grid: ``density``
+        rows per interval between levels (X3 linear between them) and ``(x2_points - 1)
+        density + 1`` values of X2 across each row."""
+        if isinstance(density, bool) or not isinstance(density, int) or density < 1:
+            raise ValueError(f"density: must be an integer >= 1, got {density!r}")
+        n = len(self.x3)
+        x3 = np.interp(np.linspace(0, n - 1, (n - 1) * density + 1), np.arange(n), self._x3)
+        n2 = (self.x2_points - 1) * density + 1
+        x2 = [np.linspace(-a, a, n2) for a in (self._halfwidth(float(c)) for c in x3)]
+        return np.concatenate(x2), np.repeat(x3, n2)

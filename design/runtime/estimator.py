@@ -1,0 +1,148 @@
+"""Parameter estimator of one axis (paper eq. 4-15 and 25-26, PAPER.md §1-3) and the
+smoothing filter on its estimate (paper §3.2).
+
+The model is theta'' = N^T X with N = [sin theta, cos theta, Tm - Dm alpha'] and
+X = [X1, X2, X3]; X = X_empty + dX. Per sample the paper's estimator returns the X that fits
+that sample exactly, by least squares (eq. 8) or with the null-space refinement (eq. 9-15).
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+__all__ = ["MATH_OPS", "regressor", "estimate", "estimate_batch", "weight_factors", "weights", "SmoothingFilter"]
+
+MATH_OPS = SimpleNamespace(sin=math.sin, cos=math.cos, fmin=min, fmax=max)
+"""Elementary operations for plain floats: the per-sample path without numpy's per-call
+overhead. ``design.plant.NUMPY_OPS`` and the CasADi set have the same names."""
+
+
+def regressor(theta, torque, alpha_dot, damping, ops=np):
+    """N = [sin theta, cos theta, Tm - Dm alpha'] of paper eq. 4.
+
+    ``ops`` supplies ``sin`` and ``cos`` (numpy by default, :data:`MATH_OPS` for floats)."""
+    return ops.sin(theta), ops.cos(theta), torque - damping * alpha_dot
+
+
+def estimate(x_empty, n, theta_ddot, w=None) -> np.ndarray:
+    """One estimator step: X estimated from one sample.
+
+    Parameters
+    ----------
+    x_empty : array_like (3,)
+        X of the empty box, the prior.
+    n : array_like (3,)
+        N = [sin theta, cos theta, Tm - Dm alpha'] (paper eq. 4).
+    theta_ddot : float
+        Measured angular acceleration of the box (IMU).
+    w : array_like (3,), optional
+        None: the paper's least squares (eq. 8) in its memoryless form. Otherwise the
+        null-space refinement (eq. 9-15) with weights w.
+
+    Returns
+    -------
+    numpy.ndarray (3,)
+        X estimate; ``x_empty`` itself when the sample carries no information (N = 0), any
+        input is not finite or the arithmetic overflows.
+
+    Notes
+    -----
+    With e = theta'' - N^T X_empty, both forms return the X that fits the sample exactly
+    (N^T X = theta''), differing in the direction of the correction:
+
+    * least squares (eq. 8): dX = N e / (N^T N), the minimum-norm solution of N^T dX = e;
+    * null-space refinement (eq. 9-15): dX = w e / (w^T N). With N* = [w + N, -w] (eq. 9),
+      R = I - N* N*^T / |N*|^2 and A = R[0:3, 0:3] - R[3:6, 0:3] = I - (2w + N)(w + N)^T / |N*|^2
+      (eq. 14), Sherman-Morrison solves eq. 15 in closed form and eq. 11 reduces to this
+      correction along w. A is singular exactly when w^T N = 0 (PAPER.md §2); there the
+      refinement is undefined and the least-squares answer is returned. The literal 6 x 6
+      construction is kept in the tests as the oracle of this form.
+    """
+    x0, x1, x2 = (float(v) for v in x_empty)
+    prior = np.array([x0, x1, x2])
+    n0, n1, n2 = (float(v) for v in n)
+    if not all(math.isfinite(v) for v in (x0, x1, x2, n0, n1, n2, theta_ddot)):
+        return prior
+    e = float(theta_ddot) - (n0 * x0 + n1 * x1 + n2 * x2)
+    direction, k = (n0, n1, n2), None
+    if w is not None:
+        w0, w1, w2 = (float(v) for v in w)
+        if not all(math.isfinite(v) for v in (w0, w1, w2)):
+            return prior
+        wn = w0 * n0 + w1 * n1 + w2 * n2
+        s0, s1, s2 = w0 + n0, w1 + n1, w2 + n2
+        norm2 = s0 * s0 + s1 * s1 + s2 * s2 + w0 * w0 + w1 * w1 + w2 * w2  # |N*|^2
+        if abs(wn) > 1e-12 * norm2:
+            direction, k = (w0, w1, w2), e / wn
+    if k is None:
+        nn = n0 * n0 + n1 * n1 + n2 * n2
+        k = e / nn if nn > 0 else 0.0
+    x = (x0 + direction[0] * k, x1 + direction[1] * k, x2 + direction[2] * k)
+    return np.array(x) if all(map(math.isfinite, x)) else prior  # an overflow carries no information either
+
+
+def estimate_batch(x_empty, n, theta_ddot, w=None) -> np.ndarray:
+    """:func:`estimate` over many samples at once: ``n`` (k, 3), ``theta_ddot`` (k,), ``w``
+    (k, 3) or None; returns (k, 3). Same formulas, vectorised (the estimator is memoryless)."""
+    x_empty = np.asarray(x_empty, dtype=float)
+    n = np.atleast_2d(np.asarray(n, dtype=float))
+    acc = np.asarray(theta_ddot, dtype=float).ravel()
+    ok = np.all(np.isfinite(n), axis=1) & np.isfinite(acc)
+    n = np.where(ok[:, None], n, 0.0)
+    e = np.where(ok, acc - n @ x_empty, 0.0)
+    nn = np.sum(n * n, axis=1)
+    direction, denominator = n, nn  # least squares: dX = N e / (N^T N)
+    if w is not None:
+        w = np.asarray(w, dtype=float)
+        wn = np.sum(w * n, axis=1)
+        norm2 = np.sum((w + n) ** 2, axis=1) + np.sum(w * w, axis=1)
+        refine = np.abs(wn) > 1e-12 * norm2  # else least squares
+        direction = np.where(refine[:, None], w, n)
+        denominator = np.where(refine, wn, nn)
+        ok &= np.all(np.isfinite(w), axis=1)
+    scale = np.divide(e, denominator, out=np.zeros_like(e), where=ok & (denominator != 0))
+    return x_empty + direction * scale[:, None]
+
+
+def weight_factors(estimator: dict) -> tuple[float, float, float]:
+    """(c1 / s1, w2 factor, c3 / s3) of w = [c1 Tm / s1, w2 cos(theta), c3 Tm / s3] from the
+    ``estimator`` section of a surface document."""
+    ws = estimator["weights"]
+    (c1, s1), (c3, s3) = ws["w1"], ws["w3"]
+    return c1 / s1, float(ws["w2_cos_factor"]), c3 / s3
+
+
+def weights(factors, theta: float, torque: float) -> tuple[float, float, float]:
+    """Null-space weights w = [w1, w2, w3] (paper eq. 25-26) with the signed motor torque.
+
+    pitch: w1 = 1.2 Tm / 0.9, w2 = cos(theta) / 2, w3 = 0.3 Tm / 0.9 (roll: 1.2/0.4, 5.3/0.4);
+    ``factors`` from :func:`weight_factors`.
+    """
+    k1, k2, k3 = factors
+    return k1 * torque, k2 * math.cos(theta), k3 * torque
+
+
+class SmoothingFilter:
+    """First-order low-pass on the estimated X (the paper's smoothing filter, §3.2).
+
+    value += alpha (x - value) with alpha = dt / (T + dt); a sample with a non-finite
+    component leaves the value unchanged."""
+
+    def __init__(self, initial, time_constant: float, sample_time: float):
+        if not (math.isfinite(time_constant) and time_constant > 0 and math.isfinite(sample_time) and sample_time > 0):
+            raise ValueError("SmoothingFilter: time_constant and sample_time must be finite and > 0")
+        self.alpha = sample_time / (time_constant + sample_time)
+        self.initial = np.array(initial, dtype=float)
+        self.value = self.initial.copy()
+
+    def reset(self) -> None:
+        self.value = self.initial.copy()
+
+    def update(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if all(map(math.isfinite, x.tolist())):
+            self.value = self.value + self.alpha * (x - self.value)
+        return self.value

@@ -1,0 +1,367 @@
+"""Surface documents (``surfaces/<axis>.json``, DESIGN.md "The JSON contract") and the gain
+scheduler that reads them.
+
+:class:`GainSchedule` parses and checks a document completely before it is used: every
+field the runtime reads is required, and a document whose gains leave the design's gain
+bounds (or are not finite) anywhere in the domain is refused. After loading, evaluating
+gains never raises for a finite input: (X2, X3) is clamped into the domain and never
+extrapolated.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .contract import AXES, GAIN_NAMES, SCHEMA_ID
+from .domain import Domain
+from .terms import evaluate_powers, poly_terms
+
+__all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "SurfaceFileError", "GainSchedule", "check_document", "check_file",
+           "read_document"]
+
+SOURCES = ("design", "paper")
+CHECK_DENSITY = 8
+"""The domain is checked on a sampling this many times denser than the design grid."""
+
+
+class SurfaceFileError(ValueError):
+    """A surface file is not valid; the message names the file and the field."""
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+class _Fixed:
+    """A gain that does not depend on (X2, X3)."""
+
+    def __init__(self, value: float):
+        self.value = value
+
+    def __call__(self, x2, x3):
+        return np.full(np.shape(x2), self.value) if isinstance(x2, np.ndarray) else self.value
+
+
+class _Poly:
+    """sum c x^i y^j with x = (X2 - x.mean)/x.std, y = (X3 - y.mean)/y.std."""
+
+    def __init__(self, norm: tuple[float, float, float, float], terms: tuple):
+        self.norm, self.terms = norm, terms
+        self._degrees = (max(i for i, _, _ in terms), max(j for _, j, _ in terms))
+
+    def __call__(self, x2, x3):
+        xm, xs, ym, ys = self.norm
+        return evaluate_powers(self.terms, *self._degrees, (x2 - xm) / xs, (x3 - ym) / ys)
+
+
+# --------------------------------------------------------------------------------------
+# Parsing: each helper appends "<field>: <problem>" to ``problems`` and returns None on error
+
+def _section(doc, key, problems):
+    value = doc.get(key)
+    if not isinstance(value, dict):
+        problems.append(f"{key}: missing (expected an object)")
+        return None
+    return value
+
+
+def _number(section, key, where, problems, *, minimum=None, positive=False):
+    value = section.get(key)
+    if not _finite(value):
+        problems.append(f"{where}.{key}: expected a finite number, got {value!r}")
+        return None
+    if positive and not value > 0:
+        problems.append(f"{where}.{key}: must be > 0, got {value!r}")
+        return None
+    if minimum is not None and value < minimum:
+        problems.append(f"{where}.{key}: must be >= {minimum}, got {value!r}")
+        return None
+    return float(value)
+
+
+def _parse_domain(doc, problems):
+    dom = _section(doc, "domain", problems)
+    if dom is None:
+        return None
+    x3, x2h, n = dom.get("x3"), dom.get("x2_halfwidth"), dom.get("x2_points")
+    if not (isinstance(x3, list) and len(x3) >= 2 and all(_finite(v) and v > 0 for v in x3)):
+        problems.append("domain.x3: expected at least two finite positive levels")
+        return None
+    if any(b <= a for a, b in zip(x3, x3[1:])):
+        problems.append("domain.x3: levels must be strictly ascending")
+        return None
+    if not (isinstance(x2h, list) and all(_finite(v) and v > 0 for v in x2h)):
+        problems.append("domain.x2_halfwidth: expected finite positive half-widths")
+        return None
+    if len(x2h) != len(x3):
+        problems.append(f"domain.x2_halfwidth: {len(x2h)} values for {len(x3)} levels of domain.x3")
+        return None
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+        problems.append(f"domain.x2_points: expected an integer >= 2, got {n!r}")
+        return None
+    return Domain(x3, x2h, n)
+
+
+def _parse_poly(where, entry, problems):
+    model = entry.get("model")
+    try:
+        powers = poly_terms(model) if isinstance(model, str) else None
+    except ValueError:
+        powers = None
+    if powers is None:
+        problems.append(f"{where}.model: unknown gain model {model!r}")
+        return None
+    norm = []
+    for axis in ("x", "y"):
+        part = entry.get(axis)
+        if not isinstance(part, dict):
+            problems.append(f"{where}.{axis}: missing normalisation {{mean, std}}")
+            return None
+        mean = _number(part, "mean", f"{where}.{axis}", problems)
+        std = _number(part, "std", f"{where}.{axis}", problems, positive=True)
+        if mean is None or std is None:
+            return None
+        norm += [mean, std]
+    terms = entry.get("terms")
+    if not isinstance(terms, list):
+        problems.append(f"{where}.terms: expected a list of [i, j, c]")
+        return None
+    parsed = []
+    for k, t in enumerate(terms):
+        if not (isinstance(t, list) and len(t) == 3 and all(isinstance(p, int) and not isinstance(p, bool)
+                                                            for p in t[:2])):
+            problems.append(f"{where}.terms[{k}]: expected [i, j, c] with integer powers")
+            return None
+        if not _finite(t[2]):
+            problems.append(f"{where}.terms[{k}]: coefficient must be a finite number, got {t[2]!r}")
+            return None
+        parsed.append((t[0], t[1], float(t[2])))
+    if sorted((i, j) for i, j, _ in parsed) != sorted(powers) or len(parsed) != len(powers):
+        problems.append(f"{where}.terms: powers do not match model {model} "
+                        f"(expected {len(powers)} terms {powers})")
+        return None
+    return _Poly(tuple(norm), tuple(parsed))
+
+
+def _parse_gain(gain: str, entry, problems):
+    where = f"gains.{gain}"
+    if not isinstance(entry, dict):
+        problems.append(f"{where}: expected an object")
+        return None
+    if "fixed" in entry:
+        value = _number(entry, "fixed", where, problems, minimum=0)
+        return None if value is None else _Fixed(value)
+    if "model" not in entry:
+        problems.append(f"{where}.model: missing (and no 'fixed' value)")
+        return None
+    return _parse_poly(where, entry, problems)
+
+
+def _parse_gains(doc, problems):
+    gains = _section(doc, "gains", problems)
+    if gains is None:
+        return None
+    for extra in sorted(set(gains) - set(GAIN_NAMES)):
+        problems.append(f"gains.{extra}: unknown gain")
+    parsed = []
+    for g in GAIN_NAMES:
+        if g not in gains:
+            problems.append(f"gains.{g}: missing")
+            parsed.append(None)
+        else:
+            parsed.append(_parse_gain(g, gains[g], problems))
+    return None if None in parsed else tuple(parsed)
+
+
+def _parse_plant(doc, problems):
+    plant = _section(doc, "plant", problems)
+    if plant is None:
+        return None
+    xe = plant.get("x_empty")
+    if not (isinstance(xe, list) and len(xe) == 3 and all(_finite(v) for v in xe)):
+        problems.append("plant.x_empty: expected [X1, X2, X3] finite numbers")
+        xe = None
+    damping = _number(plant, "damping", "plant", problems, minimum=0)
+    limit = _number(plant, "torque_limit", "plant", problems, positive=True)
+    if None in (xe, damping, limit):
+        return None
+    return tuple(float(v) for v in xe), damping, limit
+
+
+def _parse_estimator(doc, problems):
+    est = _section(doc, "estimator", problems)
+    if est is None:
+        return None
+    w = est.get("weights")
+    if not isinstance(w, dict):
+        problems.append("estimator.weights: missing (expected {w1, w2_cos_factor, w3})")
+        return None
+    ok = True
+    for key in ("w1", "w3"):
+        pair = w.get(key)
+        if not (isinstance(pair, list) and len(pair) == 2 and all(_finite(v) for v in pair) and pair[1] > 0):
+            problems.append(f"estimator.weights.{key}: expected [c, T_scale] with T_scale > 0, got {pair!r}")
+            ok = False
+    ok &= _number(w, "w2_cos_factor", "estimator.weights", problems) is not None
+    tau = _number(est, "smoothing_time_constant", "estimator", problems, positive=True)
+    return est if ok and tau is not None else None
+
+
+def _parse_controller(doc, problems):
+    ctrl = _section(doc, "controller", problems)
+    if ctrl is None:
+        return None
+    d_filter = _number(ctrl, "d_filter", "controller", problems, minimum=0)
+    limit = _number(ctrl, "integrator_limit", "controller", problems, positive=True)
+    bounds = ctrl.get("gain_bounds")
+    if not isinstance(bounds, dict):
+        problems.append("controller.gain_bounds: missing (expected {kp, ki, kd: [lower, upper]})")
+        return None
+    parsed = []
+    for g in GAIN_NAMES:
+        b = bounds.get(g)
+        if not (isinstance(b, list) and len(b) == 2 and all(_finite(v) for v in b) and 0 <= b[0] <= b[1]):
+            problems.append(f"controller.gain_bounds.{g}: expected [lower, upper] with 0 <= lower <= upper, got {b!r}")
+            return None
+        parsed.append((float(b[0]), float(b[1])))
+    if d_filter is None or limit is None:
+        return None
+    return d_filter, limit, tuple(parsed)
+
+
+def _parse_document(doc, problems: list):
+    """(domain, gains, plant, estimator, controller) of a document, or None with ``problems``."""
+    if not isinstance(doc, dict):
+        problems.append("top level: expected a JSON object")
+        return None
+    if doc.get("schema") != SCHEMA_ID:
+        problems.append(f"schema: unknown schema version {doc.get('schema')!r}, expected {SCHEMA_ID!r}")
+        return None
+    if doc.get("axis") not in AXES:
+        problems.append(f"axis: must be one of {AXES}, got {doc.get('axis')!r}")
+    if doc.get("source") not in SOURCES:
+        problems.append(f"source: must be one of {SOURCES}, got {doc.get('source')!r}")
+    units = doc.get("units")
+    if not isinstance(units, dict) or (units.get("angle"), units.get("torque"), units.get("time")) != ("rad", "N m", "s"):
+        problems.append(f"units: expected angle 'rad', torque 'N m', time 's', got {units!r}")
+    parts = tuple(parse(doc, problems) for parse in
+                  (_parse_domain, _parse_gains, _parse_plant, _parse_estimator, _parse_controller))
+    return None if problems or None in parts else parts
+
+
+def read_document(path) -> dict:
+    """The JSON object of a surface file; :class:`SurfaceFileError` if it cannot be read."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SurfaceFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SurfaceFileError(f"{path}: not JSON: {exc}") from None
+
+
+def check_document(doc, source: str = "<document>") -> list[str]:
+    """Every problem of a surface document, one line each (``"<source>: <field>: <problem>"``):
+    the parser's, or else the domain check's; [] for a document the runtime accepts."""
+    problems: list[str] = []
+    _parse_document(doc, problems)
+    if problems:
+        return [f"{source}: {p}" for p in problems]
+    try:
+        GainSchedule(doc, source=source)
+    except SurfaceFileError as exc:
+        return [str(exc)]
+    return []
+
+
+def check_file(path) -> list[str]:
+    """:func:`check_document` of a file (a file that cannot be read or parsed: one line)."""
+    try:
+        return check_document(read_document(path), str(path))
+    except SurfaceFileError as exc:
+        return [str(exc)]
+
+
+# --------------------------------------------------------------------------------------
+
+class GainSchedule:
+    """Gains of one axis read off the surfaces of a ``gimbal-gain-surface/1`` document.
+
+    The consumer's contract (DESIGN.md): clamp (X2, X3) into the grid's trapezoid domain,
+    then evaluate; a surface is never extrapolated. Every gain is kept inside the design's
+    gain bounds (``controller.gain_bounds``); a document that leaves them anywhere in the
+    domain is refused at construction.
+
+    Attributes
+    ----------
+    axis, domain, x_empty, damping, torque_limit, d_filter, integrator_limit, gain_bounds,
+    estimator (the document's estimator section)
+    """
+
+    def __init__(self, doc: dict, source: str = "<document>"):
+        problems: list[str] = []
+        parsed = _parse_document(doc, problems)
+        if problems:
+            raise SurfaceFileError(f"{source}: {problems[0]}" + (f" (and {len(problems) - 1} more)"
+                                                                 if len(problems) > 1 else ""))
+        self.document, self.source, self.axis = doc, source, doc["axis"]
+        self.domain, self._gains, plant, self.estimator, controller = parsed
+        self.x_empty = np.array(plant[0])
+        self.damping, self.torque_limit = plant[1], plant[2]
+        self.d_filter, self.integrator_limit, self.gain_bounds = controller
+        self._check_domain()
+
+    @classmethod
+    def load(cls, path) -> "GainSchedule":
+        """Read and check a surface file; raises :class:`SurfaceFileError` naming the field."""
+        return cls(read_document(path), source=str(path))
+
+    def _check_domain(self) -> None:
+        """Refuse gains that are not finite or leave the design's bounds over the domain
+        (a sampling :data:`CHECK_DENSITY` times denser than the design grid)."""
+        x2, x3 = self.domain.samples(CHECK_DENSITY)
+        with np.errstate(all="ignore"):
+            values = [np.broadcast_to(f(x2, x3), x2.shape) for f in self._gains]
+        for name, v, (lo, hi) in zip(GAIN_NAMES, values, self.gain_bounds):
+            bad = ~np.isfinite(v) | (v < lo) | (v > hi)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise SurfaceFileError(
+                    f"{self.source}: gains.{name}: {v[k]:.4g} at X2 = {x2[k]:.4g}, X3 = {x3[k]:.4g} is "
+                    f"{'not finite' if not np.isfinite(v[k]) else 'outside'} the design's gain bounds "
+                    f"controller.gain_bounds.{name} = [{lo:g}, {hi:g}]")
+
+    @property
+    def x3_levels(self) -> np.ndarray:
+        return np.array(self.domain.x3)
+
+    @property
+    def x2_halfwidth(self) -> np.ndarray:
+        return np.array(self.domain.x2_halfwidth)
+
+    def clamp(self, x2, x3) -> tuple[float, float, bool]:
+        """(X2, X3) clamped into the domain, and whether clamping changed them."""
+        return self.domain.clamp(x2, x3)
+
+    def lookup(self, x2, x3) -> tuple[tuple[float, float, float], bool]:
+        """((kp, ki, kd), clamped): the gains at (X2, X3) after clamping into the domain,
+        and whether it clamped. Raises ValueError for a non-finite input."""
+        x2c, x3c, clamped = self.domain.clamp(x2, x3)
+        gains = tuple(min(max(float(f(x2c, x3c)), lo), hi) for f, (lo, hi) in zip(self._gains, self.gain_bounds))
+        return gains, clamped
+
+    def gains(self, x2, x3) -> tuple[float, float, float]:
+        """(kp, ki, kd) at (X2, X3) after clamping into the domain."""
+        return self.lookup(x2, x3)[0]
+
+    def gains_array(self, x2, x3) -> np.ndarray:
+        """Vectorised :meth:`gains`: array (3, n) for arrays of X2 and X3 (clamped)."""
+        x2c, x3c, _ = self.domain.clamp_array(np.ravel(x2), np.ravel(x3))
+        return np.vstack([np.clip(np.broadcast_to(f(x2c, x3c), x2c.shape), lo, hi)
+                          for f, (lo, hi) in zip(self._gains, self.gain_bounds)])

@@ -1,0 +1,52 @@
+"""The linearised loop (design/loop.py) against the transfer function and against
+python-control, an outside oracle for Ms and phase margin."""
+
+import numpy as np
+import pytest
+
+from design.config import load_axis
+from design.loop import LoopConstants, is_stable, loop_response, phase_margin_deg, sensitivity_peak
+
+control = pytest.importorskip("control")
+
+
+def test_loop_response_matches_transfer_function():
+    c = LoopConstants(damping=0.02, torque_lag=0.01, d_filter=0.01, delay=0.0015)
+    kp, ki, kd, x1, x3 = 4.0, 6.0, 0.9, -20.0, 8.0
+    w = np.logspace(-1, 3, 50)
+    s = 1j * w
+    ctrl = kp + ki / s + kd * s / (c.d_filter * s + 1)
+    loop = ctrl * x3 / (s**2 + x3 * c.damping * s - x1) / (c.torque_lag * s + 1) * np.exp(-s * c.delay)
+    re, im = loop_response(kp, ki, kd, x1, x3, w, c)
+    np.testing.assert_allclose(re + 1j * im, loop, rtol=1e-12)
+    assert is_stable(kp, ki, kd, x1, x3, c)
+    assert not is_stable(-kp, ki, kd, x1, x3, c)  # positive feedback
+
+
+def _oracle(kp, ki, kd, x1, x3, c: LoopConstants, w):
+    """Ms and phase margin of L(s) from python-control: the rational part as a transfer
+    function, the dead time exactly through its frequency response, margins of the FRD."""
+    s = control.tf("s")
+    rational = (kp + ki / s + kd * s / (c.d_filter * s + 1)) * x3 / (s**2 + x3 * c.damping * s - x1) \
+        / (c.torque_lag * s + 1)
+    response = rational(1j * w) * np.exp(-1j * w * c.delay)
+    _, pm, sm, _, _, _ = control.stability_margins(control.frd(response, w))
+    return 1.0 / float(sm), float(pm)  # sm: the Nyquist curve's least distance from -1, 1 / Ms
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_margins_agree_with_python_control(axis):
+    """20 grid points of each axis with their optimised gains (surfaces/<axis>_points.csv)."""
+    import pandas as pd
+
+    from conftest import ROOT
+
+    cfg = load_axis(axis)
+    c = cfg.loop_constants
+    table = pd.read_csv(ROOT / "surfaces" / f"{axis}_points.csv", keep_default_na=False)
+    w = np.logspace(-2, 4, 2000)
+    for r in table.iloc[::12].head(20).itertuples():
+        ms_ref, pm_ref = _oracle(r.kp, r.ki, r.kd, r.x1, r.x3, c, w)
+        # ours: the peak on 4000 log-spaced frequencies; python-control interpolates its 2000
+        assert sensitivity_peak(r.kp, r.ki, r.kd, r.x1, r.x3, c) == pytest.approx(ms_ref, rel=1e-4)
+        assert phase_margin_deg(r.kp, r.ki, r.kd, r.x1, r.x3, c) == pytest.approx(pm_ref, abs=0.01)

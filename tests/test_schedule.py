@@ -1,0 +1,176 @@
+"""Surface files: every field the runtime reads is required and checked, by the parser and
+by surfaces/schema.json alike; a file the runtime accepts is safe everywhere in its domain."""
+
+import copy
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+
+from design.runtime import AdaptiveController, GainSchedule, SurfaceFileError, check_document, check_file
+
+ROOT = Path(__file__).resolve().parents[1]
+GOOD = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+SCHEMA = json.loads((ROOT / "surfaces" / "schema.json").read_text())
+COMMITTED = ["pitch.json", "roll.json", "paper/pitch.json", "paper/roll.json"]
+
+
+def _mutated(f):
+    doc = copy.deepcopy(GOOD)
+    f(doc)
+    return doc
+
+
+def _pop(*keys):
+    def f(doc):
+        for k in keys[:-1]:
+            doc = doc[k]
+        doc.pop(keys[-1])
+    return f
+
+
+def _set(value, *keys):
+    def f(doc):
+        for k in keys[:-1]:
+            doc = doc[k]
+        doc[keys[-1]] = value
+    return f
+
+
+# (field named in the message, mutation): each breaks what the runtime reads. Structural ones
+# the schema refuses too; the last group is beyond what a JSON Schema can say.
+STRUCTURAL = [
+    ("schema", _set("gimbal-gain-surface/2", "schema")),
+    ("axis", _set("yaw", "axis")),
+    ("units", _set("deg", "units", "angle")),
+    ("gains.kp.model", _pop("gains", "kp", "model")),
+    ("gains.ki.model", _set("spline", "gains", "ki", "model")),
+    ("gains.kp.terms[2]", lambda d: d["gains"]["kp"]["terms"][2].__setitem__(2, "0.5")),
+    ("gains.ki.x.std", _set(0.0, "gains", "ki", "x", "std")),
+    ("gains.ki.y.std", _set(-1.4, "gains", "ki", "y", "std")),
+    ("gains.kx", _set({"fixed": 1.0}, "gains", "kx")),
+    ("domain", _pop("domain")),
+    ("domain.x2_points", _pop("domain", "x2_points")),
+    ("plant.torque_limit", _set(0.0, "plant", "torque_limit")),
+    ("plant.damping", _pop("plant", "damping")),
+    ("estimator.weights.w1", _set([1.2], "estimator", "weights", "w1")),
+    ("estimator.smoothing_time_constant", _pop("estimator", "smoothing_time_constant")),
+    ("controller", _pop("controller")),
+    ("controller.d_filter", _pop("controller", "d_filter")),
+    ("controller.integrator_limit", _set(-1.0, "controller", "integrator_limit")),
+    ("controller.gain_bounds", _pop("controller", "gain_bounds")),
+    ("source", _set("mine", "source")),
+]
+SEMANTIC = [
+    ("gains.kd.terms", lambda d: d["gains"]["kd"]["terms"].pop()),
+    ("gains.kd.terms", lambda d: d["gains"]["kd"]["terms"][3].__setitem__(0, 7)),
+    ("domain.x3", lambda d: d["domain"].update(x3=d["domain"]["x3"][::-1])),
+    ("domain.x2_halfwidth", lambda d: d["domain"]["x2_halfwidth"].pop()),
+    ("controller.gain_bounds.kd", _set([5.0, 1.0], "controller", "gain_bounds", "kd")),  # lower > upper
+    ("controller.gain_bounds.kd", lambda d: d["controller"]["gain_bounds"]["kd"].__setitem__(1, 1.0)),
+]
+
+
+@pytest.mark.parametrize("field, mutation", STRUCTURAL + SEMANTIC, ids=[f for f, _ in STRUCTURAL + SEMANTIC])
+def test_bad_surface_file_names_file_and_field(tmp_path, field, mutation):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(_mutated(mutation)))
+    with pytest.raises(SurfaceFileError) as info:
+        GainSchedule.load(path)
+    assert isinstance(info.value, ValueError)
+    assert str(path) in str(info.value) and field in str(info.value), str(info.value)
+    assert any(field in line for line in check_file(path))
+
+
+@pytest.mark.parametrize("field, mutation", STRUCTURAL, ids=[f for f, _ in STRUCTURAL])
+def test_schema_refuses_what_the_parser_refuses(field, mutation):
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(_mutated(mutation), SCHEMA, cls=jsonschema.Draft202012Validator)
+
+
+@pytest.mark.parametrize("path", COMMITTED)
+def test_schema_requires_every_field_the_runtime_reads(path):
+    """Removing any one field of a committed file that the parser needs makes the schema
+    refuse it too (and nothing the parser ignores is required by the schema)."""
+    doc = json.loads((ROOT / "surfaces" / path).read_text())
+    validator = jsonschema.Draft202012Validator(SCHEMA)
+    assert validator.is_valid(doc)
+
+    def leaves(d, prefix=()):
+        for k, v in d.items():
+            yield prefix + (k,)
+            if isinstance(v, dict):
+                yield from leaves(v, prefix + (k,))
+
+    for keys in leaves(doc):
+        broken = copy.deepcopy(doc)
+        _pop(*keys)(broken)
+        assert validator.is_valid(broken) == (check_document(broken) == []), keys
+
+
+def test_not_json(tmp_path):
+    path = tmp_path / "broken.json"
+    path.write_text('{"schema": "gimbal-gain-surface/1", ')
+    with pytest.raises(SurfaceFileError, match="broken.json: not JSON"):
+        GainSchedule.load(path)
+
+
+@pytest.mark.parametrize("mutation, message", [
+    # a Kp coefficient of 1e300: the controller would run saturated with Kp near 1e300
+    (lambda d: d["gains"]["kp"]["terms"][0].__setitem__(2, 1e300), "gains.kp: 1e+300"),
+    # a negative Kd region (the constant term lowered until the minimum is below 0)
+    (lambda d: d["gains"]["kd"]["terms"][0].__setitem__(2, d["gains"]["kd"]["terms"][0][2] - 1.5), "gains.kd: -"),
+    # a Ki above the design's upper bound
+    (lambda d: d["controller"]["gain_bounds"]["ki"].__setitem__(1, 1.0), "gains.ki: "),
+])
+def test_loading_refuses_gains_unsafe_in_the_domain(tmp_path, mutation, message):
+    path = tmp_path / "unsafe.json"
+    path.write_text(json.dumps(_mutated(mutation)))
+    with pytest.raises(SurfaceFileError, match="gain bounds") as info:
+        AdaptiveController.from_json(path, sample_time=0.001)
+    assert message in str(info.value)
+    assert len(check_file(path)) == 1
+
+
+def test_schedule_keeps_every_gain_inside_its_bounds():
+    s = GainSchedule.load(ROOT / "surfaces" / "pitch.json")
+    x2, x3 = s.domain.samples(8)
+    g = s.gains_array(np.concatenate([x2, 3 * x2]), np.concatenate([x3, x3 + 50]))
+    for k, (lo, hi) in enumerate(s.gain_bounds):
+        assert lo <= g[k].min() and g[k].max() <= hi
+    assert s.gain_bounds == ((0.1, 50.0), (0.0, 100.0), (0.0, 10.0))  # design/axes/pitch.toml [gains]
+
+
+def test_check_command(tmp_path):
+    bad = tmp_path / "bad.json"
+    doc = copy.deepcopy(GOOD)
+    doc["gains"]["ki"]["x"]["std"] = 0
+    doc["domain"]["x3"] = doc["domain"]["x3"][::-1]
+    bad.write_text(json.dumps(doc))
+    good = [str(ROOT / "surfaces" / p) for p in COMMITTED]
+    ok = subprocess.run([sys.executable, "-m", "design", "check", *good], capture_output=True, text=True, cwd=ROOT)
+    assert ok.returncode == 0 and ok.stdout == "" and ok.stderr == ""
+    run = subprocess.run([sys.executable, "-m", "design", "check", good[0], str(bad)], capture_output=True, text=True,
+                         cwd=ROOT)
+    assert run.returncode == 2
+    lines = run.stdout.strip().splitlines()
+    assert len(lines) == 2, lines
+    assert all(line.startswith(f"{bad}: ") for line in lines)
+    assert any("gains.ki.x.std" in line for line in lines) and any("domain.x3" in line for line in lines)
+    assert "Traceback" not in run.stderr
+
+
+def test_step_never_raises_and_stays_finite():
+    """Any sensor values, finite or not, extreme or not: a finite torque within the limit."""
+    ctrl = AdaptiveController.from_json(ROOT / "surfaces" / "roll.json", sample_time=0.001)
+    values = [0.0, 1e-300, -1e300, 1e300, math.nan, math.inf, -math.inf, 3.0]
+    for a in values:
+        for b in values:
+            u = ctrl.step(a, b, b * 1e10, a, torque=b)
+            assert math.isfinite(u) and abs(u) <= ctrl.schedule.torque_limit
+            assert all(math.isfinite(v) for v in ctrl.state.x_filtered)
