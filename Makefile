@@ -30,7 +30,7 @@ help: ## list the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet --no-compile -e '.[dev,dask]'  # .pyc written on first import, not for every file
+	$(PY) -m pip install --quiet -e '.[dev,dask]'
 	touch $@
 
 surfaces: $(OURS) $(PAPER) ## sweep both axes, fit and export surfaces/<axis>.json (cached per point)
