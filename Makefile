@@ -9,7 +9,8 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed-stamp
 AXES    := pitch roll
 TOMLS   := $(foreach a,$(AXES),design/axes/$(a).toml)
-stage    = $(shell $(PYTHON) design/stages.py $(1))
+# a stage's files; if design/stages.py fails (a module that does not parse), make stops here
+stage    = $(shell $(PYTHON) design/stages.py $(1))$(if $(filter 0,$(.SHELLSTATUS)),,$(error design/stages.py $(1) failed: see above))
 
 SURFACES_CODE := $(call stage,surfaces)
 PAPER_CODE    := $(call stage,paper)

@@ -141,7 +141,7 @@ def closed_loop_rhs(z, pl, k, x, xh, d0, cfg: AxisConfig, ops):
             rates += _linear(zc, k, plants[ch.plant], d0, cfg)
             err[ch.name] = zc[0] ** 2
         elif ch.plant == "companion" and not r > 0:
-            rates += [0.0] * len(LOOP_STATES)  # companion channels off: their state stays 0
+            rates += [0.0] * len(LOOP_STATES)  # companion channels off: their state stays as it started
             err[ch.name] = eff[ch.name] = 0.0
         else:
             rc, err[ch.name], eff[ch.name] = _nonlinear(zc, platforms[ch.platform], k, plants[ch.plant], cfg, ops)

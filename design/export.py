@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .atomic import atomic_write_text
 from .config import AxisConfig
-from .runtime.contract import GAIN_NAMES, SCHEMA_ID
+from .runtime.contract import GAIN_NAMES, SCHEMA_ID, UNITS
 from .surface import Surface
 
 __all__ = ["SCHEMA_ID", "GAIN_UNITS", "surface_document", "dumps", "write_document", "tool_versions"]
@@ -55,7 +55,7 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
         "schema": SCHEMA_ID,
         "axis": cfg.axis,
         "source": source,
-        "units": {"angle": "rad", "torque": "N m", "time": "s"},
+        "units": dict(UNITS),
         "gain_units": GAIN_UNITS,
         "domain": {"x3": list(domain.x3), "x2_halfwidth": list(domain.x2_halfwidth), "x2_points": domain.x2_points},
         "gains": {g: _gain_entry(gains[g]) for g in GAIN_NAMES},
@@ -69,6 +69,8 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
             "smoothing_time_constant": es.smoothing_time_constant,
         },
         "controller": {
+            "sample_time": cfg.controller.sample_time,
+            "loop_delay": cfg.controller.loop_delay,
             "d_filter": cfg.controller.d_filter,
             "integrator_limit": cfg.controller.integrator_limit,
             "gain_bounds": {g: [float(v) for v in cfg.gains[g].bounds] for g in GAIN_NAMES},

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LoopConstants", "loop_response", "sensitivity_peak", "phase_margin_deg", "is_stable"]
+__all__ = ["LoopConstants", "loop_response", "dense_grid", "sensitivity_peak", "phase_margin_deg", "is_stable"]
 
 
 class LoopConstants(NamedTuple):
@@ -53,20 +53,21 @@ def loop_response(kp, ki, kd, x1, x3, w, c: LoopConstants, ops=np):
     return c_re * pg_re - c_im * pg_im, c_re * pg_im + c_im * pg_re
 
 
-def _dense_grid(w_min=1e-2, w_max=1e4, n=4000):
+def dense_grid(w_min=1e-2, w_max=1e4, n=4000) -> np.ndarray:
+    """The log-spaced frequencies (rad/s) on which Ms and the phase margin are evaluated."""
     return np.logspace(np.log10(w_min), np.log10(w_max), n)
 
 
 def sensitivity_peak(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
     """Ms = max |1 / (1 + L(jw))| on a dense grid."""
-    w = _dense_grid() if w is None else w
+    w = dense_grid() if w is None else w
     re, im = loop_response(kp, ki, kd, x1, x3, w, c)
     return float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2)))
 
 
 def phase_margin_deg(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
     """Smallest phase margin over the gain crossovers |L| = 1 (deg); inf if |L| never crosses 1."""
-    w = _dense_grid() if w is None else w
+    w = dense_grid() if w is None else w
     re, im = loop_response(kp, ki, kd, x1, x3, w, c)
     mag = np.hypot(re, im)
     cross = np.nonzero((mag[:-1] - 1) * (mag[1:] - 1) <= 0)[0]

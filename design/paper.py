@@ -54,7 +54,7 @@ PAPER_COEFFICIENTS = {
     },
 }
 
-PAPER_FIXED = {"roll": {"kp": PAPER_FIXED_PID[0]}}  # paper §3.1: roll P gain fixed at 1.2
+PAPER_FIXED = {"roll": {"kp": 1.2}}  # paper §3.1: the roll P gain is fixed at 1.2
 
 
 def paper_surfaces(axis: str) -> dict[str, Surface | float]:

@@ -1,9 +1,10 @@
 """The pipeline's stages and the files each depends on: one map for Make and the point cache.
 
 A stage is named by the modules that run it; it depends on those modules, every module of
-``design`` they import (followed through the source, imports inside functions included)
-and its data files. ``make`` asks for the list (``python3 design/stages.py STAGE``), the
-point cache hashes the same files (:func:`digest`), so the two can never disagree.
+``design`` they import (followed through the source, imports inside functions included),
+and the files listed with it that are not followed (the command line, which dispatches to
+every stage). ``make`` asks for the list (``python3 design/stages.py STAGE``); the point
+cache hashes the ``points`` stage's modules (:func:`digest`), so the two can never disagree.
 
 Standard library only, and importing nothing of ``design``: Make runs it with the
 machine's python3 before any environment exists.
@@ -20,18 +21,19 @@ __all__ = ["STAGES", "ROOT", "files", "digest"]
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = "design"
+COMMAND = ("design/cli.py", "design/__main__.py")  # `python -m design STAGE`: shapes how a stage runs
 
 STAGES = {
     # one solved grid point: the sweep, the NLP and everything they import
-    "points": ("design/sweep.py",),
+    "points": (("design/sweep.py",), ()),
     # our surfaces: points, fit, export (design/axes/<axis>.toml are the data)
-    "surfaces": ("design/pipeline.py",),
+    "surfaces": (("design/pipeline.py",), COMMAND),
     # the paper's published surfaces in the same format
-    "paper": ("design/paper.py",),
+    "paper": (("design/paper.py",), COMMAND),
     # the review reports: validation sweeps, X1 study, Table 1 and 2, their pages
-    "reports": ("design/review.py",),
+    "reports": (("design/review.py",), COMMAND),
     # the benchmarks of `make bench`
-    "bench": ("design/bench.py",),
+    "bench": (("design/bench.py",), COMMAND),
 }
 
 
@@ -68,26 +70,41 @@ def _imports(path: Path) -> set[Path]:
     return found
 
 
-def files(stage: str) -> list[str]:
-    """Every file the stage depends on, relative to the project root, sorted."""
+def _modules(stage: str) -> list[Path]:
     if stage not in STAGES:
         raise KeyError(f"unknown stage {stage!r}, expected one of {sorted(STAGES)}")
-    todo = [ROOT / f for f in STAGES[stage]]
+    todo = [ROOT / f for f in STAGES[stage][0]]
     seen: set[Path] = set()
     while todo:
         path = todo.pop()
-        if path in seen:
-            continue
-        seen.add(path)
-        todo.extend(_imports(path) - seen)
-    return sorted(str(p.relative_to(ROOT)) for p in seen)
+        if path not in seen:
+            seen.add(path)
+            todo.extend(_imports(path) - seen)
+    return sorted(seen)
+
+
+def files(stage: str) -> list[str]:
+    """Every file the stage depends on, relative to the project root, sorted."""
+    return sorted({str(p.relative_to(ROOT)) for p in _modules(stage)} | set(STAGES[stage][1]))
+
+
+def _code(path: Path) -> str:
+    """What a module computes: its syntax tree without docstrings (comments are not in it)."""
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
 
 
 def digest(stage: str) -> str:
-    """SHA-256 over the names and contents of the stage's files."""
+    """SHA-256 over the code of the stage's modules (their docstrings and comments aside:
+    editing those changes no result)."""
     h = hashlib.sha256()
-    for name in files(stage):
-        h.update(name.encode() + b"\0" + (ROOT / name).read_bytes() + b"\0")
+    for path in _modules(stage):
+        h.update(str(path.relative_to(ROOT)).encode() + b"\0" + _code(path).encode() + b"\0")
     return h.hexdigest()
 
 

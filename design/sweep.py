@@ -16,18 +16,16 @@ interrupted sweep resumes where it stopped, and no change to the code or the con
 can return a stale optimum.
 
 Ctrl-C or SIGTERM stops the workers and raises :class:`SweepInterrupted`; the points solved
-so far are cached.
+so far are cached (:mod:`design.workers`).
 """
 
 from __future__ import annotations
 
-import contextlib
+import functools
 import hashlib
 import json
 import math
 import os
-import signal
-import threading
 import time
 from dataclasses import fields
 from pathlib import Path
@@ -35,14 +33,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import stages
+from . import stages, workers
 from .atomic import atomic_write_text
 from .closedloop import scenario_params
 from .config import AxisConfig
 from .progress import Progress
 from .tuning import PointResult, SolveFailure, TuningProblem, fingerprint
 
-__all__ = ["sweep", "sweep_axes", "row_order", "row_chains", "point_key", "DEFAULT_CACHE", "SweepFailed",
+__all__ = ["sweep", "sweep_axes", "row_chains", "point_key", "DEFAULT_CACHE", "SweepFailed",
            "SweepInterrupted", "POINT_COLUMNS"]
 
 DEFAULT_CACHE = Path(".cache") / "points"
@@ -59,30 +57,12 @@ class SweepFailed(RuntimeError):
 
 
 class SweepInterrupted(RuntimeError):
-    """The sweep was stopped by a signal after ``done`` of ``total`` points (all cached)."""
+    """The sweep was stopped by a signal after ``done`` of ``total`` points."""
 
-    def __init__(self, done: int, total: int, signum: int):
-        super().__init__(f"interrupted after {done} of {total} points; they are cached, run again to resume")
+    def __init__(self, done: int, total: int, signum: int, cached: bool):
+        tail = "they are cached, run again to resume" if cached else "nothing was cached (no cache)"
+        super().__init__(f"interrupted after {done} of {total} points; {tail}")
         self.done, self.total, self.signum = done, total, signum
-
-
-class _Signal(KeyboardInterrupt):
-    """SIGINT or SIGTERM in the main process (a KeyboardInterrupt, so joblib aborts its pool)."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-_STOP: dict[str, int] = {}
-"""The signal that stopped the sweep of this process, once it came. A signal that arrives
-while IPOPT runs in this process (one worker: joblib runs the chains here) is turned by
-CasADi into a failed solve, so the chains also look at this after every point."""
-
-
-def _check_stop() -> None:
-    if "signum" in _STOP:
-        raise _Signal(_STOP["signum"])
 
 
 # --------------------------------------------------------------------------------------
@@ -93,11 +73,6 @@ def row_chains(n: int) -> list[list[tuple[int, int | None]]]:
     each half-row outwards, each point starting from its inner neighbour."""
     mid = n // 2
     return [[(mid, None)], [(i, i - 1) for i in range(mid + 1, n)], [(i, i + 1) for i in range(mid - 1, -1, -1)]]
-
-
-def row_order(n: int) -> list[tuple[int, int | None]]:
-    """:func:`row_chains` as one list."""
-    return [p for chain in row_chains(n) for p in chain]
 
 
 def point_key(cfg: AxisConfig, problem: str, code: str, x, warm_start, explore: bool) -> str:
@@ -126,29 +101,6 @@ def _failed_row(level, x, message) -> dict:
     return row
 
 
-# --------------------------------------------------------------------------------------
-# Worker side
-
-_WORKER = {"ready": False}
-
-
-def _watch_parent(parent: int) -> None:
-    while os.getppid() == parent:
-        time.sleep(0.2)
-    os._exit(1)  # the main process is gone (SIGKILL): do not solve for nobody
-
-
-def _worker_setup(main_pid: int) -> None:
-    """Once per worker process: Ctrl-C is the main process's to handle (it stops the pool),
-    and the worker ends by itself if the main process dies."""
-    if _WORKER["ready"] or os.getpid() == main_pid:
-        return
-    _WORKER["ready"] = True
-    with contextlib.suppress(ValueError):  # not the main thread (dask): nothing to do
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
-
-
 def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | None, keys: tuple[str, str], report):
     """Solve a chain of points of one level, each warm-started from the gains of the point
     named in the chain (from ``start`` or solved earlier in the chain); returns
@@ -158,7 +110,7 @@ def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | 
     gains = dict(start)
     solved, failures = 0, []
     for index, warm_index in chain:
-        _check_stop()
+        workers.check_stop()
         x = cfg.point(level, x2s[index])
         warm, explore = gains.get(warm_index), warm_index is None
         path = None if cache is None else cache / f"{point_key(cfg, *keys, x, warm, explore)}.json"
@@ -166,7 +118,8 @@ def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | 
             row = {**json.loads(path.read_text()), "level": level, "x1": x[0], "x2": x[1], "x3": x[2]}
         else:
             try:
-                row = _problem(cfg, keys[0]).solve_point(x, warm, level, explore=explore).to_row()
+                row = _problem(cfg, keys[0]).solve_point(x, warm, level, explore=explore,
+                                                         stop=workers.stop_requested).to_row()
             except SolveFailure as exc:
                 failures.append(str(exc))
                 rows[index] = _failed_row(level, x, str(exc))
@@ -181,112 +134,22 @@ def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | 
     return rows, solved, failures
 
 
-def _reporter(endpoint):
-    """``report(n)``: send n finished points to the main process (:class:`_Channel`)."""
-    if endpoint is None:
-        return lambda n: None
-    from multiprocessing.connection import Client
-
-    address, key = endpoint
-    if _WORKER.get("address") != address:  # one connection per worker process and sweep
-        conn = Client(address, authkey=key)
-        conn.send(("pid", os.getpid()))
-        _WORKER.update(address=address, conn=conn)
-    return _WORKER["conn"].send
-
-
 def _chain_task(cfg, level, chain, start, cache, keys, endpoint, main_pid):
-    _worker_setup(main_pid)
-    return (cfg.axis, level, *_solve_chain(cfg, level, chain, start, cache, keys, _reporter(endpoint)))
+    workers.worker_setup(main_pid)
+    if _code_digest() != keys[1]:
+        raise RuntimeError(f"a worker (pid {os.getpid()}) runs other code of the points stage than the main process: "
+                           "give the cluster's workers the same version of design/")
+    return (cfg.axis, level, *_solve_chain(cfg, level, chain, start, cache, keys, workers.reporter(endpoint)))
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> str:
+    """The points stage's source digest as this process sees it (once per process)."""
+    return stages.digest("points")
 
 
 # --------------------------------------------------------------------------------------
 # Main side
-
-@contextlib.contextmanager
-def _signals_interrupt():
-    """SIGINT and SIGTERM raise :class:`_Signal` in the main thread for the duration."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        _STOP["signum"] = signum
-        raise _Signal(signum)
-
-    _STOP.clear()
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-
-
-class _Channel:
-    """A local socket the worker processes report to: their pid once, then the number of
-    points they finish (read into ``progress`` by threads of this process). With it the
-    main process can stop its workers itself: a dask cluster's workers, possibly on other
-    machines, report per chain instead (``address`` None)."""
-
-    def __init__(self, progress: Progress, local: bool):
-        self.progress, self.pids, self.address = progress, set(), None
-        self._lock, self._closed = threading.Lock(), False
-        if not local:
-            return
-        from multiprocessing.connection import Listener
-
-        self.key = os.urandom(16)
-        self._listener = Listener(authkey=self.key)
-        self.address = self._listener.address
-        threading.Thread(target=self._accept, daemon=True).start()
-
-    def _accept(self):
-        with contextlib.suppress(OSError):  # the listener is closed
-            while True:
-                threading.Thread(target=self._read, args=(self._listener.accept(),), daemon=True).start()
-
-    def _read(self, conn):
-        with contextlib.suppress(EOFError, OSError), conn:
-            while True:
-                message = conn.recv()
-                with self._lock:
-                    if isinstance(message, tuple):
-                        if message[1] != os.getpid():  # one worker: joblib runs the chains here
-                            self.pids.add(message[1])
-                    elif not self._closed:  # a report read after the sweep ended is not news
-                        self.progress.update(message)
-
-    @property
-    def endpoint(self):
-        """What a worker needs to connect: (address, key), or None."""
-        return None if self.address is None else (self.address, self.key)
-
-    def stop_workers(self, timeout: float = 10.0) -> None:
-        """Kill the worker processes that reported and wait until they have exited."""
-        for pid in self.pids:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
-        deadline, alive = time.monotonic() + timeout, set(self.pids)
-        while alive and time.monotonic() < deadline:
-            for pid in list(alive):
-                try:
-                    if os.waitpid(pid, os.WNOHANG)[0]:
-                        alive.discard(pid)
-                except ChildProcessError:  # reaped already (or not our child: gone either way)
-                    alive.discard(pid)
-            time.sleep(0.01)
-
-    def close(self, done: int | None = None):
-        """Stop listening; ``done``, if given, is the final count of points (reports still in
-        flight are then counted here, once)."""
-        with self._lock:
-            self._closed = True
-            if done is not None and done > self.progress.done:
-                self.progress.update(done - self.progress.done)
-        if self.address is not None:
-            self._listener.close()
-
 
 def _workers(backend: str, n_jobs: int, n_tasks: int) -> int:
     if backend == "sequential":
@@ -299,11 +162,14 @@ def _workers(backend: str, n_jobs: int, n_tasks: int) -> int:
 class _Run:
     """One sweep over several axes: its work units, what came back, and its pool."""
 
-    def __init__(self, cfgs: list[AxisConfig], cache: Path | None, bar: Progress, channel: _Channel):
+    def __init__(self, cfgs: list[AxisConfig], cache: Path | None):
         code = stages.digest("points")
-        self.cfgs, self.bar, self.channel = cfgs, bar, channel
+        self.cfgs, self.cached = cfgs, cache is not None
+        self.total = sum(c.grid.x2_points * len(c.grid.x3) for c in cfgs)
+        self.bar = self.channel = None
         self.keys = {c.axis: (fingerprint(c), code) for c in cfgs}
-        self.dirs = {c.axis: None if cache is None else Path(cache) / c.axis for c in cfgs}
+        # absolute: a relative path would follow a worker thread's working directory
+        self.dirs = {c.axis: None if cache is None else Path(cache).resolve() / c.axis for c in cfgs}
         for d in self.dirs.values():
             if d is not None:
                 d.mkdir(parents=True, exist_ok=True)
@@ -334,7 +200,33 @@ class _Run:
         r = self.rows[cfg.axis][level, mid]
         return {mid: np.array([r["kp"], r["ki"], r["kd"]])} if r["success"] else {}
 
-    def run(self, parallel) -> None:
+    def execute(self, backend: str, n_jobs: int, progress: bool, label: str) -> None:
+        """Both rounds on one pool, with a progress bar; on SIGINT or SIGTERM the workers are
+        stopped and :class:`SweepInterrupted` raised."""
+        from joblib import Parallel, parallel_config
+
+        with workers.interruptible():
+            try:
+                self.bar = Progress(self.total, label, enabled=progress)
+                self.channel = workers.Channel(self.bar, local=backend != "dask")
+                # through parallel_config, which registers joblib's dask backend on first use
+                with parallel_config(backend=backend, n_jobs=_workers(backend, n_jobs, 2 * len(self.levels))):
+                    self._rounds(Parallel(return_as="generator_unordered", batch_size=1))
+                self.channel.close(done=sum(map(len, self.rows.values())))
+            except BaseException:
+                if not workers.stop_requested():
+                    raise
+                workers.ignore_signals()  # whatever the signal broke on its way (joblib, CasADi), it is a stop
+                if self.channel is not None:
+                    self.channel.close()
+                    self.channel.stop_workers()
+                done = self.bar.done if self.bar else 0
+                raise SweepInterrupted(done, self.total, workers.stop_signal(), self.cached) from None
+            finally:
+                if self.bar is not None:
+                    self.bar.close()
+
+    def _rounds(self, parallel) -> None:
         """Round 1: the middle point of every row; round 2: the half-rows, warm-started from it."""
         self._collect(parallel(self._task(c, level, self.chains[c.axis, level][0], {}) for c, level in self.levels))
         seeds = {(c.axis, level): self._seed(c, level) for c, level in self.levels}
@@ -386,27 +278,12 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
     SweepInterrupted
         On SIGINT or SIGTERM; the workers are stopped and every solved point is cached.
     """
-    from joblib import Parallel, parallel_config
-
     names = [c.axis for c in cfgs]
     if len(set(names)) != len(names):
         raise ValueError(f"sweep_axes: axis names must differ, got {names}")
     t0 = time.perf_counter()
-    total = sum(c.grid.x2_points * len(c.grid.x3) for c in cfgs)
-    with _signals_interrupt(), Progress(total, label or ", ".join(names), enabled=progress) as bar:
-        channel = _Channel(bar, local=backend != "dask")
-        run = _Run(cfgs, cache, bar, channel)
-        try:
-            # through parallel_config, which registers joblib's dask backend on first use
-            with parallel_config(backend=backend, n_jobs=_workers(backend, n_jobs, 2 * len(run.levels))):
-                run.run(Parallel(return_as="generator_unordered", batch_size=1))
-        except BaseException:
-            channel.close()
-            if "signum" not in _STOP:
-                raise
-            channel.stop_workers()  # whatever the signal broke on its way (joblib, CasADi), it is a stop
-            raise SweepInterrupted(bar.done, total, _STOP["signum"]) from None
-        channel.close(done=sum(map(len, run.rows.values())))
+    run = _Run(cfgs, cache)
+    run.execute(backend, n_jobs, progress, label or ", ".join(names))
     tables = run.tables(time.perf_counter() - t0)
     failing = [axis for axis in names if run.failures[axis]]
     if failing and not allow_failures:

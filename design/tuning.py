@@ -33,7 +33,8 @@ from .jit import compiled
 from .loop import is_stable, loop_response, phase_margin_deg, sensitivity_peak
 from .scenario import response_metrics
 
-__all__ = ["TuningProblem", "PointResult", "SolveFailure", "SUCCESS_STATUSES", "IPOPT_DEFAULTS", "fingerprint",
+__all__ = ["TuningProblem", "PointResult", "SolveFailure", "SolveInterrupted", "SUCCESS_STATUSES", "IPOPT_DEFAULTS",
+           "fingerprint",
            "merged_options", "platform_samples"]
 
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -57,6 +58,10 @@ IPOPT_DEFAULTS = {
 
 class SolveFailure(RuntimeError):
     """A grid point could not be solved from any starting gains."""
+
+
+class SolveInterrupted(RuntimeError):
+    """The caller's ``stop`` asked a solve to end before its result was known."""
 
 
 @dataclass(frozen=True)
@@ -107,9 +112,11 @@ def platform_samples(cfg: AxisConfig) -> np.ndarray:
 def fingerprint(cfg: AxisConfig, ipopt_options: dict | None = None) -> str:
     """Digest of every number the NLP of ``cfg`` is built from: the resolved platform
     samples, frequencies, gain bounds and scaling, loop constants, objective, plant,
-    controller and scenario settings, and the merged solver options."""
+    controller and scenario settings, the merged solver options, and the CasADi version and
+    JIT setting that evaluate it."""
     gains = [[cfg.gains[n].bounds[0], cfg.gains[n].bounds[1], cfg.gains[n].typical] for n in GAIN_NAMES]
-    data = {"options": {k: repr(v) for k, v in merged_options(cfg, ipopt_options).items()},
+    data = {"casadi": ca.__version__, "jit": cfg.solver.jit,
+            "options": {k: repr(v) for k, v in merged_options(cfg, ipopt_options).items()},
             "platform": hashlib.sha256(platform_samples(cfg).tobytes()).hexdigest(),
             "frequencies": cfg.objective.frequencies().tolist(), "gains": gains,
             "constants": cfg.loop_constants._asdict(), "objective": asdict(cfg.objective),
@@ -241,13 +248,15 @@ class TuningProblem:
                 and self.meets_constraint(gains, x)
                 and is_stable(*gains, x[0], x[2], self.constants))
 
-    def solve_point(self, x, warm_start=None, level: int = -1, explore: bool = False) -> PointResult:
+    def solve_point(self, x, warm_start=None, level: int = -1, explore: bool = False, stop=None) -> PointResult:
         """Solve at plant X = [X1, X2, X3], first from ``warm_start``, then from the
         configured starts until one succeeds. Raises :class:`SolveFailure` naming the point
         if none does.
 
         ``explore`` solves from every start and keeps the lowest objective (the seed of a
-        row: the problem has more than one local optimum).
+        row: the problem has more than one local optimum). ``stop()``, if given, is asked
+        after every attempt; True raises :class:`SolveInterrupted` (an attempt a signal broke
+        off must not pass for a failed start).
         """
         x = np.asarray(x, dtype=float)
         starts = self.starts(warm_start)
@@ -255,6 +264,8 @@ class TuningProblem:
         iterations, attempts, best = 0, [], None
         for n, start in enumerate(starts):
             gains, status, its = self._solve_once(x, start)
+            if stop is not None and stop():
+                raise SolveInterrupted(f"{self.cfg.axis}: solve at X2 = {x[1]:.6g}, X3 = {x[2]:.6g} stopped")
             iterations += its
             attempts.append(status)
             if not self._acceptable(gains, status, x):

@@ -16,6 +16,7 @@ import pandas as pd
 
 from .config import GAIN_NAMES, AxisConfig
 from .loop import phase_margin_deg, sensitivity_peak
+from .runtime.domain import refine_levels
 from .runtime.schedule import GainSchedule
 from .sweep import DEFAULT_CACHE, sweep
 from .tuning import SolveFailure, TuningProblem
@@ -30,9 +31,7 @@ def dense_config(cfg: AxisConfig, density: int = 2) -> AxisConfig:
     between the design levels (X1 follows from the physical assumptions); a per-level Ms
     bound is taken at each new level's X3 (:meth:`AxisConfig.max_sensitivity_at`)."""
     g, ph = cfg.grid, cfg.physical
-    k = np.arange(len(g.x3))
-    fine = np.linspace(0, len(g.x3) - 1, (len(g.x3) - 1) * density + 1)
-    interp = lambda seq: tuple(float(v) for v in np.interp(fine, k, np.asarray(seq, float)))  # noqa: E731
+    interp = lambda seq: tuple(float(v) for v in refine_levels(seq, density))  # noqa: E731
     grid = dataclasses.replace(g, x3=interp(g.x3), x2_halfwidth=interp(g.x2_halfwidth),
                                x2_points=(g.x2_points - 1) * density + 1)
     depth = ph.luggage_cg_depth

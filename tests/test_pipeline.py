@@ -14,7 +14,7 @@ from conftest import reduced_config
 from design.cli import main as cli_main
 from design.config import Physical, load_axis
 from design.export import dumps, write_document
-from design.loop import sensitivity_peak
+from design.loop import dense_grid, loop_response, sensitivity_peak
 from design.pipeline import PipelineError, check_positive, fit_axis, run_surfaces
 from design.runtime import GainSchedule
 from design.sweep import sweep
@@ -113,8 +113,14 @@ def test_committed_design_meets_acceptance(axis):
     order = np.argsort(cfg.grid.x3)
     x1 = np.interp(x3, np.asarray(cfg.grid.x3)[order], cfg.x1_levels[order])
     gains = schedule.gains_array(x2, x3)
-    ms = [sensitivity_peak(*gains[:, k], x1[k], x3[k], cfg.loop_constants) for k in range(0, x2.size, 5)]
-    assert max(ms) <= 2.0, max(ms)
+    # every sample screened on 1000 frequencies (spacing 1.4 %: the peak read at most ~0.1 %
+    # low), the 20 highest then on sensitivity_peak's own 4000
+    re, im = loop_response(*gains, x1, x3, dense_grid(n=1000)[:, None], cfg.loop_constants)
+    screen = 1 / np.sqrt(np.min((1 + re) ** 2 + im**2, axis=0))
+    top = np.argsort(screen)[-20:]
+    ms = [sensitivity_peak(*gains[:, k], x1[k], x3[k], cfg.loop_constants) for k in top]
+    assert screen.size == x2.size and max(ms) <= 2.0 and screen.max() <= 2.0, (max(ms), screen.max())
+    assert max(ms) == pytest.approx(screen.max(), rel=2e-3)
 
 
 def test_a_surface_not_positive_over_the_domain_is_not_exported(reduced_run, reduced_configs, tmp_path, monkeypatch,

@@ -11,7 +11,7 @@ import design.config
 from conftest import REDUCED, reduced_config
 from design.bench import ScipyProblem, bench_points
 from design.cli import main as cli_main
-from design.sweep import row_chains, row_order, sweep_axes
+from design.sweep import row_chains, sweep_axes
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
@@ -42,7 +42,6 @@ def test_half_row_chains_cover_the_row_in_warm_start_order():
             for index, warm in chain:  # each point starts from a point already solved
                 assert warm in seen and abs(index - warm) == 1
                 seen.add(index)
-        assert row_order(n) == [p for c in chains for p in c]
 
 
 def test_one_pool_for_both_axes_equals_separate_sweeps(reduced_run, reduced_configs):

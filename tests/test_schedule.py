@@ -65,6 +65,12 @@ STRUCTURAL = [
     ("controller.integrator_limit", _set(-1.0, "controller", "integrator_limit")),
     ("controller.gain_bounds", _pop("controller", "gain_bounds")),
     ("source", _set("mine", "source")),
+    ("gains.kp.fixed", _set(1.0, "gains", "kp", "fixed")),                   # fixed and a model at once
+    ("gains.ki.colour", _set("red", "gains", "ki", "colour")),                # a key a gain does not have
+    ("controller.gain_bounds.kx", _set([0.0, 1.0], "controller", "gain_bounds", "kx")),
+    ("domain.x2_points", _set(41.5, "domain", "x2_points")),
+    ("controller.sample_time", _pop("controller", "sample_time")),
+    ("controller.loop_delay", _set(-0.001, "controller", "loop_delay")),
 ]
 SEMANTIC = [
     ("gains.kd.terms", lambda d: d["gains"]["kd"]["terms"].pop()),
@@ -91,6 +97,15 @@ def test_bad_surface_file_names_file_and_field(tmp_path, field, mutation):
 def test_schema_refuses_what_the_parser_refuses(field, mutation):
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(_mutated(mutation), SCHEMA, cls=jsonschema.Draft202012Validator)
+
+
+def test_integers_as_json_schema_reads_them():
+    """41.0 is an integer to JSON Schema; the parser agrees (the grid's points, term powers)."""
+    doc = copy.deepcopy(GOOD)
+    doc["domain"]["x2_points"] = 41.0
+    doc["gains"]["kp"]["terms"][1][0] = 1.0
+    jsonschema.validate(doc, SCHEMA, cls=jsonschema.Draft202012Validator)
+    assert GainSchedule(doc).gains(1.0, 8.0) == GainSchedule(GOOD).gains(1.0, 8.0)
 
 
 @pytest.mark.parametrize("path", COMMITTED)

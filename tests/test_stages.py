@@ -86,3 +86,14 @@ def test_stage_command_prints_the_map():
     out = subprocess.run([sys.executable, str(ROOT / "design" / "stages.py"), "surfaces"], capture_output=True,
                          text=True, check=True)
     assert out.stdout.split() == stages.files("surfaces")
+
+
+def test_design_imports_runtime_modules_by_name():
+    """The runtime package resolves its names lazily (importlib), which the stage map cannot
+    follow: the rest of design names the runtime module it uses, never the package."""
+    import ast
+
+    for path in (ROOT / "design").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module == "runtime":
+                pytest.fail(f"{path.name}: 'from .runtime import ...'; import from design.runtime.<module>")

@@ -3,7 +3,9 @@ anti-windup PID for one axis, reading ``surfaces/<axis>.json``.
 
 This package imports numpy and the standard library only, and nothing else of ``design``:
 a simulation or a firmware project copies the folder ``design/runtime/`` (with an empty
-``design/__init__.py`` beside it) and uses it as it is.
+``design/__init__.py`` beside it) and uses it as it is. Its modules import each other
+relatively, so the folder may also be copied under another name (``gimbal_runtime/``) where
+a package called ``design`` would clash.
 
     from design.runtime import AdaptiveController, GainSchedule
 

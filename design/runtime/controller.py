@@ -46,7 +46,8 @@ class AdaptiveController:
     schedule : GainSchedule
         The axis's surfaces and settings (``surfaces/<axis>.json``).
     sample_time : float
-        Controller period (s).
+        Controller period (s), at most the one the surfaces were designed for
+        (``schedule.sample_time``).
     d_filter, integrator_limit : float, optional
         Override the document's ``controller`` values.
     refine : bool
@@ -55,6 +56,10 @@ class AdaptiveController:
 
     def __init__(self, schedule: GainSchedule, sample_time: float, d_filter: float | None = None,
                  integrator_limit: float | None = None, refine: bool = True):
+        if not (math.isfinite(sample_time) and 0 < sample_time <= schedule.sample_time * (1 + 1e-9)):
+            raise ValueError(f"AdaptiveController: sample_time {sample_time!r} s; the surfaces are designed for a "
+                             f"controller period of at most {schedule.sample_time:g} s (loop delay "
+                             f"{schedule.loop_delay:g} s): a slower loop has less margin than they promise")
         self.schedule = schedule
         self.refine = refine
         self._weight_factors = weight_factors(schedule.estimator)
@@ -84,9 +89,11 @@ class AdaptiveController:
         """One period: IMU angle, rate and acceleration and encoder rate in, torque out (N m).
 
         theta (rad), theta_dot (rad/s), theta_ddot (rad/s^2), alpha_dot (rad/s); ``torque``
-        the measured motor torque of the last period (N m), optional. A non-finite sensor
-        value leaves the estimate, the gains and the PID untouched and returns the last
-        safe torque; the output is always finite and within the torque limit.
+        the measured motor torque of the last period (N m), optional. A non-finite value of
+        any of the four leaves the estimate and the gains as they are; a non-finite theta or
+        theta_dot also leaves the PID untouched and returns the last torque (with a good
+        IMU angle and rate the PID keeps controlling on the last gains). The output is always
+        finite and within the torque limit.
         """
         applied = self.pid.output if torque is None or not math.isfinite(torque) else float(torque)
         sensors_ok = all(math.isfinite(v) for v in (theta, theta_dot, theta_ddot, alpha_dot))

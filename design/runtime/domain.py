@@ -1,9 +1,9 @@
 """The scheduling domain: the trapezoid of the design grid in (X2, X3).
 
 The grid has luggage levels X3 and, at each level, X2 in [-a, a] (paper eq. 16 and 21,
-PAPER.md §5). Between two levels the half-width a is linear in X3. A consumer clamps
+Sim & Jin 2022). Between two levels the half-width a is linear in X3. A consumer clamps
 (X2, X3) into this domain before it evaluates a surface and never extrapolates
-(DESIGN.md, "The JSON contract"). The scalar and the array paths do the same arithmetic.
+(``surfaces/schema.json``). The scalar and the array paths do the same arithmetic.
 """
 
 from __future__ import annotations
@@ -13,7 +13,15 @@ import math
 
 import numpy as np
 
-__all__ = ["Domain"]
+__all__ = ["Domain", "refine_levels"]
+
+
+def refine_levels(values, density: int) -> np.ndarray:
+    """Per-level values on ``density`` times as many levels: ``density - 1`` new ones linear
+    between each pair of neighbours (a grid's X3, half-widths, or anything given per level)."""
+    values = np.asarray(values, dtype=float)
+    n = len(values)
+    return np.interp(np.linspace(0, n - 1, (n - 1) * density + 1), np.arange(n), values)
 
 
 class Domain:
@@ -56,8 +64,13 @@ class Domain:
         return f"Domain(x3={list(self.x3)}, x2_halfwidth={list(self.x2_halfwidth)}, x2_points={self.x2_points})"
 
     def __eq__(self, other):
-        return isinstance(other, Domain) and (self.x3, self.x2_halfwidth, self.x2_points) == \
-            (other.x3, other.x2_halfwidth, other.x2_points)
+        return isinstance(other, Domain) and self._key() == other._key()
+
+    def __hash__(self):
+        return hash(self._key())
+
+    def _key(self):
+        return self.x3, self.x2_halfwidth, self.x2_points
 
     def _halfwidth(self, x3c: float) -> float:
         levels, widths = self.x3, self.x2_halfwidth
@@ -100,8 +113,7 @@ class Domain:
         density + 1`` values of X2 across each row."""
         if isinstance(density, bool) or not isinstance(density, int) or density < 1:
             raise ValueError(f"density: must be an integer >= 1, got {density!r}")
-        n = len(self.x3)
-        x3 = np.interp(np.linspace(0, n - 1, (n - 1) * density + 1), np.arange(n), self._x3)
+        x3 = refine_levels(self._x3, density)
         n2 = (self.x2_points - 1) * density + 1
         x2 = [np.linspace(-a, a, n2) for a in (self._halfwidth(float(c)) for c in x3)]
         return np.concatenate(x2), np.repeat(x3, n2)

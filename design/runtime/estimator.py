@@ -1,4 +1,4 @@
-"""Parameter estimator of one axis (paper eq. 4-15 and 25-26, PAPER.md §1-3) and the
+"""Parameter estimator of one axis (Sim & Jin 2022, eq. 4-15 and 25-26) and the
 smoothing filter on its estimate (paper §3.2).
 
 The model is theta'' = N^T X with N = [sin theta, cos theta, Tm - Dm alpha'] and
@@ -57,7 +57,7 @@ def estimate(x_empty, n, theta_ddot, w=None) -> np.ndarray:
     * null-space refinement (eq. 9-15): dX = w e / (w^T N). With N* = [w + N, -w] (eq. 9),
       R = I - N* N*^T / |N*|^2 and A = R[0:3, 0:3] - R[3:6, 0:3] = I - (2w + N)(w + N)^T / |N*|^2
       (eq. 14), Sherman-Morrison solves eq. 15 in closed form and eq. 11 reduces to this
-      correction along w. A is singular exactly when w^T N = 0 (PAPER.md §2); there the
+      correction along w. A is singular exactly when w^T N = 0; there the
       refinement is undefined and the least-squares answer is returned. The literal 6 x 6
       construction is kept in the tests as the oracle of this form.
     """

@@ -51,6 +51,8 @@ class PID:
         self.alpha = self.dt / (d_filter + self.dt)
         self.output_limit = float(output_limit)
         self.integrator_limit = float(output_limit if integrator_limit is None else integrator_limit)
+        if not (math.isfinite(self.integrator_limit) and self.integrator_limit > 0):
+            raise ValueError(f"PID: integrator_limit must be > 0, got {integrator_limit!r}")
         self.kp = self.ki = self.kd = 0.0
         self.set_gains(kp, ki, kd)
         self.reset()

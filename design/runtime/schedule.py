@@ -1,4 +1,4 @@
-"""Surface documents (``surfaces/<axis>.json``, DESIGN.md "The JSON contract") and the gain
+"""Surface documents (``surfaces/<axis>.json``, schema ``surfaces/schema.json``) and the gain
 scheduler that reads them.
 
 :class:`GainSchedule` parses and checks a document completely before it is used: every
@@ -10,13 +10,14 @@ extrapolated.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from .contract import AXES, GAIN_NAMES, SCHEMA_ID
+from .contract import AXES, GAIN_NAMES, SCHEMA_ID, UNITS
 from .domain import Domain
 from .terms import evaluate_powers, poly_terms
 
@@ -34,6 +35,11 @@ class SurfaceFileError(ValueError):
 
 def _finite(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _integral(value) -> bool:
+    """An integer as JSON Schema reads one: 41 or 41.0."""
+    return _finite(value) and float(value).is_integer()
 
 
 class _Fixed:
@@ -100,10 +106,10 @@ def _parse_domain(doc, problems):
     if len(x2h) != len(x3):
         problems.append(f"domain.x2_halfwidth: {len(x2h)} values for {len(x3)} levels of domain.x3")
         return None
-    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+    if not _integral(n) or n < 2:
         problems.append(f"domain.x2_points: expected an integer >= 2, got {n!r}")
         return None
-    return Domain(x3, x2h, n)
+    return Domain(x3, x2h, int(n))
 
 
 def _parse_poly(where, entry, problems):
@@ -132,14 +138,13 @@ def _parse_poly(where, entry, problems):
         return None
     parsed = []
     for k, t in enumerate(terms):
-        if not (isinstance(t, list) and len(t) == 3 and all(isinstance(p, int) and not isinstance(p, bool)
-                                                            for p in t[:2])):
-            problems.append(f"{where}.terms[{k}]: expected [i, j, c] with integer powers")
+        if not (isinstance(t, list) and len(t) == 3 and all(_integral(p) and p >= 0 for p in t[:2])):
+            problems.append(f"{where}.terms[{k}]: expected [i, j, c] with integer powers >= 0")
             return None
         if not _finite(t[2]):
             problems.append(f"{where}.terms[{k}]: coefficient must be a finite number, got {t[2]!r}")
             return None
-        parsed.append((t[0], t[1], float(t[2])))
+        parsed.append((int(t[0]), int(t[1]), float(t[2])))
     if sorted((i, j) for i, j, _ in parsed) != sorted(powers) or len(parsed) != len(powers):
         problems.append(f"{where}.terms: powers do not match model {model} "
                         f"(expected {len(powers)} terms {powers})")
@@ -147,10 +152,21 @@ def _parse_poly(where, entry, problems):
     return _Poly(tuple(norm), tuple(parsed))
 
 
+_FIXED_KEYS, _POLY_KEYS = {"fixed"}, {"model", "x", "y", "terms"}
+
+
 def _parse_gain(gain: str, entry, problems):
     where = f"gains.{gain}"
     if not isinstance(entry, dict):
         problems.append(f"{where}: expected an object")
+        return None
+    keys = set(entry)
+    if "fixed" in keys and keys & _POLY_KEYS:
+        problems.append(f"{where}.fixed: given together with a model; a gain is one or the other")
+        return None
+    extra = sorted(keys - (_FIXED_KEYS if "fixed" in keys else _POLY_KEYS))
+    if extra:
+        problems.append(f"{where}.{extra[0]}: unknown key (a gain is either {{fixed}} or {{model, x, y, terms}})")
         return None
     if "fixed" in entry:
         value = _number(entry, "fixed", where, problems, minimum=0)
@@ -215,11 +231,16 @@ def _parse_controller(doc, problems):
     ctrl = _section(doc, "controller", problems)
     if ctrl is None:
         return None
+    sample_time = _number(ctrl, "sample_time", "controller", problems, positive=True)
+    delay = _number(ctrl, "loop_delay", "controller", problems, minimum=0)
     d_filter = _number(ctrl, "d_filter", "controller", problems, minimum=0)
     limit = _number(ctrl, "integrator_limit", "controller", problems, positive=True)
     bounds = ctrl.get("gain_bounds")
     if not isinstance(bounds, dict):
         problems.append("controller.gain_bounds: missing (expected {kp, ki, kd: [lower, upper]})")
+        return None
+    for extra in sorted(set(bounds) - set(GAIN_NAMES)):
+        problems.append(f"controller.gain_bounds.{extra}: unknown gain")
         return None
     parsed = []
     for g in GAIN_NAMES:
@@ -228,9 +249,9 @@ def _parse_controller(doc, problems):
             problems.append(f"controller.gain_bounds.{g}: expected [lower, upper] with 0 <= lower <= upper, got {b!r}")
             return None
         parsed.append((float(b[0]), float(b[1])))
-    if d_filter is None or limit is None:
+    if None in (sample_time, delay, d_filter, limit):
         return None
-    return d_filter, limit, tuple(parsed)
+    return sample_time, delay, d_filter, limit, tuple(parsed)
 
 
 def _parse_document(doc, problems: list):
@@ -246,8 +267,8 @@ def _parse_document(doc, problems: list):
     if doc.get("source") not in SOURCES:
         problems.append(f"source: must be one of {SOURCES}, got {doc.get('source')!r}")
     units = doc.get("units")
-    if not isinstance(units, dict) or (units.get("angle"), units.get("torque"), units.get("time")) != ("rad", "N m", "s"):
-        problems.append(f"units: expected angle 'rad', torque 'N m', time 's', got {units!r}")
+    if not isinstance(units, dict) or any(units.get(k) != v for k, v in UNITS.items()):
+        problems.append(f"units: expected {UNITS}, got {units!r}")
     parts = tuple(parse(doc, problems) for parse in
                   (_parse_domain, _parse_gains, _parse_plant, _parse_estimator, _parse_controller))
     return None if problems or None in parts else parts
@@ -293,15 +314,16 @@ def check_file(path) -> list[str]:
 class GainSchedule:
     """Gains of one axis read off the surfaces of a ``gimbal-gain-surface/1`` document.
 
-    The consumer's contract (DESIGN.md): clamp (X2, X3) into the grid's trapezoid domain,
+    The consumer's contract (``surfaces/schema.json``): clamp (X2, X3) into the grid's trapezoid domain,
     then evaluate; a surface is never extrapolated. Every gain is kept inside the design's
     gain bounds (``controller.gain_bounds``); a document that leaves them anywhere in the
     domain is refused at construction.
 
     Attributes
     ----------
-    axis, domain, x_empty, damping, torque_limit, d_filter, integrator_limit, gain_bounds,
-    estimator (the document's estimator section)
+    axis, domain, x_empty, damping, torque_limit, sample_time and loop_delay (the controller
+    period and dead time the surfaces were designed for), d_filter, integrator_limit,
+    gain_bounds, estimator (the document's estimator section)
     """
 
     def __init__(self, doc: dict, source: str = "<document>"):
@@ -310,11 +332,12 @@ class GainSchedule:
         if problems:
             raise SurfaceFileError(f"{source}: {problems[0]}" + (f" (and {len(problems) - 1} more)"
                                                                  if len(problems) > 1 else ""))
+        doc = copy.deepcopy(doc)  # later changes to the caller's dict cannot bypass these checks
         self.document, self.source, self.axis = doc, source, doc["axis"]
         self.domain, self._gains, plant, self.estimator, controller = parsed
         self.x_empty = np.array(plant[0])
         self.damping, self.torque_limit = plant[1], plant[2]
-        self.d_filter, self.integrator_limit, self.gain_bounds = controller
+        self.sample_time, self.loop_delay, self.d_filter, self.integrator_limit, self.gain_bounds = controller
         self._check_domain()
 
     @classmethod
