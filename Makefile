@@ -15,13 +15,15 @@ stage    = $(shell $(PYTHON) design/stages.py $(1))$(if $(filter 0,$(.SHELLSTATU
 SURFACES_CODE := $(call stage,surfaces)
 PAPER_CODE    := $(call stage,paper)
 REPORTS_CODE  := $(call stage,reports)
+MC_CODE       := $(call stage,montecarlo)
 
 OURS    := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv)
 PAPER   := $(foreach a,$(AXES),surfaces/paper/$(a).json)
+MC      := reports/montecarlo.json
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces reports test bench reproduce check clean distclean
+.PHONY: all help surfaces montecarlo reports test bench reproduce check clean distclean
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
@@ -42,9 +44,14 @@ $(OURS) &: $(SURFACES_CODE) $(TOMLS) | $(STAMP)
 $(PAPER) &: $(PAPER_CODE) $(TOMLS) | $(STAMP)
 	$(PY) -m design paper-surfaces --axis $(AXES)
 
-reports: $(REPORTS) ## render the review PDFs (axis reports with validation, reproduction)
+montecarlo: $(MC) ## Monte Carlo of the whole chain over random luggage: reports/montecarlo.json (about 3 min)
 
-reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json design/axes/%.toml $(REPORTS_CODE) | $(STAMP)
+$(MC): $(OURS) $(TOMLS) $(MC_CODE) | $(STAMP)
+	$(PY) -m design montecarlo --out $@
+
+reports: $(REPORTS) ## render the review PDFs (axis reports with validation and Monte Carlo, reproduction)
+
+reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json design/axes/%.toml $(MC) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis $*
 
 reports/reproduction.pdf: $(OURS) $(PAPER) $(TOMLS) $(REPORTS_CODE) | $(STAMP)

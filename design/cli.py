@@ -87,6 +87,18 @@ def _cmd_bench(args) -> int:
     return bench.main(Path(args.out), n_jobs=args.jobs)
 
 
+def _cmd_montecarlo(args) -> int:
+    from . import montecarlo
+
+    client = _dask_client(args)
+    try:
+        return montecarlo.main(Path(args.out), runs=args.runs, seed=args.seed, n_jobs=args.jobs, axes=tuple(args.axis),
+                               backend=args.backend)
+    finally:
+        if client is not None:
+            client.close()
+
+
 def _cmd_reproduce(args) -> int:
     from . import reproduce
 
@@ -130,6 +142,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="reports/bench.json")
     p.add_argument("--jobs", type=int, default=-1)
     p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("montecarlo", help="Monte Carlo of the whole chain over random luggage")
+    p.add_argument("--axis", nargs="+", default=["pitch", "roll"])
+    p.add_argument("--runs", type=int, help="boxes per axis (default: the configuration's [montecarlo] runs)")
+    p.add_argument("--seed", type=int, help="(default: the configuration's [montecarlo] seed)")
+    p.add_argument("--out", default="reports/montecarlo.json")
+    p.add_argument("--jobs", type=int, default=-1)
+    p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"])
+    p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
+    p.set_defaults(func=_cmd_montecarlo)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")
     p.add_argument("table", choices=["table1", "table2"])

@@ -23,7 +23,7 @@ from .loop import LoopConstants
 from .plant import GRAVITY, PendulumParams, x_from_physical
 from .runtime.contract import AXES, GAIN_NAMES
 from .runtime.domain import Domain
-from .scenario import PlatformProfile
+from .scenario import PlatformProfile, StairProfile
 
 __all__ = [
     "ConfigError",
@@ -39,6 +39,8 @@ __all__ = [
     "SolverConfig",
     "Case",
     "ExperimentConfig",
+    "StairsConfig",
+    "MonteCarloConfig",
     "AXES",
     "CONFIG_DIR",
     "load_axis",
@@ -122,6 +124,12 @@ class EstimatorConfig:
     w2_cos_factor: float
     w3: tuple[float, float]
     smoothing_time_constant: float
+    memory: float          # the identifying estimator: forgetting time constant (s)
+    filter: float          # its filtered form's tau (s)
+    noise: float           # the acceleration noise its data are weighted with (rad/s^2)
+    prior_spread: float    # its prior's spread, in units of the grid's spread about the empty box
+    change_window: float   # a load change: the low-pass of the squared residual (s)
+    change_threshold: float  # ... and its threshold, in units of the noise squared
 
 
 @dataclass(frozen=True)
@@ -192,6 +200,37 @@ class ExperimentConfig:
 
 
 @dataclass(frozen=True)
+class StairsConfig:
+    """The stair-climbing profile about this axis (:class:`design.scenario.StairProfile`),
+    after ``experiment.settle`` s with the luggage loaded, simulated ``after`` s beyond it."""
+
+    tilt_deg: float
+    amplitude_deg: float
+    frequency: float
+    ramp: float
+    climb: float
+    fade: float
+    after: float
+
+
+@dataclass(frozen=True)
+class MonteCarloConfig:
+    """Random luggage for the Monte Carlo of the whole chain (:mod:`design.montecarlo`):
+    ``runs`` boxes from ``seed``, the luggage's mass (kg) and its centre of gravity's depth
+    below the axis (m) uniform in their ranges, its holding torque a share of the domain's
+    largest at that load uniform in ``offset``; X1 from the physical table, X3 from the
+    grid's levels (J linear in the luggage mass between them). ``change_mass``: the mass
+    added (or, when the box carries more, removed) mid-climb in the load-change runs (kg)."""
+
+    runs: int
+    seed: int
+    mass: tuple[float, float]
+    cg_depth: tuple[float, float]
+    offset: tuple[float, float]
+    change_mass: float
+
+
+@dataclass(frozen=True)
 class Case:
     """One experiment case (paper §4, Table 2) as physical properties of this axis."""
 
@@ -220,6 +259,8 @@ class AxisConfig:
     surfaces: dict[str, str]
     solver: SolverConfig
     experiment: ExperimentConfig
+    stairs: StairsConfig
+    montecarlo: MonteCarloConfig
     cases: tuple[Case, ...]
 
     @property
@@ -246,9 +287,27 @@ class AxisConfig:
         """The platform motion of the Table 2 runs: the design tilt after ``experiment.settle``."""
         return self.scenario.profile(start=self.experiment.settle)
 
+    def stairs_profile(self) -> StairProfile:
+        """The stair-climbing motion about this axis, after ``experiment.settle``."""
+        st = self.stairs
+        return StairProfile(math.radians(st.tilt_deg), math.radians(st.amplitude_deg), st.frequency,
+                            self.experiment.settle, st.ramp, st.climb, st.fade)
+
     def point(self, level: int, x2: float) -> np.ndarray:
         """X = [X1, X2, X3] of the plant at luggage level ``level`` with this X2."""
         return np.array([self.x1_levels[level], x2, self.grid.x3[level]])
+
+    def identifier_settings(self) -> dict:
+        """The identifying estimator's settings (``estimator.identifying`` of the surface
+        document, design.runtime.identifier.IdentifierSettings): the configured memory, filter and noise; a
+        prior centred on the empty box whose spread is ``prior_spread`` times the grid's
+        (the largest |X - X_empty| over the levels, X2 the largest half-width); X1 <= 0 (the
+        centre of gravity below the axis) and X3 >= half the smallest level."""
+        es, x1, x3 = self.estimator, self.x1_levels, np.asarray(self.grid.x3)
+        spread = (np.max(np.abs(x1 - x1[0])), max(self.grid.x2_halfwidth), np.max(np.abs(x3 - x3[0])))
+        return {"memory": es.memory, "filter": es.filter, "prior_std": [float(es.prior_spread * v) for v in spread],
+                "noise": es.noise, "x1_max": 0.0, "x3_min": 0.5 * float(x3.min()),
+                "change_window": es.change_window, "change_threshold": es.change_threshold}
 
     def max_sensitivity_at(self, x3: float) -> float:
         """The Ms bound of a plant with this X3: ``objective.max_sensitivity``, or, given one
@@ -284,6 +343,8 @@ _SECTIONS = {
     "objective": ObjectiveConfig,
     "solver": SolverConfig,
     "experiment": ExperimentConfig,
+    "stairs": StairsConfig,
+    "montecarlo": MonteCarloConfig,
 }
 _GAINS = GAIN_NAMES
 MAX_DEGREE = 5
@@ -413,7 +474,9 @@ def _check_estimator(es: EstimatorConfig) -> None:
         _number(pair[0], key)
         _number(pair[1], key, positive=True)
     _number(es.w2_cos_factor, "estimator.w2_cos_factor")
-    _number(es.smoothing_time_constant, "estimator.smoothing_time_constant", positive=True)
+    for key in ("smoothing_time_constant", "memory", "filter", "noise", "prior_spread", "change_window",
+                "change_threshold"):
+        _number(getattr(es, key), f"estimator.{key}", positive=True)
 
 
 def _check_gains(cfg: AxisConfig) -> None:
@@ -459,6 +522,24 @@ def _check_experiment(ex: ExperimentConfig, cases: tuple[Case, ...]) -> None:
             _number(getattr(c, f), f"cases.{c.name}.{f}")
 
 
+def _check_montecarlo(mc: MonteCarloConfig, st: StairsConfig) -> None:
+    _integer(mc.runs, "montecarlo.runs", 1)
+    _integer(mc.seed, "montecarlo.seed", 0)
+    for key, lo_min in (("mass", 0.0), ("cg_depth", None), ("offset", -1.0)):
+        pair = getattr(mc, key)
+        if len(pair) != 2 or not _number(pair[0], f"montecarlo.{key}") <= _number(pair[1], f"montecarlo.{key}"):
+            raise ConfigError(f"montecarlo.{key}: expected [low, high] with low <= high, got {pair!r}")
+        if lo_min is not None and pair[0] < lo_min:
+            raise ConfigError(f"montecarlo.{key}: must be >= {lo_min}, got {pair!r}")
+    if mc.offset[1] > 1.0:
+        raise ConfigError(f"montecarlo.offset: a share of the domain's holding torque, within [-1, 1], got {mc.offset!r}")
+    _number(mc.change_mass, "montecarlo.change_mass", positive=True)
+    for f in dataclasses.fields(st):
+        _number(getattr(st, f.name), f"stairs.{f.name}", positive=f.name not in ("tilt_deg", "amplitude_deg"))
+    if 2 * st.fade > st.climb:
+        raise ConfigError("stairs.fade: twice the fade must fit in stairs.climb")
+
+
 def _validate(cfg: AxisConfig) -> None:
     _check_grid(cfg.grid)
     _check_physical(cfg.physical, cfg.grid)
@@ -468,6 +549,7 @@ def _validate(cfg: AxisConfig) -> None:
     _check_gains(cfg)
     _check_solver(cfg.solver)
     _check_experiment(cfg.experiment, cfg.cases)
+    _check_montecarlo(cfg.montecarlo, cfg.stairs)
 
 
 def config_from_dict(data: dict) -> AxisConfig:

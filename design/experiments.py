@@ -1,4 +1,4 @@
-"""Table 2: the paper's three experiments in simulation, four controllers, both axes.
+"""Table 2: the paper's three experiments in simulation, five controllers, both axes.
 
 The motion platform tilts pitch and roll at the same time (paper §4); the axes are
 independent pendulums (the paper's main assumption), so each axis runs on its own. Every
@@ -15,14 +15,17 @@ import numpy as np
 import pandas as pd
 
 from .config import AxisConfig, load_axis
-from .paper import PAPER_FIXED_PID, TABLE2_ENVELOPE
+from .paper import PAPER_FIXED_PID, PAPER_TABLE2, TABLE2_ENVELOPE
 from .runtime.controller import AdaptiveController
-from .scenario import response_metrics
-from .simulate import FixedGainController, PlantSetup, simulate
+from .scenario import band_status, response_metrics
+from .simulate import EXACT, NOISY, FixedGainController, PlantSetup, simulate
 
-__all__ = ["CONTROLLERS", "run_case", "oracle_gains", "table2", "main"]
+__all__ = ["CONTROLLERS", "RUNS", "run_case", "estimation_errors", "oracle_gains", "table2", "settling_text", "main"]
 
-CONTROLLERS = ("adaptive", "adaptive-paper", "fixed", "oracle")
+CONTROLLERS = ("adaptive", "adaptive-paper-estimator", "paper", "fixed", "oracle")
+"""adaptive: our surfaces with the identifying estimator (the product); adaptive-paper-estimator:
+our surfaces with the paper's estimator; paper: the paper's surfaces and estimator; fixed: the
+paper's fixed PID; oracle: the design NLP's gains for the case's true plant."""
 SURFACES = Path("surfaces")
 
 
@@ -30,8 +33,10 @@ def _controller(cfg: AxisConfig, name: str, surfaces: Path, oracle_gains=None):
     dt, c = cfg.controller.sample_time, cfg.controller
     if name == "adaptive":
         return AdaptiveController.from_json(surfaces / f"{cfg.axis}.json", dt)
-    if name == "adaptive-paper":
-        return AdaptiveController.from_json(surfaces / "paper" / f"{cfg.axis}.json", dt)
+    if name == "adaptive-paper-estimator":
+        return AdaptiveController.from_json(surfaces / f"{cfg.axis}.json", dt, estimator="paper")
+    if name == "paper":
+        return AdaptiveController.from_json(surfaces / "paper" / f"{cfg.axis}.json", dt, estimator="paper")
     gains = PAPER_FIXED_PID if name == "fixed" else oracle_gains
     return FixedGainController(*gains, sample_time=dt, d_filter=c.d_filter, torque_limit=cfg.plant.torque_limit,
                                integrator_limit=c.integrator_limit)
@@ -42,6 +47,22 @@ def oracle_gains(cfg: AxisConfig, x_true, problem=None) -> tuple[float, float, f
     from .tuning import TuningProblem
 
     return tuple((problem or TuningProblem(cfg)).solve_point(x_true).gains)
+
+
+def estimation_errors(cfg: AxisConfig, log: pd.DataFrame, profile) -> dict:
+    """How well the controller knew its load (filtered estimate, the scheduler's input):
+    |X3 error| / X3 at the end of the loading (the platform about to move), its largest
+    during the platform's motion, at the end of the first motion and at the end of the run;
+    |X2 error| over the level's half-width, largest from the end of the loading on."""
+    t = log["time"].to_numpy()
+    e3 = np.abs(log["x3_f"].to_numpy() / log["x3_true"].to_numpy() - 1)
+    a = np.array([cfg.grid.domain.halfwidth(v) for v in log["x3_true"].to_numpy()])
+    e2 = np.abs(log["x2_f"].to_numpy() - log["x2_true"].to_numpy()) / a
+    moving = (t >= profile.start) & (t < profile.end)
+    at = lambda time: float(e3[np.searchsorted(t, time) - 1])  # noqa: E731
+    return {"x3_error_end_of_loading": at(profile.start), "x3_error_motion_max": float(e3[moving].max()),
+            "x3_error_end_of_first_motion": at(profile.start + profile.ramp), "x3_error_end": float(e3[-1]),
+            "x2_error_max": float(e2[t >= profile.start].max())}
 
 
 def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, oracle=None,
@@ -55,38 +76,54 @@ def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, 
                    **sim_options)
     t, th = log["time"].to_numpy(), log["theta"].to_numpy()
     overshoot, settling = response_metrics(t, th, profile, cfg.experiment.band_fraction)
+    left, settled = band_status(t, th, profile, cfg.experiment.band_fraction)
     after = t >= profile.start
     ise = float(np.sum(th[after] ** 2) * cfg.controller.sample_time)
     row = {"axis": cfg.axis, "case": case.name, "controller": controller, "overshoot_deg": overshoot,
-           "settling_s": settling, "ise": ise,
+           "settling_s": settling, "left_band": left, "settled": settled, "ise": ise,
            "max_torque": float(np.max(np.abs(log["torque"]))), "finite": bool(np.all(np.isfinite(log["command"])))}
+    if controller.startswith("adaptive"):
+        row.update(estimation_errors(cfg, log, profile))
     return row, log
+
+
+RUNS = [(name, EXACT) for name in CONTROLLERS] + [("adaptive", NOISY)]
+"""Every controller with exact sensors, and the product with the validation's noisy ones."""
 
 
 def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None = None) -> dict:
     """All cases, axes and controllers. ``logs``, if given, receives the adaptive runs' time
     series as ``logs[axis][case]`` (the reproduction report's Figures 9-11)."""
+    from .tuning import TuningProblem
+
     rows, ratios = [], []
     for axis in axes:
-        from .tuning import TuningProblem
-
         cfg = load_axis(axis)
         problem = TuningProblem(cfg)  # one NLP per axis for every case's oracle
         for case in cfg.cases:
             oracle = oracle_gains(cfg, case.x, problem)
             case_rows = {}
-            for name in CONTROLLERS:
-                row, log = run_case(cfg, case, name, surfaces, oracle)
-                if logs is not None and name == "adaptive":
+            for name, sensors in RUNS:
+                row, log = run_case(cfg, case, name, surfaces, oracle, sensors=sensors)
+                row["sensors"] = "exact" if sensors is EXACT else "noisy"
+                if logs is not None and name == "adaptive" and sensors is EXACT:
                     logs.setdefault(axis, {})[case.name] = log.iloc[::5].reset_index(drop=True)
                 if name == "oracle":
                     row["gains"] = list(oracle)
                 rows.append(row)
-                case_rows[name] = row
-            ratios.append({"axis": axis, "case": case.name,
-                           "ise_adaptive_over_oracle": case_rows["adaptive"]["ise"] / case_rows["oracle"]["ise"]})
+                case_rows[name, row["sensors"]] = row
+            ratios.append({"axis": axis, "case": case.name, "ise_adaptive_over_oracle":
+                           case_rows["adaptive", "exact"]["ise"] / case_rows["oracle", "exact"]["ise"],
+                           "overshoot_adaptive_minus_oracle_deg": case_rows["adaptive", "exact"]["overshoot_deg"]
+                           - case_rows["oracle", "exact"]["overshoot_deg"]})
+    return {"rows": rows, "ise_ratio": ratios, "definitions": _definitions(axes), "envelope": dict(TABLE2_ENVELOPE),
+            "paper": {a: {c: {"overshoot_deg": v[0], "settling_s": v[1]} for c, v in PAPER_TABLE2[a].items()}
+                      for a in axes}}
+
+
+def _definitions(axes) -> dict:
     cfgs = {a: load_axis(a) for a in axes}
-    definitions = {
+    return {
         a: {"platform_tilt_deg": c.scenario.tilt_deg, "ramp_s": c.scenario.ramp, "hold_s": c.scenario.hold,
             "settle_before_s": c.experiment.settle,
             "band": f"{100 * c.experiment.band_fraction:g} % of the platform tilt",
@@ -97,8 +134,13 @@ def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None 
             "cases": {k.name: {"mass": k.mass, "cp": k.cp, "ch": k.ch, "inertia": k.inertia,
                                "x": [float(v) for v in k.x]} for k in c.cases}}
         for a, c in cfgs.items()}
-    return {"rows": rows, "ise_ratio": ratios, "definitions": definitions,
-            "envelope": dict(TABLE2_ENVELOPE)}
+
+
+def settling_text(row: dict) -> str:
+    """Settling as a reader should take it: a time, "none" (never left the band) or "not settled"."""
+    if not row["left_band"]:
+        return "none"
+    return f"{row['settling_s']:.2f}" if row["settled"] else "not settled"
 
 
 def main(as_json: bool = False) -> int:
@@ -108,16 +150,25 @@ def main(as_json: bool = False) -> int:
         return 0
     env = r["envelope"]
     print(f"Table 2 (simulation; paper envelope: overshoot <= {env['overshoot_deg']:g} deg, "
-          f"settling <= {env['settling_s']:g} s)")
-    print(f"{'axis':6s} {'case':11s} {'controller':15s} {'overshoot deg':>14s} {'settling s':>11s} {'ISE rad^2 s':>12s}")
+          f"settling <= {env['settling_s']:g} s; settling 'none': the box never left the band)")
+    print(f"{'axis':6s} {'case':11s} {'controller':25s} {'overshoot deg':>14s} {'settling s':>12s} {'ISE rad^2 s':>12s}"
+          f"   X3 error end of loading / motion max / end")
     for row in r["rows"]:
-        print(f"{row['axis']:6s} {row['case']:11s} {row['controller']:15s} {row['overshoot_deg']:14.2f} "
-              f"{row['settling_s']:11.2f} {row['ise']:12.3e}")
+        name = row["controller"] + (" (noisy)" if row["sensors"] == "noisy" else "")
+        est = (f"   {100 * row['x3_error_end_of_loading']:5.1f} / {100 * row['x3_error_motion_max']:5.1f} / "
+               f"{100 * row['x3_error_end']:5.1f} %") if "x3_error_end" in row else ""
+        print(f"{row['axis']:6s} {row['case']:11s} {name:25s} {row['overshoot_deg']:14.2f} {settling_text(row):>12s} "
+              f"{row['ise']:12.3e}{est}")
+        if row["controller"] == "oracle":
+            paper = r["paper"][row["axis"]][row["case"]]
+            print(f"{row['axis']:6s} {row['case']:11s} {'paper (measured)':25s} {paper['overshoot_deg']:14.2f} "
+                  f"{paper['settling_s']:12.2f}")
     print("ISE adaptive / oracle: " + ", ".join(f"{q['axis']} {q['case']} {q['ise_adaptive_over_oracle']:.2f}"
                                                for q in r["ise_ratio"]))
     d = r["definitions"]["pitch"]
     print(f"Platform: pitch {r['definitions']['pitch']['platform_tilt_deg']:g} deg and roll "
           f"{r['definitions']['roll']['platform_tilt_deg']:g} deg, {d['ramp_s']:g} s quintic ramps, "
           f"{d['hold_s']:g} s hold, after {d['settle_before_s']:g} s settling with the luggage loaded. "
-          f"Band {d['band']}; settling {d['settling']}.")
+          f"Band {d['band']}; settling {d['settling']}. Noisy: IMU angle 0.05 deg and gyro 0.25 deg/s (1 sigma), "
+          "no measured angular acceleration on box or robot.")
     return 0

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .atomic import atomic_write_text
 from .config import AxisConfig
+from .plant import GRAVITY
 from .runtime.contract import GAIN_NAMES, SCHEMA_ID, UNITS
 from .surface import Surface
 
@@ -50,7 +51,7 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
                      note: str | None = None) -> dict:
     """The JSON document of one axis (a plain dict, ready for :func:`dumps`)."""
     domain = cfg.grid.domain
-    es = cfg.estimator
+    es, ident = cfg.estimator, cfg.identifier_settings()
     doc = {
         "schema": SCHEMA_ID,
         "axis": cfg.axis,
@@ -63,10 +64,13 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
             "x_empty": [float(v) for v in cfg.x_empty],
             "damping": cfg.plant.damping,
             "torque_limit": cfg.plant.torque_limit,
+            "pivot_height": cfg.plant.pivot_height,
+            "gravity": GRAVITY,
         },
         "estimator": {
             "weights": {"w1": list(es.w1), "w2_cos_factor": es.w2_cos_factor, "w3": list(es.w3)},
             "smoothing_time_constant": es.smoothing_time_constant,
+            "identifying": ident,
         },
         "controller": {
             "sample_time": cfg.controller.sample_time,

@@ -14,13 +14,18 @@ from .export import surface_document, write_document
 from .surface import Normalisation, Surface, poly_terms
 
 __all__ = ["PAPER_NORMALISATION", "PAPER_COEFFICIENTS", "PAPER_FIXED", "PAPER_FIXED_PID", "TABLE2_ENVELOPE",
-           "PAPER_NOTE", "paper_surfaces", "write_paper_surfaces"]
+           "PAPER_TABLE2", "PAPER_NOTE", "paper_surfaces", "write_paper_surfaces"]
 
 PAPER_FIXED_PID = (1.2, 0.2, 0.5)
 """The fixed PID of the paper's simulation (§2.4, Table 1) and its comparison (Kp, Ki, Kd)."""
 
 TABLE2_ENVELOPE = {"overshoot_deg": 2.0, "settling_s": 2.45}
 """The paper's summary of Table 2 (§4): every overshoot <= 2 deg, every settling time <= 2.45 s."""
+
+PAPER_TABLE2 = {  # the paper's measured Table 2 (§4): overshoot (deg), settling (s) per axis and case
+    "pitch": {"empty": (1.7, 0.64), "3kg-offset": (1.21, 2.11), "5kg": (1.77, 2.19)},
+    "roll": {"empty": (1.18, 1.67), "3kg-offset": (1.45, 2.45), "5kg": (2.0, 2.1)},
+}
 
 PAPER_NOTE = ("The paper's published surfaces (Sim & Jin 2022, eq. 17-20 and 22-24, signs restored), "
               "with its printed normalisation constants. The paper does not state the angle unit of its "

@@ -90,13 +90,15 @@ class AxisInputs:
     points: pd.DataFrame
     validation: pd.DataFrame | None = None
     sensitivity: pd.DataFrame | None = None
+    montecarlo: dict | None = None
 
     @classmethod
-    def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None) -> "AxisInputs":
+    def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None) -> "AxisInputs":
         doc_path = surfaces / f"{cfg.axis}.json"
         schedule = GainSchedule.load(doc_path)
         return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(surfaces / "paper" / f"{cfg.axis}.json"),
-                   pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False), validation, sensitivity)
+                   pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False), validation, sensitivity,
+                   montecarlo)
 
     @property
     def scheduled(self) -> list[str]:
@@ -105,9 +107,10 @@ class AxisInputs:
 
 
 def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), validation: pd.DataFrame | None = None,
-                sensitivity: pd.DataFrame | None = None) -> int:
-    """Write the review report of one axis; returns the page count."""
-    r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity)
+                sensitivity: pd.DataFrame | None = None, montecarlo: dict | None = None) -> int:
+    """Write the review report of one axis; returns the page count. ``montecarlo``: this
+    axis's part of :func:`design.montecarlo.run`."""
+    r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity, montecarlo)
     with plt.rc_context(_RC):
         out = _Pdf(Path(path), f"Gain surfaces, {cfg.axis} axis")
         _cover_page(out, r)
@@ -122,6 +125,8 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), 
         _paper_page(out, r)
         if sensitivity is not None:
             _x1_page(out, r)
+        if montecarlo is not None:
+            _montecarlo_page(out, r)
         out.close()
     return out.pages
 
@@ -298,6 +303,41 @@ def _x1_page(out: _Pdf, r: AxisInputs) -> None:
           f"scaled by {sorted(set(pert.x1_factor))}, the optimised gains change by at most "
           f"{pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the nominal gains costs at "
           f"most {pert.cost_increase_pct.max():.2f} %.")
+    out.save(fig)
+
+
+def _montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
+    mc, env = r.montecarlo, TABLE2_ENVELOPE
+    rows = []
+    for key, s in mc["summary"].items():
+        if key.startswith("load-change"):
+            continue
+        rows.append([key, f"{100 * s['inside_envelope']:.1f}" if "inside_envelope" in s else "-",
+                     s["overshoot_p95_deg"], s["overshoot_p95_true_x_deg"], s["overshoot_max_deg"],
+                     s.get("settling_p95_s", "-"), 100 * s["x3_error_end_median"], 100 * s["x3_error_end_p95"],
+                     s.get("ise_over_oracle_p95", "-")])
+    fig = plt.figure(figsize=A4)
+    _table(fig.add_axes([0.04, 0.62, 0.92, 0.3]),
+           ["scenario / sensors", "inside (%)", "P95 ovs (deg)", "true X (deg)", "max ovs (deg)", "P95 settling (s)",
+            "X3 err median (%)", "X3 err P95 (%)", "ISE / oracle P95"], rows,
+           f"Monte Carlo of the whole chain: {mc['runs']} random boxes (seed {mc['seed']})", size=6.5)
+    st = mc["settings"]
+    lines = [f"Luggage drawn uniformly: mass {st['mass'][0]:g}-{st['mass'][1]:g} kg, centre of gravity "
+             f"{st['cg_depth'][0]:g}-{st['cg_depth'][1]:g} m below the axis, holding torque "
+             f"{st['offset'][0]:g} to {st['offset'][1]:g} of the domain's at that load.",
+             f"table2: loading, {r.cfg.experiment.settle:g} s settling, the platform test of Table 2; inside: overshoot "
+             f"<= {env['overshoot_deg']:g} deg and settling <= {env['settling_s']:g} s. stairs: the stair profile of "
+             "the configuration. exact: every sensor exact; noisy: IMU angle 0.05 deg, gyro 0.25 deg/s, no "
+             "measured angular acceleration. true X: the same runs with the box's true X given to the scheduler. "
+             "X3 err: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
+             "for the box's true X."]
+    for sensors in ("exact", "noisy"):
+        s = mc["summary"][f"load-change/{sensors}"]
+        lines.append(f"Load change mid-climb ({st['change_mass']:g} kg), {sensors} sensors: X3 estimate within 5 % "
+                     f"after P95 {s['x3_settle_p95_s']:.2f} s, at most {s['x3_settle_max_s']:.2f} s; "
+                     f"{100 * s['settled_share']:.0f} % of the runs within 5 % at the end.")
+    for k, line in enumerate(lines):
+        _para(fig, 0.06, 0.58 - 0.06 * k, line, size=7.5, width=130)
     out.save(fig)
 
 

@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -20,13 +21,16 @@ __all__ = ["review_axis", "review_reproduction"]
 
 
 def review_axis(axis: str, surfaces: Path, out: Path, density: int = 2, n_jobs: int = -1) -> Path:
-    """reports/<axis>.pdf: validation between grid points, X1 study, the pages."""
+    """reports/<axis>.pdf: validation between grid points, X1 study, the Monte Carlo
+    (``<out>/montecarlo.json``, made by ``python -m design montecarlo``), the pages."""
     cfg = load_axis(axis)
     schedule = GainSchedule.load(surfaces / f"{cfg.axis}.json")
     problem = TuningProblem(cfg)  # one NLP for the validation costs and the X1 study
     validation = validate_between(cfg, schedule, density, n_jobs=n_jobs, progress=True, problem=problem)
+    mc_path = out / "montecarlo.json"
+    montecarlo = json.loads(mc_path.read_text())["axes"].get(cfg.axis) if mc_path.exists() else None
     path = out / f"{cfg.axis}.pdf"
-    pages = axis_report(cfg, path, surfaces, validation, x1_sensitivity(cfg, problem=problem))
+    pages = axis_report(cfg, path, surfaces, validation, x1_sensitivity(cfg, problem=problem), montecarlo)
     print(f"wrote {path} ({pages} pages)", file=sys.stderr)
     return path
 

@@ -1,10 +1,16 @@
-"""Closed-loop simulation of one axis on the validation plant, with any controller.
+"""Closed-loop simulation of one axis on the validation plant, one box or many at once.
 
 The plant is :func:`design.plant.box_acceleration` with the motor's first-order torque lag
 and saturation (the same functions the optimiser integrates). The controller is sampled:
-at every period it reads the IMU (theta, theta', theta'') and the encoder (alpha' =
-theta' - phi'), and its torque command is held until the next sample (zero-order hold);
-between samples the plant is integrated with RK4. Numpy only.
+at every period it reads the sensors (:class:`Sensors`: the IMU's angle, rate and maybe
+acceleration, the encoder's angle and rate, maybe the robot's own IMU) and its torque
+command is held until the next sample (zero-order hold); between samples the plant is
+integrated with RK4. The box's luggage may change at a given time (:class:`Luggage`).
+
+:func:`simulate` runs one box with any controller (``step(...) -> torque``) and logs every
+sample; :func:`simulate_batch` runs many boxes with a
+:class:`design.runtime.BatchController`, on numpy arrays, and logs what a Monte Carlo needs.
+The two share the physics, the RK4 step and the sensor model. Numpy only.
 """
 
 from __future__ import annotations
@@ -20,32 +26,81 @@ from .config import PlantConfig
 from .integrate import rk4_step
 from .runtime.estimator import MATH_OPS
 from .runtime.pid import PID
-from .scenario import PlatformProfile
 
-__all__ = ["PlantSetup", "FixedGainController", "simulate"]
+__all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "FixedGainController", "Faults", "simulate",
+           "simulate_batch", "BatchLog"]
+
+
+@dataclass(frozen=True)
+class Luggage:
+    """A change of the box's load during a run: from ``time`` (s) the plant is ``x``."""
+
+    time: float
+    x: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class PlantSetup:
     """The simulated device of one axis (DESIGN.md, "The plant used for design and validation"):
-    the true X and the plant's damping, torque limit and lag, and pivot height."""
+    the true X (one box: 3 floats; a batch: an array (3, n)), the plant's damping, torque
+    limit and lag, and pivot height, and a load change if any."""
 
-    x: tuple[float, float, float]
+    x: tuple
     plant: PlantConfig
+    change: Luggage | None = None
 
     @classmethod
-    def from_config(cls, cfg, x) -> "PlantSetup":
-        return cls(tuple(float(v) for v in x), cfg.plant)
+    def from_config(cls, cfg, x, change: Luggage | None = None) -> "PlantSetup":
+        x = tuple(float(v) for v in x) if np.ndim(x) == 1 else np.asarray(x, dtype=float)
+        return cls(x, cfg.plant, change)
 
-    def rates(self, state, command, phi, phi_dot, phi_ddot):
-        """d/dt of (theta, omega, Tm) under a held torque command (plain floats: the
-        per-step path, without numpy's per-call overhead on scalars)."""
-        th, om, tm = state.tolist()
+    def x_at(self, t: float):
+        """X at time t (after a load change, the new one)."""
+        return self.change.x if self.change is not None and t >= self.change.time else self.x
+
+    def rates(self, x, state, command, phi, phi_dot, phi_ddot, ops=MATH_OPS):
+        """d/dt of (theta, omega, Tm) under a held torque command; one box on floats
+        (``MATH_OPS``) or a batch on arrays (``plant.NUMPY_OPS``)."""
+        th, om, tm = state.tolist() if ops is MATH_OPS else state
         p = self.plant
-        dtm = plant.torque_rate(tm, command, p.torque_limit, p.torque_lag, ops=MATH_OPS) if p.torque_lag > 0 else 0.0
-        acc = plant.box_acceleration(self.x, th, om, tm, phi, phi_dot, phi_ddot, p.damping, p.pivot_height,
-                                     ops=MATH_OPS)
+        dtm = plant.torque_rate(tm, command, p.torque_limit, p.torque_lag, ops=ops) if p.torque_lag > 0 else 0.0 * tm
+        acc = plant.box_acceleration(x, th, om, tm, phi, phi_dot, phi_ddot, p.damping, p.pivot_height, ops=ops)
         return np.array([om, acc, dtm])
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """What the controller is given at each sample.
+
+    Gaussian white noise on the IMU's angle (rad) and rate (rad/s), 1 sigma; whether the
+    IMU gives theta'' (else the controller gets None), whether the robot's IMU gives phi''
+    and whether the encoder gives its angle alpha (else None). The encoder's rate and the
+    motor's torque are exact.
+    """
+
+    noise_theta: float = 0.0
+    noise_omega: float = 0.0
+    theta_ddot: bool = True
+    platform_accel: bool = True
+    alpha: bool = True
+
+    def noise(self, steps: int, seed: int, runs=(0,)) -> tuple[np.ndarray, np.ndarray]:
+        """The noise of ``runs`` over ``steps`` samples, shape (steps, len(runs)): each run's
+        own generator (seed, run), so a run's noise is the same alone or in a batch."""
+        th, om = np.zeros((steps, len(runs))), np.zeros((steps, len(runs)))
+        if self.noise_theta or self.noise_omega:
+            for j, run in enumerate(runs):
+                rng = np.random.default_rng([seed, run])
+                th[:, j], om[:, j] = rng.normal(0, self.noise_theta, steps), rng.normal(0, self.noise_omega, steps)
+        return th, om
+
+
+EXACT = Sensors()
+"""Every signal, exact: the IMU's theta'', the robot's phi'', the encoder's angle."""
+NOISY = Sensors(noise_theta=math.radians(0.05), noise_omega=math.radians(0.25), theta_ddot=False,
+                platform_accel=False, alpha=True)
+"""A MEMS IMU: angle 0.05 deg and gyro 0.25 deg/s (1 sigma, white), no angular acceleration;
+no IMU on the robot; the encoder's angle and rate."""
 
 
 class FixedGainController:
@@ -55,7 +110,7 @@ class FixedGainController:
         self.pid = PID(kp, ki, kd, sample_time, d_filter, torque_limit, integrator_limit)
         self.gains = (kp, ki, kd)
 
-    def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None):
+    def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, **sensors):
         return self.pid.step(theta, theta_dot)
 
 
@@ -71,32 +126,33 @@ class Faults:
         return any(t0 <= t < t1 for t0, t1 in windows)
 
 
-class _Sensors:
-    """What the controller reads at a sample: IMU (angle, rate, acceleration) with optional
-    Gaussian noise and NaN windows, encoder rate alpha' = theta' - phi' (stuck in its windows)."""
+class _Readings:
+    """The sensor model of one run: noise, what is given, and faults (``simulate``)."""
 
-    def __init__(self, noise, faults: Faults | None, seed: int):
-        self.noise, self.faults = noise, faults or Faults()
-        self.rng = np.random.default_rng(seed)
+    def __init__(self, sensors: Sensors, noise, faults: Faults | None):
+        self.sensors, self.faults = sensors, faults or Faults()
+        self.noise_theta, self.noise_omega = (a.tolist() for a in noise)  # floats: the controller's fast path
+        self.noisy = bool(sensors.noise_theta or sensors.noise_omega)
         self._stuck_alpha = 0.0
 
-    def read(self, t, th, om, acc, dphi):
-        m_th, m_om, m_acc = th, om, acc
-        if self.noise is not None:
-            m_th += self.rng.normal(0, self.noise[0])
-            m_om += self.rng.normal(0, self.noise[1])
-        alpha_dot = om - dphi
+    def read(self, k, t, th, om, acc, phi, dphi, ddphi) -> tuple:
+        s = self.sensors
+        m_th, m_om = (th + self.noise_theta[k], om + self.noise_omega[k]) if self.noisy else (th, om)
+        m_acc = acc if s.theta_ddot else None
+        alpha, alpha_dot = th - phi, om - dphi
         if Faults._inside(t, self.faults.imu_nan):
-            m_th = m_om = m_acc = math.nan
+            m_th = m_om = math.nan
+            m_acc = None if m_acc is None else math.nan
         if Faults._inside(t, self.faults.encoder_stuck):
             alpha_dot = self._stuck_alpha
         else:
             self._stuck_alpha = alpha_dot
-        return m_th, m_om, m_acc, alpha_dot
+        return m_th, m_om, m_acc, alpha_dot, (alpha if s.alpha else None), (ddphi if s.platform_accel else None)
 
 
 _COLUMNS = ("time", "theta", "theta_dot", "platform", "alpha_dot", "torque", "command", "theta_ddot",
-            "theta_ddot_model", "x1_est", "x2_est", "x3_est", "x1_f", "x2_f", "x3_f", "kp", "ki", "kd")
+            "theta_ddot_model", "x1_est", "x2_est", "x3_est", "x1_f", "x2_f", "x3_f", "kp", "ki", "kd",
+            "x1_true", "x2_true", "x3_true")
 
 
 class _Log:
@@ -107,11 +163,12 @@ class _Log:
         self.controller, self.damping = controller, damping
         self.has_state = hasattr(controller, "state")
 
-    def record(self, k, t, th, om, tm, phi, dphi, acc, command, alpha_seen):
+    def record(self, k, t, x, th, om, tm, phi, dphi, acc, command, alpha_seen):
         c = self.cols
         c["time"][k], c["theta"][k], c["theta_dot"][k], c["platform"][k] = t, th, om, phi
         c["alpha_dot"][k] = om - dphi  # true encoder rate (the controller may have seen it stuck)
         c["torque"][k], c["command"][k], c["theta_ddot"][k] = tm, command, acc
+        c["x1_true"][k], c["x2_true"][k], c["x3_true"][k] = x
         if self.has_state:
             s = self.controller.state
             xe, xf = s.x_estimate, s.x_filtered
@@ -128,22 +185,28 @@ class _Log:
         return pd.DataFrame(self.cols)
 
 
-def simulate(setup: PlantSetup, controller, profile: PlatformProfile, duration: float, sample_time: float,
-             *, theta0: float = 0.0, torque0: float = 0.0, noise: tuple[float, float] | None = None,
-             faults: Faults | None = None, seed: int = 0) -> pd.DataFrame:
-    """Simulate ``duration`` s; one row per controller sample.
+def _platform_samples(profile, n: int, dt: float) -> list:
+    """(phi, phi', phi'') at every sample and midpoint, as lists of floats."""
+    return np.column_stack(profile(np.arange(2 * n + 1) * (dt / 2))).tolist()
+
+
+def simulate(setup: PlantSetup, controller, profile, duration: float, sample_time: float,
+             *, theta0: float = 0.0, torque0: float = 0.0, sensors: Sensors = EXACT, faults: Faults | None = None,
+             seed: int = 0, run: int = 0) -> pd.DataFrame:
+    """Simulate one box for ``duration`` s; one row per controller sample.
 
     Parameters
     ----------
     setup : PlantSetup
-        The true plant.
+        The true plant (X as three floats).
     controller
-        Anything with ``step(theta, theta_dot, theta_ddot, alpha_dot, torque=None) -> torque``;
-        if it has a ``state`` (the adaptive controller) its X estimates and gains are logged.
-    profile : PlatformProfile
-        The platform (robot) tilt over time.
-    noise : (s_theta, s_omega), optional
-        Gaussian IMU noise on angle and rate (rad, rad/s).
+        Anything with ``step(theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha,
+        platform_accel) -> torque``; if it has a ``state`` (the adaptive controller) its X
+        estimates and gains are logged.
+    profile
+        The platform (robot) tilt over time: ``profile(t) -> (phi, phi', phi'')``.
+    sensors : Sensors
+        What the controller is given; its noise is run ``run``'s of ``seed``.
     faults : Faults, optional
         IMU samples replaced by NaN, encoder rate stuck at its last value.
 
@@ -151,24 +214,72 @@ def simulate(setup: PlantSetup, controller, profile: PlatformProfile, duration: 
     -------
     pandas.DataFrame
         time, theta, theta_dot, platform, alpha_dot (true), torque (applied), command, theta_ddot (real),
-        theta_ddot_model (N^T X_estimate), x1_est..x3_est, x1_f..x3_f, kp, ki, kd.
+        theta_ddot_model (N^T X_estimate), x1_est..x3_est, x1_f..x3_f, kp, ki, kd, x1_true..x3_true.
     """
     n, dt = int(round(duration / sample_time)), sample_time
     p = setup.plant
-    sensors, log = _Sensors(noise, faults, seed), _Log(n, controller, p.damping)
+    noise = tuple(a[:, 0] for a in sensors.noise(n, seed, (run,)))
+    readings, log = _Readings(sensors, noise, faults), _Log(n, controller, p.damping)
     state = np.array([theta0, 0.0, torque0])
-    platform = np.column_stack(profile(np.arange(2 * n + 1) * (dt / 2))).tolist()  # samples and midpoints
+    platform = _platform_samples(profile, n, dt)
     for k in range(n):
         t = k * dt
+        x = setup.x_at(t)
         phi, dphi, ddphi = platform[2 * k]
         th, om, tm = state.tolist()
-        acc = plant.box_acceleration(setup.x, th, om, tm, phi, dphi, ddphi, p.damping, p.pivot_height, ops=MATH_OPS)
-        m_th, m_om, m_acc, alpha_dot = sensors.read(t, th, om, acc, dphi)
-        command = controller.step(m_th, m_om, m_acc, alpha_dot, torque=tm)
-        log.record(k, t, th, om, tm, phi, dphi, acc, command, alpha_dot)
+        acc = plant.box_acceleration(x, th, om, tm, phi, dphi, ddphi, p.damping, p.pivot_height, ops=MATH_OPS)
+        m_th, m_om, m_acc, alpha_dot, alpha, pacc = readings.read(k, t, th, om, acc, phi, dphi, ddphi)
+        command = controller.step(m_th, m_om, m_acc, alpha_dot, torque=tm, alpha=alpha, platform_accel=pacc)
+        log.record(k, t, x, th, om, tm, phi, dphi, acc, command, alpha_dot)
         # RK4 over one period, command held (zero-order hold)
-        state = rk4_step(lambda z, pl: setup.rates(z, command, *pl), state, dt,
+        state = rk4_step(lambda z, pl: setup.rates(x, z, command, *pl), state, dt,
                          platform[2 * k], platform[2 * k + 1], platform[2 * k + 2])
         if p.torque_lag <= 0:
             state[2] = plant.saturate(command, p.torque_limit)
     return log.frame()
+
+
+@dataclass
+class BatchLog:
+    """What :func:`simulate_batch` keeps: ``time`` (steps,), ``theta`` and ``torque`` (steps, n)
+    at every sample, and every ``every``-th sample of the controller's filtered estimate
+    ``x_filtered`` (steps // every, 3, n) with its times ``time_coarse``."""
+
+    time: np.ndarray
+    theta: np.ndarray
+    torque: np.ndarray
+    time_coarse: np.ndarray
+    x_filtered: np.ndarray
+
+
+def simulate_batch(setup: PlantSetup, controller, profile, duration: float, sample_time: float, *,
+                   sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10) -> BatchLog:
+    """Simulate n boxes at once (``setup.x``: (3, n)) with a batch controller (``step`` on
+    arrays (n,)); run j's noise is run ``runs[j]``'s of ``seed`` (default: 0..n-1)."""
+    x_all = np.asarray(setup.x, dtype=float)
+    m = x_all.shape[1]
+    runs = list(range(m)) if runs is None else list(runs)
+    n, dt = int(round(duration / sample_time)), sample_time
+    p = setup.plant
+    noise_theta, noise_omega = sensors.noise(n, seed, runs)
+    state = np.zeros((3, m))
+    platform = _platform_samples(profile, n, dt)
+    out = BatchLog(np.arange(n) * dt, np.empty((n, m)), np.empty((n, m)), np.arange(0, n, every) * dt,
+                   np.empty((len(range(0, n, every)), 3, m)))
+    for k in range(n):
+        t = k * dt
+        x = np.asarray(setup.x_at(t), dtype=float)
+        phi, dphi, ddphi = platform[2 * k]
+        th, om, tm = state
+        acc = plant.box_acceleration(x, th, om, tm, phi, dphi, ddphi, p.damping, p.pivot_height, ops=plant.NUMPY_OPS)
+        command = controller.step(th + noise_theta[k], om + noise_omega[k], acc if sensors.theta_ddot else None,
+                                  om - dphi, torque=tm, alpha=(th - phi) if sensors.alpha else None,
+                                  platform_accel=(ddphi + 0 * th) if sensors.platform_accel else None)
+        out.theta[k], out.torque[k] = th, tm
+        if k % every == 0:
+            out.x_filtered[k // every] = controller.x_filtered
+        state = rk4_step(lambda z, pl: setup.rates(x, z, command, *pl, ops=plant.NUMPY_OPS), state, dt,
+                         platform[2 * k], platform[2 * k + 1], platform[2 * k + 2])
+        if p.torque_lag <= 0:
+            state[2] = plant.saturate(command, p.torque_limit, ops=plant.NUMPY_OPS)
+    return out

@@ -30,6 +30,8 @@ STAGES = {
     "surfaces": (("design/pipeline.py",), COMMAND),
     # the paper's published surfaces in the same format
     "paper": (("design/paper.py",), COMMAND),
+    # the Monte Carlo of the whole chain (reports/montecarlo.json)
+    "montecarlo": (("design/montecarlo.py",), COMMAND),
     # the review reports: validation sweeps, X1 study, Table 1 and 2, their pages
     "reports": (("design/review.py",), COMMAND),
     # the benchmarks of `make bench`

@@ -43,18 +43,35 @@ def test_table1_command_output(table1, monkeypatch, capsys):
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_table2_adaptive_meets_envelope_and_beats_fixed(axis):
-    # paper §4 summary: every overshoot <= 2 deg and every settling time <= 2.45 s; and never
-    # worse than the fixed PID in Table 2's own metrics, overshoot and settling
-    cfg = load_axis(axis)
+def test_table2_adaptive_meets_envelope_and_beats_fixed(axis, request):
+    """Every Table 2 case with the product (identifying estimator, committed surfaces):
+
+    * exact sensors: the paper's envelope (§4: overshoot <= 2 deg, settling <= 2.45 s); X3
+      known within 5 % before the platform moves and throughout its motion, X2 within 5 %
+      of the level's half-width; ISE at most 1.25 times and overshoot within 0.1 deg of the
+      oracle's (the design NLP's gains for the true plant); never worse than the fixed PID;
+    * noisy sensors (IMU angle 0.05 deg, gyro 0.25 deg/s, theta'' from the gyro): the
+      envelope, and X3 within 10 % by the end of the run.
+    """
+    from design.experiments import oracle_gains
+    from design.simulate import NOISY
+
+    cfg, problem = load_axis(axis), request.getfixturevalue(f"{axis}_problem")
+    env = TABLE2_ENVELOPE
     for case in cfg.cases:
         adaptive, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces")
         fixed, _ = run_case(cfg, case, "fixed", ROOT / "surfaces")
-        assert adaptive["finite"]
-        assert adaptive["overshoot_deg"] <= TABLE2_ENVELOPE["overshoot_deg"], (case.name, adaptive)
-        assert adaptive["settling_s"] <= TABLE2_ENVELOPE["settling_s"], (case.name, adaptive)
-        assert adaptive["settling_s"] <= fixed["settling_s"], (case.name, adaptive, fixed)
-        assert adaptive["overshoot_deg"] <= fixed["overshoot_deg"], (case.name, adaptive, fixed)
+        oracle, _ = run_case(cfg, case, "oracle", ROOT / "surfaces", oracle_gains(cfg, case.x, problem))
+        noisy, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces", sensors=NOISY)
+        for row in (adaptive, noisy):
+            assert row["finite"] and row["overshoot_deg"] <= env["overshoot_deg"], (case.name, row)
+            assert row["settling_s"] <= env["settling_s"] and row["settled"], (case.name, row)
+        assert adaptive["x3_error_end_of_loading"] <= 0.05 and adaptive["x3_error_motion_max"] <= 0.05, adaptive
+        assert adaptive["x2_error_max"] <= 0.05, adaptive
+        assert adaptive["ise"] <= 1.25 * oracle["ise"], (case.name, adaptive["ise"], oracle["ise"])
+        assert abs(adaptive["overshoot_deg"] - oracle["overshoot_deg"]) <= 0.1, (case.name, adaptive, oracle)
+        assert adaptive["settling_s"] <= fixed["settling_s"] and adaptive["overshoot_deg"] <= fixed["overshoot_deg"]
+        assert noisy["x3_error_end"] <= 0.10, (case.name, noisy)
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from design import plant
-from design.runtime import (PID, AdaptiveController, Domain, GainSchedule, SmoothingFilter, estimate, estimate_batch,
-                            regressor, weight_factors, weights)
+from design.runtime import (PID, AdaptiveController, Domain, GainSchedule, IdentifyingEstimator, SmoothingFilter,
+                            estimate, estimate_batch, regressor, weight_factors, weights)
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME = ROOT / "design" / "runtime"
@@ -328,17 +328,22 @@ def test_adaptive_controller_reset_is_a_fresh_controller(roll_controller):
 
 
 def test_adaptive_controller_estimator_forms_and_measured_torque(roll_controller):
-    """refine=False runs the least-squares estimator; a measured torque replaces the
-    previous output in the regressor."""
+    """The paper's estimator (refine=False: least squares) and the identifying one; a
+    measured torque replaces the previous output in the regressor."""
     s = roll_controller.schedule
-    factors = weight_factors(s.estimator)
     theta, rate, acc, alpha = 0.01, 0.02, 0.4, 0.03
-    roll_controller.step(theta, rate, acc, alpha, torque=0.25)
+    paper = AdaptiveController(s, sample_time=0.001, estimator="paper")
+    paper.step(theta, rate, acc, alpha, torque=0.25)
     n = regressor(theta, 0.25, alpha, s.damping)
-    np.testing.assert_array_equal(roll_controller.state.x_estimate,
-                                  estimate(s.x_empty, n, acc, weights(factors, theta, 0.25)))
-    plain = AdaptiveController(s, sample_time=0.001, refine=False)
+    np.testing.assert_array_equal(paper.state.x_estimate,
+                                  estimate(s.x_empty, n, acc, weights(s.weight_factors, theta, 0.25)))
+    plain = AdaptiveController(s, sample_time=0.001, estimator="paper", refine=False)
     u0 = plain.step(theta, rate, acc, alpha)                       # applied torque: the initial 0 output
     np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, 0.0, alpha, s.damping), acc))
     plain.step(theta, rate, acc, alpha)                            # now the previous output u0
     np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, u0, alpha, s.damping), acc))
+    ident = IdentifyingEstimator(s.identifying, s.x_empty, s.damping, s.pivot_height, s.gravity, 0.001)
+    for k in range(30):  # the identifying one learns from the torque it is given
+        roll_controller.step(theta, rate, acc, alpha, torque=0.1 * k, alpha=0.001 * k, platform_accel=0.2)
+        x = ident.update(theta, rate, alpha, 0.1 * k, acc, 0.001 * k, 0.2)
+    np.testing.assert_array_equal(roll_controller.state.x_estimate, x)

@@ -43,3 +43,18 @@ def test_profile_rejects_bad_values():
         PlatformProfile(0.3, start=0.0, ramp=0.0, hold=1.0)
     with pytest.raises(ValueError, match="finite"):
         PlatformProfile(float("nan"), start=0.0, ramp=1.0, hold=1.0)
+
+
+def test_stair_profile_derivatives_and_shape():
+    from design.scenario import StairProfile
+
+    prof = StairProfile(tilt=np.radians(30), amplitude=np.radians(2), frequency=1.5, start=1.0, ramp=1.5, climb=8.0,
+                        fade=0.5)
+    t = np.linspace(0, 14, 140001)
+    phi, dphi, ddphi = prof(t)
+    np.testing.assert_allclose(np.gradient(phi, t), dphi, atol=2e-3)
+    np.testing.assert_allclose(np.gradient(dphi, t), ddphi, atol=5e-3)
+    on = (t > 2.5 + 0.5) & (t < 10.5 - 0.5)  # climbing, steps at full amplitude
+    assert np.degrees(phi[on].max()) == pytest.approx(32.0, abs=0.01)
+    assert np.degrees(phi[on].min()) == pytest.approx(28.0, abs=0.01)
+    assert phi[0] == 0 and abs(phi[-1]) < 1e-15 and prof.end == 12.0

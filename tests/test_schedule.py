@@ -45,7 +45,7 @@ def _set(value, *keys):
 # (field named in the message, mutation): each breaks what the runtime reads. Structural ones
 # the schema refuses too; the last group is beyond what a JSON Schema can say.
 STRUCTURAL = [
-    ("schema", _set("gimbal-gain-surface/2", "schema")),
+    ("schema", _set("gimbal-gain-surface/9", "schema")),
     ("axis", _set("yaw", "axis")),
     ("units", _set("deg", "units", "angle")),
     ("gains.kp.model", _pop("gains", "kp", "model")),

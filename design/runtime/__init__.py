@@ -14,10 +14,12 @@ a package called ``design`` would clash.
     ctrl = AdaptiveController.from_json("surfaces/pitch.json", sample_time=0.001)
     torque = ctrl.step(theta, theta_dot, theta_ddot, alpha_dot)
 
-Modules: ``contract`` (schema id, gain and axis names), ``terms`` (polyIJ term order and
-evaluation), ``domain`` (the trapezoid), ``schedule`` (document parsing, GainSchedule),
-``estimator`` (with the smoothing filter), ``pid``, ``controller``. The names below are
-loaded from them on first use, so importing one module does not import the others.
+Modules: ``contract`` (schema ids, gain and axis names, units), ``terms`` (polyIJ term order
+and evaluation), ``domain`` (the trapezoid), ``schedule`` (document parsing, GainSchedule),
+``estimator`` (the paper's, with the smoothing filter), ``identifier`` (the identifying
+estimator), ``pid``, ``ops`` (floats or arrays for the kernels), ``controller`` (one
+controller, or many at once). The names below are loaded from them on first use, so
+importing one module does not import the others.
 """
 
 import importlib
@@ -29,8 +31,10 @@ _EXPORTS = {
     "GainSchedule": "schedule", "SurfaceFileError": "schedule", "check_document": "schedule", "check_file": "schedule", "read_document": "schedule",
     "MATH_OPS": "estimator", "SmoothingFilter": "estimator", "estimate": "estimator", "estimate_batch": "estimator",
     "regressor": "estimator", "weight_factors": "estimator", "weights": "estimator",
-    "PID": "pid",
-    "AdaptiveController": "controller", "ControllerState": "controller",
+    "PID": "pid", "pid_update": "pid",
+    "IdentifyingEstimator": "identifier", "IdentifierSettings": "identifier",
+    "AdaptiveController": "controller", "BatchController": "controller", "ControllerState": "controller",
+    "ESTIMATORS": "controller", "SCHEMA_IDS": "contract", "UNITS": "contract",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -1,8 +1,11 @@
 """Names of the surface-file contract (``surfaces/schema.json``), defined once."""
 
-__all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "UNITS"]
+__all__ = ["SCHEMA_ID", "SCHEMA_IDS", "GAIN_NAMES", "AXES", "UNITS"]
 
-SCHEMA_ID = "gimbal-gain-surface/1"
+SCHEMA_IDS = ("gimbal-gain-surface/1", "gimbal-gain-surface/2")
+"""Every version the runtime reads; version 2 adds what the identifying estimator needs."""
+SCHEMA_ID = SCHEMA_IDS[-1]
+"""The version written."""
 GAIN_NAMES = ("kp", "ki", "kd")
 AXES = ("pitch", "roll")
 UNITS = {"angle": "rad", "torque": "N m", "time": "s"}

@@ -115,14 +115,14 @@ def weight_factors(estimator: dict) -> tuple[float, float, float]:
     return c1 / s1, float(ws["w2_cos_factor"]), c3 / s3
 
 
-def weights(factors, theta: float, torque: float) -> tuple[float, float, float]:
+def weights(factors, theta, torque, ops=MATH_OPS) -> tuple:
     """Null-space weights w = [w1, w2, w3] (paper eq. 25-26) with the signed motor torque.
 
     pitch: w1 = 1.2 Tm / 0.9, w2 = cos(theta) / 2, w3 = 0.3 Tm / 0.9 (roll: 1.2/0.4, 5.3/0.4);
-    ``factors`` from :func:`weight_factors`.
+    ``factors`` from :func:`weight_factors`; floats, or arrays with ``ops=numpy``.
     """
     k1, k2, k3 = factors
-    return k1 * torque, k2 * math.cos(theta), k3 * torque
+    return k1 * torque, k2 * ops.cos(theta), k3 * torque
 
 
 class SmoothingFilter:

@@ -17,8 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .contract import AXES, GAIN_NAMES, SCHEMA_ID, UNITS
+from .contract import AXES, GAIN_NAMES, SCHEMA_ID, SCHEMA_IDS, UNITS
 from .domain import Domain
+from .estimator import weight_factors
+from .identifier import IdentifierSettings
 from .terms import evaluate_powers, poly_terms
 
 __all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "SurfaceFileError", "GainSchedule", "check_document", "check_file",
@@ -89,7 +91,7 @@ def _number(section, key, where, problems, *, minimum=None, positive=False):
     return float(value)
 
 
-def _parse_domain(doc, problems):
+def _parse_domain(doc, problems, version):
     dom = _section(doc, "domain", problems)
     if dom is None:
         return None
@@ -177,7 +179,7 @@ def _parse_gain(gain: str, entry, problems):
     return _parse_poly(where, entry, problems)
 
 
-def _parse_gains(doc, problems):
+def _parse_gains(doc, problems, version):
     gains = _section(doc, "gains", problems)
     if gains is None:
         return None
@@ -193,25 +195,54 @@ def _parse_gains(doc, problems):
     return None if None in parsed else tuple(parsed)
 
 
-def _parse_plant(doc, problems):
+def _triple(section, key, where, problems, check=_finite, what="finite numbers"):
+    v = section.get(key)
+    if not (isinstance(v, list) and len(v) == 3 and all(check(x) for x in v)):
+        problems.append(f"{where}.{key}: expected three {what}, got {v!r}")
+        return None
+    return tuple(float(x) for x in v)
+
+
+def _parse_plant(doc, problems, version):
     plant = _section(doc, "plant", problems)
     if plant is None:
         return None
-    xe = plant.get("x_empty")
-    if not (isinstance(xe, list) and len(xe) == 3 and all(_finite(v) for v in xe)):
-        problems.append("plant.x_empty: expected [X1, X2, X3] finite numbers")
-        xe = None
+    xe = _triple(plant, "x_empty", "plant", problems)
     damping = _number(plant, "damping", "plant", problems, minimum=0)
     limit = _number(plant, "torque_limit", "plant", problems, positive=True)
-    if None in (xe, damping, limit):
+    if version >= 2:  # the pivot above the robot's axis: the identifying estimator's regressor
+        pivot = _number(plant, "pivot_height", "plant", problems)
+        gravity = _number(plant, "gravity", "plant", problems, positive=True)
+    else:
+        pivot = gravity = math.nan
+    if None in (xe, damping, limit, pivot, gravity):
         return None
-    return tuple(float(v) for v in xe), damping, limit
+    return xe, damping, limit, pivot, gravity
 
 
-def _parse_estimator(doc, problems):
+def _parse_identifying(est, problems):
+    ident = est.get("identifying")
+    where = "estimator.identifying"
+    if not isinstance(ident, dict):
+        problems.append(f"{where}: missing (expected {{memory, filter, prior_std, noise, x1_max, x3_min, "
+                        "change_window, change_threshold}})")
+        return None
+    values = (_number(ident, "memory", where, problems, positive=True),
+              _number(ident, "filter", where, problems, positive=True),
+              _triple(ident, "prior_std", where, problems, lambda v: _finite(v) and v > 0, "positive numbers"),
+              _number(ident, "noise", where, problems, positive=True),
+              _number(ident, "x1_max", where, problems),
+              _number(ident, "x3_min", where, problems, positive=True),
+              _number(ident, "change_window", where, problems, positive=True),
+              _number(ident, "change_threshold", where, problems, positive=True))
+    return None if None in values else IdentifierSettings(*values)
+
+
+def _parse_estimator(doc, problems, version):
     est = _section(doc, "estimator", problems)
     if est is None:
         return None
+    ident = _parse_identifying(est, problems) if version >= 2 else ()  # () : the document has no settings
     w = est.get("weights")
     if not isinstance(w, dict):
         problems.append("estimator.weights: missing (expected {w1, w2_cos_factor, w3})")
@@ -224,10 +255,10 @@ def _parse_estimator(doc, problems):
             ok = False
     ok &= _number(w, "w2_cos_factor", "estimator.weights", problems) is not None
     tau = _number(est, "smoothing_time_constant", "estimator", problems, positive=True)
-    return est if ok and tau is not None else None
+    return (weight_factors(est), tau, ident or None) if ok and tau is not None and ident is not None else None
 
 
-def _parse_controller(doc, problems):
+def _parse_controller(doc, problems, version):
     ctrl = _section(doc, "controller", problems)
     if ctrl is None:
         return None
@@ -259,9 +290,10 @@ def _parse_document(doc, problems: list):
     if not isinstance(doc, dict):
         problems.append("top level: expected a JSON object")
         return None
-    if doc.get("schema") != SCHEMA_ID:
-        problems.append(f"schema: unknown schema version {doc.get('schema')!r}, expected {SCHEMA_ID!r}")
+    if doc.get("schema") not in SCHEMA_IDS:
+        problems.append(f"schema: unknown schema version {doc.get('schema')!r}, expected one of {SCHEMA_IDS}")
         return None
+    version = SCHEMA_IDS.index(doc["schema"]) + 1
     if doc.get("axis") not in AXES:
         problems.append(f"axis: must be one of {AXES}, got {doc.get('axis')!r}")
     if doc.get("source") not in SOURCES:
@@ -269,7 +301,7 @@ def _parse_document(doc, problems: list):
     units = doc.get("units")
     if not isinstance(units, dict) or any(units.get(k) != v for k, v in UNITS.items()):
         problems.append(f"units: expected {UNITS}, got {units!r}")
-    parts = tuple(parse(doc, problems) for parse in
+    parts = tuple(parse(doc, problems, version) for parse in
                   (_parse_domain, _parse_gains, _parse_plant, _parse_estimator, _parse_controller))
     return None if problems or None in parts else parts
 
@@ -321,9 +353,11 @@ class GainSchedule:
 
     Attributes
     ----------
-    axis, domain, x_empty, damping, torque_limit, sample_time and loop_delay (the controller
-    period and dead time the surfaces were designed for), d_filter, integrator_limit,
-    gain_bounds, estimator (the document's estimator section)
+    axis, domain, version (of the schema), x_empty, damping, torque_limit, pivot_height and
+    gravity (NaN in a version-1 document), sample_time and loop_delay (the controller period
+    and dead time the surfaces were designed for), d_filter, integrator_limit, gain_bounds,
+    weight_factors (the paper estimator's), smoothing_time_constant, identifying (the
+    identifying estimator's :class:`IdentifierSettings`; None in a version-1 document)
     """
 
     def __init__(self, doc: dict, source: str = "<document>"):
@@ -334,9 +368,11 @@ class GainSchedule:
                                                                  if len(problems) > 1 else ""))
         doc = copy.deepcopy(doc)  # later changes to the caller's dict cannot bypass these checks
         self.document, self.source, self.axis = doc, source, doc["axis"]
-        self.domain, self._gains, plant, self.estimator, controller = parsed
+        self.domain, self._gains, plant, estimator, controller = parsed
+        self.version = SCHEMA_IDS.index(doc["schema"]) + 1
         self.x_empty = np.array(plant[0])
-        self.damping, self.torque_limit = plant[1], plant[2]
+        self.damping, self.torque_limit, self.pivot_height, self.gravity = plant[1:]
+        self.weight_factors, self.smoothing_time_constant, self.identifying = estimator
         self.sample_time, self.loop_delay, self.d_filter, self.integrator_limit, self.gain_bounds = controller
         self._check_domain()
 

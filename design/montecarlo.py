@@ -1,0 +1,299 @@
+"""Monte Carlo of the whole chain: random luggage, the estimator, the schedule, the PID, the plant.
+
+``python -m design montecarlo`` draws ``montecarlo.runs`` boxes per axis (seeded, design/axes/
+<axis>.toml [montecarlo]) and runs each through two profiles, the paper's platform test
+(Table 2: loading, settling, the platform's tilt and return) and a flight of stairs
+([stairs]), with exact and with noisy sensors (:data:`design.simulate.EXACT`, ``NOISY``), and
+three controllers:
+
+* ``adaptive``: the product, the identifying estimator -> smoothing -> schedule -> PID;
+* ``true-x``: the same schedule given the box's true X (a perfect estimator);
+* ``oracle``: the design NLP's gains for the box's true X (Table 2 test, exact sensors).
+
+Besides, ``load-change`` runs add (or, to a box carrying more, remove) ``change_mass`` kg
+mid-climb and time how long the X3 estimate takes to settle within 5 % of the new truth.
+Boxes run many at once (:class:`design.runtime.BatchController`), the work spread over all
+cores through joblib (or a dask cluster). :func:`run` returns the summary and the per-run
+figures; the JSON (``reports/montecarlo.json``) is written atomically.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_write_text
+from .config import AxisConfig, load_axis
+from .paper import TABLE2_ENVELOPE
+from .plant import GRAVITY, PendulumParams, x_from_physical
+from .runtime.controller import BatchController
+from .runtime.schedule import GainSchedule
+from .scenario import response_metrics
+from .simulate import EXACT, NOISY, Luggage, PlantSetup, simulate_batch
+
+__all__ = ["Draws", "draw_luggage", "run", "summary_table", "main"]
+
+SENSORS = {"exact": EXACT, "noisy": NOISY}
+SETTLE_X3 = 0.05
+"""A load change is found once the X3 estimate stays within 5 % of the new truth."""
+
+
+@dataclass(frozen=True)
+class Draws:
+    """The random boxes of one axis: luggage mass (kg), CG depth (m), offset share, X (3, n)."""
+
+    mass: np.ndarray
+    cg_depth: np.ndarray
+    offset: np.ndarray
+    x: np.ndarray
+
+
+def _inertia(cfg: AxisConfig, mass):
+    """J of the box with ``mass`` kg of luggage: linear in the mass between the grid's levels."""
+    order = np.argsort(cfg.physical.luggage_mass)
+    masses = np.asarray(cfg.physical.luggage_mass, dtype=float)[order]
+    return np.interp(mass, masses, 1.0 / np.asarray(cfg.grid.x3, dtype=float)[order])
+
+
+def boxes(cfg: AxisConfig, mass, cg_depth, offset) -> np.ndarray:
+    """X (3, n) of boxes with this luggage (see :class:`design.config.MonteCarloConfig`)."""
+    mass, cg_depth, offset = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (mass, cg_depth, offset))
+    ph, domain = cfg.physical, cfg.grid.domain
+    inertia = _inertia(cfg, mass)
+    total = ph.empty_mass + mass
+    cp = (ph.empty_mass * ph.empty_cp + mass * cg_depth) / total
+    hold = offset * np.array([domain.halfwidth(1.0 / j) for j in inertia]) * inertia  # a / X3 at that X3
+    ch = hold / (total * GRAVITY)
+    return np.column_stack([x_from_physical(PendulumParams(m, c, h, j)) for m, c, h, j in zip(total, cp, ch, inertia)])
+
+
+def draw_luggage(cfg: AxisConfig, runs: int | None = None, seed: int | None = None) -> Draws:
+    """``runs`` random boxes from ``seed`` (the configuration's by default)."""
+    mc = cfg.montecarlo
+    rng = np.random.default_rng(mc.seed if seed is None else seed)
+    n = mc.runs if runs is None else runs
+    mass, depth, offset = (rng.uniform(*r, n) for r in (mc.mass, mc.cg_depth, mc.offset))
+    return Draws(mass, depth, offset, boxes(cfg, mass, depth, offset))
+
+
+def _changed(cfg: AxisConfig, d: Draws) -> np.ndarray:
+    """X after the load change: ``change_mass`` kg more, or less where the box carries more
+    than the largest mass minus it; same depth and offset share."""
+    hi = cfg.montecarlo.mass[1]
+    delta = cfg.montecarlo.change_mass
+    mass = np.where(d.mass + delta <= hi, d.mass + delta, d.mass - delta)
+    return boxes(cfg, np.clip(mass, 0.0, hi), d.cg_depth, d.offset)
+
+
+# --------------------------------------------------------------------------------------
+# One batch of boxes (a joblib task)
+
+def _profile(cfg: AxisConfig, scenario: str):
+    if scenario == "table2":
+        prof = cfg.experiment_profile()
+        return prof, prof.end + cfg.experiment.after
+    prof = cfg.stairs_profile()
+    return prof, prof.end + cfg.stairs.after
+
+
+def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: str, x, gains, runs, seed,
+              change=None) -> dict:
+    """One batch: per-run figures of ``variant`` on ``scenario`` with ``sensors``."""
+    schedule = GainSchedule(doc)
+    dt = cfg.controller.sample_time
+    kwargs = {"gains": gains} if variant == "oracle" else {"x": x} if variant == "true-x" else {}
+    ctrl = BatchController(schedule, x.shape[1], dt, **kwargs)
+    prof, duration = _profile(cfg, scenario)
+    setup = PlantSetup.from_config(cfg, x, None if change is None else Luggage(change[0], change[1]))
+    log = simulate_batch(setup, ctrl, prof, duration, dt, sensors=SENSORS[sensors], seed=seed, runs=runs)
+    after = log.time >= prof.start
+    out = {"overshoot_deg": np.degrees(np.abs(log.theta[after]).max(axis=0)),
+           "ise": np.sum(log.theta[after] ** 2, axis=0) * dt,
+           "max_torque": np.abs(log.torque).max(axis=0)}
+    if scenario == "table2":
+        out["settling_s"] = np.array([response_metrics(log.time, log.theta[:, j], prof, cfg.experiment.band_fraction)[1]
+                                      for j in range(x.shape[1])])
+    truth = x if change is None else change[1]
+    err = log.x_filtered[:, 2, :] / truth[2] - 1
+    coarse = log.time_coarse
+    for name, t in (("end_of_loading", prof.start), ("end_of_motion", _first_motion_end(prof)), ("end", np.inf)):
+        k = np.searchsorted(coarse, t, side="left") - 1
+        out[f"x3_error_{name}"] = err[min(max(k, 0), len(coarse) - 1)] if change is None or name == "end" else None
+    if change is not None:
+        since = coarse >= change[0]
+        bad = np.abs(err[since]) > SETTLE_X3
+        last_bad = np.where(bad.any(axis=0), bad.shape[0] - 1 - np.argmax(bad[::-1], axis=0), -1)
+        out["x3_settle_s"] = np.where(last_bad >= 0, coarse[since][np.maximum(last_bad, 0)] - change[0], 0.0)
+        out["x3_settled"] = ~bad[-1]
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in out.items() if v is not None}
+
+
+def _first_motion_end(prof) -> float:
+    """The end of the platform's first motion (the tilt; onto the flight)."""
+    return prof.start + prof.ramp
+
+
+def _oracle(cfg: AxisConfig, x) -> list:
+    """The design NLP's gains (3, n) for each box."""
+    from .tuning import TuningProblem
+
+    problem = TuningProblem(cfg)
+    return [problem.solve_point(x[:, j]).gains.tolist() for j in range(x.shape[1])]
+
+
+# --------------------------------------------------------------------------------------
+# The whole study
+
+def _tasks(cfgs, docs, draws, seed, chunk):
+    """(key, callable, args) for every batch; the oracle's runs need the oracle's gains."""
+    from joblib import delayed
+
+    tasks = []
+    for cfg in cfgs:
+        a, x = cfg.axis, draws[cfg.axis].x
+        for lo in range(0, x.shape[1], chunk):
+            idx = list(range(lo, min(lo + chunk, x.shape[1])))
+            part = x[:, idx]
+            tasks.append(((a, "oracle-gains", lo), delayed(_oracle)(cfg, part)))
+            for scenario in ("table2", "stairs"):
+                for sensors in SENSORS:
+                    for variant in ("adaptive", "true-x"):
+                        tasks.append(((a, f"{scenario}/{sensors}/{variant}", lo),
+                                      delayed(_simulate)(cfg, docs[a], scenario, sensors, variant, part, None, idx, seed)))
+            t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
+            change = (t_change, _changed(cfg, draws[a])[:, idx])
+            for sensors in SENSORS:
+                tasks.append(((a, f"load-change/{sensors}/adaptive", lo),
+                              delayed(_simulate)(cfg, docs[a], "stairs", sensors, "adaptive", part, None, idx, seed, change)))
+    return tasks
+
+
+def _execute(tasks, n_jobs, backend):
+    from joblib import Parallel, parallel_config
+
+    with parallel_config(backend=backend, n_jobs=n_jobs):
+        results = Parallel(return_as="generator", batch_size=1)(t for _, t in tasks)
+        return {key: r for (key, _), r in zip(tasks, results)}
+
+
+def _merge(results: dict, axis: str, name: str) -> dict:
+    """The per-run figures of one (axis, name) from its chunks, in run order."""
+    parts = sorted((lo, r) for (a, n, lo), r in results.items() if a == axis and n == name)
+    return {k: [v for _, r in parts for v in r[k]] for k in parts[0][1]}
+
+
+def run(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | None = None, seed: int | None = None,
+        n_jobs: int = -1, backend: str = "loky", chunk: int = 200, progress: bool = True) -> dict:
+    """The Monte Carlo of every axis: per axis the draws, per-run figures and :func:`summary`."""
+    t0 = time.perf_counter()
+    cfgs = [load_axis(a) for a in axes]
+    docs = {c.axis: GainSchedule.load(Path(surfaces) / f"{c.axis}.json").document for c in cfgs}
+    draws = {c.axis: draw_luggage(c, runs, seed) for c in cfgs}
+    seeds = {c.axis: c.montecarlo.seed if seed is None else seed for c in cfgs}
+    tasks = _tasks(cfgs, docs, draws, seeds[cfgs[0].axis], chunk)
+    results = _execute(tasks, n_jobs, backend)
+    gains = {c.axis: np.array(sum((r for (a, n, _), r in sorted(results.items()) if a == c.axis and n == "oracle-gains"),
+                                  [])).T for c in cfgs}
+    oracle = [((c.axis, "table2/exact/oracle", lo), _oracle_task(c, docs[c.axis], draws[c.axis], gains[c.axis], lo, chunk,
+                                                                 seeds[c.axis]))
+              for c in cfgs for lo in range(0, draws[c.axis].x.shape[1], chunk)]
+    results.update(_execute(oracle, n_jobs, backend))
+    out = {"seconds": time.perf_counter() - t0, "axes": {}}
+    for c in cfgs:
+        names = sorted({n for a, n, _ in results if a == c.axis and n != "oracle-gains"})
+        per_run = {n: _merge(results, c.axis, n) for n in names}
+        d = draws[c.axis]
+        surface_file = Path(surfaces) / f"{c.axis}.json"
+        out["axes"][c.axis] = {"runs": int(d.x.shape[1]), "seed": seeds[c.axis],
+                               "surfaces_sha256": hashlib.sha256(surface_file.read_bytes()).hexdigest(),
+                               "settings": dataclasses.asdict(c.montecarlo), "stairs": dataclasses.asdict(c.stairs),
+                               "draws": {"mass": d.mass.tolist(), "cg_depth": d.cg_depth.tolist(),
+                                         "offset": d.offset.tolist(), "x": d.x.T.tolist()},
+                               "oracle_gains": gains[c.axis].T.tolist(), "per_run": per_run,
+                               "summary": summary(per_run)}
+    if progress:
+        print(f"montecarlo: {sum(a['runs'] for a in out['axes'].values())} boxes in {out['seconds']:.1f} s",
+              file=sys.stderr)
+    return out
+
+
+def _oracle_task(cfg, doc, d: Draws, gains, lo, chunk, seed):
+    from joblib import delayed
+
+    idx = list(range(lo, min(lo + chunk, d.x.shape[1])))
+    return delayed(_simulate)(cfg, doc, "table2", "exact", "oracle", d.x[:, idx], gains[:, idx], idx, seed)
+
+
+def _pct(v, q) -> float:
+    return float(np.percentile(np.asarray(v, dtype=float), q))
+
+
+def summary(per_run: dict) -> dict:
+    """The figures the release depends on, per (scenario, sensors) of the adaptive runs."""
+    env = TABLE2_ENVELOPE
+    out = {}
+    for scenario in ("table2", "stairs"):
+        for sensors in SENSORS:
+            r = per_run[f"{scenario}/{sensors}/adaptive"]
+            t = per_run[f"{scenario}/{sensors}/true-x"]
+            s = {"overshoot_p95_deg": _pct(r["overshoot_deg"], 95), "overshoot_max_deg": float(np.max(r["overshoot_deg"])),
+                 "overshoot_p95_true_x_deg": _pct(t["overshoot_deg"], 95),
+                 "x3_error_end_median": _pct(np.abs(r["x3_error_end"]), 50),
+                 "x3_error_end_p95": _pct(np.abs(r["x3_error_end"]), 95),
+                 "x3_error_end_of_loading_p95": _pct(np.abs(r["x3_error_end_of_loading"]), 95),
+                 "x3_error_end_of_motion_p95": _pct(np.abs(r["x3_error_end_of_motion"]), 95),
+                 "ise_over_true_x_p95": _pct(np.asarray(r["ise"]) / np.asarray(t["ise"]), 95)}
+            if scenario == "table2":
+                inside = (np.asarray(r["overshoot_deg"]) <= env["overshoot_deg"]) & \
+                    (np.asarray(r["settling_s"]) <= env["settling_s"])
+                s.update(inside_envelope=float(inside.mean()), settling_p95_s=_pct(r["settling_s"], 95),
+                         settling_max_s=float(np.max(r["settling_s"])))
+                if sensors == "exact":
+                    ratio = np.asarray(r["ise"]) / np.asarray(per_run["table2/exact/oracle"]["ise"])
+                    s.update(ise_over_oracle_median=_pct(ratio, 50), ise_over_oracle_p95=_pct(ratio, 95),
+                             ise_over_oracle_max=float(ratio.max()))
+            out[f"{scenario}/{sensors}"] = s
+    for sensors in SENSORS:
+        r = per_run[f"load-change/{sensors}/adaptive"]
+        out[f"load-change/{sensors}"] = {"x3_settle_p95_s": _pct(r["x3_settle_s"], 95),
+                                         "x3_settle_max_s": float(np.max(r["x3_settle_s"])),
+                                         "settled_share": float(np.mean(r["x3_settled"]))}
+    return out
+
+
+def summary_table(result: dict) -> str:
+    """The printed summary of :func:`run`."""
+    lines = [f"Monte Carlo of the whole chain ({result['seconds']:.0f} s)"]
+    for axis, a in result["axes"].items():
+        lines.append(f"\n{axis}: {a['runs']} random boxes (seed {a['seed']})")
+        lines.append(f"  {'':18s}{'inside':>8s}{'P95 ovs':>9s}{'true X':>8s}{'max ovs':>9s}{'P95 set':>9s}"
+                     f"{'X3 err med':>11s}{'P95':>7s}{'ISE/orc P95':>12s}")
+        for key, s in a["summary"].items():
+            if key.startswith("load-change"):
+                lines.append(f"  {key:18s} X3 estimate within 5 % after the change: P95 {s['x3_settle_p95_s']:.2f} s, "
+                             f"max {s['x3_settle_max_s']:.2f} s, settled {100 * s['settled_share']:.0f} %")
+                continue
+            inside = f"{100 * s['inside_envelope']:.1f}%" if "inside_envelope" in s else "-"
+            settle = f"{s['settling_p95_s']:.2f}" if "settling_p95_s" in s else "-"
+            orc = f"{s['ise_over_oracle_p95']:.2f}" if "ise_over_oracle_p95" in s else "-"
+            lines.append(f"  {key:18s}{inside:>8s}{s['overshoot_p95_deg']:9.2f}{s['overshoot_p95_true_x_deg']:8.2f}"
+                         f"{s['overshoot_max_deg']:9.2f}{settle:>9s}{100 * s['x3_error_end_median']:10.1f}%"
+                         f"{100 * s['x3_error_end_p95']:6.1f}%{orc:>12s}")
+    return "\n".join(lines)
+
+
+def main(out: Path | None = Path("reports") / "montecarlo.json", runs: int | None = None, seed: int | None = None,
+         n_jobs: int = -1, axes=("pitch", "roll"), backend: str = "loky") -> int:
+    result = run(axes, runs=runs, seed=seed, n_jobs=n_jobs, backend=backend)
+    print(summary_table(result))
+    if out is not None:
+        atomic_write_text(Path(out), json.dumps(result, allow_nan=False) + "\n")
+        print(f"wrote {out}", file=sys.stderr)
+    return 0

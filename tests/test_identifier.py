@@ -1,0 +1,127 @@
+"""The identifying estimator: it finds the box actually loaded, stays sound on any input, and
+one controller or many at once give the same numbers."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from design import montecarlo
+from design.config import load_axis
+from design.runtime import AdaptiveController, BatchController, GainSchedule, IdentifyingEstimator
+from design.runtime.identifier import identifier_constants, identifier_start, identifier_update
+from design.runtime.ops import ARRAY
+from design.simulate import EXACT, NOISY, Luggage, PlantSetup, simulate, simulate_batch
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEDULES = {axis: GainSchedule.load(ROOT / "surfaces" / f"{axis}.json") for axis in ("pitch", "roll")}
+
+
+def _messy(rng, n, scale):
+    """Samples: mostly normal, some exact zeros, NaN, +-inf and huge values."""
+    v = rng.normal(0, scale, n)
+    kind = rng.integers(0, 20, n)
+    v = np.where(kind == 0, np.nan, np.where(kind == 1, np.inf, np.where(kind == 2, -np.inf, v)))
+    return np.where(kind == 3, 0.0, np.where(kind == 4, rng.normal(0, 1e6, n), v))
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_estimator_stays_finite_and_its_covariance_bounded(axis):
+    """1e5 random samples per form (1000 estimators x 100 steps), NaN, inf, zero excitation and
+    huge values among them: every state finite, the information matrix symmetric positive
+    definite with eigenvalues >= 1, i.e. the covariance R^-1 never beyond the prior's."""
+    s = SCHEDULES[axis]
+    c = identifier_constants(s.identifying, s.x_empty, s.damping, s.pivot_height, s.gravity, 0.001)
+    rng = np.random.default_rng(7)
+    n = 1000
+    state = identifier_start(np.zeros(n))
+    smallest, largest = np.inf, 0.0
+    with np.errstate(all="ignore"):
+        for _ in range(100):
+            th, om, ad, tq, acc, al, pa = (_messy(rng, n, sc) for sc in (0.3, 2.0, 2.0, 0.5, 20.0, 0.5, 5.0))
+            for measured in ((None, None, None), (acc, al, pa)):  # the filtered form, then the direct one
+                state, _ = identifier_update(state, c, th, om, ad, tq, *measured, ops=ARRAY)
+            assert all(np.all(np.isfinite(v)) for v in state.t + state.info)
+            r00, r01, r02, r11, r12, r22 = state.info
+            info = np.stack([np.stack([r00, r01, r02], -1), np.stack([r01, r11, r12], -1),
+                             np.stack([r02, r12, r22], -1)], -2)
+            eig = np.linalg.eigvalsh(info)
+            smallest, largest = min(smallest, eig.min()), max(largest, eig.max())
+            np.linalg.cholesky(info)  # positive definite, every one of them
+    # R >= I: the covariance never beyond the prior's (to the round-off of eigvalsh, ~eps times the largest)
+    assert smallest >= 1 - 1e-12 * largest and np.isfinite(largest), (smallest, largest)
+
+
+def test_one_estimator_and_a_batch_agree_to_the_bit():
+    s = SCHEDULES["roll"]
+    rng = np.random.default_rng(3)
+    samples = [tuple(rng.normal(0, sc) for sc in (0.05, 0.3, 0.3, 0.2, 3.0, 0.05, 1.0)) for _ in range(400)]
+    samples[50] = (math.nan,) + samples[50][1:]
+    single = IdentifyingEstimator(s.identifying, s.x_empty, s.damping, s.pivot_height, s.gravity, 0.001)
+    c = single.constants
+    batch = identifier_start(np.zeros(2))
+    for th, om, ad, tq, acc, al, pa in samples:
+        x = single.update(th, om, ad, tq)
+        batch, _ = identifier_update(batch, c, *(np.array([v, v]) for v in (th, om, ad, tq)), ops=ARRAY)
+        assert tuple(batch.t[k][1] for k in range(3)) == single.state.t
+    assert all(math.isfinite(v) for v in x)
+    cov = np.array(single.covariance)
+    np.testing.assert_allclose(cov, cov.T, rtol=1e-12)
+    assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+
+@pytest.mark.parametrize("sensors", [EXACT, NOISY], ids=["exact", "noisy"])
+def test_batch_controller_equals_single_controllers(sensors):
+    """A batch of boxes in simulate_batch gives each box's torques and angles of simulate with
+    one AdaptiveController, to the last bit (the same noise per run too)."""
+    import dataclasses
+
+    cfg = load_axis("pitch")
+    prof = dataclasses.replace(cfg.experiment_profile(), start=1.0)  # loading, then into the tilt
+    x = np.array([case.x for case in cfg.cases]).T
+    dt, duration = cfg.controller.sample_time, prof.start + 1.5
+    batch = simulate_batch(PlantSetup.from_config(cfg, x), BatchController(SCHEDULES["pitch"], 3, dt), prof,
+                           duration, dt, sensors=sensors, seed=11)
+    for j in range(3):
+        one = simulate(PlantSetup.from_config(cfg, x[:, j]), AdaptiveController(SCHEDULES["pitch"], dt), prof,
+                       duration, dt, sensors=sensors, seed=11, run=j)
+        np.testing.assert_array_equal(one["theta"].to_numpy(), batch.theta[:, j])
+        np.testing.assert_array_equal(one["torque"].to_numpy(), batch.torque[:, j])
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+@pytest.mark.parametrize("sensors", [EXACT, NOISY], ids=["exact", "noisy"])
+def test_a_new_load_is_found_within_two_seconds(axis, sensors):
+    """Luggage added (1 -> 4 kg) or removed (4 -> 1 kg) mid-climb: the scheduled X3 is within
+    5 % of the new truth in at most 2 s (noisy sensors: within 10 %)."""
+    cfg = load_axis(axis)
+    prof = cfg.stairs_profile()
+    light, heavy = (montecarlo.boxes(cfg, [m], [0.069], [0.3])[:, 0] for m in (1.0, 4.0))
+    t_change = prof.start + prof.ramp + prof.climb / 2
+    tolerance = 0.05 if sensors is EXACT else 0.10
+    for before, after in ((light, heavy), (heavy, light)):
+        log = simulate(PlantSetup.from_config(cfg, before, Luggage(t_change, tuple(after))),
+                       AdaptiveController(SCHEDULES[axis], cfg.controller.sample_time), prof, t_change + 2.5,
+                       cfg.controller.sample_time, sensors=sensors)
+        t = log["time"].to_numpy()
+        err = np.abs(log["x3_f"].to_numpy() / after[2] - 1)
+        assert err[t < t_change][-1] > 0.2  # the change is a real one for the estimator
+        late = t >= t_change + 2.0
+        assert err[late].max() <= tolerance, (axis, before[2], after[2], err[late].max())
+
+
+def test_identifying_estimator_needs_its_settings(tmp_path):
+    """A version-1 document carries no settings for it: refused by name, the paper's works."""
+    import json
+
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    doc["schema"] = "gimbal-gain-surface/1"
+    for key in ("pivot_height", "gravity"):
+        doc["plant"].pop(key)
+    doc["estimator"].pop("identifying")
+    schedule = GainSchedule(doc, "v1.json")
+    assert schedule.version == 1 and schedule.identifying is None
+    with pytest.raises(ValueError, match="v1.json: a version-1 document has no settings of the identifying"):
+        AdaptiveController(schedule, 0.001)
+    assert math.isfinite(AdaptiveController(schedule, 0.001, estimator="paper").step(0.01, 0.0, 0.0, 0.0))

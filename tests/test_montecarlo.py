@@ -1,0 +1,95 @@
+"""The Monte Carlo of the whole chain: its draws, its batches, its summary, and the committed
+study (reports/montecarlo.json) against the criteria the release depends on."""
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from design import montecarlo
+from design.config import load_axis
+from design.paper import TABLE2_ENVELOPE
+from design.scenario import PlatformProfile
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_draws_are_seeded_and_inside_the_domain():
+    cfg = load_axis("roll")
+    a, b = montecarlo.draw_luggage(cfg, 50, 3), montecarlo.draw_luggage(cfg, 50, 3)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert not np.array_equal(a.x, montecarlo.draw_luggage(cfg, 50, 4).x)
+    mc, domain = cfg.montecarlo, cfg.grid.domain
+    assert np.all((a.mass >= mc.mass[0]) & (a.mass <= mc.mass[1]))
+    for x2, x3 in a.x[1:].T:
+        assert (x2, x3) == domain.clamp(x2, x3)[:2]  # every box is inside the scheduler's domain
+    # the grid's own boxes: a grid level's mass gives that level's X3, its X1 with the level's depth
+    level = 2
+    x = montecarlo.boxes(cfg, cfg.physical.luggage_mass[level], cfg.physical.luggage_cg_depth, 0.5)[:, 0]
+    np.testing.assert_allclose(x[[0, 2]], cfg.point(level, 0.0)[[0, 2]], rtol=1e-12)
+    assert x[1] == pytest.approx(-0.5 * cfg.grid.x2_halfwidth[level], rel=1e-12)
+
+
+def test_a_batch_gives_each_variant_its_figures(monkeypatch):
+    """The three controllers on two boxes over a short platform test; the same twice."""
+    cfg = load_axis("pitch")
+    short = PlatformProfile(np.radians(20.0), start=1.0, ramp=0.5, hold=0.2)
+    monkeypatch.setattr(montecarlo, "_profile", lambda cfg, scenario: (short, short.end + 0.5))
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    d = montecarlo.draw_luggage(cfg, 2, 1)
+    gains = np.array([[4.0, 4.0], [5.0, 5.0], [1.2, 1.2]])
+    runs = {v: montecarlo._simulate(cfg, doc, "table2", "noisy", v, d.x, gains, [0, 1], 5)
+            for v in ("adaptive", "true-x", "oracle")}
+    assert runs["adaptive"] == montecarlo._simulate(cfg, doc, "table2", "noisy", "adaptive", d.x, gains, [0, 1], 5)
+    for r in runs.values():
+        assert len(r["overshoot_deg"]) == len(r["settling_s"]) == 2
+        assert all(np.isfinite(r["ise"])) and max(r["max_torque"]) <= cfg.plant.torque_limit
+    assert runs["oracle"]["overshoot_deg"] != runs["true-x"]["overshoot_deg"]
+
+
+def test_summary_reads_the_per_run_figures():
+    n = 100
+    ovs = np.linspace(0.5, 2.5, n)  # 25 of 100 above the 2 deg envelope
+    run = {"overshoot_deg": ovs, "settling_s": np.full(n, 1.0), "ise": np.full(n, 2.0),
+           "x3_error_end": np.linspace(-0.1, 0.1, n), "x3_error_end_of_loading": np.zeros(n),
+           "x3_error_end_of_motion": np.zeros(n)}
+    per_run = {f"{s}/{sensors}/{v}": run for s in ("table2", "stairs") for sensors in ("exact", "noisy")
+               for v in ("adaptive", "true-x")}
+    per_run["table2/exact/oracle"] = {**run, "ise": np.full(n, 1.0)}
+    per_run.update({f"load-change/{sensors}/adaptive": {"x3_settle_s": np.linspace(0, 1, n), "x3_settled": np.ones(n)}
+                    for sensors in ("exact", "noisy")})
+    s = montecarlo.summary(per_run)
+    assert s["table2/exact"]["inside_envelope"] == pytest.approx(np.mean(ovs <= TABLE2_ENVELOPE["overshoot_deg"]))
+    assert s["table2/exact"]["overshoot_p95_deg"] == pytest.approx(np.percentile(ovs, 95))
+    assert s["table2/exact"]["ise_over_oracle_max"] == 2.0 and s["table2/noisy"].get("ise_over_oracle_max") is None
+    assert s["stairs/noisy"]["x3_error_end_median"] == pytest.approx(0.05, abs=0.002)
+    assert s["load-change/exact"]["x3_settle_max_s"] == 1.0
+
+
+@pytest.fixture(scope="module")
+def committed():
+    return json.loads((ROOT / "reports" / "montecarlo.json").read_text())
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_committed_study_meets_the_release_criteria(committed, axis):
+    """reports/montecarlo.json, made from the committed surfaces: >= 200 boxes; on the Table 2
+    test every box inside the envelope with exact and with noisy sensors, the end's X3 error
+    P95 <= 10 % (exact) and <= 20 % (noisy), P95 overshoot within 0.2 deg of the same boxes'
+    with the true X; a load change found within 5 % in at most 2 s (exact sensors)."""
+    a = committed["axes"][axis]
+    surfaces = (ROOT / "surfaces" / f"{axis}.json").read_bytes()
+    assert a["surfaces_sha256"] == hashlib.sha256(surfaces).hexdigest(), "the study is older than the surfaces"
+    assert a["runs"] >= 200
+    s = a["summary"]
+    for sensors, x3_p95 in (("exact", 0.10), ("noisy", 0.20)):
+        t2 = s[f"table2/{sensors}"]
+        assert t2["inside_envelope"] == 1.0, (sensors, t2)
+        assert t2["x3_error_end_p95"] <= x3_p95, (sensors, t2)
+        assert abs(t2["overshoot_p95_deg"] - t2["overshoot_p95_true_x_deg"]) <= 0.2, (sensors, t2)
+        assert s[f"stairs/{sensors}"]["x3_error_end_p95"] <= x3_p95
+    assert s["load-change/exact"]["x3_settle_max_s"] <= 2.0 and s["load-change/exact"]["settled_share"] == 1.0
+    per_run = a["per_run"]["table2/exact/adaptive"]
+    assert max(per_run["overshoot_deg"]) == pytest.approx(s["table2/exact"]["overshoot_max_deg"])
