@@ -215,26 +215,47 @@ def _sweeps(cfgs, progress) -> dict:
 
 
 def _runtime(surfaces: Path) -> dict:
+    """Per-sample cost of the runtime in floats: the controller with each estimator and
+    sensor set, the scheduler alone, and the scheduler vectorised over 1e6 points."""
     from .runtime.controller import AdaptiveController
     from .runtime.schedule import GainSchedule
 
     rng = np.random.default_rng(0)
     path = surfaces / "pitch.json"
-    ctrl = AdaptiveController.from_json(path, 0.001)
     n = 20000
-    samples = rng.normal(0, [0.02, 0.1, 1.0, 0.2], (n, 4)).tolist()
-    it = iter(samples * 3)
-    step_s = min(timeit.repeat(lambda: ctrl.step(*next(it)), number=n, repeat=3)) / n
+    samples = rng.normal(0, [0.02, 0.1, 1.0, 0.2, 0.02], (n, 5)).tolist()
+
+    def per_step(estimator, call):
+        ctrl = AdaptiveController.from_json(path, 0.001, estimator=estimator)
+        it = iter(samples * 3)
+        return min(timeit.repeat(lambda: call(ctrl, next(it)), number=n, repeat=3)) / n * 1e6
+
+    out = {"step_us": per_step("identifying", lambda c, s: c.step(s[0], s[1], s[2], s[3])),
+           "step_gyro_only_us": per_step("identifying", lambda c, s: c.step(s[0], s[1], None, s[3], alpha=s[4])),
+           "step_paper_estimator_us": per_step("paper", lambda c, s: c.step(s[0], s[1], s[2], s[3]))}
     schedule = GainSchedule.load(path)
     pts = rng.uniform([-4.0, 3.0], [4.0, 8.0], (n, 2)).tolist()
     it2 = iter(pts * 3)
-    gains_s = min(timeit.repeat(lambda: schedule.gains(*next(it2)), number=n, repeat=3)) / n
+    out["gains_us"] = min(timeit.repeat(lambda: schedule.gains(*next(it2)), number=n, repeat=3)) / n * 1e6
     x2 = rng.uniform(-5, 5, 10**6)
     x3 = rng.uniform(2, 9, 10**6)
     t0 = time.perf_counter()
     schedule.gains_array(x2, x3)
-    vec = time.perf_counter() - t0
-    return {"step_us": step_s * 1e6, "gains_us": gains_s * 1e6, "gains_1e6_vectorised_s": vec}
+    out["gains_1e6_vectorised_s"] = time.perf_counter() - t0
+    return out
+
+
+def _montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
+    """The whole Monte Carlo (``python -m design montecarlo``) at its configured size, timed."""
+    from . import montecarlo
+
+    t0 = time.perf_counter()
+    result = montecarlo.run(surfaces=Path(surfaces), n_jobs=n_jobs, progress=progress)
+    seconds = time.perf_counter() - t0
+    runs = {axis: r["runs"] for axis, r in result["axes"].items()}
+    simulated = sum(len(next(iter(figures.values()))) for r in result["axes"].values()
+                    for figures in r["per_run"].values())
+    return {"montecarlo": {"seconds": seconds, "runs_per_axis": runs, "simulated_runs": simulated}}
 
 
 def _machine() -> dict:
@@ -271,6 +292,7 @@ def run_bench(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), n_jobs:
         "points": points,
     }
     out.update(_sweeps(cfgs, progress))
+    out.update(_montecarlo(Path(surfaces), n_jobs, progress))
     out.update(_runtime(Path(surfaces)))
     return out
 
@@ -296,10 +318,16 @@ def table(result: dict) -> str:
     for s in result["scaling"]:
         lines.append(f"  {s['grid']:<11} {s['workers']:7d} {s['points']:7d} {s['seconds']:8.1f} {s['s_per_point']:8.4f}")
     fit = result["scaling_fit"]
+    mc = result["montecarlo"]
+    mc_runs = ", ".join(f"{n} boxes {axis}" for axis, n in mc["runs_per_axis"].items())
     lines += [f"  2 workers: seconds = {fit['intercept_s']:.1f} + {fit['s_per_point']:.4f} x points (R2 {fit['r2']:.4f})",
               f"  2 workers against 1: {result['two_worker_speedup']:.2f}x faster", "",
-              f"Runtime: AdaptiveController.step {result['step_us']:.1f} us, GainSchedule.gains "
-              f"{result['gains_us']:.1f} us, 1e6 gains vectorised {result['gains_1e6_vectorised_s']:.2f} s"]
+              f"Monte Carlo ({mc_runs}): {mc['seconds']:.0f} s for {mc['simulated_runs']} simulated runs", "",
+              f"Runtime, per sample: AdaptiveController.step {result['step_us']:.1f} us (identifying estimator, "
+              f"theta'' given), {result['step_gyro_only_us']:.1f} us (gyro only, filtered regressor), "
+              f"{result['step_paper_estimator_us']:.1f} us (paper's estimator)",
+              f"  GainSchedule.gains {result['gains_us']:.1f} us, 1e6 gains vectorised "
+              f"{result['gains_1e6_vectorised_s']:.2f} s"]
     return "\n".join(lines)
 
 

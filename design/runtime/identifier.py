@@ -217,7 +217,7 @@ def identifier_update(s: IdentifierState, c: IdentifierConstants, theta, theta_d
         info=tuple(ops.where(changed, p, keep(a, b)) for a, b, p in zip(info, s.info, prior)),
         filt=tuple(ops.where(ok, a, b) for a, b in zip(filt, s.filt)),
         last=tuple(ops.where(ok, a, b) for a, b in zip(last, s.last)),
-        count=ops.where(ok, s.count + 1, 0 * s.count),  # a bad sample restarts the filters
+        count=ops.where(ok & ~changed, s.count + 1, 0 * s.count),  # a bad sample or a new load restarts the filters
         alpha=ops.where(rate_ok, integrated, s.alpha), alpha_ready=s.alpha_ready | ok,
         alarm=ops.where(changed, 0.0 * alarm, keep(alarm, s.alarm)))
     return new, ok
