@@ -23,6 +23,7 @@ from .loop import LoopConstants
 from .plant import GRAVITY, PendulumParams, x_from_physical
 from .runtime.contract import AXES, GAIN_NAMES
 from .runtime.domain import Domain
+from .runtime.models import COORDINATES
 from .scenario import PlatformProfile, StairProfile
 
 __all__ = [
@@ -161,6 +162,7 @@ class ObjectiveConfig:
     frequency_max: float
     frequency_points: int
     scale: float
+    service_max_sensitivity: float = 2.0  # the Ms every scheduled gain must keep, between grid points too
 
     def frequencies(self) -> np.ndarray:
         """The log-spaced frequencies (rad/s) at which the Ms constraint is imposed."""
@@ -262,6 +264,7 @@ class AxisConfig:
     stairs: StairsConfig
     montecarlo: MonteCarloConfig
     cases: tuple[Case, ...]
+    coordinate: str = "x3"   # the scheduling coordinate of every surface: "x3" or "inverse_x3"
 
     @property
     def x_empty(self) -> np.ndarray:
@@ -491,9 +494,10 @@ def _check_gains(cfg: AxisConfig) -> None:
             if b.upper <= b.lower:
                 raise ConfigError(f"gains.{name}.upper: must be above gains.{name}.lower")
         model = cfg.surfaces[name]
-        if model != "fixed" and not (isinstance(model, str) and re.fullmatch(f"poly[0-{MAX_DEGREE}][0-{MAX_DEGREE}]", model)):
-            raise ConfigError(f"surfaces.{name}: unknown model {model!r}, expected 'fixed' or polyIJ with I, J <= "
-                              f"{MAX_DEGREE}")
+        if model not in ("fixed", "auto", "lut") and not (
+                isinstance(model, str) and re.fullmatch(f"poly[0-{MAX_DEGREE}][0-{MAX_DEGREE}]", model)):
+            raise ConfigError(f"surfaces.{name}: unknown model {model!r}, expected 'fixed', 'auto' (chosen by "
+                              f"cross-validation), 'lut' or polyIJ with I, J <= {MAX_DEGREE}")
         if (model == "fixed") != (b.fixed is not None):
             raise ConfigError(f"surfaces.{name}: 'fixed' goes with gains.{name}.fixed and only with it")
 
@@ -567,7 +571,7 @@ def config_from_dict(data: dict) -> AxisConfig:
     for name in ("gains", "surfaces"):
         if not isinstance(data[name], dict):
             raise ConfigError(f"{name}: expected a table")
-        _known(data[name], set(_GAINS), f"{name}.")
+        _known(data[name], set(_GAINS) | ({"coordinate"} if name == "surfaces" else set()), f"{name}.")
         for g in _GAINS:
             if g not in data[name]:
                 raise ConfigError(f"{name}.{g}: missing")
@@ -576,7 +580,11 @@ def config_from_dict(data: dict) -> AxisConfig:
     if not isinstance(cases_data, dict):
         raise ConfigError("cases: expected a table of cases")
     cases = tuple(_build(Case, {"name": n, **v}, f"cases.{n}") for n, v in cases_data.items())
-    cfg = AxisConfig(axis=data["axis"], gains=gains, surfaces=dict(data["surfaces"]), cases=cases, **sections)
+    surfaces = {g: data["surfaces"][g] for g in _GAINS}
+    coord = data["surfaces"].get("coordinate", "x3")
+    if coord not in COORDINATES:
+        raise ConfigError(f"surfaces.coordinate: expected one of {COORDINATES}, got {coord!r}")
+    cfg = AxisConfig(axis=data["axis"], gains=gains, surfaces=surfaces, cases=cases, coordinate=coord, **sections)
     _validate(cfg)
     return cfg
 

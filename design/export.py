@@ -2,13 +2,16 @@
 
 Output is canonical (fixed key order, Python's shortest round-trip float repr, no
 timestamps), so the same configuration gives byte-identical files, and it is written
-atomically. NaN and infinity are refused: a document never carries a number the runtime
+atomically. Fitted numbers are rounded to :data:`DIGITS` significant digits relative to the
+largest of their surface (a coefficient that is zero by symmetry is written 0, not the
+least-squares solver's +-1e-16), so that a regeneration on another machine gives the same bytes. NaN and infinity are refused: a document never carries a number the runtime
 would have to guess about.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import platform as _platform
 import re
 from pathlib import Path
@@ -17,9 +20,9 @@ from .atomic import atomic_write_text
 from .config import AxisConfig
 from .plant import GRAVITY
 from .runtime.contract import GAIN_NAMES, SCHEMA_ID, UNITS
-from .surface import Surface
+from .surface import Surface, TableSurface
 
-__all__ = ["SCHEMA_ID", "GAIN_UNITS", "surface_document", "dumps", "write_document", "tool_versions"]
+__all__ = ["SCHEMA_ID", "GAIN_UNITS", "DIGITS", "rounded", "surface_document", "dumps", "write_document", "tool_versions"]
 
 GAIN_UNITS = {"kp": "N m/rad", "ki": "N m/(rad s)", "kd": "N m s/rad"}
 
@@ -35,18 +38,46 @@ def tool_versions() -> dict[str, str]:
             "casadi": casadi.__version__}
 
 
-def _gain_entry(s: Surface | float) -> dict:
+DIGITS = 12
+"""Significant digits of exported fitted numbers, relative to the largest of their group."""
+
+
+def rounded(values, digits: int = DIGITS, scale: float | None = None) -> list[float]:
+    """``values`` rounded to ``digits`` significant digits of ``scale`` (default: the largest
+    magnitude among them): the same quantum for every value of one surface."""
+    values = [float(v) for v in values]
+    scale = max((abs(v) for v in values), default=0.0) if scale is None else abs(scale)
+    if scale == 0 or not math.isfinite(scale):
+        return values
+    decimals = digits - 1 - math.floor(math.log10(scale))
+    return [round(v, decimals) + 0.0 for v in values]  # + 0.0: no -0.0
+
+
+def _short(v: float, digits: int = DIGITS) -> float:
+    """One number to ``digits`` significant digits (the shortest repr that has them)."""
+    return float(f"{float(v):.{digits}g}")
+
+
+def _gain_entry(s: Surface | TableSurface | float) -> dict:
     if isinstance(s, Surface):
+        coefs = rounded([c for _, _, c in s.terms])
         return {
             "model": s.model,
-            "x": {"mean": s.norm.x_mean, "std": s.norm.x_std},
-            "y": {"mean": s.norm.y_mean, "std": s.norm.y_std},
-            "terms": [[i, j, c] for i, j, c in s.terms],
+            "coordinate": s.coordinate,
+            # a mean to 12 digits of its std: the mean of a symmetric X2 grid is 0, not +-1e-16
+            "x": {"mean": rounded([s.norm.x_mean], scale=max(abs(s.norm.x_mean), s.norm.x_std))[0],
+                  "std": _short(s.norm.x_std)},
+            "y": {"mean": rounded([s.norm.y_mean], scale=max(abs(s.norm.y_mean), s.norm.y_std))[0],
+                  "std": _short(s.norm.y_std)},
+            "terms": [[i, j, c] for (i, j, _), c in zip(s.terms, coefs)],
         }
+    if isinstance(s, TableSurface):
+        return {"model": "lut", "coordinate": s.coordinate,
+                "values": [list(row) for row in s.values]}  # already to the points table's digits
     return {"fixed": float(s)}
 
 
-def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, source: str = "design",
+def surface_document(cfg: AxisConfig, gains: dict[str, Surface | TableSurface | float], *, source: str = "design",
                      provenance: dict | None = None, failed_points: list | None = None,
                      note: str | None = None) -> dict:
     """The JSON document of one axis (a plain dict, ready for :func:`dumps`)."""
@@ -80,8 +111,8 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | float], *, sour
             "gain_bounds": {g: [float(v) for v in cfg.gains[g].bounds] for g in GAIN_NAMES},
         },
     }
-    fits = {g: {"r2": s.r2, "rmse": s.rmse, "max_error": s.max_error}
-            for g, s in gains.items() if isinstance(s, Surface) and source == "design"}
+    fits = {g: {"r2": _short(s.r2, 10), "rmse": _short(s.rmse, 10), "max_error": _short(s.max_error, 10)}
+            for g, s in gains.items() if isinstance(s, (Surface, TableSurface)) and source == "design"}
     if fits:
         doc["fit"] = fits
     if failed_points is not None:

@@ -14,7 +14,7 @@ from .export import surface_document, write_document
 from .surface import Normalisation, Surface, poly_terms
 
 __all__ = ["PAPER_NORMALISATION", "PAPER_COEFFICIENTS", "PAPER_FIXED", "PAPER_FIXED_PID", "TABLE2_ENVELOPE",
-           "PAPER_TABLE2", "PAPER_NOTE", "paper_surfaces", "write_paper_surfaces"]
+           "PAPER_TABLE2", "PAPER_NOTE", "PAPER_MODELS", "paper_surfaces", "write_paper_surfaces"]
 
 PAPER_FIXED_PID = (1.2, 0.2, 0.5)
 """The fixed PID of the paper's simulation (§2.4, Table 1) and its comparison (Kp, Ki, Kd)."""
@@ -58,6 +58,9 @@ PAPER_COEFFICIENTS = {
                           -0.002979, -0.02471, -0.0005513, -0.0001227, -0.005469, 0.002157)),
     },
 }
+
+PAPER_MODELS = {axis: {g: m for g, (m, _) in gains.items()} for axis, gains in PAPER_COEFFICIENTS.items()}
+"""The paper's model of each fitted gain (pitch poly51 x3; roll Ki poly45, Kd poly43), in X3."""
 
 PAPER_FIXED = {"roll": {"kp": 1.2}}  # paper §3.1: the roll P gain is fixed at 1.2
 

@@ -19,27 +19,44 @@ from .atomic import atomic_write_text
 from .config import GAIN_NAMES, AxisConfig
 from .export import surface_document, tool_versions, write_document
 from .runtime.schedule import GainSchedule, SurfaceFileError
-from .surface import Surface, fit_surface
+from .selection import gate_failures, select_models
+from .surface import Surface, TableSurface, fit_model
 from .sweep import DEFAULT_CACHE, sweep_axes
 
-__all__ = ["PipelineError", "fit_axis", "check_positive", "write_points", "run_surfaces"]
+__all__ = ["PipelineError", "fit_axis", "check_positive", "check_gates", "VOLATILE", "write_points", "run_surfaces"]
 
 
 class PipelineError(RuntimeError):
     """A stage refused to produce an output; the message says which and why."""
 
 
-def fit_axis(cfg: AxisConfig, table: pd.DataFrame) -> dict[str, Surface | float]:
-    """Fit the configured surface model of each gain to the solved points of ``table``."""
+def fit_axis(cfg: AxisConfig, table: pd.DataFrame, selection: dict | None = None) -> dict[str, Surface | float]:
+    """Fit each gain's model to the solved points of ``table``: ``selection``'s choice
+    (:func:`design.selection.select_models`, run here when not given and a gain is "auto"), or
+    the configured one."""
     ok = table[table["success"].astype(bool)]
+    if selection is None and "auto" in cfg.surfaces.values():
+        selection = select_models(cfg, table)
     out: dict[str, Surface | float] = {}
     for gain in GAIN_NAMES:
         bounds = cfg.gains[gain]
         if bounds.fixed is not None:
             out[gain] = float(bounds.fixed)
-        else:
-            out[gain] = fit_surface(ok["x2"], ok["x3"], ok[gain], cfg.surfaces[gain])
+            continue
+        model = selection[gain]["model"] if selection else cfg.surfaces[gain]
+        out[gain] = fit_model(ok["x2"], ok["x3"], ok[gain], model, cfg.grid.domain, cfg.coordinate)
     return out
+
+
+def check_gates(cfg: AxisConfig, table: pd.DataFrame, surfaces: dict[str, Surface | float], label: str) -> None:
+    """Raises :class:`PipelineError` naming gain, point and figure when a fitted surface fails a
+    gate (:func:`design.selection.gate_failures`)."""
+    ok = table[table["success"].astype(bool)].reset_index(drop=True)
+    problems = [p for g, s in surfaces.items() if isinstance(s, (Surface, TableSurface))
+                for p in gate_failures(g, s, ok, cfg.grid.domain)]
+    if problems:
+        raise PipelineError(f"{label}: {problems[0]}; not exported"
+                            + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""))
 
 
 def check_positive(cfg: AxisConfig, surfaces: dict[str, Surface | float], label: str) -> dict[str, float]:
@@ -48,18 +65,20 @@ def check_positive(cfg: AxisConfig, surfaces: dict[str, Surface | float], label:
     x2, x3 = cfg.grid.domain.samples(4)
     lows = {}
     for gain, s in surfaces.items():
-        values = s(x2, x3) if isinstance(s, Surface) else np.full(x2.shape, s)
+        fitted = isinstance(s, (Surface, TableSurface))
+        values = s(x2, x3) if fitted else np.full(x2.shape, s)
         k = int(np.argmin(values))
         lows[gain] = float(values[k])
-        if not values[k] > 0 and not (gain == "ki" and values[k] == 0 and not isinstance(s, Surface)):
+        if not values[k] > 0 and not (gain == "ki" and values[k] == 0 and not fitted):
             raise PipelineError(f"{label}: surface {gain} is {values[k]:.4g} <= 0 at X2 = {x2[k]:.4g}, "
                                 f"X3 = {x3[k]:.4g}; not exported")
     return lows
 
 
-def _provenance(cfg: AxisConfig, table: pd.DataFrame) -> dict:
+def _provenance(cfg: AxisConfig, table: pd.DataFrame, selection: dict) -> dict:
     ok = table["success"].astype(bool)
     return {
+        "selection": selection,
         "config_sha256": cfg.digest(),
         "tools": tool_versions(),
         "points_csv": f"{cfg.axis}_points.csv",
@@ -74,15 +93,27 @@ def _provenance(cfg: AxisConfig, table: pd.DataFrame) -> dict:
     }
 
 
+VOLATILE = ("seconds",)
+"""Columns that vary from run to run (solve times): kept out of the committed points table
+(``make bench`` measures the solver's speed)."""
+
+
 def write_points(table: pd.DataFrame, path: Path) -> None:
+    """The points table, 10 significant digits, without :data:`VOLATILE` columns."""
+    table = table.drop(columns=[c for c in VOLATILE if c in table.columns])
     atomic_write_text(path, table.to_csv(index=False, float_format="%.10g", lineterminator="\n"))
 
 
 def _export_axis(cfg: AxisConfig, table: pd.DataFrame, out_dir: Path, progress: bool) -> dict:
-    surfaces = fit_axis(cfg, table)
+    try:
+        selection = select_models(cfg, table)
+    except ValueError as exc:
+        raise PipelineError(f"{exc}; not exported") from None
+    surfaces = fit_axis(cfg, table, selection)
     lows = check_positive(cfg, surfaces, f"{cfg.axis} (design)")
+    check_gates(cfg, table, surfaces, f"{cfg.axis} (design)")
     failed = table.loc[~table["success"].astype(bool), ["level", "x2", "x3"]]
-    doc = surface_document(cfg, surfaces, provenance=_provenance(cfg, table),
+    doc = surface_document(cfg, surfaces, provenance=_provenance(cfg, table, selection),
                            failed_points=[[int(r.level), float(r.x2), float(r.x3)] for r in failed.itertuples()])
     try:  # what is exported is what the runtime loads: within the gain bounds everywhere in the domain
         GainSchedule(doc, source=f"{cfg.axis} (design)")
@@ -92,7 +123,7 @@ def _export_axis(cfg: AxisConfig, table: pd.DataFrame, out_dir: Path, progress: 
     write_points(table, points_path)
     write_document(json_path, doc)
     if progress:
-        fits = ", ".join(f"{g} R2 {s.r2:.4f}" for g, s in surfaces.items() if isinstance(s, Surface))
+        fits = ", ".join(f"{g} {selection[g]['model']} ({selection[g]['coordinate']})" for g in selection)
         print(f"[{cfg.axis}] {len(table)} points ({table.attrs['solved']} solved now); {fits}; wrote {json_path}",
               file=sys.stderr)
     return {"table": table, "surfaces": surfaces, "min_gain": lows, "paths": [points_path, json_path]}

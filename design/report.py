@@ -119,6 +119,8 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), 
         for g in r.scheduled:
             _surface_page(out, r, g)
         _fit_page(out, r)
+        if "selection" in r.doc.get("provenance", {}):
+            _selection_page(out, r)
         if validation is not None:
             _validation_map_page(out, r)
             _validation_table_page(out, r)
@@ -143,7 +145,7 @@ def _cover_lines(r: AxisInputs) -> list[str]:
         f"Grid: {len(cfg.grid.x3)} luggage levels x {cfg.grid.x2_points} X2 values = {len(points)} points",
         f"Solved {solver.get('solved', '?')} / {solver.get('points', '?')}, failed {solver.get('failed', '?')}, "
         f"retried {solver.get('retried', '?')}, with a gain at a bound {solver.get('at_bound', '?')}, "
-        f"IPOPT iterations {solver.get('iterations', '?')}, solver time {points['seconds'].sum():.1f} s",
+        f"IPOPT iterations {solver.get('iterations', '?')} (solve times: make bench)",
         f"Ms {points['ms'].min():.2f} - {points['ms'].max():.2f}   phase margin {points['phase_margin_deg'].min():.1f}"
         f" - {points['phase_margin_deg'].max():.1f} deg   design-scenario overshoot <= {points['overshoot_deg'].max():.2f} deg",
         "",
@@ -163,22 +165,26 @@ def _cover_page(out: _Pdf, r: AxisInputs) -> None:
     fig.text(0.06, 0.90, "\n".join(textwrap.fill(line, 130) for line in _cover_lines(r)), fontsize=8, va="top")
     fit = r.doc["fit"]
     _table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2", "RMSE", "max error"],
-           [[g, r.doc["gains"][g]["model"], fit[g]["r2"], fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
+           [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}", fit[g]["r2"], fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
            "Fit of the surfaces to the optimised points")
     if r.validation is not None:
         v = r.validation
-        feasible = v[v["meets_ms"]] if "meets_ms" in v else v
+        service = r.cfg.objective.service_max_sensitivity
+        violations = int((v.ms > service).sum())
+        tighter = int((~v["meets_ms"]).sum())
         _table(fig.add_axes([0.06, 0.30, 0.88, 0.2]),
-               ["points", "density", "re-solved", "beyond Ms", "median %", "max %", "Ms max", "PM min (deg)"],
-               [[str(len(v)), f"{v.attrs.get('density', '?')}x", str(v.attrs.get("resolved", 0)),
-                 str(len(v) - len(feasible)), float(feasible.cost_increase_pct.median()),
-                 float(feasible.cost_increase_pct.max()), float(v.ms.max()), float(v.phase_margin_deg.min())]],
+               ["points", "density", "re-solved", f"Ms > {service:g}", "past design Ms", "median %", "max %",
+                "Ms max", "PM min (deg)"],
+               [[str(len(v)), f"{v.attrs.get('density', '?')}x", str(v.attrs.get("resolved", 0)), str(violations),
+                 str(tighter), float(v.cost_increase_pct.median()), float(v.cost_increase_pct.max()),
+                 float(v.ms.max()), float(v.phase_margin_deg.min())]],
                "Validation between grid points: cost increase of the scheduled gains against the point optimum")
         ms = r.cfg.objective.max_sensitivity
-        bound = f"{ms:g}" if not isinstance(ms, tuple) else "bound (" + ", ".join(f"{m:g}" for m in ms) + " by level)"
-        note = (f"Cost increase over the points where the scheduled gains meet the design's Ms {bound} "
-                f"({len(feasible)} of {len(v)}); beyond Ms: points where they do not "
-                f"(there they cost less than the constrained optimum, by robustness; Ms max is over all points). "
+        bound = f"{ms:g}" if not isinstance(ms, tuple) else "(" + ", ".join(f"{m:g}" for m in ms) + " by level)"
+        note = (f"Statistics over all {len(v)} points of the denser grid. Ms > {service:g}: points where the scheduled "
+                f"gains break the service Ms bound (objective.service_max_sensitivity), Ms violations. Past design Ms: "
+                f"points where they exceed the tighter bound the point optimum is designed to, {bound} (there they "
+                f"can cost less than the constrained optimum, by robustness: a negative cost increase). "
                 "re-solved: points where the scheduled gains beat the dense sweep's optimum, solved again from "
                 "the scheduled gains; the lower optimum is kept.")
         fig.text(0.06, 0.27, textwrap.fill(note, 150), fontsize=7, va="top")
@@ -236,6 +242,43 @@ def _fit_page(out: _Pdf, r: AxisInputs) -> None:
         ax.set_title(f"{g}: optimised - surface   R2 {f['r2']:.4f}   RMSE {f['rmse']:.3g}   max {f['max_error']:.3g}")
         _xy_labels(ax)
     fig.tight_layout()
+    out.save(fig)
+
+
+def _selection_page(out: _Pdf, r: AxisInputs) -> None:
+    """Per gain: the chosen model, the paper's, and the closed-loop shortlist, with their scores."""
+    from .selection import BAND, FLOOR, GRID_LIMITS, score_rows
+
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.96, "Model selection: relative error at the grid points, leave-one-level-out, closed loop",
+             fontsize=11, weight="bold", va="top")
+    pct = lambda v: "-" if v is None else f"{100 * v:.2f}"  # noqa: E731
+    num = lambda v: "-" if v is None else f"{v:.3g}"  # noqa: E731
+    selection = r.doc["provenance"]["selection"]
+    height = 0.84 / max(len(selection), 1)
+    for k, (gain, entry) in enumerate(selection.items()):
+        rows = score_rows(entry)
+        chosen = (entry["model"], entry["coordinate"])
+        keep = [x for x in rows if (x["model"], x["coordinate"]) == chosen or x["paper"] or x["ms_violations"] is not None]
+        keep.sort(key=lambda x: ((x["model"], x["coordinate"]) != chosen, not x["paper"], x["lolo_rms"] or 1e9))
+        table = [[("* " if (x["model"], x["coordinate"]) == chosen else "") + x["model"]
+                  + (" (paper)" if x["paper"] else ""), x["coordinate"], pct(x["grid_max"]), pct(x["grid_median"]),
+                  pct(x["lolo_max"]), pct(x["lolo_rms"]), str(x["gates"]), num(x["cost_mean_abs_pct"]),
+                  num(x["grid_cost_mean_abs_pct"]), "-" if x["ms_violations"] is None else str(x["ms_violations"])]
+                 for x in keep[:9]]
+        _table(fig.add_axes([0.04, 0.9 - (k + 1) * height + 0.02, 0.92, height - 0.05]),
+               ["model", "coordinate", "grid max %", "grid median %", "LOLO max %", "LOLO RMS %", "gate fails",
+                "|cost| between %", "|cost| at grid %", "Ms viol."], table,
+               f"{gain} ({GAIN_LABEL[gain]}): chosen {entry['model']} in {entry['coordinate']}", size=6.5)
+    note = (f"Relative error |surface - optimum| / max(|optimum|, {FLOOR:g} x the gain's largest optimum). LOLO: "
+            "leave one interior luggage level out, fit the others, predict it. Gates: grid error <= "
+            + ", ".join(f"{g} {100 * v:.0f} %" for g, v in GRID_LIMITS.items())
+            + f"; on a 4x denser sampling within {BAND[0]:.0%}-{BAND[1]:.0%} of the neighbouring levels' optima. "
+            "Closed loop (shortlist): mean |cost change| of the gain predicted without each interior level (between) "
+            "and fitted to all levels (at grid), the other gains at their optima; Ms viol.: points above the "
+            "service Ms bound. Chosen: fewest Ms violations, then the smallest mean of the two costs. "
+            "'-': not computed (a model the remaining levels cannot determine, or not on the shortlist).")
+    fig.text(0.04, 0.06, textwrap.fill(note, 160), fontsize=6.5, va="top")
     out.save(fig)
 
 

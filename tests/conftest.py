@@ -30,11 +30,10 @@ def reduced_config(axis: str, levels=(0, 2, 5), points: int = 5, surfaces: dict 
     return cfg.replace(grid=grid, physical=physical, objective=objective, surfaces={**cfg.surfaces, **(surfaces or {})})
 
 
-# 3 levels x 5 points each. Pitch keeps its poly51 (degree 1 in y); roll's poly45 / poly43 are
-# degree 5 / 3 in y and not determined by three levels (the least-squares fit swings out of the
-# gain bounds between them, and the stage refuses to export, as it must): poly22 on the reduced grid
+# 3 levels x 5 points each; each gain's model chosen by cross-validation as on the full grid
+# (the paper's roll models are not determined by three levels, and fail the gates on any grid)
 REDUCED = {"pitch": dict(levels=(0, 2, 5), points=5),
-           "roll": dict(levels=(0, 2, 5), points=5, surfaces={"ki": "poly22", "kd": "poly22"})}
+           "roll": dict(levels=(0, 2, 5), points=5)}
 
 
 @pytest.fixture(scope="session")

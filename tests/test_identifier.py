@@ -115,8 +115,10 @@ def test_identifying_estimator_needs_its_settings(tmp_path):
     """A version-1 document carries no settings for it: refused by name, the paper's works."""
     import json
 
-    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    doc = json.loads((ROOT / "surfaces" / "paper" / "pitch.json").read_text())  # polynomials: in version 1 too
     doc["schema"] = "gimbal-gain-surface/1"
+    for gain in doc["gains"].values():
+        gain.pop("coordinate")  # version 3's
     for key in ("pivot_height", "gravity"):
         doc["plant"].pop(key)
     doc["estimator"].pop("identifying")

@@ -32,7 +32,8 @@ def test_reduced_pipeline_end_to_end(reduced_run):
     for axis, n in (("pitch", 15), ("roll", 15)):
         table = results[axis]["table"]
         assert len(table) == n and table["success"].all()
-        assert (out / f"{axis}_points.csv").read_text().splitlines()[0] == ",".join(table.columns)
+        header = (out / f"{axis}_points.csv").read_text().splitlines()[0]
+        assert header == ",".join(c for c in table.columns if c != "seconds")  # solve times are not committed
         for path in (out / f"{axis}.json", out / "paper" / f"{axis}.json"):
             _validate(path)
             GainSchedule.load(path)  # parses and passes the domain check
@@ -137,7 +138,7 @@ def test_a_surface_not_positive_over_the_domain_is_not_exported(reduced_run, red
     # through the CLI: exit 1, one line, nothing written
     import design.pipeline
 
-    monkeypatch.setattr(design.pipeline, "fit_axis", lambda c, t: fit_axis(c, shifted))
+    monkeypatch.setattr(design.pipeline, "fit_axis", lambda c, t, s=None: fit_axis(c, shifted, s))
     monkeypatch.setattr("design.config.load_axis", lambda a: cfg)
     code = cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path), "--cache", str(cache), "--backend",
                      "sequential"])
@@ -147,7 +148,7 @@ def test_a_surface_not_positive_over_the_domain_is_not_exported(reduced_run, red
 
 
 def test_json_writer_refuses_non_finite_numbers(tmp_path):
-    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    doc = json.loads((ROOT / "surfaces" / "paper" / "pitch.json").read_text())
     doc["gains"]["kp"]["terms"][0][2] = math.nan
     with pytest.raises(ValueError, match="not JSON compliant"):
         dumps(doc)

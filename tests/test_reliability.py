@@ -23,7 +23,7 @@ def _sub(text: str, old: str, new: str) -> str:
     return text.replace(old, new)
 
 
-def _reduced_toml(tmp_path, points=5, model="poly51", one_start=False) -> Path:
+def _reduced_toml(tmp_path, points=5, model="auto", one_start=False) -> Path:
     """design/axes/pitch.toml on 3 luggage levels (empty, 2 kg, 5 kg), ``points`` X2 values,
     surface ``model`` and all configured starts or the first only: by default the session's
     reduced pitch configuration (conftest.REDUCED)."""
@@ -31,7 +31,7 @@ def _reduced_toml(tmp_path, points=5, model="poly51", one_start=False) -> Path:
     if one_start:
         text = _sub(text, "starts = [[3.0, 3.0, 0.6], [6.0, 20.0, 1.0], [1.5, 0.5, 0.3]]", "starts = [[3.0, 3.0, 0.6]]")
     for gain in ("kp", "ki", "kd"):
-        text = _sub(text, f'{gain} = "poly51"', f'{gain} = "{model}"')
+        text = _sub(text, f'{gain} = "auto"', f'{gain} = "{model}"')
     text = _sub(text, "x3 = [10.32, 9.699, 9.017, 8.190, 7.236, 6.215]", "x3 = [10.32, 9.017, 6.215]")
     text = _sub(text, "x2_halfwidth = [9.5, 9.0, 8.2, 7.2, 6.5, 5.5]", "x2_halfwidth = [9.5, 8.2, 5.5]")
     text = _sub(text, "x2_points = 41", f"x2_points = {points}")
@@ -45,7 +45,7 @@ def test_solver_failure_stops_run_names_point_and_keeps_cache(tmp_path, monkeypa
     """A point that fails from every start (its warm start and the configured one): exit 1
     naming it, no surface, every other point cached; --allow-failures fits without it and
     lists it."""
-    cfg = _reduced_toml(tmp_path, points=3, model="poly21", one_start=True)  # 6 terms: fitted from 8 points
+    cfg = _reduced_toml(tmp_path, points=3, model="auto", one_start=True)
     out, cache = tmp_path / "out", tmp_path / "cache"
     solve_once = TuningProblem._solve_once
 
@@ -162,7 +162,7 @@ def test_interrupted_sweep_resumes(interrupted):
 
 def test_cold_run_is_identical_to_the_cached_one_but_for_timing(tmp_path, reduced_run):
     """A cold run from the command line (no cache, its own workers) gives the same JSON bytes
-    and the same point table, but for solve times, as the session's cached two-axis run."""
+    and the same point table (solve times are not in it) as the session's cached two-axis run."""
     cfg = _reduced_toml(tmp_path)
     out = tmp_path / "out"
     assert cli_main(["surfaces", "--axis", str(cfg), "--out", str(out), "--no-cache"]) == 0
@@ -170,4 +170,4 @@ def test_cold_run_is_identical_to_the_cached_one_but_for_timing(tmp_path, reduce
     a, b = (pd.read_csv(o / "pitch_points.csv", keep_default_na=False) for o in (out, reduced_run[0]))
     assert list(a.columns) == list(b.columns)
     differ = [c for c in a.columns if not a[c].equals(b[c])]
-    assert differ == ["seconds"], differ
+    assert differ == [] and "seconds" not in a.columns, differ

@@ -38,7 +38,7 @@ def _validation(cfg, out):
     g = sched.gains_array(x2, x3)
     v = pd.DataFrame({"x1": -10.0, "x2": x2, "x3": x3, "kp": g[0], "ki": g[1], "kd": g[2], "kp_opt": g[0] * 1.01,
                       "ki_opt": g[1], "kd_opt": g[2], "objective_opt": 1.0, "objective": [1.0123, 1.0456, 1.0789],
-                      "cost_increase_pct": [1.23, 4.56, 7.89], "ms": [1.2, 1.3, 1.4],
+                      "cost_increase_pct": [1.23, 4.56, 7.89], "ms": [1.2, 1.3, 2.05],
                       "phase_margin_deg": [50.0, 45.0, 40.0], "resolved": [False, True, False],
                       "meets_ms": [True, True, False]})
     v.attrs.update(density=2, resolved=1)
@@ -54,20 +54,24 @@ def _sensitivity():
 
 def test_axis_report_pages_and_numbers(small):
     cfg, out, path, pages = small
-    # cover, configuration (2 pages), 3 surfaces, fit, validation map + table, paper comparison, X1
-    assert pages == len(PdfReader(str(path)).pages) == 11
+    # cover, configuration (2 pages), 3 surfaces, fit, model selection, validation map + table, paper
+    # comparison, X1
+    assert pages == len(PdfReader(str(path)).pages) == 12
     text = _text(path)
     doc = json.loads((out / "pitch.json").read_text())
     for g in ("kp", "ki", "kd"):
         assert f"{doc['fit'][g]['r2']:.4g}" in text
     assert "7.89" in text and "5.358" in text  # worst validation point, X1 sensitivity table
-    # the cover's validation summary: cost increase over the points meeting Ms (max 4.56, the
-    # point beyond Ms is counted apart)
+    # the cover's validation summary: statistics over every point (max 7.89, the point past the
+    # design's Ms counted too, and its Ms 2.05 against the service bound 2: one violation)
     cover = PdfReader(str(path)).pages[0].extract_text()
-    assert "4.56" in cover and "7.89" not in cover and "beyond Ms" in cover
+    assert "7.89" in cover and "past design Ms" in cover and "Ms > 2" in cover
     assert "FAILED POINTS" in cover and "X2 = 3.6 X3 = 8.19" in cover
     assert doc["provenance"]["config_sha256"] in text
     assert "assumption" in text  # the configuration's stated assumptions are printed
+    selection = PdfReader(str(path)).pages[7].extract_text()  # the scores of the chosen model, as in the JSON
+    for gain, entry in doc["provenance"]["selection"].items():
+        assert f"chosen {entry['model']} in {entry['coordinate']}" in selection
 
 
 def test_axis_report_is_byte_identical_when_rebuilt(small, tmp_path):

@@ -15,15 +15,22 @@ import pytest
 from design.runtime import AdaptiveController, GainSchedule, SurfaceFileError, check_document, check_file
 
 ROOT = Path(__file__).resolve().parents[1]
-GOOD = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+GOOD = json.loads((ROOT / "surfaces" / "paper" / "pitch.json").read_text())  # polynomial surfaces
+TABLES = json.loads((ROOT / "surfaces" / "pitch.json").read_text())         # lookup tables
 SCHEMA = json.loads((ROOT / "surfaces" / "schema.json").read_text())
 COMMITTED = ["pitch.json", "roll.json", "paper/pitch.json", "paper/roll.json"]
 
 
 def _mutated(f):
-    doc = copy.deepcopy(GOOD)
+    """GOOD changed by ``f``; a mutation tagged ``f.tables`` changes TABLES instead."""
+    doc = copy.deepcopy(TABLES if getattr(f, "tables", False) else GOOD)
     f(doc)
     return doc
+
+
+def _on_tables(f):
+    f.tables = True
+    return f
 
 
 def _pop(*keys):
@@ -71,6 +78,12 @@ STRUCTURAL = [
     ("domain.x2_points", _set(41.5, "domain", "x2_points")),
     ("controller.sample_time", _pop("controller", "sample_time")),
     ("controller.loop_delay", _set(-0.001, "controller", "loop_delay")),
+    ("gains.kp.coordinate", _pop("gains", "kp", "coordinate")),              # required from version 3 on
+    ("gains.ki.coordinate", _set("x2", "gains", "ki", "coordinate")),
+    ("gains.kd.coordinate", _on_tables(_set("mass", "gains", "kd", "coordinate"))),
+    ("gains.kp.values", _on_tables(_pop("gains", "kp", "values"))),
+    ("gains.ki.terms", _on_tables(_set([[0, 0, 1.0]], "gains", "ki", "terms"))),  # a table has no terms
+    ("gains.kd.values[1]", _on_tables(lambda d: d["gains"]["kd"]["values"][1].__setitem__(3, "0.5"))),
 ]
 SEMANTIC = [
     ("gains.kd.terms", lambda d: d["gains"]["kd"]["terms"].pop()),
@@ -79,6 +92,8 @@ SEMANTIC = [
     ("domain.x2_halfwidth", lambda d: d["domain"]["x2_halfwidth"].pop()),
     ("controller.gain_bounds.kd", _set([5.0, 1.0], "controller", "gain_bounds", "kd")),  # lower > upper
     ("controller.gain_bounds.kd", lambda d: d["controller"]["gain_bounds"]["kd"].__setitem__(1, 1.0)),
+    ("gains.kp.values", _on_tables(lambda d: d["gains"]["kp"]["values"].pop())),        # a level without a row
+    ("gains.ki.values", _on_tables(lambda d: d["gains"]["ki"]["values"][2].pop())),     # rows of unequal length
 ]
 
 
@@ -141,7 +156,7 @@ def test_not_json(tmp_path):
     # a negative Kd region (the constant term lowered until the minimum is below 0)
     (lambda d: d["gains"]["kd"]["terms"][0].__setitem__(2, d["gains"]["kd"]["terms"][0][2] - 1.5), "gains.kd: -"),
     # a Ki above the design's upper bound
-    (lambda d: d["controller"]["gain_bounds"]["ki"].__setitem__(1, 1.0), "gains.ki: "),
+    (lambda d: d["controller"]["gain_bounds"]["ki"].__setitem__(1, 0.02), "gains.ki: "),  # the paper's Ki is about 0.066
 ])
 def test_loading_refuses_gains_unsafe_in_the_domain(tmp_path, mutation, message):
     path = tmp_path / "unsafe.json"

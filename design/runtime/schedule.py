@@ -21,7 +21,8 @@ from .contract import AXES, GAIN_NAMES, SCHEMA_ID, SCHEMA_IDS, UNITS
 from .domain import Domain
 from .estimator import weight_factors
 from .identifier import IdentifierSettings
-from .terms import evaluate_powers, poly_terms
+from .models import COORDINATES, Fixed, Poly, Table
+from .terms import poly_terms
 
 __all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "SurfaceFileError", "GainSchedule", "check_document", "check_file",
            "read_document"]
@@ -42,28 +43,6 @@ def _finite(value) -> bool:
 def _integral(value) -> bool:
     """An integer as JSON Schema reads one: 41 or 41.0."""
     return _finite(value) and float(value).is_integer()
-
-
-class _Fixed:
-    """A gain that does not depend on (X2, X3)."""
-
-    def __init__(self, value: float):
-        self.value = value
-
-    def __call__(self, x2, x3):
-        return np.full(np.shape(x2), self.value) if isinstance(x2, np.ndarray) else self.value
-
-
-class _Poly:
-    """sum c x^i y^j with x = (X2 - x.mean)/x.std, y = (X3 - y.mean)/y.std."""
-
-    def __init__(self, norm: tuple[float, float, float, float], terms: tuple):
-        self.norm, self.terms = norm, terms
-        self._degrees = (max(i for i, _, _ in terms), max(j for _, j, _ in terms))
-
-    def __call__(self, x2, x3):
-        xm, xs, ym, ys = self.norm
-        return evaluate_powers(self.terms, *self._degrees, (x2 - xm) / xs, (x3 - ym) / ys)
 
 
 # --------------------------------------------------------------------------------------
@@ -114,7 +93,18 @@ def _parse_domain(doc, problems, version):
     return Domain(x3, x2h, int(n))
 
 
-def _parse_poly(where, entry, problems):
+def _parse_coordinate(where, entry, problems, version):
+    """The scheduling coordinate: required from version 3 on; X3 before (the paper's)."""
+    if version < 3:
+        return "x3"
+    coord = entry.get("coordinate")
+    if coord not in COORDINATES:
+        problems.append(f"{where}.coordinate: expected one of {COORDINATES}, got {coord!r}")
+        return None
+    return coord
+
+
+def _parse_poly(where, entry, problems, coord):
     model = entry.get("model")
     try:
         powers = poly_terms(model) if isinstance(model, str) else None
@@ -151,13 +141,33 @@ def _parse_poly(where, entry, problems):
         problems.append(f"{where}.terms: powers do not match model {model} "
                         f"(expected {len(powers)} terms {powers})")
         return None
-    return _Poly(tuple(norm), tuple(parsed))
+    return Poly(tuple(norm), tuple(parsed), coord)
 
 
-_FIXED_KEYS, _POLY_KEYS = {"fixed"}, {"model", "x", "y", "terms"}
+def _parse_table(where, entry, problems, coord, domain):
+    """A lookup table: one row of values per level of the domain, at u = linspace(-1, 1, n)."""
+    values = entry.get("values")
+    if domain is None:
+        return None
+    if not (isinstance(values, list) and len(values) == len(domain.x3)
+            and all(isinstance(r, list) for r in values)):
+        problems.append(f"{where}.values: expected one row per level of domain.x3 ({len(domain.x3)})")
+        return None
+    n = len(values[0])
+    if n < 2 or any(len(r) != n for r in values):
+        problems.append(f"{where}.values: every row needs the same number (>= 2) of values")
+        return None
+    for k, row in enumerate(values):
+        if not all(_finite(v) for v in row):
+            problems.append(f"{where}.values[{k}]: expected finite numbers")
+            return None
+    return Table(domain.x3, domain.x2_halfwidth, values, coord)
 
 
-def _parse_gain(gain: str, entry, problems):
+_FIXED_KEYS, _POLY_KEYS, _TABLE_KEYS = {"fixed"}, {"model", "x", "y", "terms"}, {"model", "values"}
+
+
+def _parse_gain(gain: str, entry, problems, version, domain):
     where = f"gains.{gain}"
     if not isinstance(entry, dict):
         problems.append(f"{where}: expected an object")
@@ -166,20 +176,30 @@ def _parse_gain(gain: str, entry, problems):
     if "fixed" in keys and keys & _POLY_KEYS:
         problems.append(f"{where}.fixed: given together with a model; a gain is one or the other")
         return None
-    extra = sorted(keys - (_FIXED_KEYS if "fixed" in keys else _POLY_KEYS))
+    table = entry.get("model") == "lut" and version >= 3
+    coord = {"coordinate"} if version >= 3 else set()
+    allowed = _FIXED_KEYS if "fixed" in keys else (_TABLE_KEYS if table else _POLY_KEYS) | coord
+    extra = sorted(keys - allowed)
     if extra:
-        problems.append(f"{where}.{extra[0]}: unknown key (a gain is either {{fixed}} or {{model, x, y, terms}})")
+        forms = "{fixed}, {model, coordinate, x, y, terms} or {model: 'lut', coordinate, values}" if version >= 3 \
+            else "{fixed} or {model, x, y, terms}"
+        problems.append(f"{where}.{extra[0]}: unknown key (a gain is {forms})")
         return None
     if "fixed" in entry:
         value = _number(entry, "fixed", where, problems, minimum=0)
-        return None if value is None else _Fixed(value)
+        return None if value is None else Fixed(value)
     if "model" not in entry:
         problems.append(f"{where}.model: missing (and no 'fixed' value)")
         return None
-    return _parse_poly(where, entry, problems)
+    coord = _parse_coordinate(where, entry, problems, version)
+    if coord is None:
+        return None
+    if table:
+        return _parse_table(where, entry, problems, coord, domain)
+    return _parse_poly(where, entry, problems, coord)
 
 
-def _parse_gains(doc, problems, version):
+def _parse_gains(doc, problems, version, domain):
     gains = _section(doc, "gains", problems)
     if gains is None:
         return None
@@ -191,7 +211,7 @@ def _parse_gains(doc, problems, version):
             problems.append(f"gains.{g}: missing")
             parsed.append(None)
         else:
-            parsed.append(_parse_gain(g, gains[g], problems))
+            parsed.append(_parse_gain(g, gains[g], problems, version, domain))
     return None if None in parsed else tuple(parsed)
 
 
@@ -301,8 +321,9 @@ def _parse_document(doc, problems: list):
     units = doc.get("units")
     if not isinstance(units, dict) or any(units.get(k) != v for k, v in UNITS.items()):
         problems.append(f"units: expected {UNITS}, got {units!r}")
-    parts = tuple(parse(doc, problems, version) for parse in
-                  (_parse_domain, _parse_gains, _parse_plant, _parse_estimator, _parse_controller))
+    domain = _parse_domain(doc, problems, version)
+    parts = (domain, _parse_gains(doc, problems, version, domain)) + tuple(
+        parse(doc, problems, version) for parse in (_parse_plant, _parse_estimator, _parse_controller))
     return None if problems or None in parts else parts
 
 
