@@ -14,16 +14,20 @@ stage    = $(shell $(PYTHON) design/stages.py $(1))$(if $(filter 0,$(.SHELLSTATU
 
 SURFACES_CODE := $(call stage,surfaces)
 PAPER_CODE    := $(call stage,paper)
+HEADERS_CODE  := $(call stage,headers)
 REPORTS_CODE  := $(call stage,reports)
 MC_CODE       := $(call stage,montecarlo)
+COUPLED_CODE  := $(call stage,coupled)
 
 OURS    := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv)
 PAPER   := $(foreach a,$(AXES),surfaces/paper/$(a).json)
+HEADERS := $(foreach a,$(AXES),surfaces/$(a).h)
 MC      := reports/montecarlo.json
+COUPLED := reports/coupled.json
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces montecarlo reports test bench reproduce check clean distclean
+.PHONY: all help surfaces montecarlo coupled reports test bench reproduce check clean distclean
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
@@ -36,7 +40,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev,dask]'
 	touch $@
 
-surfaces: $(OURS) $(PAPER) ## sweep both axes, fit and export surfaces/<axis>.json (cached per point)
+surfaces: $(OURS) $(PAPER) $(HEADERS) ## sweep both axes, fit and export surfaces/<axis>.json and .h (cached per point)
 
 $(OURS) &: $(SURFACES_CODE) $(TOMLS) | $(STAMP)
 	$(PY) -m design surfaces --axis $(AXES)
@@ -44,17 +48,27 @@ $(OURS) &: $(SURFACES_CODE) $(TOMLS) | $(STAMP)
 $(PAPER) &: $(PAPER_CODE) $(TOMLS) | $(STAMP)
 	$(PY) -m design paper-surfaces --axis $(AXES)
 
+# the C runtime's header of a surface file, written from the JSON (made first): it depends on what
+# the JSON depends on (a JSON is rewritten exactly when those change) and on the generator's code
+surfaces/%.h: $(SURFACES_CODE) $(TOMLS) $(HEADERS_CODE) | surfaces/%.json $(STAMP)
+	$(PY) -m design export-c surfaces/$*.json
+
 montecarlo: $(MC) ## Monte Carlo of the whole chain over random luggage: reports/montecarlo.json (about 3 min)
 
 $(MC): $(OURS) $(TOMLS) $(MC_CODE) | $(STAMP)
 	$(PY) -m design montecarlo --out $@
+
+coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axis runs: reports/coupled.json (about 2 min)
+
+$(COUPLED): $(OURS) $(TOMLS) design/axes/coupled.toml $(COUPLED_CODE) | $(STAMP)
+	$(PY) -m design coupled --out $@
 
 reports: $(REPORTS) ## render the review PDFs (axis reports with validation and Monte Carlo, reproduction)
 
 reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json design/axes/%.toml $(MC) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis $*
 
-reports/reproduction.pdf: $(OURS) $(PAPER) $(TOMLS) $(REPORTS_CODE) | $(STAMP)
+reports/reproduction.pdf: $(OURS) $(PAPER) $(TOMLS) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis --reproduction
 
 check: $(STAMP) ## validate every surface JSON against the runtime's loader

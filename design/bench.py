@@ -1,5 +1,6 @@
 """Benchmarks (``make bench``): the per-point solve against a SciPy baseline, the sweep, its
-scaling, and the runtime. Writes ``reports/bench.json`` and prints a table.
+scaling, and the runtime in Python and in C (``design/runtime/c``). Writes
+``reports/bench.json`` and prints a table.
 
 The baseline solves the same problem as :class:`design.tuning.TuningProblem` the way a
 Python user would without CasADi: the same closed loop (:func:`design.closedloop.closed_loop_rhs`
@@ -230,7 +231,7 @@ def _runtime(surfaces: Path) -> dict:
         it = iter(samples * 3)
         return min(timeit.repeat(lambda: call(ctrl, next(it)), number=n, repeat=3)) / n * 1e6
 
-    out = {"step_us": per_step("identifying", lambda c, s: c.step(s[0], s[1], s[2], s[3])),
+    out = {"step_us": per_step("identifying", lambda c, s: c.step(s[0], s[1], s[2], s[3], platform_accel=s[4])),
            "step_gyro_only_us": per_step("identifying", lambda c, s: c.step(s[0], s[1], None, s[3], alpha=s[4])),
            "step_paper_estimator_us": per_step("paper", lambda c, s: c.step(s[0], s[1], s[2], s[3]))}
     schedule = GainSchedule.load(path)
@@ -243,6 +244,48 @@ def _runtime(surfaces: Path) -> dict:
     schedule.gains_array(x2, x3)
     out["gains_1e6_vectorised_s"] = time.perf_counter() - t0
     return out
+
+
+def _c_runtime(surfaces: Path) -> dict:
+    """Per-sample cost of the C port in double (design/runtime/c, -O2): one controller stepped
+    through the samples of :func:`_runtime` in one C loop, with the same sensor sets, and the
+    identifying estimator's direct form (theta'' and phi'' given) besides."""
+    from .firmware import CController
+    from .runtime.schedule import GainSchedule
+
+    rng = np.random.default_rng(0)
+    n = 20000
+    theta, rate, acc, alpha_dot, alpha = rng.normal(0, [0.02, 0.1, 1.0, 0.2, 0.02], (n, 5)).T
+    nan = np.full(n, np.nan)  # not given; the torque: the last command
+    schedule = GainSchedule.load(surfaces / "pitch.json")
+
+    def per_step(estimator, *columns):
+        ctrl = CController(schedule, 0.001, estimator)
+        samples = np.column_stack(columns)  # the columns of gimbal_inputs
+        return min(timeit.repeat(lambda: ctrl.run(samples), number=1, repeat=5)) / n * 1e9
+
+    return {"c_step_ns": per_step("identifying", theta, rate, acc, alpha_dot, nan, nan, nan),
+            "c_step_direct_ns": per_step("identifying", theta, rate, acc, alpha_dot, nan, nan, rng.normal(0, 1.0, n)),
+            "c_step_gyro_only_ns": per_step("identifying", theta, rate, nan, alpha_dot, nan, alpha, nan),
+            "c_step_paper_estimator_ns": per_step("paper", theta, rate, acc, alpha_dot, nan, nan, nan)}
+
+
+def _c_montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
+    """The Monte Carlo's runs of the product (:func:`design.montecarlo.run_adaptive`: Table 2
+    and the stairs with both sensor sets, and the load change, at the configured number of
+    boxes) with the C controllers stepped by ``gimbal_controller_step_many``, timed; the
+    library is compiled in every worker, inside the time."""
+    from . import montecarlo
+    from .firmware import CBatchController
+
+    result = montecarlo.run_adaptive(surfaces=Path(surfaces), n_jobs=n_jobs, batch=CBatchController)
+    simulated = {axis: sum(len(next(iter(figures.values()))) for figures in r["per_run"].values())
+                 for axis, r in result["axes"].items()}
+    if progress:
+        print(f"bench: C Monte Carlo {sum(simulated.values())} runs in {result['seconds']:.1f} s", file=sys.stderr)
+    return {"c_montecarlo": {"seconds": result["seconds"], "boxes_per_axis": {a: r["runs"] for a, r in
+                                                                               result["axes"].items()},
+                             "simulated_runs_per_axis": simulated}}
 
 
 def _montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
@@ -293,7 +336,9 @@ def run_bench(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), n_jobs:
     }
     out.update(_sweeps(cfgs, progress))
     out.update(_montecarlo(Path(surfaces), n_jobs, progress))
+    out.update(_c_montecarlo(Path(surfaces), n_jobs, progress))
     out.update(_runtime(Path(surfaces)))
+    out.update(_c_runtime(Path(surfaces)))
     return out
 
 
@@ -320,14 +365,24 @@ def table(result: dict) -> str:
     fit = result["scaling_fit"]
     mc = result["montecarlo"]
     mc_runs = ", ".join(f"{n} boxes {axis}" for axis, n in mc["runs_per_axis"].items())
+    cmc = result["c_montecarlo"]
+    c_boxes = ", ".join(f"{n} boxes {axis}" for axis, n in cmc["boxes_per_axis"].items())
+    c_runs = " + ".join(f"{n} {axis}" for axis, n in cmc["simulated_runs_per_axis"].items()) + " simulated runs"
     lines += [f"  2 workers: seconds = {fit['intercept_s']:.1f} + {fit['s_per_point']:.4f} x points (R2 {fit['r2']:.4f})",
               f"  2 workers against 1: {result['two_worker_speedup']:.2f}x faster", "",
               f"Monte Carlo ({mc_runs}): {mc['seconds']:.0f} s for {mc['simulated_runs']} simulated runs", "",
               f"Runtime, per sample: AdaptiveController.step {result['step_us']:.1f} us (identifying estimator, "
-              f"theta'' given), {result['step_gyro_only_us']:.1f} us (gyro only, filtered regressor), "
+              f"theta'' and phi'' given), {result['step_gyro_only_us']:.1f} us (gyro only, filtered regressor), "
               f"{result['step_paper_estimator_us']:.1f} us (paper's estimator)",
               f"  GainSchedule.gains {result['gains_us']:.1f} us, 1e6 gains vectorised "
-              f"{result['gains_1e6_vectorised_s']:.2f} s"]
+              f"{result['gains_1e6_vectorised_s']:.2f} s",
+              f"C runtime (double, -O2), gimbal_controller_step per sample: {result['c_step_ns']:.0f} ns (the inputs "
+              f"of AdaptiveController.step above),",
+              f"  {result['c_step_direct_ns']:.0f} ns (theta'' and phi'' given: direct form), "
+              f"{result['c_step_gyro_only_ns']:.0f} ns (gyro only), {result['c_step_paper_estimator_ns']:.0f} ns "
+              "(paper's estimator)",
+              f"  Monte Carlo through it ({c_boxes}; Table 2 and stairs, exact and noisy, load change): "
+              f"{cmc['seconds']:.0f} s for {c_runs}"]
     return "\n".join(lines)
 
 

@@ -58,6 +58,14 @@ def _cmd_paper(args) -> int:
     return 0
 
 
+def _cmd_export_c(args) -> int:
+    from .export_c import write_header
+
+    for path in args.files:
+        print(f"wrote {write_header(path, None if args.out is None else Path(args.out))}", file=sys.stderr)
+    return 0
+
+
 def _cmd_check(args) -> int:
     from .runtime.schedule import check_file
 
@@ -99,6 +107,13 @@ def _cmd_montecarlo(args) -> int:
             client.close()
 
 
+def _cmd_coupled(args) -> int:
+    from . import coupled
+
+    return coupled.main(Path(args.out), runs=args.runs, seed=args.seed, n_jobs=args.jobs,
+                        montecarlo=not args.no_montecarlo)
+
+
 def _cmd_reproduce(args) -> int:
     from . import reproduce
 
@@ -124,6 +139,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--axis", nargs="+", default=["pitch", "roll"])
     p.add_argument("--out", default="surfaces")
     p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser("export-c", help="write the C header of each surface file (<file>.h) for the C runtime")
+    p.add_argument("files", nargs="*", default=["surfaces/pitch.json", "surfaces/roll.json"],
+                   help="surface files (default: surfaces/pitch.json surfaces/roll.json)")
+    p.add_argument("--out", help="output folder (default: beside each file)")
+    p.set_defaults(func=_cmd_export_c)
 
     p = sub.add_parser("check", help="validate surface JSON files (exit 2 on any problem)")
     p.add_argument("files", nargs="+")
@@ -153,6 +174,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.set_defaults(func=_cmd_montecarlo)
 
+    p = sub.add_parser("coupled", help="both axes on a coupled 2-DOF gimbal model against the one-axis plants")
+    p.add_argument("--runs", type=int, help="Monte Carlo boxes (default: the configuration's [montecarlo] runs)")
+    p.add_argument("--seed", type=int, help="(default: the configuration's [montecarlo] seed)")
+    p.add_argument("--no-montecarlo", action="store_true", help="Table 2 and its decomposition only")
+    p.add_argument("--out", default="reports/coupled.json")
+    p.add_argument("--jobs", type=int, default=-1)
+    p.set_defaults(func=_cmd_coupled)
+
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")
     p.add_argument("table", choices=["table1", "table2"])
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -164,9 +193,11 @@ def _failures():
     """(exception type, exit code, line printed): how a stage's refusal reaches the user."""
     from .config import ConfigError
     from .pipeline import PipelineError
+    from .runtime.schedule import SurfaceFileError
     from .sweep import SweepFailed, SweepInterrupted
 
     return ((ConfigError, lambda e: 2, "configuration error: {}"), (UsageError, lambda e: 2, "error: {}"),
+            (SurfaceFileError, lambda e: 2, "error: {}"),
             (SweepFailed, lambda e: 1, "error: {}\nno surface written; solved points are kept in the cache "
                                        "(--allow-failures fits without the failed ones)"),
             (PipelineError, lambda e: 1, "error: {}"), (SweepInterrupted, lambda e: 128 + e.signum, "{}"))

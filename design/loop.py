@@ -17,7 +17,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LoopConstants", "loop_response", "dense_grid", "sensitivity_peak", "phase_margin_deg", "is_stable"]
+__all__ = ["LoopConstants", "Margins", "loop_response", "dense_grid", "sensitivity_peak", "phase_margin_deg", "margins",
+           "is_stable"]
 
 
 class LoopConstants(NamedTuple):
@@ -83,6 +84,47 @@ def phase_margin_deg(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
         # (-360, 0), and well defined at the extra crossings around the pendulum resonance
         margins.append(180.0 - abs(np.degrees(np.arctan2(i, r))))
     return float(min(margins))
+
+
+class Margins(NamedTuple):
+    """Classical margins of L(jw): gain margin (dB, inf if the phase never crosses -180 deg),
+    phase margin (deg), gain crossover (rad/s), delay margin (s: the extra dead time that
+    closes the phase margin at that crossover), Ms."""
+
+    gain_margin_db: float
+    phase_margin_deg: float
+    crossover: float
+    delay_margin_s: float
+    ms: float
+
+
+def _crossings(values):
+    """Indices k where ``values`` changes sign between k and k + 1, and the interpolation factor."""
+    k = np.nonzero(values[:-1] * values[1:] <= 0)[0]
+    f = np.where(values[k + 1] != values[k], values[k] / (values[k] - values[k + 1]), 0.0)
+    return k, f
+
+
+def margins(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> Margins:
+    """:class:`Margins` on a dense grid (crossings interpolated linearly between its points).
+
+    Gain margin: the smallest 1/|L| where L crosses the negative real axis; phase margin and
+    delay margin at the gain crossover with the smallest phase margin."""
+    w = dense_grid() if w is None else w
+    re, im = loop_response(kp, ki, kd, x1, x3, w, c)
+    k, f = _crossings(im)
+    at = re[k] + f * (re[k + 1] - re[k])
+    neg = at < 0
+    gm = float(-20 * np.log10(np.max(-at[neg]))) if neg.any() else float("inf")
+    mag = np.hypot(re, im)
+    k, f = _crossings(mag - 1)
+    if k.size == 0:
+        return Margins(gm, float("inf"), float("nan"), float("inf"), sensitivity_peak(kp, ki, kd, x1, x3, c, w))
+    r, i = re[k] + f * (re[k + 1] - re[k]), im[k] + f * (im[k + 1] - im[k])
+    pm = 180.0 - np.abs(np.degrees(np.arctan2(i, r)))
+    j = int(np.argmin(pm))
+    wc = float(np.exp(np.log(w[k[j]]) + f[j] * (np.log(w[k[j] + 1]) - np.log(w[k[j]]))))
+    return Margins(gm, float(pm[j]), wc, float(np.radians(pm[j]) / wc), float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2))))
 
 
 def is_stable(kp, ki, kd, x1, x3, c: LoopConstants) -> bool:

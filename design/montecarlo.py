@@ -14,7 +14,8 @@ Besides, ``load-change`` runs add (or, to a box carrying more, remove) ``change_
 mid-climb and time how long the X3 estimate takes to settle within 5 % of the new truth.
 Boxes run many at once (:class:`design.runtime.BatchController`), the work spread over all
 cores through joblib (or a dask cluster). :func:`run` returns the summary and the per-run
-figures; the JSON (``reports/montecarlo.json``) is written atomically.
+figures; the JSON (``reports/montecarlo.json``) is written atomically. :func:`run_adaptive`
+runs the product's runs alone, with any batch controller (the bench: the C port's).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from .runtime.schedule import GainSchedule
 from .scenario import response_metrics
 from .simulate import EXACT, NOISY, Luggage, PlantSetup, simulate_batch
 
-__all__ = ["Draws", "draw_luggage", "run", "summary_table", "main"]
+__all__ = ["Draws", "draw_luggage", "run", "run_adaptive", "summary_table", "main"]
 
 SENSORS = {"exact": EXACT, "noisy": NOISY}
 SETTLE_X3 = 0.05
@@ -104,12 +105,13 @@ def _profile(cfg: AxisConfig, scenario: str):
 
 
 def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: str, x, gains, runs, seed,
-              change=None) -> dict:
-    """One batch: per-run figures of ``variant`` on ``scenario`` with ``sensors``."""
+              change=None, batch=BatchController) -> dict:
+    """One batch: per-run figures of ``variant`` on ``scenario`` with ``sensors``, the
+    controllers a ``batch`` (BatchController's interface)."""
     schedule = GainSchedule(doc)
     dt = cfg.controller.sample_time
     kwargs = {"gains": gains} if variant == "oracle" else {"x": x} if variant == "true-x" else {}
-    ctrl = BatchController(schedule, x.shape[1], dt, **kwargs)
+    ctrl = batch(schedule, x.shape[1], dt, **kwargs)
     prof, duration = _profile(cfg, scenario)
     setup = PlantSetup.from_config(cfg, x, None if change is None else Luggage(change[0], change[1]))
     log = simulate_batch(setup, ctrl, prof, duration, dt, sensors=SENSORS[sensors], seed=seed, runs=runs)
@@ -151,8 +153,9 @@ def _oracle(cfg: AxisConfig, x) -> list:
 # --------------------------------------------------------------------------------------
 # The whole study
 
-def _tasks(cfgs, docs, draws, seed, chunk):
-    """(key, callable, args) for every batch; the oracle's runs need the oracle's gains."""
+def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true-x"), batch=BatchController):
+    """(key, callable, args) for every batch of ``variants``; the oracle's runs need the
+    oracle's gains (a second pass). ``batch`` is the class of the adaptive controllers."""
     from joblib import delayed
 
     tasks = []
@@ -161,17 +164,21 @@ def _tasks(cfgs, docs, draws, seed, chunk):
         for lo in range(0, x.shape[1], chunk):
             idx = list(range(lo, min(lo + chunk, x.shape[1])))
             part = x[:, idx]
-            tasks.append(((a, "oracle-gains", lo), delayed(_oracle)(cfg, part)))
+            if "oracle" in variants:
+                tasks.append(((a, "oracle-gains", lo), delayed(_oracle)(cfg, part)))
             for scenario in ("table2", "stairs"):
                 for sensors in SENSORS:
                     for variant in ("adaptive", "true-x"):
-                        tasks.append(((a, f"{scenario}/{sensors}/{variant}", lo),
-                                      delayed(_simulate)(cfg, docs[a], scenario, sensors, variant, part, None, idx, seed)))
-            t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
-            change = (t_change, _changed(cfg, draws[a])[:, idx])
-            for sensors in SENSORS:
-                tasks.append(((a, f"load-change/{sensors}/adaptive", lo),
-                              delayed(_simulate)(cfg, docs[a], "stairs", sensors, "adaptive", part, None, idx, seed, change)))
+                        if variant in variants:
+                            tasks.append(((a, f"{scenario}/{sensors}/{variant}", lo), delayed(_simulate)(
+                                cfg, docs[a], scenario, sensors, variant, part, None, idx, seed,
+                                batch=batch if variant == "adaptive" else BatchController)))
+            if "adaptive" in variants:
+                t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
+                change = (t_change, _changed(cfg, draws[a])[:, idx])
+                for sensors in SENSORS:
+                    tasks.append(((a, f"load-change/{sensors}/adaptive", lo), delayed(_simulate)(
+                        cfg, docs[a], "stairs", sensors, "adaptive", part, None, idx, seed, change, batch=batch)))
     return tasks
 
 
@@ -189,14 +196,20 @@ def _merge(results: dict, axis: str, name: str) -> dict:
     return {k: [v for _, r in parts for v in r[k]] for k in parts[0][1]}
 
 
-def run(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | None = None, seed: int | None = None,
-        n_jobs: int = -1, backend: str = "loky", chunk: int = 200, progress: bool = True) -> dict:
-    """The Monte Carlo of every axis: per axis the draws, per-run figures and :func:`summary`."""
-    t0 = time.perf_counter()
+def _study(axes, surfaces, runs, seed):
+    """(configurations, documents, draws, seeds) of the axes' studies."""
     cfgs = [load_axis(a) for a in axes]
     docs = {c.axis: GainSchedule.load(Path(surfaces) / f"{c.axis}.json").document for c in cfgs}
     draws = {c.axis: draw_luggage(c, runs, seed) for c in cfgs}
     seeds = {c.axis: c.montecarlo.seed if seed is None else seed for c in cfgs}
+    return cfgs, docs, draws, seeds
+
+
+def run(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | None = None, seed: int | None = None,
+        n_jobs: int = -1, backend: str = "loky", chunk: int = 200, progress: bool = True) -> dict:
+    """The Monte Carlo of every axis: per axis the draws, per-run figures and :func:`summary`."""
+    t0 = time.perf_counter()
+    cfgs, docs, draws, seeds = _study(axes, surfaces, runs, seed)
     tasks = _tasks(cfgs, docs, draws, seeds[cfgs[0].axis], chunk)
     results = _execute(tasks, n_jobs, backend)
     gains = {c.axis: np.array(sum((r for (a, n, _), r in sorted(results.items()) if a == c.axis and n == "oracle-gains"),
@@ -222,6 +235,23 @@ def run(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | N
         print(f"montecarlo: {sum(a['runs'] for a in out['axes'].values())} boxes in {out['seconds']:.1f} s",
               file=sys.stderr)
     return out
+
+
+def run_adaptive(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | None = None,
+                 seed: int | None = None, n_jobs: int = -1, backend: str = "loky", chunk: int = 200,
+                 batch=BatchController) -> dict:
+    """The study's runs of the product alone (``adaptive``: Table 2 and the stairs with both
+    sensor sets, and the load-change runs; no oracle, no true X), its controllers a ``batch``
+    class with BatchController's interface (``design.firmware.CBatchController``: the C
+    port). The same boxes and figures as :func:`run`: per axis ``runs`` and ``per_run``."""
+    t0 = time.perf_counter()
+    cfgs, docs, draws, seeds = _study(axes, surfaces, runs, seed)
+    results = _execute(_tasks(cfgs, docs, draws, seeds[cfgs[0].axis], chunk, ("adaptive",), batch), n_jobs, backend)
+    return {"seconds": time.perf_counter() - t0,
+            "axes": {c.axis: {"runs": int(draws[c.axis].x.shape[1]),
+                              "per_run": {n: _merge(results, c.axis, n)
+                                          for n in sorted({n for a, n, _ in results if a == c.axis})}}
+                     for c in cfgs}}
 
 
 def _oracle_task(cfg, doc, d: Draws, gains, lo, chunk, seed):

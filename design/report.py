@@ -51,11 +51,19 @@ class _Pdf:
         atomic_write_bytes(self.path, self.buffer.getvalue())
 
 
-def _text_pages(doc: _Pdf, title: str, lines: list[str], size: float = 7.0, per_page: int = 95):
-    for start in range(0, max(len(lines), 1), per_page):
+def _text_pages(doc: _Pdf, title: str, lines: list[str], size: float = 7.0, width: int = 118):
+    """Monospace text over as many pages as it needs: long lines wrapped (continuations
+    indented), as many lines per page as fit between the title and the bottom margin."""
+    wrapped = []
+    for line in lines:
+        indent = " " * min(len(line) - len(line.lstrip()) + 4, 40)
+        wrapped += textwrap.wrap(line, width, subsequent_indent=indent, drop_whitespace=False) or [""]
+    per_page = int((0.935 - 0.04) * A4[1] * 72 / (size * 1.2 * 1.03))  # matplotlib's line spacing 1.2
+    for start in range(0, max(len(wrapped), 1), per_page):
         fig = plt.figure(figsize=A4)
         fig.text(0.06, 0.965, title + (" (continued)" if start else ""), fontsize=12, weight="bold", va="top")
-        fig.text(0.06, 0.935, "\n".join(lines[start:start + per_page]), fontsize=size, family="monospace", va="top")
+        fig.text(0.06, 0.935, "\n".join(wrapped[start:start + per_page]), fontsize=size, family="monospace",
+                 va="top")
         doc.save(fig)
 
 
@@ -64,13 +72,16 @@ def _para(fig, x: float, y: float, text: str, size: float = 8.0, width: int = 12
     fig.text(x, y, textwrap.fill(text, width), fontsize=size, va="top")
 
 
-def _table(ax, header: list[str], rows: list[list], title: str | None = None, size: float = 7.0):
+def _table(ax, header: list[str], rows: list[list], title: str | None = None, size: float = 7.0, widths=None):
     ax.axis("off")
     cells = [[v if isinstance(v, str) else f"{v:.4g}" for v in r] for r in rows]
-    t = ax.table(cellText=cells, colLabels=header, loc="upper center", cellLoc="center")
+    t = ax.table(cellText=cells, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths)
     t.auto_set_font_size(False)
     t.set_fontsize(size)
     t.scale(1, 1.25)
+    if any("\n" in h for h in header):
+        for k in range(len(header)):
+            t[0, k].set_height(2 * t[0, k].get_height())
     if title:
         ax.set_title(title, loc="left")
 
@@ -91,14 +102,16 @@ class AxisInputs:
     validation: pd.DataFrame | None = None
     sensitivity: pd.DataFrame | None = None
     montecarlo: dict | None = None
+    table2: dict | None = None
 
     @classmethod
-    def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None) -> "AxisInputs":
+    def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None,
+             table2=None) -> "AxisInputs":
         doc_path = surfaces / f"{cfg.axis}.json"
         schedule = GainSchedule.load(doc_path)
         return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(surfaces / "paper" / f"{cfg.axis}.json"),
                    pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False), validation, sensitivity,
-                   montecarlo)
+                   montecarlo, table2)
 
     @property
     def scheduled(self) -> list[str]:
@@ -107,30 +120,65 @@ class AxisInputs:
 
 
 def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), validation: pd.DataFrame | None = None,
-                sensitivity: pd.DataFrame | None = None, montecarlo: dict | None = None) -> int:
+                sensitivity: pd.DataFrame | None = None, montecarlo: dict | None = None,
+                table2: dict | None = None) -> int:
     """Write the review report of one axis; returns the page count. ``montecarlo``: this
-    axis's part of :func:`design.montecarlo.run`."""
-    r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity, montecarlo)
+    axis's part of :func:`design.montecarlo.run`; ``table2``: :func:`design.experiments.table2`."""
+    r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity, montecarlo, table2)
     with plt.rc_context(_RC):
         out = _Pdf(Path(path), f"Gain surfaces, {cfg.axis} axis")
+        _signoff_page(out, r)
         _cover_page(out, r)
         _text_pages(out, f"Configuration design/axes/{cfg.axis}.toml",
                     (CONFIG_DIR / f"{cfg.axis}.toml").read_text().splitlines())
         for g in r.scheduled:
             _surface_page(out, r, g)
+        _slices_page(out, r)
         _fit_page(out, r)
         if "selection" in r.doc.get("provenance", {}):
             _selection_page(out, r)
         if validation is not None:
             _validation_map_page(out, r)
             _validation_table_page(out, r)
+        if table2 is not None:
+            _axis_table2_page(out, r)
+        if montecarlo is not None:
+            _montecarlo_page(out, r)
+            _robustness_page(out, r)
+        _margins_page(out, r)
         _paper_page(out, r)
         if sensitivity is not None:
             _x1_page(out, r)
-        if montecarlo is not None:
-            _montecarlo_page(out, r)
+        _coefficient_pages(out, r)
         out.close()
     return out.pages
+
+
+def _signoff_page(out: _Pdf, r: AxisInputs) -> None:
+    """The release criteria (:func:`design.signoff.criteria`): limit, measured, pass/fail."""
+    from .signoff import MS_TOLERANCE, criteria
+
+    rows = criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo)
+    failed = [c for c in rows if not c.ok]
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.965, f"Sign-off: {r.cfg.axis} axis gains", fontsize=16, weight="bold", va="top")
+    verdict = (f"All {len(rows)} criteria pass." if not failed else
+               f"{len(failed)} of {len(rows)} criteria FAIL: " + "; ".join(c.name for c in failed) + ".")
+    _para(fig, 0.06, 0.925, f"Surfaces {r.doc_path} ({r.doc['schema']}), configuration sha256 "
+          f"{r.doc.get('provenance', {}).get('config_sha256', '?')[:16]}... " + verdict, size=8, width=125)
+    _table(fig.add_axes([0.04, 0.2, 0.92, 0.68]), ["criterion", "limit", "measured", "result"],
+           [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=7,
+           widths=[0.6, 0.14, 0.14, 0.12])
+    _para(fig, 0.06, 0.17, "Sources: the points table (grid), the validation between grid points (a grid 2x denser "
+          "in X2 and X3, every point counted), Table 2 and the Monte Carlo (reports/montecarlo.json) on the "
+          "simulated plant; margins of the linearised loop with the scheduled gains at X2 = 0 of each luggage "
+          f"level. Ms at the grid points: the design constrains |1 + L| on 120 frequencies, Ms is measured on "
+          f"4000, so a peak between two constrained frequencies may exceed the bound by up to "
+          f"{100 * (MS_TOLERANCE - 1):.1f} %: that is the constraint met. Ms <= 2 gives a gain margin >= 6 dB and a "
+          "phase margin >= 29 deg. Luggage change: the mid-climb change of the Monte Carlo; with noisy sensors the "
+          "95th percentile is held to the limit. Signed: ____________________   date: ____________", size=7.5,
+          width=135)
+    out.save(fig)
 
 
 def _cover_lines(r: AxisInputs) -> list[str]:
@@ -193,6 +241,13 @@ def _cover_page(out: _Pdf, r: AxisInputs) -> None:
     out.save(fig)
 
 
+def _pad(ax, x, y, share: float = 0.04) -> None:
+    """Limits a little beyond the data, so that the outer rows of points stay off the spines."""
+    for lim, v in ((ax.set_xlim, np.asarray(x)), (ax.set_ylim, np.asarray(y))):
+        span = v.max() - v.min()
+        lim(v.min() - share * span, v.max() + share * span)
+
+
 def _xy_labels(ax) -> None:
     ax.set_xlabel("X2 (1/s^2)")
     ax.set_ylabel("X3 (1/(kg m^2))")
@@ -221,11 +276,11 @@ def _surface_page(out: _Pdf, r: AxisInputs, g: str) -> None:
     ax = fig.add_subplot(2, 1, 2)
     cs = ax.contourf(X2, X3, Z, levels=15, cmap="viridis")
     ax.contour(X2, X3, Z, levels=15, colors="k", linewidths=0.3)
-    ax.plot(points["x2"], points["x3"], "k.", ms=1.5, label="design grid")
+    ax.plot(points["x2"], points["x3"], "k.", ms=1.5)
     fig.colorbar(cs, ax=ax, label=GAIN_LABEL[g])
     _xy_labels(ax)
-    ax.set_title(f"{g} over the X2-X3 domain")
-    ax.legend(loc="upper right")
+    _pad(ax, points["x2"], points["x3"])
+    ax.set_title(f"{g} over the X2-X3 domain (black dots: the design grid)")
     fig.tight_layout()
     out.save(fig)
 
@@ -268,8 +323,8 @@ def _selection_page(out: _Pdf, r: AxisInputs) -> None:
                  for x in keep[:9]]
         _table(fig.add_axes([0.04, 0.9 - (k + 1) * height + 0.02, 0.92, height - 0.05]),
                ["model", "coordinate", "grid max %", "grid median %", "LOLO max %", "LOLO RMS %", "gate fails",
-                "|cost| between %", "|cost| at grid %", "Ms viol."], table,
-               f"{gain} ({GAIN_LABEL[gain]}): chosen {entry['model']} in {entry['coordinate']}", size=6.5)
+                "|cost| betw. %", "|cost| grid %", "Ms viol."], table,
+               f"{GAIN_LABEL[gain]}: chosen {entry['model']} in {entry['coordinate']}", size=6.5)
     note = (f"Relative error |surface - optimum| / max(|optimum|, {FLOOR:g} x the gain's largest optimum). LOLO: "
             "leave one interior luggage level out, fit the others, predict it. Gates: grid error <= "
             + ", ".join(f"{g} {100 * v:.0f} %" for g, v in GRID_LIMITS.items())
@@ -282,6 +337,158 @@ def _selection_page(out: _Pdf, r: AxisInputs) -> None:
     out.save(fig)
 
 
+def _slices_page(out: _Pdf, r: AxisInputs) -> None:
+    """Each gain along X3 at X2 = 0 and +-half the half-width, with the grid optima there: the
+    view that shows whether a surface dips between levels."""
+    domain = r.schedule.domain
+    x3 = np.linspace(domain.x3[0], domain.x3[-1], 400)
+    a = np.array([domain.halfwidth(c) for c in x3])
+    n = r.cfg.grid.x2_points
+    fig, axes = plt.subplots(len(r.scheduled), 1, figsize=A4, squeeze=False)
+    for ax, g in zip(axes[:, 0], r.scheduled):
+        k = GAIN_NAMES.index(g)
+        for u, color, style in ((-0.5, "C0", "--"), (0.0, "C1", "-"), (0.5, "C2", ":")):
+            ax.plot(x3, r.schedule.gains_array(u * a, x3)[k], style, color=color, label=f"schedule, X2 = {u:+g} a(X3)")
+            at = [r.points[np.isclose(r.points["x3"], lvl)].sort_values("x2").iloc[int(round((u + 1) / 2 * (n - 1)))]
+                  for lvl in domain.x3]
+            ax.plot([q.x3 for q in at], [q[g] for q in at], "o", color=color, mfc="none", ms=6,
+                    label=f"optima, X2 = {u:+g} a")
+        if "model" in r.paper.document["gains"][g]:
+            ax.plot(x3, r.paper.gains_array(0 * x3, x3)[k], "k--", lw=0.8, label="paper's surface, X2 = 0")
+        coord = r.doc["gains"][g].get("coordinate", "x3")
+        ax.set_title(f"{GAIN_LABEL[g]} along X3 ({r.doc['gains'][g]['model']} in "
+                     f"{'1/X3' if coord == 'inverse_x3' else 'X3'}); a(X3): the domain's half-width")
+        ax.set_xlabel("X3 (1/(kg m^2))")
+        ax.set_ylabel(GAIN_LABEL[g])
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6.5)
+    fig.tight_layout()
+    out.save(fig)
+
+
+def _axis_table2_page(out: _Pdf, r: AxisInputs) -> None:
+    """Table 2 of this axis: ours (exact and noisy sensors, the oracle) beside the paper's measured values."""
+    from .experiments import settling_text
+
+    t2, axis = r.table2, r.cfg.axis
+    rows = []
+    for case in r.cfg.cases:
+        got = {(q["controller"], q["sensors"]): q for q in t2["rows"] if q["axis"] == axis and q["case"] == case.name}
+        for label, key in (("adaptive", ("adaptive", "exact")), ("adaptive, noisy sensors", ("adaptive", "noisy")),
+                           ("oracle (gains for the true X)", ("oracle", "exact")), ("fixed PID", ("fixed", "exact"))):
+            q = got[key]
+            rows.append([case.name, label, f"{q['overshoot_deg']:.2f}", settling_text(q), f"{q['ise']:.3e}"])
+        paper = t2["paper"][axis][case.name]
+        rows.append([case.name, "paper, measured (Sim & Jin Table 2)", f"{paper['overshoot_deg']:.2f}",
+                     f"{paper['settling_s']:.2f}", "-"])
+    fig = plt.figure(figsize=A4)
+    env = t2["envelope"]
+    _table(fig.add_axes([0.05, 0.35, 0.9, 0.6]), ["case", "controller", "overshoot (deg)", "settling (s)",
+                                                  "ISE (rad^2 s)"], rows,
+           f"Table 2, {axis}: the platform test (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, settling "
+           f"<= {env['settling_s']:g} s)", size=7, widths=[0.12, 0.4, 0.16, 0.16, 0.16])
+    _para(fig, 0.05, 0.33, "Settling: from the start of each platform motion to the last exit from the band (5 % of "
+          "the platform tilt), the longer of tilt and return; 'none': the box never left the band; 'not settled': "
+          "it had not come back when the run ended. Simulation on this toolchain's plant; the paper's values are its "
+          "measurements on the hardware.", size=7.5)
+    out.save(fig)
+
+
+def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
+    """Robustness in service: the Monte Carlo's distributions, and Ms when the estimate is wrong."""
+    from .signoff import robust_ms
+
+    mc, env = r.montecarlo, TABLE2_ENVELOPE
+    fig, axes = plt.subplots(3, 2, figsize=A4)
+    for col, sensors in enumerate(("exact", "noisy")):
+        run = mc["per_run"][f"table2/{sensors}/adaptive"]
+        true = mc["per_run"][f"table2/{sensors}/true-x"]
+        ax = axes[0, col]
+        bins = np.linspace(0, env["overshoot_deg"], 41)
+        ax.hist(run["overshoot_deg"], bins, alpha=0.7, label="adaptive")
+        ax.hist(true["overshoot_deg"], bins, histtype="step", color="k", label="true X given")
+        ax.axvline(env["overshoot_deg"], color="r", ls=":")
+        ax.set(xlabel="overshoot (deg)", ylabel="boxes", title=f"Table 2 test, {sensors} sensors")
+        ax.legend(loc="upper left", fontsize=6.5)
+        ax = axes[1, col]
+        ax.hist(run["settling_s"], np.linspace(0, env["settling_s"], 41), alpha=0.7)
+        ax.axvline(env["settling_s"], color="r", ls=":")
+        ax.set(xlabel="settling (s)", ylabel="boxes", title=f"settling, {sensors} sensors (0: never left the band)")
+        ax = axes[2, col]
+        for name, label in (("end_of_loading", "end of loading"), ("end_of_motion", "end of the tilt"),
+                            ("end", "end of the run")):
+            ax.hist(100 * np.abs(run[f"x3_error_{name}"]), np.linspace(0, 60, 41), histtype="step", label=label)
+        ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes", title=f"X3 estimate error, {sensors} sensors")
+        ax.legend(loc="upper right", fontsize=6.5)
+    error = mc["summary"]["table2/noisy"]["x3_error_end_p95"]
+    ms, x2, x3 = robust_ms(r.cfg, r.schedule, error)
+    ms3, x23, x33 = robust_ms(r.cfg, r.schedule, 3 * error)
+    fig.suptitle(f"Robustness in service: {mc['runs']} random boxes (reports/montecarlo.json).\nWith the scheduler's "
+                 f"X3 off by the noisy sensors' P95 error {100 * error:.1f} %, Ms <= {ms:.3f} on the true plant "
+                 f"(at X2 {x2:.3g}, X3 {x3:.4g}); off by {300 * error:.1f} %: Ms <= {ms3:.3f}", fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    out.save(fig)
+
+
+def _margins_page(out: _Pdf, r: AxisInputs) -> None:
+    """Bode plot of L(jw) with the scheduled gains at each luggage level (X2 = 0), and the margins."""
+    from .loop import dense_grid, loop_response
+    from .signoff import level_margins
+
+    lm = level_margins(r.cfg, r.schedule)
+    w = dense_grid(1e-1, 1e3, 2000)
+    fig = plt.figure(figsize=A4)
+    mag_ax, ph_ax = fig.add_axes([0.1, 0.68, 0.62, 0.26]), fig.add_axes([0.1, 0.38, 0.62, 0.26])
+    for q, color in zip(lm.itertuples(), plt.cm.plasma(np.linspace(0, 0.85, len(lm)))):
+        re, im = loop_response(q.kp, q.ki, q.kd, q.x1, q.x3, w, r.cfg.loop_constants)
+        mag_ax.semilogx(w, 20 * np.log10(np.hypot(re, im)), color=color, label=f"{q.mass_kg:g} kg, X3 = {q.x3:g}")
+        ph_ax.semilogx(w, np.degrees(np.unwrap(np.arctan2(im, re))), color=color)
+    mag_ax.axhline(0, color="k", lw=0.5)
+    ph_ax.axhline(-180, color="k", lw=0.5)
+    mag_ax.set(ylabel="|L(jw)| (dB)", title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0")
+    ph_ax.set(xlabel="frequency (rad/s)", ylabel="phase of L (deg)")
+    mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6.5)
+    _table(fig.add_axes([0.05, 0.06, 0.9, 0.26]),
+           ["luggage\n(kg)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
+            "gain margin\n(dB)", "phase margin\n(deg)", "crossover\n(rad/s)", "delay margin\n(ms)", "Ms\n(-)"],
+           [[f"{q.mass_kg:g}", q.x3, q.kp, q.ki, q.kd, q.gain_margin_db, q.phase_margin_deg, q.crossover,
+             1e3 * q.delay_margin_s, q.ms] for q in lm.itertuples()],
+           "Margins at each luggage level (python-control's margin() agrees, tests/test_signoff.py)", size=6.5)
+    out.save(fig)
+
+
+def _coefficient_pages(out: _Pdf, r: AxisInputs) -> None:
+    """The numbers firmware gets, per gain, as the JSON (and the C header) carries them."""
+    for g in GAIN_NAMES:
+        entry = r.doc["gains"][g]
+        fig = plt.figure(figsize=A4)
+        title = f"Coefficients firmware gets: {r.cfg.axis} {GAIN_LABEL[g]}"
+        if "fixed" in entry:
+            fig.text(0.06, 0.95, title, fontsize=11, weight="bold", va="top")
+            _para(fig, 0.06, 0.92, f"Fixed: {entry['fixed']!r} over the whole domain.")
+        elif entry["model"] == "lut":
+            coord = "1/X3" if entry["coordinate"] == "inverse_x3" else "X3"
+            levels = r.schedule.domain.x3
+            n = len(entry["values"][0])
+            u = np.linspace(-1, 1, n)
+            _table(fig.add_axes([0.04, 0.04, 0.92, 0.86]), ["u = X2/a"] + [f"X3 {v:g}" for v in levels],
+                   [[f"{u[i]:+.2f}"] + [repr(entry["values"][k][i]) for k in range(len(levels))] for i in range(n)],
+                   None, size=5.5)
+            fig.text(0.06, 0.97, title + f" (lookup table in {coord})", fontsize=11, weight="bold", va="top")
+            _para(fig, 0.06, 0.945, "Rows: u = X2 / a(X3), a: the domain's half-width at X3 (" +
+                  ", ".join(f"{h:g}" for h in r.schedule.domain.x2_halfwidth) + " at the levels, linear in X3 "
+                  f"between them); columns: the luggage levels. Bilinear in (u, {coord}); clamp into the domain first.",
+                  size=7, width=140)
+        else:
+            coord = "1/X3" if entry.get("coordinate") == "inverse_x3" else "X3"
+            _table(fig.add_axes([0.1, 0.1, 0.8, 0.75]), ["term", "i (x power)", "j (y power)", "coefficient"],
+                   [[f"p{i}{j}", str(i), str(j), repr(c)] for i, j, c in entry["terms"]], None, size=7)
+            fig.text(0.06, 0.95, title + f" ({entry['model']} in {coord})", fontsize=11, weight="bold", va="top")
+            _para(fig, 0.06, 0.92, f"x = (X2 - {entry['x']['mean']!r}) / {entry['x']['std']!r}, y = ({coord} - "
+                  f"{entry['y']['mean']!r}) / {entry['y']['std']!r}; gain = sum c x^i y^j in MATLAB's term order.",
+                  size=7.5)
+        out.save(fig)
+
+
 def _validation_map_page(out: _Pdf, r: AxisInputs) -> None:
     v = r.validation
     fig, axes = plt.subplots(3, 1, figsize=A4)
@@ -291,10 +498,11 @@ def _validation_map_page(out: _Pdf, r: AxisInputs) -> None:
         sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6)
         fig.colorbar(sc, ax=ax, label=label)
         _xy_labels(ax)
+        _pad(ax, v["x2"], v["x3"])
         ax.set_title(label)
     worst = v.nlargest(8, "cost_increase_pct")
-    axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="r", ms=9, label="worst 8")
-    axes[0].legend(loc="upper right")
+    axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="r", ms=9)
+    axes[0].set_title("cost increase against the point optimum (%); red circles: the 8 worst points")
     fig.tight_layout()
     out.save(fig)
 
@@ -305,8 +513,13 @@ def _validation_table_page(out: _Pdf, r: AxisInputs) -> None:
     fig = plt.figure(figsize=A4)
     cols = ["x2", "x3", "kp", "ki", "kd", "kp_opt", "ki_opt", "kd_opt", "cost_increase_pct", "ms", "phase_margin_deg"]
     _table(fig.add_axes([0.04, 0.5, 0.92, 0.45]),
-           ["X2", "X3", "kp", "ki", "kd", "kp opt", "ki opt", "kd opt", "cost +%", "Ms", "PM deg"],
-           worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=6.5)
+           ["X2 (1/s^2)", "X3 (1/(kg m^2))", "Kp", "Ki", "Kd", "Kp opt", "Ki opt", "Kd opt", "cost (+%)", "Ms (-)",
+            "PM (deg)"],
+           worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=6.5,
+           widths=[0.09, 0.12] + [0.079] * 9)
+    _para(fig, 0.05, 0.48, "Gains in N m/rad (Kp), N m/(rad s) (Ki), N m s/rad (Kd); scheduled and optimised at "
+          "the point ('opt'). cost: the closed-loop cost of the scheduled gains over the point optimum's, in %.",
+          size=7.5)
     out.save(fig)
 
 
@@ -314,21 +527,32 @@ def _paper_page(out: _Pdf, r: AxisInputs) -> None:
     levels = sorted(r.cfg.grid.x3, reverse=True)
     gains = [g for g in GAIN_NAMES if g in r.scheduled or "model" in r.paper.document["gains"][g]]
     fig, axes = plt.subplots(len(gains), 2, figsize=A4, squeeze=False)
+    colors = plt.cm.plasma(np.linspace(0, 0.85, len(levels)))
     for row, g in enumerate(gains):
         k = GAIN_NAMES.index(g)
-        for col, (sched, name) in enumerate(((r.schedule, "ours"), (r.paper, "paper (as printed)"))):
+        for col, (sched, name) in enumerate(((r.schedule, "ours"), (r.paper, "the paper's, as printed"))):
             ax = axes[row, col]
-            for lvl, c in zip(levels, plt.cm.plasma(np.linspace(0, 0.85, len(levels)))):
+            for lvl, c in zip(levels, colors):
                 half = sched.domain.halfwidth(lvl)
                 x2 = np.linspace(-half, half, 81)
                 ax.plot(x2, sched.gains_array(x2, np.full_like(x2, lvl))[k], color=c, label=f"X3 = {lvl:g}")
             ax.set_title(f"{g}, {name}")
             ax.set_xlabel("X2 (1/s^2)")
             ax.set_ylabel(GAIN_LABEL[g])
-            if row == 0 and col == 0:
-                ax.legend(ncol=2)
-    fig.suptitle(f"{r.cfg.axis}: gains along X2 for each luggage level (paper: angle unit not stated)")
-    fig.tight_layout()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.065), ncol=len(levels), fontsize=7)
+    x2, x3 = r.schedule.domain.samples(2)
+    ours, paper = r.schedule.gains_array(x2, x3), r.paper.gains_array(x2, x3)
+    ratios = ", ".join(f"{g} {np.median(ours[GAIN_NAMES.index(g)] / paper[GAIN_NAMES.index(g)]):.3g}"
+                       f" ({np.min(ours[GAIN_NAMES.index(g)] / paper[GAIN_NAMES.index(g)]):.3g} to "
+                       f"{np.max(ours[GAIN_NAMES.index(g)] / paper[GAIN_NAMES.index(g)]):.3g})" for g in gains)
+    fig.suptitle(f"{r.cfg.axis}: gains along X2 for each luggage level, ours against the paper's surfaces", fontsize=9)
+    fig.text(0.06, 0.045, textwrap.fill(
+        f"Ours / paper's over the domain, median (range): {ratios}. The paper does not state the angle unit of its "
+        "gains; both are plotted as printed in SI per radian. Its plant, torque limit and filters are not published "
+        "in full, so its gains are not the optima of this toolchain's plant (Table 2 runs both on it).", 150),
+        fontsize=7, va="top")
+    fig.tight_layout(rect=(0, 0.1, 1, 0.97))
     out.save(fig)
 
 
@@ -336,7 +560,8 @@ def _x1_page(out: _Pdf, r: AxisInputs) -> None:
     s = r.sensitivity
     fig = plt.figure(figsize=A4)
     _table(fig.add_axes([0.04, 0.35, 0.92, 0.6]),
-           ["level", "X2", "X1 factor", "X1", "kp", "ki", "kd", "dkp %", "dki %", "dkd %", "cost +%"],
+           ["level", "X2 (1/s^2)", "X1 factor", "X1 (1/s^2)", "Kp", "Ki", "Kd", "dKp (%)", "dKi (%)", "dKd (%)",
+            "cost (+%)"],
            [[str(int(q.level)), q.x2, q.x1_factor, q.x1, q.kp, q.ki, q.kd, q.dkp_pct, q.dki_pct, q.dkd_pct,
              q.cost_increase_pct] for q in s.itertuples()],
            "Sensitivity of the optimised gains to X1 (the reason X1 is not a scheduling variable)", size=6.5)
@@ -345,7 +570,8 @@ def _x1_page(out: _Pdf, r: AxisInputs) -> None:
           f"closed-loop cost of keeping the nominal gains on the perturbed plant, against its own optimum. With X1 "
           f"scaled by {sorted(set(pert.x1_factor))}, the optimised gains change by at most "
           f"{pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the nominal gains costs at "
-          f"most {pert.cost_increase_pct.max():.2f} %.")
+          f"most {pert.cost_increase_pct.max():.2f} % (a negative cost: the nominal gains break the perturbed plant's "
+          "Ms bound, which its own optimum must meet, and so cost less). Gains in N m/rad, N m/(rad s), N m s/rad.")
     out.save(fig)
 
 
@@ -361,9 +587,10 @@ def _montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
                      s.get("ise_over_oracle_p95", "-")])
     fig = plt.figure(figsize=A4)
     _table(fig.add_axes([0.04, 0.62, 0.92, 0.3]),
-           ["scenario / sensors", "inside (%)", "P95 ovs (deg)", "true X (deg)", "max ovs (deg)", "P95 settling (s)",
-            "X3 err median (%)", "X3 err P95 (%)", "ISE / oracle P95"], rows,
-           f"Monte Carlo of the whole chain: {mc['runs']} random boxes (seed {mc['seed']})", size=6.5)
+           ["test / sensors", "inside (%)", "P95 ovs (deg)", "true X (deg)", "max ovs (deg)", "P95 settl. (s)",
+            "X3 err med. (%)", "X3 err P95 (%)", "ISE/oracle P95"], rows,
+           f"Monte Carlo of the whole chain: {mc['runs']} random boxes (seed {mc['seed']})", size=6.5,
+           widths=[0.14, 0.09, 0.11, 0.1, 0.11, 0.11, 0.12, 0.11, 0.11])
     st = mc["settings"]
     lines = [f"Luggage drawn uniformly: mass {st['mass'][0]:g}-{st['mass'][1]:g} kg, centre of gravity "
              f"{st['cg_depth'][0]:g}-{st['cg_depth'][1]:g} m below the axis, holding torque "
@@ -388,8 +615,9 @@ def _montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
 # Reproduction report
 
 def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, table2: dict,
-                        case_logs: dict) -> int:
-    """Figure 3 and Table 1, Figures 9-11 and Table 2 of the paper, reproduced."""
+                        case_logs: dict, coupled: dict | None = None) -> int:
+    """Figure 3 and Table 1, Figures 9-11 and Table 2 of the paper, reproduced; with ``coupled``
+    (reports/coupled.json) the check of the decoupling assumption on the 2-DOF gimbal."""
     with plt.rc_context(_RC):
         out = _Pdf(Path(path), "Reproduction of Sim & Jin (2022), Tables 1 and 2")
         _figure3_page(out, table1, table1_series)
@@ -398,6 +626,10 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
             for case, log in case_logs.get(axis, {}).items():
                 _case_page(out, axis, case, log)
         _table2_page(out, table2)
+        if coupled is not None:
+            from .coupled_report import coupled_page
+
+            coupled_page(out, coupled)
         out.close()
     return out.pages
 
@@ -451,38 +683,48 @@ def _table1_page(out: _Pdf, t1: dict) -> None:
 
 
 def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame) -> None:
-    fig, axes = plt.subplots(4, 1, figsize=A4, sharex=True)
+    fig, axes = plt.subplots(6, 1, figsize=A4, sharex=True)
     t = log["time"]
     _tilt_panel(axes[0], t, log["theta"], log["platform"], "platform tilt",
-                f"{axis}, {case}: adaptive controller with our surfaces")
+                f"{axis}, {case}: adaptive controller with our surfaces (Figures 9-11 of the paper)")
     axes[1].plot(t, log["theta_ddot"], label="theta'' real")
     axes[1].plot(t, log["theta_ddot_model"], "--", label="theta'' estimated (N^T X)")
     axes[1].set_ylabel("acceleration (rad/s^2)")
-    axes[1].legend()
-    for g in GAIN_NAMES:
-        axes[2].plot(t, log[g], label=g)
-    axes[2].set_ylabel("scheduled gains (SI)")
-    axes[2].set_yscale("log")
-    axes[2].legend(ncol=3)
-    axes[3].plot(t, log["torque"])
-    axes[3].set_ylabel("motor torque (N m)")
-    axes[3].set_xlabel("time (s)")
+    axes[1].legend(loc="upper right", bbox_to_anchor=(1.0, 1.0), fontsize=6.5)
+    for ax, g in zip(axes[2:5], GAIN_NAMES):
+        ax.plot(t, log[g])
+        ax.set_ylabel(f"scheduled {GAIN_LABEL[g]}", fontsize=7)
+    axes[5].plot(t, log["torque"])
+    axes[5].set_ylabel("motor torque (N m)")
+    axes[5].set_xlabel("time (s)")
     fig.tight_layout()
     out.save(fig)
 
 
 def _table2_page(out: _Pdf, t2: dict) -> None:
+    from .experiments import settling_text
+
     env = t2.get("envelope", TABLE2_ENVELOPE)
+    rows = []
+    for r in t2["rows"]:
+        rows.append([r["axis"], r["case"], r["controller"] + (", noisy" if r.get("sensors") == "noisy" else ""),
+                     f"{r['overshoot_deg']:.2f}", settling_text(r), f"{r['ise']:.3e}"])
+        last = r is t2["rows"][-1] or t2["rows"][t2["rows"].index(r) + 1]["case"] != r["case"]
+        if last and r["case"] in t2.get("paper", {}).get(r["axis"], {}):
+            p = t2["paper"][r["axis"]][r["case"]]
+            rows.append([r["axis"], r["case"], "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}",
+                         "-"])
     fig = plt.figure(figsize=A4)
     _table(fig.add_axes([0.05, 0.3, 0.9, 0.65]),
-           ["axis", "case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"],
-           [[r["axis"], r["case"], r["controller"], r["overshoot_deg"], r["settling_s"], r["ise"]] for r in t2["rows"]],
+           ["axis", "case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
            f"Table 2: platform experiments in simulation (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, "
            f"settling <= {env['settling_s']:g} s)", size=6.5)
     d = t2["definitions"]["pitch"]
     _para(fig, 0.05, 0.27, "ISE adaptive / oracle: " + ", ".join(f"{q['axis']} {q['case']} {q['ise_adaptive_over_oracle']:.2f}"
                                                                for q in t2["ise_ratio"]))
     _para(fig, 0.05, 0.21, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after {d['settle_before_s']:g} s "
-          f"settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']}. Oracle: gains optimised by the "
-          f"design NLP for the case's true plant; fixed: the paper's {_pid_text()}.")
+          f"settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']}; 'none': the box never left "
+          f"the band; 'not settled': not back in it when the run ended. Oracle: gains optimised by the design NLP for "
+          f"the case's true plant; fixed: the paper's {_pid_text()}; paper, measured: the paper's Table 2 on the "
+          "hardware.")
     out.save(fig)

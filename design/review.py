@@ -25,22 +25,26 @@ def review_axis(axis: str, surfaces: Path, out: Path, density: int = 2, n_jobs: 
     (``<out>/montecarlo.json``, made by ``python -m design montecarlo``), the pages."""
     cfg = load_axis(axis)
     schedule = GainSchedule.load(surfaces / f"{cfg.axis}.json")
-    problem = TuningProblem(cfg)  # one NLP for the validation costs and the X1 study
+    problem = TuningProblem(cfg)  # the validation costs' NLP
     validation = validate_between(cfg, schedule, density, n_jobs=n_jobs, progress=True, problem=problem)
     mc_path = out / "montecarlo.json"
     montecarlo = json.loads(mc_path.read_text())["axes"].get(cfg.axis) if mc_path.exists() else None
     path = out / f"{cfg.axis}.pdf"
-    pages = axis_report(cfg, path, surfaces, validation, x1_sensitivity(cfg, problem=problem), montecarlo)
+    pages = axis_report(cfg, path, surfaces, validation, x1_sensitivity(cfg, n_jobs=n_jobs), montecarlo,
+                        table2(axes=(cfg.axis,), surfaces=surfaces))
     print(f"wrote {path} ({pages} pages)", file=sys.stderr)
     return path
 
 
 def review_reproduction(surfaces: Path, out: Path) -> Path:
-    """reports/reproduction.pdf: Table 1 with Figure 3, Table 2 with the adaptive runs."""
+    """reports/reproduction.pdf: Table 1 with Figure 3, Table 2 with the adaptive runs, and the
+    coupled gimbal's page (``<out>/coupled.json``, made by ``python -m design coupled``)."""
     t1, series = table1(series=True)
     logs: dict = {}
     t2 = table2(surfaces=surfaces, logs=logs)
+    coupled_path = out / "coupled.json"
+    coupled = json.loads(coupled_path.read_text()) if coupled_path.exists() else None
     path = out / "reproduction.pdf"
-    pages = reproduction_report(path, t1, series, t2, logs)
+    pages = reproduction_report(path, t1, series, t2, logs, coupled)
     print(f"wrote {path} ({pages} pages)", file=sys.stderr)
     return path

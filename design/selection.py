@@ -182,9 +182,13 @@ def _score(row: dict) -> tuple:
     return (row["ms_violations"], 0.5 * (row["cost_mean_abs_pct"] + row["grid_cost_mean_abs_pct"]))
 
 
+NOISE = 1e-9
+"""Scores below this (relative errors, % of cost) are rounding noise, reported as 0."""
+
+
 def _rounded_row(row: dict) -> dict:
-    """Scores to 4 significant digits (they are reported, not used to evaluate a gain)."""
-    return {k: (float(f"{v:.4g}") if isinstance(v, float) else v) for k, v in row.items()}
+    """Scores to 4 significant digits, noise as 0 (they are reported, not used to evaluate a gain)."""
+    return {k: (0.0 if abs(v) < NOISE else float(f"{v:.4g}")) if isinstance(v, float) else v for k, v in row.items()}
 
 
 def select_models(cfg: AxisConfig, table: pd.DataFrame, problem: TuningProblem | None = None) -> dict:

@@ -30,8 +30,12 @@ STAGES = {
     "surfaces": (("design/pipeline.py",), COMMAND),
     # the paper's published surfaces in the same format
     "paper": (("design/paper.py",), COMMAND),
+    # the C headers of the surfaces (surfaces/<axis>.h, from surfaces/<axis>.json)
+    "headers": (("design/export_c.py",), COMMAND),
     # the Monte Carlo of the whole chain (reports/montecarlo.json)
     "montecarlo": (("design/montecarlo.py",), COMMAND),
+    # both axes on the coupled 2-DOF gimbal against the one-axis runs (reports/coupled.json)
+    "coupled": (("design/coupled.py",), COMMAND),
     # the review reports: validation sweeps, X1 study, Table 1 and 2, their pages
     "reports": (("design/review.py",), COMMAND),
     # the benchmarks of `make bench`

@@ -147,7 +147,9 @@ def fit_table(x2, x3, values, domain: Domain, coord: str = "x3") -> TableSurface
     if matched != x3.size:
         raise ValueError("fit_table: points at an X3 that is no level of the domain")
     table = TableSurface(domain=domain, values=tuple(rows), coordinate=coord)
-    residual = values - table(x2, x3)
+    # against the values as the points table writes them: the table reproduces them exactly (the
+    # optima's digits beyond those are solver noise, and would make the statistics noise too)
+    residual = np.array([float(f"{v:.{TABLE_DIGITS}g}") for v in values]) - table(x2, x3)
     return dataclasses.replace(table, rmse=float(np.sqrt(np.mean(residual ** 2))),
                                max_error=float(np.max(np.abs(residual))),
                                r2=float(1 - residual @ residual / np.sum((values - values.mean()) ** 2)))

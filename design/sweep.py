@@ -75,6 +75,20 @@ def row_chains(n: int) -> list[list[tuple[int, int | None]]]:
     return [[(mid, None)], [(i, i - 1) for i in range(mid + 1, n)], [(i, i + 1) for i in range(mid - 1, -1, -1)]]
 
 
+MIRROR_X2 = True
+"""Solve the half-rows X2 >= 0 only and mirror them. The design problem is even in X2: the
+platform test runs tilt and return (channels a, b), the disturbance channel both signs, the
+plant is odd in (theta, X2) and the Ms constraint does not see X2, so the point at -X2 is the
+point at X2 with every signal negated, the same NLP term by term. Solved both ways, the two
+half-rows agree in every column of the points table (gains, objective, iterations, Ms, ...;
+tests/test_sweep.py), so the second half costs time and tells nothing."""
+
+
+def _mirrored(row: dict, x2: float) -> dict:
+    """The point at -X2 from the point at X2 (everything but X2 the same, see :data:`MIRROR_X2`)."""
+    return {**row, "x2": x2}
+
+
 def point_key(cfg: AxisConfig, problem: str, code: str, x, warm_start, explore: bool) -> str:
     """Cache key of one solve: the NLP's ``problem`` fingerprint, the ``code`` digest of the
     points stage, and everything the solve receives at this point."""
@@ -165,7 +179,6 @@ class _Run:
     def __init__(self, cfgs: list[AxisConfig], cache: Path | None):
         code = stages.digest("points")
         self.cfgs, self.cached = cfgs, cache is not None
-        self.total = sum(c.grid.x2_points * len(c.grid.x3) for c in cfgs)
         self.bar = self.channel = None
         self.keys = {c.axis: (fingerprint(c), code) for c in cfgs}
         # absolute: a relative path would follow a worker thread's working directory
@@ -176,6 +189,9 @@ class _Run:
         self.levels = [(c, level) for level in range(max(len(c.grid.x3) for c in cfgs)) for c in cfgs
                        if level < len(c.grid.x3)]
         self.chains = {(c.axis, level): row_chains(c.grid.x2_points) for c, level in self.levels}
+        self.sides = (1,) if MIRROR_X2 else (1, 2)
+        self.total = sum(sum(len(self.chains[c.axis, level][side]) for side in (0, *self.sides))
+                         for c, level in self.levels)
         self.rows = {c.axis: {} for c in cfgs}
         self.solved = {c.axis: 0 for c in cfgs}
         self.failures = {c.axis: [] for c in cfgs}
@@ -212,7 +228,7 @@ class _Run:
                 # through parallel_config, which registers joblib's dask backend on first use
                 with parallel_config(backend=backend, n_jobs=_workers(backend, n_jobs, 2 * len(self.levels))):
                     self._rounds(Parallel(return_as="generator_unordered", batch_size=1))
-                self.channel.close(done=sum(map(len, self.rows.values())))
+                self.channel.close(done=self.total)
             except BaseException:
                 if not workers.stop_requested():
                     raise
@@ -231,7 +247,22 @@ class _Run:
         self._collect(parallel(self._task(c, level, self.chains[c.axis, level][0], {}) for c, level in self.levels))
         seeds = {(c.axis, level): self._seed(c, level) for c, level in self.levels}
         self._collect(parallel(self._task(c, level, self.chains[c.axis, level][side], seeds[c.axis, level])
-                               for c, level in self.levels for side in (1, 2)))
+                               for c, level in self.levels for side in self.sides))
+        if MIRROR_X2:
+            self._mirror()
+
+    def _mirror(self) -> None:
+        """The half-rows X2 < 0 from the half-rows X2 > 0 (:data:`MIRROR_X2`); a failed point's
+        mirror is listed as failed too."""
+        for c, level in self.levels:
+            x2s, n = c.grid.row(level), c.grid.x2_points
+            for index, _ in self.chains[c.axis, level][2]:
+                source = self.rows[c.axis][level, n - 1 - index]
+                self.rows[c.axis][level, index] = _mirrored(source, float(x2s[index]))
+                if not source["success"]:
+                    x = c.point(level, x2s[index])
+                    self.failures[c.axis].append(f"X2 = {x[1]:.6g}, X3 = {x[2]:.6g} (level {level}): as its "
+                                                 f"mirror X2 = {source['x2']:.6g}")
 
     def tables(self, seconds: float) -> dict[str, pd.DataFrame]:
         tables = {}

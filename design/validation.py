@@ -23,6 +23,10 @@ from .tuning import SolveFailure, TuningProblem
 
 __all__ = ["dense_config", "validate_between", "x1_sensitivity"]
 
+RESOLVE_MARGIN = 1e-5
+"""A point is solved again from the scheduled gains only where they beat the dense optimum by
+more than this share of its cost: below it the two are the same optimum to IPOPT's tolerance."""
+
 
 def dense_config(cfg: AxisConfig, density: int = 2) -> AxisConfig:
     """The axis configuration on a grid ``density`` times denser in X2 and in X3.
@@ -52,8 +56,8 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
 
     The problem has more than one local optimum, and the dense sweep's warm-start chain can
     follow a worse branch than the design grid's did. Where the scheduled gains cost less than
-    the dense optimum, the point is solved again from the scheduled gains and the lower of the
-    two optima is kept (``resolved`` is True there), so that a cost increase is measured
+    the dense optimum (by more than :data:`RESOLVE_MARGIN`), the point is solved again from the
+    scheduled gains and the lower of the two optima is kept (``resolved`` is True there), so that a cost increase is measured
     against the best optimum found, never against a worse branch. ``attrs["resolved"]`` counts them.
     A cost increase can still be negative where the scheduled gains break the point's Ms
     constraint (``meets_ms`` False): they buy cost with robustness the optimum may not spend.
@@ -69,7 +73,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         ks = gains[:, k]
         k_opt, j_opt, j_s = np.array([r.kp, r.ki, r.kd]), r.objective, problem.objective(ks, x)
         resolved = False
-        if j_s < j_opt:  # the schedule beats the dense optimum: look for a better optimum from it
+        if j_s < j_opt * (1 - RESOLVE_MARGIN):  # the schedule beats the dense optimum: a better one from it?
             try:
                 again = problem.solve_point(x, ks)
             except SolveFailure:
@@ -86,27 +90,38 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
     return out
 
 
+def _x1_point(cfg: AxisConfig, level: int, frac: float, factors, problem: TuningProblem | None = None) -> list[dict]:
+    """The X1 study's rows of one grid point (a joblib task)."""
+    problem = problem or TuningProblem(cfg)
+    x_nom = cfg.point(level, frac * cfg.grid.x2_halfwidth[level])
+    nominal = problem.solve_point(x_nom, explore=True)
+    rows = []
+    for f in factors:
+        x = x_nom * [f, 1, 1]
+        r = nominal if f == 1.0 else problem.solve_point(x, nominal.gains, explore=True)
+        j_nominal_gains = problem.objective(nominal.gains, x)
+        rows.append({"level": level, "x1": x[0], "x2": x[1], "x3": x[2], "x1_factor": f,
+                     "kp": r.kp, "ki": r.ki, "kd": r.kd,
+                     **{f"d{g}_pct": 100 * (getattr(r, g) / getattr(nominal, g) - 1) if getattr(nominal, g) else 0.0
+                        for g in GAIN_NAMES},
+                     "cost_increase_pct": 100 * (j_nominal_gains / r.objective - 1)})
+    return rows
+
+
 def x1_sensitivity(cfg: AxisConfig, factors=(0.5, 1.0, 1.5), levels=(0, 2, 5), fractions=(0.0, 0.5, 1.0),
-                   problem: TuningProblem | None = None) -> pd.DataFrame:
+                   problem: TuningProblem | None = None, n_jobs: int = 1) -> pd.DataFrame:
     """Optimised gains with X1 scaled by ``factors`` at a few grid points.
 
     The paper does not schedule on X1 (its regressor sin(theta) ~ 0 makes it unobservable);
     that is safe only if the optima move little when X1 changes. Also reports the cost of
-    keeping the nominal gains on the perturbed plant (``cost_increase_pct``).
+    keeping the nominal gains on the perturbed plant (``cost_increase_pct``). ``n_jobs`` > 1:
+    the points on as many joblib workers (``problem`` is then built in each).
     """
-    problem = problem or TuningProblem(cfg)
-    rows = []
-    for level in levels:
-        for frac in fractions:
-            x_nom = cfg.point(level, frac * cfg.grid.x2_halfwidth[level])
-            nominal = problem.solve_point(x_nom, explore=True)
-            for f in factors:
-                x = x_nom * [f, 1, 1]
-                r = nominal if f == 1.0 else problem.solve_point(x, nominal.gains, explore=True)
-                j_nominal_gains = problem.objective(nominal.gains, x)
-                rows.append({"level": level, "x1": x[0], "x2": x[1], "x3": x[2], "x1_factor": f,
-                             "kp": r.kp, "ki": r.ki, "kd": r.kd,
-                             **{f"d{g}_pct": 100 * (getattr(r, g) / getattr(nominal, g) - 1) if getattr(nominal, g) else 0.0
-                                for g in GAIN_NAMES},
-                             "cost_increase_pct": 100 * (j_nominal_gains / r.objective - 1)})
-    return pd.DataFrame(rows)
+    points = [(level, frac) for level in levels for frac in fractions]
+    if n_jobs == 1:
+        parts = [_x1_point(cfg, level, frac, factors, problem) for level, frac in points]
+    else:
+        from joblib import Parallel, delayed
+
+        parts = Parallel(n_jobs=n_jobs)(delayed(_x1_point)(cfg, level, frac, factors) for level, frac in points)
+    return pd.DataFrame([row for part in parts for row in part])

@@ -90,6 +90,31 @@ def test_batch_controller_equals_single_controllers(sensors):
         np.testing.assert_array_equal(one["torque"].to_numpy(), batch.torque[:, j])
 
 
+@pytest.mark.parametrize("estimator", ["identifying", "paper"])
+def test_batch_controller_keeps_absurd_accelerations_in_the_box(estimator):
+    """theta'' = +-1e300, +-1e308 (finite: a NaN in a batch is a lost sample, in one controller
+    "not measured") in a batch: no ValueError from the lookup, the filtered X finite and in the
+    box, and equal to one AdaptiveController per box (to the bit; the paper's to rounding)."""
+    from design.runtime.controller import ESTIMATE_BOX
+
+    s = SCHEDULES["roll"]
+    rng = np.random.default_rng(8)
+    spread = np.array(s.identifying.prior_std)
+    low, high = (s.x_empty - ESTIMATE_BOX * spread)[:, None], (s.x_empty + ESTIMATE_BOX * spread)[:, None]
+    batch = BatchController(s, 3, 0.001, estimator)
+    singles = [AdaptiveController(s, 0.001, estimator=estimator) for _ in range(3)]
+    for k in range(400):
+        theta, rate, ad, tq, pa = (rng.normal(0, sc, 3) for sc in (0.02, 0.1, 0.2, 0.3, 1.0))
+        acc = rng.normal(0, 1.0, 3) if k % 2 else rng.choice([1e300, -1e300, 1e308, -1e308], 3)
+        with np.errstate(over="ignore", invalid="ignore"):  # the arrays' overflows are the point
+            batch.step(theta, rate, acc, ad, tq, platform_accel=pa)
+        x = batch.x_filtered
+        assert np.all(np.isfinite(x)) and np.all(x >= low) and np.all(x <= high)
+        for j, one in enumerate(singles):
+            one.step(*(float(v[j]) for v in (theta, rate, acc, ad, tq)), platform_accel=float(pa[j]))
+            np.testing.assert_allclose(x[:, j], one.state.x_filtered, rtol=1e-12 if estimator == "paper" else 0)
+
+
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("sensors", [EXACT, NOISY], ids=["exact", "noisy"])
 def test_a_new_load_is_found_within_two_seconds(axis, sensors):

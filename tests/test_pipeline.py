@@ -43,7 +43,10 @@ def test_reduced_pipeline_end_to_end(reduced_run):
         for k, gain in enumerate(("kp", "ki", "kd")):
             if gain in doc["fit"]:
                 err = np.max(np.abs(fitted[k] - table[gain].to_numpy()))
-                assert err == pytest.approx(doc["fit"][gain]["max_error"], rel=1e-6)
+                if doc["gains"][gain]["model"] == "lut":  # the points to the points table's 10 digits
+                    assert doc["fit"][gain]["max_error"] == 0 and err <= 1e-9 * np.abs(table[gain]).max()
+                else:
+                    assert err == pytest.approx(doc["fit"][gain]["max_error"], rel=1e-6)
         assert doc["provenance"]["solver"] == {"points": n, "solved": n, "failed": 0, "retried": 0,
                                                "at_bound": int((table["at_bound"] != "").sum()),
                                                "iterations": int(table["iterations"].sum())}
@@ -60,16 +63,17 @@ def test_second_run_solves_nothing_and_is_byte_identical(reduced_run, reduced_co
 
 def test_cache_never_returns_a_stale_optimum(tmp_path, monkeypatch):
     """A change to a derivation that shapes the NLP's numbers (here X1 from the physical
-    table, in config.py, with the configuration file unchanged) re-solves every point."""
+    table, in config.py, with the configuration file unchanged) re-solves every point (the
+    middle of each row: its other point, X2 < 0, is the mirror, design.sweep.MIRROR_X2)."""
     cfg = reduced_config("pitch", levels=(0, 5), points=2)
     cfg = cfg.replace(solver=dataclasses.replace(cfg.solver, starts=cfg.solver.starts[:1]))
     first = sweep(cfg, backend="sequential", cache=tmp_path, progress=False)
-    assert first.attrs["solved"] == 4
+    assert first.attrs["solved"] == 2 and len(first) == 4
     assert sweep(cfg, backend="sequential", cache=tmp_path, progress=False).attrs["solved"] == 0
     original = Physical.x1
     monkeypatch.setattr(Physical, "x1", lambda self, x3: 1.01 * original(self, x3))
     changed = sweep(cfg, backend="sequential", cache=tmp_path, progress=False)
-    assert changed.attrs["solved"] == 4
+    assert changed.attrs["solved"] == 2
     np.testing.assert_allclose(changed["x1"], 1.01 * first["x1"], rtol=1e-15)
     assert not np.allclose(changed["kp"], first["kp"], rtol=1e-9)
 

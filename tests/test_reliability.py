@@ -45,7 +45,7 @@ def test_solver_failure_stops_run_names_point_and_keeps_cache(tmp_path, monkeypa
     """A point that fails from every start (its warm start and the configured one): exit 1
     naming it, no surface, every other point cached; --allow-failures fits without it and
     lists it."""
-    cfg = _reduced_toml(tmp_path, points=3, model="auto", one_start=True)
+    cfg = _reduced_toml(tmp_path, points=5, model="auto", one_start=True)
     out, cache = tmp_path / "out", tmp_path / "cache"
     solve_once = TuningProblem._solve_once
 
@@ -59,13 +59,15 @@ def test_solver_failure_stops_run_names_point_and_keeps_cache(tmp_path, monkeypa
     err = capsys.readouterr().err
     assert "X2 = 8.2, X3 = 9.017 (level 1) failed from 2 starts: Injected_Failure, Injected_Failure" in err
     assert not (out / "pitch.json").exists() and not (out / "pitch_points.csv").exists()
-    assert len(list(cache.rglob("*.json"))) == 8  # every other point is kept
+    assert len(list(cache.rglob("*.json"))) == 8  # every other point solved is kept (X2 < 0: mirrors)
+    assert "X2 = -8.2, X3 = 9.017 (level 1): as its mirror X2 = 8.2" in err
     assert cli_main(args + ["--allow-failures"]) == 0
     err = capsys.readouterr().err
     doc = json.loads((out / "pitch.json").read_text())
-    assert doc["failed_points"] == [[1, pytest.approx(8.2, rel=1e-12), pytest.approx(9.017, rel=1e-12)]]
-    assert doc["provenance"]["solver"]["failed"] == 1
-    assert "9 points (0 solved now)" in err  # the 8 good points came from the cache
+    assert doc["failed_points"] == [[1, pytest.approx(x2, rel=1e-12), pytest.approx(9.017, rel=1e-12)]
+                                    for x2 in (-8.2, 8.2)]  # the point and its mirror
+    assert doc["provenance"]["solver"]["failed"] == 2
+    assert "15 points (0 solved now)" in err  # the 8 good points came from the cache, 5 are their mirrors
 
 
 def _start(cfg, out, cache, *extra):
@@ -139,13 +141,13 @@ def test_interrupted_sweep_stops_cleanly(interrupted, how):
     assert code == SIGNALS[how][2], err
     assert not left
     done = len(list(cache.rglob("*.json")))
-    assert 2 <= done < 15
+    assert 2 <= done < 9  # 3 rows of 5: the middle and the 2 points X2 > 0 solved, X2 < 0 mirrored
     for f in cache.rglob("*.json"):
         json.loads(f.read_text())  # every cached point is complete
     if how != "sigkill":
         assert "Traceback" not in err
         last = err.strip().splitlines()[-1]
-        assert last.startswith("interrupted after ") and last.endswith(" of 15 points; they are cached, run again "
+        assert last.startswith("interrupted after ") and last.endswith(" of 9 points; they are cached, run again "
                                                                        "to resume"), err
     assert not (out / "pitch.json").exists() and not (out / "pitch_points.csv").exists()
 
@@ -156,7 +158,7 @@ def test_interrupted_sweep_resumes(interrupted):
     run = subprocess.run([sys.executable, "-m", "design", "surfaces", "--axis", str(cfg), "--out", str(out),
                           "--cache", str(cache)], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr
-    assert f"15 points ({15 - done} solved now)" in run.stderr
+    assert f"15 points ({9 - done} solved now)" in run.stderr
     json.loads((out / "pitch.json").read_text())
 
 

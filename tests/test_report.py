@@ -54,9 +54,11 @@ def _sensitivity():
 
 def test_axis_report_pages_and_numbers(small):
     cfg, out, path, pages = small
-    # cover, configuration (2 pages), 3 surfaces, fit, model selection, validation map + table, paper
-    # comparison, X1
-    assert pages == len(PdfReader(str(path)).pages) == 12
+    # sign-off, cover, configuration (2 pages), 3 surfaces, slices, fit, model selection, validation map +
+    # table, margins, paper comparison, X1, the coefficients of the 3 gains
+    reader = PdfReader(str(path))
+    assert pages == len(reader.pages) == 18
+    assert "Sign-off: pitch axis gains" in reader.pages[0].extract_text()
     text = _text(path)
     doc = json.loads((out / "pitch.json").read_text())
     for g in ("kp", "ki", "kd"):
@@ -64,12 +66,12 @@ def test_axis_report_pages_and_numbers(small):
     assert "7.89" in text and "5.358" in text  # worst validation point, X1 sensitivity table
     # the cover's validation summary: statistics over every point (max 7.89, the point past the
     # design's Ms counted too, and its Ms 2.05 against the service bound 2: one violation)
-    cover = PdfReader(str(path)).pages[0].extract_text()
+    cover = PdfReader(str(path)).pages[1].extract_text()
     assert "7.89" in cover and "past design Ms" in cover and "Ms > 2" in cover
     assert "FAILED POINTS" in cover and "X2 = 3.6 X3 = 8.19" in cover
     assert doc["provenance"]["config_sha256"] in text
     assert "assumption" in text  # the configuration's stated assumptions are printed
-    selection = PdfReader(str(path)).pages[7].extract_text()  # the scores of the chosen model, as in the JSON
+    selection = next(p.extract_text() for p in reader.pages if "Model selection" in p.extract_text())
     for gain, entry in doc["provenance"]["selection"].items():
         assert f"chosen {entry['model']} in {entry['coordinate']}" in selection
 
@@ -91,8 +93,9 @@ def test_reproduction_report(tmp_path):
           "nss": {"x": [-64.552, -6.74, 17.164], "error_pct": [0.928, 0.925, 0.925], "rmse": 9e-14}}
     log = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "platform": 0.3 + 0 * t, "theta_ddot": np.cos(t),
                         "theta_ddot_model": np.cos(t), "kp": 4 + 0 * t, "ki": 5 + 0 * t, "kd": 1 + 0 * t, "torque": 0.1 + 0 * t})
-    rows = [{"axis": "pitch", "case": "5kg", "controller": c, "overshoot_deg": v, "settling_s": 1.14, "ise": 8.7e-4}
-            for c, v in (("adaptive", 1.893), ("fixed", 4.671))]
+    rows = [{"axis": "pitch", "case": "5kg", "controller": c, "overshoot_deg": v, "settling_s": s, "ise": 8.7e-4,
+             "left_band": True, "settled": ok} for c, v, s, ok in (("adaptive", 1.893, 1.14, True),
+                                                                   ("fixed", 4.671, 4.999, False))]
     t2 = {"rows": rows, "ise_ratio": [{"axis": "pitch", "case": "5kg", "ise_adaptive_over_oracle": 1.04}],
           "definitions": {"pitch": {"ramp_s": 1.0, "hold_s": 1.0, "settle_before_s": 5.0, "band": "5 % of the tilt",
                                     "settling": "from the start of each motion"}}}
@@ -100,5 +103,6 @@ def test_reproduction_report(tmp_path):
     pages = reproduction_report(path, t1, series, t2, {"pitch": {"5kg": log}})
     assert pages == len(PdfReader(str(path)).pages) == 4  # Figure 3, Table 1, one case, Table 2
     text = _text(path)
-    for number in ("-33.351", "399.427", "31.959", "-6.740", "0.928", "1.893", "4.671"):
+    for number in ("-33.351", "399.427", "31.959", "-6.740", "0.928", "1.89", "4.67", "1.14"):
         assert number in text, number
+    assert "not settled" in text and "4.999" not in text  # the end of the window is no measurement

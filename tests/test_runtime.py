@@ -347,3 +347,47 @@ def test_adaptive_controller_estimator_forms_and_measured_torque(roll_controller
         roll_controller.step(theta, rate, acc, alpha, torque=0.1 * k, alpha=0.001 * k, platform_accel=0.2)
         x = ident.update(theta, rate, alpha, 0.1 * k, acc, 0.001 * k, 0.2)
     np.testing.assert_array_equal(roll_controller.state.x_estimate, x)
+
+
+def test_sample_time_tolerance_lower_bound_and_warm_up(roll_controller):
+    """Within 1e-6 of the design's period (a float 0.001f passes), not below a thousandth of
+    it, and a warm-up count that fits the runtime's 32 bits (the C runtime's checks)."""
+    s = roll_controller.schedule
+    for dt in (float(np.float32(0.001)), np.float32(0.001), 0.001 * (1 + 9e-7), 1e-6):
+        assert AdaptiveController(s, sample_time=dt).dt == float(dt)
+    for dt, message in ((0.001 * (1 + 2e-6), "at most 0.001 s"), (0.999e-6, "shorter than 1e-06 s, a thousandth"),
+                        (1e-12, "a thousandth"), (0.0, "finite period > 0"), (math.nan, "finite period > 0")):
+        with pytest.raises(ValueError, match=message):
+            AdaptiveController(s, sample_time=dt)
+    doc = json.loads((ROOT / "surfaces" / "roll.json").read_text())
+    doc["estimator"]["identifying"]["filter"] = 1e9
+    slow = GainSchedule(doc, "slow.json")
+    for estimator in ("identifying", "paper"):  # as the C runtime, which sets up both at init
+        with pytest.raises(ValueError, match="slow.json: estimator.identifying.filter 1e.09 s: its warm-up"):
+            AdaptiveController(slow, sample_time=0.001, estimator=estimator)
+
+
+def test_held_samples_and_the_estimate_box_of_a_version_1_document():
+    """A version-1 document has no prior spreads: the box is 10 |X| of the empty box, X1's
+    for X1 and X2 (both 1/s^2, X2 of the empty box 0) and X3's for X3."""
+    doc = json.loads((ROOT / "surfaces" / "paper" / "pitch.json").read_text())
+    doc["schema"] = "gimbal-gain-surface/1"
+    for gain in doc["gains"].values():
+        gain.pop("coordinate")
+    for key in ("pivot_height", "gravity"):
+        doc["plant"].pop(key)
+    doc["estimator"].pop("identifying")
+    schedule = GainSchedule(doc, "v1.json")
+    x1, _, x3 = schedule.x_empty
+    low = np.array([x1 - 10 * abs(x1), -10 * abs(x1), x3 - 10 * x3])
+    high = np.array([x1 + 10 * abs(x1), 10 * abs(x1), x3 + 10 * x3])
+    ctrl = AdaptiveController(schedule, 0.001, estimator="paper")
+    held = []
+    for k in range(3000):
+        ctrl.step(math.nan if 100 <= k < 103 else 0.01, 0.0, 1e300, 0.1, torque=0.3)
+        x = ctrl.state.x_filtered
+        assert np.all(np.isfinite(x)) and np.all(x >= low) and np.all(x <= high)
+        held.append(ctrl.state.held_samples)
+    assert held[99:104] == [0, 1, 2, 3, 0] and max(held) == 3
+    x = ctrl.state.x_filtered  # driven into a corner of the box, not beyond
+    assert np.all(np.isclose(x, low, rtol=1e-3) | np.isclose(x, high, rtol=1e-3)), (x, low, high)

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 from design.config import load_axis
 from design.experiments import run_case
-from design.runtime import PID, AdaptiveController, GainSchedule, estimate
+from design.runtime import ESTIMATORS, PID, AdaptiveController, GainSchedule, estimate
+from design.runtime.controller import ESTIMATE_BOX
 from design.simulate import Faults
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,6 +20,7 @@ SCHEDULES = {name: GainSchedule.load(ROOT / "surfaces" / name)
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
 anything = st.one_of(finite, st.just(math.nan), st.just(math.inf), st.just(-math.inf))
 small = st.floats(min_value=-10, max_value=10, allow_nan=False)
+absurd = st.sampled_from([1e308, -1e308, 1e300, -1e300, math.inf, -math.inf, math.nan])
 
 
 @settings(max_examples=300, deadline=None)
@@ -62,6 +64,36 @@ def test_adaptive_controller_output_always_finite_and_limited(axis, seq):
         assert math.isfinite(u) and abs(u) <= ctrl.schedule.torque_limit
         assert all(math.isfinite(g) for g in ctrl.state.gains)
         assert not any(math.isnan(v) for v in ctrl.state.x_filtered)
+
+
+@settings(max_examples=150, deadline=None)
+@given(name=st.sampled_from(sorted(SCHEDULES)), estimator=st.sampled_from(ESTIMATORS), direct=st.booleans(),
+       seq=st.lists(st.tuples(small, small, st.one_of(absurd, finite), small, small), min_size=1, max_size=80))
+def test_step_never_raises_and_stays_in_the_box_with_absurd_accelerations(name, estimator, direct, seq):
+    """theta'' = +-1e308, +-1e300, inf or NaN among ordinary ones, for both estimators (the identifying
+    one in its direct form, with phi'', and its filtered form): the filtered X stays finite
+    and inside x_empty +- ESTIMATE_BOX prior spreads (it went to NaN before, and the lookup raised)."""
+    schedule = SCHEDULES[name]
+    spread = np.array(schedule.identifying.prior_std)
+    low, high = schedule.x_empty - ESTIMATE_BOX * spread, schedule.x_empty + ESTIMATE_BOX * spread
+    ctrl = AdaptiveController(schedule, sample_time=0.001, estimator=estimator)
+    for theta, rate, acc, alpha_dot, torque in seq:
+        u = ctrl.step(theta, rate, acc, alpha_dot, torque, platform_accel=0.5 if direct else None)
+        assert math.isfinite(u) and abs(u) <= schedule.torque_limit
+        x = ctrl.state.x_filtered
+        assert np.all(np.isfinite(x)) and np.all(x >= low) and np.all(x <= high), x
+        assert all(math.isfinite(g) for g in ctrl.state.gains)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seq=st.lists(st.tuples(anything, anything), min_size=1, max_size=60))
+def test_held_samples_count_the_unusable_imu_samples_in_a_row(seq):
+    ctrl = AdaptiveController(SCHEDULES["roll.json"], sample_time=0.001)
+    run = 0
+    for theta, rate in seq:
+        ctrl.step(theta, rate, 0.0, 0.0)
+        run = 0 if math.isfinite(theta) and math.isfinite(rate) else run + 1  # |theta| <= 1e6: no overflow
+        assert ctrl.state.held_samples == run
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])

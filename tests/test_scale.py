@@ -67,10 +67,10 @@ def test_dask_backend_gives_the_same_surfaces(tmp_path, monkeypatch, reduced_run
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         code = cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path / "dask"), "--no-cache",
                          "--backend", "dask", "--scheduler", cluster.scheduler_address])
-        # the work ran on the cluster: 3 levels = 3 middle points + 6 half-rows
+        # the work ran on the cluster: 3 levels = 3 middle points + 3 half-rows X2 > 0 (X2 < 0: mirrors)
         ran = {k: dict(v.state_counts) for k, v in cluster.scheduler.task_prefixes.items() if "_chain_task" in k}
     assert code == 0
-    assert sum(c.get("memory", 0) for c in ran.values()) == 9, ran
+    assert sum(c.get("memory", 0) for c in ran.values()) == 6, ran
     assert (tmp_path / "dask" / "pitch.json").read_bytes() == (reduced_run[0] / "pitch.json").read_bytes()
     assert (tmp_path / "dask" / "pitch_points.csv").exists()
 

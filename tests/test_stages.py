@@ -52,11 +52,12 @@ def _tree_with_outputs_up_to_date(tmp_path):
     for name in ("Makefile", "pyproject.toml"):
         shutil.copy(ROOT / name, tmp_path / name)
     outputs = [p.relative_to(ROOT) for p in (ROOT / "surfaces").rglob("*.*")] + \
-        [Path("reports/montecarlo.json")] + [p.relative_to(ROOT) for p in (ROOT / "reports").glob("*.pdf")] + \
+        [Path("reports/montecarlo.json"), Path("reports/coupled.json")] + \
+        [p.relative_to(ROOT) for p in (ROOT / "reports").glob("*.pdf")] + \
         [Path(".venv/.installed-stamp")]
     for path in tmp_path.rglob("*"):
         os.utime(path, (1_000_000_000, 1_000_000_000))
-    order = {".venv": 0, "surfaces": 1, "montecarlo.json": 2}     # environment, surfaces, the study, the PDFs
+    order = {".venv": 0, "surfaces": 1, "montecarlo.json": 2, "coupled.json": 2}  # environment, surfaces, studies, PDFs
     for k, rel in enumerate(sorted(outputs, key=lambda p: order.get(p.parts[0], order.get(p.name, 3)))):
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text("")

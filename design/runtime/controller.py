@@ -16,9 +16,19 @@ platform_accel rad/s^2    the robot's angular acceleration phi'' about this axis
                           (None: not measured)
 ============== ========== =====================================================================
 
+In :class:`AdaptiveController` a non-finite ``theta_ddot``, ``alpha`` or ``platform_accel``
+reads as None, not measured at this sample, as the C runtime reads its NaN "not given" (the
+identifying estimator then runs its filtered form, or integrates ``alpha_dot``); in
+:class:`BatchController` an input not measured is None for all, and a NaN in an array is a
+lost sample.
+
 :class:`AdaptiveController` is one controller on Python floats; :class:`BatchController`
 steps many on numpy arrays with the same kernels (:mod:`.pid`, :mod:`.identifier`), so a
 Monte Carlo over many boxes costs one numpy operation per operation, not one per box.
+
+The estimate fed to the smoothing filter is kept inside x_empty +- :data:`ESTIMATE_BOX`
+spreads, so the filtered X, and the gains, stay finite whatever the sensors say; the C
+runtime (``design/runtime/c``) does the same arithmetic.
 """
 
 from __future__ import annotations
@@ -34,11 +44,29 @@ from .ops import ARRAY, FLOAT
 from .pid import PidState, pid_constants, pid_update
 from .schedule import GainSchedule
 
-__all__ = ["ESTIMATORS", "ControllerState", "AdaptiveController", "BatchController"]
+__all__ = ["ESTIMATORS", "ESTIMATE_BOX", "COUNT_MAX", "SAMPLE_TIME_TOLERANCE", "PERIOD_DIVISOR", "ControllerState",
+           "AdaptiveController", "BatchController"]
 
 ESTIMATORS = ("identifying", "paper")
 """The estimators: "identifying" (recursive least squares on the moving robot's model, the
 default) and "paper" (Sim & Jin's memoryless least squares, eq. 5-15)."""
+
+ESTIMATE_BOX = 10.0
+"""Each component of the estimate fed to the smoothing filter is kept within this many
+spreads of x_empty (the identifying settings' ``prior_std``; in a version-1 document, which
+has none, ``max(|X1|, |X2|)`` of the empty box for X1 and X2 and ``|X3|`` for X3): far beyond
+any box the gimbal carries (Table 2's estimates stay within 1.4 spreads), but finite, so an
+absurd acceleration (+-1e308) cannot drive the filtered X to infinity or NaN."""
+
+COUNT_MAX = 2**32 - 1
+"""The largest sample count kept (the C runtime's uint32_t): :attr:`ControllerState.held_samples`
+stops there, and the identifying estimator's warm-up must stay below it."""
+
+SAMPLE_TIME_TOLERANCE = 1e-6
+"""A period this much (relative) longer than the design's is still the design's: a float
+0.001f is 1.00000005e-3 s."""
+PERIOD_DIVISOR = 1000
+"""The shortest period supported is the design's divided by this."""
 
 
 @dataclass
@@ -51,18 +79,45 @@ class ControllerState:
     clamped: bool
     saturated: bool
     torque: float
+    held_samples: int
+    """Samples in a row whose theta or theta_dot could not be used (not finite, or the PID's
+    terms overflowed): the torque was held at the last one; 0 after a sample used, at most
+    :data:`COUNT_MAX`. The hook for an IMU timeout: past its budget (held_samples * dt), fail safe."""
 
 
 def _check(schedule: GainSchedule, sample_time: float, estimator: str) -> None:
-    if not (math.isfinite(sample_time) and 0 < sample_time <= schedule.sample_time * (1 + 1e-9)):
+    dt, design = float(sample_time), schedule.sample_time
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"sample_time {sample_time!r} s: expected a finite period > 0")
+    if dt > design * (1 + SAMPLE_TIME_TOLERANCE):
         raise ValueError(f"sample_time {sample_time!r} s: the surfaces are designed for a controller period of "
-                         f"at most {schedule.sample_time:g} s (loop delay {schedule.loop_delay:g} s); a slower "
+                         f"at most {design:g} s (loop delay {schedule.loop_delay:g} s); a slower "
                          "loop has less margin than they promise")
+    if dt < design / PERIOD_DIVISOR:
+        raise ValueError(f"sample_time {sample_time!r} s: shorter than {design / PERIOD_DIVISOR:g} s, a thousandth "
+                         f"of the design's period ({design:g} s), the shortest supported (the filters' per-sample "
+                         "steps would drown in rounding in float)")
+    ident = schedule.identifying
+    if ident is not None and not 5 * ident.filter / dt <= COUNT_MAX - 1:  # ceil of it: identifier_constants' warmup
+        raise ValueError(f"{schedule.source}: estimator.identifying.filter {ident.filter:g} s: its warm-up, "
+                         f"5 filter / sample_time samples, does not fit the runtime's sample count ({COUNT_MAX})")
     if estimator not in ESTIMATORS:
         raise ValueError(f"estimator: expected one of {ESTIMATORS}, got {estimator!r}")
     if estimator == "identifying" and schedule.identifying is None:
         raise ValueError(f"{schedule.source}: a version-{schedule.version} document has no settings of the "
                          "identifying estimator; export it again, or use estimator='paper'")
+
+
+def _estimate_box(schedule: GainSchedule) -> tuple[tuple, tuple]:
+    """(low, high): x_empty -+ ESTIMATE_BOX spreads, the box of the estimate fed to the filter."""
+    xe = tuple(float(v) for v in schedule.x_empty)
+    if schedule.identifying is not None:
+        spread = schedule.identifying.prior_std
+    else:  # X1 and X2 are both gravity's torque over the inertia (1/s^2); X2 of the empty box is 0
+        gravity = max(abs(xe[0]), abs(xe[1]))
+        spread = (gravity, gravity, abs(xe[2]))
+    return (tuple(x - ESTIMATE_BOX * s for x, s in zip(xe, spread)),
+            tuple(x + ESTIMATE_BOX * s for x, s in zip(xe, spread)))
 
 
 class AdaptiveController:
@@ -89,6 +144,7 @@ class AdaptiveController:
         self.schedule, self.estimator, self.refine = schedule, estimator, refine
         self.dt = float(sample_time)
         self._x_empty = tuple(float(v) for v in schedule.x_empty)
+        self._box = _estimate_box(schedule)
         self._smooth = self.dt / (schedule.smoothing_time_constant + self.dt)
         self._pid = pid_constants(self.dt, schedule.d_filter if d_filter is None else d_filter,
                                   schedule.torque_limit,
@@ -108,7 +164,7 @@ class AdaptiveController:
         self._x_f = self._x_empty
         self._pid_state = PidState(0.0, 0.0, 0.0, False, False)
         gains = self.schedule.gains(self._x_empty[1], self._x_empty[2])
-        self.state = ControllerState(np.array(self._x_empty), np.array(self._x_empty), gains, False, False, 0.0)
+        self.state = ControllerState(np.array(self._x_empty), np.array(self._x_empty), gains, False, False, 0.0, 0)
 
     @property
     def pid_state(self) -> PidState:
@@ -117,6 +173,8 @@ class AdaptiveController:
     def _estimate(self, theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel):
         """The estimator's X for this sample and whether the sample was good."""
         if self.estimator == "identifying":
+            theta_ddot, alpha, platform_accel = (None if v is None or not math.isfinite(v) else v
+                                                 for v in (theta_ddot, alpha, platform_accel))
             self._id_state, ok = identifier_update(self._id_state, self._ident, theta, theta_dot, alpha_dot, applied,
                                                    theta_ddot, alpha, platform_accel)
             return identifier_estimate(self._id_state, self._ident), ok
@@ -130,19 +188,28 @@ class AdaptiveController:
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None) -> float:
         """One period: sensors in (module docstring for units and signs), torque out (N m).
 
-        A non-finite sensor value leaves the estimate and the gains as they are; a
-        non-finite theta or theta_dot also leaves the PID untouched and returns the last
-        torque. The output is always finite and within the torque limit.
+        A sample the estimator cannot use leaves the estimate, the filtered X and the gains
+        as they are. A non-finite theta or theta_dot also leaves the PID untouched and
+        returns the last torque (``state.held_samples`` counts such samples in a row); the
+        identifying estimator still runs on it: it learns nothing from it, but its filtered
+        form's filters restart, and with ``alpha`` not given a finite ``alpha_dot`` still
+        advances the integrated encoder angle. The output is always finite and within the
+        torque limit; this never raises.
         """
         applied = self._pid_state.output if torque is None or not math.isfinite(torque) else float(torque)
         x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
         gains, clamped = self.state.gains, self.state.clamped
-        if ok:
-            a = self._smooth
-            self._x_f = tuple(f + a * (x - f) for f, x in zip(self._x_f, x_est))
+        if ok and all(map(math.isfinite, x_est)):
+            a, (low, high) = self._smooth, self._box
+            fed = (min(max(x, lo), hi) for x, lo, hi in zip(x_est, low, high))
+            x_f = tuple(f + a * (x - f) for f, x in zip(self._x_f, fed))
+            # still not finite (a box too wide for the arithmetic): start again at the empty box
+            self._x_f = x_f if all(map(math.isfinite, x_f)) else self._x_empty
             gains, clamped = self.schedule.lookup(self._x_f[1], self._x_f[2])
-        self._pid_state, u, _, _ = pid_update(self._pid_state, theta, theta_dot, *gains, self._pid)
-        self.state = ControllerState(np.array(x_est), np.array(self._x_f), gains, clamped, self._pid_state.saturated, u)
+        self._pid_state, u, used, _ = pid_update(self._pid_state, theta, theta_dot, *gains, self._pid)
+        held = 0 if used else min(self.state.held_samples + 1, COUNT_MAX)
+        self.state = ControllerState(np.array(x_est), np.array(self._x_f), gains, clamped, self._pid_state.saturated, u,
+                                     held)
         return u
 
 
@@ -150,7 +217,8 @@ class BatchController:
     """``n`` adaptive controllers of one axis, stepped at once on numpy arrays of shape (n,).
 
     The same kernels and arithmetic as :class:`AdaptiveController` (their outputs agree to
-    the last bit), for simulations of many boxes. Besides the estimators, the gains may be
+    the last bit with the identifying estimator, to rounding, 1e-16, with the paper's, whose
+    batch form sums N^T X_empty as a matrix product), for simulations of many boxes. Besides the estimators, the gains may be
     ``given`` per controller (``gains``, shape (3, n): a fixed PID each) or read off the
     schedule at a ``given`` X (``x``, shape (3, n): the schedule with a perfect estimator).
     Inputs that are not measured are None for all.
@@ -162,6 +230,7 @@ class BatchController:
         self.mode = "gains" if gains is not None else "x" if x is not None else estimator
         _check(schedule, sample_time, estimator if self.mode in ESTIMATORS else "paper")
         self._x_empty = np.asarray(schedule.x_empty, dtype=float)[:, None] * np.ones(self.n)
+        self._box = tuple(np.array(v)[:, None] for v in _estimate_box(schedule))
         self._smooth = self.dt / (schedule.smoothing_time_constant + self.dt)
         self._pid = pid_constants(self.dt, schedule.d_filter, schedule.torque_limit, schedule.integrator_limit)
         self._given_gains = None if gains is None else np.broadcast_to(np.asarray(gains, float), (3, self.n)).copy()
@@ -198,9 +267,12 @@ class BatchController:
         applied = self.output if torque is None else np.where(np.isfinite(torque), torque, self.output)
         if self.mode in ESTIMATORS:
             x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
-            a = self._smooth
+            a, (low, high) = self._smooth, self._box
             self.x_estimate = x_est
-            self.x_filtered = np.where(ok, self.x_filtered + a * (x_est - self.x_filtered), self.x_filtered)
+            ok = ok & np.all(np.isfinite(x_est), axis=0)  # AdaptiveController.step's arithmetic
+            fed = np.minimum(np.maximum(x_est, low), high)
+            x_f = np.where(ok, self.x_filtered + a * (fed - self.x_filtered), self.x_filtered)
+            self.x_filtered = np.where(np.all(np.isfinite(x_f), axis=0), x_f, self._x_empty)
             self.gains = np.where(ok, self.schedule.gains_array(self.x_filtered[1], self.x_filtered[2]), self.gains)
         self._pid_state, self.output, _, _ = pid_update(self._pid_state, theta, theta_dot, *self.gains, self._pid,
                                                         ops=ARRAY)

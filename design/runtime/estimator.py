@@ -104,7 +104,8 @@ def estimate_batch(x_empty, n, theta_ddot, w=None) -> np.ndarray:
         denominator = np.where(refine, wn, nn)
         ok &= np.all(np.isfinite(w), axis=1)
     scale = np.divide(e, denominator, out=np.zeros_like(e), where=ok & (denominator != 0))
-    return x_empty + direction * scale[:, None]
+    x = x_empty + direction * scale[:, None]
+    return np.where(np.all(np.isfinite(x), axis=1)[:, None], x, x_empty)  # an overflow: the prior, as estimate()
 
 
 def weight_factors(estimator: dict) -> tuple[float, float, float]:

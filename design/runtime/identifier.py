@@ -34,8 +34,10 @@ definite; the covariance is R^-1. Directional forgetting keeps old information i
 directions the robot's motion no longer excites, which is right until the load changes:
 when the squared residual, low-passed over ``change_window``, exceeds ``change_threshold``
 (the data no longer fit), R goes back to the prior's (the estimate itself is kept) and the
-new load is learnt afresh. A sample with any non-finite input, or whose update does not
-stay finite and positive definite, changes nothing; the filters then restart.
+new load is learnt afresh. A sample with any non-finite input teaches nothing (the estimate
+and the information are kept) and restarts the filters, though a finite alpha' still
+advances the encoder angle integrated when no angle is given; one whose update would not
+stay finite and positive definite teaches nothing either.
 
 :func:`identifier_update` is the kernel (floats or numpy arrays, ``ops``);
 :class:`IdentifyingEstimator` is one estimator around it.
@@ -217,9 +219,11 @@ def identifier_update(s: IdentifierState, c: IdentifierConstants, theta, theta_d
         info=tuple(ops.where(changed, p, keep(a, b)) for a, b, p in zip(info, s.info, prior)),
         filt=tuple(ops.where(ok, a, b) for a, b in zip(filt, s.filt)),
         last=tuple(ops.where(ok, a, b) for a, b in zip(last, s.last)),
-        count=ops.where(ok & ~changed, s.count + 1, 0 * s.count),  # a bad sample or a new load restarts the filters
+        # a bad sample, a new load or a sample of the direct form (which does not run the filters)
+        # restarts the filtered form's filters
+        count=ops.where(ok & ~changed & (not direct), s.count + 1, 0 * s.count),
         alpha=ops.where(rate_ok, integrated, s.alpha), alpha_ready=s.alpha_ready | ok,
-        alarm=ops.where(changed, 0.0 * alarm, keep(alarm, s.alarm)))
+        alarm=ops.where(changed, 0 * s.count, keep(alarm, s.alarm)))  # not 0 * alarm: NaN if res^2 overflowed
     return new, ok
 
 

@@ -1,0 +1,292 @@
+"""The C runtime (``design/runtime/c/``) from Python: compiled by the machine's C compiler, called through ctypes.
+
+:func:`build` compiles ``gimbal.c`` with the schedules of surface headers (``surfaces/<axis>.h``
+or any header of :mod:`design.export_c`) into a shared library, with the firmware's warning
+flags as errors; :class:`CLibrary` loads it. :class:`CController` and :class:`CBatchController`
+have the interfaces of :class:`design.runtime.controller.AdaptiveController` and
+:class:`~design.runtime.controller.BatchController`, so the project's simulator
+(:mod:`design.simulate`) drives the C port as it drives the Python runtime: the equivalence
+tests (``tests/test_c_runtime.py``) and the bench do. A C controller here is the struct the
+firmware owns, held in a numpy buffer; its readable fields are read in place.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .export_c import c_name, header_text
+from .runtime.controller import ControllerState
+
+__all__ = ["C_DIR", "WARNINGS", "CompilerError", "compiler", "build", "CLibrary", "library_for", "CController",
+           "CBatchController"]
+
+C_DIR = Path(__file__).resolve().parent / "runtime" / "c"
+WARNINGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wconversion", "-Wdouble-promotion", "-Wshadow")
+"""The firmware's flags: every warning is an error."""
+OPTIONS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
+"""No fused multiply-add: the same rounding as Python's."""
+INPUTS = ("theta", "theta_dot", "theta_ddot", "alpha_dot", "torque", "alpha", "platform_accel")
+"""The fields of ``gimbal_inputs``, in order (AdaptiveController.step's arguments)."""
+ESTIMATORS = {"identifying": 0, "paper": 1}
+"""``gimbal_estimator`` of each of design.runtime's estimators."""
+_LAYOUT = ("controller", "inputs", "real", "x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque",
+           "held_samples")
+
+_SHIM = """/* Glue for Python's ctypes (design/firmware.py): the schedules, the controller's layout, loops. */
+#include <stddef.h>
+#include "gimbal.h"
+{includes}
+
+const gimbal_schedule *gimbal_py_schedule(size_t k);
+size_t gimbal_py_layout(size_t k);
+void gimbal_py_gains_many(const gimbal_schedule *s, size_t n, const gimbal_real *x2, const gimbal_real *x3,
+                          gimbal_real *gains, int *flags);
+void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out);
+
+static const gimbal_schedule *const schedules[] = {{{schedules}}};
+
+const gimbal_schedule *gimbal_py_schedule(size_t k) {{ return schedules[k]; }}
+
+size_t gimbal_py_layout(size_t k)
+{{
+    static const size_t layout[] = {{sizeof(gimbal_controller), sizeof(gimbal_inputs), sizeof(gimbal_real),
+        offsetof(gimbal_controller, x_estimate), offsetof(gimbal_controller, x_filtered),
+        offsetof(gimbal_controller, gains), offsetof(gimbal_controller, clamped),
+        offsetof(gimbal_controller, saturated), offsetof(gimbal_controller, torque),
+        offsetof(gimbal_controller, held_samples)}};
+    return layout[k];
+}}
+
+/* gimbal_gains at n points: gains n x 3, flags n */
+void gimbal_py_gains_many(const gimbal_schedule *s, size_t n, const gimbal_real *x2, const gimbal_real *x3,
+                          gimbal_real *gains, int *flags)
+{{
+    size_t k;
+    for (k = 0; k < n; k++)
+        flags[k] = gimbal_gains(s, x2[k], x3[k], gains + 3 * k);
+}}
+
+/* one controller through n samples */
+void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out)
+{{
+    size_t k;
+    for (k = 0; k < n; k++)
+        out[k] = gimbal_controller_step(c, &in[k]);
+}}
+"""
+
+
+class CompilerError(RuntimeError):
+    """No C compiler, or the C runtime does not compile warning-free (the message says which)."""
+
+
+def compiler() -> list[str]:
+    """The C compiler command: ``$CC``, else ``cc``; :class:`CompilerError` if it is not there."""
+    cc = shlex.split(os.environ.get("CC", "cc"))
+    if not cc or shutil.which(cc[0]) is None:
+        raise CompilerError(f"no C compiler: {cc[0] if cc else '$CC'!r} is not on PATH. The C runtime "
+                            "(design/runtime/c) is built with the machine's compiler (the CasADi JIT needs one too): "
+                            "install cc (gcc or clang) or set CC")
+    return cc
+
+
+def build(headers: dict[str, Path], folder: Path, float32: bool = False) -> Path:
+    """Compile the C runtime with the schedules ``headers`` ({C name: header file}) into
+    ``folder``/libgimbal.so, with :data:`WARNINGS` (any compiler output is an error) and
+    ``GIMBAL_FLOAT32`` if ``float32``. Returns the library's path."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    quoted = (json.dumps(str(Path(p).resolve())) for p in headers.values())  # a C string literal for a plain path
+    shim = folder / "gimbal_py.c"
+    shim.write_text(_SHIM.format(includes="\n".join(f"#include {q}" for q in quoted),
+                                 schedules=", ".join(f"&gimbal_schedule_{name}" for name in headers)))
+    target = folder / "libgimbal.so"
+    command = [*compiler(), *WARNINGS, *OPTIONS, *(["-DGIMBAL_FLOAT32"] if float32 else []), f"-I{C_DIR}",
+               str(C_DIR / "gimbal.c"), str(shim), "-o", str(target), "-lm"]
+    run = subprocess.run(command, capture_output=True, text=True)
+    if run.returncode != 0 or run.stdout.strip() or run.stderr.strip():
+        raise CompilerError(f"the C runtime did not compile warning-free ({' '.join(command)}):\n"
+                            f"{run.stdout}{run.stderr}")
+    return target
+
+
+class CLibrary:
+    """A built C runtime, loaded. ``names``: the schedules' C names, in the order given to :func:`build`."""
+
+    def __init__(self, path: Path, names, float32: bool = False):
+        self.float32 = float32
+        self.real = ctypes.c_float if float32 else ctypes.c_double
+        self.dtype = np.dtype(np.float32 if float32 else np.float64)
+        lib = ctypes.CDLL(str(path))
+        vp, size, real = ctypes.c_void_p, ctypes.c_size_t, self.real
+        for fn, args, res in (("gimbal_py_schedule", [size], vp), ("gimbal_py_layout", [size], size),
+                              ("gimbal_py_gains_many", [vp, size, vp, vp, vp, vp], None),
+                              ("gimbal_py_run", [vp, size, vp, vp], None),
+                              ("gimbal_gains", [vp, real, real, vp], ctypes.c_int),
+                              ("gimbal_schedule_check", [vp], ctypes.c_int),
+                              ("gimbal_controller_init", [vp, vp, real], ctypes.c_int),
+                              ("gimbal_controller_init_estimator", [vp, vp, real, ctypes.c_int], ctypes.c_int),
+                              ("gimbal_controller_reset", [vp], None),
+                              ("gimbal_controller_step", [vp, vp], real),
+                              ("gimbal_controller_step_many", [vp, size, vp, vp], None)):
+            getattr(lib, fn).argtypes, getattr(lib, fn).restype = args, res
+        self.lib = lib
+        self.layout = {name: lib.gimbal_py_layout(k) for k, name in enumerate(_LAYOUT)}
+        if self.layout["real"] != self.dtype.itemsize or self.layout["inputs"] != len(INPUTS) * self.dtype.itemsize \
+                or self.layout["controller"] % 8:
+            raise CompilerError(f"{path}: unexpected layout {self.layout} (gimbal.h and design/firmware.py disagree)")
+        self.schedules = {name: lib.gimbal_py_schedule(k) for k, name in enumerate(names)}
+        self.inputs = type("gimbal_inputs", (ctypes.Structure,), {"_fields_": [(f, real) for f in INPUTS]})
+
+    def gains(self, name: str, x2, x3) -> tuple[np.ndarray, np.ndarray]:
+        """``gimbal_gains`` of schedule ``name`` at every point: gains (n, 3) and flags (n,).
+        Gains of a point it refuses (flag -1) are left NaN."""
+        x2, x3 = (np.ascontiguousarray(v, dtype=self.dtype) for v in (x2, x3))
+        gains = np.full((len(x2), 3), np.nan, dtype=self.dtype)
+        flags = np.empty(len(x2), dtype=np.intc)
+        self.lib.gimbal_py_gains_many(self.schedules[name], len(x2), x2.ctypes.data, x3.ctypes.data,
+                                      gains.ctypes.data, flags.ctypes.data)
+        return gains, flags
+
+
+@functools.lru_cache(maxsize=None)
+def _library(text: str, float32: bool) -> CLibrary:
+    with tempfile.TemporaryDirectory(prefix="gimbal-c-") as folder:
+        header = Path(folder) / "schedule.h"
+        header.write_text(header_text(text, "<document>", name="document"))
+        return CLibrary(build({"document": header}, Path(folder), float32), ["document"], float32)
+
+
+def library_for(schedule, float32: bool = False) -> tuple[CLibrary, str]:
+    """(library, schedule name) of the C runtime built for a :class:`GainSchedule`'s document
+    (built once per document, precision and process)."""
+    return _library(json.dumps(schedule.document, sort_keys=True), float32), "document"
+
+
+def _opened(schedule, float32, library, name):
+    if library is None:
+        return library_for(schedule, float32)
+    return library, name or c_name(schedule.document)
+
+
+def _init(lib: CLibrary, address: int, schedule_ptr, sample_time: float, estimator: str) -> None:
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator: expected one of {tuple(ESTIMATORS)}, got {estimator!r}")
+    if lib.lib.gimbal_controller_init_estimator(address, schedule_ptr, sample_time, ESTIMATORS[estimator]):
+        raise ValueError(f"sample_time {sample_time!r} s: the C runtime refuses it (not in [the design's period / "
+                         "1000, the design's period])")
+
+
+class CController:
+    """One C controller with :class:`AdaptiveController`'s ``step`` and ``state``.
+
+    Parameters
+    ----------
+    schedule : GainSchedule
+    sample_time : float (s)
+    estimator : "identifying" or "paper"
+    float32 : the runtime built with ``GIMBAL_FLOAT32`` (when no ``library`` is given)
+    library, name : a loaded :class:`CLibrary` and the C name of the schedule in it (default:
+        :func:`design.export_c.c_name` of the document); without a library, one is built
+        from the document.
+    """
+
+    def __init__(self, schedule, sample_time: float, estimator: str = "identifying", *, float32: bool = False,
+                 library: CLibrary | None = None, name: str | None = None):
+        self.schedule, self.estimator, self.dt = schedule, estimator, float(sample_time)
+        self.library, name = _opened(schedule, float32, library, name)
+        lib = self.library
+        self._struct = np.zeros(lib.layout["controller"] // 8)  # 8-byte aligned
+        self._address = self._struct.ctypes.data
+        _init(lib, self._address, lib.schedules[name], self.dt, estimator)
+        self._in = lib.inputs()
+        self._in_ref = ctypes.byref(self._in)
+        self._step = lib.lib.gimbal_controller_step
+        dtypes = {"clamped": np.bool_, "saturated": np.bool_, "held_samples": np.uint32}
+        self._fields = {f: np.frombuffer(self._struct, dtype=dtypes.get(f, lib.dtype),
+                                         count=3 if f in ("x_estimate", "x_filtered", "gains") else 1,
+                                         offset=lib.layout[f])
+                        for f in ("x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque", "held_samples")}
+
+    def reset(self) -> None:
+        self.library.lib.gimbal_controller_reset(self._address)
+
+    def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None) -> float:
+        """One period (:meth:`AdaptiveController.step`; None: not given)."""
+        i, nan = self._in, np.nan
+        i.theta, i.theta_dot, i.alpha_dot = theta, theta_dot, alpha_dot
+        i.theta_ddot = nan if theta_ddot is None else theta_ddot
+        i.torque = nan if torque is None else torque
+        i.alpha = nan if alpha is None else alpha
+        i.platform_accel = nan if platform_accel is None else platform_accel
+        return self._step(self._address, self._in_ref)
+
+    def run(self, samples) -> np.ndarray:
+        """Step through ``samples`` (k, 7), the columns :data:`INPUTS` (NaN: not given), in one
+        call; the k commands."""
+        samples = np.ascontiguousarray(samples, dtype=self.library.dtype)
+        out = np.empty(len(samples), dtype=self.library.dtype)
+        self.library.lib.gimbal_py_run(self._address, len(samples), samples.ctypes.data, out.ctypes.data)
+        return out
+
+    @property
+    def state(self) -> ControllerState:
+        """What the controller did at its last step, as :attr:`AdaptiveController.state`."""
+        f = self._fields
+        return ControllerState(f["x_estimate"].astype(float), f["x_filtered"].astype(float),
+                               tuple(f["gains"].tolist()), bool(f["clamped"][0]), bool(f["saturated"][0]),
+                               float(f["torque"][0]), int(f["held_samples"][0]))
+
+
+class CBatchController:
+    """``n`` C controllers of one axis with :class:`BatchController`'s interface, stepped by
+    one ``gimbal_controller_step_many`` per period (the estimators only: no given gains or X).
+
+    Parameters as :class:`CController`, and ``n``.
+    """
+
+    def __init__(self, schedule, n: int, sample_time: float, estimator: str = "identifying", *, float32: bool = False,
+                 library: CLibrary | None = None, name: str | None = None):
+        self.schedule, self.n, self.dt, self.mode = schedule, int(n), float(sample_time), estimator
+        self.library, name = _opened(schedule, float32, library, name)
+        lib = self.library
+        size = lib.layout["controller"]
+        self._structs = np.zeros(self.n * size // 8)  # 8-byte aligned
+        self._address = self._structs.ctypes.data
+        for j in range(self.n):
+            _init(lib, self._address + j * size, lib.schedules[name], self.dt, estimator)
+        self._in = np.empty((self.n, len(INPUTS)), dtype=lib.dtype)
+        self._step_many = lib.lib.gimbal_controller_step_many
+
+        def view(field: str) -> np.ndarray:  # (3, n), in place
+            return np.ndarray((3, self.n), dtype=lib.dtype, buffer=self._structs, offset=lib.layout[field],
+                              strides=(lib.dtype.itemsize, size))
+
+        self.x_estimate, self.x_filtered, self.gains = view("x_estimate"), view("x_filtered"), view("gains")
+        self.output = np.zeros(self.n)
+
+    def reset(self) -> None:
+        size = self.library.layout["controller"]
+        for j in range(self.n):
+            self.library.lib.gimbal_controller_reset(self._address + j * size)
+        self.output = np.zeros(self.n)
+
+    def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None):
+        """One period of every controller: arrays (n,) in (None: not given), torques (n,) out."""
+        i = self._in
+        for k, v in enumerate((theta, theta_dot, theta_ddot, alpha_dot, torque, alpha, platform_accel)):
+            i[:, k] = np.nan if v is None else v
+        out = np.empty(self.n, dtype=self.library.dtype)
+        self._step_many(self._address, self.n, i.ctypes.data, out.ctypes.data)
+        self.output = out.astype(float, copy=False)
+        return self.output

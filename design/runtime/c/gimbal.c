@@ -1,0 +1,555 @@
+/*
+ * gimbal.c: the adaptive PID controller of one gimbal axis, C99 (see gimbal.h).
+ *
+ * Each function names the Python function it ports (design/runtime/<module>.py); the
+ * expressions keep the Python's operands and order, so double results are the same.
+ * Python's min(a, b) and max(a, b) are py_min and py_max (their choice on ties and NaN
+ * kept); Python's `x if ok else 0.0` on every input keeps NaN out of the arithmetic.
+ */
+#include "gimbal.h"
+
+/* Every lost, non-finite or overflowing value is caught by isfinite(); these options make
+ * it always true (one NaN theta then moved the command by 1.2 N m). GCC defines
+ * __FINITE_MATH_ONLY__ as 0 without them. */
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "gimbal.c: -ffast-math and -ffinite-math-only make isfinite() always true, and the runtime's handling of lost and non-finite values rests on it: compile gimbal.c without them"
+#endif
+
+/* No contraction into fused multiply-adds: the Python runtime's rounding. GCC does not
+ * implement this pragma (and warns about it): there -ffp-contract=off, the default of its
+ * ISO modes (-std=c99), does the same. */
+#if defined(__clang__) || !defined(__GNUC__)
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+#ifdef GIMBAL_FLOAT32
+#define SIN sinf
+#define COS cosf
+#define FLOOR floorf
+#define FABS fabsf
+#else
+#define SIN sin
+#define COS cos
+#define FLOOR floor
+#define FABS fabs
+#endif
+
+#define ZERO GIMBAL_REAL(0)
+#define ONE GIMBAL_REAL(1)
+
+static gimbal_real py_min(gimbal_real a, gimbal_real b) { return b < a ? b : a; }
+static gimbal_real py_max(gimbal_real a, gimbal_real b) { return b > a ? b : a; }
+static gimbal_wide wide_max(gimbal_wide a, gimbal_wide b) { return b > a ? b : a; }
+
+/* ------------------------------------------------------------------------------------
+ * Domain and surfaces (domain.py, models.py, schedule.py)
+ */
+
+/* s of X3 (models.coordinate) */
+static gimbal_real coordinate(gimbal_coordinate coord, gimbal_real x3)
+{
+    return coord == GIMBAL_INVERSE_X3 ? ONE / x3 : x3;
+}
+
+/* k with x3[k] <= x3c <= x3[k + 1], for x3c inside the levels (bisect_right, minus one) */
+static size_t level_below(const gimbal_domain *d, gimbal_real x3c)
+{
+    size_t k = 0;
+    while (k < d->levels && d->x3[k] <= x3c)
+        k++;
+    return (k < d->levels - 1 ? k : d->levels - 1) - 1;
+}
+
+/* a at a clamped X3, linear between levels (Domain._halfwidth) */
+static gimbal_real halfwidth(const gimbal_domain *d, size_t k, gimbal_real x3c)
+{
+    const gimbal_real t = (x3c - d->x3[k]) / (d->x3[k + 1] - d->x3[k]);
+    return (ONE - t) * d->x2_halfwidth[k] + t * d->x2_halfwidth[k + 1];
+}
+
+/* sum c x^i y^j in term order (Poly.__call__, terms.evaluate_powers) */
+static gimbal_real poly(const gimbal_gain_model *m, gimbal_real x2, gimbal_real x3)
+{
+    gimbal_real px[GIMBAL_MAX_DEGREE + 1], py[GIMBAL_MAX_DEGREE + 1], out = ZERO;
+    const gimbal_real x = (x2 - m->x_mean) / m->x_std;
+    const gimbal_real y = (coordinate(m->coordinate, x3) - m->y_mean) / m->y_std;
+    unsigned k;
+    size_t n;
+    px[0] = py[0] = ONE;
+    for (k = 1; k <= m->deg_x; k++)
+        px[k] = px[k - 1] * x;
+    for (k = 1; k <= m->deg_y; k++)
+        py[k] = py[k - 1] * y;
+    for (n = 0; n < m->n_terms; n++)
+        out = out + m->terms[n].c * px[m->terms[n].i] * py[m->terms[n].j];
+    return out;
+}
+
+/* bilinear in (u = X2 / a(X3), s) at a clamped point (Table.__call__) */
+static gimbal_real table(const gimbal_gain_model *m, const gimbal_domain *d, size_t k, gimbal_real a,
+                         gimbal_real x2, gimbal_real x3)
+{
+    const gimbal_real s0 = coordinate(m->coordinate, d->x3[k]), s1 = coordinate(m->coordinate, d->x3[k + 1]);
+    const gimbal_real t = (coordinate(m->coordinate, x3) - s0) / (s1 - s0);
+    const gimbal_real p = (py_min(py_max(x2 / a, -ONE), ONE) + ONE) * GIMBAL_REAL(0.5) * (gimbal_real)(m->n_u - 1);
+    size_t i = (size_t)FLOOR(p);
+    gimbal_real w;
+    const gimbal_real *lo = m->values + k * m->n_u, *hi = lo + m->n_u;
+    if (i > m->n_u - 2)
+        i = m->n_u - 2;
+    w = p - (gimbal_real)i;
+    return (ONE - t) * ((ONE - w) * lo[i] + w * lo[i + 1]) + t * ((ONE - w) * hi[i] + w * hi[i + 1]);
+}
+
+/* GainSchedule.lookup: clamp (Domain.clamp), evaluate, keep inside the gain bounds */
+int gimbal_gains(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real gains[3])
+{
+    const gimbal_domain *d;
+    gimbal_real x3c, x2c, a;
+    size_t k;
+    int g;
+    if (s == NULL || gains == NULL || !(isfinite(x2) && isfinite(x3)))
+        return -1;
+    d = &s->domain;
+    x3c = py_min(py_max(x3, d->x3[0]), d->x3[d->levels - 1]);
+    k = level_below(d, x3c);
+    a = halfwidth(d, k, x3c);
+    x2c = py_min(py_max(x2, -a), a);
+    for (g = 0; g < GIMBAL_GAINS; g++) {
+        const gimbal_gain_model *m = &s->gains[g];
+        const gimbal_real v = m->kind == GIMBAL_FIXED ? m->value
+                              : m->kind == GIMBAL_POLY ? poly(m, x2c, x3c)
+                                                       : table(m, d, k, a, x2c, x3c);
+        gains[g] = py_min(py_max(v, s->gain_bounds[g][0]), s->gain_bounds[g][1]);
+    }
+    return (x2c != x2 || x3c != x3) ? 1 : 0;
+}
+
+/* ------------------------------------------------------------------------------------
+ * The schedule's check (schedule.py: what the parser refuses, for every number read here)
+ */
+
+static bool positive(gimbal_real v) { return isfinite(v) && v > ZERO; }
+static bool non_negative(gimbal_real v) { return isfinite(v) && v >= ZERO; }
+
+static bool all_finite(const gimbal_real *v, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; k++)
+        if (!isfinite(v[k]))
+            return false;
+    return true;
+}
+
+static bool domain_ok(const gimbal_domain *d)
+{
+    size_t k;
+    if (d->levels < 2 || d->x3 == NULL || d->x2_halfwidth == NULL)
+        return false;
+    for (k = 0; k < d->levels; k++)
+        if (!(positive(d->x3[k]) && positive(d->x2_halfwidth[k]) && (k == 0 || d->x3[k] > d->x3[k - 1])))
+            return false;
+    return true;
+}
+
+/* poly() fills its power buffers up to deg_x, deg_y and reads them at each term's powers;
+ * table() reads levels x n_u values */
+static bool model_ok(const gimbal_gain_model *m, size_t levels)
+{
+    size_t n;
+    if (m->kind == GIMBAL_FIXED)
+        return non_negative(m->value);
+    if (m->coordinate != GIMBAL_X3 && m->coordinate != GIMBAL_INVERSE_X3)
+        return false;
+    if (m->kind == GIMBAL_TABLE)
+        return m->n_u >= 2 && m->n_u <= SIZE_MAX / levels && m->values != NULL
+               && all_finite(m->values, levels * m->n_u);
+    if (m->kind != GIMBAL_POLY || m->n_terms == 0 || m->terms == NULL || m->deg_x > GIMBAL_MAX_DEGREE
+        || m->deg_y > GIMBAL_MAX_DEGREE || !(isfinite(m->x_mean) && positive(m->x_std) && isfinite(m->y_mean)
+                                             && positive(m->y_std)))
+        return false;
+    for (n = 0; n < m->n_terms; n++)
+        if (m->terms[n].i > m->deg_x || m->terms[n].j > m->deg_y || !isfinite(m->terms[n].c))
+            return false;
+    return true;
+}
+
+int gimbal_schedule_check(const gimbal_schedule *s)
+{
+    const gimbal_plant *p;
+    const gimbal_estimator_settings *e;
+    const gimbal_identifying *id;
+    const gimbal_controller_settings *k;
+    int g;
+    if (s == NULL || !domain_ok(&s->domain))
+        return -1;
+    for (g = 0; g < GIMBAL_GAINS; g++)
+        if (!(model_ok(&s->gains[g], s->domain.levels) && non_negative(s->gain_bounds[g][0])
+              && isfinite(s->gain_bounds[g][1]) && s->gain_bounds[g][0] <= s->gain_bounds[g][1]))
+            return -1;
+    p = &s->plant;
+    e = &s->estimator;
+    id = &e->identifying;
+    k = &s->controller;
+    return all_finite(p->x_empty, 3) && non_negative(p->damping) && positive(p->torque_limit)
+           && isfinite(p->pivot_height) && positive(p->gravity)
+           && isfinite(e->w1[0]) && positive(e->w1[1]) && isfinite(e->w2_cos_factor) && isfinite(e->w3[0])
+           && positive(e->w3[1]) && positive(e->smoothing_time_constant)
+           && positive(id->memory) && positive(id->filter) && positive(id->prior_std[0])
+           && positive(id->prior_std[1]) && positive(id->prior_std[2]) && positive(id->noise)
+           && isfinite(id->x1_max) && positive(id->x3_min) && positive(id->change_window)
+           && positive(id->change_threshold)
+           && positive(k->sample_time) && non_negative(k->loop_delay) && non_negative(k->d_filter)
+           && positive(k->integrator_limit) ? 0 : -1;
+}
+
+/* ------------------------------------------------------------------------------------
+ * The paper's estimator (estimator.py: regressor, weights, estimate)
+ */
+
+static bool paper_estimate(gimbal_controller *c, const gimbal_inputs *in, gimbal_real applied, gimbal_real x[3])
+{
+    const gimbal_real *xe = c->schedule->plant.x_empty;
+    gimbal_real n[3], w[3], d[3], e, wn, s0, s1, s2, norm2, k = ZERO;
+    bool refined = false;
+    int i;
+    if (!(isfinite(in->theta_ddot) && isfinite(in->theta) && isfinite(in->theta_dot) && isfinite(in->alpha_dot))) {
+        for (i = 0; i < 3; i++)
+            x[i] = c->x_estimate[i];
+        return false;
+    }
+    n[0] = SIN(in->theta);
+    n[1] = COS(in->theta);
+    n[2] = applied - c->schedule->plant.damping * in->alpha_dot;
+    w[0] = c->weight[0] * applied;
+    w[1] = c->weight[1] * COS(in->theta);
+    w[2] = c->weight[2] * applied;
+    for (i = 0; i < 3; i++)
+        x[i] = xe[i];
+    if (!(isfinite(n[0]) && isfinite(n[1]) && isfinite(n[2]) && isfinite(w[0]) && isfinite(w[1]) && isfinite(w[2])))
+        return true;    /* the prior: the sample carries no information */
+    e = in->theta_ddot - (n[0] * xe[0] + n[1] * xe[1] + n[2] * xe[2]);
+    wn = w[0] * n[0] + w[1] * n[1] + w[2] * n[2];
+    s0 = w[0] + n[0];
+    s1 = w[1] + n[1];
+    s2 = w[2] + n[2];
+    norm2 = s0 * s0 + s1 * s1 + s2 * s2 + w[0] * w[0] + w[1] * w[1] + w[2] * w[2];   /* |N*|^2 */
+    if (FABS(wn) > GIMBAL_REAL(1e-12) * norm2) {   /* null-space refinement: dX = w e / (w^T N) */
+        refined = true;
+        k = e / wn;
+    }
+    if (!refined) {                                 /* least squares: dX = N e / (N^T N) */
+        const gimbal_real nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        k = nn > ZERO ? e / nn : ZERO;
+    }
+    for (i = 0; i < 3; i++)
+        d[i] = xe[i] + (refined ? w[i] : n[i]) * k;
+    if (isfinite(d[0]) && isfinite(d[1]) && isfinite(d[2]))    /* an overflow: the prior */
+        for (i = 0; i < 3; i++)
+            x[i] = d[i];
+    return true;
+}
+
+/* ------------------------------------------------------------------------------------
+ * The identifying estimator (identifier.py: _solve, _learn, identifier_update)
+ */
+
+#define TINY 1e-300   /* the smallest pivot and excitation (_TINY) */
+
+/* R g = u by Cholesky (R = L L^T); whether R was positive definite */
+static bool solve(const gimbal_wide r[6], const gimbal_wide u[3], gimbal_wide g[3])
+{
+    const gimbal_wide d0 = r[0];
+    const gimbal_wide l00 = sqrt(wide_max(d0, TINY));
+    const gimbal_wide l10 = r[1] / l00, l20 = r[2] / l00;
+    const gimbal_wide d1 = r[3] - l10 * l10;
+    const gimbal_wide l11 = sqrt(wide_max(d1, TINY));
+    const gimbal_wide l21 = (r[4] - l20 * l10) / l11;
+    const gimbal_wide d2 = r[5] - l20 * l20 - l21 * l21;
+    const gimbal_wide l22 = sqrt(wide_max(d2, TINY));
+    const gimbal_wide z0 = u[0] / l00;
+    const gimbal_wide z1 = (u[1] - l10 * z0) / l11;
+    const gimbal_wide z2 = (u[2] - l20 * z0 - l21 * z1) / l22;
+    g[2] = z2 / l22;
+    g[1] = (z1 - l21 * g[2]) / l11;
+    g[0] = (z0 - l10 * g[1] - l20 * g[2]) / l00;
+    return d0 > 0.0 && d1 > 0.0 && d2 > 0.0;
+}
+
+/* One sample of the estimator; whether its inputs were usable. The form is chosen per
+ * sample by what is given: direct with theta'' and phi'', filtered without (Python: by
+ * what is not None; here NaN is "not given", so a given input is always finite). */
+static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real torque)
+{
+    const gimbal_real *xe = c->schedule->plant.x_empty;
+    const gimbal_real damping = c->schedule->plant.damping;
+    const gimbal_real threshold = c->schedule->estimator.identifying.change_threshold;
+    const bool direct = isfinite(in->theta_ddot) && isfinite(in->platform_accel);
+    const bool ok = isfinite(in->theta) && isfinite(in->theta_dot) && isfinite(in->alpha_dot) && isfinite(torque);
+    const bool rate_ok = isfinite(in->alpha_dot);
+    const gimbal_real th = ok ? in->theta : ZERO, om = ok ? in->theta_dot : ZERO;
+    const gimbal_real ad = ok ? in->alpha_dot : ZERO, tq = ok ? torque : ZERO;
+    const gimbal_real integrated = c->id.alpha_ready ? c->id.alpha + (rate_ok ? in->alpha_dot : ZERO) * c->dt : th;
+    const gimbal_real al = isfinite(in->alpha) ? (ok ? in->alpha : ZERO) : integrated;
+    const gimbal_real phid = om - ad;
+    const gimbal_real sa = SIN(al), ca = COS(al);
+    const gimbal_real k = c->id.k;
+    const bool started = c->id.count > 0;
+    gimbal_real base[3], f[3], y, filt[10], t[3], res, alarm;
+    gimbal_wide u[3], v[3], info[6], g[3], q, w;
+    const gimbal_wide *r = c->id.info;
+    bool learn, finite, changed;
+    int i;
+
+    base[0] = SIN(th) - k * phid * phid * sa;
+    base[1] = COS(th) - k * phid * phid * ca;
+    base[2] = tq - damping * ad;
+    if (direct) {
+        const gimbal_real pa = ok ? in->platform_accel : ZERO;
+        y = ok ? in->theta_ddot : ZERO;
+        f[0] = base[0] - k * pa * ca;
+        f[1] = base[1] + k * pa * sa;
+        f[2] = base[2];
+        learn = ok;
+    } else {   /* the same 1/(tau s + 1)^2 on both sides; the bases at the midpoint of the differences */
+        const gimbal_real x5[5] = {om, ad, started ? GIMBAL_REAL(0.5) * (base[0] + c->id.last[0]) : base[0],
+                                   started ? GIMBAL_REAL(0.5) * (base[1] + c->id.last[1]) : base[1],
+                                   started ? GIMBAL_REAL(0.5) * (base[2] + c->id.last[2]) : base[2]};
+        gimbal_real fpdd;
+        for (i = 0; i < 5; i++) {
+            filt[2 * i] = started ? c->id.filt[2 * i] + c->id.a * (x5[i] - c->id.filt[2 * i]) : x5[i];
+            filt[2 * i + 1] = started ? c->id.filt[2 * i + 1] + c->id.a * (filt[2 * i] - c->id.filt[2 * i + 1]) : x5[i];
+        }
+        y = started ? (filt[1] - c->id.filt[1]) / c->dt : ZERO;                 /* F[theta''] */
+        fpdd = y - (started ? (filt[3] - c->id.filt[3]) / c->dt : ZERO);        /* F[phi''] */
+        f[0] = filt[5] - k * ca * fpdd;
+        f[1] = filt[7] + k * sa * fpdd;
+        f[2] = filt[9];
+        learn = ok && c->id.count >= c->id.warmup;
+    }
+
+    /* _learn: least squares with directional forgetting, in information form (gimbal_wide) */
+    for (i = 0; i < 3; i++)
+        u[i] = (gimbal_wide)f[i] * (gimbal_wide)c->id.scale[i];
+    res = (y - (f[0] * xe[0] + f[1] * xe[1] + f[2] * xe[2])) * c->id.inv_noise
+          - (gimbal_real)(u[0] * (gimbal_wide)c->id.t[0] + u[1] * (gimbal_wide)c->id.t[1]
+                          + u[2] * (gimbal_wide)c->id.t[2]);
+    v[0] = r[0] * u[0] + r[1] * u[1] + r[2] * u[2];     /* R u */
+    v[1] = r[1] * u[0] + r[3] * u[1] + r[4] * u[2];
+    v[2] = r[2] * u[0] + r[4] * u[1] + r[5] * u[2];
+    q = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    w = (gimbal_wide)c->id.forget / wide_max(q, TINY) * (gimbal_wide)(q > TINY);   /* forget along u only */
+    info[0] = r[0] - w * v[0] * v[0] + u[0] * u[0];
+    info[1] = r[1] - w * v[0] * v[1] + u[0] * u[1];
+    info[2] = r[2] - w * v[0] * v[2] + u[0] * u[2];
+    info[3] = r[3] - w * v[1] * v[1] + u[1] * u[1];
+    info[4] = r[4] - w * v[1] * v[2] + u[1] * u[2];
+    info[5] = r[5] - w * v[2] * v[2] + u[2] * u[2];
+    finite = solve(info, u, g);
+    t[0] = py_min(c->id.t[0] + (gimbal_real)(g[0] * (gimbal_wide)res), c->id.t1_max);
+    t[1] = c->id.t[1] + (gimbal_real)(g[1] * (gimbal_wide)res);
+    t[2] = py_max(c->id.t[2] + (gimbal_real)(g[2] * (gimbal_wide)res), c->id.t3_min);
+
+    finite = finite && isfinite(res);
+    for (i = 0; i < 3; i++)
+        finite = finite && isfinite(t[i]);
+    for (i = 0; i < 6; i++)
+        finite = finite && isfinite(info[i]);
+    learn = learn && finite;
+    alarm = c->id.alarm + c->id.alarm_a * (res * res - c->id.alarm);
+    changed = learn && alarm > threshold;   /* the data left the model: a new load, learnt afresh */
+    if (learn) {
+        for (i = 0; i < 3; i++)
+            c->id.t[i] = t[i];
+        for (i = 0; i < 6; i++)
+            c->id.info[i] = info[i];
+        c->id.alarm = alarm;
+    }
+    if (changed) {   /* the prior's information, R = I; the estimate is kept; the alarm restarts at 0
+                      * (not 0 * alarm: NaN after a residual whose square overflowed) */
+        for (i = 0; i < 6; i++)
+            c->id.info[i] = (i == 0 || i == 3 || i == 5) ? 1.0 : 0.0;
+        c->id.alarm = ZERO;
+    }
+    if (ok && !direct) {
+        for (i = 0; i < 10; i++)
+            c->id.filt[i] = filt[i];
+        for (i = 0; i < 3; i++)
+            c->id.last[i] = base[i];
+    }
+    /* a bad sample or a new load restarts the filters, and so does a sample of the direct form,
+     * which does not run them (as design/runtime/identifier.py); counted up to warmup only: the
+     * count is compared with 0 and warmup alone */
+    c->id.count = (ok && !changed && !direct) ? (c->id.count < c->id.warmup ? c->id.count + 1u : c->id.warmup) : 0u;
+    if (rate_ok)
+        c->id.alpha = integrated;
+    c->id.alpha_ready = c->id.alpha_ready || ok;
+    return ok;
+}
+
+/* ------------------------------------------------------------------------------------
+ * PID (pid.py: pid_update): derivative on the measured rate, integrator in torque units,
+ * conditional integration, output clamp; a non-finite measurement changes nothing but
+ * held_samples (AdaptiveController.step)
+ */
+
+static gimbal_real pid_update(gimbal_controller *c, gimbal_real theta, gimbal_real rate)
+{
+    const gimbal_real limit = c->schedule->controller.integrator_limit;
+    const gimbal_real out_limit = c->schedule->plant.torque_limit;
+    const gimbal_real kp = c->gains[GIMBAL_KP], ki = c->gains[GIMBAL_KI], kd = c->gains[GIMBAL_KD];
+    bool ok = isfinite(theta) && isfinite(rate);
+    const gimbal_real th = ok ? theta : ZERO, om = ok ? rate : ZERO;
+    const gimbal_real rate_f = c->pid.started ? c->pid.rate_f + c->pid.alpha * (om - c->pid.rate_f) : om;
+    const gimbal_real e = ZERO - th;
+    const gimbal_real p = kp * e;
+    const gimbal_real d = -kd * rate_f;
+    gimbal_real grown = py_min(py_max(c->pid.integral + ki * e * c->dt, -limit), limit);
+    const gimbal_real unclamped = p + grown + d;
+    gimbal_real u;
+    ok = ok && isfinite(unclamped);
+    if (FABS(unclamped) > out_limit && FABS(grown) > FABS(c->pid.integral))
+        grown = c->pid.integral;   /* while saturated the integrator may shrink, not grow */
+    u = p + grown + d;
+    if (ok) {
+        c->pid.integral = grown;
+        c->pid.rate_f = rate_f;
+        c->torque = py_min(py_max(u, -out_limit), out_limit);
+        c->saturated = FABS(u) > out_limit;
+    }
+    c->pid.started = c->pid.started || ok;
+    c->held_samples = ok ? 0u : c->held_samples < UINT32_MAX ? c->held_samples + 1u : UINT32_MAX;
+    return c->torque;
+}
+
+/* ------------------------------------------------------------------------------------
+ * The adaptive controller (controller.py: AdaptiveController)
+ */
+
+/* A refused controller: enabled false, no schedule, every readable field 0. */
+static const gimbal_controller refused;
+
+int gimbal_controller_init_estimator(gimbal_controller *c, const gimbal_schedule *s, gimbal_real sample_time,
+                                     gimbal_estimator estimator)
+{
+    const gimbal_identifying *id;
+    const gimbal_real dt = sample_time;
+    double design, warmup;
+    int i;
+    if (c == NULL)
+        return -1;
+    *c = refused;
+    if (gimbal_schedule_check(s) != 0 || !(estimator == GIMBAL_ESTIMATOR_IDENTIFYING
+                                           || estimator == GIMBAL_ESTIMATOR_PAPER))
+        return -1;
+    /* controller._check, in double in both builds: 0.001f is 1.00000005e-3 */
+    design = (double)s->controller.sample_time;
+    if (!((double)dt >= design / 1000.0 && (double)dt <= design * (1.0 + 1e-6)))   /* false for NaN */
+        return -1;
+    id = &s->estimator.identifying;
+    warmup = ceil(5.0 * (double)id->filter / (double)dt);   /* identifier_constants */
+    if (!(warmup < (double)UINT32_MAX))   /* a filter so slow its warm-up count overflows */
+        return -1;
+    c->schedule = s;
+    c->estimator = estimator;
+    c->enabled = true;
+    c->dt = dt;
+    c->smooth = dt / (s->estimator.smoothing_time_constant + dt);
+    for (i = 0; i < 3; i++) {   /* controller._estimate_box */
+        c->x_low[i] = s->plant.x_empty[i] - GIMBAL_REAL(GIMBAL_ESTIMATE_BOX) * id->prior_std[i];
+        c->x_high[i] = s->plant.x_empty[i] + GIMBAL_REAL(GIMBAL_ESTIMATE_BOX) * id->prior_std[i];
+    }
+    c->weight[0] = s->estimator.w1[0] / s->estimator.w1[1];
+    c->weight[1] = s->estimator.w2_cos_factor;
+    c->weight[2] = s->estimator.w3[0] / s->estimator.w3[1];
+    c->pid.alpha = dt / (s->controller.d_filter + dt);
+    /* identifier_constants */
+    c->id.forget = dt / id->memory;
+    c->id.a = dt / (id->filter + dt);
+    c->id.warmup = (uint32_t)warmup + 1u;
+    c->id.k = s->plant.pivot_height / s->plant.gravity;
+    for (i = 0; i < 3; i++)
+        c->id.scale[i] = id->prior_std[i] / id->noise;
+    c->id.inv_noise = ONE / id->noise;
+    c->id.t1_max = (id->x1_max - s->plant.x_empty[0]) / id->prior_std[0];
+    c->id.t3_min = (id->x3_min - s->plant.x_empty[2]) / id->prior_std[2];
+    c->id.alarm_a = dt / (id->change_window + dt);
+    gimbal_controller_reset(c);
+    return 0;
+}
+
+int gimbal_controller_init(gimbal_controller *c, const gimbal_schedule *s, gimbal_real sample_time)
+{
+    return gimbal_controller_init_estimator(c, s, sample_time, GIMBAL_ESTIMATOR_IDENTIFYING);
+}
+
+void gimbal_controller_reset(gimbal_controller *c)
+{
+    const gimbal_real *xe;
+    int i;
+    if (c == NULL || !c->enabled)
+        return;
+    xe = c->schedule->plant.x_empty;
+    for (i = 0; i < 3; i++) {
+        c->x_estimate[i] = c->x_filtered[i] = xe[i];
+        c->id.t[i] = c->id.last[i] = ZERO;
+    }
+    for (i = 0; i < 6; i++)
+        c->id.info[i] = (i == 0 || i == 3 || i == 5) ? 1.0 : 0.0;
+    for (i = 0; i < 10; i++)
+        c->id.filt[i] = ZERO;
+    c->id.count = 0u;
+    c->id.alpha = c->id.alarm = ZERO;
+    c->id.alpha_ready = false;
+    c->pid.integral = c->pid.rate_f = ZERO;
+    c->pid.started = false;
+    c->torque = ZERO;
+    c->held_samples = 0u;
+    c->saturated = c->clamped = false;
+    c->gains[0] = c->gains[1] = c->gains[2] = ZERO;
+    (void)gimbal_gains(c->schedule, xe[1], xe[2], c->gains);
+}
+
+gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in)
+{
+    gimbal_real applied, x[3];
+    bool ok;
+    int i;
+    if (c == NULL || in == NULL || !c->enabled)
+        return ZERO;
+    applied = isfinite(in->torque) ? in->torque : c->torque;
+    if (c->estimator == GIMBAL_ESTIMATOR_IDENTIFYING) {
+        ok = identify(c, in, applied);
+        for (i = 0; i < 3; i++)   /* identifier_estimate */
+            x[i] = c->schedule->plant.x_empty[i] + c->schedule->estimator.identifying.prior_std[i] * c->id.t[i];
+    } else {
+        ok = paper_estimate(c, in, applied, x);
+    }
+    for (i = 0; i < 3; i++)
+        c->x_estimate[i] = x[i];
+    if (ok && isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2])) {
+        /* the smoothing filter on the estimate kept inside the box; a filtered X that is
+         * still not finite (a box too wide for the arithmetic) starts again at the empty box,
+         * so the gains are always looked up at a finite X */
+        bool finite = true;
+        for (i = 0; i < 3; i++) {
+            const gimbal_real fed = py_min(py_max(x[i], c->x_low[i]), c->x_high[i]);
+            c->x_filtered[i] = c->x_filtered[i] + c->smooth * (fed - c->x_filtered[i]);
+            finite = finite && isfinite(c->x_filtered[i]);
+        }
+        if (!finite)
+            for (i = 0; i < 3; i++)
+                c->x_filtered[i] = c->schedule->plant.x_empty[i];
+        c->clamped = gimbal_gains(c->schedule, c->x_filtered[1], c->x_filtered[2], c->gains) == 1;
+    }
+    return pid_update(c, in->theta, in->theta_dot);
+}
+
+void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out)
+{
+    size_t k;
+    if (c == NULL || in == NULL || out == NULL)
+        return;
+    for (k = 0; k < n; k++)
+        out[k] = gimbal_controller_step(&c[k], &in[k]);
+}

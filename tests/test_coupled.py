@@ -1,0 +1,272 @@
+"""The coupled 2-DOF gimbal: locking a joint gives the one-axis plant, the Lagrangian model
+conserves energy, and Table 2 on it stays inside the paper's envelope."""
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from design import coupled, plant
+from design.config import ConfigError, load_axis
+from design.integrate import rk4_step
+from design.paper import TABLE2_ENVELOPE
+from design.runtime.controller import BatchController
+from design.runtime.schedule import GainSchedule
+from design.scenario import PlatformProfile
+from design.simulate import EXACT, NOISY, PlantSetup, simulate_batch
+
+from conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def setup():
+    cfgs = {a: load_axis(a) for a in coupled.AXES}
+    return coupled.load_coupled(), cfgs, coupled.coupled_plant(True)
+
+
+@pytest.fixture(scope="module")
+def docs():
+    return {a: GainSchedule.load(ROOT / "surfaces" / f"{a}.json").document for a in coupled.AXES}
+
+
+def _levels(cc, cfgs, share_p, share_r, levels):
+    """Boxes at the luggage levels with X2 a share of the grid's half-width (pitch, roll)."""
+    p, r = cfgs["pitch"], cfgs["roll"]
+    xp = np.column_stack([p.point(k, share_p * p.grid.x2_halfwidth[k]) for k in levels])
+    xr = np.column_stack([r.point(k, share_r * r.grid.x2_halfwidth[k]) for k in levels])
+    return coupled.gimbal_boxes(cc, p, r, xp, xr, np.array([p.physical.luggage_mass[k] for k in levels]))
+
+
+@pytest.mark.parametrize("share", [(0.0, 0.0), (0.7, -0.6), (-1.0, 1.0)])
+def test_locked_axis_is_the_one_axis_plant(setup, rng, share):
+    """Roll locked at 0 (its platform axis still): the pitch joint follows design.plant.box_acceleration
+    with pitch's X at that level, and the other way round, to 1e-9 relative (measured: 2e-14)."""
+    cc, cfgs, model = setup
+    levels = range(6) if share == (0.0, 0.0) else range(1, 6)  # no offset without luggage
+    boxes = _levels(cc, cfgs, *share, levels)
+    locked = dict(zip(coupled.AXES, coupled.locked_x(boxes.params)))
+    x = {"pitch": boxes.x_pitch, "roll": boxes.x_roll}
+    for a in coupled.AXES:
+        np.testing.assert_allclose(locked[a], x[a], rtol=1e-12, atol=1e-12, err_msg=f"{a}: locked X")
+    n = boxes.n
+    for _ in range(25):
+        alpha, alpha_dot, torque = rng.normal(0, 0.4, n), rng.normal(0, 1.0, n), rng.normal(0, 0.5, n)
+        phi, dphi, ddphi = rng.normal(0, 0.3), rng.normal(0, 0.6), rng.normal(0, 2.0)
+        for j, a in enumerate(coupled.AXES):
+            other = coupled.AXES[1 - j]
+            z = np.zeros((6, n))
+            z[j], z[2 + j], z[4 + j] = alpha, alpha_dot, torque
+            pl = np.zeros(6)
+            pl[[j, 2 + j, 4 + j]] = phi, dphi, ddphi
+            acc = model.accelerations(z, pl, boxes.params, lock=other)
+            cfg = cfgs[a]
+            # the one-axis plant's theta'' is the box's: the joint's alpha'' plus the platform's phi''
+            ref = plant.box_acceleration(x[a], phi + alpha, dphi + alpha_dot, torque, phi, dphi, ddphi,
+                                         cfg.plant.damping, cfg.plant.pivot_height)
+            np.testing.assert_allclose(acc[j] + ddphi, ref, rtol=1e-9, err_msg=f"{a} with {other} locked")
+            assert np.all(acc[1 - j] == 0.0)
+            # the box's IMU sees the one-axis angle, rate and acceleration
+            s = model.sense(z, pl, acc)
+            np.testing.assert_allclose(s[j], np.arctan2(np.sin(phi + alpha), np.cos(phi + alpha)), atol=1e-12)
+            np.testing.assert_allclose(s[2 + j], dphi + alpha_dot, atol=1e-12)
+            np.testing.assert_allclose(s[4 + j], ref, rtol=1e-9)
+            np.testing.assert_allclose(s[6 + j], ddphi, atol=1e-12)
+
+
+def test_locked_closed_loop_is_the_one_axis_simulation(setup, docs):
+    """The coupled simulator with roll locked and the roll platform still runs the pitch loop of
+    design.simulate.simulate_batch: the same controller inputs, the same box tilt to 1e-9 rad."""
+    cc, cfgs, model = setup
+    boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).select([1])   # 3 kg offset
+    x = coupled.locked_x(boxes.params)[0]
+    dt, prof = cfgs["pitch"].controller.sample_time, PlatformProfile(math.radians(20.0), 0.2, 0.5, 0.2)
+    still = PlatformProfile(0.0, 0.2, 0.5, 0.2)
+    for sensors in (EXACT, NOISY):
+        ctrls = {a: BatchController(GainSchedule(docs[a]), 1, dt) for a in coupled.AXES}
+        log = coupled.simulate_coupled(model, boxes, cfgs, ctrls, {"pitch": prof, "roll": still}, 1.5, sensors=sensors,
+                                       runs=[0], lock="roll")
+        ref = simulate_batch(PlantSetup.from_config(cfgs["pitch"], x), BatchController(GainSchedule(docs["pitch"]), 1, dt),
+                             prof, 1.5, dt, sensors=sensors, runs=[0])
+        np.testing.assert_allclose(log.theta[:, 0, 0], ref.theta[:, 0], rtol=0, atol=1e-9)
+        assert np.all(log.theta[:, 1] == 0) and np.max(np.abs(ref.theta)) > math.radians(0.3)
+
+
+def test_energy_is_conserved_and_power_balances(setup, rng):
+    """No damping, no torque, still platform: the total energy T + V of the Lagrangian model stays
+    constant along RK4 to integration accuracy (measured: 7e-12 of the swing's energy); with torque
+    and damping its rate is the joints' power (Tm - Dm alpha') alpha' at any state."""
+    cc, cfgs, model = setup
+    boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).select([1])   # offset luggage: products of inertia
+    params = boxes.params[:, 0].copy()
+    assert np.any(params[17:20] != 0)
+    m = np.array(model.mass_function(np.zeros(6), np.r_[0.3, -0.2, 0, 0, 0, 0], params))
+    np.testing.assert_allclose(m, m.T, atol=1e-15)
+    assert np.linalg.eigvalsh(m[2:, 2:]).min() > 0
+    still = np.zeros(6)
+    for _ in range(20):
+        z = np.r_[rng.normal(0, 0.5, 4), rng.normal(0, 0.5, 2)]
+        acc = model.accelerations(z, still, params)[:, 0]
+        _, rate = model.energy(z, still, acc, params)
+        power = np.sum((z[4:] - params[21:23] * z[2:4]) * z[2:4])
+        assert rate == pytest.approx(power, rel=1e-9, abs=1e-12)
+    free = params.copy()
+    free[21:23] = 0.0
+    z = np.array([0.4, -0.5, 0.8, -1.2, 0.0, 0.0])
+    e0, _ = model.energy(z, still, model.accelerations(z, still, free)[:, 0], free)
+    swing, drift = 0.0, 0.0
+    f = lambda s, _: np.r_[s[2:4], model.accelerations(s, still, free)[:, 0], 0.0, 0.0]  # noqa: E731
+    for _ in range(3000):   # 3 s at 1 ms
+        z = rk4_step(f, z, 1e-3, None, None, None)
+        e, _ = model.energy(z, still, f(z, None)[2:4], free)
+        drift = max(drift, abs(e - e0))
+        swing = max(swing, 0.5 * z[2:4] @ np.array(model.mass_function(z, still, free))[2:, 2:] @ z[2:4])
+    assert swing > 0.01
+    assert drift < 1e-8 * swing, f"energy drift {drift:.3e} J against a kinetic energy of {swing:.3e} J"
+
+
+def test_joint_tilt(setup):
+    """The tilt a joint cancels: the platform's own when the other axis is still; through the other
+    joint otherwise (pitch atan(tan 20 / cos 15) = 20.65 deg, roll asin(sin 15 cos 20) = 14.08 deg);
+    rate and acceleration consistent with the angle (central differences)."""
+    cc, cfgs, _ = setup
+    pp, pr = (cfgs[a].experiment_profile() for a in coupled.AXES)
+    still = PlatformProfile(0.0, pr.start, pr.ramp, pr.hold)
+    t = np.linspace(pp.start - 0.1, pp.end + 0.1, 301)
+    alone = coupled.JointTilt("pitch", pp, still)(t)
+    for got, want in zip(alone, pp(t)):
+        np.testing.assert_allclose(got, want, atol=1e-12)
+    tilt = coupled.JointTilt("pitch", pp, pr)
+    assert math.degrees(tilt.held()) == pytest.approx(math.degrees(math.atan(math.tan(math.radians(20))
+                                                                             / math.cos(math.radians(15)))), abs=1e-9)
+    roll = coupled.JointTilt("roll", pp, pr)
+    assert math.degrees(roll.held()) == pytest.approx(math.degrees(math.asin(math.sin(math.radians(15))
+                                                                             * math.cos(math.radians(20)))), abs=1e-9)
+    h = 1e-5
+    for jt in (tilt, roll):
+        f, df, ddf = jt(t)
+        np.testing.assert_allclose((jt(t + h)[0] - jt(t - h)[0]) / (2 * h), df, atol=1e-8)
+        np.testing.assert_allclose((jt(t + h)[1] - jt(t - h)[1]) / (2 * h), ddf, atol=1e-7)
+
+
+def test_coupled_table2_case_inside_envelope(setup, docs):
+    """Table 2's 5 kg case (the largest pitch overshoot) with both platform motions at once, exact
+    sensors: both axes inside the paper's envelope (measured: pitch 1.58 deg / 1.11 s, roll
+    0.97 deg / 0.57 s) and the box level again at the end."""
+    cc, cfgs, _ = setup
+    boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
+    j = boxes.names.index("5kg")
+    r = coupled._coupled_task(boxes.select([j]), cfgs, docs, "exact", 0, [0])
+    env = TABLE2_ENVELOPE
+    for a in coupled.AXES:
+        assert r[a]["overshoot_deg"][0] <= env["overshoot_deg"], (a, r[a])
+        assert r[a]["settling_s"][0] <= env["settling_s"], (a, r[a])
+        assert r[a]["settled"][0], (a, r[a])
+
+
+def test_boxes_from_the_configuration(setup):
+    """Table 2's cases and the Monte Carlo's draws on the coupled gimbal: each locked axis is the
+    axis configuration's plant (pitch's 5 kg X1 differs by the cases' own disagreement: roll's
+    5 kg CP is Table 1's 0.0683 m, pitch's 0.069 m luggage depth), and every joint mass matrix is
+    positive definite although some draws are no real rigid body."""
+    cc, cfgs, model = setup
+    cases = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
+    xp, xr = coupled.locked_x(cases.params)
+    np.testing.assert_allclose(xr, cases.x_roll, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(xp[1:], cases.x_pitch[1:], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(xp[0], cases.x_pitch[0], rtol=2e-3)
+    assert np.all(cases.physical)
+    draws = coupled.montecarlo_boxes(cc, cfgs["pitch"], cfgs["roll"], runs=40)
+    for a, x in zip(coupled.AXES, coupled.locked_x(draws.params)):
+        np.testing.assert_allclose(x, getattr(draws, f"x_{a}"), rtol=1e-9, atol=1e-12, err_msg=a)
+    for z in (np.zeros(6), np.r_[-0.36, -0.25, 0, 0, 0, 0]):
+        for j in range(draws.n):
+            m = np.array(model.mass_function(z, np.r_[0.35, 0.26, 0, 0, 0, 0], draws.params[:, j]))[2:, 2:]
+            assert np.linalg.eigvalsh(m).min() > 0
+
+
+def test_configuration_errors_name_the_key(tmp_path):
+    text = (coupled.COUPLED_TOML).read_text()
+    bad = tmp_path / "coupled.toml"
+    bad.write_text(text.replace("yaw_ratio = 2.0", "yaw_ratio = -2.0"))
+    with pytest.raises(ConfigError, match="coupled.outer.yaw_ratio"):
+        coupled.load_coupled(bad)
+    bad.write_text(text.replace("[luggage]", "[luggage]\nshape = 1.0"))
+    with pytest.raises(ConfigError, match="coupled.luggage.shape: unknown key"):
+        coupled.load_coupled(bad)
+    cfgs = {a: load_axis(a) for a in coupled.AXES}
+    roll = cfgs["roll"].replace(plant=dataclasses.replace(cfgs["roll"].plant, pivot_height=0.3))
+    with pytest.raises(ConfigError, match="pivot_height"):
+        coupled.table2_boxes(coupled.load_coupled(), cfgs["pitch"], roll)
+
+
+def _result() -> coupled.CoupledResult:
+    """A small stand-in result (the real one simulates for minutes)."""
+    fig = {"overshoot_deg": 1.1, "settling_s": 1.0, "ise": 3.2e-4, "left_band": True, "settled": True,
+           "x3_error_end": 0.01, "x3_error_max": 0.02}
+    rows = [{"case": c, "axis": a, "sensors": s, "one_axis": fig, "coupled": {**fig, "ise": 3.6e-4}, "ise_ratio": 1.125,
+             "inside": True, "ise_ok": False} for s in ("exact", "noisy") for c in ("empty", "5kg") for a in coupled.AXES]
+    dec = [{"case": c, "axis": a, "ise_ratio": 1.125, "parts": {"geometry": 0.05, "estimation": 0.01, "pivot": 0.06,
+                                                                 "rest": 0.005}, "own_platform_ratio": 1.0,
+            "x3_error_end": {"one_axis": 0.001, "coupled": 0.2, "coupled_without_pivot": 0.01},
+            "joint_tilt_deg": 20.65, "cause": "pivot", "cause_text": "the pivot", "remedy": "a regressor term"}
+           for c in ("empty", "5kg") for a in coupled.AXES]
+    summary = {f"{s}/{a}": {"inside_one_axis": 1.0, "inside_coupled": 0.995, "overshoot_p95_one_axis_deg": 1.234,
+                            "overshoot_p95_coupled_deg": 1.357, "ise_ratio_median": 1.05, "ise_ratio_p95": 1.2,
+                            "ise_ratio_max": 1.3, "ise_ratio_within_tolerance": 0.9, "x3_error_end_p95_one_axis": 0.01,
+                            "x3_error_end_p95_coupled": 0.1, "overshoot_increase_p95_deg": 0.1,
+                            "overshoot_increase_max_deg": 0.2,
+                            "ise_ratio_median_by_offset_side": {"positive_x2": 1.3, "negative_x2": None}}
+               for s in ("exact", "noisy") for a in coupled.AXES}
+    summary.update({f"{s}/both": {"inside_both_one_axis": 1.0, "inside_both_coupled": 0.99} for s in ("exact", "noisy")})
+    t = np.arange(0, 12, 0.01)
+    series = {"case": "5kg", "time": t.tolist(), "coupled": {a: (0.01 * np.sin(t)).tolist() for a in coupled.AXES},
+              "coupled_alpha": {}, "one_axis": {a: (0.011 * np.sin(t)).tolist() for a in coupled.AXES}}
+    settings = {"ise_tolerance": 0.1, "envelope": dict(TABLE2_ENVELOPE), "tilt_deg": {"pitch": 20.0, "roll": 15.0},
+                "joint_tilt_deg": {"pitch": 20.65, "roll": 14.08}}
+    ratios = {"median": 1.01, "p95": 1.05, "max": 1.1, "within_tolerance": 1.0}
+    split = {a: {"after_geometry": ratios, "after_geometry_and_estimation": ratios} for a in coupled.AXES}
+    mc = {"runs": 7, "seed": 1, "non_physical": 1, "luggage_not_realizable": 2, "summary": summary, "split": split}
+    return coupled.CoupledResult(rows, dec, mc, {}, settings, series, 1.0)
+
+
+def test_coupled_page_and_table(tmp_path):
+    """The report page renders on one A4 page from the result or its JSON; the printed table lists
+    every row."""
+    from matplotlib.backends.backend_pdf import PdfPages
+    from pypdf import PdfReader
+
+    from design.coupled_report import coupled_page
+
+    class Out:  # design/report.py's _Pdf needs only save(fig)
+        def __init__(self, path):
+            self.pdf, self.pages = PdfPages(path), 0
+
+        def save(self, fig):
+            import matplotlib.pyplot as plt
+
+            self.pdf.savefig(fig)
+            plt.close(fig)
+            self.pages += 1
+
+    r = _result()
+    path = tmp_path / "coupled.pdf"
+    out = Out(path)
+    coupled_page(out, r)
+    coupled_page(out, r.to_dict())
+    out.pdf.close()
+    reader = PdfReader(str(path))
+    assert out.pages == len(reader.pages) == 2
+    text = reader.pages[0].extract_text()
+    for number in ("1.36", "1.125", "20.65", "+6.0"):
+        assert number in text, number
+    table = r.table()
+    assert table.count("\n5kg") == 4 and "pivot" in table and "+20 %" in table
+
+
+def test_cli_has_the_subcommand():
+    out = subprocess.run([sys.executable, "-m", "design", "coupled", "--help"], cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "--runs" in out.stdout

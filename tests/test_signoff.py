@@ -1,0 +1,72 @@
+"""The sign-off page of the committed reports carries the numbers of the outputs it comes from,
+and the margins it quotes agree with an outside oracle (python-control)."""
+
+import json
+from pathlib import Path
+
+import control
+import numpy as np
+import pandas as pd
+import pytest
+from pypdf import PdfReader
+
+from design.config import load_axis
+from design.loop import margins
+from design.runtime import GainSchedule
+from design.signoff import criteria, level_margins
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _inputs(axis):
+    cfg = load_axis(axis)
+    doc = json.loads((ROOT / "surfaces" / f"{axis}.json").read_text())
+    points = pd.read_csv(ROOT / "surfaces" / f"{axis}_points.csv", keep_default_na=False)
+    mc = json.loads((ROOT / "reports" / "montecarlo.json").read_text())["axes"][axis]
+    return cfg, doc, GainSchedule(doc), points, mc
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_signoff_page_matches_the_outputs_it_comes_from(axis):
+    """Every criterion computable from the committed JSON, CSV and Monte Carlo is on page 1 of
+    reports/<axis>.pdf with the same value and verdict; the validation and Table 2 rows are there."""
+    cfg, doc, schedule, points, mc = _inputs(axis)
+    page = PdfReader(str(ROOT / "reports" / f"{axis}.pdf")).pages[0].extract_text()
+    assert f"Sign-off: {axis} axis gains" in page
+    lines = page.splitlines()
+    for c in criteria(cfg, doc, schedule, points, None, None, mc):
+        row = next((line for line in lines if line.startswith(c.name)), None)
+        assert row is not None, c.name
+        assert row == f"{c.name} {c.limit} {c.value} {'pass' if c.ok else 'FAIL'}", (row, c)
+    for name in ("Ms of the schedule over the validation grid (891 points), max", "Table 2: ISE adaptive / oracle, max"):
+        assert any(line.startswith(name) for line in lines), name
+    # the figures themselves, read straight from the sources
+    solver = doc["provenance"]["solver"]
+    assert f"{solver['solved']} / {solver['points']}" in page
+    summary = mc["summary"]
+    assert f"{100 * summary['table2/noisy']['x3_error_end_p95']:.1f} %" in page
+    assert f"{summary['load-change/exact']['x3_settle_max_s']:.2f} s" in page
+    flat = " ".join(page.split())  # the verdict paragraph is wrapped
+    failed = [c.name for c in criteria(cfg, doc, schedule, points, None, None, mc) if not c.ok]
+    assert "criteria FAIL:" in flat if failed else True
+    for name in failed:  # a failure is named in the verdict up top
+        assert name in flat.split("criteria FAIL:")[1].split(" criterion limit")[0], name
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_margins_agree_with_python_control(axis):
+    """Gain and phase margin and crossover of the scheduled gains at every luggage level against
+    python-control's margin() on the same loop (dead time as a 10th-order Pade approximant)."""
+    cfg, _, schedule, _, _ = _inputs(axis)
+    c = cfg.loop_constants
+    s = control.tf("s")
+    num, den = control.pade(c.delay, 10)
+    for q in level_margins(cfg, schedule).itertuples():
+        loop = ((q.kp + q.ki / s + q.kd * s / (c.d_filter * s + 1)) * q.x3 / (s**2 + q.x3 * c.damping * s - q.x1)
+                / (c.torque_lag * s + 1) * control.tf(num, den))
+        gm, pm, _, wc = control.margin(loop)
+        ours = margins(q.kp, q.ki, q.kd, q.x1, q.x3, c)
+        assert ours.gain_margin_db == pytest.approx(20 * np.log10(gm), abs=0.01)
+        assert ours.phase_margin_deg == pytest.approx(pm, abs=0.01)
+        assert ours.crossover == pytest.approx(wc, rel=1e-4)
+        assert ours.delay_margin_s == pytest.approx(np.radians(pm) / wc, rel=1e-3)
