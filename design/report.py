@@ -694,6 +694,10 @@ def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame) -> None:
     for ax, g in zip(axes[2:5], GAIN_NAMES):
         ax.plot(t, log[g])
         ax.set_ylabel(f"scheduled {GAIN_LABEL[g]}", fontsize=7)
+        lo, hi = float(log[g].min()), float(log[g].max())
+        pad = max(0.05 * (hi - lo), 0.02 * max(abs(hi), 1e-3))  # a constant gain: a flat line, not its rounding
+        ax.set_ylim(lo - pad, hi + pad)
+        ax.ticklabel_format(axis="y", useOffset=False, style="plain")
     axes[5].plot(t, log["torque"])
     axes[5].set_ylabel("motor torque (N m)")
     axes[5].set_xlabel("time (s)")
@@ -702,29 +706,30 @@ def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame) -> None:
 
 
 def _table2_page(out: _Pdf, t2: dict) -> None:
+    """Table 2, one page per axis: every controller and the paper's measured values per case."""
     from .experiments import settling_text
 
     env = t2.get("envelope", TABLE2_ENVELOPE)
-    rows = []
-    for r in t2["rows"]:
-        rows.append([r["axis"], r["case"], r["controller"] + (", noisy" if r.get("sensors") == "noisy" else ""),
-                     f"{r['overshoot_deg']:.2f}", settling_text(r), f"{r['ise']:.3e}"])
-        last = r is t2["rows"][-1] or t2["rows"][t2["rows"].index(r) + 1]["case"] != r["case"]
-        if last and r["case"] in t2.get("paper", {}).get(r["axis"], {}):
-            p = t2["paper"][r["axis"]][r["case"]]
-            rows.append([r["axis"], r["case"], "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}",
-                         "-"])
-    fig = plt.figure(figsize=A4)
-    _table(fig.add_axes([0.05, 0.3, 0.9, 0.65]),
-           ["axis", "case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
-           f"Table 2: platform experiments in simulation (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, "
-           f"settling <= {env['settling_s']:g} s)", size=6.5)
-    d = t2["definitions"]["pitch"]
-    _para(fig, 0.05, 0.27, "ISE adaptive / oracle: " + ", ".join(f"{q['axis']} {q['case']} {q['ise_adaptive_over_oracle']:.2f}"
-                                                               for q in t2["ise_ratio"]))
-    _para(fig, 0.05, 0.21, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after {d['settle_before_s']:g} s "
-          f"settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']}; 'none': the box never left "
-          f"the band; 'not settled': not back in it when the run ended. Oracle: gains optimised by the design NLP for "
-          f"the case's true plant; fixed: the paper's {_pid_text()}; paper, measured: the paper's Table 2 on the "
-          "hardware.")
-    out.save(fig)
+    for axis in dict.fromkeys(r["axis"] for r in t2["rows"]):
+        rows, cases = [], list(dict.fromkeys(r["case"] for r in t2["rows"] if r["axis"] == axis))
+        for case in cases:
+            for r in (q for q in t2["rows"] if q["axis"] == axis and q["case"] == case):
+                rows.append([axis, case, r["controller"] + (", noisy" if r.get("sensors") == "noisy" else ""),
+                             f"{r['overshoot_deg']:.2f}", settling_text(r), f"{r['ise']:.3e}"])
+            p = t2.get("paper", {}).get(axis, {}).get(case)
+            if p is not None:
+                rows.append([axis, case, "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}", "-"])
+        fig = plt.figure(figsize=A4)
+        _table(fig.add_axes([0.05, 0.35, 0.9, 0.6]),
+               ["axis", "case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
+               f"Table 2, {axis}: platform experiments in simulation (paper envelope: overshoot <= "
+               f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s)", size=6.5)
+        d = t2["definitions"][axis]
+        _para(fig, 0.05, 0.3, "ISE adaptive / oracle: " + ", ".join(
+            f"{q['case']} {q['ise_adaptive_over_oracle']:.2f}" for q in t2["ise_ratio"] if q["axis"] == axis))
+        _para(fig, 0.05, 0.26, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
+              f"{d['settle_before_s']:g} s settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']};"
+              f" 'none': the box never left the band; 'not settled': not back in it when the run ended. Oracle: gains "
+              f"optimised by the design NLP for the case's true plant; fixed: the paper's {_pid_text()}; paper, "
+              "measured: the paper's Table 2 on the hardware.")
+        out.save(fig)

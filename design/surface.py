@@ -150,6 +150,7 @@ def fit_table(x2, x3, values, domain: Domain, coord: str = "x3") -> TableSurface
     # against the values as the points table writes them: the table reproduces them exactly (the
     # optima's digits beyond those are solver noise, and would make the statistics noise too)
     residual = np.array([float(f"{v:.{TABLE_DIGITS}g}") for v in values]) - table(x2, x3)
+    residual[np.abs(residual) <= 1e-12 * np.abs(values).max()] = 0.0  # the interpolation's own rounding
     return dataclasses.replace(table, rmse=float(np.sqrt(np.mean(residual ** 2))),
                                max_error=float(np.max(np.abs(residual))),
                                r2=float(1 - residual @ residual / np.sum((values - values.mean()) ** 2)))
