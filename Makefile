@@ -65,7 +65,7 @@ $(COUPLED): $(OURS) $(TOMLS) design/axes/coupled.toml $(COUPLED_CODE) | $(STAMP)
 
 reports: $(REPORTS) ## render the review PDFs (axis reports with validation and Monte Carlo, reproduction)
 
-reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json design/axes/%.toml $(MC) $(REPORTS_CODE) | $(STAMP)
+reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json design/axes/%.toml $(MC) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis $*
 
 reports/reproduction.pdf: $(OURS) $(PAPER) $(TOMLS) $(COUPLED) $(REPORTS_CODE) | $(STAMP)

@@ -7,6 +7,7 @@ nothing changed gives byte-identical files. Files are written atomically.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import textwrap
 from dataclasses import dataclass
@@ -103,15 +104,16 @@ class AxisInputs:
     sensitivity: pd.DataFrame | None = None
     montecarlo: dict | None = None
     table2: dict | None = None
+    coupled: dict | None = None
 
     @classmethod
     def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None,
-             table2=None) -> "AxisInputs":
+             table2=None, coupled=None) -> "AxisInputs":
         doc_path = surfaces / f"{cfg.axis}.json"
         schedule = GainSchedule.load(doc_path)
         return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(surfaces / "paper" / f"{cfg.axis}.json"),
                    pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False), validation, sensitivity,
-                   montecarlo, table2)
+                   montecarlo, table2, coupled)
 
     @property
     def scheduled(self) -> list[str]:
@@ -121,10 +123,10 @@ class AxisInputs:
 
 def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), validation: pd.DataFrame | None = None,
                 sensitivity: pd.DataFrame | None = None, montecarlo: dict | None = None,
-                table2: dict | None = None) -> int:
+                table2: dict | None = None, coupled: dict | None = None) -> int:
     """Write the review report of one axis; returns the page count. ``montecarlo``: this
     axis's part of :func:`design.montecarlo.run`; ``table2``: :func:`design.experiments.table2`."""
-    r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity, montecarlo, table2)
+    r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity, montecarlo, table2, coupled)
     with plt.rc_context(_RC):
         out = _Pdf(Path(path), f"Gain surfaces, {cfg.axis} axis")
         _signoff_page(out, r)
@@ -158,7 +160,8 @@ def _signoff_page(out: _Pdf, r: AxisInputs) -> None:
     """The release criteria (:func:`design.signoff.criteria`): limit, measured, pass/fail."""
     from .signoff import MS_TOLERANCE, criteria
 
-    rows = criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo)
+    rows = criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo, r.sensitivity,
+                    r.coupled)
     failed = [c for c in rows if not c.ok]
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.965, f"Sign-off: {r.cfg.axis} axis gains", fontsize=16, weight="bold", va="top")
@@ -176,8 +179,10 @@ def _signoff_page(out: _Pdf, r: AxisInputs) -> None:
           f"4000, so a peak between two constrained frequencies may exceed the bound by up to "
           f"{100 * (MS_TOLERANCE - 1):.1f} %: that is the constraint met. Ms <= 2 gives a gain margin >= 6 dB and a "
           "phase margin >= 29 deg. Luggage change: the mid-climb change of the Monte Carlo; with noisy sensors the "
-          "95th percentile is held to the limit. Signed: ____________________   date: ____________", size=7.5,
-          width=135)
+          "95th percentile is held to the limit. Coupled: both axes on the 2-DOF gimbal (reports/coupled.json, "
+          "the reproduction report's last page). "
+          + ("Signed: ____________________   date: ____________" if not failed else
+             "NOT RELEASABLE until every criterion passes."), size=7.5, width=135)
     out.save(fig)
 
 
@@ -212,7 +217,7 @@ def _cover_page(out: _Pdf, r: AxisInputs) -> None:
     fig.text(0.06, 0.95, f"Gain-surface design review: {r.cfg.axis} axis", fontsize=16, weight="bold", va="top")
     fig.text(0.06, 0.90, "\n".join(textwrap.fill(line, 130) for line in _cover_lines(r)), fontsize=8, va="top")
     fit = r.doc["fit"]
-    _table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2", "RMSE", "max error"],
+    _table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2 (-)", "RMSE (gain unit)", "max error (gain unit)"],
            [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}", fit[g]["r2"], fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
            "Fit of the surfaces to the optimised points")
     if r.validation is not None:
@@ -294,7 +299,10 @@ def _fit_page(out: _Pdf, r: AxisInputs) -> None:
         sc = ax.scatter(r.points["x2"], r.points["x3"], c=res, cmap="coolwarm", vmin=-lim, vmax=lim, s=12)
         fig.colorbar(sc, ax=ax, label=f"residual {GAIN_LABEL[g]}")
         f = r.doc["fit"][g]
-        ax.set_title(f"{g}: optimised - surface   R2 {f['r2']:.4f}   RMSE {f['rmse']:.3g}   max {f['max_error']:.3g}")
+        exact = " (lookup table: exact to the points table's 10 digits; the colours are rounding)" \
+            if r.doc["gains"][g].get("model") == "lut" else ""
+        ax.set_title(f"{g}: optimised - surface   R2 {f['r2']:.4f}   RMSE {f['rmse']:.3g}   max {f['max_error']:.3g} "
+                     f"({GAIN_LABEL[g].split(' ', 1)[1]}){exact}", fontsize=7.5)
         _xy_labels(ax)
     fig.tight_layout()
     out.save(fig)
@@ -331,7 +339,9 @@ def _selection_page(out: _Pdf, r: AxisInputs) -> None:
             + f"; on a 4x denser sampling within {BAND[0]:.0%}-{BAND[1]:.0%} of the neighbouring levels' optima. "
             "Closed loop (shortlist): mean |cost change| of the gain predicted without each interior level (between) "
             "and fitted to all levels (at grid), the other gains at their optima; Ms viol.: points above the "
-            "service Ms bound. Chosen: fewest Ms violations, then the smallest mean of the two costs. "
+            "service Ms bound. Chosen: fewest Ms violations, then the smallest mean of the two costs. The 'between' "
+            "costs are at twice the level spacing (a level left out), so pessimistic: the schedule's own cost between "
+            "its levels is the validation's (cover page). "
             "'-': not computed (a model the remaining levels cannot determine, or not on the shortlist).")
     fig.text(0.04, 0.06, textwrap.fill(note, 160), fontsize=6.5, va="top")
     out.save(fig)
@@ -357,7 +367,8 @@ def _slices_page(out: _Pdf, r: AxisInputs) -> None:
             ax.plot(x3, r.paper.gains_array(0 * x3, x3)[k], "k--", lw=0.8, label="paper's surface, X2 = 0")
         coord = r.doc["gains"][g].get("coordinate", "x3")
         ax.set_title(f"{GAIN_LABEL[g]} along X3 ({r.doc['gains'][g]['model']} in "
-                     f"{'1/X3' if coord == 'inverse_x3' else 'X3'}); a(X3): the domain's half-width")
+                     f"{'1/X3' if coord == 'inverse_x3' else 'X3'}); a(X3): the domain's half-width; "
+                     "+-0.5 a coincide (the gains are even in X2)", fontsize=7.5)
         ax.set_xlabel("X3 (1/(kg m^2))")
         ax.set_ylabel(GAIN_LABEL[g])
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6.5)
@@ -470,13 +481,15 @@ def _coefficient_pages(out: _Pdf, r: AxisInputs) -> None:
             levels = r.schedule.domain.x3
             n = len(entry["values"][0])
             u = np.linspace(-1, 1, n)
-            _table(fig.add_axes([0.04, 0.04, 0.92, 0.86]), ["u = X2/a"] + [f"X3 {v:g}" for v in levels],
-                   [[f"{u[i]:+.2f}"] + [repr(entry["values"][k][i]) for k in range(len(levels))] for i in range(n)],
+            _table(fig.add_axes([0.04, 0.04, 0.92, 0.86]), ["u = X2/a (-)"] + [f"X3 = {v:g} 1/(kg m^2)" for v in levels],
+                   [[f"{u[i]:+.2f}"] + [f"{entry['values'][k][i]:.9e}" for k in range(len(levels))] for i in range(n)],
                    None, size=5.5)
             fig.text(0.06, 0.97, title + f" (lookup table in {coord})", fontsize=11, weight="bold", va="top")
             _para(fig, 0.06, 0.945, "Rows: u = X2 / a(X3), a: the domain's half-width at X3 (" +
                   ", ".join(f"{h:g}" for h in r.schedule.domain.x2_halfwidth) + " at the levels, linear in X3 "
-                  f"between them); columns: the luggage levels. Bilinear in (u, {coord}); clamp into the domain first.",
+                  f"between them); columns: the luggage levels. Bilinear in (u, {coord}); clamp into the domain first. "
+                  f"Values in {GAIN_LABEL[g].split(' ', 1)[1]}, from {r.doc_path.name} sha256 "
+                  f"{hashlib.sha256(r.doc_path.read_bytes()).hexdigest()[:16]}... ({r.doc['schema']}).",
                   size=7, width=140)
         else:
             coord = "1/X3" if entry.get("coordinate") == "inverse_x3" else "X3"

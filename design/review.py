@@ -27,11 +27,12 @@ def review_axis(axis: str, surfaces: Path, out: Path, density: int = 2, n_jobs: 
     schedule = GainSchedule.load(surfaces / f"{cfg.axis}.json")
     problem = TuningProblem(cfg)  # the validation costs' NLP
     validation = validate_between(cfg, schedule, density, n_jobs=n_jobs, progress=True, problem=problem)
-    mc_path = out / "montecarlo.json"
+    mc_path, coupled_path = out / "montecarlo.json", out / "coupled.json"
     montecarlo = json.loads(mc_path.read_text())["axes"].get(cfg.axis) if mc_path.exists() else None
+    coupled = json.loads(coupled_path.read_text()) if coupled_path.exists() else None
     path = out / f"{cfg.axis}.pdf"
     pages = axis_report(cfg, path, surfaces, validation, x1_sensitivity(cfg, n_jobs=n_jobs), montecarlo,
-                        table2(axes=(cfg.axis,), surfaces=surfaces))
+                        table2(axes=(cfg.axis,), surfaces=surfaces), coupled)
     print(f"wrote {path} ({pages} pages)", file=sys.stderr)
     return path
 

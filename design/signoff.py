@@ -68,8 +68,10 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 
 def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.DataFrame,
-             validation: pd.DataFrame | None, table2: dict | None, montecarlo: dict | None) -> list[Criterion]:
-    """Every release criterion of the axis that its inputs allow (a missing input: its rows are left out)."""
+             validation: pd.DataFrame | None, table2: dict | None, montecarlo: dict | None,
+             sensitivity: pd.DataFrame | None = None, coupled: dict | None = None) -> list[Criterion]:
+    """Every release criterion of the axis that its inputs allow (a missing input: its rows are left out):
+    ``sensitivity`` the X1 study (design.validation.x1_sensitivity), ``coupled`` reports/coupled.json."""
     out: list[Criterion] = []
     solver = doc.get("provenance", {}).get("solver", {})
     out.append(Criterion("grid points solved", "all", f"{solver.get('solved')} / {solver.get('points')}",
@@ -138,4 +140,16 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
         ms, x2, x3 = robust_ms(cfg, schedule, error)
         out.append(Criterion(f"Ms on the true plant, X3 estimate off by the P95 error {100 * error:.1f} %, max",
                              f"<= {service:g}", f"{ms:.3f}", ms <= service))
+    if sensitivity is not None:
+        cost = float(sensitivity.loc[sensitivity.x1_factor != 1.0, "cost_increase_pct"].max())
+        out.append(Criterion("X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max",
+                             f"<= {COST_LIMIT_PCT:g} %", f"{cost:.2f} %", cost <= COST_LIMIT_PCT))
+    if coupled is not None:
+        for sensors, x3_limit in (("exact", 0.10), ("noisy", 0.20)):
+            c = coupled["montecarlo"]["summary"][f"{sensors}/{cfg.axis}"]
+            out.append(Criterion(f"coupled 2-DOF gimbal, Monte Carlo ({sensors}): inside the envelope", "100 %",
+                                 f"{100 * c['inside_coupled']:.1f} %", c["inside_coupled"] == 1.0))
+            out.append(Criterion(f"coupled 2-DOF gimbal ({sensors}): X3 error at the end, P95",
+                                 f"<= {100 * x3_limit:.0f} %", f"{100 * c['x3_error_end_p95_coupled']:.1f} %",
+                                 c["x3_error_end_p95_coupled"] <= x3_limit))
     return [Criterion(c.name, c.limit, c.value, bool(c.ok)) for c in out]

@@ -26,19 +26,25 @@ def _inputs(axis):
     return cfg, doc, GainSchedule(doc), points, mc
 
 
+def _coupled():
+    return json.loads((ROOT / "reports" / "coupled.json").read_text())
+
+
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_signoff_page_matches_the_outputs_it_comes_from(axis):
-    """Every criterion computable from the committed JSON, CSV and Monte Carlo is on page 1 of
-    reports/<axis>.pdf with the same value and verdict; the validation and Table 2 rows are there."""
+    """Every criterion computable from the committed JSON, CSV, Monte Carlo and coupled study is on
+    page 1 of reports/<axis>.pdf with the same value and verdict; the validation, Table 2 and X1 rows
+    are there."""
     cfg, doc, schedule, points, mc = _inputs(axis)
     page = PdfReader(str(ROOT / "reports" / f"{axis}.pdf")).pages[0].extract_text()
     assert f"Sign-off: {axis} axis gains" in page
     lines = page.splitlines()
-    for c in criteria(cfg, doc, schedule, points, None, None, mc):
+    for c in criteria(cfg, doc, schedule, points, None, None, mc, coupled=_coupled()):
         row = next((line for line in lines if line.startswith(c.name)), None)
         assert row is not None, c.name
         assert row == f"{c.name} {c.limit} {c.value} {'pass' if c.ok else 'FAIL'}", (row, c)
-    for name in ("Ms of the schedule over the validation grid (891 points), max", "Table 2: ISE adaptive / oracle, max"):
+    for name in ("Ms of the schedule over the validation grid (891 points), max", "Table 2: ISE adaptive / oracle, max",
+                 "X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max"):
         assert any(line.startswith(name) for line in lines), name
     # the figures themselves, read straight from the sources
     solver = doc["provenance"]["solver"]
@@ -47,8 +53,8 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis):
     assert f"{100 * summary['table2/noisy']['x3_error_end_p95']:.1f} %" in page
     assert f"{summary['load-change/exact']['x3_settle_max_s']:.2f} s" in page
     flat = " ".join(page.split())  # the verdict paragraph is wrapped
-    failed = [c.name for c in criteria(cfg, doc, schedule, points, None, None, mc) if not c.ok]
-    assert "criteria FAIL:" in flat if failed else True
+    failed = [c.name for c in criteria(cfg, doc, schedule, points, None, None, mc, coupled=_coupled()) if not c.ok]
+    assert ("criteria FAIL:" in flat and "NOT RELEASABLE" in flat and "Signed:" not in flat) if failed else True
     for name in failed:  # a failure is named in the verdict up top
         assert name in flat.split("criteria FAIL:")[1].split(" criterion limit")[0], name
 
