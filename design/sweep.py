@@ -228,6 +228,7 @@ class _Run:
                 # through parallel_config, which registers joblib's dask backend on first use
                 with parallel_config(backend=backend, n_jobs=_workers(backend, n_jobs, 2 * len(self.levels))):
                     self._rounds(Parallel(return_as="generator_unordered", batch_size=1))
+                workers.check_stop()  # a stop asked for while the last points finished is still a stop
                 self.channel.close(done=self.total)
             except BaseException:
                 if not workers.stop_requested():

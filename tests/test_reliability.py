@@ -113,7 +113,7 @@ def interrupted(tmp_path_factory):
     runs = {}
     for how in SIGNALS:
         tmp = tmp_path_factory.mktemp(how)
-        cfg = _reduced_toml(tmp)
+        cfg = _reduced_toml(tmp, points=9)  # 15 points to solve (27 with the mirrored ones): time to stop it
         jobs = str(SIGNALS[how][3])
         runs[how] = (cfg, tmp / "out", tmp / "cache", _start(cfg, tmp / "out", tmp / "cache", "--jobs", jobs))
     pending, deadline = dict(runs), time.time() + 120
@@ -141,13 +141,13 @@ def test_interrupted_sweep_stops_cleanly(interrupted, how):
     assert code == SIGNALS[how][2], err
     assert not left
     done = len(list(cache.rglob("*.json")))
-    assert 2 <= done < 9  # 3 rows of 5: the middle and the 2 points X2 > 0 solved, X2 < 0 mirrored
+    assert 2 <= done < 15  # 3 rows of 9: the middle and the 4 points X2 > 0 solved, X2 < 0 mirrored
     for f in cache.rglob("*.json"):
         json.loads(f.read_text())  # every cached point is complete
     if how != "sigkill":
         assert "Traceback" not in err
         last = err.strip().splitlines()[-1]
-        assert last.startswith("interrupted after ") and last.endswith(" of 9 points; they are cached, run again "
+        assert last.startswith("interrupted after ") and last.endswith(" of 15 points; they are cached, run again "
                                                                        "to resume"), err
     assert not (out / "pitch.json").exists() and not (out / "pitch_points.csv").exists()
 
@@ -158,7 +158,7 @@ def test_interrupted_sweep_resumes(interrupted):
     run = subprocess.run([sys.executable, "-m", "design", "surfaces", "--axis", str(cfg), "--out", str(out),
                           "--cache", str(cache)], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert run.returncode == 0, run.stderr
-    assert f"15 points ({9 - done} solved now)" in run.stderr
+    assert f"27 points ({15 - done} solved now)" in run.stderr
     json.loads((out / "pitch.json").read_text())
 
 
