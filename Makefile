@@ -65,11 +65,10 @@ $(COUPLED): $(OURS) $(TOMLS) design/axes/coupled.toml $(COUPLED_CODE) | $(STAMP)
 
 reports: $(REPORTS) ## render the review PDFs (axis reports with validation and Monte Carlo, reproduction)
 
-reports/%.pdf: surfaces/%.json surfaces/%_points.csv surfaces/paper/%.json design/axes/%.toml $(MC) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
-	$(PY) -m design report --axis $*
-
-reports/reproduction.pdf: $(OURS) $(PAPER) $(TOMLS) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
-	$(PY) -m design report --axis --reproduction
+# one process for the three PDFs: Table 2 is computed once for all of them and the validation
+# sweeps of both axes share one pool (design/review.py)
+$(REPORTS) &: $(OURS) $(PAPER) $(TOMLS) $(MC) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
+	$(PY) -m design report --axis $(AXES) --reproduction
 
 check: $(STAMP) ## validate every surface JSON against the runtime's loader
 	$(PY) -m design check surfaces/*.json surfaces/paper/*.json

@@ -79,13 +79,9 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .review import review_axis, review_reproduction
+    from .review import review
 
-    surfaces, out = Path(args.surfaces), Path(args.out)
-    for axis in args.axis:
-        review_axis(axis, surfaces, out, args.density, args.jobs)
-    if args.reproduction:
-        review_reproduction(surfaces, out)
+    review(tuple(args.axis), Path(args.surfaces), Path(args.out), args.reproduction, args.density, args.jobs)
     return 0
 
 

@@ -1,6 +1,6 @@
 """The coupled gimbal's page of the reproduction report (matplotlib; :mod:`design.coupled` computes).
 
-:func:`coupled_page` renders one A4 page from a :class:`design.coupled.CoupledResult` (or its
+:func:`coupled_page` renders two A4 pages from a :class:`design.coupled.CoupledResult` (or its
 JSON, reports/coupled.json) into the report's PDF object, which needs only ``save(fig)``
 (design/report.py's ``_Pdf``). Tables are text, so that pdftotext finds the numbers.
 """
@@ -22,14 +22,14 @@ __all__ = ["coupled_page"]
 A4 = (8.27, 11.69)   # inches, as design/report.py's pages
 
 
-def _table(ax, header, rows, title, size=6.5):
+def _table(ax, header, rows, title, size=7.0):
     ax.axis("off")
     t = ax.table(cellText=[[v if isinstance(v, str) else f"{v:.4g}" for v in r] for r in rows], colLabels=header,
                  loc="upper center", cellLoc="center")
     t.auto_set_font_size(False)
     t.set_fontsize(size)
-    t.scale(1, 1.15)
-    ax.set_title(title, loc="left", fontsize=7)
+    t.scale(1, 1.3)
+    ax.set_title(title, loc="left", fontsize=8)
 
 
 def _settling(d: dict) -> str:
@@ -39,8 +39,9 @@ def _settling(d: dict) -> str:
 
 
 def coupled_page(out, result) -> None:
-    """One page: Table 2 on the coupled and the one-axis plants, the split of the excess ISE,
-    the Monte Carlo on both, and one case's response (``result``: CoupledResult or its dict)."""
+    """Two pages: Table 2 on the coupled and the one-axis plants, the split of the excess ISE
+    and the Monte Carlo on both; then what the excess comes from and one case's response
+    (``result``: CoupledResult or its dict)."""
     r = result if isinstance(result, CoupledResult) else CoupledResult.from_dict(result)
     st, env = r.settings, r.settings["envelope"]
     fig = plt.figure(figsize=A4)
@@ -51,25 +52,28 @@ def coupled_page(out, result) -> None:
              f"roll {st['tilt_deg']['roll']:g} deg at once; through the other joint the joints cancel "
              f"{st['joint_tilt_deg']['pitch']:.2f} and {st['joint_tilt_deg']['roll']:.2f} deg. Envelope: overshoot <= "
              f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s; ISE within "
-             f"{100 * st['ise_tolerance']:g} % of the one-axis figure.")
-    fig.text(0.06, 0.948, textwrap.fill(intro, 125), fontsize=7, va="top")
-    gs = fig.add_gridspec(5, 2, height_ratios=[3.0, 1.7, 1.6, 1.2, 1.9], left=0.06, right=0.97, top=0.868,
-                          bottom=0.045, hspace=0.42, wspace=0.25)
+             f"{100 * st['ise_tolerance']:g} % of the one-axis figure. The one-axis rows run the one-axis plant "
+             "with the X the coupled bodies give when the other joint is locked (the coupled model's inertias are "
+             "assumptions, design/axes/coupled.toml), so they can differ from Table 2 of the axis reports in the "
+             "last digit.")
+    fig.text(0.06, 0.945, textwrap.fill(intro, 115), fontsize=8, va="top")
+    gs = fig.add_gridspec(3, 1, height_ratios=[3.0, 1.7, 1.6], left=0.06, right=0.97, top=0.83,
+                          bottom=0.06, hspace=0.3)
     rows = [[t["case"], t["axis"], t["sensors"], f"{t['one_axis']['overshoot_deg']:.2f}",
              f"{t['coupled']['overshoot_deg']:.2f}", _settling(t["one_axis"]), _settling(t["coupled"]),
              f"{t['one_axis']['ise']:.3e}", f"{t['coupled']['ise']:.3e}", f"{t['ise_ratio']:.3f}",
              "yes" if t["inside"] else "NO", f"{100 * t['one_axis']['x3_error_end']:+.1f}",
              f"{100 * t['coupled']['x3_error_end']:+.1f}"] for t in r.table2]
-    _table(fig.add_subplot(gs[0, :]), ["case", "axis", "sensors", "ovs 1-ax", "ovs cpl", "settl. 1-ax", "settl. cpl",
+    _table(fig.add_subplot(gs[0]), ["case", "axis", "sensors", "ovs 1-ax", "ovs cpl", "settl. 1-ax", "settl. cpl",
                                        "ISE 1-ax", "ISE cpl", "ISE ratio", "inside", "X3 err 1-ax", "X3 err cpl"],
            rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant: overshoot (deg), settling (s), "
                  "ISE (rad^2 s), X3 estimate's error at the end (%)")
     dec = [[d["case"], d["axis"], f"{100 * (d['ise_ratio'] - 1):+.1f}"] + [f"{100 * d['parts'][k]:+.1f}" for k in PARTS]
            + [f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
-    _table(fig.add_subplot(gs[1, :]), ["case", "axis", "excess"] + list(PARTS) + ["own platform only"], dec,
+    _table(fig.add_subplot(gs[1]), ["case", "axis", "excess"] + list(PARTS) + ["own platform only"], dec,
            "The excess ISE split (exact sensors, % of the one-axis ISE); own platform only: ISE ratio with the "
            "other platform axis still")
-    ax = fig.add_subplot(gs[2, :])
+    ax = fig.add_subplot(gs[2])
     mc = r.montecarlo
     if mc:
         mrows = [[k.split("/")[0], k.split("/")[1], f"{100 * s['inside_one_axis']:.1f}", f"{100 * s['inside_coupled']:.1f}",
@@ -84,22 +88,26 @@ def coupled_page(out, result) -> None:
     else:
         ax.axis("off")
         ax.set_title("Monte Carlo: not run", loc="left", fontsize=8)
-    ax = fig.add_subplot(gs[3, :])
-    ax.axis("off")
+    out.save(fig)
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.975, "Coupled 2-DOF gimbal: where the excess comes from", fontsize=12, weight="bold", va="top")
     notes = [f"{d['case']} {d['axis']}: {d['cause']}: {d['cause_text']}; the design would need: {d['remedy']}."
              for d in r.outside()]
-    text = ("Outside the ISE tolerance: " + " ".join(notes) + " " if notes else "") + r.estimator_note()
-    ax.text(0, 1, textwrap.fill(text, 175), fontsize=5.6, va="top", transform=ax.transAxes)
+    paragraphs = (["Outside the ISE tolerance (one effect removed at a time, the table of the excess ISE split on "
+                   "the previous page):"] + notes if notes else []) + [r.estimator_note()]
+    text = "\n\n".join(textwrap.fill(p, 110) for p in paragraphs)
+    fig.text(0.06, 0.945, text, fontsize=8, va="top")
+    gs = fig.add_gridspec(2, 1, left=0.1, right=0.95, top=0.5, bottom=0.06, hspace=0.35)
     t = np.asarray(r.series["time"])
     t0, t1 = st.get("motion_s", (t[0], t[-1]))
     window = (t >= t0 - 0.5) & (t <= t1 + 2.0)
     for i, a in enumerate(AXES):
-        ax = fig.add_subplot(gs[4, i])
+        ax = fig.add_subplot(gs[i])
         ax.plot(t[window], np.degrees(r.series["one_axis"][a])[window], lw=0.8, label="one-axis")
         ax.plot(t[window], np.degrees(r.series["coupled"][a])[window], lw=0.8, ls="--", label="coupled")
         ax.set_xlabel("time (s)")
         ax.set_ylabel(f"{a} tilt of the box (deg)")
-        ax.set_title(f"{r.series['case']}, {a}, during the platform's motion (exact sensors)", loc="left", fontsize=7)
+        ax.set_title(f"{r.series['case']}, {a}, during the platform's motion (exact sensors)", loc="left", fontsize=8)
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=6)
     out.save(fig)

@@ -20,7 +20,8 @@ from .runtime.controller import AdaptiveController
 from .scenario import band_status, response_metrics
 from .simulate import EXACT, NOISY, FixedGainController, PlantSetup, simulate
 
-__all__ = ["CONTROLLERS", "RUNS", "run_case", "estimation_errors", "oracle_gains", "table2", "settling_text", "main"]
+__all__ = ["CONTROLLERS", "RUNS", "run_case", "estimation_errors", "oracle_gains", "table2", "table2_case",
+           "table2_cases", "settling_text", "main"]
 
 CONTROLLERS = ("adaptive", "adaptive-paper-estimator", "paper", "fixed", "oracle")
 """adaptive: our surfaces with the identifying estimator (the product); adaptive-paper-estimator:
@@ -91,31 +92,50 @@ RUNS = [(name, EXACT) for name in CONTROLLERS] + [("adaptive", NOISY)]
 """Every controller with exact sensors, and the product with the validation's noisy ones."""
 
 
-def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None = None) -> dict:
-    """All cases, axes and controllers. ``logs``, if given, receives the adaptive runs' time
-    series as ``logs[axis][case]`` (the reproduction report's Figures 9-11)."""
+def table2_case(axis: str, case_name: str, surfaces: Path = SURFACES, keep_log: bool = False):
+    """Every run of :data:`RUNS` on one case of Table 2: (rows, ISE ratio row, the adaptive
+    run's time series with exact sensors, every 5th sample, if ``keep_log``; else None)."""
     from .tuning import TuningProblem
 
+    cfg = load_axis(axis)
+    case = next(c for c in cfg.cases if c.name == case_name)
+    oracle = oracle_gains(cfg, case.x, TuningProblem(cfg))
+    rows, by_run, kept = [], {}, None
+    for name, sensors in RUNS:
+        row, log = run_case(cfg, case, name, surfaces, oracle, sensors=sensors)
+        row["sensors"] = "exact" if sensors is EXACT else "noisy"
+        if keep_log and name == "adaptive" and sensors is EXACT:
+            kept = log.iloc[::5].reset_index(drop=True)
+        if name == "oracle":
+            row["gains"] = list(oracle)
+        rows.append(row)
+        by_run[name, row["sensors"]] = row
+    ratio = {"axis": axis, "case": case.name, "ise_adaptive_over_oracle":
+             by_run["adaptive", "exact"]["ise"] / by_run["oracle", "exact"]["ise"],
+             "overshoot_adaptive_minus_oracle_deg": by_run["adaptive", "exact"]["overshoot_deg"]
+             - by_run["oracle", "exact"]["overshoot_deg"]}
+    return rows, ratio, kept
+
+
+def table2_cases(axes=("pitch", "roll")) -> list[tuple[str, str]]:
+    """The (axis, case) pairs of Table 2, in its order."""
+    return [(axis, case.name) for axis in axes for case in load_axis(axis).cases]
+
+
+def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None = None, parts=None) -> dict:
+    """All cases, axes and controllers. ``logs``, if given, receives the adaptive runs' time
+    series as ``logs[axis][case]`` (the reproduction report's Figures 9-11). ``parts``: the
+    results of :func:`table2_case` for :func:`table2_cases` (computed elsewhere, e.g. on a pool
+    of workers), in that order; computed here if None."""
+    cases = table2_cases(axes)
+    if parts is None:
+        parts = [table2_case(axis, name, surfaces, logs is not None) for axis, name in cases]
     rows, ratios = [], []
-    for axis in axes:
-        cfg = load_axis(axis)
-        problem = TuningProblem(cfg)  # one NLP per axis for every case's oracle
-        for case in cfg.cases:
-            oracle = oracle_gains(cfg, case.x, problem)
-            case_rows = {}
-            for name, sensors in RUNS:
-                row, log = run_case(cfg, case, name, surfaces, oracle, sensors=sensors)
-                row["sensors"] = "exact" if sensors is EXACT else "noisy"
-                if logs is not None and name == "adaptive" and sensors is EXACT:
-                    logs.setdefault(axis, {})[case.name] = log.iloc[::5].reset_index(drop=True)
-                if name == "oracle":
-                    row["gains"] = list(oracle)
-                rows.append(row)
-                case_rows[name, row["sensors"]] = row
-            ratios.append({"axis": axis, "case": case.name, "ise_adaptive_over_oracle":
-                           case_rows["adaptive", "exact"]["ise"] / case_rows["oracle", "exact"]["ise"],
-                           "overshoot_adaptive_minus_oracle_deg": case_rows["adaptive", "exact"]["overshoot_deg"]
-                           - case_rows["oracle", "exact"]["overshoot_deg"]})
+    for (axis, name), (case_rows, ratio, log) in zip(cases, parts, strict=True):
+        rows += case_rows
+        ratios.append(ratio)
+        if logs is not None and log is not None:
+            logs.setdefault(axis, {})[name] = log
     return {"rows": rows, "ise_ratio": ratios, "definitions": _definitions(axes), "envelope": dict(TABLE2_ENVELOPE),
             "paper": {a: {c: {"overshoot_deg": v[0], "settling_s": v[1]} for c, v in PAPER_TABLE2[a].items()}
                       for a in axes}}

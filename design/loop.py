@@ -88,14 +88,20 @@ def phase_margin_deg(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
 
 class Margins(NamedTuple):
     """Classical margins of L(jw): gain margin (dB, inf if the phase never crosses -180 deg),
-    phase margin (deg), gain crossover (rad/s), delay margin (s: the extra dead time that
-    closes the phase margin at that crossover), Ms."""
+    phase margin (deg) and gain crossover (rad/s) at the crossover with the smallest |phase
+    margin|, delay margin (s: the smallest extra dead time that puts L(jw) on -1 at some
+    crossover), Ms, and every gain crossover as (rad/s, phase margin deg).
+
+    A crossover's phase margin is 180 deg + arg L wrapped to (-180, 180], as MATLAB's allmargin
+    and python-control's stability_margins give it; a dead time only adds lag, so at a negative
+    phase margin it must turn L by 360 deg + PM (the same convention)."""
 
     gain_margin_db: float
     phase_margin_deg: float
     crossover: float
     delay_margin_s: float
     ms: float
+    crossovers: tuple = ()
 
 
 def _crossings(values):
@@ -108,8 +114,9 @@ def _crossings(values):
 def margins(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> Margins:
     """:class:`Margins` on a dense grid (crossings interpolated linearly between its points).
 
-    Gain margin: the smallest 1/|L| where L crosses the negative real axis; phase margin and
-    delay margin at the gain crossover with the smallest phase margin."""
+    Gain margin: the smallest 1/|L| where L crosses the negative real axis; phase margin at the
+    gain crossover with the smallest |phase margin|; delay margin the smallest over all crossovers
+    (a low-frequency crossover can be the first a delay closes)."""
     w = dense_grid() if w is None else w
     re, im = loop_response(kp, ki, kd, x1, x3, w, c)
     k, f = _crossings(im)
@@ -121,10 +128,14 @@ def margins(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> Margins:
     if k.size == 0:
         return Margins(gm, float("inf"), float("nan"), float("inf"), sensitivity_peak(kp, ki, kd, x1, x3, c, w))
     r, i = re[k] + f * (re[k + 1] - re[k]), im[k] + f * (im[k + 1] - im[k])
-    pm = 180.0 - np.abs(np.degrees(np.arctan2(i, r)))
-    j = int(np.argmin(pm))
-    wc = float(np.exp(np.log(w[k[j]]) + f[j] * (np.log(w[k[j] + 1]) - np.log(w[k[j]]))))
-    return Margins(gm, float(pm[j]), wc, float(np.radians(pm[j]) / wc), float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2))))
+    pm = 180.0 + np.degrees(np.arctan2(i, r))  # (0, 360]
+    pm = np.where(pm > 180.0, pm - 360.0, pm)
+    wc = np.exp(np.log(w[k]) + f * (np.log(w[k + 1]) - np.log(w[k])))
+    j = int(np.argmin(np.abs(pm)))
+    lag = np.radians(np.where(pm < 0, pm + 360.0, pm))  # the lag a dead time must add
+    return Margins(gm, float(pm[j]), float(wc[j]), float(np.min(lag / wc)),
+                   float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2))),
+                   tuple((float(a), float(b)) for a, b in zip(wc, pm)))
 
 
 def is_stable(kp, ki, kd, x1, x3, c: LoopConstants) -> bool:

@@ -425,10 +425,13 @@ def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
         ax.axvline(env["settling_s"], color="r", ls=":")
         ax.set(xlabel="settling (s)", ylabel="boxes", title=f"settling, {sensors} sensors (0: never left the band)")
         ax = axes[2, col]
+        worst = max(100 * np.max(np.abs(run[f"x3_error_{n}"])) for n in ("end_of_loading", "end_of_motion", "end"))
+        x3_bins = np.linspace(0, max(10.0, 10 * np.ceil(worst / 10)), 41)  # every box on the axis, the worst too
         for name, label in (("end_of_loading", "end of loading"), ("end_of_motion", "end of the tilt"),
                             ("end", "end of the run")):
-            ax.hist(100 * np.abs(run[f"x3_error_{name}"]), np.linspace(0, 60, 41), histtype="step", label=label)
-        ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes", title=f"X3 estimate error, {sensors} sensors")
+            ax.hist(100 * np.abs(run[f"x3_error_{name}"]), x3_bins, histtype="step", label=label)
+        ax.set_yscale("log")  # the few boxes of the tail stay visible
+        ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes (log scale)", title=f"X3 estimate error, {sensors} sensors")
         ax.legend(loc="upper right", fontsize=6.5)
     error = mc["summary"]["table2/noisy"]["x3_error_end_p95"]
     ms, x2, x3 = robust_ms(r.cfg, r.schedule, error)
@@ -448,7 +451,7 @@ def _margins_page(out: _Pdf, r: AxisInputs) -> None:
     lm = level_margins(r.cfg, r.schedule)
     w = dense_grid(1e-1, 1e3, 2000)
     fig = plt.figure(figsize=A4)
-    mag_ax, ph_ax = fig.add_axes([0.1, 0.68, 0.62, 0.26]), fig.add_axes([0.1, 0.38, 0.62, 0.26])
+    mag_ax, ph_ax = fig.add_axes([0.1, 0.75, 0.62, 0.2]), fig.add_axes([0.1, 0.52, 0.62, 0.2])
     for q, color in zip(lm.itertuples(), plt.cm.plasma(np.linspace(0, 0.85, len(lm)))):
         re, im = loop_response(q.kp, q.ki, q.kd, q.x1, q.x3, w, r.cfg.loop_constants)
         mag_ax.semilogx(w, 20 * np.log10(np.hypot(re, im)), color=color, label=f"{q.mass_kg:g} kg, X3 = {q.x3:g}")
@@ -458,12 +461,19 @@ def _margins_page(out: _Pdf, r: AxisInputs) -> None:
     mag_ax.set(ylabel="|L(jw)| (dB)", title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0")
     ph_ax.set(xlabel="frequency (rad/s)", ylabel="phase of L (deg)")
     mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6.5)
-    _table(fig.add_axes([0.05, 0.06, 0.9, 0.26]),
+    _table(fig.add_axes([0.05, 0.27, 0.9, 0.19]),
            ["luggage\n(kg)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
-            "gain margin\n(dB)", "phase margin\n(deg)", "crossover\n(rad/s)", "delay margin\n(ms)", "Ms\n(-)"],
+            "gain margin\n(dB)", "phase margin\n(deg)", "at crossover\n(rad/s)", "delay margin\n(ms)", "Ms\n(-)"],
            [[f"{q.mass_kg:g}", q.x3, q.kp, q.ki, q.kd, q.gain_margin_db, q.phase_margin_deg, q.crossover,
              1e3 * q.delay_margin_s, q.ms] for q in lm.itertuples()],
-           "Margins at each luggage level (python-control's margin() agrees, tests/test_signoff.py)", size=6.5)
+           "Margins at each luggage level: phase margin at the crossover where it is smallest, delay margin the "
+           "smallest over all crossovers\n(python-control's margin() and stability_margins() agree, tests/test_signoff.py)",
+           size=6.5)
+    rows = [[f"{q.mass_kg:g}", f"{k + 1} of {len(q.crossovers)}", f"{wc:.4g}", f"{pm:.1f}",
+             f"{1e3 * np.radians(pm % 360) / wc:.4g}"] for q in lm.itertuples() for k, (wc, pm) in enumerate(q.crossovers)]
+    _table(fig.add_axes([0.05, 0.02, 0.9, 0.2]), ["luggage (kg)", "gain crossover", "frequency (rad/s)",
+                                                  "phase margin (deg)", "delay margin (ms)"], rows,
+           "Every gain crossover (|L| = 1) at each level", size=6.5)
     out.save(fig)
 
 
@@ -637,7 +647,9 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
         _table1_page(out, table1)
         for axis in ("pitch", "roll"):
             for case, log in case_logs.get(axis, {}).items():
-                _case_page(out, axis, case, log)
+                row = next((q for q in table2["rows"] if q["axis"] == axis and q["case"] == case
+                            and q["controller"] == "adaptive" and q.get("sensors", "exact") == "exact"), None)
+                _case_page(out, axis, case, log, row)
         _table2_page(out, table2)
         if coupled is not None:
             from .coupled_report import coupled_page
@@ -670,7 +682,7 @@ def _figure3_page(out: _Pdf, t1: dict, series: pd.DataFrame) -> None:
     for k, ax in enumerate(axes[2:], start=1):
         ax.plot(t, series[f"plain_x{k + 1}"], label="X estimated (least squares)")
         ax.plot(t, series[f"nss_x{k + 1}"], label="X estimated (NSS)")
-        ax.axhline(t1["x_loaded"][k], color="k", ls=":", label="X loaded")
+        ax.axhline(t1["x_loaded"][k], color="k", ls=(0, (4, 3)), lw=1.0, zorder=5, label="X loaded (true)")
         ax.set_ylabel(f"X{k + 1} ({'1/s^2' if k == 1 else '1/(kg m^2)'})")
         ax.legend(loc="right")
     axes[-1].set_xlabel("time (s)")
@@ -688,21 +700,39 @@ def _table1_page(out: _Pdf, t1: dict) -> None:
         rows.append([f"{label} paper", *PAPER_TABLE1[form]["x"], *PAPER_TABLE1[form]["error_pct"], PAPER_TABLE1[form]["rmse"]])
     rows = [[r[0]] + [v if isinstance(v, str) else f"{v + 0.0:.3f}" if abs(v) > 1e-6 or v == 0 else f"{v:.3e}" for v in r[1:]]  # + 0.0: no "-0.000"
             for r in rows]
-    _table(fig.add_axes([0.05, 0.55, 0.9, 0.4]), ["", "X1", "X2", "X3", "err X1 %", "err X2 %", "err X3 %", "RMS error"],
+    _table(fig.add_axes([0.05, 0.7, 0.9, 0.25]), ["", "X1\n(1/s^2)", "X2\n(1/s^2)", "X3\n(1/(kg m^2))", "err X1\n(%)",
+                                                 "err X2\n(%)", "err X3\n(%)", "RMS error\n(rad/s^2)"],
            rows, f"Table 1: estimator check, values at t = {t1['time_s']:g} s (ours beside the paper's)")
-    _para(fig, 0.05, 0.5, "The printed plain error rates 31.960 and 399.427 % are not reached at one instant of the "
+    _para(fig, 0.05, 0.66, "RMS error: the root mean square over the run of theta'' - N^T X_est, the measured "
+          "acceleration against the model at each sample's estimate (the paper's column; both forms fit every sample "
+          "exactly, to rounding, which is why only the null-space form's X is right). Error %: |X_est - X_loaded| / "
+          "|X_loaded|. The printed plain error rates 31.960 and 399.427 % are not reached at one instant of the "
           "simulation: 31.960 holds until t = 218.08 s, 399.427 only from t = 219.06 s.")
     out.save(fig)
 
 
-def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame) -> None:
+def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | None = None) -> None:
+    """One case of Table 2 with the adaptive controller (exact sensors): tilt, the box's
+    acceleration against the models at the estimated X, the scheduled gains, the torque."""
+    from .config import load_axis
+    from .experiments import settling_text
+    from .plant import box_acceleration
+
+    cfg = load_axis(axis)
+    t = log["time"].to_numpy()
+    phi, dphi, ddphi = cfg.experiment_profile()(t)
+    x_est = log[["x1_est", "x2_est", "x3_est"]].to_numpy().T
+    full = box_acceleration(x_est, log["theta"].to_numpy(), log["theta_dot"].to_numpy(), log["torque"].to_numpy(),
+                            phi, dphi, ddphi, cfg.plant.damping, cfg.plant.pivot_height)
+    real = log["theta_ddot"].to_numpy()
+    moving = (t >= cfg.experiment_profile().start) & (t <= cfg.experiment_profile().end)
     fig, axes = plt.subplots(6, 1, figsize=A4, sharex=True)
-    t = log["time"]
     _tilt_panel(axes[0], t, log["theta"], log["platform"], "platform tilt",
                 f"{axis}, {case}: adaptive controller with our surfaces (Figures 9-11 of the paper)")
-    axes[1].plot(t, log["theta_ddot"], label="theta'' real")
-    axes[1].plot(t, log["theta_ddot_model"], "--", label="theta'' estimated (N^T X)")
-    axes[1].set_ylabel("acceleration (rad/s^2)")
+    axes[1].plot(t, real, label="theta'' real", lw=1.6)
+    axes[1].plot(t, full, "--", color="k", lw=0.9, label="the plant's model at the estimated X (with the platform's motion)")
+    axes[1].plot(t, log["theta_ddot_model"], ":", color="C3", label="paper eq. 4, N^T X, at the estimated X")
+    axes[1].set_ylabel("theta'' (rad/s^2)")
     axes[1].legend(loc="upper right", bbox_to_anchor=(1.0, 1.0), fontsize=6.5)
     for ax, g in zip(axes[2:5], GAIN_NAMES):
         ax.plot(t, log[g])
@@ -714,7 +744,18 @@ def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame) -> None:
     axes[5].plot(t, log["torque"])
     axes[5].set_ylabel("motor torque (N m)")
     axes[5].set_xlabel("time (s)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.075, 1, 1))
+    rms = lambda e: float(np.sqrt(np.mean(e[moving] ** 2)))  # noqa: E731
+    caption = (f"During the platform's motion the real theta'' differs from the plant's model at the estimated X by "
+               f"{rms(real - full):.2g} rad/s^2 RMS (the estimate explains the motion), from the paper's eq. 4 by "
+               f"{rms(real - log['theta_ddot_model'].to_numpy()):.2g} rad/s^2 RMS: eq. 4 has no term for the "
+               f"gimbal's pivot, {cfg.plant.pivot_height:g} m above the robot's axis, which the tilting robot "
+               "accelerates (the identifying estimator's regressor has it, design/runtime/identifier.py).")
+    if row is not None:
+        caption = (f"Table 2: overshoot {row['overshoot_deg']:.2f} deg, settling {settling_text(row)} s, ISE "
+                   f"{row['ise']:.3e} rad^2 s; X3 estimate off by {100 * row['x3_error_end_of_loading']:.1f} % at the "
+                   f"end of the loading, {100 * row['x3_error_end']:.1f} % at the end. " + caption)
+    _para(fig, 0.06, 0.065, caption, size=7.5, width=130)
     out.save(fig)
 
 

@@ -1,51 +1,96 @@
 """The review stage: compute what the reports show, then render them (:mod:`design.report`).
 
-``python -m design report`` runs it; ``make reports`` calls it per report.
+``python -m design report`` runs it, ``make reports`` once for every PDF. Everything runs in
+one process on one pool of workers, each result computed once for every report that shows it:
+
+1. the validation sweeps of every axis in one pool (:func:`design.sweep.sweep_axes`), the
+   design grid's points taken as solved (:func:`design.validation.design_points_in`);
+2. the X1 study's points (their nominal optima the design grid's), Table 2 case by case
+   (both axis reports and the reproduction show it) and Table 1, as tasks of one pool, the
+   longest first;
+3. the validation statistics per axis (the scheduled gains against the dense optima);
+4. the PDFs, rendered side by side on the pool.
+
+The Monte Carlo and the coupled study are stages of their own (reports/montecarlo.json,
+reports/coupled.json); the reports read them.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
+import pandas as pd
+
 from .config import load_axis
-from .experiments import table2
+from .experiments import table2, table2_case, table2_cases
 from .report import axis_report, reproduction_report
 from .reproduce import table1
 from .runtime.schedule import GainSchedule
-from .tuning import TuningProblem
-from .validation import validate_between, x1_sensitivity
+from .sweep import DEFAULT_CACHE, sweep_axes
+from .validation import X1_FRACTIONS, X1_LEVELS, dense_config, design_points_in, validate_between, x1_point
 
-__all__ = ["review_axis", "review_reproduction"]
-
-
-def review_axis(axis: str, surfaces: Path, out: Path, density: int = 2, n_jobs: int = -1) -> Path:
-    """reports/<axis>.pdf: validation between grid points, X1 study, the Monte Carlo
-    (``<out>/montecarlo.json``, made by ``python -m design montecarlo``), the pages."""
-    cfg = load_axis(axis)
-    schedule = GainSchedule.load(surfaces / f"{cfg.axis}.json")
-    problem = TuningProblem(cfg)  # the validation costs' NLP
-    validation = validate_between(cfg, schedule, density, n_jobs=n_jobs, progress=True, problem=problem)
-    mc_path, coupled_path = out / "montecarlo.json", out / "coupled.json"
-    montecarlo = json.loads(mc_path.read_text())["axes"].get(cfg.axis) if mc_path.exists() else None
-    coupled = json.loads(coupled_path.read_text()) if coupled_path.exists() else None
-    path = out / f"{cfg.axis}.pdf"
-    pages = axis_report(cfg, path, surfaces, validation, x1_sensitivity(cfg, n_jobs=n_jobs), montecarlo,
-                        table2(axes=(cfg.axis,), surfaces=surfaces), coupled)
-    print(f"wrote {path} ({pages} pages)", file=sys.stderr)
-    return path
+__all__ = ["review"]
 
 
-def review_reproduction(surfaces: Path, out: Path) -> Path:
-    """reports/reproduction.pdf: Table 1 with Figure 3, Table 2 with the adaptive runs, and the
-    coupled gimbal's page (``<out>/coupled.json``, made by ``python -m design coupled``)."""
-    t1, series = table1(series=True)
+def _json(path: Path):
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _render(kind: str, *args) -> tuple[str, int]:
+    """One PDF (a pool task): ``kind`` "axis" (:func:`axis_report`'s arguments) or "reproduction"."""
+    pages = axis_report(*args) if kind == "axis" else reproduction_report(*args)
+    return str(args[1] if kind == "axis" else args[0]), pages
+
+
+def review(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), out: Path = Path("reports"),
+           reproduction: bool = False, density: int = 2, n_jobs: int = -1, cache: Path | None = DEFAULT_CACHE) -> list[Path]:
+    """reports/<axis>.pdf for every axis in ``axes`` (validation between grid points, X1 study,
+    Table 2, the Monte Carlo and coupled study read from ``out``) and, with ``reproduction``,
+    reports/reproduction.pdf (Table 1 with Figure 3, Table 2 with the adaptive runs, the coupled
+    page). Returns the paths written."""
+    from joblib import Parallel, delayed
+
+    surfaces, out = Path(surfaces), Path(out)
+    cfgs = [load_axis(a) for a in axes]
+    if not cfgs and not reproduction:
+        return []
+    # 1. the validation sweeps
+    designs = {c.axis: pd.read_csv(surfaces / f"{c.axis}_points.csv", keep_default_na=False) for c in cfgs}
+    dense = sweep_axes([dense_config(c, density) for c in cfgs], n_jobs=n_jobs, cache=cache, label="validation",
+                       known={c.axis: design_points_in(c, designs[c.axis], density) for c in cfgs}) if cfgs else {}
+    # 2. the X1 study, Table 2 and Table 1 on one pool (longest tasks first, so both cores finish together)
+    t2_axes = ("pitch", "roll") if reproduction else tuple(axes)
+    t2_cases = table2_cases(t2_axes)
+    x1_tasks = [(c, level, frac) for c in cfgs for level in X1_LEVELS for frac in X1_FRACTIONS]
+    tasks = ([delayed(table1)(series=True)] if reproduction else []) \
+        + [delayed(table2_case)(axis, name, surfaces, reproduction) for axis, name in t2_cases] \
+        + [delayed(x1_point)(c, level, frac, design=designs[c.axis]) for c, level, frac in x1_tasks]
+    t0 = time.perf_counter()
+    results = Parallel(n_jobs=n_jobs)(tasks)
+    print(f"[review] X1 study, Table 2{' and Table 1' if reproduction else ''}: {len(tasks)} tasks in "
+          f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    t1 = results.pop(0) if reproduction else None
+    t2_parts, x1_parts = results[:len(t2_cases)], results[len(t2_cases):]
     logs: dict = {}
-    t2 = table2(surfaces=surfaces, logs=logs)
-    coupled_path = out / "coupled.json"
-    coupled = json.loads(coupled_path.read_text()) if coupled_path.exists() else None
-    path = out / "reproduction.pdf"
-    pages = reproduction_report(path, t1, series, t2, logs, coupled)
-    print(f"wrote {path} ({pages} pages)", file=sys.stderr)
-    return path
+    t2 = table2(t2_axes, surfaces, logs=logs, parts=t2_parts)
+    mc, coupled = _json(out / "montecarlo.json"), _json(out / "coupled.json")
+    # 3. and 4.: the validation statistics, then every PDF
+    jobs, t0 = [], time.perf_counter()
+    for cfg in cfgs:
+        validation = validate_between(cfg, GainSchedule.load(surfaces / f"{cfg.axis}.json"), density,
+                                      table=dense[cfg.axis])
+        x1 = pd.DataFrame([row for (c, _, _), part in zip(x1_tasks, x1_parts) if c is cfg for row in part])
+        jobs.append(delayed(_render)("axis", cfg, out / f"{cfg.axis}.pdf", surfaces, validation, x1,
+                                     mc["axes"].get(cfg.axis) if mc else None, t2, coupled))
+    if reproduction:
+        jobs.append(delayed(_render)("reproduction", out / "reproduction.pdf", *t1, t2, logs, coupled))
+    print(f"[review] validation statistics: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    written, t0 = [], time.perf_counter()
+    for path, pages in Parallel(n_jobs=n_jobs)(jobs):
+        print(f"wrote {path} ({pages} pages)", file=sys.stderr)
+        written.append(Path(path))
+    print(f"[review] {len(written)} reports rendered in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return written

@@ -68,11 +68,23 @@ class SweepInterrupted(RuntimeError):
 # --------------------------------------------------------------------------------------
 # Work units and the cache key
 
-def row_chains(n: int) -> list[list[tuple[int, int | None]]]:
-    """The (index, warm-start index) chains of a row of ``n`` points: the middle point, then
-    each half-row outwards, each point starting from its inner neighbour."""
+def row_chains(n: int, known=frozenset()) -> list[list[list[tuple[int, int | None]]]]:
+    """The (index, warm-start index) chains of a row of ``n`` points, as [middle, right, left]:
+    the middle point (from no warm start), then each half-row outwards, each point starting
+    from its inner neighbour. Points whose index is in ``known`` are not solved: they start the
+    chain outside them (``known`` every other index: a chain of one point per gap)."""
     mid = n // 2
-    return [[(mid, None)], [(i, i - 1) for i in range(mid + 1, n)], [(i, i + 1) for i in range(mid - 1, -1, -1)]]
+
+    def side(indices, step):
+        chains, chain = [], []
+        for i in indices:
+            if i in known:
+                chains, chain = chains + [chain] if chain else chains, []
+            else:
+                chain.append((i, i - step))
+        return chains + [chain] if chain else chains
+
+    return [[] if mid in known else [[(mid, None)]], side(range(mid + 1, n), 1), side(range(mid - 1, -1, -1), -1)]
 
 
 MIRROR_X2 = True
@@ -176,8 +188,9 @@ def _workers(backend: str, n_jobs: int, n_tasks: int) -> int:
 class _Run:
     """One sweep over several axes: its work units, what came back, and its pool."""
 
-    def __init__(self, cfgs: list[AxisConfig], cache: Path | None):
+    def __init__(self, cfgs: list[AxisConfig], cache: Path | None, known: dict | None = None):
         code = stages.digest("points")
+        known = known or {}
         self.cfgs, self.cached = cfgs, cache is not None
         self.bar = self.channel = None
         self.keys = {c.axis: (fingerprint(c), code) for c in cfgs}
@@ -188,11 +201,15 @@ class _Run:
                 d.mkdir(parents=True, exist_ok=True)
         self.levels = [(c, level) for level in range(max(len(c.grid.x3) for c in cfgs)) for c in cfgs
                        if level < len(c.grid.x3)]
-        self.chains = {(c.axis, level): row_chains(c.grid.x2_points) for c, level in self.levels}
+        self.known = {(c.axis, level): {i: row for (lvl, i), row in known.get(c.axis, {}).items() if lvl == level}
+                      for c, level in self.levels}
+        self.chains = {(c.axis, level): row_chains(c.grid.x2_points, frozenset(self.known[c.axis, level]))
+                       for c, level in self.levels}
         self.sides = (1,) if MIRROR_X2 else (1, 2)
-        self.total = sum(sum(len(self.chains[c.axis, level][side]) for side in (0, *self.sides))
-                         for c, level in self.levels)
-        self.rows = {c.axis: {} for c in cfgs}
+        self.total = sum(len(chain) for c, level in self.levels for side in (0, *self.sides)
+                         for chain in self.chains[c.axis, level][side])
+        self.rows = {c.axis: {(level, i): row for (c2, level), part in self.known.items() if c2 == c.axis
+                              for i, row in part.items()} for c in cfgs}
         self.solved = {c.axis: 0 for c in cfgs}
         self.failures = {c.axis: [] for c in cfgs}
 
@@ -211,10 +228,15 @@ class _Run:
                 self.bar.update(len(chain_rows))
 
     def _seed(self, cfg, level) -> dict:
-        """The middle point's gains, the warm start of both half-rows (none if it failed)."""
-        mid = self.chains[cfg.axis, level][0][0][0]
-        r = self.rows[cfg.axis][level, mid]
-        return {mid: np.array([r["kp"], r["ki"], r["kd"]])} if r["success"] else {}
+        """The warm starts of the half-rows: the known points' gains and the middle point's
+        (a failed middle point gives none)."""
+        seeds = {i: np.array([r["kp"], r["ki"], r["kd"]]) for i, r in self.known[cfg.axis, level].items()
+                 if r["success"]}
+        for chain in self.chains[cfg.axis, level][0]:
+            r = self.rows[cfg.axis][level, chain[0][0]]
+            if r["success"]:
+                seeds[chain[0][0]] = np.array([r["kp"], r["ki"], r["kd"]])
+        return seeds
 
     def execute(self, backend: str, n_jobs: int, progress: bool, label: str) -> None:
         """Both rounds on one pool, with a progress bar; on SIGINT or SIGTERM the workers are
@@ -245,10 +267,11 @@ class _Run:
 
     def _rounds(self, parallel) -> None:
         """Round 1: the middle point of every row; round 2: the half-rows, warm-started from it."""
-        self._collect(parallel(self._task(c, level, self.chains[c.axis, level][0], {}) for c, level in self.levels))
+        self._collect(parallel(self._task(c, level, chain, {}) for c, level in self.levels
+                               for chain in self.chains[c.axis, level][0]))
         seeds = {(c.axis, level): self._seed(c, level) for c, level in self.levels}
-        self._collect(parallel(self._task(c, level, self.chains[c.axis, level][side], seeds[c.axis, level])
-                               for c, level in self.levels for side in self.sides))
+        self._collect(parallel(self._task(c, level, chain, seeds[c.axis, level])
+                               for c, level in self.levels for side in self.sides for chain in self.chains[c.axis, level][side]))
         if MIRROR_X2:
             self._mirror()
 
@@ -257,7 +280,7 @@ class _Run:
         mirror is listed as failed too."""
         for c, level in self.levels:
             x2s, n = c.grid.row(level), c.grid.x2_points
-            for index, _ in self.chains[c.axis, level][2]:
+            for index, _ in (point for chain in self.chains[c.axis, level][2] for point in chain):
                 source = self.rows[c.axis][level, n - 1 - index]
                 self.rows[c.axis][level, index] = _mirrored(source, float(x2s[index]))
                 if not source["success"]:
@@ -277,7 +300,8 @@ class _Run:
 
 
 def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky", cache: Path | None = DEFAULT_CACHE,
-               allow_failures: bool = False, progress: bool = True, label: str | None = None) -> dict[str, pd.DataFrame]:
+               allow_failures: bool = False, progress: bool = True, label: str | None = None,
+               known: dict | None = None) -> dict[str, pd.DataFrame]:
     """Optimise the gains at every grid point of every axis in ``cfgs``, in one pool.
 
     Parameters
@@ -295,6 +319,10 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
         Keep going when points fail; failed rows have ``success = False`` and NaN gains.
     progress : bool
         A progress bar (or log lines) per point on stderr, labelled ``label``.
+    known : dict, optional
+        axis name -> {(level, index): row}: points already solved (rows of :data:`POINT_COLUMNS`,
+        e.g. the design grid's inside a denser one). They are not solved again: they enter the
+        table as given and warm-start their outer neighbours (:func:`row_chains`).
 
     Returns
     -------
@@ -314,7 +342,7 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
     if len(set(names)) != len(names):
         raise ValueError(f"sweep_axes: axis names must differ, got {names}")
     t0 = time.perf_counter()
-    run = _Run(cfgs, cache)
+    run = _Run(cfgs, cache, known)
     run.execute(backend, n_jobs, progress, label or ", ".join(names))
     tables = run.tables(time.perf_counter() - t0)
     failing = [axis for axis in names if run.failures[axis]]
@@ -325,7 +353,8 @@ def sweep_axes(cfgs: list[AxisConfig], *, n_jobs: int = -1, backend: str = "loky
 
 
 def sweep(cfg: AxisConfig, *, n_jobs: int = -1, backend: str = "loky", cache: Path | None = DEFAULT_CACHE,
-          allow_failures: bool = False, progress: bool = True, label: str | None = None) -> pd.DataFrame:
-    """:func:`sweep_axes` for one axis."""
+          allow_failures: bool = False, progress: bool = True, label: str | None = None,
+          known: dict | None = None) -> pd.DataFrame:
+    """:func:`sweep_axes` for one axis (``known``: {(level, index): row} of this axis)."""
     return sweep_axes([cfg], n_jobs=n_jobs, backend=backend, cache=cache, allow_failures=allow_failures,
-                      progress=progress, label=label)[cfg.axis]
+                      progress=progress, label=label, known={cfg.axis: known} if known else None)[cfg.axis]

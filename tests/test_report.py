@@ -91,11 +91,12 @@ def test_reproduction_report(tmp_path):
     t1 = {"time_s": 220.0, "x_empty": [-44.333, 0.0, 98.039], "x_loaded": [-65.156, -6.678, 17.007],
           "plain": {"x": [-44.333, -33.351, 84.945], "error_pct": [31.959, 399.428, 399.479], "rmse": 6e-15},
           "nss": {"x": [-64.552, -6.74, 17.164], "error_pct": [0.928, 0.925, 0.925], "rmse": 9e-14}}
-    log = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "platform": 0.3 + 0 * t, "theta_ddot": np.cos(t),
-                        "theta_ddot_model": np.cos(t), "kp": 4 + 0 * t, "ki": 5 + 0 * t, "kd": 1 + 0 * t, "torque": 0.1 + 0 * t})
+    log = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "theta_dot": 0.01 * np.cos(t), "platform": 0.3 + 0 * t,
+                        "theta_ddot": np.cos(t), "theta_ddot_model": np.cos(t), "kp": 4 + 0 * t, "ki": 5 + 0 * t,
+                        "kd": 1 + 0 * t, "torque": 0.1 + 0 * t, "x1_est": -20 + 0 * t, "x2_est": 0 * t, "x3_est": 7 + 0 * t})
     rows = [{"axis": "pitch", "case": "5kg", "controller": c, "overshoot_deg": v, "settling_s": s, "ise": 8.7e-4,
-             "left_band": True, "settled": ok} for c, v, s, ok in (("adaptive", 1.893, 1.14, True),
-                                                                   ("fixed", 4.671, 4.999, False))]
+             "left_band": True, "settled": ok, "x3_error_end_of_loading": 0.034, "x3_error_end": 0.002}
+            for c, v, s, ok in (("adaptive", 1.893, 1.14, True), ("fixed", 4.671, 4.999, False))]
     t2 = {"rows": rows, "ise_ratio": [{"axis": "pitch", "case": "5kg", "ise_adaptive_over_oracle": 1.04}],
           "definitions": {"pitch": {"ramp_s": 1.0, "hold_s": 1.0, "settle_before_s": 5.0, "band": "5 % of the tilt",
                                     "settling": "from the start of each motion"}}}
@@ -106,3 +107,6 @@ def test_reproduction_report(tmp_path):
     for number in ("-33.351", "399.427", "31.959", "-6.740", "0.928", "1.89", "4.67", "1.14"):
         assert number in text, number
     assert "not settled" in text and "4.999" not in text  # the end of the window is no measurement
+    flat = " ".join(text.split())  # the case page's caption: its Table 2 row and the models' fit, stated
+    assert "Table 2: overshoot 1.89 deg, settling 1.14 s" in flat and "off by 3.4 % at the end of the loading" in flat
+    assert "rad/s^2 RMS" in flat

@@ -33,15 +33,19 @@ def test_scipy_baseline_is_the_same_problem(axis, request):
 
 def test_half_row_chains_cover_the_row_in_warm_start_order():
     for n in (1, 2, 5, 41):
-        chains = row_chains(n)
-        assert sorted(i for c in chains for i, _ in c) == list(range(n))
-        mid = n // 2
-        assert chains[0] == [(mid, None)]
-        for chain in chains[1:]:
-            seen = {mid}
-            for index, warm in chain:  # each point starts from a point already solved
-                assert warm in seen and abs(index - warm) == 1
-                seen.add(index)
+        for known in (frozenset(), frozenset(range(0, n, 2))):  # none, or every other point (a denser grid)
+            middle, *sides = row_chains(n, known)
+            chains = middle + [c for side in sides for c in side]
+            assert sorted(i for c in chains for i, _ in c) == sorted(set(range(n)) - known)  # each unknown point once
+            mid = n // 2
+            assert middle == ([] if mid in known else [[(mid, None)]])
+            for chain in (c for side in sides for c in side):
+                seen = {mid} | known
+                for index, warm in chain:  # each point starts from a point known or solved before it
+                    assert warm in seen and abs(index - warm) == 1
+                    seen.add(index)
+            if known:  # every gap is a chain of one point
+                assert all(len(c) == 1 for side in sides for c in side)
 
 
 def test_one_pool_for_both_axes_equals_separate_sweeps(reduced_run, reduced_configs):

@@ -75,4 +75,10 @@ def test_margins_agree_with_python_control(axis):
         assert ours.gain_margin_db == pytest.approx(20 * np.log10(gm), abs=0.01)
         assert ours.phase_margin_deg == pytest.approx(pm, abs=0.01)
         assert ours.crossover == pytest.approx(wc, rel=1e-4)
-        assert ours.delay_margin_s == pytest.approx(np.radians(pm) / wc, rel=1e-3)
+        # every gain crossover (roll's heavier levels cross 0 dB three times) and the delay margin over them
+        _, pms, _, _, wcs, _ = control.stability_margins(loop, returnall=True)
+        theirs = sorted(zip(np.asarray(wcs, float), np.asarray(pms, float)))
+        assert len(ours.crossovers) == len(theirs) >= 1
+        for (w_ours, pm_ours), (w_theirs, pm_theirs) in zip(ours.crossovers, theirs):
+            assert w_ours == pytest.approx(w_theirs, rel=1e-3) and pm_ours == pytest.approx(pm_theirs, abs=0.05)
+        assert ours.delay_margin_s == pytest.approx(min(np.radians(p % 360) / w for w, p in theirs), rel=1e-3)
