@@ -29,6 +29,9 @@ def _table(ax, header, rows, title, size=7.0):
     t.auto_set_font_size(False)
     t.set_fontsize(size)
     t.scale(1, 1.3)
+    if any("\n" in h for h in header):
+        for k in range(len(header)):
+            t[0, k].set_height(2 * t[0, k].get_height())
     ax.set_title(title, loc="left", fontsize=8)
 
 
@@ -64,15 +67,17 @@ def coupled_page(out, result) -> None:
              f"{t['one_axis']['ise']:.3e}", f"{t['coupled']['ise']:.3e}", f"{t['ise_ratio']:.3f}",
              "yes" if t["inside"] else "NO", f"{100 * t['one_axis']['x3_error_end']:+.1f}",
              f"{100 * t['coupled']['x3_error_end']:+.1f}"] for t in r.table2]
-    _table(fig.add_subplot(gs[0]), ["case", "axis", "sensors", "ovs 1-ax", "ovs cpl", "settl. 1-ax", "settl. cpl",
-                                       "ISE 1-ax", "ISE cpl", "ISE ratio", "inside", "X3 err 1-ax", "X3 err cpl"],
+    _table(fig.add_subplot(gs[0]), ["case", "axis", "sensors", "overshoot\n1-ax (deg)", "overshoot\ncpl (deg)",
+                                 "settling\n1-ax (s)", "settling\ncpl (s)", "ISE 1-ax\n(rad^2 s)", "ISE cpl\n(rad^2 s)",
+                                 "ISE ratio\n(-)", "inside\nenvelope", "X3 error\n1-ax (%)", "X3 error\ncpl (%)"],
            rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant: overshoot (deg), settling (s), "
                  "ISE (rad^2 s), X3 estimate's error at the end (%)")
     dec = [[d["case"], d["axis"], f"{100 * (d['ise_ratio'] - 1):+.1f}"] + [f"{100 * d['parts'][k]:+.1f}" for k in PARTS]
            + [f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
-    _table(fig.add_subplot(gs[1]), ["case", "axis", "excess"] + list(PARTS) + ["own platform only"], dec,
-           "The excess ISE split (exact sensors, % of the one-axis ISE); own platform only: ISE ratio with the "
-           "other platform axis still")
+    _table(fig.add_subplot(gs[1]), ["case", "axis", "excess\n(%)"] + [f"{k}\n(%)" for k in PARTS]
+           + ["own platform\nonly (-)"], dec,
+           "The excess ISE split (exact sensors, % of the one-axis ISE); own platform only: the ISE ratio when the "
+           "other platform axis does not move")
     ax = fig.add_subplot(gs[2])
     mc = r.montecarlo
     if mc:
@@ -81,10 +86,21 @@ def coupled_page(out, result) -> None:
                   f"{s['ise_ratio_median']:.3f}", f"{s['ise_ratio_p95']:.3f}",
                   f"{100 * s['x3_error_end_p95_one_axis']:.1f}", f"{100 * s['x3_error_end_p95_coupled']:.1f}"]
                  for k, s in mc["summary"].items() if not k.endswith("/both")]
-        _table(ax, ["sensors", "axis", "inside 1-ax", "inside cpl", "P95 ovs 1-ax", "P95 ovs cpl", "ISE ratio med",
-                    "ISE ratio P95", "P95 X3 err 1-ax", "P95 X3 err cpl"], mrows,
-               f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants (inside %, overshoot "
-               f"deg, |X3 error| %; {mc['non_physical']} no real rigid body)")
+        _table(ax, ["sensors", "axis", "inside\n1-ax (%)", "inside\ncpl (%)", "P95 overshoot\n1-ax (deg)",
+                    "P95 overshoot\ncpl (deg)", "ISE ratio\nmedian (-)", "ISE ratio\nP95 (-)", "P95 |X3 error|\n1-ax (%)",
+                    "P95 |X3 error|\ncpl (%)"], mrows,
+               f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants")
+        ax.text(0, -0.02, textwrap.fill(
+            f"All {mc['runs']} boxes are counted: the one-axis Monte Carlo's draws, run as drawn. Of them "
+            f"{mc['non_physical']} are no real rigid body on the coupled model (a central moment of the drawn "
+            "inertia below 0)"
+            + (f", {mc['luggage_not_realizable']} no rigid parcel on the empty box" if "luggage_not_realizable" in mc
+               else "")
+            + (f", {mc['height_cut']} had the luggage's height spread cut to keep the inner body real" if "height_cut"
+               in mc else "")
+            + ". Inside: within the envelope (overshoot and settling); the ISE tolerance is judged in the excess "
+            "table above.", 150),
+            fontsize=7, va="top", transform=ax.transAxes)
     else:
         ax.axis("off")
         ax.set_title("Monte Carlo: not run", loc="left", fontsize=8)

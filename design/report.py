@@ -142,10 +142,9 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), 
         if validation is not None:
             _validation_map_page(out, r)
             _validation_table_page(out, r)
-        if table2 is not None:
-            _axis_table2_page(out, r)
+        if table2 is not None or montecarlo is not None:
+            _table2_montecarlo_page(out, r)
         if montecarlo is not None:
-            _montecarlo_page(out, r)
             _robustness_page(out, r)
         _margins_page(out, r)
         _paper_page(out, r)
@@ -167,7 +166,9 @@ def _signoff_page(out: _Pdf, r: AxisInputs) -> None:
     fig.text(0.06, 0.965, f"Sign-off: {r.cfg.axis} axis gains", fontsize=16, weight="bold", va="top")
     verdict = (f"All {len(rows)} criteria pass." if not failed else
                f"{len(failed)} of {len(rows)} criteria FAIL: " + "; ".join(c.name for c in failed) + ".")
-    _para(fig, 0.06, 0.925, f"Surfaces {r.doc_path} ({r.doc['schema']}), configuration sha256 "
+    digest = hashlib.sha256(r.doc_path.read_bytes()).hexdigest()
+    _para(fig, 0.06, 0.925, f"Surfaces {r.doc_path} ({r.doc['schema']}) sha256 {digest[:16]}... (as in "
+          f"surfaces/{r.cfg.axis}.h and on the coefficient pages), configuration sha256 "
           f"{r.doc.get('provenance', {}).get('config_sha256', '?')[:16]}... " + verdict, size=8, width=125)
     _table(fig.add_axes([0.04, 0.2, 0.92, 0.68]), ["criterion", "limit", "measured", "result"],
            [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=7,
@@ -180,7 +181,12 @@ def _signoff_page(out: _Pdf, r: AxisInputs) -> None:
           f"{100 * (MS_TOLERANCE - 1):.1f} %: that is the constraint met. Ms <= 2 gives a gain margin >= 6 dB and a "
           "phase margin >= 29 deg. Luggage change: the mid-climb change of the Monte Carlo; with noisy sensors the "
           "95th percentile is held to the limit. Coupled: both axes on the 2-DOF gimbal (reports/coupled.json, "
-          "the reproduction report's last page). "
+          "the reproduction report's coupled gimbal pages). Terms: Ms = max |1 / (1 + L(jw))|, the sensitivity peak "
+          "of the linearised loop L; envelope: Table 2's overshoot <= 2 deg and settling <= 2.45 s (the paper's "
+          "measured worst); ISE: integral of theta^2 from the platform's start; oracle: gains optimised for the true "
+          "plant; P95: 95th percentile over the Monte Carlo's boxes; X = [X1, X2, X3] the plant parameters (paper "
+          "eq. 4). The lookup tables pass through the grid optima by construction: their grid errors are zero, "
+          "the validation between grid points is their check. "
           + ("Signed: ____________________   date: ____________" if not failed else
              "NOT RELEASABLE until every criterion passes."), size=7.5, width=135)
     out.save(fig)
@@ -296,13 +302,17 @@ def _fit_page(out: _Pdf, r: AxisInputs) -> None:
     for ax, g in zip(axes[:, 0], r.scheduled):
         res = r.points[g].to_numpy() - fitted[GAIN_NAMES.index(g)]
         lim = np.max(np.abs(res))
+        lim = lim if lim > 0 else 1.0  # all zero: a symmetric scale, not a degenerate one
         sc = ax.scatter(r.points["x2"], r.points["x3"], c=res, cmap="coolwarm", vmin=-lim, vmax=lim, s=12)
-        fig.colorbar(sc, ax=ax, label=f"residual {GAIN_LABEL[g]}")
+        bar = fig.colorbar(sc, ax=ax, label=f"residual {GAIN_LABEL[g]}")
+        bar.formatter.set_powerlimits((-3, 3))
+        bar.ax.yaxis.get_offset_text().set(x=3.5, fontsize=6.5)  # the 1e-16 beside the bar, not on the title
         f = r.doc["fit"][g]
-        exact = " (lookup table: exact to the points table's 10 digits; the colours are rounding)" \
+        unit = GAIN_LABEL[g].split(" ", 1)[1]  # "(N m/rad)"
+        exact = "\nlookup table: exact to the points table's 10 digits, the colours show rounding" \
             if r.doc["gains"][g].get("model") == "lut" else ""
-        ax.set_title(f"{g}: optimised - surface   R2 {f['r2']:.4f}   RMSE {f['rmse']:.3g}   max {f['max_error']:.3g} "
-                     f"({GAIN_LABEL[g].split(' ', 1)[1]}){exact}", fontsize=7.5)
+        ax.set_title(f"{GAIN_LABEL[g].split(' ')[0]} optimised - surface {unit}: R2 {f['r2']:.4f}, RMSE {f['rmse']:.3g}, "
+                     f"max {f['max_error']:.3g}{exact}", fontsize=7.5)
         _xy_labels(ax)
     fig.tight_layout()
     out.save(fig)
@@ -376,7 +386,17 @@ def _slices_page(out: _Pdf, r: AxisInputs) -> None:
     out.save(fig)
 
 
-def _axis_table2_page(out: _Pdf, r: AxisInputs) -> None:
+def _table2_montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
+    """Table 2 of this axis beside the paper's, and the Monte Carlo's summary, on one page."""
+    fig = plt.figure(figsize=A4)
+    if r.table2 is not None:
+        _axis_table2(fig, r)
+    if r.montecarlo is not None:
+        _montecarlo_table(fig, r, top=0.6 if r.table2 is not None else 0.92)
+    out.save(fig)
+
+
+def _axis_table2(fig, r: AxisInputs) -> None:
     """Table 2 of this axis: ours (exact and noisy sensors, the oracle) beside the paper's measured values."""
     from .experiments import settling_text
 
@@ -391,17 +411,15 @@ def _axis_table2_page(out: _Pdf, r: AxisInputs) -> None:
         paper = t2["paper"][axis][case.name]
         rows.append([case.name, "paper, measured (Sim & Jin Table 2)", f"{paper['overshoot_deg']:.2f}",
                      f"{paper['settling_s']:.2f}", "-"])
-    fig = plt.figure(figsize=A4)
     env = t2["envelope"]
-    _table(fig.add_axes([0.05, 0.35, 0.9, 0.6]), ["case", "controller", "overshoot (deg)", "settling (s)",
+    _table(fig.add_axes([0.05, 0.6, 0.9, 0.35]), ["case", "controller", "overshoot (deg)", "settling (s)",
                                                   "ISE (rad^2 s)"], rows,
            f"Table 2, {axis}: the platform test (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, settling "
            f"<= {env['settling_s']:g} s)", size=7, widths=[0.12, 0.4, 0.16, 0.16, 0.16])
-    _para(fig, 0.05, 0.33, "Settling: from the start of each platform motion to the last exit from the band (5 % of "
+    _para(fig, 0.05, 0.675, "Settling: from the start of each platform motion to the last exit from the band (5 % of "
           "the platform tilt), the longer of tilt and return; 'none': the box never left the band; 'not settled': "
-          "it had not come back when the run ended. Simulation on this toolchain's plant; the paper's values are its "
-          "measurements on the hardware.", size=7.5)
-    out.save(fig)
+          f"it had not come back when the run ended. Fixed PID: the paper's {_pid_text()}. Simulation on this "
+          "toolchain's plant; the paper's values are its measurements on the hardware.", size=7.5, width=130)
 
 
 def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
@@ -436,79 +454,107 @@ def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
     error = mc["summary"]["table2/noisy"]["x3_error_end_p95"]
     ms, x2, x3 = robust_ms(r.cfg, r.schedule, error)
     ms3, x23, x33 = robust_ms(r.cfg, r.schedule, 3 * error)
-    fig.suptitle(f"Robustness in service: {mc['runs']} random boxes (reports/montecarlo.json).\nWith the scheduler's "
-                 f"X3 off by the noisy sensors' P95 error {100 * error:.1f} %, Ms <= {ms:.3f} on the true plant "
-                 f"(at X2 {x2:.3g}, X3 {x3:.4g}); off by {300 * error:.1f} %: Ms <= {ms3:.3f}", fontsize=8)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    load = mc["summary"]["table2/noisy"]["x3_error_end_of_loading_p95"]
+    ms_load, _, _ = robust_ms(r.cfg, r.schedule, load)
+    title = (f"Robustness in service: {mc['runs']} random boxes (reports/montecarlo.json); red dotted: the envelope's "
+             f"limit. Ms on the true plant with the scheduler's X3 off by +-{100 * error:.1f} % (the noisy sensors' "
+             f"P95 error at the end of the run): <= {ms:.3f} (at X2 {x2:.3g} 1/s^2, X3 {x3:.4g} 1/(kg m^2)); off by "
+             f"3 x that, +-{300 * error:.1f} %: <= {ms3:.3f}; off by +-{100 * load:.1f} % (the P95 error at the end of "
+             f"the loading, as the platform starts): <= {ms_load:.3f}.")
+    fig.suptitle(textwrap.fill(title, 125), fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.945))
     out.save(fig)
 
 
 def _margins_page(out: _Pdf, r: AxisInputs) -> None:
     """Bode plot of L(jw) with the scheduled gains at each luggage level (X2 = 0), and the margins."""
-    from .loop import dense_grid, loop_response
+    from .loop import dense_grid, is_stable, loop_response
     from .signoff import level_margins
 
     lm = level_margins(r.cfg, r.schedule)
     w = dense_grid(1e-1, 1e3, 2000)
     fig = plt.figure(figsize=A4)
-    mag_ax, ph_ax = fig.add_axes([0.1, 0.75, 0.62, 0.2]), fig.add_axes([0.1, 0.52, 0.62, 0.2])
+    mag_ax, ph_ax = fig.add_axes([0.1, 0.77, 0.62, 0.18]), fig.add_axes([0.1, 0.55, 0.62, 0.18])
     for q, color in zip(lm.itertuples(), plt.cm.plasma(np.linspace(0, 0.85, len(lm)))):
         re, im = loop_response(q.kp, q.ki, q.kd, q.x1, q.x3, w, r.cfg.loop_constants)
-        mag_ax.semilogx(w, 20 * np.log10(np.hypot(re, im)), color=color, label=f"{q.mass_kg:g} kg, X3 = {q.x3:g}")
+        mag_ax.semilogx(w, 20 * np.log10(np.hypot(re, im)), color=color, label=f"{q.mass_kg:g} kg, {q.x3:g}")
         ph_ax.semilogx(w, np.degrees(np.unwrap(np.arctan2(im, re))), color=color)
     mag_ax.axhline(0, color="k", lw=0.5)
     ph_ax.axhline(-180, color="k", lw=0.5)
-    mag_ax.set(ylabel="|L(jw)| (dB)", title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0")
+    c = r.cfg.loop_constants
+    mag_ax.set(ylabel="|L(jw)| (dB)", title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0\n"
+               f"C: PID with derivative filter {1e3 * c.d_filter:g} ms; P: the pendulum; lag: motor torque lag "
+               f"{1e3 * c.torque_lag:g} ms; Td: loop delay {1e3 * c.delay:g} ms")
     ph_ax.set(xlabel="frequency (rad/s)", ylabel="phase of L (deg)")
-    mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6.5)
-    _table(fig.add_axes([0.05, 0.27, 0.9, 0.19]),
+    mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6.5, title="luggage, X3 (1/(kg m^2))",
+                  title_fontsize=6.5)
+    _table(fig.add_axes([0.05, 0.24, 0.9, 0.19]),
            ["luggage\n(kg)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
             "gain margin\n(dB)", "phase margin\n(deg)", "at crossover\n(rad/s)", "delay margin\n(ms)", "Ms\n(-)"],
            [[f"{q.mass_kg:g}", q.x3, q.kp, q.ki, q.kd, q.gain_margin_db, q.phase_margin_deg, q.crossover,
              1e3 * q.delay_margin_s, q.ms] for q in lm.itertuples()],
-           "Margins at each luggage level: phase margin at the crossover where it is smallest, delay margin the "
-           "smallest over all crossovers\n(python-control's margin() and stability_margins() agree, tests/test_signoff.py)",
+           "Margins at each luggage level: the phase margin at the crossover where it is smallest in magnitude, the\n"
+           "delay margin the smallest over all crossovers (python-control's margin() and stability_margins() agree, tests/test_signoff.py)",
            size=6.5)
-    rows = [[f"{q.mass_kg:g}", f"{k + 1} of {len(q.crossovers)}", f"{wc:.4g}", f"{pm:.1f}",
-             f"{1e3 * np.radians(pm % 360) / wc:.4g}"] for q in lm.itertuples() for k, (wc, pm) in enumerate(q.crossovers)]
-    _table(fig.add_axes([0.05, 0.02, 0.9, 0.2]), ["luggage (kg)", "gain crossover", "frequency (rad/s)",
-                                                  "phase margin (deg)", "delay margin (ms)"], rows,
-           "Every gain crossover (|L| = 1) at each level", size=6.5)
+    join = lambda values, fmt: " / ".join(fmt.format(v) for v in values)  # noqa: E731
+    rows = [[f"{q.mass_kg:g}", str(len(q.crossovers)), join([w_ for w_, _ in q.crossovers], "{:.4g}"),
+             join([pm for _, pm in q.crossovers], "{:.4g}"),
+             join([1e3 * np.radians(pm % 360) / w_ for w_, pm in q.crossovers], "{:.4g}"),
+             "yes" if is_stable(q.kp, q.ki, q.kd, q.x1, q.x3, c) else "NO"] for q in lm.itertuples()]
+    _table(fig.add_axes([0.05, 0.08, 0.9, 0.16]), ["luggage (kg)", "crossovers", "frequencies (rad/s)",
+                                                   "phase margins (deg)", "delay margins (ms)", "closed loop stable"],
+           rows, "Every gain crossover (|L| = 1) at each level, in the order of frequency", size=6.5,
+           widths=[0.1, 0.09, 0.22, 0.22, 0.22, 0.15])
+    _para(fig, 0.05, 0.07, "A crossover's phase margin is 180 deg + arg L wrapped to (-180, 180] (MATLAB's allmargin, "
+          "python-control): a negative one where |L| rises through 1 over the pendulum's resonance is no instability "
+          "(the closed loop's poles decide, last column); a delay turns L clockwise only, so there it must add "
+          "360 deg + PM.", size=7)
     out.save(fig)
 
 
 def _coefficient_pages(out: _Pdf, r: AxisInputs) -> None:
     """The numbers firmware gets, per gain, as the JSON (and the C header) carries them."""
-    for g in GAIN_NAMES:
+    fixed = [f"{GAIN_LABEL[g].split(' ')[0]} = {r.doc['gains'][g]['fixed']!r} {GAIN_LABEL[g].split(' ', 1)[1]}"
+             for g in GAIN_NAMES if "fixed" in r.doc["gains"][g]]
+    fixed_line = ("Fixed over the whole domain: " + ", ".join(fixed) + ". ") if fixed else ""
+    domain = r.schedule.domain
+    x3_check = 0.5 * (domain.x3[0] + domain.x3[1])  # between the two first levels, off the grid
+    x2_check = 0.3 * domain.halfwidth(x3_check)
+    check = r.schedule.gains(x2_check, x3_check)
+    check_line = (f"Check value for a firmware port: X2 = {x2_check!r}, X3 = {x3_check!r} gives Kp, Ki, Kd = "
+                  + ", ".join(repr(float(v)) for v in check) + ". ")
+    pages = [g for g in GAIN_NAMES if "fixed" not in r.doc["gains"][g]] or GAIN_NAMES[:1]
+    for g in pages:
         entry = r.doc["gains"][g]
         fig = plt.figure(figsize=A4)
         title = f"Coefficients firmware gets: {r.cfg.axis} {GAIN_LABEL[g]}"
-        if "fixed" in entry:
-            fig.text(0.06, 0.95, title, fontsize=11, weight="bold", va="top")
-            _para(fig, 0.06, 0.92, f"Fixed: {entry['fixed']!r} over the whole domain.")
+        if "fixed" in entry:  # every gain fixed: this page names them all
+            fig.text(0.06, 0.95, f"Coefficients firmware gets: {r.cfg.axis}", fontsize=11, weight="bold", va="top")
+            _para(fig, 0.06, 0.92, fixed_line + check_line)
         elif entry["model"] == "lut":
             coord = "1/X3" if entry["coordinate"] == "inverse_x3" else "X3"
             levels = r.schedule.domain.x3
             n = len(entry["values"][0])
             u = np.linspace(-1, 1, n)
-            _table(fig.add_axes([0.04, 0.04, 0.92, 0.86]), ["u = X2/a (-)"] + [f"X3 = {v:g} 1/(kg m^2)" for v in levels],
+            _table(fig.add_axes([0.04, 0.03, 0.92, 0.85]), ["u = X2/a (-)"] + [f"X3 = {v:g} 1/(kg m^2)" for v in levels],
                    [[f"{u[i]:+.2f}"] + [f"{entry['values'][k][i]:.9e}" for k in range(len(levels))] for i in range(n)],
                    None, size=5.5)
             fig.text(0.06, 0.97, title + f" (lookup table in {coord})", fontsize=11, weight="bold", va="top")
-            _para(fig, 0.06, 0.945, "Rows: u = X2 / a(X3), a: the domain's half-width at X3 (" +
-                  ", ".join(f"{h:g}" for h in r.schedule.domain.x2_halfwidth) + " at the levels, linear in X3 "
-                  f"between them); columns: the luggage levels. Bilinear in (u, {coord}); clamp into the domain first. "
-                  f"Values in {GAIN_LABEL[g].split(' ', 1)[1]}, from {r.doc_path.name} sha256 "
-                  f"{hashlib.sha256(r.doc_path.read_bytes()).hexdigest()[:16]}... ({r.doc['schema']}).",
-                  size=7, width=140)
+            _para(fig, 0.06, 0.945, "Evaluation: clamp (X2, X3) into the domain; a = the domain's half-width at X3, "
+                  "linear in X3 between the levels' (" + ", ".join(f"{h:g}" for h in domain.x2_halfwidth) +
+                  f" 1/s^2); u = X2 / a (rows); then bilinear in (u, {coord}) between the neighbouring rows and "
+                  f"luggage levels (columns), the levels' {coord} as the second coordinate. Values in "
+                  f"{GAIN_LABEL[g].split(' ', 1)[1]}, from {r.doc_path.name} sha256 "
+                  f"{hashlib.sha256(r.doc_path.read_bytes()).hexdigest()[:16]}... ({r.doc['schema']}). "
+                  + (fixed_line + check_line if g == pages[0] else ""), size=6.5, width=150)
         else:
             coord = "1/X3" if entry.get("coordinate") == "inverse_x3" else "X3"
             _table(fig.add_axes([0.1, 0.1, 0.8, 0.75]), ["term", "i (x power)", "j (y power)", "coefficient"],
                    [[f"p{i}{j}", str(i), str(j), repr(c)] for i, j, c in entry["terms"]], None, size=7)
             fig.text(0.06, 0.95, title + f" ({entry['model']} in {coord})", fontsize=11, weight="bold", va="top")
             _para(fig, 0.06, 0.92, f"x = (X2 - {entry['x']['mean']!r}) / {entry['x']['std']!r}, y = ({coord} - "
-                  f"{entry['y']['mean']!r}) / {entry['y']['std']!r}; gain = sum c x^i y^j in MATLAB's term order.",
-                  size=7.5)
+                  f"{entry['y']['mean']!r}) / {entry['y']['std']!r}; gain = sum c x^i y^j in MATLAB's term order. "
+                  + (fixed_line + check_line if g == pages[0] else ""), size=7.5)
         out.save(fig)
 
 
@@ -563,7 +609,8 @@ def _paper_page(out: _Pdf, r: AxisInputs) -> None:
             ax.set_xlabel("X2 (1/s^2)")
             ax.set_ylabel(GAIN_LABEL[g])
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.065), ncol=len(levels), fontsize=7)
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.065), ncol=len(levels), fontsize=7,
+               title="luggage level, X3 in 1/(kg m^2)", title_fontsize=7)
     x2, x3 = r.schedule.domain.samples(2)
     ours, paper = r.schedule.gains_array(x2, x3), r.paper.gains_array(x2, x3)
     ratios = ", ".join(f"{g} {np.median(ours[GAIN_NAMES.index(g)] / paper[GAIN_NAMES.index(g)]):.3g}"
@@ -582,23 +629,32 @@ def _paper_page(out: _Pdf, r: AxisInputs) -> None:
 def _x1_page(out: _Pdf, r: AxisInputs) -> None:
     s = r.sensitivity
     fig = plt.figure(figsize=A4)
+    masses = dict(zip(range(len(r.cfg.grid.x3)), r.cfg.physical.luggage_mass))
     _table(fig.add_axes([0.04, 0.35, 0.92, 0.6]),
-           ["level", "X2 (1/s^2)", "X1 factor", "X1 (1/s^2)", "Kp", "Ki", "Kd", "dKp (%)", "dKi (%)", "dKd (%)",
-            "cost (+%)"],
-           [[str(int(q.level)), q.x2, q.x1_factor, q.x1, q.kp, q.ki, q.kd, q.dkp_pct, q.dki_pct, q.dkd_pct,
+           ["luggage\n(kg)", "X2\n(1/s^2)", "X1\nfactor (-)", "X1\n(1/s^2)", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))",
+            "Kd\n(N m s/rad)", "dKp\n(%)", "dKi\n(%)", "dKd\n(%)", "cost\n(+%)"],
+           [[f"{masses[int(q.level)]:g}", q.x2, q.x1_factor, q.x1, q.kp, q.ki, q.kd, q.dkp_pct, q.dki_pct, q.dkd_pct,
              q.cost_increase_pct] for q in s.itertuples()],
            "Sensitivity of the optimised gains to X1 (the reason X1 is not a scheduling variable)", size=6.5)
     pert = s[s.x1_factor != 1.0]
-    _para(fig, 0.06, 0.33, f"dkp, dki, dkd: change of the optimised gains against X1 factor 1; cost +%: the "
-          f"closed-loop cost of keeping the nominal gains on the perturbed plant, against its own optimum. With X1 "
-          f"scaled by {sorted(set(pert.x1_factor))}, the optimised gains change by at most "
-          f"{pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the nominal gains costs at "
-          f"most {pert.cost_increase_pct.max():.2f} % (a negative cost: the nominal gains break the perturbed plant's "
-          "Ms bound, which its own optimum must meet, and so cost less). Gains in N m/rad, N m/(rad s), N m s/rad.")
+    bounds = {g: r.cfg.gains[g].bounds for g in GAIN_NAMES if r.cfg.gains[g].fixed is None}
+    at_bound = sorted({g for g, (lo, hi) in bounds.items() for v in pert[g] if v <= lo + 1e-6 * max(1, hi - lo)
+                       or v >= hi - 1e-6 * max(1, hi - lo)})
+    negative = float(pert.cost_increase_pct.min())
+    _para(fig, 0.06, 0.33, f"X1 = -g m l / J (negative: the box hangs below its axis). dKp, dKi, dKd: change of the "
+          f"optimised gains against X1 factor 1; cost +%: the closed-loop cost of keeping the nominal gains on the "
+          f"perturbed plant, against its own optimum. With X1 scaled by {sorted(set(pert.x1_factor))}, the optimised "
+          f"gains change by at most {pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the "
+          f"nominal gains costs at most {pert.cost_increase_pct.max():.2f} %."
+          + (f" Some perturbed optima sit at a gain bound ({', '.join(at_bound)}): there the change is limited by the "
+             "bound, not a measure of the sensitivity." if at_bound else "")
+          + (" A negative cost: the nominal gains break the perturbed plant's Ms bound, which its own optimum must "
+             "meet, and so cost less." if negative < -0.01 else ""), width=125)
     out.save(fig)
 
 
-def _montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
+def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
+    """The Monte Carlo's summary below ``top`` (a share of the page height)."""
     mc, env = r.montecarlo, TABLE2_ENVELOPE
     rows = []
     for key, s in mc["summary"].items():
@@ -608,12 +664,12 @@ def _montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
                      s["overshoot_p95_deg"], s["overshoot_p95_true_x_deg"], s["overshoot_max_deg"],
                      s.get("settling_p95_s", "-"), 100 * s["x3_error_end_median"], 100 * s["x3_error_end_p95"],
                      s.get("ise_over_oracle_p95", "-")])
-    fig = plt.figure(figsize=A4)
-    _table(fig.add_axes([0.04, 0.62, 0.92, 0.3]),
-           ["test / sensors", "inside (%)", "P95 ovs (deg)", "true X (deg)", "max ovs (deg)", "P95 settl. (s)",
-            "X3 err med. (%)", "X3 err P95 (%)", "ISE/oracle P95"], rows,
+    _table(fig.add_axes([0.04, top - 0.16, 0.92, 0.16]),
+           ["test / sensors", "inside\n(%)", "P95 overshoot\n(deg)", "P95 overshoot,\ntrue X (deg)",
+            "max overshoot\n(deg)", "P95 settling\n(s)", "X3 error\nmedian (%)", "X3 error\nP95 (%)",
+            "ISE / oracle\nP95 (-)"], rows,
            f"Monte Carlo of the whole chain: {mc['runs']} random boxes (seed {mc['seed']})", size=6.5,
-           widths=[0.14, 0.09, 0.11, 0.1, 0.11, 0.11, 0.12, 0.11, 0.11])
+           widths=[0.14, 0.08, 0.11, 0.12, 0.11, 0.1, 0.11, 0.11, 0.12])
     st = mc["settings"]
     lines = [f"Luggage drawn uniformly: mass {st['mass'][0]:g}-{st['mass'][1]:g} kg, centre of gravity "
              f"{st['cg_depth'][0]:g}-{st['cg_depth'][1]:g} m below the axis, holding torque "
@@ -622,16 +678,17 @@ def _montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
              f"<= {env['overshoot_deg']:g} deg and settling <= {env['settling_s']:g} s. stairs: the stair profile of "
              "the configuration. exact: every sensor exact; noisy: IMU angle 0.05 deg, gyro 0.25 deg/s, no "
              "measured angular acceleration. true X: the same runs with the box's true X given to the scheduler. "
-             "X3 err: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
+             "X3 error: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
              "for the box's true X."]
     for sensors in ("exact", "noisy"):
         s = mc["summary"][f"load-change/{sensors}"]
         lines.append(f"Load change mid-climb ({st['change_mass']:g} kg), {sensors} sensors: X3 estimate within 5 % "
                      f"after P95 {s['x3_settle_p95_s']:.2f} s, at most {s['x3_settle_max_s']:.2f} s; "
                      f"{100 * s['settled_share']:.0f} % of the runs within 5 % at the end.")
-    for k, line in enumerate(lines):
-        _para(fig, 0.06, 0.58 - 0.06 * k, line, size=7.5, width=130)
-    out.save(fig)
+    y = top - 0.14
+    for line in lines:
+        _para(fig, 0.06, y, line, size=7.5, width=130)
+        y -= 0.0125 * (1 + len(textwrap.wrap(line, 130)))
 
 
 # --------------------------------------------------------------------------------------
@@ -684,9 +741,18 @@ def _figure3_page(out: _Pdf, t1: dict, series: pd.DataFrame) -> None:
         ax.plot(t, series[f"nss_x{k + 1}"], label="X estimated (NSS)")
         ax.axhline(t1["x_loaded"][k], color="k", ls=(0, (4, 3)), lw=1.0, zorder=5, label="X loaded (true)")
         ax.set_ylabel(f"X{k + 1} ({'1/s^2' if k == 1 else '1/(kg m^2)'})")
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo))  # the reference line off the spines
         ax.legend(loc="right")
     axes[-1].set_xlabel("time (s)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.075, 1, 1))
+    _para(fig, 0.06, 0.07, "The paper's section 2.4: the loaded box on the roll axis under the fixed PID (Kp N m/rad, "
+          "Ki N m/(rad s), Kd N m s/rad), the robot stepping 15 deg. X estimated from every sample with the empty box's "
+          "X as the prior: least squares (paper eq. 8) and with the null-space refinement (NSS, eq. 9-15). One sample "
+          "has one equation for three unknowns: least squares corrects the prior along the sample's regressor and "
+          "stays wrong, the null-space refinement corrects it along its weights, towards the loaded X (Table 1, next "
+          "page).", size=7.5,
+          width=130)
     out.save(fig)
 
 
@@ -700,12 +766,15 @@ def _table1_page(out: _Pdf, t1: dict) -> None:
         rows.append([f"{label} paper", *PAPER_TABLE1[form]["x"], *PAPER_TABLE1[form]["error_pct"], PAPER_TABLE1[form]["rmse"]])
     rows = [[r[0]] + [v if isinstance(v, str) else f"{v + 0.0:.3f}" if abs(v) > 1e-6 or v == 0 else f"{v:.3e}" for v in r[1:]]  # + 0.0: no "-0.000"
             for r in rows]
-    _table(fig.add_axes([0.05, 0.7, 0.9, 0.25]), ["", "X1\n(1/s^2)", "X2\n(1/s^2)", "X3\n(1/(kg m^2))", "err X1\n(%)",
+    _table(fig.add_axes([0.05, 0.7, 0.9, 0.25]), ["X", "X1\n(1/s^2)", "X2\n(1/s^2)", "X3\n(1/(kg m^2))", "err X1\n(%)",
                                                  "err X2\n(%)", "err X3\n(%)", "RMS error\n(rad/s^2)"],
            rows, f"Table 1: estimator check, values at t = {t1['time_s']:g} s (ours beside the paper's)")
-    _para(fig, 0.05, 0.66, "RMS error: the root mean square over the run of theta'' - N^T X_est, the measured "
-          "acceleration against the model at each sample's estimate (the paper's column; both forms fit every sample "
-          "exactly, to rounding, which is why only the null-space form's X is right). Error %: |X_est - X_loaded| / "
+    _para(fig, 0.05, 0.78, "X_est: least squares (paper eq. 8); X_est NSS: with the null-space refinement (eq. 9-15). "
+          "RMS error: the root mean square over the run of theta'' - N^T X_est, the measured acceleration against the "
+          "model at each sample's estimate (the paper's column). Both forms fit each sample exactly (one equation, "
+          "three unknowns), so the RMS error cannot tell them apart; they correct the prior in different directions: "
+          "least squares along the sample's regressor N (the smallest correction), the null-space form along its "
+          "weights w (1.5, 0.5, 6), which here points towards the loaded X. Error %: |X_est - X_loaded| / "
           "|X_loaded|. The printed plain error rates 31.960 and 399.427 % are not reached at one instant of the "
           "simulation: 31.960 holds until t = 218.08 s, 399.427 only from t = 219.06 s.")
     out.save(fig)
@@ -729,11 +798,12 @@ def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | N
     fig, axes = plt.subplots(6, 1, figsize=A4, sharex=True)
     _tilt_panel(axes[0], t, log["theta"], log["platform"], "platform tilt",
                 f"{axis}, {case}: adaptive controller with our surfaces (Figures 9-11 of the paper)")
-    axes[1].plot(t, real, label="theta'' real", lw=1.6)
-    axes[1].plot(t, full, "--", color="k", lw=0.9, label="the plant's model at the estimated X (with the platform's motion)")
-    axes[1].plot(t, log["theta_ddot_model"], ":", color="C3", label="paper eq. 4, N^T X, at the estimated X")
+    axes[1].plot(t, real, label="real", lw=1.6)
+    axes[1].plot(t, full, "--", color="k", lw=0.9, label="plant model at the estimated X")
+    axes[1].plot(t, log["theta_ddot_model"], ":", color="C3", label="paper eq. 4 at the estimated X")
     axes[1].set_ylabel("theta'' (rad/s^2)")
-    axes[1].legend(loc="upper right", bbox_to_anchor=(1.0, 1.0), fontsize=6.5)
+    # between the loading's transient and the platform's motion (t = 1.5 .. 4.5 s), where every curve is flat
+    axes[1].legend(loc="lower left", bbox_to_anchor=(0.12, 0.02), fontsize=6, framealpha=0.9)
     for ax, g in zip(axes[2:5], GAIN_NAMES):
         ax.plot(t, log[g])
         ax.set_ylabel(f"scheduled {GAIN_LABEL[g]}", fontsize=7)
@@ -747,12 +817,16 @@ def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | N
     fig.tight_layout(rect=(0, 0.075, 1, 1))
     rms = lambda e: float(np.sqrt(np.mean(e[moving] ** 2)))  # noqa: E731
     caption = (f"During the platform's motion the real theta'' differs from the plant's model at the estimated X by "
-               f"{rms(real - full):.2g} rad/s^2 RMS (the estimate explains the motion), from the paper's eq. 4 by "
+               f"{rms(real - full):.2g} rad/s^2 RMS (the estimate explains the motion; the dashed curve hides the "
+               "real one), from the paper's eq. 4 by "
                f"{rms(real - log['theta_ddot_model'].to_numpy()):.2g} rad/s^2 RMS: eq. 4 has no term for the "
                f"gimbal's pivot, {cfg.plant.pivot_height:g} m above the robot's axis, which the tilting robot "
                "accelerates (the identifying estimator's regressor has it, design/runtime/identifier.py).")
     if row is not None:
-        caption = (f"Table 2: overshoot {row['overshoot_deg']:.2f} deg, settling {settling_text(row)} s, ISE "
+        settling = settling_text(row)
+        settling = {"none": "none (the box never left the band)", "not settled": "not settled"}.get(settling,
+                                                                                                  settling + " s")
+        caption = (f"Table 2: overshoot {row['overshoot_deg']:.2f} deg, settling {settling}, ISE "
                    f"{row['ise']:.3e} rad^2 s; X3 estimate off by {100 * row['x3_error_end_of_loading']:.1f} % at the "
                    f"end of the loading, {100 * row['x3_error_end']:.1f} % at the end. " + caption)
     _para(fig, 0.06, 0.065, caption, size=7.5, width=130)
@@ -768,22 +842,25 @@ def _table2_page(out: _Pdf, t2: dict) -> None:
         rows, cases = [], list(dict.fromkeys(r["case"] for r in t2["rows"] if r["axis"] == axis))
         for case in cases:
             for r in (q for q in t2["rows"] if q["axis"] == axis and q["case"] == case):
-                rows.append([axis, case, r["controller"] + (", noisy" if r.get("sensors") == "noisy" else ""),
+                rows.append([case, r["controller"] + (", noisy" if r.get("sensors") == "noisy" else ""),
                              f"{r['overshoot_deg']:.2f}", settling_text(r), f"{r['ise']:.3e}"])
             p = t2.get("paper", {}).get(axis, {}).get(case)
             if p is not None:
-                rows.append([axis, case, "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}", "-"])
+                rows.append([case, "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}", "-"])
         fig = plt.figure(figsize=A4)
         _table(fig.add_axes([0.05, 0.35, 0.9, 0.6]),
-               ["axis", "case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
+               ["case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
                f"Table 2, {axis}: platform experiments in simulation (paper envelope: overshoot <= "
                f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s)", size=6.5)
         d = t2["definitions"][axis]
-        _para(fig, 0.05, 0.3, "ISE adaptive / oracle: " + ", ".join(
+        _para(fig, 0.05, 0.53, "ISE adaptive / oracle: " + ", ".join(
             f"{q['case']} {q['ise_adaptive_over_oracle']:.2f}" for q in t2["ise_ratio"] if q["axis"] == axis))
-        _para(fig, 0.05, 0.26, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
+        _para(fig, 0.05, 0.5, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
               f"{d['settle_before_s']:g} s settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']};"
-              f" 'none': the box never left the band; 'not settled': not back in it when the run ended. Oracle: gains "
-              f"optimised by the design NLP for the case's true plant; fixed: the paper's {_pid_text()}; paper, "
+              f" 'none': the box never left the band; 'not settled': not back in it when the run ended. Controllers: "
+              "adaptive: our surfaces with the identifying estimator (the product), exact sensors or, 'noisy', IMU "
+              "angle 0.05 deg and gyro 0.25 deg/s with no measured acceleration; adaptive-paper-estimator: our "
+              "surfaces with the paper's estimator; paper: the paper's surfaces and estimator; fixed: the paper's "
+              f"fixed PID {_pid_text()}; oracle: gains optimised by the design NLP for the case's true plant; paper, "
               "measured: the paper's Table 2 on the hardware.")
         out.save(fig)

@@ -102,7 +102,7 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
         out.append(Criterion("cost of the schedule over the point optimum there, max", f"<= {COST_LIMIT_PCT:g} %",
                              f"{cost:.2g} %", cost <= COST_LIMIT_PCT))
     lm = level_margins(cfg, schedule)
-    out.append(Criterion("phase margin at the luggage levels (X2 = 0), min", ">= 29 deg",
+    out.append(Criterion("phase margin at the luggage levels (X2 = 0), smallest |PM| over the crossovers", ">= 29 deg",
                          f"{lm.phase_margin_deg.min():.1f} deg", lm.phase_margin_deg.min() >= 29))
     out.append(Criterion("gain margin there, min", ">= 6 dB", f"{lm.gain_margin_db.min():.1f} dB",
                          lm.gain_margin_db.min() >= 6))
@@ -119,7 +119,7 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
         out.append(Criterion("Table 2, adaptive: settling, max", f"<= {env['settling_s']:g} s",
                              f"{settle:.2f} s" if settled else "not settled", settled and settle <= env["settling_s"]))
         ise = max(q["ise_adaptive_over_oracle"] for q in table2["ise_ratio"] if q["axis"] == cfg.axis)
-        out.append(Criterion("Table 2: ISE adaptive / oracle, max", "<= 1.25", f"{ise:.3f}", ise <= 1.25))
+        out.append(Criterion("Table 2 (exact sensors): ISE adaptive / oracle, max", "<= 1.25", f"{ise:.3f}", ise <= 1.25))
     if montecarlo is not None:
         s, n = montecarlo["summary"], montecarlo["runs"]
         for sensors, x3_limit in (("exact", 0.10), ("noisy", 0.20)):
@@ -136,10 +136,11 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
             key, what = ("x3_settle_max_s", "max") if sensors == "exact" else ("x3_settle_p95_s", "P95")
             out.append(Criterion(f"luggage change ({sensors}): X3 within 5 % after, {what}",
                                  f"<= {SETTLE_LIMIT_S:g} s", f"{lc[key]:.2f} s", lc[key] <= SETTLE_LIMIT_S))
-        error = s["table2/noisy"]["x3_error_end_p95"]
-        ms, x2, x3 = robust_ms(cfg, schedule, error)
-        out.append(Criterion(f"Ms on the true plant, X3 estimate off by the P95 error {100 * error:.1f} %, max",
-                             f"<= {service:g}", f"{ms:.3f}", ms <= service))
+        for key, when in (("x3_error_end_p95", "end of the run"), ("x3_error_end_of_loading_p95", "end of loading")):
+            error = s["table2/noisy"][key]
+            ms, _, _ = robust_ms(cfg, schedule, error)
+            out.append(Criterion(f"Ms on the true plant, X3 estimate off by +-{100 * error:.1f} % (noisy P95, {when}), max",
+                                 f"<= {service:g}", f"{ms:.3f}", ms <= service))
     if sensitivity is not None:
         cost = float(sensitivity.loc[sensitivity.x1_factor != 1.0, "cost_increase_pct"].max())
         out.append(Criterion("X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max",
@@ -152,4 +153,8 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
             out.append(Criterion(f"coupled 2-DOF gimbal ({sensors}): X3 error at the end, P95",
                                  f"<= {100 * x3_limit:.0f} %", f"{100 * c['x3_error_end_p95_coupled']:.1f} %",
                                  c["x3_error_end_p95_coupled"] <= x3_limit))
+        tolerance = coupled["settings"]["ise_tolerance"]
+        ratio = max(t["ise_ratio"] for t in coupled["table2"] if t["axis"] == cfg.axis)
+        out.append(Criterion("coupled 2-DOF gimbal, Table 2: ISE coupled / one-axis, max",
+                             f"<= {1 + tolerance:.2f}", f"{ratio:.3f}", ratio <= 1 + tolerance))
     return [Criterion(c.name, c.limit, c.value, bool(c.ok)) for c in out]

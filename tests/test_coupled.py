@@ -233,8 +233,8 @@ def _result() -> coupled.CoupledResult:
 
 
 def test_coupled_page_and_table(tmp_path):
-    """The report page renders on one A4 page from the result or its JSON; the printed table lists
-    every row."""
+    """The report's pages render on two A4 pages from the result or its JSON (the tables; the causes
+    and one case's response); the printed table lists every row."""
     from matplotlib.backends.backend_pdf import PdfPages
     from pypdf import PdfReader
 
@@ -258,10 +258,12 @@ def test_coupled_page_and_table(tmp_path):
     coupled_page(out, r.to_dict())
     out.pdf.close()
     reader = PdfReader(str(path))
-    assert out.pages == len(reader.pages) == 2
+    assert out.pages == len(reader.pages) == 4
     text = reader.pages[0].extract_text()
     for number in ("1.36", "1.125", "20.65", "+6.0"):
         assert number in text, number
+    assert "where the excess comes from" in reader.pages[1].extract_text()
+    assert reader.pages[2].extract_text() == text  # the result and its JSON give the same page
     table = r.table()
     assert table.count("\n5kg") == 4 and "pivot" in table and "+20 %" in table
 

@@ -1,6 +1,7 @@
 """The sign-off page of the committed reports carries the numbers of the outputs it comes from,
 and the margins it quotes agree with an outside oracle (python-control)."""
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -43,10 +44,15 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis):
         row = next((line for line in lines if line.startswith(c.name)), None)
         assert row is not None, c.name
         assert row == f"{c.name} {c.limit} {c.value} {'pass' if c.ok else 'FAIL'}", (row, c)
-    for name in ("Ms of the schedule over the validation grid (891 points), max", "Table 2: ISE adaptive / oracle, max",
+    for name in ("Ms of the schedule over the validation grid (891 points), max",
+                 "Table 2 (exact sensors): ISE adaptive / oracle, max",
                  "X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max"):
         assert any(line.startswith(name) for line in lines), name
     # the figures themselves, read straight from the sources
+    digest = hashlib.sha256((ROOT / "surfaces" / f"{axis}.json").read_bytes()).hexdigest()
+    assert digest[:16] in page  # the surfaces signed are the bytes in the tree
+    worst = max(t["ise_ratio"] for t in _coupled()["table2"] if t["axis"] == axis)
+    assert f"ISE coupled / one-axis, max <= 1.10 {worst:.3f}" in page
     solver = doc["provenance"]["solver"]
     assert f"{solver['solved']} / {solver['points']}" in page
     summary = mc["summary"]
