@@ -22,10 +22,10 @@ __all__ = ["coupled_page"]
 A4 = (8.27, 11.69)   # inches, as design/report.py's pages
 
 
-def _table(ax, header, rows, title, size=7.0):
+def _table(ax, header, rows, title, size=7.0, widths=None):
     ax.axis("off")
     t = ax.table(cellText=[[v if isinstance(v, str) else f"{v:.4g}" for v in r] for r in rows], colLabels=header,
-                 loc="upper center", cellLoc="center")
+                 loc="upper center", cellLoc="center", colWidths=widths)
     t.auto_set_font_size(False)
     t.set_fontsize(size)
     t.scale(1, 1.3)
@@ -70,14 +70,13 @@ def coupled_page(out, result) -> None:
     _table(fig.add_subplot(gs[0]), ["case", "axis", "sensors", "overshoot\n1-ax (deg)", "overshoot\ncpl (deg)",
                                  "settling\n1-ax (s)", "settling\ncpl (s)", "ISE 1-ax\n(rad^2 s)", "ISE cpl\n(rad^2 s)",
                                  "ISE ratio\n(-)", "inside\nenvelope", "X3 error\n1-ax (%)", "X3 error\ncpl (%)"],
-           rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant: overshoot (deg), settling (s), "
-                 "ISE (rad^2 s), X3 estimate's error at the end (%)")
+           rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant; X3 error: the estimate's at the end")
     dec = [[d["case"], d["axis"], f"{100 * (d['ise_ratio'] - 1):+.1f}"] + [f"{100 * d['parts'][k]:+.1f}" for k in PARTS]
            + [f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
     _table(fig.add_subplot(gs[1]), ["case", "axis", "excess\n(%)"] + [f"{k}\n(%)" for k in PARTS]
            + ["own platform\nonly (-)"], dec,
-           "The excess ISE split (exact sensors, % of the one-axis ISE); own platform only: the ISE ratio when the "
-           "other platform axis does not move")
+           "The excess ISE split (exact sensors, % of the one-axis ISE); own platform only: the ISE\nratio when "
+           "the other platform axis does not move")
     ax = fig.add_subplot(gs[2])
     mc = r.montecarlo
     if mc:
@@ -89,7 +88,8 @@ def coupled_page(out, result) -> None:
         _table(ax, ["sensors", "axis", "inside\n1-ax (%)", "inside\ncpl (%)", "P95 overshoot\n1-ax (deg)",
                     "P95 overshoot\ncpl (deg)", "ISE ratio\nmedian (-)", "ISE ratio\nP95 (-)", "P95 |X3 error|\n1-ax (%)",
                     "P95 |X3 error|\ncpl (%)"], mrows,
-               f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants")
+               f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants",
+               widths=[0.08, 0.07, 0.085, 0.085, 0.12, 0.12, 0.1, 0.1, 0.12, 0.12])
         ax.text(0, -0.02, textwrap.fill(
             f"All {mc['runs']} boxes are counted: the one-axis Monte Carlo's draws, run as drawn. Of them "
             f"{mc['non_physical']} are no real rigid body on the coupled model (a central moment of the drawn "

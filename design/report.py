@@ -59,13 +59,33 @@ def _text_pages(doc: _Pdf, title: str, lines: list[str], size: float = 7.0, widt
     for line in lines:
         indent = " " * min(len(line) - len(line.lstrip()) + 4, 40)
         wrapped += textwrap.wrap(line, width, subsequent_indent=indent, drop_whitespace=False) or [""]
-    per_page = int((0.935 - 0.04) * A4[1] * 72 / (size * 1.2 * 1.03))  # matplotlib's line spacing 1.2
-    for start in range(0, max(len(wrapped), 1), per_page):
+    fit = lambda sz: int((0.935 - 0.04) * A4[1] * 72 / (sz * 1.2 * 1.03))  # noqa: E731  (line spacing 1.2)
+    # a few lines over a page: a slightly smaller font rather than a page of three lines
+    sizes = [round(float(sz), 1) for sz in np.arange(size, 6.19, -0.2)]
+    fewest = len(_paginate(wrapped, fit(sizes[-1])))
+    size = next(sz for sz in sizes if len(_paginate(wrapped, fit(sz))) == fewest)
+    for k, (start, end) in enumerate(_paginate(wrapped, fit(size))):
         fig = plt.figure(figsize=A4)
-        fig.text(0.06, 0.965, title + (" (continued)" if start else ""), fontsize=12, weight="bold", va="top")
-        fig.text(0.06, 0.935, "\n".join(wrapped[start:start + per_page]), fontsize=size, family="monospace",
-                 va="top")
+        fig.text(0.06, 0.965, title + (" (continued)" if k else ""), fontsize=12, weight="bold", va="top")
+        fig.text(0.06, 0.935, "\n".join(wrapped[start:end]), fontsize=size, family="monospace", va="top")
         doc.save(fig)
+
+
+def _paginate(lines: list[str], per_page: int) -> list[tuple[int, int]]:
+    """(start, end) of each page: at most ``per_page`` lines, and an indented line (a key's comment
+    block, a wrapped line) kept with the line above it: the break goes before the block, unless
+    the block is longer than half a page."""
+    pages, start = [], 0
+    while start < len(lines) or not pages:
+        end = min(start + per_page, len(lines))
+        back = end
+        while back < len(lines) and lines[back][:1] == " " and back > start + per_page // 2:
+            back -= 1
+        if back < end and lines[back][:1] != " ":
+            end = back
+        pages.append((start, end))
+        start = end if end > start else start + 1
+    return pages
 
 
 def _para(fig, x: float, y: float, text: str, size: float = 8.0, width: int = 120):
@@ -170,7 +190,7 @@ def _signoff_page(out: _Pdf, r: AxisInputs) -> None:
     _para(fig, 0.06, 0.925, f"Surfaces {r.doc_path} ({r.doc['schema']}) sha256 {digest[:16]}... (as in "
           f"surfaces/{r.cfg.axis}.h and on the coefficient pages), configuration sha256 "
           f"{r.doc.get('provenance', {}).get('config_sha256', '?')[:16]}... " + verdict, size=8, width=125)
-    _table(fig.add_axes([0.04, 0.2, 0.92, 0.68]), ["criterion", "limit", "measured", "result"],
+    _table(fig.add_axes([0.04, 0.19, 0.92, 0.665]), ["criterion", "limit", "measured", "result"],
            [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=7,
            widths=[0.6, 0.14, 0.14, 0.12])
     _para(fig, 0.06, 0.17, "Sources: the points table (grid), the validation between grid points (a grid 2x denser "
@@ -232,8 +252,8 @@ def _cover_page(out: _Pdf, r: AxisInputs) -> None:
         violations = int((v.ms > service).sum())
         tighter = int((~v["meets_ms"]).sum())
         _table(fig.add_axes([0.06, 0.30, 0.88, 0.2]),
-               ["points", "density", "re-solved", f"Ms > {service:g}", "past design Ms", "median %", "max %",
-                "Ms max", "PM min (deg)"],
+               ["points", "density (x grid)", "re-solved", f"Ms > {service:g}", "past design Ms", "median %", "max %",
+                "Ms max (-)", "PM min (deg)"],
                [[str(len(v)), f"{v.attrs.get('density', '?')}x", str(v.attrs.get("resolved", 0)), str(violations),
                  str(tighter), float(v.cost_increase_pct.median()), float(v.cost_increase_pct.max()),
                  float(v.ms.max()), float(v.phase_margin_deg.min())]],
@@ -353,7 +373,7 @@ def _selection_page(out: _Pdf, r: AxisInputs) -> None:
             "costs are at twice the level spacing (a level left out), so pessimistic: the schedule's own cost between "
             "its levels is the validation's (cover page). "
             "'-': not computed (a model the remaining levels cannot determine, or not on the shortlist).")
-    fig.text(0.04, 0.06, textwrap.fill(note, 160), fontsize=6.5, va="top")
+    fig.text(0.04, 0.1, textwrap.fill(note, 160), fontsize=6.5, va="top")
     out.save(fig)
 
 
@@ -392,7 +412,7 @@ def _table2_montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
     if r.table2 is not None:
         _axis_table2(fig, r)
     if r.montecarlo is not None:
-        _montecarlo_table(fig, r, top=0.6 if r.table2 is not None else 0.92)
+        _montecarlo_table(fig, r, top=0.565 if r.table2 is not None else 0.92)
     out.save(fig)
 
 
@@ -416,7 +436,7 @@ def _axis_table2(fig, r: AxisInputs) -> None:
                                                   "ISE (rad^2 s)"], rows,
            f"Table 2, {axis}: the platform test (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, settling "
            f"<= {env['settling_s']:g} s)", size=7, widths=[0.12, 0.4, 0.16, 0.16, 0.16])
-    _para(fig, 0.05, 0.675, "Settling: from the start of each platform motion to the last exit from the band (5 % of "
+    _para(fig, 0.05, 0.64, "Settling: from the start of each platform motion to the last exit from the band (5 % of "
           "the platform tilt), the longer of tilt and return; 'none': the box never left the band; 'not settled': "
           f"it had not come back when the run ended. Fixed PID: the paper's {_pid_text()}. Simulation on this "
           "toolchain's plant; the paper's values are its measurements on the hardware.", size=7.5, width=130)
@@ -428,6 +448,9 @@ def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
 
     mc, env = r.montecarlo, TABLE2_ENVELOPE
     fig, axes = plt.subplots(3, 2, figsize=A4)
+    worst = max(100 * np.max(np.abs(mc["per_run"][f"table2/{sensors}/adaptive"][f"x3_error_{n}"]))
+                for sensors in ("exact", "noisy") for n in ("end_of_loading", "end_of_motion", "end"))
+    x3_bins = np.linspace(0, max(10.0, 10 * np.ceil(worst / 10)), 41)  # every box on the axis, the worst too
     for col, sensors in enumerate(("exact", "noisy")):
         run = mc["per_run"][f"table2/{sensors}/adaptive"]
         true = mc["per_run"][f"table2/{sensors}/true-x"]
@@ -443,8 +466,6 @@ def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
         ax.axvline(env["settling_s"], color="r", ls=":")
         ax.set(xlabel="settling (s)", ylabel="boxes", title=f"settling, {sensors} sensors (0: never left the band)")
         ax = axes[2, col]
-        worst = max(100 * np.max(np.abs(run[f"x3_error_{n}"])) for n in ("end_of_loading", "end_of_motion", "end"))
-        x3_bins = np.linspace(0, max(10.0, 10 * np.ceil(worst / 10)), 41)  # every box on the axis, the worst too
         for name, label in (("end_of_loading", "end of loading"), ("end_of_motion", "end of the tilt"),
                             ("end", "end of the run")):
             ax.hist(100 * np.abs(run[f"x3_error_{name}"]), x3_bins, histtype="step", label=label)
@@ -482,9 +503,8 @@ def _margins_page(out: _Pdf, r: AxisInputs) -> None:
     mag_ax.axhline(0, color="k", lw=0.5)
     ph_ax.axhline(-180, color="k", lw=0.5)
     c = r.cfg.loop_constants
-    mag_ax.set(ylabel="|L(jw)| (dB)", title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0\n"
-               f"C: PID with derivative filter {1e3 * c.d_filter:g} ms; P: the pendulum; lag: motor torque lag "
-               f"{1e3 * c.torque_lag:g} ms; Td: loop delay {1e3 * c.delay:g} ms")
+    mag_ax.set(xlabel="frequency (rad/s)", ylabel="|L(jw)| (dB)",
+               title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0")
     ph_ax.set(xlabel="frequency (rad/s)", ylabel="phase of L (deg)")
     mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6.5, title="luggage, X3 (1/(kg m^2))",
                   title_fontsize=6.5)
@@ -493,8 +513,9 @@ def _margins_page(out: _Pdf, r: AxisInputs) -> None:
             "gain margin\n(dB)", "phase margin\n(deg)", "at crossover\n(rad/s)", "delay margin\n(ms)", "Ms\n(-)"],
            [[f"{q.mass_kg:g}", q.x3, q.kp, q.ki, q.kd, q.gain_margin_db, q.phase_margin_deg, q.crossover,
              1e3 * q.delay_margin_s, q.ms] for q in lm.itertuples()],
-           "Margins at each luggage level: the phase margin at the crossover where it is smallest in magnitude, the\n"
-           "delay margin the smallest over all crossovers (python-control's margin() and stability_margins() agree, tests/test_signoff.py)",
+           "Margins at each luggage level: the phase margin at the crossover where it is smallest in magnitude,\n"
+           "the delay margin the smallest over all crossovers (python-control's margin() and stability_margins()\n"
+           "agree, tests/test_signoff.py)",
            size=6.5)
     join = lambda values, fmt: " / ".join(fmt.format(v) for v in values)  # noqa: E731
     rows = [[f"{q.mass_kg:g}", str(len(q.crossovers)), join([w_ for w_, _ in q.crossovers], "{:.4g}"),
@@ -508,7 +529,8 @@ def _margins_page(out: _Pdf, r: AxisInputs) -> None:
     _para(fig, 0.05, 0.07, "A crossover's phase margin is 180 deg + arg L wrapped to (-180, 180] (MATLAB's allmargin, "
           "python-control): a negative one where |L| rises through 1 over the pendulum's resonance is no instability "
           "(the closed loop's poles decide, last column); a delay turns L clockwise only, so there it must add "
-          "360 deg + PM.", size=7)
+          f"360 deg + PM. C: PID with a derivative filter of {1e3 * c.d_filter:g} ms; P: the pendulum of the level's X; "
+          f"lag: the motor's torque lag, {1e3 * c.torque_lag:g} ms; Td: the loop delay, {1e3 * c.delay:g} ms.", size=7)
     out.save(fig)
 
 
@@ -518,8 +540,8 @@ def _coefficient_pages(out: _Pdf, r: AxisInputs) -> None:
              for g in GAIN_NAMES if "fixed" in r.doc["gains"][g]]
     fixed_line = ("Fixed over the whole domain: " + ", ".join(fixed) + ". ") if fixed else ""
     domain = r.schedule.domain
-    x3_check = 0.5 * (domain.x3[0] + domain.x3[1])  # between the two first levels, off the grid
-    x2_check = 0.3 * domain.halfwidth(x3_check)
+    x3_check = round(0.5 * (domain.x3[0] + domain.x3[1]), 3)  # between the two first levels, off the grid
+    x2_check = round(0.3 * domain.halfwidth(x3_check), 3)
     check = r.schedule.gains(x2_check, x3_check)
     check_line = (f"Check value for a firmware port: X2 = {x2_check!r}, X3 = {x3_check!r} gives Kp, Ki, Kd = "
                   + ", ".join(repr(float(v)) for v in check) + ". ")
@@ -561,17 +583,23 @@ def _coefficient_pages(out: _Pdf, r: AxisInputs) -> None:
 def _validation_map_page(out: _Pdf, r: AxisInputs) -> None:
     v = r.validation
     fig, axes = plt.subplots(3, 1, figsize=A4)
-    for ax, col, label, cmap in ((axes[0], "cost_increase_pct", "cost increase against the point optimum (%)", "magma_r"),
-                                 (axes[1], "ms", "Ms of the scheduled gains", "viridis"),
+    cost = v["cost_increase_pct"]
+    # negative costs (gains past the point's tighter Ms bound) and positive ones apart: white at 0
+    norm = (matplotlib.colors.TwoSlopeNorm(0.0, float(cost.min()), float(cost.max()))
+            if cost.min() < 0 < cost.max() else None)
+    for ax, col, label, cmap in ((axes[0], "cost_increase_pct", "cost increase against the point optimum (%)",
+                                  "RdBu_r" if norm is not None else "magma_r"),
+                                 (axes[1], "ms", "Ms of the scheduled gains (-)", "viridis"),
                                  (axes[2], "phase_margin_deg", "phase margin of the scheduled gains (deg)", "viridis")):
-        sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6)
+        sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6, norm=norm if col == "cost_increase_pct" else None)
         fig.colorbar(sc, ax=ax, label=label)
         _xy_labels(ax)
         _pad(ax, v["x2"], v["x3"])
         ax.set_title(label)
     worst = v.nlargest(8, "cost_increase_pct")
-    axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="r", ms=9)
-    axes[0].set_title("cost increase against the point optimum (%); red circles: the 8 worst points")
+    axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="k" if norm is not None else "r", ms=9)
+    axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points"
+                      + ("; blue: below 0 (the gains break the point's tighter Ms bound)" if norm is not None else ""))
     fig.tight_layout()
     out.save(fig)
 
@@ -582,11 +610,11 @@ def _validation_table_page(out: _Pdf, r: AxisInputs) -> None:
     fig = plt.figure(figsize=A4)
     cols = ["x2", "x3", "kp", "ki", "kd", "kp_opt", "ki_opt", "kd_opt", "cost_increase_pct", "ms", "phase_margin_deg"]
     _table(fig.add_axes([0.04, 0.5, 0.92, 0.45]),
-           ["X2 (1/s^2)", "X3 (1/(kg m^2))", "Kp", "Ki", "Kd", "Kp opt", "Ki opt", "Kd opt", "cost (+%)", "Ms (-)",
-            "PM (deg)"],
+           ["X2\n(1/s^2)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
+            "Kp opt\n(N m/rad)", "Ki opt\n(N m/(rad s))", "Kd opt\n(N m s/rad)", "cost\n(+%)", "Ms\n(-)", "PM\n(deg)"],
            worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=6.5,
-           widths=[0.09, 0.12] + [0.079] * 9)
-    _para(fig, 0.05, 0.48, "Gains in N m/rad (Kp), N m/(rad s) (Ki), N m s/rad (Kd); scheduled and optimised at "
+           widths=[0.07, 0.09] + [0.092] * 6 + [0.09, 0.05, 0.05])
+    _para(fig, 0.05, 0.735, "Gains in N m/rad (Kp), N m/(rad s) (Ki), N m s/rad (Kd); scheduled and optimised at "
           "the point ('opt'). cost: the closed-loop cost of the scheduled gains over the point optimum's, in %.",
           size=7.5)
     out.save(fig)

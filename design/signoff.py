@@ -107,7 +107,7 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
     out.append(Criterion("gain margin there, min", ">= 6 dB", f"{lm.gain_margin_db.min():.1f} dB",
                          lm.gain_margin_db.min() >= 6))
     dt = cfg.controller.sample_time
-    out.append(Criterion("delay margin there, min", f"> {1e3 * dt:g} ms (one sample)",
+    out.append(Criterion("delay margin there, min", f"> {1e3 * dt:g} ms (1 sample)",
                          f"{1e3 * lm.delay_margin_s.min():.1f} ms", lm.delay_margin_s.min() > dt))
     env = TABLE2_ENVELOPE
     if table2 is not None:

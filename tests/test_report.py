@@ -110,3 +110,19 @@ def test_reproduction_report(tmp_path):
     flat = " ".join(text.split())  # the case page's caption: its Table 2 row and the models' fit, stated
     assert "Table 2: overshoot 1.89 deg, settling 1.14 s" in flat and "off by 3.4 % at the end of the loading" in flat
     assert "rad/s^2 RMS" in flat
+
+
+def test_configuration_pages_keep_a_key_with_its_comment_block():
+    """Every line on exactly one page, in order, no page over its length, and a page break never
+    between a key and the indented comment lines under it (unless the block is over half a page)."""
+    from design.report import _paginate
+
+    lines = [("    # more" if k % 7 else "key = 1  # why") for k in range(200)]
+    for per_page in (20, 33, 87):
+        pages = _paginate(lines, per_page)
+        assert [i for s, e in pages for i in range(s, e)] == list(range(len(lines)))
+        assert all(0 < e - s <= per_page for s, e in pages)
+        assert all(not lines[s].startswith(" ") for s, _ in pages[1:])  # each page starts at a key
+    assert _paginate([], 10) == [(0, 0)]
+    long_block = ["key = 1"] + ["    # more"] * 50
+    assert _paginate(long_block, 20)[0] == (0, 20)  # a block longer than half a page is split
