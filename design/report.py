@@ -585,8 +585,9 @@ def _validation_map_page(out: _Pdf, r: AxisInputs) -> None:
     fig, axes = plt.subplots(3, 1, figsize=A4)
     cost = v["cost_increase_pct"]
     # negative costs (gains past the point's tighter Ms bound) and positive ones apart: white at 0
+    # (a few 1e-8 % below 0 are the solver's tolerance, not a bound: they stay on the one-sided scale)
     norm = (matplotlib.colors.TwoSlopeNorm(0.0, float(cost.min()), float(cost.max()))
-            if cost.min() < 0 < cost.max() else None)
+            if cost.min() < -1e-3 and cost.max() > 0 else None)
     for ax, col, label, cmap in ((axes[0], "cost_increase_pct", "cost increase against the point optimum (%)",
                                   "RdBu_r" if norm is not None else "magma_r"),
                                  (axes[1], "ms", "Ms of the scheduled gains (-)", "viridis"),
@@ -599,7 +600,7 @@ def _validation_map_page(out: _Pdf, r: AxisInputs) -> None:
     worst = v.nlargest(8, "cost_increase_pct")
     axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="k" if norm is not None else "r", ms=9)
     axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points"
-                      + ("; blue: below 0 (the gains break the point's tighter Ms bound)" if norm is not None else ""))
+                      + ("\nblue: below 0, where the gains break the point's tighter Ms bound" if norm is not None else ""))
     fig.tight_layout()
     out.save(fig)
 
@@ -875,14 +876,15 @@ def _table2_page(out: _Pdf, t2: dict) -> None:
             p = t2.get("paper", {}).get(axis, {}).get(case)
             if p is not None:
                 rows.append([case, "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}", "-"])
+        ratios = ", ".join(f"{q['case']} {q['ise_adaptive_over_oracle']:.2f}" for q in t2["ise_ratio"]
+                           if q["axis"] == axis)
         fig = plt.figure(figsize=A4)
-        _table(fig.add_axes([0.05, 0.35, 0.9, 0.6]),
+        _table(fig.add_axes([0.05, 0.52, 0.9, 0.42]),
                ["case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
                f"Table 2, {axis}: platform experiments in simulation (paper envelope: overshoot <= "
-               f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s)", size=6.5)
+               f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s)\nISE adaptive / oracle: {ratios}",
+               size=6.5)
         d = t2["definitions"][axis]
-        _para(fig, 0.05, 0.53, "ISE adaptive / oracle: " + ", ".join(
-            f"{q['case']} {q['ise_adaptive_over_oracle']:.2f}" for q in t2["ise_ratio"] if q["axis"] == axis))
         _para(fig, 0.05, 0.5, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
               f"{d['settle_before_s']:g} s settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']};"
               f" 'none': the box never left the band; 'not settled': not back in it when the run ended. Controllers: "
@@ -890,5 +892,5 @@ def _table2_page(out: _Pdf, t2: dict) -> None:
               "angle 0.05 deg and gyro 0.25 deg/s with no measured acceleration; adaptive-paper-estimator: our "
               "surfaces with the paper's estimator; paper: the paper's surfaces and estimator; fixed: the paper's "
               f"fixed PID {_pid_text()}; oracle: gains optimised by the design NLP for the case's true plant; paper, "
-              "measured: the paper's Table 2 on the hardware.")
+              "measured: the paper's Table 2 on the hardware.", size=7.5, width=130)
         out.save(fig)
