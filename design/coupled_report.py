@@ -16,29 +16,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .coupled import AXES, PARTS, CoupledResult  # noqa: E402
+from .experiments import settling_text  # noqa: E402
+from .report import A4  # noqa: E402
+from .report import _table as report_table  # noqa: E402
 
 __all__ = ["coupled_page"]
 
-A4 = (8.27, 11.69)   # inches, as design/report.py's pages
-
-
 def _table(ax, header, rows, title, size=7.0, widths=None):
-    ax.axis("off")
-    t = ax.table(cellText=[[v if isinstance(v, str) else f"{v:.4g}" for v in r] for r in rows], colLabels=header,
-                 loc="upper center", cellLoc="center", colWidths=widths)
-    t.auto_set_font_size(False)
-    t.set_fontsize(size)
-    t.scale(1, 1.3)
-    if any("\n" in h for h in header):
-        for k in range(len(header)):
-            t[0, k].set_height(2 * t[0, k].get_height())
-    ax.set_title(title, loc="left", fontsize=8)
-
-
-def _settling(d: dict) -> str:
-    if not d["left_band"]:
-        return "none"
-    return f"{d['settling_s']:.2f}" if d["settled"] else "not settled"
+    """The report's table with this page's taller rows and smaller title."""
+    report_table(ax, header, rows, title, size, widths, row_scale=1.3, title_size=8)
 
 
 def coupled_page(out, result) -> None:
@@ -63,7 +49,7 @@ def coupled_page(out, result) -> None:
     gs = fig.add_gridspec(3, 1, height_ratios=[3.0, 1.7, 1.6], left=0.06, right=0.97, top=0.83,
                           bottom=0.06, hspace=0.3)
     rows = [[t["case"], t["axis"], t["sensors"], f"{t['one_axis']['overshoot_deg']:.2f}",
-             f"{t['coupled']['overshoot_deg']:.2f}", _settling(t["one_axis"]), _settling(t["coupled"]),
+             f"{t['coupled']['overshoot_deg']:.2f}", settling_text(t["one_axis"]), settling_text(t["coupled"]),
              f"{t['one_axis']['ise']:.3e}", f"{t['coupled']['ise']:.3e}", f"{t['ise_ratio']:.3f}",
              "yes" if t["inside"] else "NO", f"{100 * t['one_axis']['x3_error_end']:+.1f}",
              f"{100 * t['coupled']['x3_error_end']:+.1f}"] for t in r.table2]

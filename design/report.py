@@ -93,18 +93,21 @@ def _para(fig, x: float, y: float, text: str, size: float = 8.0, width: int = 12
     fig.text(x, y, textwrap.fill(text, width), fontsize=size, va="top")
 
 
-def _table(ax, header: list[str], rows: list[list], title: str | None = None, size: float = 7.0, widths=None):
+def _table(ax, header: list[str], rows: list[list], title: str | None = None, size: float = 7.0, widths=None,
+           row_scale: float = 1.25, title_size: float | None = None):
+    """A table of text cells (numbers as 4 significant digits) in ``ax``, header rows with a line
+    break twice as tall; ``row_scale`` stretches the rows, ``title_size`` None: the axes' title size."""
     ax.axis("off")
     cells = [[v if isinstance(v, str) else f"{v:.4g}" for v in r] for r in rows]
     t = ax.table(cellText=cells, colLabels=header, loc="upper center", cellLoc="center", colWidths=widths)
     t.auto_set_font_size(False)
     t.set_fontsize(size)
-    t.scale(1, 1.25)
+    t.scale(1, row_scale)
     if any("\n" in h for h in header):
         for k in range(len(header)):
             t[0, k].set_height(2 * t[0, k].get_height())
     if title:
-        ax.set_title(title, loc="left")
+        ax.set_title(title, loc="left", **({} if title_size is None else {"fontsize": title_size}))
 
 
 # --------------------------------------------------------------------------------------

@@ -76,13 +76,13 @@ def row_chains(n: int, known=frozenset()) -> list[list[list[tuple[int, int | Non
     mid = n // 2
 
     def side(indices, step):
-        chains, chain = [], []
+        chains = [[]]
         for i in indices:
-            if i in known:
-                chains, chain = chains + [chain] if chain else chains, []
-            else:
-                chain.append((i, i - step))
-        return chains + [chain] if chain else chains
+            if i not in known:
+                chains[-1].append((i, i - step))
+            elif chains[-1]:  # a known point ends the chain inside it
+                chains.append([])
+        return [c for c in chains if c]
 
     return [[] if mid in known else [[(mid, None)]], side(range(mid + 1, n), 1), side(range(mid - 1, -1, -1), -1)]
 
