@@ -41,6 +41,7 @@ from .loop import sensitivity_peak
 from .paper import PAPER_MODELS
 from .runtime.domain import Domain
 from .runtime.models import COORDINATES
+from .runtime.terms import poly_terms
 from .surface import fit_model
 from .tuning import TuningProblem
 
@@ -174,12 +175,29 @@ def _closed_loop(gain: str, model: str, coord: str, table: pd.DataFrame, domain:
             "grid_cost_max_pct": float(at_grid.max()), "ms_violations": violations + v_grid}
 
 
+RANK_DIGITS = 6
+"""Scores are compared to this many significant digits: two candidates that fit the same surface (poly24 and
+poly34 of a gain even in X2, whose odd terms are 0) score the same up to rounding noise, which must not decide."""
+
+
+def _ranked(value: float) -> float:
+    return float(f"{value:.{RANK_DIGITS}g}")
+
+
+def _simpler(row: dict) -> tuple:
+    """The tie-break of equal scores: fewer coefficients first (the lookup table has one per grid point, the
+    most), then the name."""
+    terms = np.inf if row["model"] == "lut" else len(poly_terms(row["model"]))
+    return (terms, row["model"], row["coordinate"])
+
+
 def _score(row: dict) -> tuple:
     """The ranking of the shortlist: Ms violations, then the mean |cost change| between and at
-    the grid points, averaged."""
+    the grid points, averaged (to :data:`RANK_DIGITS`), then the simpler model."""
     if "cost_mean_abs_pct" not in row:
-        return (np.inf, np.inf)
-    return (row["ms_violations"], 0.5 * (row["cost_mean_abs_pct"] + row["grid_cost_mean_abs_pct"]))
+        return (np.inf, np.inf, *_simpler(row))
+    return (row["ms_violations"], _ranked(0.5 * (row["cost_mean_abs_pct"] + row["grid_cost_mean_abs_pct"])),
+            *_simpler(row))
 
 
 NOISE = 1e-9
@@ -209,7 +227,7 @@ def select_models(cfg: AxisConfig, table: pd.DataFrame, problem: TuningProblem |
             r["paper"] = r["model"] == paper and r["coordinate"] == "x3"
         if model == "auto":
             eligible = sorted((r for r in rows if r["coordinate"] == cfg.coordinate and r["lolo_rms"] is not None
-                               and not r["gates"]), key=lambda r: r["lolo_rms"])
+                               and not r["gates"]), key=lambda r: (_ranked(r["lolo_rms"]), *_simpler(r)))
             pool = eligible[:SHORTLIST] + [r for r in eligible[SHORTLIST:] if r["model"] == "lut"]
         else:
             pool = [r for r in rows if r["model"] == model and r["coordinate"] == cfg.coordinate]
