@@ -66,7 +66,7 @@ $(COUPLED): $(OURS) $(TOMLS) design/axes/coupled.toml $(COUPLED_CODE) | $(STAMP)
 reports: $(REPORTS) ## render the review PDFs (axis reports with validation and Monte Carlo, reproduction)
 
 # one process for the three PDFs: Table 2 is computed once for all of them and the validation
-# sweeps of both axes share one pool (design/review.py)
+# sweeps of both axes share one pool (design/pages/review.py)
 $(REPORTS) &: $(OURS) $(PAPER) $(TOMLS) $(MC) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis $(AXES) --reproduction
 

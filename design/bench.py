@@ -2,8 +2,8 @@
 scaling, and the runtime in Python and in C (``design/runtime/c``). Writes
 ``reports/bench.json`` and prints a table.
 
-The baseline solves the same problem as :class:`design.tuning.TuningProblem` the way a
-Python user would without CasADi: the same closed loop (:func:`design.closedloop.closed_loop_rhs`
+The baseline solves the same problem as :class:`design.tuning.problem.TuningProblem` the way a
+Python user would without CasADi: the same closed loop (:func:`design.model.closedloop.closed_loop_rhs`
 on numpy), integrated by ``scipy.integrate.solve_ivp`` (RK45) inside
 ``scipy.optimize.minimize`` with SLSQP, finite-difference gradients, the same Ms constraint
 at the same frequencies, the same bounds and the same scaling of the gains. Both solvers
@@ -28,12 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plant
+from .model import plant
 from .atomic import atomic_write_text
-from .closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
+from .model.closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
 from .config import GAIN_NAMES, AxisConfig, load_axis
-from .loop import loop_response
-from .tuning import TuningProblem
+from .model.loop import loop_response
+from .tuning.problem import TuningProblem
 
 __all__ = ["ScipyProblem", "bench_points", "run_bench", "main"]
 
@@ -164,7 +164,7 @@ def _per_point(cfgs, n_jobs, progress) -> list[dict]:
 
 
 def _scaled(cfg: AxisConfig, x2_points: int | None = None, density: int | None = None) -> AxisConfig:
-    from .validation import dense_config
+    from .studies.validation import dense_config
 
     if density:
         return dense_config(cfg, density)
@@ -176,7 +176,7 @@ def _timed_sweep(cfgs, n_jobs, cache) -> tuple[float, int]:
     included, as in `make surfaces`), and its number of points."""
     from joblib.externals.loky import get_reusable_executor
 
-    from .sweep import sweep_axes
+    from .tuning.sweep import sweep_axes
 
     get_reusable_executor().shutdown(wait=True)  # no worker keeps a compiled NLP from a previous run
     t0 = time.perf_counter()
@@ -250,7 +250,7 @@ def _c_runtime(surfaces: Path) -> dict:
     """Per-sample cost of the C port in double (design/runtime/c, -O2): one controller stepped
     through the samples of :func:`_runtime` in one C loop, with the same sensor sets, and the
     identifying estimator's direct form (theta'' and phi'' given) besides."""
-    from .firmware import CController
+    from .firmware.driver import CController
     from .runtime.schedule import GainSchedule
 
     rng = np.random.default_rng(0)
@@ -271,12 +271,12 @@ def _c_runtime(surfaces: Path) -> dict:
 
 
 def _c_montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
-    """The Monte Carlo's runs of the product (:func:`design.montecarlo.run_adaptive`: Table 2
+    """The Monte Carlo's runs of the product (:func:`design.studies.montecarlo.run_adaptive`: Table 2
     and the stairs with both sensor sets, and the load change, at the configured number of
     boxes) with the C controllers stepped by ``gimbal_controller_step_many``, timed; the
     library is compiled in every worker, inside the time."""
-    from . import montecarlo
-    from .firmware import CBatchController
+    from .studies import montecarlo
+    from .firmware.driver import CBatchController
 
     result = montecarlo.run_adaptive(surfaces=Path(surfaces), n_jobs=n_jobs, batch=CBatchController)
     simulated = {axis: sum(len(next(iter(figures.values()))) for figures in r["per_run"].values())
@@ -290,7 +290,7 @@ def _c_montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
 
 def _montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
     """The whole Monte Carlo (``python -m design montecarlo``) at its configured size, timed."""
-    from . import montecarlo
+    from .studies import montecarlo
 
     t0 = time.perf_counter()
     result = montecarlo.run(surfaces=Path(surfaces), n_jobs=n_jobs, progress=progress)

@@ -33,8 +33,8 @@ def _dask_client(args):
 
 def _cmd_surfaces(args) -> int:
     from .config import load_axis
-    from .pipeline import run_surfaces
-    from .sweep import DEFAULT_CACHE
+    from .fit.pipeline import run_surfaces
+    from .tuning.sweep import DEFAULT_CACHE
 
     cfgs = [load_axis(a) for a in args.axis]  # every configuration is checked before any solve
     client = _dask_client(args)
@@ -50,7 +50,7 @@ def _cmd_surfaces(args) -> int:
 
 def _cmd_paper(args) -> int:
     from .config import load_axis
-    from .paper import write_paper_surfaces
+    from .fit.paper import write_paper_surfaces
 
     for axis in args.axis:
         path = write_paper_surfaces(load_axis(axis), Path(args.out))
@@ -59,7 +59,7 @@ def _cmd_paper(args) -> int:
 
 
 def _cmd_export_c(args) -> int:
-    from .export_c import write_header
+    from .firmware.headers import write_header
 
     for path in args.files:
         print(f"wrote {write_header(path, None if args.out is None else Path(args.out))}", file=sys.stderr)
@@ -79,7 +79,7 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .review import review
+    from .pages.review import review
 
     review(tuple(args.axis), Path(args.surfaces), Path(args.out), args.reproduction, args.density, args.jobs)
     return 0
@@ -92,7 +92,7 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_montecarlo(args) -> int:
-    from . import montecarlo
+    from .studies import montecarlo
 
     client = _dask_client(args)
     try:
@@ -104,16 +104,16 @@ def _cmd_montecarlo(args) -> int:
 
 
 def _cmd_coupled(args) -> int:
-    from . import coupled
+    from .studies import coupled
 
     return coupled.main(Path(args.out), runs=args.runs, seed=args.seed, n_jobs=args.jobs,
                         montecarlo=not args.no_montecarlo)
 
 
 def _cmd_reproduce(args) -> int:
-    from . import reproduce
+    from .studies import table1
 
-    return reproduce.main(args.table, as_json=args.json)
+    return table1.main(args.table, as_json=args.json)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -188,9 +188,9 @@ def _parser() -> argparse.ArgumentParser:
 def _failures():
     """(exception type, exit code, line printed): how a stage's refusal reaches the user."""
     from .config import ConfigError
-    from .pipeline import PipelineError
+    from .fit.pipeline import PipelineError
     from .runtime.schedule import SurfaceFileError
-    from .sweep import SweepFailed, SweepInterrupted
+    from .tuning.sweep import SweepFailed, SweepInterrupted
 
     return ((ConfigError, lambda e: 2, "configuration error: {}"), (UsageError, lambda e: 2, "error: {}"),
             (SurfaceFileError, lambda e: 2, "error: {}"),

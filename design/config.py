@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from .loop import LoopConstants
-from .plant import GRAVITY, PendulumParams, x_from_physical
+from .model.loop import LoopConstants
+from .model.plant import GRAVITY, PendulumParams, x_from_physical
 from .runtime.contract import AXES, GAIN_NAMES
 from .runtime.domain import Domain
 from .runtime.models import COORDINATES
-from .scenario import PlatformProfile, StairProfile
+from .model.scenario import PlatformProfile, StairProfile
 
 __all__ = [
     "ConfigError",
@@ -203,7 +203,7 @@ class ExperimentConfig:
 
 @dataclass(frozen=True)
 class StairsConfig:
-    """The stair-climbing profile about this axis (:class:`design.scenario.StairProfile`),
+    """The stair-climbing profile about this axis (:class:`design.model.scenario.StairProfile`),
     after ``experiment.settle`` s with the luggage loaded, simulated ``after`` s beyond it."""
 
     tilt_deg: float
@@ -217,7 +217,7 @@ class StairsConfig:
 
 @dataclass(frozen=True)
 class MonteCarloConfig:
-    """Random luggage for the Monte Carlo of the whole chain (:mod:`design.montecarlo`):
+    """Random luggage for the Monte Carlo of the whole chain (:mod:`design.studies.montecarlo`):
     ``runs`` boxes from ``seed``, the luggage's mass (kg) and its centre of gravity's depth
     below the axis (m) uniform in their ranges, its holding torque a share of the domain's
     largest at that load uniform in ``offset``; X1 from the physical table, X3 from the

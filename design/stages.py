@@ -25,19 +25,19 @@ COMMAND = ("design/cli.py", "design/__main__.py")  # `python -m design STAGE`: s
 
 STAGES = {
     # one solved grid point: the sweep, the NLP and everything they import
-    "points": (("design/sweep.py",), ()),
+    "points": (("design/tuning/sweep.py",), ()),
     # our surfaces: points, fit, export (design/axes/<axis>.toml are the data)
-    "surfaces": (("design/pipeline.py",), COMMAND),
+    "surfaces": (("design/fit/pipeline.py",), COMMAND),
     # the paper's published surfaces in the same format
-    "paper": (("design/paper.py",), COMMAND),
+    "paper": (("design/fit/paper.py",), COMMAND),
     # the C headers of the surfaces (surfaces/<axis>.h, from surfaces/<axis>.json)
-    "headers": (("design/export_c.py",), COMMAND),
+    "headers": (("design/firmware/headers.py",), COMMAND),
     # the Monte Carlo of the whole chain (reports/montecarlo.json)
-    "montecarlo": (("design/montecarlo.py",), COMMAND),
+    "montecarlo": (("design/studies/montecarlo.py",), COMMAND),
     # both axes on the coupled 2-DOF gimbal against the one-axis runs (reports/coupled.json)
-    "coupled": (("design/coupled.py",), COMMAND),
+    "coupled": (("design/studies/coupled.py",), COMMAND),
     # the review reports: validation sweeps, X1 study, Table 1 and 2, their pages
-    "reports": (("design/review.py",), COMMAND),
+    "reports": (("design/pages/review.py",), COMMAND),
     # the benchmarks of `make bench`
     "bench": (("design/bench.py",), COMMAND),
 }

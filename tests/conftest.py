@@ -45,8 +45,8 @@ def reduced_configs():
 def reduced_run(reduced_configs, tmp_path_factory):
     """One `surfaces` stage on the reduced grids of both axes, with a cache:
     (output folder, cache folder, results of run_surfaces)."""
-    from design.paper import write_paper_surfaces
-    from design.pipeline import run_surfaces
+    from design.fit.paper import write_paper_surfaces
+    from design.fit.pipeline import run_surfaces
 
     out = tmp_path_factory.mktemp("surfaces")
     cache = tmp_path_factory.mktemp("cache")
@@ -68,14 +68,14 @@ def roll_cfg():
 
 @pytest.fixture(scope="session")
 def pitch_problem(pitch_cfg):
-    from design.tuning import TuningProblem
+    from design.tuning.problem import TuningProblem
 
     return TuningProblem(pitch_cfg)
 
 
 @pytest.fixture(scope="session")
 def roll_problem(roll_cfg):
-    from design.tuning import TuningProblem
+    from design.tuning.problem import TuningProblem
 
     return TuningProblem(roll_cfg)
 

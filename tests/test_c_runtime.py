@@ -1,7 +1,7 @@
 """The C runtime (design/runtime/c) against the Python runtime (design/runtime), through ctypes.
 
 The C is built with the machine's compiler and the firmware's flags (every warning an error,
-design.firmware.WARNINGS), in double and in float (GIMBAL_FLOAT32), with every schedule at
+design.firmware.driver.WARNINGS), in double and in float (GIMBAL_FLOAT32), with every schedule at
 once in one translation unit: the committed surfaces/pitch.h and roll.h, the paper's
 polynomial documents and a document with a polynomial in 1/X3, exported here. A missing
 compiler fails these tests. Tolerances (issue 13): double gains 1e-12 relative and torques
@@ -24,14 +24,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design import firmware
+from design.firmware import driver as firmware
 from design.config import load_axis
-from design.export_c import header_text
-from design.montecarlo import draw_luggage
+from design.firmware.headers import header_text
+from design.studies.montecarlo import draw_luggage
 from design.runtime.controller import ESTIMATE_BOX, AdaptiveController, BatchController
 from design.runtime.schedule import GainSchedule
 from design.runtime.terms import poly_terms
-from design.simulate import EXACT, NOISY, Faults, PlantSetup, simulate, simulate_batch
+from design.studies.simulate import EXACT, NOISY, Faults, PlantSetup, simulate, simulate_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 SURFACES = ROOT / "surfaces"
@@ -191,7 +191,7 @@ def test_gains_refuse_non_finite_input_and_leave_gains_untouched(precision, docu
 # --------------------------------------------------------------------------------------
 # The adaptive controller in the simulator
 
-RUNS = {  # Table 2's adaptive controllers (design/experiments.py CONTROLLERS, RUNS): document, estimator, sensors
+RUNS = {  # Table 2's adaptive controllers (design/studies/table2.py CONTROLLERS, RUNS): document, estimator, sensors
     "adaptive": ("{axis}", "identifying", EXACT),
     "adaptive-noisy": ("{axis}", "identifying", NOISY),   # gyro only: the filtered regressor
     "adaptive-paper-estimator": ("{axis}", "paper", EXACT),
@@ -220,7 +220,7 @@ class _Tee:
 
 
 def _run(cfg, controller, case, sensors, faults=None):
-    """One Table 2 case as design.experiments.run_case simulates it, with any controller."""
+    """One Table 2 case as design.studies.table2.run_case simulates it, with any controller."""
     profile = cfg.experiment_profile()
     return simulate(PlantSetup.from_config(cfg, case.x), controller, profile, profile.end + cfg.experiment.after,
                     cfg.controller.sample_time, sensors=sensors, faults=faults)

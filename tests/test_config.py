@@ -93,7 +93,7 @@ def test_cli_bad_configuration_exits_2_before_solving(tmp_path):
 
 
 def test_dense_config_carries_the_per_level_ms_bound():
-    from design.validation import dense_config
+    from design.studies.validation import dense_config
 
     cfg = load_axis("roll")
     dense = dense_config(cfg, 2)

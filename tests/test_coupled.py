@@ -9,14 +9,15 @@ import sys
 import numpy as np
 import pytest
 
-from design import coupled, plant
+from design.studies import coupled
+from design.model import plant
 from design.config import ConfigError, load_axis
-from design.integrate import rk4_step
-from design.paper import TABLE2_ENVELOPE
+from design.model.integrate import rk4_step
+from design.fit.paper import TABLE2_ENVELOPE
 from design.runtime.controller import BatchController
 from design.runtime.schedule import GainSchedule
-from design.scenario import PlatformProfile
-from design.simulate import EXACT, NOISY, PlantSetup, simulate_batch
+from design.model.scenario import PlatformProfile
+from design.studies.simulate import EXACT, NOISY, PlantSetup, simulate_batch
 
 from conftest import ROOT
 
@@ -42,7 +43,7 @@ def _levels(cc, cfgs, share_p, share_r, levels):
 
 @pytest.mark.parametrize("share", [(0.0, 0.0), (0.7, -0.6), (-1.0, 1.0)])
 def test_locked_axis_is_the_one_axis_plant(setup, rng, share):
-    """Roll locked at 0 (its platform axis still): the pitch joint follows design.plant.box_acceleration
+    """Roll locked at 0 (its platform axis still): the pitch joint follows design.model.plant.box_acceleration
     with pitch's X at that level, and the other way round, to 1e-9 relative (measured: 2e-14)."""
     cc, cfgs, model = setup
     levels = range(6) if share == (0.0, 0.0) else range(1, 6)  # no offset without luggage
@@ -78,7 +79,7 @@ def test_locked_axis_is_the_one_axis_plant(setup, rng, share):
 
 def test_locked_closed_loop_is_the_one_axis_simulation(setup, docs):
     """The coupled simulator with roll locked and the roll platform still runs the pitch loop of
-    design.simulate.simulate_batch: the same controller inputs, the same box tilt to 1e-9 rad."""
+    design.studies.simulate.simulate_batch: the same controller inputs, the same box tilt to 1e-9 rad."""
     cc, cfgs, model = setup
     boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).select([1])   # 3 kg offset
     x = coupled.locked_x(boxes.params)[0]
@@ -238,9 +239,9 @@ def test_coupled_page_and_table(tmp_path):
     from matplotlib.backends.backend_pdf import PdfPages
     from pypdf import PdfReader
 
-    from design.coupled_report import coupled_page
+    from design.pages.coupled import coupled_page
 
-    class Out:  # design/report.py's _Pdf needs only save(fig)
+    class Out:  # design/pages/report.py's _Pdf needs only save(fig)
         def __init__(self, path):
             self.pdf, self.pages = PdfPages(path), 0
 

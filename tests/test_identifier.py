@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design import montecarlo
+from design.studies import montecarlo
 from design.config import load_axis
 from design.runtime import AdaptiveController, BatchController, GainSchedule, IdentifyingEstimator
 from design.runtime.identifier import identifier_constants, identifier_start, identifier_update
 from design.runtime.ops import ARRAY
-from design.simulate import EXACT, NOISY, Luggage, PlantSetup, simulate, simulate_batch
+from design.studies.simulate import EXACT, NOISY, Luggage, PlantSetup, simulate, simulate_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEDULES = {axis: GainSchedule.load(ROOT / "surfaces" / f"{axis}.json") for axis in ("pitch", "roll")}

@@ -1,4 +1,4 @@
-"""The linearised loop (design/loop.py) against the transfer function and against
+"""The linearised loop (design/model/loop.py) against the transfer function and against
 python-control, an outside oracle for Ms and phase margin."""
 
 import control  # python-control, a dev dependency (pyproject.toml)
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from design.config import load_axis
-from design.loop import LoopConstants, is_stable, loop_response, phase_margin_deg, sensitivity_peak
+from design.model.loop import LoopConstants, is_stable, loop_response, phase_margin_deg, sensitivity_peak
 
 
 def test_loop_response_matches_transfer_function():

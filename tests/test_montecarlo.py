@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design import montecarlo
+from design.studies import montecarlo
 from design.config import load_axis
-from design.paper import TABLE2_ENVELOPE
-from design.scenario import PlatformProfile
+from design.fit.paper import TABLE2_ENVELOPE
+from design.model.scenario import PlatformProfile
 
 ROOT = Path(__file__).resolve().parents[1]
 

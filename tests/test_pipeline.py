@@ -13,11 +13,11 @@ import pytest
 from conftest import reduced_config
 from design.cli import main as cli_main
 from design.config import Physical, load_axis
-from design.export import dumps, write_document
-from design.loop import dense_grid, loop_response, sensitivity_peak
-from design.pipeline import PipelineError, check_positive, fit_axis, run_surfaces
+from design.fit.export import dumps, write_document
+from design.model.loop import dense_grid, loop_response, sensitivity_peak
+from design.fit.pipeline import PipelineError, check_positive, fit_axis, run_surfaces
 from design.runtime import GainSchedule
-from design.sweep import sweep
+from design.tuning.sweep import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = json.loads((ROOT / "surfaces" / "schema.json").read_text())
@@ -64,7 +64,7 @@ def test_second_run_solves_nothing_and_is_byte_identical(reduced_run, reduced_co
 def test_cache_never_returns_a_stale_optimum(tmp_path, monkeypatch):
     """A change to a derivation that shapes the NLP's numbers (here X1 from the physical
     table, in config.py, with the configuration file unchanged) re-solves every point (the
-    middle of each row: its other point, X2 < 0, is the mirror, design.sweep.MIRROR_X2)."""
+    middle of each row: its other point, X2 < 0, is the mirror, design.tuning.sweep.MIRROR_X2)."""
     cfg = reduced_config("pitch", levels=(0, 5), points=2)
     cfg = cfg.replace(solver=dataclasses.replace(cfg.solver, starts=cfg.solver.starts[:1]))
     first = sweep(cfg, backend="sequential", cache=tmp_path, progress=False)
@@ -79,7 +79,8 @@ def test_cache_never_returns_a_stale_optimum(tmp_path, monkeypatch):
 
 
 def test_cache_key_covers_the_points_stage_source(monkeypatch):
-    from design import stages, sweep as sweep_module
+    from design import stages
+    from design.tuning import sweep as sweep_module
 
     cfg = reduced_config("pitch", levels=(0, 5), points=3)
     x = cfg.point(0, 0.0)
@@ -87,7 +88,8 @@ def test_cache_key_covers_the_points_stage_source(monkeypatch):
     assert key != sweep_module.point_key(cfg, "problem", "other source", x, None, True)
     assert key != sweep_module.point_key(cfg, "problem", stages.digest("points"), x, [1.0, 2.0, 3.0], False)
     files = stages.files("points")
-    for module in ("config", "plant", "closedloop", "tuning", "loop", "scenario", "sweep", "integrate"):
+    for module in ("config", "model/plant", "model/closedloop", "tuning/problem", "model/loop", "model/scenario",
+                   "tuning/sweep", "model/integrate"):
         assert f"design/{module}.py" in files
 
 
@@ -140,9 +142,9 @@ def test_a_surface_not_positive_over_the_domain_is_not_exported(reduced_run, red
     with pytest.raises(PipelineError, match=r"pitch: surface ki is -[0-9.]+ <= 0 at X2 = .*; not exported"):
         check_positive(cfg, fit_axis(cfg, shifted), "pitch")
     # through the CLI: exit 1, one line, nothing written
-    import design.pipeline
+    import design.fit.pipeline
 
-    monkeypatch.setattr(design.pipeline, "fit_axis", lambda c, t, s=None: fit_axis(c, shifted, s))
+    monkeypatch.setattr(design.fit.pipeline, "fit_axis", lambda c, t, s=None: fit_axis(c, shifted, s))
     monkeypatch.setattr("design.config.load_axis", lambda a: cfg)
     code = cli_main(["surfaces", "--axis", "pitch", "--out", str(tmp_path), "--cache", str(cache), "--backend",
                      "sequential"])

@@ -4,10 +4,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from design import plant
-from design.scenario import PlatformProfile, quintic
-from design.closedloop import CASADI_OPS
-from design.integrate import rk4_step
+from design.model import plant
+from design.model.scenario import PlatformProfile, quintic
+from design.model.closedloop import CASADI_OPS
+from design.model.integrate import rk4_step
 
 
 def test_table1_x_from_physical():

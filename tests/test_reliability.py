@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from design.cli import main as cli_main
-from design.tuning import TuningProblem
+from design.tuning.problem import TuningProblem
 
 ROOT = Path(__file__).resolve().parents[1]
 

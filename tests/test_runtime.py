@@ -15,9 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design import plant
-from design.runtime import (PID, AdaptiveController, Domain, GainSchedule, IdentifyingEstimator, SmoothingFilter,
-                            estimate, estimate_batch, regressor, weight_factors, weights)
+from design.model import plant
+from design.runtime import (
+    PID, AdaptiveController, Domain, GainSchedule, IdentifyingEstimator, SmoothingFilter, estimate, estimate_batch,
+    regressor, weight_factors, weights
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME = ROOT / "design" / "runtime"

@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from design.config import load_axis
-from design.experiments import run_case
+from design.studies.table2 import run_case
 from design.runtime import ESTIMATORS, PID, AdaptiveController, GainSchedule, estimate
 from design.runtime.controller import ESTIMATE_BOX
-from design.simulate import Faults
+from design.studies.simulate import Faults
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEDULES = {name: GainSchedule.load(ROOT / "surfaces" / name)

@@ -11,7 +11,7 @@ import design.config
 from conftest import REDUCED, reduced_config
 from design.bench import ScipyProblem, bench_points
 from design.cli import main as cli_main
-from design.sweep import row_chains, sweep_axes
+from design.tuning.sweep import row_chains, sweep_axes
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])

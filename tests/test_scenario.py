@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from design.scenario import PlatformProfile, response_metrics
+from design.model.scenario import PlatformProfile, response_metrics
 
 
 @pytest.fixture
@@ -46,7 +46,7 @@ def test_profile_rejects_bad_values():
 
 
 def test_stair_profile_derivatives_and_shape():
-    from design.scenario import StairProfile
+    from design.model.scenario import StairProfile
 
     prof = StairProfile(tilt=np.radians(30), amplitude=np.radians(2), frequency=1.5, start=1.0, ramp=1.5, climb=8.0,
                         fade=0.5)

@@ -12,9 +12,9 @@ import pytest
 from pypdf import PdfReader
 
 from design.config import load_axis
-from design.loop import margins
+from design.model.loop import margins
 from design.runtime import GainSchedule
-from design.signoff import criteria, level_margins
+from design.studies.signoff import criteria, level_margins
 
 ROOT = Path(__file__).resolve().parents[1]
 

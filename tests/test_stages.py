@@ -11,7 +11,7 @@ from conftest import ROOT
 from design import stages
 
 
-ENTRIES = {"points": "design.sweep", "surfaces": "design.pipeline", "paper": "design.paper", "reports": "design.review"}
+ENTRIES = {"points": "design.tuning.sweep", "surfaces": "design.fit.pipeline", "paper": "design.fit.paper", "reports": "design.pages.review"}
 
 
 @pytest.fixture(scope="module")
@@ -37,10 +37,10 @@ def test_a_stage_lists_every_module_it_runs(stage, loaded):
 
 def test_stages_keep_apart_what_does_not_shape_them():
     assert "design/bench.py" not in stages.files("reports") + stages.files("surfaces")
-    assert "design/report.py" not in stages.files("surfaces")
-    assert "design/sweep.py" not in stages.files("paper")
+    assert "design/pages/report.py" not in stages.files("surfaces")
+    assert "design/tuning/sweep.py" not in stages.files("paper")
     points = stages.files("points")
-    assert "design/runtime/controller.py" not in points and "design/pipeline.py" not in points
+    assert "design/runtime/controller.py" not in points and "design/fit/pipeline.py" not in points
 
 
 def _tree_with_outputs_up_to_date(tmp_path):
@@ -79,9 +79,9 @@ def test_make_rebuilds_only_what_a_change_shapes(tmp_path):
     later = (3_000_000_000, 3_000_000_000)
     os.utime(tree / "design" / "bench.py", later)           # the benchmarks shape no output
     assert not _make_wants(tree, "surfaces reports")
-    os.utime(tree / "design" / "report.py", later)          # the report pages shape the reports only
+    os.utime(tree / "design" / "pages" / "report.py", later)          # the report pages shape the reports only
     assert _make_wants(tree, "reports/pitch.pdf") and not _make_wants(tree, "surfaces")
-    os.utime(tree / "design" / "closedloop.py", later)      # the NLP shapes the surfaces
+    os.utime(tree / "design" / "model" / "closedloop.py", later)      # the NLP shapes the surfaces
     assert _make_wants(tree, "surfaces/pitch.json") and not _make_wants(tree, "surfaces/paper/pitch.json")
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from design.config import load_axis
-from design.paper import PAPER_COEFFICIENTS, PAPER_NORMALISATION, paper_surfaces
-from design.surface import Normalisation, fit_surface, poly_terms
+from design.fit.paper import PAPER_COEFFICIENTS, PAPER_NORMALISATION, paper_surfaces
+from design.fit.surface import Normalisation, fit_surface, poly_terms
 
 
 def test_term_order_matches_matlab():

@@ -1,12 +1,12 @@
-"""The sweep's mirror of the half-rows X2 < 0 (design.sweep.MIRROR_X2) is what solving them gives."""
+"""The sweep's mirror of the half-rows X2 < 0 (design.tuning.sweep.MIRROR_X2) is what solving them gives."""
 
 import dataclasses
 
 import pandas as pd
 
-import design.sweep
+import design.tuning.sweep
 from conftest import reduced_config
-from design.sweep import sweep
+from design.tuning.sweep import sweep
 
 
 def test_mirrored_half_rows_equal_solved_ones(monkeypatch):
@@ -15,7 +15,7 @@ def test_mirrored_half_rows_equal_solved_ones(monkeypatch):
     cfg = reduced_config("pitch", levels=(0, 5), points=5)
     cfg = cfg.replace(solver=dataclasses.replace(cfg.solver, starts=cfg.solver.starts[:1]))
     mirrored = sweep(cfg, backend="sequential", cache=None, progress=False)
-    monkeypatch.setattr(design.sweep, "MIRROR_X2", False)
+    monkeypatch.setattr(design.tuning.sweep, "MIRROR_X2", False)
     solved = sweep(cfg, backend="sequential", cache=None, progress=False)
     assert solved.attrs["solved"] == 10 and mirrored.attrs["solved"] == 6
     columns = [c for c in solved.columns if c != "seconds"]

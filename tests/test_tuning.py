@@ -5,8 +5,8 @@ import itertools
 import numpy as np
 import pytest
 
-from design.closedloop import LAYOUT, STATES, initial_state, scenario_params
-from design.tuning import IPOPT_DEFAULTS, SolveFailure, TuningProblem, fingerprint, merged_options
+from design.model.closedloop import LAYOUT, STATES, initial_state, scenario_params
+from design.tuning.problem import IPOPT_DEFAULTS, SolveFailure, TuningProblem, fingerprint, merged_options
 
 
 def _point(cfg, level, frac):

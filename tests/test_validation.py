@@ -5,8 +5,8 @@ import pandas as pd
 import pytest
 
 from design.runtime import GainSchedule
-from design.sweep import sweep
-from design.validation import dense_config, design_points_in, validate_between
+from design.tuning.sweep import sweep
+from design.studies.validation import dense_config, design_points_in, validate_between
 
 
 def test_dense_validation_reuses_the_design_points_and_solves_the_rest(reduced_run, reduced_configs):
@@ -54,7 +54,7 @@ def test_design_points_of_another_grid_are_refused(reduced_run, reduced_configs)
 def test_x1_study_from_the_design_optimum_equals_the_explored_one(reduced_run, reduced_configs):
     """The X1 study's nominal point taken from the design grid gives the rows of the study that
     solves it again from every start (the same optimum to IPOPT's tolerance)."""
-    from design.validation import x1_point
+    from design.studies.validation import x1_point
 
     out, _, _ = reduced_run
     cfg = reduced_configs[1]  # roll: a fixed Kp, the per-level Ms bound

@@ -17,7 +17,7 @@ __all__ = ["MATH_OPS", "regressor", "estimate", "estimate_batch", "weight_factor
 
 MATH_OPS = SimpleNamespace(sin=math.sin, cos=math.cos, fmin=min, fmax=max)
 """Elementary operations for plain floats: the per-sample path without numpy's per-call
-overhead. ``design.plant.NUMPY_OPS`` and the CasADi set have the same names."""
+overhead. ``design.model.plant.NUMPY_OPS`` and the CasADi set have the same names."""
 
 
 def regressor(theta, torque, alpha_dot, damping, ops=np):

@@ -16,7 +16,7 @@ interrupted sweep resumes where it stopped, and no change to the code or the con
 can return a stale optimum.
 
 Ctrl-C or SIGTERM stops the workers and raises :class:`SweepInterrupted`; the points solved
-so far are cached (:mod:`design.workers`).
+so far are cached (:mod:`design.parallel.workers`).
 """
 
 from __future__ import annotations
@@ -33,12 +33,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import stages, workers
-from .atomic import atomic_write_text
-from .closedloop import scenario_params
-from .config import AxisConfig
-from .progress import Progress
-from .tuning import PointResult, SolveFailure, TuningProblem, fingerprint
+from .. import stages
+from ..parallel import workers
+from ..atomic import atomic_write_text
+from ..model.closedloop import scenario_params
+from ..config import AxisConfig
+from ..parallel.progress import Progress
+from .problem import PointResult, SolveFailure, TuningProblem, fingerprint
 
 __all__ = ["sweep", "sweep_axes", "row_chains", "point_key", "DEFAULT_CACHE", "SweepFailed",
            "SweepInterrupted", "POINT_COLUMNS"]

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .config import AxisConfig, load_axis
-from .paper import PAPER_FIXED_PID, PAPER_TABLE2, TABLE2_ENVELOPE
-from .runtime.controller import AdaptiveController
-from .scenario import band_status, response_metrics
+from ..config import AxisConfig, load_axis
+from ..fit.paper import PAPER_FIXED_PID, PAPER_TABLE2, TABLE2_ENVELOPE
+from ..runtime.controller import AdaptiveController
+from ..model.scenario import band_status, response_metrics
 from .simulate import EXACT, NOISY, FixedGainController, PlantSetup, simulate
 
 __all__ = ["CONTROLLERS", "RUNS", "run_case", "estimation_errors", "oracle_gains", "table2", "table2_case",
@@ -45,7 +45,7 @@ def _controller(cfg: AxisConfig, name: str, surfaces: Path, oracle_gains=None):
 
 def oracle_gains(cfg: AxisConfig, x_true, problem=None) -> tuple[float, float, float]:
     """Gains optimised by the design NLP (``problem``, built here if None) for the true plant."""
-    from .tuning import TuningProblem
+    from ..tuning.problem import TuningProblem
 
     return tuple((problem or TuningProblem(cfg)).solve_point(x_true).gains)
 
@@ -95,7 +95,7 @@ RUNS = [(name, EXACT) for name in CONTROLLERS] + [("adaptive", NOISY)]
 def table2_case(axis: str, case_name: str, surfaces: Path = SURFACES, keep_log: bool = False):
     """Every run of :data:`RUNS` on one case of Table 2: (rows, ISE ratio row, the adaptive
     run's time series with exact sensors, every 5th sample, if ``keep_log``; else None)."""
-    from .tuning import TuningProblem
+    from ..tuning.problem import TuningProblem
 
     cfg = load_axis(axis)
     case = next(c for c in cfg.cases if c.name == case_name)

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .runtime.domain import Domain
-from .runtime.models import Table, coordinate
-from .runtime.terms import evaluate_terms, poly_terms
+from ..runtime.domain import Domain
+from ..runtime.models import Table, coordinate
+from ..runtime.terms import evaluate_terms, poly_terms
 
 __all__ = ["poly_terms", "Normalisation", "Surface", "TableSurface", "fit_surface", "fit_table", "fit_model",
            "evaluate_terms"]

@@ -1,6 +1,6 @@
 """The paper's published gain surfaces (paper eq. 17-20 and 22-24, signs restored in PAPER.md §6).
 
-Coefficients are in MATLAB's polyIJ order (:func:`design.surface.poly_terms`), with the
+Coefficients are in MATLAB's polyIJ order (:func:`design.fit.surface.poly_terms`), with the
 normalisation constants the paper prints. The roll I surface is printed without its x^3 and
 x y^2 terms; they are taken as 0. The paper does not state the angle unit of these gains.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .config import AxisConfig
+from ..config import AxisConfig
 from .export import surface_document, write_document
 from .surface import Normalisation, Surface, poly_terms
 

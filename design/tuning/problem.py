@@ -2,11 +2,11 @@
 
 The problem at a plant X = [X1, X2, X3] (DESIGN.md, "What each grid point optimises")::
 
-    min_K  J(K) = error + effort_weight * effort + noise      (design.closedloop)
-    s.t.   |1 + L(jw_i)|^2 >= 1 / Ms^2   on a log grid of w_i   (design.loop)
+    min_K  J(K) = error + effort_weight * effort + noise      (design.model.closedloop)
+    s.t.   |1 + L(jw_i)|^2 >= 1 / Ms^2   on a log grid of w_i   (design.model.loop)
            K_lower <= K <= K_upper        (roll: Kp fixed at 1.2, paper §3.1)
 
-The error and effort integrals come from the six channels of :mod:`design.closedloop`
+The error and effort integrals come from the six channels of :mod:`design.model.closedloop`
 integrated over the design scenario; the noise term is the torque variance that IMU noise
 causes through Kp and Kd. Without effort and noise the optimum runs to the gain bounds; the
 Ms constraint is the robustness that MATLAB's looptune / systune enforce with margin goals.
@@ -26,12 +26,14 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 import numpy as np
 
-from .closedloop import CASADI_OPS, LAYOUT, STATES, closed_loop_rhs, initial_state, objective_terms, scenario_params
-from .config import GAIN_NAMES, AxisConfig
-from .integrate import rk4_step
+from ..model.closedloop import (
+    CASADI_OPS, LAYOUT, STATES, closed_loop_rhs, initial_state, objective_terms, scenario_params
+)
+from ..config import GAIN_NAMES, AxisConfig
+from ..model.integrate import rk4_step
 from .jit import compiled
-from .loop import is_stable, loop_response, phase_margin_deg, sensitivity_peak
-from .scenario import response_metrics
+from ..model.loop import is_stable, loop_response, phase_margin_deg, sensitivity_peak
+from ..model.scenario import response_metrics
 
 __all__ = ["TuningProblem", "PointResult", "SolveFailure", "SolveInterrupted", "SUCCESS_STATUSES", "IPOPT_DEFAULTS",
            "fingerprint",
@@ -186,7 +188,7 @@ class TuningProblem:
 
     # ----------------------------------------------------------------------------------
     def companion(self, x) -> np.ndarray:
-        """The companion plant of X (:func:`design.closedloop.companion`)."""
+        """The companion plant of X (:func:`design.model.closedloop.companion`)."""
         return scenario_params(self.cfg, x)[3:]
 
     def objective_terms(self, gains, x) -> np.ndarray:
@@ -221,7 +223,7 @@ class TuningProblem:
 
     def response_metrics(self, gains, x) -> tuple[float, float]:
         """Overshoot (deg) and settling time (s) under the platform tilt, the worse of the two
-        directions (:func:`design.scenario.response_metrics`)."""
+        directions (:func:`design.model.scenario.response_metrics`)."""
         tr = self.trajectory(gains, x)
         theta = np.maximum(np.abs(tr["theta_a"]), np.abs(tr["theta_b"]))
         return response_metrics(tr["time"], theta, self.profile)

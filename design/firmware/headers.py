@@ -22,13 +22,13 @@ import hashlib
 import json
 from pathlib import Path
 
-from .atomic import atomic_write_text
-from .runtime.contract import GAIN_NAMES
-from .runtime.schedule import GainSchedule, SurfaceFileError
+from ..atomic import atomic_write_text
+from ..runtime.contract import GAIN_NAMES
+from ..runtime.schedule import GainSchedule, SurfaceFileError
 
 __all__ = ["c_name", "header_text", "write_header"]
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GAIN_TITLES = {"kp": "Kp (N m/rad)", "ki": "Ki (N m/(rad s))", "kd": "Kd (N m s/rad)"}
 COORDINATES = {"x3": "GIMBAL_X3", "inverse_x3": "GIMBAL_INVERSE_X3"}
 PER_LINE = 6

@@ -2,7 +2,7 @@
 
 Writes ``<out>/<axis>_points.csv`` (one row per grid point) and ``<out>/<axis>.json`` (our
 surfaces), each atomically (the paper's surfaces are the `paper` stage,
-:func:`design.paper.write_paper_surfaces`). Nothing is written for an axis whose sweep has a failed point (unless ``allow_failures``), whose
+:func:`design.fit.paper.write_paper_surfaces`). Nothing is written for an axis whose sweep has a failed point (unless ``allow_failures``), whose
 surfaces are not positive over the domain, or that the runtime would refuse (a gain outside the
 design's bounds anywhere in the domain).
 """
@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .atomic import atomic_write_text
-from .config import GAIN_NAMES, AxisConfig
+from ..atomic import atomic_write_text
+from ..config import GAIN_NAMES, AxisConfig
 from .export import surface_document, tool_versions, write_document
-from .runtime.schedule import GainSchedule, SurfaceFileError
+from ..runtime.schedule import GainSchedule, SurfaceFileError
 from .selection import gate_failures, select_models
 from .surface import Surface, TableSurface, fit_model
-from .sweep import DEFAULT_CACHE, sweep_axes
+from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
 
 __all__ = ["PipelineError", "fit_axis", "check_positive", "check_gates", "VOLATILE", "write_points", "run_surfaces"]
 
@@ -32,7 +32,7 @@ class PipelineError(RuntimeError):
 
 def fit_axis(cfg: AxisConfig, table: pd.DataFrame, selection: dict | None = None) -> dict[str, Surface | float]:
     """Fit each gain's model to the solved points of ``table``: ``selection``'s choice
-    (:func:`design.selection.select_models`, run here when not given and a gain is "auto"), or
+    (:func:`design.fit.selection.select_models`, run here when not given and a gain is "auto"), or
     the configured one."""
     ok = table[table["success"].astype(bool)]
     if selection is None and "auto" in cfg.surfaces.values():
@@ -50,7 +50,7 @@ def fit_axis(cfg: AxisConfig, table: pd.DataFrame, selection: dict | None = None
 
 def check_gates(cfg: AxisConfig, table: pd.DataFrame, surfaces: dict[str, Surface | float], label: str) -> None:
     """Raises :class:`PipelineError` naming gain, point and figure when a fitted surface fails a
-    gate (:func:`design.selection.gate_failures`)."""
+    gate (:func:`design.fit.selection.gate_failures`)."""
     ok = table[table["success"].astype(bool)].reset_index(drop=True)
     problems = [p for g, s in surfaces.items() if isinstance(s, (Surface, TableSurface))
                 for p in gate_failures(g, s, ok, cfg.grid.domain)]

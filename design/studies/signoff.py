@@ -13,11 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .config import AxisConfig
-from .loop import margins, sensitivity_peak
-from .paper import TABLE2_ENVELOPE
-from .runtime.schedule import GainSchedule
-from .selection import GRID_LIMITS, gate_failures, relative_error
+from ..config import AxisConfig
+from ..model.loop import margins, sensitivity_peak
+from ..fit.paper import TABLE2_ENVELOPE
+from ..runtime.schedule import GainSchedule
+from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
 
 __all__ = ["Criterion", "MS_TOLERANCE", "COST_LIMIT_PCT", "criteria", "robust_ms", "level_margins"]
 
@@ -71,7 +71,7 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
              validation: pd.DataFrame | None, table2: dict | None, montecarlo: dict | None,
              sensitivity: pd.DataFrame | None = None, coupled: dict | None = None) -> list[Criterion]:
     """Every release criterion of the axis that its inputs allow (a missing input: its rows are left out):
-    ``sensitivity`` the X1 study (design.validation.x1_sensitivity), ``coupled`` reports/coupled.json."""
+    ``sensitivity`` the X1 study (design.studies.validation.x1_sensitivity), ``coupled`` reports/coupled.json."""
     out: list[Criterion] = []
     solver = doc.get("provenance", {}).get("solver", {})
     out.append(Criterion("grid points solved", "all", f"{solver.get('solved')} / {solver.get('points')}",

@@ -21,10 +21,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
-from .atomic import atomic_write_bytes  # noqa: E402
-from .config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
-from .paper import PAPER_FIXED_PID, TABLE2_ENVELOPE  # noqa: E402
-from .runtime.schedule import GainSchedule  # noqa: E402
+from ..atomic import atomic_write_bytes
+from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig
+from ..fit.paper import PAPER_FIXED_PID, TABLE2_ENVELOPE
+from ..runtime.schedule import GainSchedule
 
 __all__ = ["AxisInputs", "axis_report", "reproduction_report", "A4"]
 
@@ -148,7 +148,7 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), 
                 sensitivity: pd.DataFrame | None = None, montecarlo: dict | None = None,
                 table2: dict | None = None, coupled: dict | None = None) -> int:
     """Write the review report of one axis; returns the page count. ``montecarlo``: this
-    axis's part of :func:`design.montecarlo.run`; ``table2``: :func:`design.experiments.table2`."""
+    axis's part of :func:`design.studies.montecarlo.run`; ``table2``: :func:`design.studies.table2.table2`."""
     r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity, montecarlo, table2, coupled)
     with plt.rc_context(_RC):
         out = _Pdf(Path(path), f"Gain surfaces, {cfg.axis} axis")
@@ -179,8 +179,8 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), 
 
 
 def _signoff_page(out: _Pdf, r: AxisInputs) -> None:
-    """The release criteria (:func:`design.signoff.criteria`): limit, measured, pass/fail."""
-    from .signoff import MS_TOLERANCE, criteria
+    """The release criteria (:func:`design.studies.signoff.criteria`): limit, measured, pass/fail."""
+    from ..studies.signoff import MS_TOLERANCE, criteria
 
     rows = criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo, r.sensitivity,
                     r.coupled)
@@ -343,7 +343,7 @@ def _fit_page(out: _Pdf, r: AxisInputs) -> None:
 
 def _selection_page(out: _Pdf, r: AxisInputs) -> None:
     """Per gain: the chosen model, the paper's, and the closed-loop shortlist, with their scores."""
-    from .selection import BAND, FLOOR, GRID_LIMITS, score_rows
+    from ..fit.selection import BAND, FLOOR, GRID_LIMITS, score_rows
 
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.96, "Model selection: relative error at the grid points, leave-one-level-out, closed loop",
@@ -421,7 +421,7 @@ def _table2_montecarlo_page(out: _Pdf, r: AxisInputs) -> None:
 
 def _axis_table2(fig, r: AxisInputs) -> None:
     """Table 2 of this axis: ours (exact and noisy sensors, the oracle) beside the paper's measured values."""
-    from .experiments import settling_text
+    from ..studies.table2 import settling_text
 
     t2, axis = r.table2, r.cfg.axis
     rows = []
@@ -447,7 +447,7 @@ def _axis_table2(fig, r: AxisInputs) -> None:
 
 def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
     """Robustness in service: the Monte Carlo's distributions, and Ms when the estimate is wrong."""
-    from .signoff import robust_ms
+    from ..studies.signoff import robust_ms
 
     mc, env = r.montecarlo, TABLE2_ENVELOPE
     fig, axes = plt.subplots(3, 2, figsize=A4)
@@ -492,8 +492,8 @@ def _robustness_page(out: _Pdf, r: AxisInputs) -> None:
 
 def _margins_page(out: _Pdf, r: AxisInputs) -> None:
     """Bode plot of L(jw) with the scheduled gains at each luggage level (X2 = 0), and the margins."""
-    from .loop import dense_grid, is_stable, loop_response
-    from .signoff import level_margins
+    from ..model.loop import dense_grid, is_stable, loop_response
+    from ..studies.signoff import level_margins
 
     lm = level_margins(r.cfg, r.schedule)
     w = dense_grid(1e-1, 1e3, 2000)
@@ -741,7 +741,7 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
                 _case_page(out, axis, case, log, row)
         _table2_page(out, table2)
         if coupled is not None:
-            from .coupled_report import coupled_page
+            from .coupled import coupled_page
 
             coupled_page(out, coupled)
         out.close()
@@ -789,7 +789,7 @@ def _figure3_page(out: _Pdf, t1: dict, series: pd.DataFrame) -> None:
 
 
 def _table1_page(out: _Pdf, t1: dict) -> None:
-    from .reproduce import PAPER_TABLE1
+    from ..studies.table1 import PAPER_TABLE1
 
     fig = plt.figure(figsize=A4)
     rows = [["X_empty", *t1["x_empty"], "", "", "", ""], ["X_loaded", *t1["x_loaded"], "", "", "", ""]]
@@ -815,9 +815,9 @@ def _table1_page(out: _Pdf, t1: dict) -> None:
 def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | None = None) -> None:
     """One case of Table 2 with the adaptive controller (exact sensors): tilt, the box's
     acceleration against the models at the estimated X, the scheduled gains, the torque."""
-    from .config import load_axis
-    from .experiments import settling_text
-    from .plant import box_acceleration
+    from ..config import load_axis
+    from ..studies.table2 import settling_text
+    from ..model.plant import box_acceleration
 
     cfg = load_axis(axis)
     t = log["time"].to_numpy()
@@ -867,7 +867,7 @@ def _case_page(out: _Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | N
 
 def _table2_page(out: _Pdf, t2: dict) -> None:
     """Table 2, one page per axis: every controller and the paper's measured values per case."""
-    from .experiments import settling_text
+    from ..studies.table2 import settling_text
 
     env = t2.get("envelope", TABLE2_ENVELOPE)
     for axis in dict.fromkeys(r["axis"] for r in t2["rows"]):

@@ -1,8 +1,8 @@
-"""The coupled gimbal's page of the reproduction report (matplotlib; :mod:`design.coupled` computes).
+"""The coupled gimbal's page of the reproduction report (matplotlib; :mod:`design.studies.coupled` computes).
 
-:func:`coupled_page` renders two A4 pages from a :class:`design.coupled.CoupledResult` (or its
+:func:`coupled_page` renders two A4 pages from a :class:`design.studies.coupled.CoupledResult` (or its
 JSON, reports/coupled.json) into the report's PDF object, which needs only ``save(fig)``
-(design/report.py's ``_Pdf``). Tables are text, so that pdftotext finds the numbers.
+(design/pages/report.py's ``_Pdf``). Tables are text, so that pdftotext finds the numbers.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .coupled import AXES, PARTS, CoupledResult  # noqa: E402
-from .experiments import settling_text  # noqa: E402
-from .report import A4  # noqa: E402
-from .report import _table as report_table  # noqa: E402
+from ..studies.coupled import AXES, PARTS, CoupledResult
+from ..studies.table2 import settling_text
+from .report import A4
+from .report import _table as report_table
 
 __all__ = ["coupled_page"]
 

@@ -1,10 +1,10 @@
-"""The review stage: compute what the reports show, then render them (:mod:`design.report`).
+"""The review stage: compute what the reports show, then render them (:mod:`design.pages.report`).
 
 ``python -m design report`` runs it, ``make reports`` once for every PDF. Everything runs in
 one process on one pool of workers, each result computed once for every report that shows it:
 
-1. the validation sweeps of every axis in one pool (:func:`design.sweep.sweep_axes`), the
-   design grid's points taken as solved (:func:`design.validation.design_points_in`);
+1. the validation sweeps of every axis in one pool (:func:`design.tuning.sweep.sweep_axes`), the
+   design grid's points taken as solved (:func:`design.studies.validation.design_points_in`);
 2. the X1 study's points (their nominal optima the design grid's), Table 2 case by case
    (both axis reports and the reproduction show it) and Table 1, as tasks of one pool, the
    longest first;
@@ -24,13 +24,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from .config import load_axis
-from .experiments import table2, table2_case, table2_cases
+from ..config import load_axis
+from ..studies.table2 import table2, table2_case, table2_cases
 from .report import axis_report, reproduction_report
-from .reproduce import table1
-from .runtime.schedule import GainSchedule
-from .sweep import DEFAULT_CACHE, sweep_axes
-from .validation import X1_FRACTIONS, X1_LEVELS, dense_config, design_points_in, validate_between, x1_point
+from ..studies.table1 import table1
+from ..runtime.schedule import GainSchedule
+from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
+from ..studies.validation import X1_FRACTIONS, X1_LEVELS, dense_config, design_points_in, validate_between, x1_point
 
 __all__ = ["review"]
 

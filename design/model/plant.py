@@ -11,7 +11,7 @@ rotation axis and accelerates with the platform angle ``phi(t)``, the motor torq
 command through a first-order current loop and saturates at the torque limit.
 
 Every function here takes an ``ops`` namespace (``NUMPY_OPS`` or ``CASADI_OPS`` of
-:mod:`design.closedloop`) so that the optimiser and the simulator integrate the same
+:mod:`design.model.closedloop`) so that the optimiser and the simulator integrate the same
 equations. The estimator's regressor N is the runtime's (:func:`design.runtime.regressor`).
 """
 
@@ -23,7 +23,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .runtime.estimator import regressor
+from ..runtime.estimator import regressor
 
 __all__ = [
     "GRAVITY",

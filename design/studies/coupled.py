@@ -13,14 +13,14 @@ frame; inner frame + box + luggage), with CasADi: angular velocities from R^T dR
 matrix as the Hessian of the kinetic energy in the rates, Coriolis, centrifugal, platform and
 gravity terms by differentiation, for the extended coordinates (phi_p, phi_r, alpha_p, alpha_r)
 whose platform part is prescribed. Each joint has its motor (first-order torque lag, limit:
-:func:`design.plant.torque_rate`) and damping Dm on its rate: generalised forces Tm - Dm alpha'.
+:func:`design.model.plant.torque_rate`) and damping Dm on its rate: generalised forces Tm - Dm alpha'.
 
 Locking one joint (held at 0, its platform axis still) leaves the one-axis plant of
-:func:`design.plant.box_acceleration`, whose X = [X1, X2, X3] (paper eq. 4) the bodies are
+:func:`design.model.plant.box_acceleration`, whose X = [X1, X2, X3] (paper eq. 4) the bodies are
 built to reproduce for every luggage level, Table 2 case and Monte Carlo draw
 (:func:`gimbal_boxes`; design/axes/coupled.toml). Each axis keeps its own adaptive controller
 (:class:`design.runtime.BatchController`, its own surfaces and estimator) and the sensors it
-has in service (:data:`design.simulate.EXACT`, ``NOISY``):
+has in service (:data:`design.studies.simulate.EXACT`, ``NOISY``):
 
 ============== =================================================================================
 theta          the box's attitude from its IMU: pitch = asin(-R_B[2, 0]), roll = atan2(R_B[2, 1],
@@ -35,7 +35,7 @@ torque         the joint's motor torque, exact
 
 Each axis's noise is the one its one-axis run draws (seed, run), so that coupled and one-axis
 runs differ by the plant only. :func:`run` compares Table 2 (both platform motions at once)
-and the Monte Carlo of :mod:`design.montecarlo` on both plants; ``python -m design coupled``.
+and the Monte Carlo of :mod:`design.studies.montecarlo` on both plants; ``python -m design coupled``.
 """
 
 from __future__ import annotations
@@ -54,17 +54,17 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from . import plant
-from .atomic import atomic_write_text
-from .config import CONFIG_DIR, AxisConfig, ConfigError, load_axis
-from .integrate import rk4_step
-from .jit import compiled
+from ..model import plant
+from ..atomic import atomic_write_text
+from ..config import CONFIG_DIR, AxisConfig, ConfigError, load_axis
+from ..model.integrate import rk4_step
+from ..tuning.jit import compiled
 from .montecarlo import draw_luggage
-from .paper import TABLE2_ENVELOPE
-from .plant import GRAVITY, PendulumParams, x_from_physical
-from .runtime.controller import BatchController
-from .runtime.schedule import GainSchedule
-from .scenario import PlatformProfile, band_status, response_metrics
+from ..fit.paper import TABLE2_ENVELOPE
+from ..model.plant import GRAVITY, PendulumParams, x_from_physical
+from ..runtime.controller import BatchController
+from ..runtime.schedule import GainSchedule
+from ..model.scenario import PlatformProfile, band_status, response_metrics
 from .simulate import EXACT, NOISY, PlantSetup, simulate_batch
 
 __all__ = ["AXES", "CoupledConfig", "load_coupled", "CoupledPlant", "coupled_plant", "GimbalBoxes", "gimbal_boxes",
@@ -330,7 +330,7 @@ def gimbal_boxes(cc: CoupledConfig, pitch: AxisConfig, roll: AxisConfig, x_pitch
 
     Roll's X (J = 1/X3, M CH, M CP with M the inner body's mass) fixes the inner body's roll
     moment, sideways first moment and depth; pitch's X its pitch moment (less the outer
-    frame's) and fore-aft first moment (x = -CH: design.plant's sign). Pitch's M CP follows
+    frame's) and fore-aft first moment (x = -CH: design.model.plant's sign). Pitch's M CP follows
     from roll's and the outer frame's; where the axis configurations disagree there, the locked
     pitch X1 differs (:func:`locked_x` gives the plants the boxes really have). The loaded
     inner body's principal axes about its CG are the box's (its products of inertia are its
@@ -372,7 +372,7 @@ def gimbal_boxes(cc: CoupledConfig, pitch: AxisConfig, roll: AxisConfig, x_pitch
 
 def locked_x(params) -> tuple[np.ndarray, np.ndarray]:
     """X (3, n) of the one-axis plant of pitch (roll locked at 0) and of roll (pitch locked at 0,
-    the platform's pitch still), from the bodies (paper eq. 4, :func:`design.plant.x_from_physical`)."""
+    the platform's pitch still), from the bodies (paper eq. 4, :func:`design.model.plant.x_from_physical`)."""
     p = np.asarray(params, dtype=float).reshape(N_PARAMS, -1)
     out_p, out_r = [], []
     for col in p.T:
@@ -411,7 +411,7 @@ def table2_boxes(cc: CoupledConfig, pitch: AxisConfig, roll: AxisConfig) -> Gimb
 
 def montecarlo_boxes(cc: CoupledConfig, pitch: AxisConfig, roll: AxisConfig, runs: int | None = None,
                      seed: int | None = None) -> GimbalBoxes:
-    """The Monte Carlo's random luggage (:func:`design.montecarlo.draw_luggage`) on the
+    """The Monte Carlo's random luggage (:func:`design.studies.montecarlo.draw_luggage`) on the
     coupled gimbal: both axes' draws must be the same luggage (mass, CG depth, offset share)."""
     _check_axes(pitch, roll)
     dp, dr = draw_luggage(pitch, runs, seed), draw_luggage(roll, runs, seed)
@@ -459,13 +459,13 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
         Per axis name: its :class:`AxisConfig` (torque limit and lag, controller period), its
         batch controller (``step`` on arrays (n,)), its platform motion ``profile(t) -> (phi,
         phi', phi'')``.
-    sensors : design.simulate.Sensors
+    sensors : design.studies.simulate.Sensors
         What each controller is given; axis ``a``'s noise of run ``runs[j]`` is the one its
         one-axis run draws (``sensors.noise(steps, seed, runs)``).
     lock : str, optional
         Hold that joint at its start (0) throughout: the other axis alone.
 
-    Like :func:`design.simulate.simulate_batch`: the box starts level and at rest with the
+    Like :func:`design.studies.simulate.simulate_batch`: the box starts level and at rest with the
     motors off, the command is held over each period (zero-order hold), RK4 in between.
     """
     n_box = boxes.n
@@ -531,7 +531,7 @@ class JointTilt:
     and rolls at once (R_P = Ry(phi_p) Rx(phi_r)): pitch atan2(sin phi_p, cos phi_r cos phi_p),
     roll asin(sin phi_r cos phi_p), with its rate and acceleration by the chain rule. The one-axis
     plant under it has the coupled gimbal's geometry without its dynamics. A profile like
-    :class:`design.scenario.PlatformProfile`: ``tilt(t) -> (phi, phi', phi'')``."""
+    :class:`design.model.scenario.PlatformProfile`: ``tilt(t) -> (phi, phi', phi'')``."""
 
     axis: str
     pitch: PlatformProfile
@@ -550,7 +550,7 @@ class JointTilt:
 
 def _metrics(cfg: AxisConfig, t, theta, profile) -> dict:
     """Per run (columns of ``theta``): Table 2's overshoot (deg), settling (s), ISE (rad^2 s)
-    (:func:`design.scenario.response_metrics`, as :func:`design.experiments.run_case`)."""
+    (:func:`design.model.scenario.response_metrics`, as :func:`design.studies.table2.run_case`)."""
     band, dt = cfg.experiment.band_fraction, cfg.controller.sample_time
     after = t >= profile.start
     cols = [response_metrics(t, theta[:, j], profile, band) for j in range(theta.shape[1])]

@@ -1,11 +1,11 @@
 """The C runtime (``design/runtime/c/``) from Python: compiled by the machine's C compiler, called through ctypes.
 
 :func:`build` compiles ``gimbal.c`` with the schedules of surface headers (``surfaces/<axis>.h``
-or any header of :mod:`design.export_c`) into a shared library, with the firmware's warning
+or any header of :mod:`design.firmware.headers`) into a shared library, with the firmware's warning
 flags as errors; :class:`CLibrary` loads it. :class:`CController` and :class:`CBatchController`
 have the interfaces of :class:`design.runtime.controller.AdaptiveController` and
 :class:`~design.runtime.controller.BatchController`, so the project's simulator
-(:mod:`design.simulate`) drives the C port as it drives the Python runtime: the equivalence
+(:mod:`design.studies.simulate`) drives the C port as it drives the Python runtime: the equivalence
 tests (``tests/test_c_runtime.py``) and the bench do. A C controller here is the struct the
 firmware owns, held in a numpy buffer; its readable fields are read in place.
 """
@@ -24,13 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .export_c import c_name, header_text
-from .runtime.controller import ControllerState
+from .headers import c_name, header_text
+from ..runtime.controller import ControllerState
 
 __all__ = ["C_DIR", "WARNINGS", "CompilerError", "compiler", "build", "CLibrary", "library_for", "CController",
            "CBatchController"]
 
-C_DIR = Path(__file__).resolve().parent / "runtime" / "c"
+C_DIR = Path(__file__).resolve().parent.parent / "runtime" / "c"
 WARNINGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wconversion", "-Wdouble-promotion", "-Wshadow")
 """The firmware's flags: every warning is an error."""
 OPTIONS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
@@ -42,7 +42,7 @@ ESTIMATORS = {"identifying": 0, "paper": 1}
 _LAYOUT = ("controller", "inputs", "real", "x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque",
            "held_samples")
 
-_SHIM = """/* Glue for Python's ctypes (design/firmware.py): the schedules, the controller's layout, loops. */
+_SHIM = """/* Glue for Python's ctypes (design/firmware/driver.py): the schedules, the controller's layout, loops. */
 #include <stddef.h>
 #include "gimbal.h"
 {includes}
@@ -144,7 +144,7 @@ class CLibrary:
         self.layout = {name: lib.gimbal_py_layout(k) for k, name in enumerate(_LAYOUT)}
         if self.layout["real"] != self.dtype.itemsize or self.layout["inputs"] != len(INPUTS) * self.dtype.itemsize \
                 or self.layout["controller"] % 8:
-            raise CompilerError(f"{path}: unexpected layout {self.layout} (gimbal.h and design/firmware.py disagree)")
+            raise CompilerError(f"{path}: unexpected layout {self.layout} (gimbal.h and design/firmware/driver.py disagree)")
         self.schedules = {name: lib.gimbal_py_schedule(k) for k, name in enumerate(names)}
         self.inputs = type("gimbal_inputs", (ctypes.Structure,), {"_fields_": [(f, real) for f in INPUTS]})
 
@@ -197,7 +197,7 @@ class CController:
     estimator : "identifying" or "paper"
     float32 : the runtime built with ``GIMBAL_FLOAT32`` (when no ``library`` is given)
     library, name : a loaded :class:`CLibrary` and the C name of the schedule in it (default:
-        :func:`design.export_c.c_name` of the document); without a library, one is built
+        :func:`design.firmware.headers.c_name` of the document); without a library, one is built
         from the document.
     """
 

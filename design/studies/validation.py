@@ -4,7 +4,7 @@ MATLAB's advice for gain schedules: check the scheduled gains between the design
 not only at them. Here the closed-loop cost of the surface's gains is compared with gains
 optimised at the same point, on a grid ``density`` times denser in X2 and in X3 than the
 design grid (``density = 2``: four times as many grid cells), with the linearised loop's Ms
-and phase margin. Points are solved through :func:`design.sweep.sweep`, so they are cached;
+and phase margin. Points are solved through :func:`design.tuning.sweep.sweep`, so they are cached;
 the design grid's own points, given, are taken as solved (:func:`design_points_in`).
 """
 
@@ -16,12 +16,12 @@ import math
 import numpy as np
 import pandas as pd
 
-from .config import GAIN_NAMES, AxisConfig
-from .loop import phase_margin_deg, sensitivity_peak
-from .runtime.domain import refine_levels
-from .runtime.schedule import GainSchedule
-from .sweep import DEFAULT_CACHE, sweep
-from .tuning import PointResult, SolveFailure, TuningProblem
+from ..config import GAIN_NAMES, AxisConfig
+from ..model.loop import phase_margin_deg, sensitivity_peak
+from ..runtime.domain import refine_levels
+from ..runtime.schedule import GainSchedule
+from ..tuning.sweep import DEFAULT_CACHE, sweep
+from ..tuning.problem import PointResult, SolveFailure, TuningProblem
 
 POINT_FIELDS = [f.name for f in dataclasses.fields(PointResult)]
 
@@ -54,7 +54,7 @@ def dense_config(cfg: AxisConfig, density: int = 2) -> AxisConfig:
 
 def design_points_in(cfg: AxisConfig, points: pd.DataFrame, density: int = 2) -> dict:
     """The design grid's solved points (surfaces/<axis>_points.csv) as the points of the
-    denser grid they coincide with, {(level, index): row} for :func:`design.sweep.sweep`'s
+    denser grid they coincide with, {(level, index): row} for :func:`design.tuning.sweep.sweep`'s
     ``known``: design level L is dense level ``density * L``, X2 index j dense index
     ``density * j``. They are the optima the surfaces were made from; solving them again on
     the dense grid's warm-start chain would only repeat them (28 % of the dense points at
@@ -96,7 +96,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
 
     ``design``: the design grid's points table; its points are taken as solved
     (:func:`design_points_in`), the others are warm-started from them. ``table``: the dense
-    grid's points table already swept (:func:`design.sweep.sweep_axes` of several axes at once).
+    grid's points table already swept (:func:`design.tuning.sweep.sweep_axes` of several axes at once).
     """
     if table is None:
         known = design_points_in(cfg, design, density) if design is not None else None

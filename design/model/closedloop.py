@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from . import plant
-from .config import AxisConfig
+from ..config import AxisConfig
 
 __all__ = ["CASADI_OPS", "Channel", "CHANNELS", "LOOP_STATES", "StateLayout", "LAYOUT", "STATES",
            "closed_loop_rhs", "objective_terms", "companion", "scenario_params", "initial_state"]

@@ -16,10 +16,10 @@ import platform as _platform
 import re
 from pathlib import Path
 
-from .atomic import atomic_write_text
-from .config import AxisConfig
-from .plant import GRAVITY
-from .runtime.contract import GAIN_NAMES, SCHEMA_ID, UNITS
+from ..atomic import atomic_write_text
+from ..config import AxisConfig
+from ..model.plant import GRAVITY
+from ..runtime.contract import GAIN_NAMES, SCHEMA_ID, UNITS
 from .surface import Surface, TableSurface
 
 __all__ = ["SCHEMA_ID", "GAIN_UNITS", "DIGITS", "rounded", "surface_document", "dumps", "write_document", "tool_versions"]
@@ -32,7 +32,7 @@ def tool_versions() -> dict[str, str]:
     import casadi
     import numpy
 
-    from . import __version__
+    from .. import __version__
 
     return {"design": __version__, "python": _platform.python_version(), "numpy": numpy.__version__,
             "casadi": casadi.__version__}

@@ -36,14 +36,14 @@ import bisect
 import numpy as np
 import pandas as pd
 
-from .config import AxisConfig
-from .loop import sensitivity_peak
+from ..config import AxisConfig
+from ..model.loop import sensitivity_peak
 from .paper import PAPER_MODELS
-from .runtime.domain import Domain
-from .runtime.models import COORDINATES
-from .runtime.terms import poly_terms
+from ..runtime.domain import Domain
+from ..runtime.models import COORDINATES
+from ..runtime.terms import poly_terms
 from .surface import fit_model
-from .tuning import TuningProblem
+from ..tuning.problem import TuningProblem
 
 __all__ = ["CANDIDATES", "FLOOR", "GRID_LIMITS", "BAND", "SCORE_COLUMNS", "relative_error", "gate_failures",
            "select_models", "score_rows"]

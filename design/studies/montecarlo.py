@@ -3,7 +3,7 @@
 ``python -m design montecarlo`` draws ``montecarlo.runs`` boxes per axis (seeded, design/axes/
 <axis>.toml [montecarlo]) and runs each through two profiles, the paper's platform test
 (Table 2: loading, settling, the platform's tilt and return) and a flight of stairs
-([stairs]), with exact and with noisy sensors (:data:`design.simulate.EXACT`, ``NOISY``), and
+([stairs]), with exact and with noisy sensors (:data:`design.studies.simulate.EXACT`, ``NOISY``), and
 three controllers:
 
 * ``adaptive``: the product, the identifying estimator -> smoothing -> schedule -> PID;
@@ -30,13 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write_text
-from .config import AxisConfig, load_axis
-from .paper import TABLE2_ENVELOPE
-from .plant import GRAVITY, PendulumParams, x_from_physical
-from .runtime.controller import BatchController
-from .runtime.schedule import GainSchedule
-from .scenario import response_metrics
+from ..atomic import atomic_write_text
+from ..config import AxisConfig, load_axis
+from ..fit.paper import TABLE2_ENVELOPE
+from ..model.plant import GRAVITY, PendulumParams, x_from_physical
+from ..runtime.controller import BatchController
+from ..runtime.schedule import GainSchedule
+from ..model.scenario import response_metrics
 from .simulate import EXACT, NOISY, Luggage, PlantSetup, simulate_batch
 
 __all__ = ["Draws", "draw_luggage", "run", "run_adaptive", "summary_table", "main"]
@@ -144,7 +144,7 @@ def _first_motion_end(prof) -> float:
 
 def _oracle(cfg: AxisConfig, x) -> list:
     """The design NLP's gains (3, n) for each box."""
-    from .tuning import TuningProblem
+    from ..tuning.problem import TuningProblem
 
     problem = TuningProblem(cfg)
     return [problem.solve_point(x[:, j]).gains.tolist() for j in range(x.shape[1])]
@@ -242,7 +242,7 @@ def run_adaptive(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs
                  batch=BatchController) -> dict:
     """The study's runs of the product alone (``adaptive``: Table 2 and the stairs with both
     sensor sets, and the load-change runs; no oracle, no true X), its controllers a ``batch``
-    class with BatchController's interface (``design.firmware.CBatchController``: the C
+    class with BatchController's interface (``design.firmware.driver.CBatchController``: the C
     port). The same boxes and figures as :func:`run`: per axis ``runs`` and ``per_run``."""
     t0 = time.perf_counter()
     cfgs, docs, draws, seeds = _study(axes, surfaces, runs, seed)

@@ -10,11 +10,11 @@ import math
 
 import numpy as np
 
-from . import plant
-from .config import PlantConfig
-from .paper import PAPER_FIXED_PID
-from .runtime.estimator import estimate_batch, regressor
-from .scenario import PlatformProfile
+from ..model import plant
+from ..config import PlantConfig
+from ..fit.paper import PAPER_FIXED_PID
+from ..runtime.estimator import estimate_batch, regressor
+from ..model.scenario import PlatformProfile
 from .simulate import FixedGainController, PlantSetup, simulate
 
 __all__ = ["TABLE1", "PAPER_TABLE1", "table1", "main"]
@@ -96,6 +96,6 @@ def main(which: str, as_json: bool = False) -> int:
         else:
             _print_table1(r)
         return 0
-    from .experiments import main as table2_main
+    from .table2 import main as table2_main
 
     return table2_main(as_json)

@@ -2,7 +2,7 @@
 
 CasADi's JIT (about 5x faster per point than its virtual machine) compiles generated C at
 construction; each sweep worker is a process of its own and builds the same NLP, so the
-compiled objects are kept by content (:mod:`design.ccache`): the same generated source is
+compiled objects are kept by content (:mod:`design.tuning.ccache`): the same generated source is
 compiled once per machine and user, not once per process. Without a working C compiler the
 functions run on CasADi's virtual machine, with a warning.
 """

@@ -1,6 +1,6 @@
 """Closed-loop simulation of one axis on the validation plant, one box or many at once.
 
-The plant is :func:`design.plant.box_acceleration` with the motor's first-order torque lag
+The plant is :func:`design.model.plant.box_acceleration` with the motor's first-order torque lag
 and saturation (the same functions the optimiser integrates). The controller is sampled:
 at every period it reads the sensors (:class:`Sensors`: the IMU's angle, rate and maybe
 acceleration, the encoder's angle and rate, maybe the robot's own IMU) and its torque
@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from . import plant
-from .config import PlantConfig
-from .integrate import rk4_step
-from .runtime.estimator import MATH_OPS
-from .runtime.pid import PID
+from ..model import plant
+from ..config import PlantConfig
+from ..model.integrate import rk4_step
+from ..runtime.estimator import MATH_OPS
+from ..runtime.pid import PID
 
 __all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "FixedGainController", "Faults", "simulate",
            "simulate_batch", "BatchLog"]

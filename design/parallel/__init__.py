@@ -1,0 +1,1 @@
+"""Worker pools as a user meets them: progress, clean stops on signals."""
