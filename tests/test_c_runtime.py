@@ -27,7 +27,7 @@ import pytest
 from design.firmware import driver as firmware
 from design.config import load_axis
 from design.firmware.headers import header_text
-from design.studies.montecarlo import draw_luggage
+from design.model.luggage import draw_luggage
 from design.runtime.controller import ESTIMATE_BOX, AdaptiveController, BatchController
 from design.runtime.schedule import GainSchedule
 from design.runtime.terms import poly_terms

@@ -9,7 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from design.studies import coupled
+from design.config import coupled as coupled_config
+from design.model import bodies
+from design.model import coupled as coupled_model
+from design.studies import coupled, coupled_result, coupled_sim
 from design.model import plant
 from design.config import ConfigError, load_axis
 from design.model.integrate import rk4_step
@@ -24,13 +27,13 @@ from conftest import ROOT
 
 @pytest.fixture(scope="module")
 def setup():
-    cfgs = {a: load_axis(a) for a in coupled.AXES}
-    return coupled.load_coupled(), cfgs, coupled.coupled_plant(True)
+    cfgs = {a: load_axis(a) for a in coupled_model.AXES}
+    return coupled_config.load_coupled(), cfgs, coupled_model.coupled_plant(True)
 
 
 @pytest.fixture(scope="module")
 def docs():
-    return {a: GainSchedule.load(ROOT / "surfaces" / f"{a}.json").document for a in coupled.AXES}
+    return {a: GainSchedule.load(ROOT / "surfaces" / f"{a}.json").document for a in coupled_model.AXES}
 
 
 def _levels(cc, cfgs, share_p, share_r, levels):
@@ -38,7 +41,7 @@ def _levels(cc, cfgs, share_p, share_r, levels):
     p, r = cfgs["pitch"], cfgs["roll"]
     xp = np.column_stack([p.point(k, share_p * p.grid.x2_halfwidth[k]) for k in levels])
     xr = np.column_stack([r.point(k, share_r * r.grid.x2_halfwidth[k]) for k in levels])
-    return coupled.gimbal_boxes(cc, p, r, xp, xr, np.array([p.physical.luggage_mass[k] for k in levels]))
+    return bodies.gimbal_boxes(cc, p, r, xp, xr, np.array([p.physical.luggage_mass[k] for k in levels]))
 
 
 @pytest.mark.parametrize("share", [(0.0, 0.0), (0.7, -0.6), (-1.0, 1.0)])
@@ -48,16 +51,16 @@ def test_locked_axis_is_the_one_axis_plant(setup, rng, share):
     cc, cfgs, model = setup
     levels = range(6) if share == (0.0, 0.0) else range(1, 6)  # no offset without luggage
     boxes = _levels(cc, cfgs, *share, levels)
-    locked = dict(zip(coupled.AXES, coupled.locked_x(boxes.params)))
+    locked = dict(zip(coupled_model.AXES, bodies.locked_x(boxes.params)))
     x = {"pitch": boxes.x_pitch, "roll": boxes.x_roll}
-    for a in coupled.AXES:
+    for a in coupled_model.AXES:
         np.testing.assert_allclose(locked[a], x[a], rtol=1e-12, atol=1e-12, err_msg=f"{a}: locked X")
     n = boxes.n
     for _ in range(25):
         alpha, alpha_dot, torque = rng.normal(0, 0.4, n), rng.normal(0, 1.0, n), rng.normal(0, 0.5, n)
         phi, dphi, ddphi = rng.normal(0, 0.3), rng.normal(0, 0.6), rng.normal(0, 2.0)
-        for j, a in enumerate(coupled.AXES):
-            other = coupled.AXES[1 - j]
+        for j, a in enumerate(coupled_model.AXES):
+            other = coupled_model.AXES[1 - j]
             z = np.zeros((6, n))
             z[j], z[2 + j], z[4 + j] = alpha, alpha_dot, torque
             pl = np.zeros(6)
@@ -82,12 +85,12 @@ def test_locked_closed_loop_is_the_one_axis_simulation(setup, docs):
     design.studies.simulate.simulate_batch: the same controller inputs, the same box tilt to 1e-9 rad."""
     cc, cfgs, model = setup
     boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).select([1])   # 3 kg offset
-    x = coupled.locked_x(boxes.params)[0]
+    x = bodies.locked_x(boxes.params)[0]
     dt, prof = cfgs["pitch"].controller.sample_time, PlatformProfile(math.radians(20.0), 0.2, 0.5, 0.2)
     still = PlatformProfile(0.0, 0.2, 0.5, 0.2)
     for sensors in (EXACT, NOISY):
-        ctrls = {a: BatchController(GainSchedule(docs[a]), 1, dt) for a in coupled.AXES}
-        log = coupled.simulate_coupled(model, boxes, cfgs, ctrls, {"pitch": prof, "roll": still}, 1.5, sensors=sensors,
+        ctrls = {a: BatchController(GainSchedule(docs[a]), 1, dt) for a in coupled_model.AXES}
+        log = coupled_sim.simulate_coupled(model, boxes, cfgs, ctrls, {"pitch": prof, "roll": still}, 1.5, sensors=sensors,
                                        runs=[0], lock="roll")
         ref = simulate_batch(PlantSetup.from_config(cfgs["pitch"], x), BatchController(GainSchedule(docs["pitch"]), 1, dt),
                              prof, 1.5, dt, sensors=sensors, runs=[0])
@@ -133,16 +136,16 @@ def test_joint_tilt(setup):
     joint otherwise (pitch atan(tan 20 / cos 15) = 20.65 deg, roll asin(sin 15 cos 20) = 14.08 deg);
     rate and acceleration consistent with the angle (central differences)."""
     cc, cfgs, _ = setup
-    pp, pr = (cfgs[a].experiment_profile() for a in coupled.AXES)
+    pp, pr = (cfgs[a].experiment_profile() for a in coupled_model.AXES)
     still = PlatformProfile(0.0, pr.start, pr.ramp, pr.hold)
     t = np.linspace(pp.start - 0.1, pp.end + 0.1, 301)
-    alone = coupled.JointTilt("pitch", pp, still)(t)
+    alone = coupled_sim.JointTilt("pitch", pp, still)(t)
     for got, want in zip(alone, pp(t)):
         np.testing.assert_allclose(got, want, atol=1e-12)
-    tilt = coupled.JointTilt("pitch", pp, pr)
+    tilt = coupled_sim.JointTilt("pitch", pp, pr)
     assert math.degrees(tilt.held()) == pytest.approx(math.degrees(math.atan(math.tan(math.radians(20))
                                                                              / math.cos(math.radians(15)))), abs=1e-9)
-    roll = coupled.JointTilt("roll", pp, pr)
+    roll = coupled_sim.JointTilt("roll", pp, pr)
     assert math.degrees(roll.held()) == pytest.approx(math.degrees(math.asin(math.sin(math.radians(15))
                                                                              * math.cos(math.radians(20)))), abs=1e-9)
     h = 1e-5
@@ -161,7 +164,7 @@ def test_coupled_table2_case_inside_envelope(setup, docs):
     j = boxes.names.index("5kg")
     r = coupled._coupled_task(boxes.select([j]), cfgs, docs, "exact", 0, [0])
     env = TABLE2_ENVELOPE
-    for a in coupled.AXES:
+    for a in coupled_model.AXES:
         assert r[a]["overshoot_deg"][0] <= env["overshoot_deg"], (a, r[a])
         assert r[a]["settling_s"][0] <= env["settling_s"], (a, r[a])
         assert r[a]["settled"][0], (a, r[a])
@@ -174,13 +177,13 @@ def test_boxes_from_the_configuration(setup):
     positive definite although some draws are no real rigid body."""
     cc, cfgs, model = setup
     cases = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
-    xp, xr = coupled.locked_x(cases.params)
+    xp, xr = bodies.locked_x(cases.params)
     np.testing.assert_allclose(xr, cases.x_roll, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(xp[1:], cases.x_pitch[1:], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(xp[0], cases.x_pitch[0], rtol=2e-3)
     assert np.all(cases.physical)
-    draws = coupled.montecarlo_boxes(cc, cfgs["pitch"], cfgs["roll"], runs=40)
-    for a, x in zip(coupled.AXES, coupled.locked_x(draws.params)):
+    draws = bodies.montecarlo_boxes(cc, cfgs["pitch"], cfgs["roll"], runs=40)
+    for a, x in zip(coupled_model.AXES, bodies.locked_x(draws.params)):
         np.testing.assert_allclose(x, getattr(draws, f"x_{a}"), rtol=1e-9, atol=1e-12, err_msg=a)
     for z in (np.zeros(6), np.r_[-0.36, -0.25, 0, 0, 0, 0]):
         for j in range(draws.n):
@@ -189,48 +192,48 @@ def test_boxes_from_the_configuration(setup):
 
 
 def test_configuration_errors_name_the_key(tmp_path):
-    text = (coupled.COUPLED_TOML).read_text()
+    text = (coupled_config.COUPLED_TOML).read_text()
     bad = tmp_path / "coupled.toml"
     bad.write_text(text.replace("yaw_ratio = 2.0", "yaw_ratio = -2.0"))
     with pytest.raises(ConfigError, match="coupled.outer.yaw_ratio"):
-        coupled.load_coupled(bad)
+        coupled_config.load_coupled(bad)
     bad.write_text(text.replace("[luggage]", "[luggage]\nshape = 1.0"))
     with pytest.raises(ConfigError, match="coupled.luggage.shape: unknown key"):
-        coupled.load_coupled(bad)
-    cfgs = {a: load_axis(a) for a in coupled.AXES}
+        coupled_config.load_coupled(bad)
+    cfgs = {a: load_axis(a) for a in coupled_model.AXES}
     roll = cfgs["roll"].replace(plant=dataclasses.replace(cfgs["roll"].plant, pivot_height=0.3))
     with pytest.raises(ConfigError, match="pivot_height"):
-        coupled.table2_boxes(coupled.load_coupled(), cfgs["pitch"], roll)
+        coupled.table2_boxes(coupled_config.load_coupled(), cfgs["pitch"], roll)
 
 
-def _result() -> coupled.CoupledResult:
+def _result() -> coupled_result.CoupledResult:
     """A small stand-in result (the real one simulates for minutes)."""
     fig = {"overshoot_deg": 1.1, "settling_s": 1.0, "ise": 3.2e-4, "left_band": True, "settled": True,
            "x3_error_end": 0.01, "x3_error_max": 0.02}
     rows = [{"case": c, "axis": a, "sensors": s, "one_axis": fig, "coupled": {**fig, "ise": 3.6e-4}, "ise_ratio": 1.125,
-             "inside": True, "ise_ok": False} for s in ("exact", "noisy") for c in ("empty", "5kg") for a in coupled.AXES]
+             "inside": True, "ise_ok": False} for s in ("exact", "noisy") for c in ("empty", "5kg") for a in coupled_model.AXES]
     dec = [{"case": c, "axis": a, "ise_ratio": 1.125, "parts": {"geometry": 0.05, "estimation": 0.01, "pivot": 0.06,
                                                                  "rest": 0.005}, "own_platform_ratio": 1.0,
             "x3_error_end": {"one_axis": 0.001, "coupled": 0.2, "coupled_without_pivot": 0.01},
             "joint_tilt_deg": 20.65, "cause": "pivot", "cause_text": "the pivot", "remedy": "a regressor term"}
-           for c in ("empty", "5kg") for a in coupled.AXES]
+           for c in ("empty", "5kg") for a in coupled_model.AXES]
     summary = {f"{s}/{a}": {"inside_one_axis": 1.0, "inside_coupled": 0.995, "overshoot_p95_one_axis_deg": 1.234,
                             "overshoot_p95_coupled_deg": 1.357, "ise_ratio_median": 1.05, "ise_ratio_p95": 1.2,
                             "ise_ratio_max": 1.3, "ise_ratio_within_tolerance": 0.9, "x3_error_end_p95_one_axis": 0.01,
                             "x3_error_end_p95_coupled": 0.1, "overshoot_increase_p95_deg": 0.1,
                             "overshoot_increase_max_deg": 0.2,
                             "ise_ratio_median_by_offset_side": {"positive_x2": 1.3, "negative_x2": None}}
-               for s in ("exact", "noisy") for a in coupled.AXES}
+               for s in ("exact", "noisy") for a in coupled_model.AXES}
     summary.update({f"{s}/both": {"inside_both_one_axis": 1.0, "inside_both_coupled": 0.99} for s in ("exact", "noisy")})
     t = np.arange(0, 12, 0.01)
-    series = {"case": "5kg", "time": t.tolist(), "coupled": {a: (0.01 * np.sin(t)).tolist() for a in coupled.AXES},
-              "coupled_alpha": {}, "one_axis": {a: (0.011 * np.sin(t)).tolist() for a in coupled.AXES}}
+    series = {"case": "5kg", "time": t.tolist(), "coupled": {a: (0.01 * np.sin(t)).tolist() for a in coupled_model.AXES},
+              "coupled_alpha": {}, "one_axis": {a: (0.011 * np.sin(t)).tolist() for a in coupled_model.AXES}}
     settings = {"ise_tolerance": 0.1, "envelope": dict(TABLE2_ENVELOPE), "tilt_deg": {"pitch": 20.0, "roll": 15.0},
                 "joint_tilt_deg": {"pitch": 20.65, "roll": 14.08}}
     ratios = {"median": 1.01, "p95": 1.05, "max": 1.1, "within_tolerance": 1.0}
-    split = {a: {"after_geometry": ratios, "after_geometry_and_estimation": ratios} for a in coupled.AXES}
+    split = {a: {"after_geometry": ratios, "after_geometry_and_estimation": ratios} for a in coupled_model.AXES}
     mc = {"runs": 7, "seed": 1, "non_physical": 1, "luggage_not_realizable": 2, "summary": summary, "split": split}
-    return coupled.CoupledResult(rows, dec, mc, {}, settings, series, 1.0)
+    return coupled_result.CoupledResult(rows, dec, mc, {}, settings, series, 1.0)
 
 
 def test_coupled_page_and_table(tmp_path):
@@ -241,7 +244,7 @@ def test_coupled_page_and_table(tmp_path):
 
     from design.pages.coupled import coupled_page
 
-    class Out:  # design/pages/report.py's _Pdf needs only save(fig)
+    class Out:  # design.pages.pdf.Pdf needs only save(fig)
         def __init__(self, path):
             self.pdf, self.pages = PdfPages(path), 0
 

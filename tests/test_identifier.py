@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design.studies import montecarlo
+from design.model import luggage
 from design.config import load_axis
 from design.runtime import AdaptiveController, BatchController, GainSchedule, IdentifyingEstimator
 from design.runtime.identifier import identifier_constants, identifier_start, identifier_update
@@ -122,7 +122,7 @@ def test_a_new_load_is_found_within_two_seconds(axis, sensors):
     5 % of the new truth in at most 2 s (noisy sensors: within 10 %)."""
     cfg = load_axis(axis)
     prof = cfg.stairs_profile()
-    light, heavy = (montecarlo.boxes(cfg, [m], [0.069], [0.3])[:, 0] for m in (1.0, 4.0))
+    light, heavy = (luggage.boxes(cfg, [m], [0.069], [0.3])[:, 0] for m in (1.0, 4.0))
     t_change = prof.start + prof.ramp + prof.climb / 2
     tolerance = 0.05 if sensors is EXACT else 0.10
     for before, after in ((light, heavy), (heavy, light)):

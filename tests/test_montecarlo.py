@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from design.model import luggage
 from design.studies import montecarlo
 from design.config import load_axis
 from design.fit.paper import TABLE2_ENVELOPE
@@ -18,16 +19,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_draws_are_seeded_and_inside_the_domain():
     cfg = load_axis("roll")
-    a, b = montecarlo.draw_luggage(cfg, 50, 3), montecarlo.draw_luggage(cfg, 50, 3)
+    a, b = luggage.draw_luggage(cfg, 50, 3), luggage.draw_luggage(cfg, 50, 3)
     np.testing.assert_array_equal(a.x, b.x)
-    assert not np.array_equal(a.x, montecarlo.draw_luggage(cfg, 50, 4).x)
+    assert not np.array_equal(a.x, luggage.draw_luggage(cfg, 50, 4).x)
     mc, domain = cfg.montecarlo, cfg.grid.domain
     assert np.all((a.mass >= mc.mass[0]) & (a.mass <= mc.mass[1]))
     for x2, x3 in a.x[1:].T:
         assert (x2, x3) == domain.clamp(x2, x3)[:2]  # every box is inside the scheduler's domain
     # the grid's own boxes: a grid level's mass gives that level's X3, its X1 with the level's depth
     level = 2
-    x = montecarlo.boxes(cfg, cfg.physical.luggage_mass[level], cfg.physical.luggage_cg_depth, 0.5)[:, 0]
+    x = luggage.boxes(cfg, cfg.physical.luggage_mass[level], cfg.physical.luggage_cg_depth, 0.5)[:, 0]
     np.testing.assert_allclose(x[[0, 2]], cfg.point(level, 0.0)[[0, 2]], rtol=1e-12)
     assert x[1] == pytest.approx(-0.5 * cfg.grid.x2_halfwidth[level], rel=1e-12)
 
@@ -38,7 +39,7 @@ def test_a_batch_gives_each_variant_its_figures(monkeypatch):
     short = PlatformProfile(np.radians(20.0), start=1.0, ramp=0.5, hold=0.2)
     monkeypatch.setattr(montecarlo, "_profile", lambda cfg, scenario: (short, short.end + 0.5))
     doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
-    d = montecarlo.draw_luggage(cfg, 2, 1)
+    d = luggage.draw_luggage(cfg, 2, 1)
     gains = np.array([[4.0, 4.0], [5.0, 5.0], [1.2, 1.2]])
     runs = {v: montecarlo._simulate(cfg, doc, "table2", "noisy", v, d.x, gains, [0, 1], 5)
             for v in ("adaptive", "true-x", "oracle")}

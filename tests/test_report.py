@@ -8,7 +8,8 @@ import pandas as pd
 import pytest
 from pypdf import PdfReader
 
-from design.pages.report import axis_report, reproduction_report
+from design.pages.axis import axis_report
+from design.pages.reproduction import reproduction_report
 from design.runtime import GainSchedule
 
 
@@ -115,7 +116,7 @@ def test_reproduction_report(tmp_path):
 def test_configuration_pages_keep_a_key_with_its_comment_block():
     """Every line on exactly one page, in order, no page over its length, and a page break never
     between a key and the indented comment lines under it (unless the block is over half a page)."""
-    from design.pages.report import _paginate
+    from design.pages.pdf import _paginate
 
     lines = [("    # more" if k % 7 else "key = 1  # why") for k in range(200)]
     for per_page in (20, 33, 87):

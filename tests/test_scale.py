@@ -2,7 +2,6 @@
 baseline solves the same problem, the sweep's scheduling keeps every result, and the dask
 backend gives the same surfaces as local processes."""
 
-import json
 
 import numpy as np
 import pytest

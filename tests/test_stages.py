@@ -37,7 +37,7 @@ def test_a_stage_lists_every_module_it_runs(stage, loaded):
 
 def test_stages_keep_apart_what_does_not_shape_them():
     assert "design/bench.py" not in stages.files("reports") + stages.files("surfaces")
-    assert "design/pages/report.py" not in stages.files("surfaces")
+    assert "design/pages/axis.py" not in stages.files("surfaces")
     assert "design/tuning/sweep.py" not in stages.files("paper")
     points = stages.files("points")
     assert "design/runtime/controller.py" not in points and "design/fit/pipeline.py" not in points
@@ -79,7 +79,7 @@ def test_make_rebuilds_only_what_a_change_shapes(tmp_path):
     later = (3_000_000_000, 3_000_000_000)
     os.utime(tree / "design" / "bench.py", later)           # the benchmarks shape no output
     assert not _make_wants(tree, "surfaces reports")
-    os.utime(tree / "design" / "pages" / "report.py", later)          # the report pages shape the reports only
+    os.utime(tree / "design" / "pages" / "axis.py", later)          # the report pages shape the reports only
     assert _make_wants(tree, "reports/pitch.pdf") and not _make_wants(tree, "surfaces")
     os.utime(tree / "design" / "model" / "closedloop.py", later)      # the NLP shapes the surfaces
     assert _make_wants(tree, "surfaces/pitch.json") and not _make_wants(tree, "surfaces/paper/pitch.json")

@@ -2,7 +2,7 @@
 
 :func:`coupled_page` renders two A4 pages from a :class:`design.studies.coupled.CoupledResult` (or its
 JSON, reports/coupled.json) into the report's PDF object, which needs only ``save(fig)``
-(design/pages/report.py's ``_Pdf``). Tables are text, so that pdftotext finds the numbers.
+(:class:`design.pages.pdf.Pdf`). Tables are text, so that pdftotext finds the numbers.
 """
 
 from __future__ import annotations
@@ -15,10 +15,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..studies.coupled import AXES, PARTS, CoupledResult
+from ..model.coupled import AXES
+from ..studies.coupled_result import PARTS, CoupledResult
 from ..studies.table2 import settling_text
-from .report import A4
-from .report import _table as report_table
+from .pdf import A4
+from .pdf import table as report_table
 
 __all__ = ["coupled_page"]
 

@@ -1,4 +1,4 @@
-"""The review stage: compute what the reports show, then render them (:mod:`design.pages.report`).
+"""The review stage: compute what the reports show, then render them (:mod:`design.pages.axis`, :mod:`design.pages.reproduction`).
 
 ``python -m design report`` runs it, ``make reports`` once for every PDF. Everything runs in
 one process on one pool of workers, each result computed once for every report that shows it:
@@ -26,7 +26,8 @@ import pandas as pd
 
 from ..config import load_axis
 from ..studies.table2 import table2, table2_case, table2_cases
-from .report import axis_report, reproduction_report
+from .axis import axis_report
+from .reproduction import reproduction_report
 from ..studies.table1 import table1
 from ..runtime.schedule import GainSchedule
 from ..tuning.sweep import DEFAULT_CACHE, sweep_axes

@@ -40,7 +40,7 @@ import numpy as np
 
 from .estimator import MATH_OPS, estimate, estimate_batch, regressor, weights
 from .identifier import identifier_constants, identifier_estimate, identifier_start, identifier_update
-from .ops import ARRAY, FLOAT
+from .ops import ARRAY
 from .pid import PidState, pid_constants, pid_update
 from .schedule import GainSchedule
 

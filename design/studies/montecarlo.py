@@ -25,7 +25,6 @@ import hashlib
 import json
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,10 +32,10 @@ import numpy as np
 from ..atomic import atomic_write_text
 from ..config import AxisConfig, load_axis
 from ..fit.paper import TABLE2_ENVELOPE
-from ..model.plant import GRAVITY, PendulumParams, x_from_physical
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from ..model.scenario import response_metrics
+from ..model.luggage import Draws, changed_luggage, draw_luggage
 from .simulate import EXACT, NOISY, Luggage, PlantSetup, simulate_batch
 
 __all__ = ["Draws", "draw_luggage", "run", "run_adaptive", "summary_table", "main"]
@@ -44,53 +43,6 @@ __all__ = ["Draws", "draw_luggage", "run", "run_adaptive", "summary_table", "mai
 SENSORS = {"exact": EXACT, "noisy": NOISY}
 SETTLE_X3 = 0.05
 """A load change is found once the X3 estimate stays within 5 % of the new truth."""
-
-
-@dataclass(frozen=True)
-class Draws:
-    """The random boxes of one axis: luggage mass (kg), CG depth (m), offset share, X (3, n)."""
-
-    mass: np.ndarray
-    cg_depth: np.ndarray
-    offset: np.ndarray
-    x: np.ndarray
-
-
-def _inertia(cfg: AxisConfig, mass):
-    """J of the box with ``mass`` kg of luggage: linear in the mass between the grid's levels."""
-    order = np.argsort(cfg.physical.luggage_mass)
-    masses = np.asarray(cfg.physical.luggage_mass, dtype=float)[order]
-    return np.interp(mass, masses, 1.0 / np.asarray(cfg.grid.x3, dtype=float)[order])
-
-
-def boxes(cfg: AxisConfig, mass, cg_depth, offset) -> np.ndarray:
-    """X (3, n) of boxes with this luggage (see :class:`design.config.MonteCarloConfig`)."""
-    mass, cg_depth, offset = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (mass, cg_depth, offset))
-    ph, domain = cfg.physical, cfg.grid.domain
-    inertia = _inertia(cfg, mass)
-    total = ph.empty_mass + mass
-    cp = (ph.empty_mass * ph.empty_cp + mass * cg_depth) / total
-    hold = offset * np.array([domain.halfwidth(1.0 / j) for j in inertia]) * inertia  # a / X3 at that X3
-    ch = hold / (total * GRAVITY)
-    return np.column_stack([x_from_physical(PendulumParams(m, c, h, j)) for m, c, h, j in zip(total, cp, ch, inertia)])
-
-
-def draw_luggage(cfg: AxisConfig, runs: int | None = None, seed: int | None = None) -> Draws:
-    """``runs`` random boxes from ``seed`` (the configuration's by default)."""
-    mc = cfg.montecarlo
-    rng = np.random.default_rng(mc.seed if seed is None else seed)
-    n = mc.runs if runs is None else runs
-    mass, depth, offset = (rng.uniform(*r, n) for r in (mc.mass, mc.cg_depth, mc.offset))
-    return Draws(mass, depth, offset, boxes(cfg, mass, depth, offset))
-
-
-def _changed(cfg: AxisConfig, d: Draws) -> np.ndarray:
-    """X after the load change: ``change_mass`` kg more, or less where the box carries more
-    than the largest mass minus it; same depth and offset share."""
-    hi = cfg.montecarlo.mass[1]
-    delta = cfg.montecarlo.change_mass
-    mass = np.where(d.mass + delta <= hi, d.mass + delta, d.mass - delta)
-    return boxes(cfg, np.clip(mass, 0.0, hi), d.cg_depth, d.offset)
 
 
 # --------------------------------------------------------------------------------------
@@ -175,7 +127,7 @@ def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true
                                 batch=batch if variant == "adaptive" else BatchController)))
             if "adaptive" in variants:
                 t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
-                change = (t_change, _changed(cfg, draws[a])[:, idx])
+                change = (t_change, changed_luggage(cfg, draws[a])[:, idx])
                 for sensors in SENSORS:
                     tasks.append(((a, f"load-change/{sensors}/adaptive", lo), delayed(_simulate)(
                         cfg, docs[a], "stairs", sensors, "adaptive", part, None, idx, seed, change, batch=batch)))

@@ -1,0 +1,67 @@
+"""Random luggage: the boxes a courier loads, as X of each axis (the Monte Carlo's draws).
+
+The luggage's mass (kg) and the depth of its centre of gravity below the axis (m) are drawn
+uniformly in their ranges (``[montecarlo]`` of the axis configuration), its holding torque as a
+share of the largest the domain covers at that load; X1 follows from the physical table, X3 from
+the grid's levels (J linear in the luggage mass between them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import AxisConfig
+from .plant import GRAVITY, PendulumParams, x_from_physical
+
+__all__ = ["Draws", "boxes", "draw_luggage", "changed_luggage"]
+
+
+@dataclass(frozen=True)
+class Draws:
+    """The random boxes of one axis: luggage mass (kg), CG depth (m), offset share, X (3, n)."""
+
+    mass: np.ndarray
+    cg_depth: np.ndarray
+    offset: np.ndarray
+    x: np.ndarray
+
+
+def _inertia(cfg: AxisConfig, mass):
+    """J of the box with ``mass`` kg of luggage: linear in the mass between the grid's levels."""
+    order = np.argsort(cfg.physical.luggage_mass)
+    masses = np.asarray(cfg.physical.luggage_mass, dtype=float)[order]
+    return np.interp(mass, masses, 1.0 / np.asarray(cfg.grid.x3, dtype=float)[order])
+
+
+def boxes(cfg: AxisConfig, mass, cg_depth, offset) -> np.ndarray:
+    """X (3, n) of boxes with this luggage (see :class:`design.config.MonteCarloConfig`)."""
+    mass, cg_depth, offset = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (mass, cg_depth, offset))
+    ph, domain = cfg.physical, cfg.grid.domain
+    inertia = _inertia(cfg, mass)
+    total = ph.empty_mass + mass
+    cp = (ph.empty_mass * ph.empty_cp + mass * cg_depth) / total
+    hold = offset * np.array([domain.halfwidth(1.0 / j) for j in inertia]) * inertia  # a / X3 at that X3
+    ch = hold / (total * GRAVITY)
+    return np.column_stack([x_from_physical(PendulumParams(m, c, h, j)) for m, c, h, j in zip(total, cp, ch, inertia)])
+
+
+def draw_luggage(cfg: AxisConfig, runs: int | None = None, seed: int | None = None) -> Draws:
+    """``runs`` random boxes from ``seed`` (the configuration's by default)."""
+    mc = cfg.montecarlo
+    rng = np.random.default_rng(mc.seed if seed is None else seed)
+    n = mc.runs if runs is None else runs
+    mass, depth, offset = (rng.uniform(*r, n) for r in (mc.mass, mc.cg_depth, mc.offset))
+    return Draws(mass, depth, offset, boxes(cfg, mass, depth, offset))
+
+
+def changed_luggage(cfg: AxisConfig, d: Draws) -> np.ndarray:
+    """X after the load change: ``change_mass`` kg more, or less where the box carries more
+    than the largest mass minus it; same depth and offset share."""
+    hi = cfg.montecarlo.mass[1]
+    delta = cfg.montecarlo.change_mass
+    mass = np.where(d.mass + delta <= hi, d.mass + delta, d.mass - delta)
+    return boxes(cfg, np.clip(mass, 0.0, hi), d.cg_depth, d.offset)
+
+

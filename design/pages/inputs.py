@@ -1,0 +1,45 @@
+"""What the pages of one axis report read (:class:`AxisInputs`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import pandas as pd  # noqa: E402
+
+from ..config import GAIN_NAMES, AxisConfig  # noqa: E402
+from ..runtime.schedule import GainSchedule  # noqa: E402
+
+
+@dataclass
+class AxisInputs:
+    """Everything the pages of one axis report read."""
+
+    cfg: AxisConfig
+    doc_path: Path
+    doc: dict
+    schedule: GainSchedule
+    paper: GainSchedule
+    points: pd.DataFrame
+    validation: pd.DataFrame | None = None
+    sensitivity: pd.DataFrame | None = None
+    montecarlo: dict | None = None
+    table2: dict | None = None
+    coupled: dict | None = None
+
+    @classmethod
+    def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None,
+             table2=None, coupled=None) -> "AxisInputs":
+        doc_path = surfaces / f"{cfg.axis}.json"
+        schedule = GainSchedule.load(doc_path)
+        return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(surfaces / "paper" / f"{cfg.axis}.json"),
+                   pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False), validation, sensitivity,
+                   montecarlo, table2, coupled)
+
+    @property
+    def scheduled(self) -> list[str]:
+        """The gains that are surfaces (not fixed)."""
+        return [g for g in GAIN_NAMES if "model" in self.doc["gains"][g]]

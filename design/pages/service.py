@@ -1,0 +1,251 @@
+"""The pages of an axis report that show the closed loop: validation between grid points, Table 2 and the
+Monte Carlo, robustness in service, margins, and the X1 study."""
+
+from __future__ import annotations
+
+import textwrap
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..config import GAIN_NAMES  # noqa: E402
+from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
+from .inputs import AxisInputs
+from .pdf import A4, Pdf, pad, para, pid_text, table, xy_labels
+
+
+def table2_montecarlo_page(out: Pdf, r: AxisInputs) -> None:
+    """Table 2 of this axis beside the paper's, and the Monte Carlo's summary, on one page."""
+    fig = plt.figure(figsize=A4)
+    if r.table2 is not None:
+        _axis_table2(fig, r)
+    if r.montecarlo is not None:
+        _montecarlo_table(fig, r, top=0.565 if r.table2 is not None else 0.92)
+    out.save(fig)
+
+
+def _axis_table2(fig, r: AxisInputs) -> None:
+    """Table 2 of this axis: ours (exact and noisy sensors, the oracle) beside the paper's measured values."""
+    from ..studies.table2 import settling_text
+
+    t2, axis = r.table2, r.cfg.axis
+    rows = []
+    for case in r.cfg.cases:
+        got = {(q["controller"], q["sensors"]): q for q in t2["rows"] if q["axis"] == axis and q["case"] == case.name}
+        for label, key in (("adaptive", ("adaptive", "exact")), ("adaptive, noisy sensors", ("adaptive", "noisy")),
+                           ("oracle (gains for the true X)", ("oracle", "exact")), ("fixed PID", ("fixed", "exact"))):
+            q = got[key]
+            rows.append([case.name, label, f"{q['overshoot_deg']:.2f}", settling_text(q), f"{q['ise']:.3e}"])
+        paper = t2["paper"][axis][case.name]
+        rows.append([case.name, "paper, measured (Sim & Jin Table 2)", f"{paper['overshoot_deg']:.2f}",
+                     f"{paper['settling_s']:.2f}", "-"])
+    env = t2["envelope"]
+    table(fig.add_axes([0.05, 0.6, 0.9, 0.35]), ["case", "controller", "overshoot (deg)", "settling (s)",
+                                                  "ISE (rad^2 s)"], rows,
+           f"Table 2, {axis}: the platform test (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, settling "
+           f"<= {env['settling_s']:g} s)", size=7, widths=[0.12, 0.4, 0.16, 0.16, 0.16])
+    para(fig, 0.05, 0.64, "Settling: from the start of each platform motion to the last exit from the band (5 % of "
+          "the platform tilt), the longer of tilt and return; 'none': the box never left the band; 'not settled': "
+          f"it had not come back when the run ended. Fixed PID: the paper's {pid_text()}. Simulation on this "
+          "toolchain's plant; the paper's values are its measurements on the hardware.", size=7.5, width=130)
+
+
+def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
+    """The Monte Carlo's summary below ``top`` (a share of the page height)."""
+    mc, env = r.montecarlo, TABLE2_ENVELOPE
+    rows = []
+    for key, s in mc["summary"].items():
+        if key.startswith("load-change"):
+            continue
+        rows.append([key, f"{100 * s['inside_envelope']:.1f}" if "inside_envelope" in s else "-",
+                     s["overshoot_p95_deg"], s["overshoot_p95_true_x_deg"], s["overshoot_max_deg"],
+                     s.get("settling_p95_s", "-"), 100 * s["x3_error_end_median"], 100 * s["x3_error_end_p95"],
+                     s.get("ise_over_oracle_p95", "-")])
+    table(fig.add_axes([0.04, top - 0.16, 0.92, 0.16]),
+           ["test / sensors", "inside\n(%)", "P95 overshoot\n(deg)", "P95 overshoot,\ntrue X (deg)",
+            "max overshoot\n(deg)", "P95 settling\n(s)", "X3 error\nmedian (%)", "X3 error\nP95 (%)",
+            "ISE / oracle\nP95 (-)"], rows,
+           f"Monte Carlo of the whole chain: {mc['runs']} random boxes (seed {mc['seed']})", size=6.5,
+           widths=[0.14, 0.08, 0.11, 0.12, 0.11, 0.1, 0.11, 0.11, 0.12])
+    st = mc["settings"]
+    lines = [f"Luggage drawn uniformly: mass {st['mass'][0]:g}-{st['mass'][1]:g} kg, centre of gravity "
+             f"{st['cg_depth'][0]:g}-{st['cg_depth'][1]:g} m below the axis, holding torque "
+             f"{st['offset'][0]:g} to {st['offset'][1]:g} of the domain's at that load.",
+             f"table2: loading, {r.cfg.experiment.settle:g} s settling, the platform test of Table 2; inside: overshoot "
+             f"<= {env['overshoot_deg']:g} deg and settling <= {env['settling_s']:g} s. stairs: the stair profile of "
+             "the configuration. exact: every sensor exact; noisy: IMU angle 0.05 deg, gyro 0.25 deg/s, no "
+             "measured angular acceleration. true X: the same runs with the box's true X given to the scheduler. "
+             "X3 error: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
+             "for the box's true X."]
+    for sensors in ("exact", "noisy"):
+        s = mc["summary"][f"load-change/{sensors}"]
+        lines.append(f"Load change mid-climb ({st['change_mass']:g} kg), {sensors} sensors: X3 estimate within 5 % "
+                     f"after P95 {s['x3_settle_p95_s']:.2f} s, at most {s['x3_settle_max_s']:.2f} s; "
+                     f"{100 * s['settled_share']:.0f} % of the runs within 5 % at the end.")
+    y = top - 0.14
+    for line in lines:
+        para(fig, 0.06, y, line, size=7.5, width=130)
+        y -= 0.0125 * (1 + len(textwrap.wrap(line, 130)))
+
+
+def robustness_page(out: Pdf, r: AxisInputs) -> None:
+    """Robustness in service: the Monte Carlo's distributions, and Ms when the estimate is wrong."""
+    from ..studies.signoff import robust_ms
+
+    mc, env = r.montecarlo, TABLE2_ENVELOPE
+    fig, axes = plt.subplots(3, 2, figsize=A4)
+    worst = max(100 * np.max(np.abs(mc["per_run"][f"table2/{sensors}/adaptive"][f"x3_error_{n}"]))
+                for sensors in ("exact", "noisy") for n in ("end_of_loading", "end_of_motion", "end"))
+    x3_bins = np.linspace(0, max(10.0, 10 * np.ceil(worst / 10)), 41)  # every box on the axis, the worst too
+    for col, sensors in enumerate(("exact", "noisy")):
+        run = mc["per_run"][f"table2/{sensors}/adaptive"]
+        true = mc["per_run"][f"table2/{sensors}/true-x"]
+        ax = axes[0, col]
+        bins = np.linspace(0, env["overshoot_deg"], 41)
+        ax.hist(run["overshoot_deg"], bins, alpha=0.7, label="adaptive")
+        ax.hist(true["overshoot_deg"], bins, histtype="step", color="k", label="true X given")
+        ax.axvline(env["overshoot_deg"], color="r", ls=":")
+        ax.set(xlabel="overshoot (deg)", ylabel="boxes", title=f"Table 2 test, {sensors} sensors")
+        ax.legend(loc="upper left", fontsize=6.5)
+        ax = axes[1, col]
+        ax.hist(run["settling_s"], np.linspace(0, env["settling_s"], 41), alpha=0.7)
+        ax.axvline(env["settling_s"], color="r", ls=":")
+        ax.set(xlabel="settling (s)", ylabel="boxes", title=f"settling, {sensors} sensors (0: never left the band)")
+        ax = axes[2, col]
+        for name, label in (("end_of_loading", "end of loading"), ("end_of_motion", "end of the tilt"),
+                            ("end", "end of the run")):
+            ax.hist(100 * np.abs(run[f"x3_error_{name}"]), x3_bins, histtype="step", label=label)
+        ax.set_yscale("log")  # the few boxes of the tail stay visible
+        ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes (log scale)", title=f"X3 estimate error, {sensors} sensors")
+        ax.legend(loc="upper right", fontsize=6.5)
+    error = mc["summary"]["table2/noisy"]["x3_error_end_p95"]
+    ms, x2, x3 = robust_ms(r.cfg, r.schedule, error)
+    ms3, x23, x33 = robust_ms(r.cfg, r.schedule, 3 * error)
+    load = mc["summary"]["table2/noisy"]["x3_error_end_of_loading_p95"]
+    ms_load, _, _ = robust_ms(r.cfg, r.schedule, load)
+    title = (f"Robustness in service: {mc['runs']} random boxes (reports/montecarlo.json); red dotted: the envelope's "
+             f"limit. Ms on the true plant with the scheduler's X3 off by +-{100 * error:.1f} % (the noisy sensors' "
+             f"P95 error at the end of the run): <= {ms:.3f} (at X2 {x2:.3g} 1/s^2, X3 {x3:.4g} 1/(kg m^2)); off by "
+             f"3 x that, +-{300 * error:.1f} %: <= {ms3:.3f}; off by +-{100 * load:.1f} % (the P95 error at the end of "
+             f"the loading, as the platform starts): <= {ms_load:.3f}.")
+    fig.suptitle(textwrap.fill(title, 125), fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.945))
+    out.save(fig)
+
+
+def margins_page(out: Pdf, r: AxisInputs) -> None:
+    """Bode plot of L(jw) with the scheduled gains at each luggage level (X2 = 0), and the margins."""
+    from ..model.loop import dense_grid, is_stable, loop_response
+    from ..studies.signoff import level_margins
+
+    lm = level_margins(r.cfg, r.schedule)
+    w = dense_grid(1e-1, 1e3, 2000)
+    fig = plt.figure(figsize=A4)
+    mag_ax, ph_ax = fig.add_axes([0.1, 0.77, 0.62, 0.18]), fig.add_axes([0.1, 0.55, 0.62, 0.18])
+    for q, color in zip(lm.itertuples(), plt.cm.plasma(np.linspace(0, 0.85, len(lm)))):
+        re, im = loop_response(q.kp, q.ki, q.kd, q.x1, q.x3, w, r.cfg.loop_constants)
+        mag_ax.semilogx(w, 20 * np.log10(np.hypot(re, im)), color=color, label=f"{q.mass_kg:g} kg, {q.x3:g}")
+        ph_ax.semilogx(w, np.degrees(np.unwrap(np.arctan2(im, re))), color=color)
+    mag_ax.axhline(0, color="k", lw=0.5)
+    ph_ax.axhline(-180, color="k", lw=0.5)
+    c = r.cfg.loop_constants
+    mag_ax.set(xlabel="frequency (rad/s)", ylabel="|L(jw)| (dB)",
+               title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0")
+    ph_ax.set(xlabel="frequency (rad/s)", ylabel="phase of L (deg)")
+    mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6.5, title="luggage, X3 (1/(kg m^2))",
+                  title_fontsize=6.5)
+    table(fig.add_axes([0.05, 0.24, 0.9, 0.19]),
+           ["luggage\n(kg)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
+            "gain margin\n(dB)", "phase margin\n(deg)", "at crossover\n(rad/s)", "delay margin\n(ms)", "Ms\n(-)"],
+           [[f"{q.mass_kg:g}", q.x3, q.kp, q.ki, q.kd, q.gain_margin_db, q.phase_margin_deg, q.crossover,
+             1e3 * q.delay_margin_s, q.ms] for q in lm.itertuples()],
+           "Margins at each luggage level: the phase margin at the crossover where it is smallest in magnitude,\n"
+           "the delay margin the smallest over all crossovers (python-control's margin() and stability_margins()\n"
+           "agree, tests/test_signoff.py)",
+           size=6.5)
+    join = lambda values, fmt: " / ".join(fmt.format(v) for v in values)  # noqa: E731
+    rows = [[f"{q.mass_kg:g}", str(len(q.crossovers)), join([w_ for w_, _ in q.crossovers], "{:.4g}"),
+             join([pm for _, pm in q.crossovers], "{:.4g}"),
+             join([1e3 * np.radians(pm % 360) / w_ for w_, pm in q.crossovers], "{:.4g}"),
+             "yes" if is_stable(q.kp, q.ki, q.kd, q.x1, q.x3, c) else "NO"] for q in lm.itertuples()]
+    table(fig.add_axes([0.05, 0.08, 0.9, 0.16]), ["luggage (kg)", "crossovers", "frequencies (rad/s)",
+                                                   "phase margins (deg)", "delay margins (ms)", "closed loop stable"],
+           rows, "Every gain crossover (|L| = 1) at each level, in the order of frequency", size=6.5,
+           widths=[0.1, 0.09, 0.22, 0.22, 0.22, 0.15])
+    para(fig, 0.05, 0.07, "A crossover's phase margin is 180 deg + arg L wrapped to (-180, 180] (MATLAB's allmargin, "
+          "python-control): a negative one where |L| rises through 1 over the pendulum's resonance is no instability "
+          "(the closed loop's poles decide, last column); a delay turns L clockwise only, so there it must add "
+          f"360 deg + PM. C: PID with a derivative filter of {1e3 * c.d_filter:g} ms; P: the pendulum of the level's X; "
+          f"lag: the motor's torque lag, {1e3 * c.torque_lag:g} ms; Td: the loop delay, {1e3 * c.delay:g} ms.", size=7)
+    out.save(fig)
+
+
+def validation_map_page(out: Pdf, r: AxisInputs) -> None:
+    v = r.validation
+    fig, axes = plt.subplots(3, 1, figsize=A4)
+    cost = v["cost_increase_pct"]
+    # negative costs (gains past the point's tighter Ms bound) and positive ones apart: white at 0
+    # (a few 1e-8 % below 0 are the solver's tolerance, not a bound: they stay on the one-sided scale)
+    norm = (matplotlib.colors.TwoSlopeNorm(0.0, float(cost.min()), float(cost.max()))
+            if cost.min() < -1e-3 and cost.max() > 0 else None)
+    for ax, col, label, cmap in ((axes[0], "cost_increase_pct", "cost increase against the point optimum (%)",
+                                  "RdBu_r" if norm is not None else "magma_r"),
+                                 (axes[1], "ms", "Ms of the scheduled gains (-)", "viridis"),
+                                 (axes[2], "phase_margin_deg", "phase margin of the scheduled gains (deg)", "viridis")):
+        sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6, norm=norm if col == "cost_increase_pct" else None)
+        fig.colorbar(sc, ax=ax, label=label)
+        xy_labels(ax)
+        pad(ax, v["x2"], v["x3"])
+        ax.set_title(label)
+    worst = v.nlargest(8, "cost_increase_pct")
+    axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="k" if norm is not None else "r", ms=9)
+    axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points"
+                      + ("\nblue: below 0, where the gains break the point's tighter Ms bound" if norm is not None else ""))
+    fig.tight_layout()
+    out.save(fig)
+
+
+def validation_table_page(out: Pdf, r: AxisInputs) -> None:
+    v = r.validation
+    worst = v.nlargest(8, "cost_increase_pct")
+    fig = plt.figure(figsize=A4)
+    cols = ["x2", "x3", "kp", "ki", "kd", "kp_opt", "ki_opt", "kd_opt", "cost_increase_pct", "ms", "phase_margin_deg"]
+    table(fig.add_axes([0.04, 0.5, 0.92, 0.45]),
+           ["X2\n(1/s^2)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
+            "Kp opt\n(N m/rad)", "Ki opt\n(N m/(rad s))", "Kd opt\n(N m s/rad)", "cost\n(+%)", "Ms\n(-)", "PM\n(deg)"],
+           worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=6.5,
+           widths=[0.07, 0.09] + [0.092] * 6 + [0.09, 0.05, 0.05])
+    para(fig, 0.05, 0.735, "Gains in N m/rad (Kp), N m/(rad s) (Ki), N m s/rad (Kd); scheduled and optimised at "
+          "the point ('opt'). cost: the closed-loop cost of the scheduled gains over the point optimum's, in %.",
+          size=7.5)
+    out.save(fig)
+
+
+def x1_page(out: Pdf, r: AxisInputs) -> None:
+    s = r.sensitivity
+    fig = plt.figure(figsize=A4)
+    masses = dict(zip(range(len(r.cfg.grid.x3)), r.cfg.physical.luggage_mass))
+    table(fig.add_axes([0.04, 0.35, 0.92, 0.6]),
+           ["luggage\n(kg)", "X2\n(1/s^2)", "X1\nfactor (-)", "X1\n(1/s^2)", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))",
+            "Kd\n(N m s/rad)", "dKp\n(%)", "dKi\n(%)", "dKd\n(%)", "cost\n(+%)"],
+           [[f"{masses[int(q.level)]:g}", q.x2, q.x1_factor, q.x1, q.kp, q.ki, q.kd, q.dkp_pct, q.dki_pct, q.dkd_pct,
+             q.cost_increase_pct] for q in s.itertuples()],
+           "Sensitivity of the optimised gains to X1 (the reason X1 is not a scheduling variable)", size=6.5)
+    pert = s[s.x1_factor != 1.0]
+    bounds = {g: r.cfg.gains[g].bounds for g in GAIN_NAMES if r.cfg.gains[g].fixed is None}
+    at_bound = sorted({g for g, (lo, hi) in bounds.items() for v in pert[g] if v <= lo + 1e-6 * max(1, hi - lo)
+                       or v >= hi - 1e-6 * max(1, hi - lo)})
+    negative = float(pert.cost_increase_pct.min())
+    para(fig, 0.06, 0.33, f"X1 = -g m l / J (negative: the box hangs below its axis). dKp, dKi, dKd: change of the "
+          f"optimised gains against X1 factor 1; cost +%: the closed-loop cost of keeping the nominal gains on the "
+          f"perturbed plant, against its own optimum. With X1 scaled by {sorted(set(pert.x1_factor))}, the optimised "
+          f"gains change by at most {pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the "
+          f"nominal gains costs at most {pert.cost_increase_pct.max():.2f} %."
+          + (f" Some perturbed optima sit at a gain bound ({', '.join(at_bound)}): there the change is limited by the "
+             "bound, not a measure of the sensitivity." if at_bound else "")
+          + (" A negative cost: the nominal gains break the perturbed plant's Ms bound, which its own optimum must "
+             "meet, and so cost less." if negative < -0.01 else ""), width=125)
+    out.save(fig)

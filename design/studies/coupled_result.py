@@ -1,0 +1,168 @@
+"""The coupled study's result: its JSON, its printed table, and the causes of the excess ISE in words."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+
+from ..fit.paper import TABLE2_ENVELOPE
+from ..model.coupled import AXES
+
+
+PARTS = ("geometry", "estimation", "pivot", "rest")
+"""The coupled ISE's excess over the one-axis one, split by runs that remove one cause after the other."""
+_CAUSE = {
+    "geometry": "the joint cancels another tilt than the platform's: through the other joint it is {tilt:.2f} deg, "
+                "not {own:g}",
+    "estimation": "the identifying estimator, whose regressor is the one-axis model, identifies another X on the "
+                  "coupled gimbal and the schedule gives other gains",
+    "pivot": "the gimbal centre's acceleration under both rotations: the one-axis base excitation "
+             "h (-phi'' cos phi + phi'^2 sin phi) of one angle lacks the terms of both rates and the tilt of this "
+             "joint's plane by the other motion",
+    "rest": "gravity about a joint axis tilted by the other motion, the IMU's Euler-angle kinematics, the inertial "
+            "coupling of the frames",
+}
+_REMEDY = {
+    ("geometry", -1): "nothing: the one-axis design is conservative here (a smaller tilt to cancel)",
+    ("geometry", 1): "the design scenario with the tilt the joint really cancels ({tilt:.2f} deg), or accept the "
+                     "excess",
+    ("estimation", -1): "nothing for the envelope (the error goes to the safe side); for the one-axis figures and a "
+                        "right X, a coupling term in the estimator's regressor (the estimator note below)",
+    ("estimation", 1): "a coupling term in the estimator's regressor (the estimator note below), or a schedule that "
+                       "tolerates the error",
+    ("pivot", -1): "nothing for the envelope; the pivot's acceleration from both of the robot's rates in the "
+                   "regressor for the one-axis figures",
+    ("pivot", 1): "the pivot's acceleration from both of the robot's rates (its IMU's other axis) in the identifying "
+                  "estimator's regressor and in the design scenario's plant, or a gain margin for it",
+    ("rest", -1): "nothing for the envelope",
+    ("rest", 1): "the other axis's tilt in the regressor's gravity columns (cos of the other joint angle)",
+}
+
+
+def explain(part: str, sign: int, fmt: dict) -> dict:
+    """The cause of an excess (``sign`` +1) or a shortfall (-1) of the coupled ISE that ``part`` of
+    :data:`PARTS` explains most, and what the design would need, in words (``fmt``: the held tilt the
+    joint cancels and the axis's own tilt, deg)."""
+    return {"cause_text": _CAUSE[part].format(**fmt), "remedy": _REMEDY[part, sign].format(**fmt)}
+
+
+@dataclass
+class CoupledResult:
+    """The comparison of coupled and one-axis plants (:func:`run`); :meth:`table` prints it,
+    :meth:`to_dict` / :meth:`from_dict` are its JSON (reports/coupled.json)."""
+
+    table2: list            # one row per (sensors, case, axis): one-axis and coupled figures
+    decomposition: list     # per (case, axis), exact sensors: the excess ISE split into PARTS, cause, remedy
+    montecarlo: dict        # per sensors and axis: share inside the envelope, P95 overshoot, ISE ratios
+    boxes: dict             # the bodies of the cases (and of the Monte Carlo's draws)
+    settings: dict
+    series: dict            # one case's time series, coupled and one-axis (the report's figure)
+    seconds: float
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "CoupledResult":
+        return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls)})
+
+    def outside(self) -> list:
+        """The decompositions of the (case, axis) pairs whose ISE is outside the tolerance with any sensors."""
+        bad = {(r["case"], r["axis"]) for r in self.table2 if not r["ise_ok"]}
+        return [d for d in self.decomposition if (d["case"], d["axis"]) in bad]
+
+    def estimator_note(self) -> str:
+        """What the identifying estimator makes of the coupled gimbal (exact sensors, Table 2)."""
+        parts = []
+        for a in AXES:
+            rows = [d for d in self.decomposition if d["axis"] == a]
+            worst = lambda k: max(rows, key=lambda d: abs(d["x3_error_end"][k]))  # noqa: E731
+            w, wo, wn = worst("coupled"), worst("one_axis"), worst("coupled_without_pivot")
+            pivot = abs(wn["x3_error_end"]["coupled_without_pivot"])
+            why = ("the regressor's one-axis pivot terms" if pivot <= 0.05 else
+                   f"the regressor's one-axis pivot terms and its gravity about an untilted axis (without the pivot "
+                   f"still {100 * pivot:.0f} %, {wn['case']})")
+            parts.append(f"{a}: X3 estimate at the end of the run off by up to {100 * w['x3_error_end']['coupled']:+.0f} % "
+                         f"({w['case']}) on the coupled plant against {100 * wo['x3_error_end']['one_axis']:+.1f} % on the "
+                         f"one-axis one; with no pivot height in plant and estimator {100 * wn['x3_error_end']['coupled_without_pivot']:+.0f} %: "
+                         f"{why}")
+        return ("Estimator (exact sensors): " + "; ".join(parts) + ". The estimate stays off at rest (directional "
+                "forgetting keeps what the motion taught) and schedules the next motion's gains. The design would need "
+                "a coupling term in the identifier's regressor: the gimbal centre's acceleration from both of the "
+                "robot's rotations (its IMU's other axis, the other joint's encoder) and gravity about the joint axis "
+                "the other joint tilts.")
+
+    def table(self) -> str:
+        """The printed comparison."""
+        env, tol, st = TABLE2_ENVELOPE, self.settings["ise_tolerance"], self.settings
+        lines = [f"Coupled 2-DOF gimbal against the one-axis plants ({self.seconds:.0f} s). Table 2 with pitch "
+                 f"{st['tilt_deg']['pitch']:g} deg and roll {st['tilt_deg']['roll']:g} deg at once; envelope "
+                 f"overshoot <= {env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s; ISE tolerance "
+                 f"{100 * tol:g} %",
+                 f"{'case':11s} {'axis':5s} {'sensors':7s} {'overshoot deg':>15s} {'settling s':>13s} "
+                 f"{'ISE rad^2 s':>21s} {'ratio':>6s}  inside  ISE ok  {'X3 error end %':>15s}",
+                 f"{'':25s} {'1-axis coupled':>15s} {'1-axis coupled':>13s} {'1-axis   coupled':>21s} {'':22s} "
+                 f"{'1-axis coupled':>15s}"]
+        for r in self.table2:
+            o, c = r["one_axis"], r["coupled"]
+            lines.append(f"{r['case']:11s} {r['axis']:5s} {r['sensors']:7s} {o['overshoot_deg']:7.2f} "
+                         f"{c['overshoot_deg']:7.2f} {o['settling_s']:6.2f} {c['settling_s']:6.2f} {o['ise']:10.3e} "
+                         f"{c['ise']:10.3e} {r['ise_ratio']:6.3f}  {'yes' if r['inside'] else 'NO':6s}  "
+                         f"{'yes' if r['ise_ok'] else 'NO':6s}  {100 * o['x3_error_end']:7.1f} {100 * c['x3_error_end']:7.1f}")
+        lines.append(f"\nThe excess ISE (coupled - one-axis, / one-axis, exact sensors), split: {', '.join(PARTS)}; "
+                     "other platform axis still: coupled / one-axis with only this axis's platform motion")
+        for d in self.decomposition:
+            parts = "  ".join(f"{k} {100 * d['parts'][k]:+6.1f}%" for k in PARTS)
+            lines.append(f"  {d['case']:11s} {d['axis']:5s} {100 * (d['ise_ratio'] - 1):+6.1f}% =  {parts}   "
+                         f"other platform axis still {d['own_platform_ratio']:.3f}")
+        for d in self.outside():
+            lines.append(f"  {d['case']} {d['axis']} (outside the tolerance): cause {d['cause']}: "
+                         f"{d['cause_text']}; the design would need: {d['remedy']}")
+        lines.append("\n" + self.estimator_note())
+        mc = self.montecarlo
+        if mc:
+            lines.append(f"\nMonte Carlo, Table 2 on {mc['runs']} random boxes (seed {mc['seed']}, the same luggage "
+                         f"and noise as the one-axis runs); {mc['non_physical']} of them not a real rigid body (the "
+                         f"draws' J against their CG), {mc['luggage_not_realizable']} not a rigid parcel on the empty box")
+            lines.append(f"  {'sensors':7s} {'axis':5s} {'inside 1-axis':>14s} {'coupled':>8s} {'P95 ovs 1-axis':>15s}"
+                         f" {'coupled':>8s} {'ISE ratio med':>14s} {'P95':>6s} {'max':>6s} {'within tol':>11s}"
+                         f" {'P95 |X3 err| 1-axis':>20s} {'coupled':>8s}")
+            for key, s in mc["summary"].items():
+                sensors, axis = key.split("/")
+                if axis == "both":
+                    lines.append(f"  {sensors:7s} both  {100 * s['inside_both_one_axis']:13.1f}% "
+                                 f"{100 * s['inside_both_coupled']:7.1f}%   (both axes of a box inside)")
+                    continue
+                lines.append(f"  {sensors:7s} {axis:5s} {100 * s['inside_one_axis']:13.1f}% {100 * s['inside_coupled']:7.1f}%"
+                             f" {s['overshoot_p95_one_axis_deg']:15.2f} {s['overshoot_p95_coupled_deg']:8.2f}"
+                             f" {s['ise_ratio_median']:14.3f} {s['ise_ratio_p95']:6.3f} {s['ise_ratio_max']:6.3f}"
+                             f" {100 * s['ise_ratio_within_tolerance']:10.1f}% {100 * s['x3_error_end_p95_one_axis']:19.1f}%"
+                             f" {100 * s['x3_error_end_p95_coupled']:7.1f}%")
+            for key, s in mc["summary"].items():
+                if key.endswith("/both"):
+                    continue
+                side = s["ise_ratio_median_by_offset_side"]
+                fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
+                lines.append(f"  {key:13s} overshoot coupled - one-axis: P95 {s['overshoot_increase_p95_deg']:+.2f}, max "
+                             f"{s['overshoot_increase_max_deg']:+.2f} deg; ISE ratio median by the luggage's side: X2 > 0 "
+                             f"{fmt(side['positive_x2'])}, X2 < 0 {fmt(side['negative_x2'])}")
+            for a in AXES:
+                g, e = mc["split"][a]["after_geometry"], mc["split"][a]["after_geometry_and_estimation"]
+                lines.append(f"  exact {a:5s} coupled / one-axis ISE at the tilt the joint cancels: median {g['median']:.3f}, "
+                             f"P95 {g['p95']:.3f}; and both with the true X: median {e['median']:.3f}, P95 {e['p95']:.3f}, "
+                             f"max {e['max']:.3f}")
+        return "\n".join(lines)
+
+
+def table2_row(case, axis, sensors, one, coupled, j, tol) -> dict:
+    pick = lambda d: {k: d[k][j] for k in ("overshoot_deg", "settling_s", "ise", "left_band", "settled",  # noqa: E731
+                                           "x3_error_end", "x3_error_max")}
+    o, c = pick(one), pick(coupled)
+    env = TABLE2_ENVELOPE
+    ratio = c["ise"] / o["ise"]
+    return {"case": case, "axis": axis, "sensors": sensors, "one_axis": o, "coupled": c, "ise_ratio": ratio,
+            "inside": bool(c["overshoot_deg"] <= env["overshoot_deg"] and c["settling_s"] <= env["settling_s"]),
+            "ise_ok": bool(abs(ratio - 1) <= tol)}
+
+

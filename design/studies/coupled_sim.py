@@ -1,0 +1,138 @@
+"""Closed-loop simulation of both axes on the coupled gimbal, and the tilt each joint cancels."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..model import plant
+from ..model.bodies import GimbalBoxes
+from ..model.coupled import AXES, CoupledPlant
+from ..model.integrate import rk4_step
+from ..model.scenario import PlatformProfile
+from .simulate import EXACT
+
+
+@dataclass
+class CoupledLog:
+    """What :func:`simulate_coupled` keeps: ``time`` (steps,); the box's attitude ``theta``, the
+    joints ``alpha`` and the motor torques ``torque``, (steps, 2, n) in :data:`AXES` order; every
+    ``every``-th sample of each controller's filtered estimate ``x_filtered`` (coarse, 2, 3, n)."""
+
+    time: np.ndarray
+    theta: np.ndarray
+    alpha: np.ndarray
+    torque: np.ndarray
+    time_coarse: np.ndarray
+    x_filtered: np.ndarray
+
+
+def _platform(profiles: dict, n: int, dt: float) -> np.ndarray:
+    """(2n + 1, 6) samples phi_p, phi_r, phi_p', phi_r', phi_p'', phi_r'' at every half period."""
+    t = np.arange(2 * n + 1) * (dt / 2)
+    (pp, dp, ddp), (pr, dr, ddr) = (profiles[a](t) for a in AXES)
+    return np.column_stack([pp, pr, dp, dr, ddp, ddr])
+
+
+def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, controllers: dict, profiles: dict,
+                     duration: float, *, sensors=EXACT, seed: int = 0, runs=None, lock: str | None = None,
+                     every: int = 10) -> CoupledLog:
+    """Simulate ``boxes`` on the coupled gimbal for ``duration`` s, both axes at once.
+
+    Parameters
+    ----------
+    model : CoupledPlant
+    boxes : GimbalBoxes
+    cfgs, controllers, profiles : dict
+        Per axis name: its :class:`AxisConfig` (torque limit and lag, controller period), its
+        batch controller (``step`` on arrays (n,)), its platform motion ``profile(t) -> (phi,
+        phi', phi'')``.
+    sensors : design.studies.simulate.Sensors
+        What each controller is given; axis ``a``'s noise of run ``runs[j]`` is the one its
+        one-axis run draws (``sensors.noise(steps, seed, runs)``).
+    lock : str, optional
+        Hold that joint at its start (0) throughout: the other axis alone.
+
+    Like :func:`design.studies.simulate.simulate_batch`: the box starts level and at rest with the
+    motors off, the command is held over each period (zero-order hold), RK4 in between.
+    """
+    n_box = boxes.n
+    runs = list(range(n_box)) if runs is None else list(runs)
+    dt = cfgs["pitch"].controller.sample_time
+    steps = int(round(duration / dt))
+    noise = {a: sensors.noise(steps, seed, runs) for a in AXES}
+    pl = _platform(profiles, steps, dt)
+    limit = np.array([[cfgs[a].plant.torque_limit] for a in AXES])
+    lag = np.array([[cfgs[a].plant.torque_lag] for a in AXES])
+    lagged = bool(np.all(lag > 0))
+    params = boxes.params
+    state = np.zeros((6, n_box))
+    coarse = range(0, steps, every)
+    log = CoupledLog(np.arange(steps) * dt, np.empty((steps, 2, n_box)), np.empty((steps, 2, n_box)),
+                     np.empty((steps, 2, n_box)), np.arange(0, steps, every) * dt,
+                     np.empty((len(coarse), 2, 3, n_box)))
+    for k in range(steps):
+        acc = model.accelerations(state, pl[2 * k], params, lock)
+        s = model.sense(state, pl[2 * k], acc)
+        command = np.empty((2, n_box))
+        for j, a in enumerate(AXES):
+            nt, no = noise[a][0][k], noise[a][1][k]
+            command[j] = controllers[a].step(
+                s[j] + nt, s[2 + j] + no, s[4 + j] if sensors.theta_ddot else None, state[2 + j], torque=state[4 + j],
+                alpha=state[j] if sensors.alpha else None, platform_accel=s[6 + j] if sensors.platform_accel else None)
+        log.theta[k], log.alpha[k], log.torque[k] = s[:2], state[:2], state[4:]
+        if k % every == 0:
+            for j, a in enumerate(AXES):
+                log.x_filtered[k // every, j] = controllers[a].x_filtered
+
+        def rates(z, sample, first=state, first_acc=acc):
+            # RK4's first stage is the sample just evaluated: its accelerations are reused
+            dd = first_acc if z is first else model.accelerations(z, sample, params, lock)
+            dtm = plant.torque_rate(z[4:], command, limit, lag, ops=plant.NUMPY_OPS) if lagged else 0.0 * z[4:]
+            return np.vstack([z[2:4], dd, dtm])
+
+        state = rk4_step(rates, state, dt, pl[2 * k], pl[2 * k + 1], pl[2 * k + 2])
+        if not lagged:
+            state[4:] = plant.saturate(command, limit, ops=plant.NUMPY_OPS)
+        if lock is not None:
+            j = AXES.index(lock)
+            state[[j, 2 + j]] = 0.0
+    return log
+
+
+@functools.cache
+def _tilt_function(axis: str) -> ca.Function:
+    """(phi_p, phi_r) -> the tilt the joint cancels, its gradient and Hessian (:class:`JointTilt`)."""
+    uv = ca.SX.sym("uv", 2)
+    u, v = uv[0], uv[1]
+    f = ca.atan2(ca.sin(u), ca.cos(v) * ca.cos(u)) if axis == "pitch" else ca.asin(ca.sin(v) * ca.cos(u))
+    g, h = ca.gradient(f, uv), ca.hessian(f, uv)[0]
+    return ca.Function(f"tilt_{axis}", [uv], [ca.vertcat(f, g, h[0, 0], h[0, 1], h[1, 1])])
+
+
+@dataclass(frozen=True)
+class JointTilt:
+    """The platform angle a joint must cancel to keep the box level while the platform pitches
+    and rolls at once (R_P = Ry(phi_p) Rx(phi_r)): pitch atan2(sin phi_p, cos phi_r cos phi_p),
+    roll asin(sin phi_r cos phi_p), with its rate and acceleration by the chain rule. The one-axis
+    plant under it has the coupled gimbal's geometry without its dynamics. A profile like
+    :class:`design.model.scenario.PlatformProfile`: ``tilt(t) -> (phi, phi', phi'')``."""
+
+    axis: str
+    pitch: PlatformProfile
+    roll: PlatformProfile
+
+    def __call__(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        (u, du, ddu), (v, dv, ddv) = self.pitch(t), self.roll(t)
+        f, fu, fv, fuu, fuv, fvv = _tilt_function(self.axis).map(t.size)(np.vstack([u, v])).full()
+        return f, fu * du + fv * dv, fuu * du**2 + 2 * fuv * du * dv + fvv * dv**2 + fu * ddu + fv * ddv
+
+    def held(self) -> float:
+        """The tilt (rad) while the platform holds its motion."""
+        return float(self(self.pitch.start + self.pitch.ramp + 0.5 * self.pitch.hold)[0][0])
+
+
