@@ -29,11 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from .model import plant
+from .artefacts import SURFACES, Artefacts
 from .atomic import atomic_write_text
 from .model.closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
 from .config import GAIN_NAMES, AxisConfig, load_axis
 from .model.loop import loop_response
 from .tuning.problem import TuningProblem
+from .runtime.contract import AXES
 
 __all__ = ["ScipyProblem", "bench_points", "run_bench", "main"]
 
@@ -317,7 +319,7 @@ def _machine() -> dict:
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
 
 
-def run_bench(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), n_jobs: int = -1,
+def run_bench(axes=AXES, surfaces: Path = SURFACES, n_jobs: int = -1,
               progress: bool = True) -> dict:
     """Every measurement of the bench; see the module docstring."""
     cfgs = [load_axis(a) for a in axes]
@@ -386,7 +388,7 @@ def table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def main(out: Path = Path("reports") / "bench.json", n_jobs: int = -1) -> int:
+def main(out: Path = Artefacts().bench, n_jobs: int = -1) -> int:
     result = run_bench(n_jobs=n_jobs)
     atomic_write_text(Path(out), json.dumps(result, indent=2, sort_keys=True) + "\n")
     print(table(result))

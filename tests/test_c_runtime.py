@@ -28,7 +28,8 @@ from design.firmware import driver as firmware
 from design.config import load_axis
 from design.firmware.headers import header_text
 from design.model.luggage import draw_luggage
-from design.runtime.controller import ESTIMATE_BOX, AdaptiveController, BatchController
+from design.runtime.controller import AdaptiveController, BatchController
+from design.runtime.smoothing import ESTIMATE_BOX
 from design.runtime.schedule import GainSchedule
 from design.runtime.terms import poly_terms
 from design.studies.simulate import EXACT, NOISY, Faults, PlantSetup, simulate, simulate_batch

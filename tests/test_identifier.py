@@ -95,7 +95,7 @@ def test_batch_controller_keeps_absurd_accelerations_in_the_box(estimator):
     """theta'' = +-1e300, +-1e308 (finite: a NaN in a batch is a lost sample, in one controller
     "not measured") in a batch: no ValueError from the lookup, the filtered X finite and in the
     box, and equal to one AdaptiveController per box (to the bit; the paper's to rounding)."""
-    from design.runtime.controller import ESTIMATE_BOX
+    from design.runtime.smoothing import ESTIMATE_BOX
 
     s = SCHEDULES["roll"]
     rng = np.random.default_rng(8)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from design.config import load_axis
-from design.model.loop import LoopConstants, is_stable, loop_response, phase_margin_deg, sensitivity_peak
+from design.model.loop import LoopConstants, is_stable, loop_response, margins, sensitivity_peak
 
 
 def test_loop_response_matches_transfer_function():
@@ -48,4 +48,4 @@ def test_margins_agree_with_python_control(axis):
         ms_ref, pm_ref = _oracle(r.kp, r.ki, r.kd, r.x1, r.x3, c, w)
         # ours: the peak on 4000 log-spaced frequencies; python-control interpolates its 2000
         assert sensitivity_peak(r.kp, r.ki, r.kd, r.x1, r.x3, c) == pytest.approx(ms_ref, rel=1e-4)
-        assert phase_margin_deg(r.kp, r.ki, r.kd, r.x1, r.x3, c) == pytest.approx(pm_ref, abs=0.01)
+        assert margins(r.kp, r.ki, r.kd, r.x1, r.x3, c).phase_margin_deg == pytest.approx(pm_ref, abs=0.01)

@@ -88,7 +88,7 @@ def test_cache_key_covers_the_points_stage_source(monkeypatch):
     assert key != sweep_module.point_key(cfg, "problem", "other source", x, None, True)
     assert key != sweep_module.point_key(cfg, "problem", stages.digest("points"), x, [1.0, 2.0, 3.0], False)
     files = stages.files("points")
-    for module in ("config", "model/plant", "model/closedloop", "tuning/problem", "model/loop", "model/scenario",
+    for module in ("config/schema", "config/load", "model/plant", "model/closedloop", "tuning/problem", "model/loop", "model/scenario",
                    "tuning/sweep", "model/integrate"):
         assert f"design/{module}.py" in files
 

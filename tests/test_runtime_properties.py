@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from design.config import load_axis
 from design.studies.table2 import run_case
 from design.runtime import ESTIMATORS, PID, AdaptiveController, GainSchedule, estimate
-from design.runtime.controller import ESTIMATE_BOX
+from design.runtime.smoothing import ESTIMATE_BOX
 from design.studies.simulate import Faults
 
 ROOT = Path(__file__).resolve().parents[1]

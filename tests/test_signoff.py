@@ -60,7 +60,10 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis):
     assert f"{summary['load-change/exact']['x3_settle_max_s']:.2f} s" in page
     flat = " ".join(page.split())  # the verdict paragraph is wrapped
     failed = [c.name for c in criteria(cfg, doc, schedule, points, None, None, mc, coupled=_coupled()) if not c.ok]
-    assert ("criteria FAIL:" in flat and "NOT RELEASABLE" in flat and "Signed:" not in flat) if failed else True
+    if failed:
+        assert "criteria FAIL:" in flat and "NOT RELEASABLE" in flat and "Signed:" not in flat
+    else:  # all pass: the page says so and carries the signature line, and nothing says FAIL
+        assert "criteria pass." in flat and "Signed:" in flat and "NOT RELEASABLE" not in flat and " FAIL" not in flat
     for name in failed:  # a failure is named in the verdict up top
         assert name in flat.split("criteria FAIL:")[1].split(" criterion limit")[0], name
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import inspect
 import json
 import os
 import shlex
@@ -24,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..runtime.controller import ESTIMATORS, AdaptiveController, ControllerState
 from .headers import c_name, header_text
-from ..runtime.controller import ControllerState
 
 __all__ = ["C_DIR", "WARNINGS", "CompilerError", "compiler", "build", "CLibrary", "library_for", "CController",
            "CBatchController"]
@@ -35,20 +36,23 @@ WARNINGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wconversio
 """The firmware's flags: every warning is an error."""
 OPTIONS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 """No fused multiply-add: the same rounding as Python's."""
-INPUTS = ("theta", "theta_dot", "theta_ddot", "alpha_dot", "torque", "alpha", "platform_accel")
-"""The fields of ``gimbal_inputs``, in order (AdaptiveController.step's arguments)."""
-ESTIMATORS = {"identifying": 0, "paper": 1}
-"""``gimbal_estimator`` of each of design.runtime's estimators."""
-_LAYOUT = ("controller", "inputs", "real", "x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque",
-           "held_samples")
+INPUTS = tuple(inspect.signature(AdaptiveController.step).parameters)[1:]
+"""The fields of ``gimbal_inputs``, in order: AdaptiveController.step's arguments (the compiler's
+offsets of the struct are checked against this order when a library is loaded)."""
+_LAYOUT = ("x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque", "held_samples")
+"""The readable fields of ``gimbal_controller``; their offsets are read from the compiler."""
+_SIZES = ("gimbal_controller", "gimbal_inputs", "gimbal_real")
 
-_SHIM = """/* Glue for Python's ctypes (design/firmware/driver.py): the schedules, the controller's layout, loops. */
+_SHIM = """/* Glue for Python's ctypes (design/firmware/driver.py): the schedules, the layouts, loops. */
 #include <stddef.h>
 #include "gimbal.h"
 {includes}
 
 const gimbal_schedule *gimbal_py_schedule(size_t k);
-size_t gimbal_py_layout(size_t k);
+size_t gimbal_py_size(size_t k);
+size_t gimbal_py_offset(size_t k);
+size_t gimbal_py_input_offset(size_t k);
+int gimbal_py_estimator(size_t k);
 void gimbal_py_gains_many(const gimbal_schedule *s, size_t n, const gimbal_real *x2, const gimbal_real *x3,
                           gimbal_real *gains, int *flags);
 void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out);
@@ -57,14 +61,28 @@ static const gimbal_schedule *const schedules[] = {{{schedules}}};
 
 const gimbal_schedule *gimbal_py_schedule(size_t k) {{ return schedules[k]; }}
 
-size_t gimbal_py_layout(size_t k)
+size_t gimbal_py_size(size_t k)
 {{
-    static const size_t layout[] = {{sizeof(gimbal_controller), sizeof(gimbal_inputs), sizeof(gimbal_real),
-        offsetof(gimbal_controller, x_estimate), offsetof(gimbal_controller, x_filtered),
-        offsetof(gimbal_controller, gains), offsetof(gimbal_controller, clamped),
-        offsetof(gimbal_controller, saturated), offsetof(gimbal_controller, torque),
-        offsetof(gimbal_controller, held_samples)}};
-    return layout[k];
+    static const size_t v[] = {{{sizes}}};
+    return v[k];
+}}
+
+size_t gimbal_py_offset(size_t k)
+{{
+    static const size_t v[] = {{{offsets}}};
+    return v[k];
+}}
+
+size_t gimbal_py_input_offset(size_t k)
+{{
+    static const size_t v[] = {{{inputs}}};
+    return v[k];
+}}
+
+int gimbal_py_estimator(size_t k)
+{{
+    static const int v[] = {{{estimators}}};
+    return v[k];
 }}
 
 /* gimbal_gains at n points: gains n x 3, flags n */
@@ -84,6 +102,18 @@ void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimb
         out[k] = gimbal_controller_step(c, &in[k]);
 }}
 """
+
+
+def _shim(headers: dict[str, Path]) -> str:
+    """The glue's source: every list in it generated from the Python names (a name the C does not
+    have fails to compile)."""
+    quoted = (json.dumps(str(Path(p).resolve())) for p in headers.values())  # a C string literal for a plain path
+    return _SHIM.format(includes="\n".join(f"#include {q}" for q in quoted),
+                        schedules=", ".join(f"&gimbal_schedule_{name}" for name in headers),
+                        sizes=", ".join(f"sizeof({t})" for t in _SIZES),
+                        offsets=", ".join(f"offsetof(gimbal_controller, {f})" for f in _LAYOUT),
+                        inputs=", ".join(f"offsetof(gimbal_inputs, {f})" for f in INPUTS),
+                        estimators=", ".join(f"GIMBAL_ESTIMATOR_{e.upper()}" for e in ESTIMATORS))
 
 
 class CompilerError(RuntimeError):
@@ -106,10 +136,8 @@ def build(headers: dict[str, Path], folder: Path, float32: bool = False) -> Path
     ``GIMBAL_FLOAT32`` if ``float32``. Returns the library's path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    quoted = (json.dumps(str(Path(p).resolve())) for p in headers.values())  # a C string literal for a plain path
     shim = folder / "gimbal_py.c"
-    shim.write_text(_SHIM.format(includes="\n".join(f"#include {q}" for q in quoted),
-                                 schedules=", ".join(f"&gimbal_schedule_{name}" for name in headers)))
+    shim.write_text(_shim(headers))
     target = folder / "libgimbal.so"
     command = [*compiler(), *WARNINGS, *OPTIONS, *(["-DGIMBAL_FLOAT32"] if float32 else []), f"-I{C_DIR}",
                str(C_DIR / "gimbal.c"), str(shim), "-o", str(target), "-lm"]
@@ -129,7 +157,9 @@ class CLibrary:
         self.dtype = np.dtype(np.float32 if float32 else np.float64)
         lib = ctypes.CDLL(str(path))
         vp, size, real = ctypes.c_void_p, ctypes.c_size_t, self.real
-        for fn, args, res in (("gimbal_py_schedule", [size], vp), ("gimbal_py_layout", [size], size),
+        for fn, args, res in (("gimbal_py_schedule", [size], vp), ("gimbal_py_size", [size], size),
+                              ("gimbal_py_offset", [size], size), ("gimbal_py_input_offset", [size], size),
+                              ("gimbal_py_estimator", [size], ctypes.c_int),
                               ("gimbal_py_gains_many", [vp, size, vp, vp, vp, vp], None),
                               ("gimbal_py_run", [vp, size, vp, vp], None),
                               ("gimbal_gains", [vp, real, real, vp], ctypes.c_int),
@@ -141,10 +171,14 @@ class CLibrary:
                               ("gimbal_controller_step_many", [vp, size, vp, vp], None)):
             getattr(lib, fn).argtypes, getattr(lib, fn).restype = args, res
         self.lib = lib
-        self.layout = {name: lib.gimbal_py_layout(k) for k, name in enumerate(_LAYOUT)}
-        if self.layout["real"] != self.dtype.itemsize or self.layout["inputs"] != len(INPUTS) * self.dtype.itemsize \
-                or self.layout["controller"] % 8:
-            raise CompilerError(f"{path}: unexpected layout {self.layout} (gimbal.h and design/firmware/driver.py disagree)")
+        sizes = dict(zip(("controller", "inputs", "real"), (lib.gimbal_py_size(k) for k in range(len(_SIZES)))))
+        self.layout = {**sizes, **{f: lib.gimbal_py_offset(k) for k, f in enumerate(_LAYOUT)}}
+        offsets = [lib.gimbal_py_input_offset(k) for k in range(len(INPUTS))]
+        if sizes["real"] != self.dtype.itemsize or offsets != [k * self.dtype.itemsize for k in range(len(INPUTS))] \
+                or sizes["inputs"] != len(INPUTS) * self.dtype.itemsize or sizes["controller"] % 8:
+            raise CompilerError(f"{path}: gimbal_inputs is not {INPUTS} in this order, as AdaptiveController.step "
+                                f"takes them (offsets {offsets}, sizes {sizes})")
+        self.estimators = {e: lib.gimbal_py_estimator(k) for k, e in enumerate(ESTIMATORS)}
         self.schedules = {name: lib.gimbal_py_schedule(k) for k, name in enumerate(names)}
         self.inputs = type("gimbal_inputs", (ctypes.Structure,), {"_fields_": [(f, real) for f in INPUTS]})
 
@@ -180,9 +214,9 @@ def _opened(schedule, float32, library, name):
 
 
 def _init(lib: CLibrary, address: int, schedule_ptr, sample_time: float, estimator: str) -> None:
-    if estimator not in ESTIMATORS:
-        raise ValueError(f"estimator: expected one of {tuple(ESTIMATORS)}, got {estimator!r}")
-    if lib.lib.gimbal_controller_init_estimator(address, schedule_ptr, sample_time, ESTIMATORS[estimator]):
+    if estimator not in lib.estimators:
+        raise ValueError(f"estimator: expected one of {tuple(lib.estimators)}, got {estimator!r}")
+    if lib.lib.gimbal_controller_init_estimator(address, schedule_ptr, sample_time, lib.estimators[estimator]):
         raise ValueError(f"sample_time {sample_time!r} s: the C runtime refuses it (not in [the design's period / "
                          "1000, the design's period])")
 

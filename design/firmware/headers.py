@@ -23,13 +23,13 @@ import json
 from pathlib import Path
 
 from ..atomic import atomic_write_text
-from ..runtime.contract import GAIN_NAMES
+from ..runtime.contract import GAIN_LABELS, GAIN_NAMES
 from ..runtime.schedule import GainSchedule, SurfaceFileError
 
 __all__ = ["c_name", "header_text", "write_header"]
 
 ROOT = Path(__file__).resolve().parents[2]
-GAIN_TITLES = {"kp": "Kp (N m/rad)", "ki": "Ki (N m/(rad s))", "kd": "Kd (N m s/rad)"}
+GAIN_TITLES = GAIN_LABELS
 COORDINATES = {"x3": "GIMBAL_X3", "inverse_x3": "GIMBAL_INVERSE_X3"}
 PER_LINE = 6
 
@@ -94,32 +94,10 @@ def _model(prefix: str, gain: str, entry: dict, levels, lines: list[str]) -> str
             f".n_terms = {len(terms)}, .terms = {name}}}")
 
 
-def header_text(text: str | bytes, label: str, name: str | None = None) -> str:
-    """The C header of one surface document.
-
-    Parameters
-    ----------
-    text : the document's JSON, as its file holds it (its SHA-256 goes into the header).
-    label : where it came from, for the header's comment (``surfaces/pitch.json``).
-    name : the schedule's C name (default :func:`c_name`): ``gimbal_schedule_<name>``.
-
-    Raises :class:`SurfaceFileError` for a document the runtime refuses, or one without the
-    identifying estimator's settings (schema version 1).
-    """
-    data = text.encode() if isinstance(text, str) else bytes(text)
-    doc = json.loads(data)
-    schedule = GainSchedule(doc, source=label)
-    if schedule.identifying is None:
-        raise SurfaceFileError(f"{label}: a version-{schedule.version} document has no settings of the identifying "
-                               "estimator, which the C runtime needs; export it again")
-    doc = schedule.document
-    name = name or c_name(doc)
-    prefix = f"gimbal_{name}"
-    dom, plant, est, ctrl = doc["domain"], doc["plant"], doc["estimator"], doc["controller"]
-    ident, weights = est["identifying"], est["weights"]
+def _preamble(doc: dict, name: str, label: str, digest: str) -> list[str]:
+    """The header's comment, include guard and include."""
     guard = f"GIMBAL_SCHEDULE_{name.upper()}_H"
-    digest = hashlib.sha256(data).hexdigest()
-    lines = [
+    return [
         f"/* gimbal_schedule_{name}: the gain schedule of the {doc['axis']} axis ({doc['source']}) for the C "
         "runtime (design/runtime/c/gimbal.h).",
         " *",
@@ -138,12 +116,13 @@ def header_text(text: str | bytes, label: str, name: str | None = None) -> str:
         '#include "gimbal.h"',
         "",
     ]
-    lines += _array(f"{prefix}_x3", dom["x3"], "domain: the X3 levels (1/(kg m^2)), ascending")
-    lines += _array(f"{prefix}_x2_halfwidth", dom["x2_halfwidth"],
-                    "domain: the half-width a of X2 (1/s^2) at each level")
-    models = [_model(prefix, g, doc["gains"][g], dom["x3"], lines) for g in GAIN_NAMES]
-    bounds = ctrl["gain_bounds"]
-    lines += [
+
+
+def _initializer(doc: dict, name: str, prefix: str, digest: str, models: list[str]) -> list[str]:
+    """The ``gimbal_schedule`` itself (its tables written before it) and the guard's end."""
+    dom, plant, est, ctrl = doc["domain"], doc["plant"], doc["estimator"], doc["controller"]
+    ident, weights, bounds = est["identifying"], est["weights"], ctrl["gain_bounds"]
+    return [
         f"static const gimbal_schedule gimbal_schedule_{name} = {{",
         f'    .schema = "{doc["schema"]}",',
         f'    .json_sha256 = "{digest}",',
@@ -178,9 +157,40 @@ def header_text(text: str | bytes, label: str, name: str | None = None) -> str:
         "    },",
         "};",
         "",
-        f"#endif /* {guard} */",
+        f"#endif /* GIMBAL_SCHEDULE_{name.upper()}_H */",
         "",
     ]
+
+
+def header_text(text: str | bytes, label: str, name: str | None = None) -> str:
+    """The C header of one surface document.
+
+    Parameters
+    ----------
+    text : the document's JSON, as its file holds it (its SHA-256 goes into the header).
+    label : where it came from, for the header's comment (``surfaces/pitch.json``).
+    name : the schedule's C name (default :func:`c_name`): ``gimbal_schedule_<name>``.
+
+    Raises :class:`SurfaceFileError` for a document the runtime refuses, or one without the
+    identifying estimator's settings (schema version 1).
+    """
+    data = text.encode() if isinstance(text, str) else bytes(text)
+    doc = json.loads(data)
+    schedule = GainSchedule(doc, source=label)
+    if schedule.identifying is None:
+        raise SurfaceFileError(f"{label}: a version-{schedule.version} document has no settings of the identifying "
+                               "estimator, which the C runtime needs; export it again")
+    doc = schedule.document
+    name = name or c_name(doc)
+    prefix = f"gimbal_{name}"
+    digest = hashlib.sha256(data).hexdigest()
+    dom = doc["domain"]
+    lines = _preamble(doc, name, label, digest)
+    lines += _array(f"{prefix}_x3", dom["x3"], "domain: the X3 levels (1/(kg m^2)), ascending")
+    lines += _array(f"{prefix}_x2_halfwidth", dom["x2_halfwidth"],
+                    "domain: the half-width a of X2 (1/s^2) at each level")
+    models = [_model(prefix, g, doc["gains"][g], dom["x3"], lines) for g in GAIN_NAMES]
+    lines += _initializer(doc, name, prefix, digest, models)
     return "\n".join(lines)
 
 

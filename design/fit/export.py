@@ -19,12 +19,10 @@ from pathlib import Path
 from ..atomic import atomic_write_text
 from ..config import AxisConfig
 from ..model.plant import GRAVITY
-from ..runtime.contract import GAIN_NAMES, SCHEMA_ID, UNITS
+from ..runtime.contract import GAIN_NAMES, GAIN_UNITS, SCHEMA_ID, UNITS
 from .surface import Surface, TableSurface
 
 __all__ = ["SCHEMA_ID", "GAIN_UNITS", "DIGITS", "rounded", "surface_document", "dumps", "write_document", "tool_versions"]
-
-GAIN_UNITS = {"kp": "N m/rad", "ki": "N m/(rad s)", "kd": "N m s/rad"}
 
 
 def tool_versions() -> dict[str, str]:

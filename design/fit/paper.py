@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..config import AxisConfig
+from ..artefacts import Artefacts
 from .export import surface_document, write_document
 from .surface import Normalisation, Surface, poly_terms
 
@@ -79,6 +80,6 @@ def paper_surfaces(axis: str) -> dict[str, Surface | float]:
 def write_paper_surfaces(cfg: AxisConfig, out_dir: Path) -> Path:
     """The `paper` stage: ``<out_dir>/paper/<axis>.json``, the paper's surfaces with this
     axis's settings (domain, plant, estimator, controller)."""
-    path = Path(out_dir) / "paper" / f"{cfg.axis}.json"
+    path = Artefacts(out_dir).surface(cfg.axis, "paper")
     write_document(path, surface_document(cfg, paper_surfaces(cfg.axis), source="paper", note=PAPER_NOTE))
     return path

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text
 from ..config import GAIN_NAMES, AxisConfig
 from .export import surface_document, tool_versions, write_document
@@ -81,7 +82,7 @@ def _provenance(cfg: AxisConfig, table: pd.DataFrame, selection: dict) -> dict:
         "selection": selection,
         "config_sha256": cfg.digest(),
         "tools": tool_versions(),
-        "points_csv": f"{cfg.axis}_points.csv",
+        "points_csv": Artefacts().points(cfg.axis).name,
         "solver": {
             "points": int(len(table)),
             "solved": int(ok.sum()),
@@ -119,7 +120,7 @@ def _export_axis(cfg: AxisConfig, table: pd.DataFrame, out_dir: Path, progress: 
         GainSchedule(doc, source=f"{cfg.axis} (design)")
     except SurfaceFileError as exc:
         raise PipelineError(f"{exc}; not exported") from None
-    points_path, json_path = out_dir / f"{cfg.axis}_points.csv", out_dir / f"{cfg.axis}.json"
+    points_path, json_path = Artefacts(out_dir).points(cfg.axis), Artefacts(out_dir).surface(cfg.axis)
     write_points(table, points_path)
     write_document(json_path, doc)
     if progress:
@@ -129,7 +130,7 @@ def _export_axis(cfg: AxisConfig, table: pd.DataFrame, out_dir: Path, progress: 
     return {"table": table, "surfaces": surfaces, "min_gain": lows, "paths": [points_path, json_path]}
 
 
-def run_surfaces(cfgs: list[AxisConfig], out_dir: Path = Path("surfaces"), *, n_jobs: int = -1,
+def run_surfaces(cfgs: list[AxisConfig], out_dir: Path = SURFACES, *, n_jobs: int = -1,
                  backend: str = "loky", cache: Path | None = DEFAULT_CACHE, allow_failures: bool = False,
                  progress: bool = True) -> dict[str, dict]:
     """Run the whole `surfaces` stage; returns per axis the table, surfaces and output paths."""

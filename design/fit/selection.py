@@ -31,12 +31,10 @@ the largest optimum of the two neighbouring levels (``BAND``).
 
 from __future__ import annotations
 
-import bisect
-
 import numpy as np
 import pandas as pd
 
-from ..config import AxisConfig
+from ..config import FIT_MAX_DEGREE, AxisConfig
 from ..model.loop import sensitivity_peak
 from .paper import PAPER_MODELS
 from ..runtime.domain import Domain
@@ -48,7 +46,7 @@ from ..tuning.problem import TuningProblem
 __all__ = ["CANDIDATES", "FLOOR", "GRID_LIMITS", "BAND", "SCORE_COLUMNS", "relative_error", "gate_failures",
            "select_models", "score_rows"]
 
-CANDIDATES = tuple(f"poly{i}{j}" for i in range(6) for j in range(6)) + ("lut",)
+CANDIDATES = tuple(f"poly{i}{j}" for i in range(FIT_MAX_DEGREE + 1) for j in range(FIT_MAX_DEGREE + 1)) + ("lut",)
 FLOOR = 0.05
 GRID_LIMITS = {"kp": 0.10, "ki": 0.25, "kd": 0.10}
 BAND = (0.7, 1.3)
@@ -84,7 +82,7 @@ def _band_failure(gain: str, surface, table: pd.DataFrame, domain: Domain) -> st
     hi_opt = [vals[m].max() for m in masks]
     x2, x3 = domain.samples(BAND_DENSITY)
     v = np.asarray(surface(x2, x3), dtype=float)
-    k = np.array([min(bisect.bisect_right(domain.x3, float(c)), len(domain.x3) - 1) - 1 for c in x3])
+    k = domain.segments(x3)
     lo = BAND[0] * np.minimum(np.take(lo_opt, k), np.take(lo_opt, k + 1))
     hi = BAND[1] * np.maximum(np.take(hi_opt, k), np.take(hi_opt, k + 1))
     bad = (v < lo) | (v > hi) | ~np.isfinite(v)

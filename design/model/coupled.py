@@ -5,6 +5,9 @@ about the outer frame's x axis, the box with its luggage sits in the inner frame
 through the gimbal centre, ``pivot_height`` above the platform's rotation centre::
 
     platform  R_P = Ry(phi_p) Rx(phi_r)      outer  R_O = R_P Ry(alpha_p)      box  R_B = R_O Rx(alpha_r)
+
+Every (2, ...) array of the coupled gimbal is in :data:`AXES` order: the outer (pitch) joint, then
+the inner (roll).
 """
 
 from __future__ import annotations
@@ -14,11 +17,13 @@ import functools
 import casadi as ca
 import numpy as np
 
-from .plant import GRAVITY
+from ..runtime.contract import AXES
 from ..tuning.jit import compiled
+from .plant import GRAVITY
+
+__all__ = ["AXES", "N_PARAMS", "CoupledPlant", "coupled_plant"]
 
 
-AXES = ("pitch", "roll")
 N_PARAMS = 23
 """Parameter vector of one box: outer frame [m, cg (3), inertia (6)], inner body [the same],
 pivot height, damping pitch, damping roll. Inertias about the gimbal centre in the body's axes,

@@ -17,8 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LoopConstants", "Margins", "loop_response", "dense_grid", "sensitivity_peak", "phase_margin_deg", "margins",
-           "is_stable"]
+__all__ = ["LoopConstants", "Margins", "loop_response", "dense_grid", "sensitivity_peak", "margins", "is_stable"]
 
 
 class LoopConstants(NamedTuple):
@@ -66,26 +65,6 @@ def sensitivity_peak(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
     return float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2)))
 
 
-def phase_margin_deg(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
-    """Smallest phase margin over the gain crossovers |L| = 1 (deg); inf if |L| never crosses 1."""
-    w = dense_grid() if w is None else w
-    re, im = loop_response(kp, ki, kd, x1, x3, w, c)
-    mag = np.hypot(re, im)
-    cross = np.nonzero((mag[:-1] - 1) * (mag[1:] - 1) <= 0)[0]
-    if cross.size == 0:
-        return float("inf")
-    margins = []
-    for k in cross:
-        # linear interpolation of the crossing in log w
-        f = (1 - mag[k]) / (mag[k + 1] - mag[k]) if mag[k + 1] != mag[k] else 0.0
-        r = re[k] + f * (re[k + 1] - re[k])
-        i = im[k] + f * (im[k + 1] - im[k])
-        # angular distance of L(jw_c) from -1: the classical margin 180 + phase for phase in
-        # (-360, 0), and well defined at the extra crossings around the pendulum resonance
-        margins.append(180.0 - abs(np.degrees(np.arctan2(i, r))))
-    return float(min(margins))
-
-
 class Margins(NamedTuple):
     """Classical margins of L(jw): gain margin (dB, inf if the phase never crosses -180 deg),
     phase margin (deg) and gain crossover (rad/s) at the crossover with the smallest |phase
@@ -128,10 +107,11 @@ def margins(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> Margins:
     if k.size == 0:
         return Margins(gm, float("inf"), float("nan"), float("inf"), sensitivity_peak(kp, ki, kd, x1, x3, c, w))
     r, i = re[k] + f * (re[k + 1] - re[k]), im[k] + f * (im[k + 1] - im[k])
-    pm = 180.0 + np.degrees(np.arctan2(i, r))  # (0, 360]
-    pm = np.where(pm > 180.0, pm - 360.0, pm)
+    arg = np.degrees(np.arctan2(i, r))          # (-180, 180]
+    distance = 180.0 - np.abs(arg)              # the angular distance of L(jw_c) from -1: |PM|
+    pm = np.where(arg > 0.0, -distance, distance)  # 180 + arg L wrapped to (-180, 180]
     wc = np.exp(np.log(w[k]) + f * (np.log(w[k + 1]) - np.log(w[k])))
-    j = int(np.argmin(np.abs(pm)))
+    j = int(np.argmin(distance))
     lag = np.radians(np.where(pm < 0, pm + 360.0, pm))  # the lag a dead time must add
     return Margins(gm, float(pm[j]), float(wc[j]), float(np.min(lag / wc)),
                    float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2))),

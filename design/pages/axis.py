@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
+from ..artefacts import SURFACES  # noqa: E402
 from .inputs import AxisInputs
 from .pdf import A4, RC, Pdf, para, table, text_pages
 from .service import (margins_page, robustness_page, table2_montecarlo_page, validation_map_page,
@@ -20,7 +21,7 @@ from .service import (margins_page, robustness_page, table2_montecarlo_page, val
 from .surfaces import coefficient_pages, fit_page, paper_page, selection_page, slices_page, surface_page
 
 
-def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = Path("surfaces"), validation: pd.DataFrame | None = None,
+def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validation: pd.DataFrame | None = None,
                 sensitivity: pd.DataFrame | None = None, montecarlo: dict | None = None,
                 table2: dict | None = None, coupled: dict | None = None) -> int:
     """Write the review report of one axis; returns the page count. ``montecarlo``: this

@@ -33,6 +33,12 @@ def coupled_page(out, result) -> None:
     and the Monte Carlo on both; then what the excess comes from and one case's response
     (``result``: CoupledResult or its dict)."""
     r = result if isinstance(result, CoupledResult) else CoupledResult.from_dict(result)
+    _comparison_page(out, r)
+    _excess_page(out, r)
+
+
+def _comparison_page(out, r: CoupledResult) -> None:
+    """Table 2 on both plants, the excess ISE split, the Monte Carlo on both."""
     st, env = r.settings, r.settings["envelope"]
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.975, "Coupled 2-DOF gimbal: the decoupling assumption", fontsize=12, weight="bold", va="top")
@@ -92,6 +98,11 @@ def coupled_page(out, result) -> None:
         ax.axis("off")
         ax.set_title("Monte Carlo: not run", loc="left", fontsize=8)
     out.save(fig)
+
+
+def _excess_page(out, r: CoupledResult) -> None:
+    """What the excess ISE comes from, and one case's response on both plants."""
+    st = r.settings
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.975, "Coupled 2-DOF gimbal: where the excess comes from", fontsize=12, weight="bold", va="top")
     notes = [f"{d['case']} {d['axis']}: {d['cause']}: {d['cause_text']}; the design would need: {d['remedy']}."

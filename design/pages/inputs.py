@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import pandas as pd  # noqa: E402
 
+from ..artefacts import Artefacts  # noqa: E402
 from ..config import GAIN_NAMES, AxisConfig  # noqa: E402
 from ..runtime.schedule import GainSchedule  # noqa: E402
 
@@ -33,10 +34,11 @@ class AxisInputs:
     @classmethod
     def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None,
              table2=None, coupled=None) -> "AxisInputs":
-        doc_path = surfaces / f"{cfg.axis}.json"
+        files = Artefacts(surfaces)
+        doc_path = files.surface(cfg.axis)
         schedule = GainSchedule.load(doc_path)
-        return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(surfaces / "paper" / f"{cfg.axis}.json"),
-                   pd.read_csv(surfaces / f"{cfg.axis}_points.csv", keep_default_na=False), validation, sensitivity,
+        return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(files.surface(cfg.axis, "paper")),
+                   pd.read_csv(files.points(cfg.axis), keep_default_na=False), validation, sensitivity,
                    montecarlo, table2, coupled)
 
     @property

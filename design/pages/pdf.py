@@ -19,12 +19,13 @@ from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
 from ..atomic import atomic_write_bytes  # noqa: E402
 from ..fit.paper import PAPER_FIXED_PID  # noqa: E402
+from ..runtime.contract import GAIN_LABELS  # noqa: E402
 
 
 A4 = (8.27, 11.69)
 
 
-GAIN_LABEL = {"kp": "Kp (N m/rad)", "ki": "Ki (N m/(rad s))", "kd": "Kd (N m s/rad)"}
+GAIN_LABEL = GAIN_LABELS
 
 
 RC = {"pdf.fonttype": 42, "font.size": 8, "axes.titlesize": 9, "axes.labelsize": 8, "legend.fontsize": 7,

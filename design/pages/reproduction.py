@@ -15,6 +15,7 @@ from ..config import GAIN_NAMES  # noqa: E402
 from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
 from .coupled import coupled_page
 from .pdf import A4, GAIN_LABEL, RC, Pdf, para, pid_text, table
+from ..runtime.contract import AXES
 
 
 def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, table2: dict,
@@ -25,7 +26,7 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
         out = Pdf(Path(path), "Reproduction of Sim & Jin (2022), Tables 1 and 2")
         _figure3_page(out, table1, table1_series)
         _table1_page(out, table1)
-        for axis in ("pitch", "roll"):
+        for axis in AXES:
             for case, log in case_logs.get(axis, {}).items():
                 row = next((q for q in table2["rows"] if q["axis"] == axis and q["case"] == case
                             and q["controller"] == "adaptive" and q.get("sensors", "exact") == "exact"), None)

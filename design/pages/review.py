@@ -24,6 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..artefacts import REPORTS, SURFACES, Artefacts
 from ..config import load_axis
 from ..studies.table2 import table2, table2_case, table2_cases
 from .axis import axis_report
@@ -32,6 +33,7 @@ from ..studies.table1 import table1
 from ..runtime.schedule import GainSchedule
 from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
 from ..studies.validation import X1_FRACTIONS, X1_LEVELS, dense_config, design_points_in, validate_between, x1_point
+from ..runtime.contract import AXES
 
 __all__ = ["review"]
 
@@ -46,7 +48,7 @@ def _render(kind: str, *args) -> tuple[str, int]:
     return str(args[1] if kind == "axis" else args[0]), pages
 
 
-def review(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), out: Path = Path("reports"),
+def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
            reproduction: bool = False, density: int = 2, n_jobs: int = -1, cache: Path | None = DEFAULT_CACHE) -> list[Path]:
     """reports/<axis>.pdf for every axis in ``axes`` (validation between grid points, X1 study,
     Table 2, the Monte Carlo and coupled study read from ``out``) and, with ``reproduction``,
@@ -59,11 +61,12 @@ def review(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), out: Path 
     if not cfgs and not reproduction:
         return []
     # 1. the validation sweeps
-    designs = {c.axis: pd.read_csv(surfaces / f"{c.axis}_points.csv", keep_default_na=False) for c in cfgs}
+    files = Artefacts(surfaces, out)
+    designs = {c.axis: pd.read_csv(files.points(c.axis), keep_default_na=False) for c in cfgs}
     dense = sweep_axes([dense_config(c, density) for c in cfgs], n_jobs=n_jobs, cache=cache, label="validation",
                        known={c.axis: design_points_in(c, designs[c.axis], density) for c in cfgs}) if cfgs else {}
     # 2. the X1 study, Table 2 and Table 1 on one pool (longest tasks first, so both cores finish together)
-    t2_axes = ("pitch", "roll") if reproduction else tuple(axes)
+    t2_axes = AXES if reproduction else tuple(axes)
     t2_cases = table2_cases(t2_axes)
     x1_tasks = [(c, level, frac) for c in cfgs for level in X1_LEVELS for frac in X1_FRACTIONS]
     tasks = ([delayed(table1)(series=True)] if reproduction else []) \
@@ -77,17 +80,17 @@ def review(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), out: Path 
     t2_parts, x1_parts = results[:len(t2_cases)], results[len(t2_cases):]
     logs: dict = {}
     t2 = table2(t2_axes, surfaces, logs=logs, parts=t2_parts)
-    mc, coupled = _json(out / "montecarlo.json"), _json(out / "coupled.json")
+    mc, coupled = _json(files.montecarlo), _json(files.coupled)
     # 3. and 4.: the validation statistics, then every PDF
     jobs, t0 = [], time.perf_counter()
     for cfg in cfgs:
-        validation = validate_between(cfg, GainSchedule.load(surfaces / f"{cfg.axis}.json"), density,
+        validation = validate_between(cfg, GainSchedule.load(files.surface(cfg.axis)), density,
                                       table=dense[cfg.axis])
         x1 = pd.DataFrame([row for (c, _, _), part in zip(x1_tasks, x1_parts) if c is cfg for row in part])
-        jobs.append(delayed(_render)("axis", cfg, out / f"{cfg.axis}.pdf", surfaces, validation, x1,
+        jobs.append(delayed(_render)("axis", cfg, files.report(cfg.axis), surfaces, validation, x1,
                                      mc["axes"].get(cfg.axis) if mc else None, t2, coupled))
     if reproduction:
-        jobs.append(delayed(_render)("reproduction", out / "reproduction.pdf", *t1, t2, logs, coupled))
+        jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled))
     print(f"[review] validation statistics: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     written, t0 = [], time.perf_counter()
     for path, pages in Parallel(n_jobs=n_jobs)(jobs):

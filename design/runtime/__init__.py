@@ -16,8 +16,8 @@ a package called ``design`` would clash.
 
 Modules: ``contract`` (schema ids, gain and axis names, units), ``terms`` (polyIJ term order
 and evaluation), ``domain`` (the trapezoid), ``schedule`` (document parsing, GainSchedule),
-``estimator`` (the paper's, with the smoothing filter), ``identifier`` (the identifying
-estimator), ``pid``, ``ops`` (floats or arrays for the kernels), ``controller`` (one
+``estimator`` (the paper's), ``identifier`` (the identifying estimator), ``smoothing`` (the
+smoothing filter on the estimate), ``pid``, ``ops`` (floats or arrays for the kernels), ``controller`` (one
 controller, or many at once). The names below are loaded from them on first use, so
 importing one module does not import the others.
 """
@@ -29,7 +29,7 @@ _EXPORTS = {
     "evaluate_terms": "terms", "poly_terms": "terms",
     "Domain": "domain",
     "GainSchedule": "schedule", "SurfaceFileError": "schedule", "check_document": "schedule", "check_file": "schedule", "read_document": "schedule",
-    "MATH_OPS": "estimator", "SmoothingFilter": "estimator", "estimate": "estimator", "estimate_batch": "estimator",
+    "MATH_OPS": "estimator", "SmoothingFilter": "smoothing", "ESTIMATE_BOX": "smoothing", "estimate": "estimator", "estimate_batch": "estimator",
     "regressor": "estimator", "weight_factors": "estimator", "weights": "estimator",
     "PID": "pid", "pid_update": "pid",
     "IdentifyingEstimator": "identifier", "IdentifierSettings": "identifier",

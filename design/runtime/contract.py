@@ -1,6 +1,6 @@
 """Names of the surface-file contract (``surfaces/schema.json``), defined once."""
 
-__all__ = ["SCHEMA_ID", "SCHEMA_IDS", "GAIN_NAMES", "AXES", "UNITS"]
+__all__ = ["SCHEMA_ID", "SCHEMA_IDS", "GAIN_NAMES", "GAIN_UNITS", "GAIN_LABELS", "AXES", "UNITS", "MAX_DEGREE"]
 
 SCHEMA_IDS = ("gimbal-gain-surface/1", "gimbal-gain-surface/2", "gimbal-gain-surface/3")
 """Every version the runtime reads; version 2 adds what the identifying estimator needs, version 3
@@ -8,5 +8,12 @@ the scheduling coordinate of every model and the lookup-table model."""
 SCHEMA_ID = SCHEMA_IDS[-1]
 """The version written."""
 GAIN_NAMES = ("kp", "ki", "kd")
+GAIN_UNITS = {"kp": "N m/rad", "ki": "N m/(rad s)", "kd": "N m s/rad"}
+"""The units of the gains (the torque in N m, the angle in rad, the time in s)."""
+GAIN_LABELS = {g: f"{g.capitalize()} ({unit})" for g, unit in GAIN_UNITS.items()}
+"""A gain with its unit, as tables and plots name it: "Kp (N m/rad)"."""
 AXES = ("pitch", "roll")
 UNITS = {"angle": "rad", "torque": "N m", "time": "s"}
+MAX_DEGREE = 9
+"""The highest power of x or y a polyIJ model of a surface file may have (I, J <= 9; the C
+runtime's ``GIMBAL_MAX_DEGREE`` sizes its power buffers by it)."""

@@ -26,37 +26,35 @@ lost sample.
 steps many on numpy arrays with the same kernels (:mod:`.pid`, :mod:`.identifier`), so a
 Monte Carlo over many boxes costs one numpy operation per operation, not one per box.
 
-The estimate fed to the smoothing filter is kept inside x_empty +- :data:`ESTIMATE_BOX`
-spreads, so the filtered X, and the gains, stay finite whatever the sensors say; the C
-runtime (``design/runtime/c``) does the same arithmetic.
+Both controllers share their constants (:func:`controller_constants`) and kernels: the
+estimators', the smoothing filter's (:mod:`.smoothing`: the estimate kept inside x_empty +-
+``ESTIMATE_BOX`` spreads, so the filtered X and the gains stay finite whatever the sensors say)
+and the PID's; the C runtime (``design/runtime/c``) does the same arithmetic.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .estimator import MATH_OPS, estimate, estimate_batch, regressor, weights
-from .identifier import identifier_constants, identifier_estimate, identifier_start, identifier_update
+from .identifier import (WARMUP_TAUS, IdentifierConstants, identifier_constants, identifier_estimate, identifier_start,
+                         identifier_update)
 from .ops import ARRAY
-from .pid import PidState, pid_constants, pid_update
+from .pid import PidConstants, PidState, pid_constants, pid_update
 from .schedule import GainSchedule
+from .smoothing import ESTIMATE_BOX, SmoothingConstants, smooth, smoothing_constants
 
-__all__ = ["ESTIMATORS", "ESTIMATE_BOX", "COUNT_MAX", "SAMPLE_TIME_TOLERANCE", "PERIOD_DIVISOR", "ControllerState",
-           "AdaptiveController", "BatchController"]
+__all__ = ["ESTIMATORS", "ESTIMATE_BOX", "COUNT_MAX", "SAMPLE_TIME_TOLERANCE", "PERIOD_DIVISOR", "WARMUP_TAUS",
+           "ControllerState", "ControllerConstants", "check_period", "controller_constants", "AdaptiveController",
+           "BatchController"]
 
 ESTIMATORS = ("identifying", "paper")
 """The estimators: "identifying" (recursive least squares on the moving robot's model, the
 default) and "paper" (Sim & Jin's memoryless least squares, eq. 5-15)."""
-
-ESTIMATE_BOX = 10.0
-"""Each component of the estimate fed to the smoothing filter is kept within this many
-spreads of x_empty (the identifying settings' ``prior_std``; in a version-1 document, which
-has none, ``max(|X1|, |X2|)`` of the empty box for X1 and X2 and ``|X3|`` for X3): far beyond
-any box the gimbal carries (Table 2's estimates stay within 1.4 spreads), but finite, so an
-absurd acceleration (+-1e308) cannot drive the filtered X to infinity or NaN."""
 
 COUNT_MAX = 2**32 - 1
 """The largest sample count kept (the C runtime's uint32_t): :attr:`ControllerState.held_samples`
@@ -85,7 +83,8 @@ class ControllerState:
     :data:`COUNT_MAX`. The hook for an IMU timeout: past its budget (held_samples * dt), fail safe."""
 
 
-def _check(schedule: GainSchedule, sample_time: float, estimator: str) -> None:
+def check_period(schedule: GainSchedule, sample_time: float) -> float:
+    """The controller period, checked against the one the surfaces were designed for (ValueError)."""
     dt, design = float(sample_time), schedule.sample_time
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"sample_time {sample_time!r} s: expected a finite period > 0")
@@ -97,27 +96,42 @@ def _check(schedule: GainSchedule, sample_time: float, estimator: str) -> None:
         raise ValueError(f"sample_time {sample_time!r} s: shorter than {design / PERIOD_DIVISOR:g} s, a thousandth "
                          f"of the design's period ({design:g} s), the shortest supported (the filters' per-sample "
                          "steps would drown in rounding in float)")
+    return dt
+
+
+class ControllerConstants(NamedTuple):
+    """Everything a controller derives from its schedule and period: the PID's, the smoothing
+    filter's and (identifying estimator) the estimator's constants."""
+
+    dt: float
+    estimator: str
+    pid: PidConstants
+    smoothing: SmoothingConstants
+    identifier: IdentifierConstants | None
+
+
+def controller_constants(schedule: GainSchedule, sample_time: float, estimator: str = "identifying",
+                         d_filter: float | None = None, integrator_limit: float | None = None) -> ControllerConstants:
+    """The constants of a controller of ``schedule`` at ``sample_time`` (ValueError for a period or
+    estimator the schedule does not support)."""
+    dt = check_period(schedule, sample_time)
     ident = schedule.identifying
-    if ident is not None and not 5 * ident.filter / dt <= COUNT_MAX - 1:  # ceil of it: identifier_constants' warmup
+    if ident is not None and not WARMUP_TAUS * ident.filter / dt <= COUNT_MAX - 1:  # ceil of it: the warm-up
         raise ValueError(f"{schedule.source}: estimator.identifying.filter {ident.filter:g} s: its warm-up, "
-                         f"5 filter / sample_time samples, does not fit the runtime's sample count ({COUNT_MAX})")
+                         f"{WARMUP_TAUS} filter / sample_time samples, does not fit the runtime's sample count "
+                         f"({COUNT_MAX})")
     if estimator not in ESTIMATORS:
         raise ValueError(f"estimator: expected one of {ESTIMATORS}, got {estimator!r}")
-    if estimator == "identifying" and schedule.identifying is None:
+    if estimator == "identifying" and ident is None:
         raise ValueError(f"{schedule.source}: a version-{schedule.version} document has no settings of the "
                          "identifying estimator; export it again, or use estimator='paper'")
-
-
-def _estimate_box(schedule: GainSchedule) -> tuple[tuple, tuple]:
-    """(low, high): x_empty -+ ESTIMATE_BOX spreads, the box of the estimate fed to the filter."""
-    xe = tuple(float(v) for v in schedule.x_empty)
-    if schedule.identifying is not None:
-        spread = schedule.identifying.prior_std
-    else:  # X1 and X2 are both gravity's torque over the inertia (1/s^2); X2 of the empty box is 0
-        gravity = max(abs(xe[0]), abs(xe[1]))
-        spread = (gravity, gravity, abs(xe[2]))
-    return (tuple(x - ESTIMATE_BOX * s for x, s in zip(xe, spread)),
-            tuple(x + ESTIMATE_BOX * s for x, s in zip(xe, spread)))
+    pid = pid_constants(dt, schedule.d_filter if d_filter is None else d_filter, schedule.torque_limit,
+                        schedule.integrator_limit if integrator_limit is None else integrator_limit)
+    smoothing = smoothing_constants(schedule.x_empty, None if ident is None else ident.prior_std,
+                                    schedule.smoothing_time_constant, dt)
+    identifier = identifier_constants(ident, schedule.x_empty, schedule.damping, schedule.pivot_height,
+                                      schedule.gravity, dt) if estimator == "identifying" else None
+    return ControllerConstants(dt, estimator, pid, smoothing, identifier)
 
 
 class AdaptiveController:
@@ -140,18 +154,9 @@ class AdaptiveController:
 
     def __init__(self, schedule: GainSchedule, sample_time: float, d_filter: float | None = None,
                  integrator_limit: float | None = None, estimator: str = "identifying", refine: bool = True):
-        _check(schedule, sample_time, estimator)
-        self.schedule, self.estimator, self.refine = schedule, estimator, refine
-        self.dt = float(sample_time)
-        self._x_empty = tuple(float(v) for v in schedule.x_empty)
-        self._box = _estimate_box(schedule)
-        self._smooth = self.dt / (schedule.smoothing_time_constant + self.dt)
-        self._pid = pid_constants(self.dt, schedule.d_filter if d_filter is None else d_filter,
-                                  schedule.torque_limit,
-                                  schedule.integrator_limit if integrator_limit is None else integrator_limit)
-        if estimator == "identifying":
-            self._ident = identifier_constants(schedule.identifying, schedule.x_empty, schedule.damping,
-                                               schedule.pivot_height, schedule.gravity, self.dt)
+        self.constants = controller_constants(schedule, sample_time, estimator, d_filter, integrator_limit)
+        self.schedule, self.estimator, self.refine, self.dt = schedule, estimator, refine, self.constants.dt
+        self._x_empty = self.constants.smoothing.x_empty
         self.reset()
 
     @classmethod
@@ -166,18 +171,15 @@ class AdaptiveController:
         gains = self.schedule.gains(self._x_empty[1], self._x_empty[2])
         self.state = ControllerState(np.array(self._x_empty), np.array(self._x_empty), gains, False, False, 0.0, 0)
 
-    @property
-    def pid_state(self) -> PidState:
-        return self._pid_state
-
     def _estimate(self, theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel):
         """The estimator's X for this sample and whether the sample was good."""
         if self.estimator == "identifying":
             theta_ddot, alpha, platform_accel = (None if v is None or not math.isfinite(v) else v
                                                  for v in (theta_ddot, alpha, platform_accel))
-            self._id_state, ok = identifier_update(self._id_state, self._ident, theta, theta_dot, alpha_dot, applied,
+            c = self.constants.identifier
+            self._id_state, ok = identifier_update(self._id_state, c, theta, theta_dot, alpha_dot, applied,
                                                    theta_ddot, alpha, platform_accel)
-            return identifier_estimate(self._id_state, self._ident), ok
+            return identifier_estimate(self._id_state, c), ok
         ok = theta_ddot is not None and all(math.isfinite(v) for v in (theta, theta_dot, theta_ddot, alpha_dot))
         if not ok:
             return tuple(self.state.x_estimate), False
@@ -199,14 +201,10 @@ class AdaptiveController:
         applied = self._pid_state.output if torque is None or not math.isfinite(torque) else float(torque)
         x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
         gains, clamped = self.state.gains, self.state.clamped
-        if ok and all(map(math.isfinite, x_est)):
-            a, (low, high) = self._smooth, self._box
-            fed = (min(max(x, lo), hi) for x, lo, hi in zip(x_est, low, high))
-            x_f = tuple(f + a * (x - f) for f, x in zip(self._x_f, fed))
-            # still not finite (a box too wide for the arithmetic): start again at the empty box
-            self._x_f = x_f if all(map(math.isfinite, x_f)) else self._x_empty
+        self._x_f, moved = smooth(self._x_f, x_est, ok, self.constants.smoothing)
+        if moved:
             gains, clamped = self.schedule.lookup(self._x_f[1], self._x_f[2])
-        self._pid_state, u, used, _ = pid_update(self._pid_state, theta, theta_dot, *gains, self._pid)
+        self._pid_state, u, used, _ = pid_update(self._pid_state, theta, theta_dot, *gains, self.constants.pid)
         held = 0 if used else min(self.state.held_samples + 1, COUNT_MAX)
         self.state = ControllerState(np.array(x_est), np.array(self._x_f), gains, clamped, self._pid_state.saturated, u,
                                      held)
@@ -216,44 +214,34 @@ class AdaptiveController:
 class BatchController:
     """``n`` adaptive controllers of one axis, stepped at once on numpy arrays of shape (n,).
 
-    The same kernels and arithmetic as :class:`AdaptiveController` (their outputs agree to
-    the last bit with the identifying estimator, to rounding, 1e-16, with the paper's, whose
-    batch form sums N^T X_empty as a matrix product), for simulations of many boxes. Besides the estimators, the gains may be
-    ``given`` per controller (``gains``, shape (3, n): a fixed PID each) or read off the
-    schedule at a ``given`` X (``x``, shape (3, n): the schedule with a perfect estimator).
+    The same constants, kernels and arithmetic as :class:`AdaptiveController` (their outputs
+    agree to the last bit with the identifying estimator, to rounding, 1e-16, with the paper's,
+    whose batch form sums N^T X_empty as a matrix product), for simulations of many boxes.
     Inputs that are not measured are None for all.
     """
 
     def __init__(self, schedule: GainSchedule, n: int, sample_time: float, estimator: str = "identifying", *,
-                 gains=None, x=None, refine: bool = True):
-        self.schedule, self.n, self.refine, self.dt = schedule, int(n), refine, float(sample_time)
-        self.mode = "gains" if gains is not None else "x" if x is not None else estimator
-        _check(schedule, sample_time, estimator if self.mode in ESTIMATORS else "paper")
+                 refine: bool = True):
+        self.constants = controller_constants(schedule, sample_time, estimator)
+        self.schedule, self.n, self.refine, self.dt, self.mode = schedule, int(n), refine, self.constants.dt, estimator
         self._x_empty = np.asarray(schedule.x_empty, dtype=float)[:, None] * np.ones(self.n)
-        self._box = tuple(np.array(v)[:, None] for v in _estimate_box(schedule))
-        self._smooth = self.dt / (schedule.smoothing_time_constant + self.dt)
-        self._pid = pid_constants(self.dt, schedule.d_filter, schedule.torque_limit, schedule.integrator_limit)
-        self._given_gains = None if gains is None else np.broadcast_to(np.asarray(gains, float), (3, self.n)).copy()
-        self._given_x = None if x is None else np.broadcast_to(np.asarray(x, float), (3, self.n)).copy()
-        if self.mode == "identifying":
-            self._ident = identifier_constants(schedule.identifying, schedule.x_empty, schedule.damping,
-                                               schedule.pivot_height, schedule.gravity, self.dt)
         self.reset()
 
     def reset(self) -> None:
         zero = np.zeros(self.n)
         self._id_state = identifier_start(zero) if self.mode == "identifying" else None
-        self.x_estimate = self._given_x.copy() if self.mode == "x" else self._x_empty.copy()
+        self.x_estimate = self._x_empty.copy()
         self.x_filtered = self.x_estimate.copy()
-        self.gains = self._given_gains if self.mode == "gains" else self.schedule.gains_array(*self.x_filtered[1:])
+        self.gains = self.schedule.gains_array(*self.x_filtered[1:])
         self._pid_state = PidState(zero, zero, zero, zero != zero, zero != zero)
         self.output = zero
 
     def _estimate(self, theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel):
         if self.mode == "identifying":
-            self._id_state, ok = identifier_update(self._id_state, self._ident, theta, theta_dot, alpha_dot, applied,
+            c = self.constants.identifier
+            self._id_state, ok = identifier_update(self._id_state, c, theta, theta_dot, alpha_dot, applied,
                                                    theta_ddot, alpha, platform_accel, ops=ARRAY)
-            return np.array(identifier_estimate(self._id_state, self._ident)), ok
+            return np.array(identifier_estimate(self._id_state, c)), ok
         if theta_ddot is None:  # the paper's estimator needs the measured acceleration
             return self.x_estimate, np.zeros(self.n, dtype=bool)
         ok = np.isfinite(theta) & np.isfinite(theta_dot) & np.isfinite(theta_ddot) & np.isfinite(alpha_dot)
@@ -265,15 +253,11 @@ class BatchController:
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None):
         """One period of every controller: arrays (n,) in, torques (n,) out."""
         applied = self.output if torque is None else np.where(np.isfinite(torque), torque, self.output)
-        if self.mode in ESTIMATORS:
-            x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
-            a, (low, high) = self._smooth, self._box
-            self.x_estimate = x_est
-            ok = ok & np.all(np.isfinite(x_est), axis=0)  # AdaptiveController.step's arithmetic
-            fed = np.minimum(np.maximum(x_est, low), high)
-            x_f = np.where(ok, self.x_filtered + a * (fed - self.x_filtered), self.x_filtered)
-            self.x_filtered = np.where(np.all(np.isfinite(x_f), axis=0), x_f, self._x_empty)
-            self.gains = np.where(ok, self.schedule.gains_array(self.x_filtered[1], self.x_filtered[2]), self.gains)
-        self._pid_state, self.output, _, _ = pid_update(self._pid_state, theta, theta_dot, *self.gains, self._pid,
-                                                        ops=ARRAY)
+        x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
+        self.x_estimate = x_est
+        x_f, moved = smooth(self.x_filtered, x_est, ok, self.constants.smoothing, ops=ARRAY)
+        self.x_filtered = np.array(x_f)
+        self.gains = np.where(moved, self.schedule.gains_array(self.x_filtered[1], self.x_filtered[2]), self.gains)
+        self._pid_state, self.output, _, _ = pid_update(self._pid_state, theta, theta_dot, *self.gains,
+                                                        self.constants.pid, ops=ARRAY)
         return self.output

@@ -72,15 +72,36 @@ class Domain:
     def _key(self):
         return self.x3, self.x2_halfwidth, self.x2_points
 
-    def _halfwidth(self, x3c: float) -> float:
+    def segment(self, x3c: float) -> int:
+        """k with x3[k] <= x3c <= x3[k + 1], for an X3 inside the levels' range (the segment of
+        the piecewise-linear half-width, and of every model interpolated between levels)."""
+        return min(bisect.bisect_right(self.x3, x3c), len(self.x3) - 1) - 1
+
+    def segments(self, x3c) -> np.ndarray:
+        """:meth:`segment` of an array of X3 inside the levels' range."""
+        return np.minimum(np.searchsorted(self._x3, x3c, side="right"), len(self.x3) - 1) - 1
+
+    def locate(self, x3c: float) -> tuple[int, float]:
+        """(segment k, half-width a) at an X3 inside the levels' range: a linear in X3 between levels."""
         levels, widths = self.x3, self.x2_halfwidth
-        k = min(bisect.bisect_right(levels, x3c), len(levels) - 1) - 1   # levels[k] <= x3c <= levels[k + 1]
+        k = self.segment(x3c)
         t = (x3c - levels[k]) / (levels[k + 1] - levels[k])
-        return (1.0 - t) * widths[k] + t * widths[k + 1]
+        return k, (1.0 - t) * widths[k] + t * widths[k + 1]
+
+    def locate_array(self, x3c) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`locate` of an array of X3 inside the levels' range."""
+        levels, widths = self._x3, self._widths
+        k = self.segments(x3c)
+        t = (x3c - levels[k]) / (levels[k + 1] - levels[k])
+        return k, (1.0 - t) * widths[k] + t * widths[k + 1]
+
+    def clamp_x3(self, x3: float) -> float:
+        """X3 clamped into the levels' range."""
+        return min(max(float(x3), self.x3[0]), self.x3[-1])
 
     def halfwidth(self, x3) -> float:
         """Half-width a of the X2 range at X3 (clamped into the levels' range)."""
-        return self._halfwidth(min(max(float(x3), self.x3[0]), self.x3[-1]))
+        return self.locate(self.clamp_x3(x3))[1]
 
     def clamp(self, x2, x3) -> tuple[float, float, bool]:
         """(X2, X3) clamped into the domain, and whether clamping changed them.
@@ -89,8 +110,8 @@ class Domain:
         x2, x3 = float(x2), float(x3)
         if not (math.isfinite(x2) and math.isfinite(x3)):
             raise ValueError(f"Domain.clamp: non-finite input X2 = {x2!r}, X3 = {x3!r}")
-        x3c = min(max(x3, self.x3[0]), self.x3[-1])
-        a = self._halfwidth(x3c)
+        x3c = self.clamp_x3(x3)
+        a = self.locate(x3c)[1]
         x2c = min(max(x2, -a), a)
         return x2c, x3c, (x2c != x2 or x3c != x3)
 
@@ -99,11 +120,8 @@ class Domain:
         x2, x3 = np.broadcast_arrays(np.asarray(x2, dtype=float), np.asarray(x3, dtype=float))
         if not (np.all(np.isfinite(x2)) and np.all(np.isfinite(x3))):
             raise ValueError("Domain.clamp_array: non-finite input")
-        levels, widths = self._x3, self._widths
-        x3c = np.minimum(np.maximum(x3, levels[0]), levels[-1])
-        k = np.minimum(np.searchsorted(levels, x3c, side="right"), len(levels) - 1) - 1
-        t = (x3c - levels[k]) / (levels[k + 1] - levels[k])
-        a = (1.0 - t) * widths[k] + t * widths[k + 1]
+        x3c = np.minimum(np.maximum(x3, self._x3[0]), self._x3[-1])
+        a = self.locate_array(x3c)[1]
         x2c = np.minimum(np.maximum(x2, -a), a)
         return x2c, x3c, (x2c != x2) | (x3c != x3)
 
@@ -115,5 +133,5 @@ class Domain:
             raise ValueError(f"density: must be an integer >= 1, got {density!r}")
         x3 = refine_levels(self._x3, density)
         n2 = (self.x2_points - 1) * density + 1
-        x2 = [np.linspace(-a, a, n2) for a in (self._halfwidth(float(c)) for c in x3)]
+        x2 = [np.linspace(-a, a, n2) for a in (self.locate(float(c))[1] for c in x3)]
         return np.concatenate(x2), np.repeat(x3, n2)

@@ -1,5 +1,5 @@
-"""Parameter estimator of one axis (Sim & Jin 2022, eq. 4-15 and 25-26) and the
-smoothing filter on its estimate (paper §3.2).
+"""The paper's parameter estimator of one axis (Sim & Jin 2022, eq. 4-15 and 25-26); the
+smoothing filter on its estimate is :mod:`.smoothing`.
 
 The model is theta'' = N^T X with N = [sin theta, cos theta, Tm - Dm alpha'] and
 X = [X1, X2, X3]; X = X_empty + dX. Per sample the paper's estimator returns the X that fits
@@ -13,11 +13,16 @@ from types import SimpleNamespace
 
 import numpy as np
 
-__all__ = ["MATH_OPS", "regressor", "estimate", "estimate_batch", "weight_factors", "weights", "SmoothingFilter"]
+__all__ = ["MATH_OPS", "REFINE_THRESHOLD", "regressor", "estimate", "estimate_batch", "weight_factors", "weights"]
 
 MATH_OPS = SimpleNamespace(sin=math.sin, cos=math.cos, fmin=min, fmax=max)
 """Elementary operations for plain floats: the per-sample path without numpy's per-call
 overhead. ``design.model.plant.NUMPY_OPS`` and the CasADi set have the same names."""
+
+
+REFINE_THRESHOLD = 1e-12
+"""The null-space refinement is used where |w^T N| > this x |N*|^2; below, A of eq. 14 is singular to
+rounding and least squares is returned (the C runtime's ``REFINE_THRESHOLD``)."""
 
 
 def regressor(theta, torque, alpha_dot, damping, ops=np):
@@ -75,7 +80,7 @@ def estimate(x_empty, n, theta_ddot, w=None) -> np.ndarray:
         wn = w0 * n0 + w1 * n1 + w2 * n2
         s0, s1, s2 = w0 + n0, w1 + n1, w2 + n2
         norm2 = s0 * s0 + s1 * s1 + s2 * s2 + w0 * w0 + w1 * w1 + w2 * w2  # |N*|^2
-        if abs(wn) > 1e-12 * norm2:
+        if abs(wn) > REFINE_THRESHOLD * norm2:
             direction, k = (w0, w1, w2), e / wn
     if k is None:
         nn = n0 * n0 + n1 * n1 + n2 * n2
@@ -99,7 +104,7 @@ def estimate_batch(x_empty, n, theta_ddot, w=None) -> np.ndarray:
         w = np.asarray(w, dtype=float)
         wn = np.sum(w * n, axis=1)
         norm2 = np.sum((w + n) ** 2, axis=1) + np.sum(w * w, axis=1)
-        refine = np.abs(wn) > 1e-12 * norm2  # else least squares
+        refine = np.abs(wn) > REFINE_THRESHOLD * norm2  # else least squares
         direction = np.where(refine[:, None], w, n)
         denominator = np.where(refine, wn, nn)
         ok &= np.all(np.isfinite(w), axis=1)
@@ -124,26 +129,3 @@ def weights(factors, theta, torque, ops=MATH_OPS) -> tuple:
     """
     k1, k2, k3 = factors
     return k1 * torque, k2 * ops.cos(theta), k3 * torque
-
-
-class SmoothingFilter:
-    """First-order low-pass on the estimated X (the paper's smoothing filter, §3.2).
-
-    value += alpha (x - value) with alpha = dt / (T + dt); a sample with a non-finite
-    component leaves the value unchanged."""
-
-    def __init__(self, initial, time_constant: float, sample_time: float):
-        if not (math.isfinite(time_constant) and time_constant > 0 and math.isfinite(sample_time) and sample_time > 0):
-            raise ValueError("SmoothingFilter: time_constant and sample_time must be finite and > 0")
-        self.alpha = sample_time / (time_constant + sample_time)
-        self.initial = np.array(initial, dtype=float)
-        self.value = self.initial.copy()
-
-    def reset(self) -> None:
-        self.value = self.initial.copy()
-
-    def update(self, x) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        if all(map(math.isfinite, x.tolist())):
-            self.value = self.value + self.alpha * (x - self.value)
-        return self.value

@@ -50,10 +50,14 @@ from typing import NamedTuple
 
 from .ops import FLOAT
 
-__all__ = ["IdentifierSettings", "IdentifierConstants", "IdentifierState", "identifier_constants",
+__all__ = ["TINY", "WARMUP_TAUS", "IdentifierSettings", "IdentifierConstants", "IdentifierState", "identifier_constants",
            "identifier_start", "identifier_update", "identifier_estimate", "IdentifyingEstimator"]
 
-_TINY = 1e-300
+TINY = 1e-300
+"""The smallest pivot of the Cholesky solve and the smallest excitation the forgetting divides by
+(the C runtime's ``TINY``)."""
+WARMUP_TAUS = 5
+"""The filtered form waits this many filter time constants (its filters' transient) before it learns."""
 
 
 class IdentifierSettings(NamedTuple):
@@ -111,7 +115,7 @@ def identifier_constants(settings: IdentifierSettings, x_empty, damping: float, 
     x_empty = tuple(float(v) for v in x_empty)
     scale = tuple(p / s.noise for p in s.prior_std)
     return IdentifierConstants(
-        dt=dt, forget=dt / s.memory, a=dt / (s.filter + dt), warmup=int(math.ceil(5 * s.filter / dt)) + 1,
+        dt=dt, forget=dt / s.memory, a=dt / (s.filter + dt), warmup=int(math.ceil(WARMUP_TAUS * s.filter / dt)) + 1,
         k=pivot_height / gravity, damping=float(damping), x_empty=x_empty, prior_std=tuple(map(float, s.prior_std)),
         scale=scale, inv_noise=1.0 / s.noise,
         t1_max=(s.x1_max - x_empty[0]) / s.prior_std[0], t3_min=(s.x3_min - x_empty[2]) / s.prior_std[2],
@@ -138,13 +142,13 @@ def _solve(info, u, ops):
     """R g = u by Cholesky (R = L L^T, 3 x 3); also whether R was positive definite."""
     r00, r01, r02, r11, r12, r22 = info
     d0 = r00
-    l00 = ops.sqrt(ops.maximum(d0, _TINY))
+    l00 = ops.sqrt(ops.maximum(d0, TINY))
     l10, l20 = r01 / l00, r02 / l00
     d1 = r11 - l10 * l10
-    l11 = ops.sqrt(ops.maximum(d1, _TINY))
+    l11 = ops.sqrt(ops.maximum(d1, TINY))
     l21 = (r12 - l20 * l10) / l11
     d2 = r22 - l20 * l20 - l21 * l21
-    l22 = ops.sqrt(ops.maximum(d2, _TINY))
+    l22 = ops.sqrt(ops.maximum(d2, TINY))
     z0 = u[0] / l00
     z1 = (u[1] - l10 * z0) / l11
     z2 = (u[2] - l20 * z0 - l21 * z1) / l22
@@ -166,7 +170,7 @@ def _learn(s: IdentifierState, f, y, c: IdentifierConstants, ops):
     v1 = r01 * u[0] + r11 * u[1] + r12 * u[2]
     v2 = r02 * u[0] + r12 * u[1] + r22 * u[2]
     q = u[0] * v0 + u[1] * v1 + u[2] * v2
-    w = c.forget / ops.maximum(q, _TINY) * (q > _TINY)  # forget along the sample's direction only
+    w = c.forget / ops.maximum(q, TINY) * (q > TINY)  # forget along the sample's direction only
     info = (r00 - w * v0 * v0 + u[0] * u[0], r01 - w * v0 * v1 + u[0] * u[1], r02 - w * v0 * v2 + u[0] * u[2],
             r11 - w * v1 * v1 + u[1] * u[1], r12 - w * v1 * v2 + u[1] * u[2], r22 - w * v2 * v2 + u[2] * u[2])
     g, definite = _solve(info, u, ops)

@@ -17,11 +17,11 @@ floats (a float out) or numpy arrays (an array out); callers clamp into the doma
 
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
 
+from .domain import Domain
 from .terms import evaluate_powers
 
 __all__ = ["COORDINATES", "coordinate", "Fixed", "Poly", "Table"]
@@ -87,6 +87,7 @@ class Table:
             raise ValueError("Table: every row needs the same number (>= 2) of values")
         if any(b <= a for a, b in zip(self.x3, self.x3[1:])):
             raise ValueError("Table: levels must be strictly ascending")
+        self.domain = Domain(self.x3, self.x2_halfwidth, len(self.values[0]))
         self.n = len(self.values[0])
         self._s = tuple(coordinate(coord, v) for v in self.x3)
         self._grid = np.array(self.values)
@@ -94,11 +95,8 @@ class Table:
     def __call__(self, x2, x3):
         if isinstance(x2, np.ndarray) or isinstance(x3, np.ndarray):
             return self._array(*np.broadcast_arrays(np.asarray(x2, dtype=float), np.asarray(x3, dtype=float)))
-        levels, top = self.x3, len(self.x3) - 1
-        x3 = min(max(float(x3), levels[0]), levels[-1])
-        k = min(bisect.bisect_right(levels, x3), top) - 1
-        tx = (x3 - levels[k]) / (levels[k + 1] - levels[k])            # the half-width is linear in X3
-        a = (1.0 - tx) * self.x2_halfwidth[k] + tx * self.x2_halfwidth[k + 1]
+        x3 = self.domain.clamp_x3(x3)
+        k, a = self.domain.locate(x3)                                   # the half-width is linear in X3
         s0, s1 = self._s[k], self._s[k + 1]
         t = (coordinate(self.coordinate, x3) - s0) / (s1 - s0)          # the rows are linear in s
         p = (min(max(float(x2) / a, -1.0), 1.0) + 1.0) * 0.5 * (self.n - 1)
@@ -108,12 +106,9 @@ class Table:
         return (1.0 - t) * ((1.0 - w) * lo[i] + w * lo[i + 1]) + t * ((1.0 - w) * hi[i] + w * hi[i + 1])
 
     def _array(self, x2, x3):
-        levels, s = np.array(self.x3), np.array(self._s)
-        widths = np.array(self.x2_halfwidth)
-        x3 = np.minimum(np.maximum(x3, levels[0]), levels[-1])
-        k = np.minimum(np.searchsorted(levels, x3, side="right"), len(levels) - 1) - 1
-        tx = (x3 - levels[k]) / (levels[k + 1] - levels[k])
-        a = (1.0 - tx) * widths[k] + tx * widths[k + 1]
+        s = np.array(self._s)
+        x3 = np.minimum(np.maximum(x3, self.x3[0]), self.x3[-1])
+        k, a = self.domain.locate_array(x3)
         t = (coordinate(self.coordinate, x3) - s[k]) / (s[k + 1] - s[k])
         p = (np.minimum(np.maximum(x2 / a, -1.0), 1.0) + 1.0) * 0.5 * (self.n - 1)
         i = np.minimum(np.floor(p).astype(int), self.n - 2)

@@ -12,6 +12,8 @@ import re
 
 import numpy as np
 
+from .contract import MAX_DEGREE
+
 __all__ = ["poly_terms", "evaluate_terms", "evaluate_powers"]
 
 
@@ -20,9 +22,9 @@ def poly_terms(model: str) -> list[tuple[int, int]]:
 
     Degree <= I in x, <= J in y, total degree <= max(I, J).
     """
-    m = re.fullmatch(r"poly([0-9])([0-9])", model)
-    if not m:
-        raise ValueError(f"unknown surface model {model!r}: expected 'polyIJ' with 0 <= I, J <= 9")
+    m = re.fullmatch(r"poly([0-9])([0-9])", model) if isinstance(model, str) else None
+    if not m or max(int(m.group(1)), int(m.group(2))) > MAX_DEGREE:
+        raise ValueError(f"unknown surface model {model!r}: expected 'polyIJ' with 0 <= I, J <= {MAX_DEGREE}")
     deg_x, deg_y = int(m.group(1)), int(m.group(2))
     terms = []
     for total in range(max(deg_x, deg_y) + 1):

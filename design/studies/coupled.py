@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text
 from ..config import AxisConfig, load_axis
 from ..config.coupled import load_coupled
@@ -61,7 +62,7 @@ from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from .coupled_result import PARTS, CoupledResult, explain, table2_row
 from .coupled_sim import JointTilt, simulate_coupled
-from .simulate import EXACT, NOISY, PlantSetup, simulate_batch
+from .simulate import EXACT, NOISY, GivenGainsBatch, PlantSetup, simulate_batch
 
 __all__ = ["run", "main"]
 
@@ -111,7 +112,9 @@ def _one_axis_task(cfg: AxisConfig, doc: dict, x, sensors: str, seed: int, runs,
     if pivot is not None:
         cfg = cfg.replace(plant=dataclasses.replace(cfg.plant, pivot_height=pivot))
     dt = cfg.controller.sample_time
-    ctrl = BatchController(GainSchedule(doc), x.shape[1], dt, **({"x": x} if variant == "true-x" else {}))
+    schedule = GainSchedule(doc)
+    ctrl = GivenGainsBatch(schedule, x.shape[1], dt, x=x) if variant == "true-x" else \
+        BatchController(schedule, x.shape[1], dt)
     prof = cfg.experiment_profile()
     log = simulate_batch(PlantSetup.from_config(cfg, x), ctrl, tilt or prof, prof.end + cfg.experiment.after, dt,
                          sensors=SENSORS[sensors], seed=seed, runs=runs)
@@ -136,8 +139,8 @@ def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed
     model = coupled_plant(cfgs["pitch"].solver.jit)
     dt = cfgs["pitch"].controller.sample_time
     truth = dict(zip(AXES, locked_x(boxes.params)))
-    ctrls = {a: BatchController(GainSchedule(docs[a]), boxes.n, dt, **({"x": truth[a]} if variant == "true-x" else {}))
-             for a in AXES}
+    ctrls = {a: GivenGainsBatch(GainSchedule(docs[a]), boxes.n, dt, x=truth[a]) if variant == "true-x" else
+             BatchController(GainSchedule(docs[a]), boxes.n, dt) for a in AXES}
     profiles = _profiles(cfgs, platform)
     log = simulate_coupled(model, boxes, cfgs, ctrls, profiles, _duration(cfgs), sensors=SENSORS[sensors], seed=seed,
                            runs=runs)
@@ -318,13 +321,13 @@ def _bodies(b: GimbalBoxes) -> dict:
 
 
 def run(runs: int | None = None, seed: int | None = None, n_jobs: int = -1, montecarlo: bool = True,
-        surfaces: Path = Path("surfaces"), progress: bool = True) -> CoupledResult:
+        surfaces: Path = SURFACES, progress: bool = True) -> CoupledResult:
     """Table 2 and (if ``montecarlo``) the Monte Carlo on the coupled and the one-axis plants,
     the same controllers, luggage and noise on both; the excess ISE decomposed."""
     t0 = time.perf_counter()
     cc = load_coupled()
     cfgs = {a: load_axis(a) for a in AXES}
-    docs = {a: GainSchedule.load(Path(surfaces) / f"{a}.json").document for a in AXES}
+    docs = {a: GainSchedule.load(Artefacts(surfaces).surface(a)).document for a in AXES}
     cases = table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
     mc = montecarlo_boxes(cc, cfgs["pitch"], cfgs["roll"], runs, seed) if montecarlo else None
     mc_seed = cfgs["pitch"].montecarlo.seed if seed is None else seed
@@ -358,7 +361,7 @@ def run(runs: int | None = None, seed: int | None = None, n_jobs: int = -1, mont
                 "motion_s": [min(c.experiment_profile().start for c in cfgs.values()),
                              max(c.experiment_profile().end for c in cfgs.values())],
                 "coupled": dataclasses.asdict(cc), "sensors": {k: dataclasses.asdict(v) for k, v in SENSORS.items()},
-                "surfaces_sha256": {a: hashlib.sha256((Path(surfaces) / f"{a}.json").read_bytes()).hexdigest()
+                "surfaces_sha256": {a: hashlib.sha256(Artefacts(surfaces).surface(a).read_bytes()).hexdigest()
                                     for a in AXES}}
     result = CoupledResult(rows, decomposition, mc_out, {"cases": dict(zip(cases.names, _case_bodies(cases)))},
                            settings, series, time.perf_counter() - t0)
@@ -373,7 +376,7 @@ def _case_bodies(b: GimbalBoxes) -> list:
     return [{k: v[j] for k, v in d.items()} for j in range(b.n)]
 
 
-def main(out: Path | None = Path("reports") / "coupled.json", runs: int | None = None, seed: int | None = None,
+def main(out: Path | None = Artefacts().coupled, runs: int | None = None, seed: int | None = None,
          n_jobs: int = -1, montecarlo: bool = True) -> int:
     result = run(runs, seed, n_jobs, montecarlo)
     print(result.table())

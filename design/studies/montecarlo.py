@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text
 from ..config import AxisConfig, load_axis
 from ..fit.paper import TABLE2_ENVELOPE
@@ -36,7 +37,8 @@ from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from ..model.scenario import response_metrics
 from ..model.luggage import Draws, changed_luggage, draw_luggage
-from .simulate import EXACT, NOISY, Luggage, PlantSetup, simulate_batch
+from .simulate import EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
+from ..runtime.contract import AXES
 
 __all__ = ["Draws", "draw_luggage", "run", "run_adaptive", "summary_table", "main"]
 
@@ -62,8 +64,12 @@ def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: 
     controllers a ``batch`` (BatchController's interface)."""
     schedule = GainSchedule(doc)
     dt = cfg.controller.sample_time
-    kwargs = {"gains": gains} if variant == "oracle" else {"x": x} if variant == "true-x" else {}
-    ctrl = batch(schedule, x.shape[1], dt, **kwargs)
+    if variant == "oracle":
+        ctrl = GivenGainsBatch(schedule, x.shape[1], dt, gains=gains)
+    elif variant == "true-x":
+        ctrl = GivenGainsBatch(schedule, x.shape[1], dt, x=x)
+    else:
+        ctrl = batch(schedule, x.shape[1], dt)
     prof, duration = _profile(cfg, scenario)
     setup = PlantSetup.from_config(cfg, x, None if change is None else Luggage(change[0], change[1]))
     log = simulate_batch(setup, ctrl, prof, duration, dt, sensors=SENSORS[sensors], seed=seed, runs=runs)
@@ -124,7 +130,7 @@ def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true
                         if variant in variants:
                             tasks.append(((a, f"{scenario}/{sensors}/{variant}", lo), delayed(_simulate)(
                                 cfg, docs[a], scenario, sensors, variant, part, None, idx, seed,
-                                batch=batch if variant == "adaptive" else BatchController)))
+                                batch=batch)))
             if "adaptive" in variants:
                 t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
                 change = (t_change, changed_luggage(cfg, draws[a])[:, idx])
@@ -151,13 +157,13 @@ def _merge(results: dict, axis: str, name: str) -> dict:
 def _study(axes, surfaces, runs, seed):
     """(configurations, documents, draws, seeds) of the axes' studies."""
     cfgs = [load_axis(a) for a in axes]
-    docs = {c.axis: GainSchedule.load(Path(surfaces) / f"{c.axis}.json").document for c in cfgs}
+    docs = {c.axis: GainSchedule.load(Artefacts(surfaces).surface(c.axis)).document for c in cfgs}
     draws = {c.axis: draw_luggage(c, runs, seed) for c in cfgs}
     seeds = {c.axis: c.montecarlo.seed if seed is None else seed for c in cfgs}
     return cfgs, docs, draws, seeds
 
 
-def run(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | None = None, seed: int | None = None,
+def run(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None, seed: int | None = None,
         n_jobs: int = -1, backend: str = "loky", chunk: int = 200, progress: bool = True) -> dict:
     """The Monte Carlo of every axis: per axis the draws, per-run figures and :func:`summary`."""
     t0 = time.perf_counter()
@@ -175,7 +181,7 @@ def run(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | N
         names = sorted({n for a, n, _ in results if a == c.axis and n != "oracle-gains"})
         per_run = {n: _merge(results, c.axis, n) for n in names}
         d = draws[c.axis]
-        surface_file = Path(surfaces) / f"{c.axis}.json"
+        surface_file = Artefacts(surfaces).surface(c.axis)
         out["axes"][c.axis] = {"runs": int(d.x.shape[1]), "seed": seeds[c.axis],
                                "surfaces_sha256": hashlib.sha256(surface_file.read_bytes()).hexdigest(),
                                "settings": dataclasses.asdict(c.montecarlo), "stairs": dataclasses.asdict(c.stairs),
@@ -189,7 +195,7 @@ def run(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | N
     return out
 
 
-def run_adaptive(axes=("pitch", "roll"), surfaces: Path = Path("surfaces"), runs: int | None = None,
+def run_adaptive(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None,
                  seed: int | None = None, n_jobs: int = -1, backend: str = "loky", chunk: int = 200,
                  batch=BatchController) -> dict:
     """The study's runs of the product alone (``adaptive``: Table 2 and the stairs with both
@@ -271,8 +277,8 @@ def summary_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def main(out: Path | None = Path("reports") / "montecarlo.json", runs: int | None = None, seed: int | None = None,
-         n_jobs: int = -1, axes=("pitch", "roll"), backend: str = "loky") -> int:
+def main(out: Path | None = Artefacts().montecarlo, runs: int | None = None, seed: int | None = None,
+         n_jobs: int = -1, axes=AXES, backend: str = "loky") -> int:
     result = run(axes, runs=runs, seed=seed, n_jobs=n_jobs, backend=backend)
     print(summary_table(result))
     if out is not None:

@@ -19,7 +19,8 @@ from ..fit.paper import TABLE2_ENVELOPE
 from ..runtime.schedule import GainSchedule
 from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
 
-__all__ = ["Criterion", "MS_TOLERANCE", "COST_LIMIT_PCT", "criteria", "robust_ms", "level_margins"]
+__all__ = ["Criterion", "Limit", "MS_TOLERANCE", "COST_LIMIT_PCT", "SETTLE_LIMIT_S", "X3_ERROR_LIMITS", "criteria",
+           "robust_ms", "level_margins"]
 
 MS_TOLERANCE = 1.005
 """The design's Ms constraint holds on 120 frequencies; Ms is measured on 4000, where the peak
@@ -63,8 +64,145 @@ def level_margins(cfg: AxisConfig, schedule: GainSchedule) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _fmt(v: float, digits: int = 3) -> str:
-    return f"{v:.{digits}g}"
+@dataclass(frozen=True)
+class Limit:
+    """A release limit: ``value op bound`` passes; :meth:`label` is how the sign-off page prints it
+    (the bound times ``scale`` with its ``unit``, or ``text``). One object both states and checks a
+    limit, so the page can never print one limit and test another."""
+
+    op: str
+    bound: float
+    unit: str = ""
+    scale: float = 1.0
+    text: str | None = None
+
+    def label(self) -> str:
+        return self.text if self.text is not None else f"{self.op} {self.bound * self.scale:g}{self.unit}"
+
+    def holds(self, value) -> bool:
+        ops = {"<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b, ">": lambda a, b: a > b, "==": lambda a, b: a == b}
+        return bool(ops[self.op](value, self.bound))
+
+
+X3_ERROR_LIMITS = {"exact": 0.10, "noisy": 0.20}
+"""The X3 estimate's error at the end of a run, P95 over the Monte Carlo's boxes, by sensors."""
+ISE_OVER_ORACLE_LIMIT = 1.25
+"""Table 2 (exact sensors): the adaptive controller's ISE at most this times the oracle's."""
+OVERSHOOT_GAP_DEG = 0.2
+"""The Monte Carlo's P95 overshoot at most this above the same runs' with the true X given."""
+PHASE_MARGIN_DEG, GAIN_MARGIN_DB = 29.0, 6.0
+"""The classical margins Ms <= 2 guarantees (gain margin >= 6 dB, phase margin >= 29 deg)."""
+PERCENT = {"unit": " %", "scale": 100.0}
+
+
+def _row(out: list, name: str, limit: Limit, measured, shown: str) -> None:
+    out.append(Criterion(name, limit.label(), shown, limit.holds(measured)))
+
+
+def _grid_criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.DataFrame) -> list[Criterion]:
+    out: list[Criterion] = []
+    solver = doc.get("provenance", {}).get("solver", {})
+    _row(out, "grid points solved", Limit("==", solver.get("points"), text="all"), solver.get("solved"),
+         f"{solver.get('solved')} / {solver.get('points')}")
+    _row(out, "grid points with a gain at a bound", Limit("==", 0, text="0"), solver.get("at_bound"),
+         str(solver.get("at_bound")))
+    bound = np.array([cfg.max_sensitivity_at(x) for x in points["x3"]])
+    ratio = float(np.max(points["ms"] / bound))
+    _row(out, "Ms at the grid points / design bound, max", Limit("<=", MS_TOLERANCE), ratio, f"{ratio:.4f}")
+    fitted = schedule.gains_array(points["x2"], points["x3"])
+    for k, gain in enumerate(("kp", "ki", "kd")):
+        if "model" not in doc["gains"][gain]:
+            continue
+        opt = points[gain].to_numpy()
+        err = float(relative_error(fitted[k], opt, np.abs(opt).max()).max())
+        _row(out, f"{gain} surface error at the grid points, max",
+             Limit("<=", GRID_LIMITS[gain], text=f"<= {100 * GRID_LIMITS[gain]:.0f} %"), err, f"{100 * err:.2f} %")
+        band = gate_failures(gain, lambda x2, x3, k=k: schedule.gains_array(x2, x3)[k], points, schedule.domain)
+        _row(out, f"{gain} between levels within 70-130 % of the neighbours' optima", Limit("==", 0, text="pass"),
+             len(band), "pass" if not band else "fail")
+    return out
+
+
+def _validation_criteria(cfg: AxisConfig, validation: pd.DataFrame) -> list[Criterion]:
+    out: list[Criterion] = []
+    service = Limit("<=", cfg.objective.service_max_sensitivity)
+    ms = float(validation["ms"].max())
+    _row(out, f"Ms of the schedule over the validation grid ({len(validation)} points), max", service, ms, f"{ms:.3f}")
+    cost = float(validation["cost_increase_pct"].max())
+    _row(out, "cost of the schedule over the point optimum there, max", Limit("<=", COST_LIMIT_PCT, " %"), cost,
+         f"{cost:.2g} %")
+    return out
+
+
+def _margin_criteria(cfg: AxisConfig, schedule: GainSchedule) -> list[Criterion]:
+    out: list[Criterion] = []
+    lm = level_margins(cfg, schedule)
+    pm, gm, dm = lm.phase_margin_deg.min(), lm.gain_margin_db.min(), lm.delay_margin_s.min()
+    _row(out, "phase margin at the luggage levels (X2 = 0), smallest |PM| over the crossovers",
+         Limit(">=", PHASE_MARGIN_DEG, " deg"), pm, f"{pm:.1f} deg")
+    _row(out, "gain margin there, min", Limit(">=", GAIN_MARGIN_DB, " dB"), gm, f"{gm:.1f} dB")
+    dt = cfg.controller.sample_time
+    _row(out, "delay margin there, min", Limit(">", dt, text=f"> {1e3 * dt:g} ms (1 sample)"), dm, f"{1e3 * dm:.1f} ms")
+    return out
+
+
+def _table2_criteria(cfg: AxisConfig, table2: dict) -> list[Criterion]:
+    out: list[Criterion] = []
+    env = TABLE2_ENVELOPE
+    rows = [r for r in table2["rows"] if r["axis"] == cfg.axis and r["controller"] == "adaptive"]
+    ovs, settle = max(r["overshoot_deg"] for r in rows), max(r["settling_s"] for r in rows)
+    settled = all(r["settled"] for r in rows)
+    _row(out, "Table 2, adaptive (exact and noisy sensors): overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
+         ovs, f"{ovs:.2f} deg")
+    _row(out, "Table 2, adaptive: settling, max", Limit("<=", env["settling_s"], " s"), settle if settled else np.inf,
+         f"{settle:.2f} s" if settled else "not settled")
+    ise = max(q["ise_adaptive_over_oracle"] for q in table2["ise_ratio"] if q["axis"] == cfg.axis)
+    _row(out, "Table 2 (exact sensors): ISE adaptive / oracle, max", Limit("<=", ISE_OVER_ORACLE_LIMIT), ise,
+         f"{ise:.3f}")
+    return out
+
+
+def _montecarlo_criteria(cfg: AxisConfig, schedule: GainSchedule, montecarlo: dict) -> list[Criterion]:
+    out: list[Criterion] = []
+    s, n = montecarlo["summary"], montecarlo["runs"]
+    for sensors, x3_limit in X3_ERROR_LIMITS.items():
+        t2 = s[f"table2/{sensors}"]
+        _row(out, f"Monte Carlo ({n} boxes, {sensors}): inside the envelope", Limit("==", 1.0, text="100 %"),
+             t2["inside_envelope"], f"{100 * t2['inside_envelope']:.1f} %")
+        gap = t2["overshoot_p95_deg"] - t2["overshoot_p95_true_x_deg"]
+        _row(out, f"Monte Carlo ({sensors}): P95 overshoot - with the true X", Limit("<=", OVERSHOOT_GAP_DEG, " deg"),
+             gap, f"{round(gap, 3) + 0.0:+.3f} deg")
+        _row(out, f"Monte Carlo ({sensors}): X3 error at the end, P95",
+             Limit("<=", x3_limit, text=f"<= {100 * x3_limit:.0f} %"), t2["x3_error_end_p95"],
+             f"{100 * t2['x3_error_end_p95']:.1f} %")
+    for sensors in X3_ERROR_LIMITS:
+        lc = s[f"load-change/{sensors}"]
+        key, what = ("x3_settle_max_s", "max") if sensors == "exact" else ("x3_settle_p95_s", "P95")
+        _row(out, f"luggage change ({sensors}): X3 within 5 % after, {what}", Limit("<=", SETTLE_LIMIT_S, " s"),
+             lc[key], f"{lc[key]:.2f} s")
+    service = Limit("<=", cfg.objective.service_max_sensitivity)
+    for key, when in (("x3_error_end_p95", "end of the run"), ("x3_error_end_of_loading_p95", "end of loading")):
+        error = s["table2/noisy"][key]
+        ms, _, _ = robust_ms(cfg, schedule, error)
+        _row(out, f"Ms on the true plant, X3 estimate off by +-{100 * error:.1f} % (noisy P95, {when}), max", service,
+             ms, f"{ms:.3f}")
+    return out
+
+
+def _coupled_criteria(cfg: AxisConfig, coupled: dict) -> list[Criterion]:
+    out: list[Criterion] = []
+    for sensors, x3_limit in X3_ERROR_LIMITS.items():
+        c = coupled["montecarlo"]["summary"][f"{sensors}/{cfg.axis}"]
+        _row(out, f"coupled 2-DOF gimbal, Monte Carlo ({sensors}): inside the envelope", Limit("==", 1.0, text="100 %"),
+             c["inside_coupled"], f"{100 * c['inside_coupled']:.1f} %")
+        _row(out, f"coupled 2-DOF gimbal ({sensors}): X3 error at the end, P95",
+             Limit("<=", x3_limit, text=f"<= {100 * x3_limit:.0f} %"), c["x3_error_end_p95_coupled"],
+             f"{100 * c['x3_error_end_p95_coupled']:.1f} %")
+    tolerance = coupled["settings"]["ise_tolerance"]
+    ratio = max(t["ise_ratio"] for t in coupled["table2"] if t["axis"] == cfg.axis)
+    _row(out, "coupled 2-DOF gimbal, Table 2: ISE coupled / one-axis, max",
+         Limit("<=", 1 + tolerance, text=f"<= {1 + tolerance:.2f}"), ratio, f"{ratio:.3f}")
+    return out
 
 
 def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.DataFrame,
@@ -72,89 +210,18 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
              sensitivity: pd.DataFrame | None = None, coupled: dict | None = None) -> list[Criterion]:
     """Every release criterion of the axis that its inputs allow (a missing input: its rows are left out):
     ``sensitivity`` the X1 study (design.studies.validation.x1_sensitivity), ``coupled`` reports/coupled.json."""
-    out: list[Criterion] = []
-    solver = doc.get("provenance", {}).get("solver", {})
-    out.append(Criterion("grid points solved", "all", f"{solver.get('solved')} / {solver.get('points')}",
-                         solver.get("solved") == solver.get("points")))
-    out.append(Criterion("grid points with a gain at a bound", "0", str(solver.get("at_bound")),
-                         solver.get("at_bound") == 0))
-    bound = np.array([cfg.max_sensitivity_at(x) for x in points["x3"]])
-    ratio = float(np.max(points["ms"] / bound))
-    out.append(Criterion("Ms at the grid points / design bound, max", f"<= {MS_TOLERANCE:g}", f"{ratio:.4f}",
-                         ratio <= MS_TOLERANCE))
-    fitted = schedule.gains_array(points["x2"], points["x3"])
-    for k, gain in enumerate(("kp", "ki", "kd")):
-        if "model" not in doc["gains"][gain]:
-            continue
-        opt = points[gain].to_numpy()
-        err = float(relative_error(fitted[k], opt, np.abs(opt).max()).max())
-        out.append(Criterion(f"{gain} surface error at the grid points, max", f"<= {100 * GRID_LIMITS[gain]:.0f} %",
-                             f"{100 * err:.2f} %", err <= GRID_LIMITS[gain]))
-        band = gate_failures(gain, lambda x2, x3, k=k: schedule.gains_array(x2, x3)[k], points, schedule.domain)
-        out.append(Criterion(f"{gain} between levels within 70-130 % of the neighbours' optima", "pass",
-                             "pass" if not band else "fail", not band))
-    service = cfg.objective.service_max_sensitivity
+    out = _grid_criteria(cfg, doc, schedule, points)
     if validation is not None:
-        ms = float(validation["ms"].max())
-        out.append(Criterion(f"Ms of the schedule over the validation grid ({len(validation)} points), max",
-                             f"<= {service:g}", f"{ms:.3f}", ms <= service))
-        cost = float(validation["cost_increase_pct"].max())
-        out.append(Criterion("cost of the schedule over the point optimum there, max", f"<= {COST_LIMIT_PCT:g} %",
-                             f"{cost:.2g} %", cost <= COST_LIMIT_PCT))
-    lm = level_margins(cfg, schedule)
-    out.append(Criterion("phase margin at the luggage levels (X2 = 0), smallest |PM| over the crossovers", ">= 29 deg",
-                         f"{lm.phase_margin_deg.min():.1f} deg", lm.phase_margin_deg.min() >= 29))
-    out.append(Criterion("gain margin there, min", ">= 6 dB", f"{lm.gain_margin_db.min():.1f} dB",
-                         lm.gain_margin_db.min() >= 6))
-    dt = cfg.controller.sample_time
-    out.append(Criterion("delay margin there, min", f"> {1e3 * dt:g} ms (1 sample)",
-                         f"{1e3 * lm.delay_margin_s.min():.1f} ms", lm.delay_margin_s.min() > dt))
-    env = TABLE2_ENVELOPE
+        out += _validation_criteria(cfg, validation)
+    out += _margin_criteria(cfg, schedule)
     if table2 is not None:
-        rows = [r for r in table2["rows"] if r["axis"] == cfg.axis and r["controller"] == "adaptive"]
-        ovs, settle = max(r["overshoot_deg"] for r in rows), max(r["settling_s"] for r in rows)
-        settled = all(r["settled"] for r in rows)
-        out.append(Criterion("Table 2, adaptive (exact and noisy sensors): overshoot, max",
-                             f"<= {env['overshoot_deg']:g} deg", f"{ovs:.2f} deg", ovs <= env["overshoot_deg"]))
-        out.append(Criterion("Table 2, adaptive: settling, max", f"<= {env['settling_s']:g} s",
-                             f"{settle:.2f} s" if settled else "not settled", settled and settle <= env["settling_s"]))
-        ise = max(q["ise_adaptive_over_oracle"] for q in table2["ise_ratio"] if q["axis"] == cfg.axis)
-        out.append(Criterion("Table 2 (exact sensors): ISE adaptive / oracle, max", "<= 1.25", f"{ise:.3f}", ise <= 1.25))
+        out += _table2_criteria(cfg, table2)
     if montecarlo is not None:
-        s, n = montecarlo["summary"], montecarlo["runs"]
-        for sensors, x3_limit in (("exact", 0.10), ("noisy", 0.20)):
-            t2 = s[f"table2/{sensors}"]
-            out.append(Criterion(f"Monte Carlo ({n} boxes, {sensors}): inside the envelope", "100 %",
-                                 f"{100 * t2['inside_envelope']:.1f} %", t2["inside_envelope"] == 1.0))
-            gap = t2["overshoot_p95_deg"] - t2["overshoot_p95_true_x_deg"]
-            out.append(Criterion(f"Monte Carlo ({sensors}): P95 overshoot - with the true X", "<= 0.2 deg",
-                                 f"{round(gap, 3) + 0.0:+.3f} deg", gap <= 0.2))
-            out.append(Criterion(f"Monte Carlo ({sensors}): X3 error at the end, P95", f"<= {100 * x3_limit:.0f} %",
-                                 f"{100 * t2['x3_error_end_p95']:.1f} %", t2["x3_error_end_p95"] <= x3_limit))
-        for sensors in ("exact", "noisy"):
-            lc = s[f"load-change/{sensors}"]
-            key, what = ("x3_settle_max_s", "max") if sensors == "exact" else ("x3_settle_p95_s", "P95")
-            out.append(Criterion(f"luggage change ({sensors}): X3 within 5 % after, {what}",
-                                 f"<= {SETTLE_LIMIT_S:g} s", f"{lc[key]:.2f} s", lc[key] <= SETTLE_LIMIT_S))
-        for key, when in (("x3_error_end_p95", "end of the run"), ("x3_error_end_of_loading_p95", "end of loading")):
-            error = s["table2/noisy"][key]
-            ms, _, _ = robust_ms(cfg, schedule, error)
-            out.append(Criterion(f"Ms on the true plant, X3 estimate off by +-{100 * error:.1f} % (noisy P95, {when}), max",
-                                 f"<= {service:g}", f"{ms:.3f}", ms <= service))
+        out += _montecarlo_criteria(cfg, schedule, montecarlo)
     if sensitivity is not None:
         cost = float(sensitivity.loc[sensitivity.x1_factor != 1.0, "cost_increase_pct"].max())
-        out.append(Criterion("X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max",
-                             f"<= {COST_LIMIT_PCT:g} %", f"{cost:.2f} %", cost <= COST_LIMIT_PCT))
+        _row(out, "X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max",
+             Limit("<=", COST_LIMIT_PCT, " %"), cost, f"{cost:.2f} %")
     if coupled is not None:
-        for sensors, x3_limit in (("exact", 0.10), ("noisy", 0.20)):
-            c = coupled["montecarlo"]["summary"][f"{sensors}/{cfg.axis}"]
-            out.append(Criterion(f"coupled 2-DOF gimbal, Monte Carlo ({sensors}): inside the envelope", "100 %",
-                                 f"{100 * c['inside_coupled']:.1f} %", c["inside_coupled"] == 1.0))
-            out.append(Criterion(f"coupled 2-DOF gimbal ({sensors}): X3 error at the end, P95",
-                                 f"<= {100 * x3_limit:.0f} %", f"{100 * c['x3_error_end_p95_coupled']:.1f} %",
-                                 c["x3_error_end_p95_coupled"] <= x3_limit))
-        tolerance = coupled["settings"]["ise_tolerance"]
-        ratio = max(t["ise_ratio"] for t in coupled["table2"] if t["axis"] == cfg.axis)
-        out.append(Criterion("coupled 2-DOF gimbal, Table 2: ISE coupled / one-axis, max",
-                             f"<= {1 + tolerance:.2f}", f"{ratio:.3f}", ratio <= 1 + tolerance))
-    return [Criterion(c.name, c.limit, c.value, bool(c.ok)) for c in out]
+        out += _coupled_criteria(cfg, coupled)
+    return out

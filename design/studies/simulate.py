@@ -25,10 +25,12 @@ from ..model import plant
 from ..config import PlantConfig
 from ..model.integrate import rk4_step
 from ..runtime.estimator import MATH_OPS
-from ..runtime.pid import PID
+from ..runtime.controller import controller_constants
+from ..runtime.ops import ARRAY
+from ..runtime.pid import PID, PidState, pid_update
 
-__all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "FixedGainController", "Faults", "simulate",
-           "simulate_batch", "BatchLog"]
+__all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "FixedGainController", "GivenGainsBatch", "Faults",
+           "simulate", "simulate_batch", "BatchLog"]
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,29 @@ class FixedGainController:
 
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, **sensors):
         return self.pid.step(theta, theta_dot)
+
+
+class GivenGainsBatch:
+    """n PIDs of one axis with :class:`design.runtime.BatchController`'s interface whose gains are
+    given, not estimated: fixed per box (``gains`` (3, n): the oracle's), or read off the schedule
+    at a given X (``x`` (3, n): the schedule with a perfect estimator). The runtime's PID kernel and
+    constants; ``x_filtered`` is the given X (or the empty box's, with fixed gains)."""
+
+    def __init__(self, schedule, n: int, sample_time: float, *, gains=None, x=None):
+        if (gains is None) == (x is None):
+            raise ValueError("GivenGainsBatch: give the gains or the X, one of them")
+        self.schedule, self.n = schedule, int(n)
+        self._pid = controller_constants(schedule, sample_time, "paper").pid
+        empty = np.asarray(schedule.x_empty, dtype=float)[:, None] * np.ones(self.n)
+        self.x_filtered = empty if x is None else np.broadcast_to(np.asarray(x, float), (3, self.n)).copy()
+        self.gains = (np.broadcast_to(np.asarray(gains, float), (3, self.n)).copy() if gains is not None
+                      else schedule.gains_array(*self.x_filtered[1:]))
+        zero = np.zeros(self.n)
+        self._state = PidState(zero, zero, zero, zero != zero, zero != zero)
+
+    def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, **sensors):
+        self._state, out, _, _ = pid_update(self._state, theta, theta_dot, *self.gains, self._pid, ops=ARRAY)
+        return out
 
 
 @dataclass

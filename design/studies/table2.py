@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..artefacts import SURFACES, Artefacts
 from ..config import AxisConfig, load_axis
 from ..fit.paper import PAPER_FIXED_PID, PAPER_TABLE2, TABLE2_ENVELOPE
 from ..runtime.controller import AdaptiveController
 from ..model.scenario import band_status, response_metrics
 from .simulate import EXACT, NOISY, FixedGainController, PlantSetup, simulate
+from ..runtime.contract import AXES
 
 __all__ = ["CONTROLLERS", "RUNS", "run_case", "estimation_errors", "oracle_gains", "table2", "table2_case",
            "table2_cases", "settling_text", "main"]
@@ -27,17 +29,16 @@ CONTROLLERS = ("adaptive", "adaptive-paper-estimator", "paper", "fixed", "oracle
 """adaptive: our surfaces with the identifying estimator (the product); adaptive-paper-estimator:
 our surfaces with the paper's estimator; paper: the paper's surfaces and estimator; fixed: the
 paper's fixed PID; oracle: the design NLP's gains for the case's true plant."""
-SURFACES = Path("surfaces")
 
 
 def _controller(cfg: AxisConfig, name: str, surfaces: Path, oracle_gains=None):
     dt, c = cfg.controller.sample_time, cfg.controller
     if name == "adaptive":
-        return AdaptiveController.from_json(surfaces / f"{cfg.axis}.json", dt)
+        return AdaptiveController.from_json(Artefacts(surfaces).surface(cfg.axis), dt)
     if name == "adaptive-paper-estimator":
-        return AdaptiveController.from_json(surfaces / f"{cfg.axis}.json", dt, estimator="paper")
+        return AdaptiveController.from_json(Artefacts(surfaces).surface(cfg.axis), dt, estimator="paper")
     if name == "paper":
-        return AdaptiveController.from_json(surfaces / "paper" / f"{cfg.axis}.json", dt, estimator="paper")
+        return AdaptiveController.from_json(Artefacts(surfaces).surface(cfg.axis, "paper"), dt, estimator="paper")
     gains = PAPER_FIXED_PID if name == "fixed" else oracle_gains
     return FixedGainController(*gains, sample_time=dt, d_filter=c.d_filter, torque_limit=cfg.plant.torque_limit,
                                integrator_limit=c.integrator_limit)
@@ -117,12 +118,12 @@ def table2_case(axis: str, case_name: str, surfaces: Path = SURFACES, keep_log: 
     return rows, ratio, kept
 
 
-def table2_cases(axes=("pitch", "roll")) -> list[tuple[str, str]]:
+def table2_cases(axes=AXES) -> list[tuple[str, str]]:
     """The (axis, case) pairs of Table 2, in its order."""
     return [(axis, case.name) for axis in axes for case in load_axis(axis).cases]
 
 
-def table2(axes=("pitch", "roll"), surfaces: Path = SURFACES, logs: dict | None = None, parts=None) -> dict:
+def table2(axes=AXES, surfaces: Path = SURFACES, logs: dict | None = None, parts=None) -> dict:
     """All cases, axes and controllers. ``logs``, if given, receives the adaptive runs' time
     series as ``logs[axis][case]`` (the reproduction report's Figures 9-11). ``parts``: the
     results of :func:`table2_case` for :func:`table2_cases` (computed elsewhere, e.g. on a pool

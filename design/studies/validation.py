@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..config import GAIN_NAMES, AxisConfig
-from ..model.loop import phase_margin_deg, sensitivity_peak
+from ..model.loop import margins, sensitivity_peak
 from ..runtime.domain import refine_levels
 from ..runtime.schedule import GainSchedule
 from ..tuning.sweep import DEFAULT_CACHE, sweep
@@ -124,7 +124,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
                      "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved,
                      "meets_ms": meets,
-                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": phase_margin_deg(*ks, r.x1, r.x3, c)})
+                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": abs(margins(*ks, r.x1, r.x3, c).phase_margin_deg)})
     out = pd.DataFrame(rows)
     out.attrs.update(density=density, resolved=int(out["resolved"].sum()))
     return out

@@ -32,7 +32,7 @@ from ..model.closedloop import (
 from ..config import GAIN_NAMES, AxisConfig
 from ..model.integrate import rk4_step
 from .jit import compiled
-from ..model.loop import is_stable, loop_response, phase_margin_deg, sensitivity_peak
+from ..model.loop import is_stable, loop_response, margins, sensitivity_peak
 from ..model.scenario import response_metrics
 
 __all__ = ["TuningProblem", "PointResult", "SolveFailure", "SolveInterrupted", "SUCCESS_STATUSES", "IPOPT_DEFAULTS",
@@ -292,7 +292,7 @@ class TuningProblem:
             level=level, x1=float(x[0]), x2=float(x[1]), x3=float(x[2]),
             kp=float(gains[0]), ki=float(gains[1]), kd=float(gains[2]), success=True,
             at_bound=self.active_bounds(gains), ms=sensitivity_peak(*gains, x[0], x[2], c),
-            phase_margin_deg=phase_margin_deg(*gains, x[0], x[2], c), stable=True,
+            phase_margin_deg=abs(margins(*gains, x[0], x[2], c).phase_margin_deg), stable=True,
             overshoot_deg=overshoot, settling_s=settling, **solve)
 
     def active_bounds(self, gains, rtol=1e-4) -> str:

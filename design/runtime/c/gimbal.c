@@ -207,6 +207,8 @@ int gimbal_schedule_check(const gimbal_schedule *s)
  * The paper's estimator (estimator.py: regressor, weights, estimate)
  */
 
+#define REFINE_THRESHOLD GIMBAL_REAL(1e-12)   /* estimator.REFINE_THRESHOLD: A of eq. 14 singular below it */
+
 static bool paper_estimate(gimbal_controller *c, const gimbal_inputs *in, gimbal_real applied, gimbal_real x[3])
 {
     const gimbal_real *xe = c->schedule->plant.x_empty;
@@ -234,7 +236,7 @@ static bool paper_estimate(gimbal_controller *c, const gimbal_inputs *in, gimbal
     s1 = w[1] + n[1];
     s2 = w[2] + n[2];
     norm2 = s0 * s0 + s1 * s1 + s2 * s2 + w[0] * w[0] + w[1] * w[1] + w[2] * w[2];   /* |N*|^2 */
-    if (FABS(wn) > GIMBAL_REAL(1e-12) * norm2) {   /* null-space refinement: dX = w e / (w^T N) */
+    if (FABS(wn) > REFINE_THRESHOLD * norm2) {   /* null-space refinement: dX = w e / (w^T N) */
         refined = true;
         k = e / wn;
     }
@@ -254,7 +256,7 @@ static bool paper_estimate(gimbal_controller *c, const gimbal_inputs *in, gimbal
  * The identifying estimator (identifier.py: _solve, _learn, identifier_update)
  */
 
-#define TINY 1e-300   /* the smallest pivot and excitation (_TINY) */
+#define TINY 1e-300   /* the smallest pivot and excitation (identifier.TINY) */
 
 /* R g = u by Cholesky (R = L L^T); whether R was positive definite */
 static bool solve(const gimbal_wide r[6], const gimbal_wide u[3], gimbal_wide g[3])
@@ -444,10 +446,11 @@ int gimbal_controller_init_estimator(gimbal_controller *c, const gimbal_schedule
         return -1;
     /* controller._check, in double in both builds: 0.001f is 1.00000005e-3 */
     design = (double)s->controller.sample_time;
-    if (!((double)dt >= design / 1000.0 && (double)dt <= design * (1.0 + 1e-6)))   /* false for NaN */
+    if (!((double)dt >= design / (double)GIMBAL_PERIOD_DIVISOR
+          && (double)dt <= design * (1.0 + GIMBAL_SAMPLE_TIME_TOLERANCE)))   /* false for NaN */
         return -1;
     id = &s->estimator.identifying;
-    warmup = ceil(5.0 * (double)id->filter / (double)dt);   /* identifier_constants */
+    warmup = ceil((double)GIMBAL_WARMUP_TAUS * (double)id->filter / (double)dt);   /* identifier_constants */
     if (!(warmup < (double)UINT32_MAX))   /* a filter so slow its warm-up count overflows */
         return -1;
     c->schedule = s;

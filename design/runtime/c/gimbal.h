@@ -86,6 +86,14 @@ typedef double gimbal_wide;
  * (+-1e308) cannot drive the filtered X, and the gains, to infinity or NaN. */
 #define GIMBAL_ESTIMATE_BOX 10
 
+/* The controller period: at most the schedule's controller.sample_time (1 + this), so that a float
+ * 0.001f (1.00000005e-3 s) is the design's 1 ms, ... */
+#define GIMBAL_SAMPLE_TIME_TOLERANCE 1e-6
+/* ... and at least the schedule's controller.sample_time / this. */
+#define GIMBAL_PERIOD_DIVISOR 1000
+/* The identifying estimator's filtered form learns after this many filter time constants. */
+#define GIMBAL_WARMUP_TAUS 5
+
 /* ------------------------------------------------------------------------------------
  * The schedule of one axis: every number of surfaces/<axis>.json that the runtime reads
  * (schema gimbal-gain-surface/3, surfaces/schema.json). Generated; never written by hand.
