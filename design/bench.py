@@ -281,12 +281,11 @@ def _c_montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
     from .firmware.driver import CBatchController
 
     result = montecarlo.run_adaptive(surfaces=Path(surfaces), n_jobs=n_jobs, batch=CBatchController)
-    simulated = {axis: sum(len(next(iter(figures.values()))) for figures in r["per_run"].values())
-                 for axis, r in result["axes"].items()}
+    simulated = {axis: sum(len(next(iter(figures.values()))) for figures in r.per_run.values())
+                 for axis, r in result.axes.items()}
     if progress:
-        print(f"bench: C Monte Carlo {sum(simulated.values())} runs in {result['seconds']:.1f} s", file=sys.stderr)
-    return {"c_montecarlo": {"seconds": result["seconds"], "boxes_per_axis": {a: r["runs"] for a, r in
-                                                                               result["axes"].items()},
+        print(f"bench: C Monte Carlo {sum(simulated.values())} runs in {result.seconds:.1f} s", file=sys.stderr)
+    return {"c_montecarlo": {"seconds": result.seconds, "boxes_per_axis": {a: r.runs for a, r in result.axes.items()},
                              "simulated_runs_per_axis": simulated}}
 
 
@@ -297,9 +296,8 @@ def _montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
     t0 = time.perf_counter()
     result = montecarlo.run(surfaces=Path(surfaces), n_jobs=n_jobs, progress=progress)
     seconds = time.perf_counter() - t0
-    runs = {axis: r["runs"] for axis, r in result["axes"].items()}
-    simulated = sum(len(next(iter(figures.values()))) for r in result["axes"].values()
-                    for figures in r["per_run"].values())
+    runs = {axis: r.runs for axis, r in result.axes.items()}
+    simulated = sum(len(next(iter(figures.values()))) for r in result.axes.values() for figures in r.per_run.values())
     return {"montecarlo": {"seconds": seconds, "runs_per_axis": runs, "simulated_runs": simulated}}
 
 

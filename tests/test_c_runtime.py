@@ -457,7 +457,6 @@ def test_a_filtered_estimate_that_overflows_starts_again_at_the_empty_box():
 
 @pytest.mark.parametrize("estimator", ["identifying", "paper"])
 def test_held_samples_count_the_unusable_imu_samples_in_a_row(estimator, documents, libraries):
-    schedule = documents["pitch"][0]
     samples = _samples(7, 300)
     samples[50:60, 0] = np.nan       # theta lost for 10 samples
     samples[100:103, 1] = np.inf     # theta_dot

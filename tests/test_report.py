@@ -9,6 +9,9 @@ import pytest
 from pypdf import PdfReader
 
 from design.pages.axis import axis_report
+from design.fit.paper import TABLE2_ENVELOPE
+from design.studies.table2 import Table2Result
+from design.studies.validation import ValidationResult
 from design.pages.reproduction import reproduction_report
 from design.runtime import GainSchedule
 
@@ -42,8 +45,7 @@ def _validation(cfg, out):
                       "cost_increase_pct": [1.23, 4.56, 7.89], "ms": [1.2, 1.3, 2.05],
                       "phase_margin_deg": [50.0, 45.0, 40.0], "resolved": [False, True, False],
                       "meets_ms": [True, True, False]})
-    v.attrs.update(density=2, resolved=1)
-    return v
+    return ValidationResult(v, density=2, resolved=1)
 
 
 def _sensitivity():
@@ -58,8 +60,20 @@ def test_axis_report_pages_and_numbers(small):
     # sign-off, cover, configuration (2 pages), 3 surfaces, slices, fit, model selection, validation map +
     # table, margins, paper comparison, X1, the coefficients of the 3 gains
     reader = PdfReader(str(path))
-    assert pages == len(reader.pages) == 18
-    assert "Sign-off: pitch axis gains" in reader.pages[0].extract_text()
+    assert pages == len(reader.pages)
+    texts = [page.extract_text() for page in reader.pages]
+    # every page the review needs, in review order (a page may run over, so its count is not fixed)
+    expected = ["Sign-off: pitch axis gains", "Gain-surface design review: pitch axis", "Configuration design/axes/pitch.toml",
+                "pitch: kp surface", "pitch: ki surface", "pitch: kd surface", "Kp (N m/rad) along X3",
+                "optimised - surface", "Model selection",
+                "cost increase against the point optimum", "Worst points of the validation grid",
+                "Margins at each luggage level", "gains along X2 for each luggage level",
+                "Sensitivity of the optimised gains to X1", "Coefficients firmware gets: pitch Kp",
+                "Coefficients firmware gets: pitch Ki", "Coefficients firmware gets: pitch Kd"]
+    page = 0
+    for title in expected:  # each on its page or a later one
+        page = next((k for k in range(page, len(texts)) if title in texts[k]), None)
+        assert page is not None, f"{title!r} is on no page after the one before it"
     text = _text(path)
     doc = json.loads((out / "pitch.json").read_text())
     for g in ("kp", "ki", "kd"):
@@ -98,9 +112,9 @@ def test_reproduction_report(tmp_path):
     rows = [{"axis": "pitch", "case": "5kg", "controller": c, "overshoot_deg": v, "settling_s": s, "ise": 8.7e-4,
              "left_band": True, "settled": ok, "x3_error_end_of_loading": 0.034, "x3_error_end": 0.002}
             for c, v, s, ok in (("adaptive", 1.893, 1.14, True), ("fixed", 4.671, 4.999, False))]
-    t2 = {"rows": rows, "ise_ratio": [{"axis": "pitch", "case": "5kg", "ise_adaptive_over_oracle": 1.04}],
-          "definitions": {"pitch": {"ramp_s": 1.0, "hold_s": 1.0, "settle_before_s": 5.0, "band": "5 % of the tilt",
-                                    "settling": "from the start of each motion"}}}
+    t2 = Table2Result(rows, [{"axis": "pitch", "case": "5kg", "ise_adaptive_over_oracle": 1.04}],
+                      {"pitch": {"ramp_s": 1.0, "hold_s": 1.0, "settle_before_s": 5.0, "band": "5 % of the tilt",
+                                 "settling": "from the start of each motion"}}, dict(TABLE2_ENVELOPE), {})
     path = tmp_path / "reproduction.pdf"
     pages = reproduction_report(path, t1, series, t2, {"pitch": {"5kg": log}})
     assert pages == len(PdfReader(str(path)).pages) == 4  # Figure 3, Table 1, one case, Table 2

@@ -14,6 +14,8 @@ from pypdf import PdfReader
 from design.config import load_axis
 from design.model.loop import margins
 from design.runtime import GainSchedule
+from design.studies.coupled_result import CoupledResult
+from design.studies.montecarlo import MonteCarloResult
 from design.studies.signoff import criteria, level_margins
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,12 +25,12 @@ def _inputs(axis):
     cfg = load_axis(axis)
     doc = json.loads((ROOT / "surfaces" / f"{axis}.json").read_text())
     points = pd.read_csv(ROOT / "surfaces" / f"{axis}_points.csv", keep_default_na=False)
-    mc = json.loads((ROOT / "reports" / "montecarlo.json").read_text())["axes"][axis]
+    mc = MonteCarloResult.from_dict(json.loads((ROOT / "reports" / "montecarlo.json").read_text())).axes[axis]
     return cfg, doc, GainSchedule(doc), points, mc
 
 
 def _coupled():
-    return json.loads((ROOT / "reports" / "coupled.json").read_text())
+    return CoupledResult.from_dict(json.loads((ROOT / "reports" / "coupled.json").read_text()))
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
@@ -51,11 +53,11 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis):
     # the figures themselves, read straight from the sources
     digest = hashlib.sha256((ROOT / "surfaces" / f"{axis}.json").read_bytes()).hexdigest()
     assert digest[:16] in page  # the surfaces signed are the bytes in the tree
-    worst = max(t["ise_ratio"] for t in _coupled()["table2"] if t["axis"] == axis)
+    worst = max(t["ise_ratio"] for t in _coupled().table2 if t["axis"] == axis)
     assert f"ISE coupled / one-axis, max <= 1.10 {worst:.3f}" in page
     solver = doc["provenance"]["solver"]
     assert f"{solver['solved']} / {solver['points']}" in page
-    summary = mc["summary"]
+    summary = mc.summary
     assert f"{100 * summary['table2/noisy']['x3_error_end_p95']:.1f} %" in page
     assert f"{summary['load-change/exact']['x3_settle_max_s']:.2f} s" in page
     flat = " ".join(page.split())  # the verdict paragraph is wrapped

@@ -31,7 +31,7 @@ def test_dense_validation_reuses_the_design_points_and_solves_the_rest(reduced_r
     np.testing.assert_allclose(table[cols].to_numpy(), full[cols].to_numpy(), rtol=2e-4)
     # the validation on that table: the schedule is exact at its grid points (lookup tables)
     schedule = GainSchedule.load(out / f"{cfg.axis}.json")
-    v = validate_between(cfg, schedule, table=table)
+    v = validate_between(cfg, schedule, table=table).to_frame()
     at_design = np.zeros(len(v), bool)
     for level, index in known:
         at_design[np.flatnonzero(table["level"].to_numpy() == level)[index]] = True
@@ -54,7 +54,7 @@ def test_design_points_of_another_grid_are_refused(reduced_run, reduced_configs)
 def test_x1_study_from_the_design_optimum_equals_the_explored_one(reduced_run, reduced_configs):
     """The X1 study's nominal point taken from the design grid gives the rows of the study that
     solves it again from every start (the same optimum to IPOPT's tolerance)."""
-    from design.studies.validation import x1_point
+    from design.studies.x1 import x1_point
 
     out, _, _ = reduced_run
     cfg = reduced_configs[1]  # roll: a fixed Kp, the per-level Ms bound

@@ -127,14 +127,15 @@ def _cover_page(out: Pdf, r: AxisInputs) -> None:
            [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}", fit[g]["r2"], fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
            "Fit of the surfaces to the optimised points")
     if r.validation is not None:
-        v = r.validation
+        result = r.validation
+        v = result.to_frame()
         service = r.cfg.objective.service_max_sensitivity
         violations = int((v.ms > service).sum())
         tighter = int((~v["meets_ms"]).sum())
         table(fig.add_axes([0.06, 0.30, 0.88, 0.2]),
                ["points", "density (x grid)", "re-solved", f"Ms > {service:g}", "past design Ms", "median %", "max %",
                 "Ms max (-)", "PM min (deg)"],
-               [[str(len(v)), f"{v.attrs.get('density', '?')}x", str(v.attrs.get("resolved", 0)), str(violations),
+               [[str(len(v)), f"{result.density}x", str(result.resolved), str(violations),
                  str(tighter), float(v.cost_increase_pct.median()), float(v.cost_increase_pct.max()),
                  float(v.ms.max()), float(v.phase_margin_deg.min())]],
                "Validation between grid points: cost increase of the scheduled gains against the point optimum")

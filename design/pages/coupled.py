@@ -13,7 +13,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from ..model.coupled import AXES
 from ..studies.coupled_result import PARTS, CoupledResult
@@ -102,7 +101,6 @@ def _comparison_page(out, r: CoupledResult) -> None:
 
 def _excess_page(out, r: CoupledResult) -> None:
     """What the excess ISE comes from, and one case's response on both plants."""
-    st = r.settings
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.975, "Coupled 2-DOF gimbal: where the excess comes from", fontsize=12, weight="bold", va="top")
     notes = [f"{d['case']} {d['axis']}: {d['cause']}: {d['cause_text']}; the design would need: {d['remedy']}."
@@ -112,16 +110,5 @@ def _excess_page(out, r: CoupledResult) -> None:
     text = "\n\n".join(textwrap.fill(p, 110) for p in paragraphs)
     fig.text(0.06, 0.945, text, fontsize=8, va="top")
     gs = fig.add_gridspec(2, 1, left=0.1, right=0.95, top=0.5, bottom=0.06, hspace=0.35)
-    t = np.asarray(r.series["time"])
-    t0, t1 = st.get("motion_s", (t[0], t[-1]))
-    window = (t >= t0 - 0.5) & (t <= t1 + 2.0)
-    for i, a in enumerate(AXES):
-        ax = fig.add_subplot(gs[i])
-        ax.plot(t[window], np.degrees(r.series["one_axis"][a])[window], lw=0.8, label="one-axis")
-        ax.plot(t[window], np.degrees(r.series["coupled"][a])[window], lw=0.8, ls="--", label="coupled")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel(f"{a} tilt of the box (deg)")
-        ax.set_title(f"{r.series['case']}, {a}, during the platform's motion (exact sensors)", loc="left", fontsize=8)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=6)
+    r.plot([fig.add_subplot(gs[i]) for i in range(len(AXES))])
     out.save(fig)

@@ -12,7 +12,6 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ..config import GAIN_NAMES  # noqa: E402
-from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
 from .coupled import coupled_page
 from .pdf import A4, GAIN_LABEL, RC, Pdf, para, pid_text, table
 from ..runtime.contract import AXES
@@ -28,7 +27,7 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
         _table1_page(out, table1)
         for axis in AXES:
             for case, log in case_logs.get(axis, {}).items():
-                row = next((q for q in table2["rows"] if q["axis"] == axis and q["case"] == case
+                row = next((q for q in table2.rows if q["axis"] == axis and q["case"] == case
                             and q["controller"] == "adaptive" and q.get("sensors", "exact") == "exact"), None)
                 _case_page(out, axis, case, log, row)
         _table2_page(out, table2)
@@ -155,17 +154,17 @@ def _table2_page(out: Pdf, t2: dict) -> None:
     """Table 2, one page per axis: every controller and the paper's measured values per case."""
     from ..studies.table2 import settling_text
 
-    env = t2.get("envelope", TABLE2_ENVELOPE)
-    for axis in dict.fromkeys(r["axis"] for r in t2["rows"]):
-        rows, cases = [], list(dict.fromkeys(r["case"] for r in t2["rows"] if r["axis"] == axis))
+    env = t2.envelope
+    for axis in dict.fromkeys(r["axis"] for r in t2.rows):
+        rows, cases = [], list(dict.fromkeys(r["case"] for r in t2.rows if r["axis"] == axis))
         for case in cases:
-            for r in (q for q in t2["rows"] if q["axis"] == axis and q["case"] == case):
+            for r in (q for q in t2.rows if q["axis"] == axis and q["case"] == case):
                 rows.append([case, r["controller"] + (", noisy" if r.get("sensors") == "noisy" else ""),
                              f"{r['overshoot_deg']:.2f}", settling_text(r), f"{r['ise']:.3e}"])
-            p = t2.get("paper", {}).get(axis, {}).get(case)
+            p = t2.paper.get(axis, {}).get(case)
             if p is not None:
                 rows.append([case, "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}", "-"])
-        ratios = ", ".join(f"{q['case']} {q['ise_adaptive_over_oracle']:.2f}" for q in t2["ise_ratio"]
+        ratios = ", ".join(f"{q['case']} {q['ise_adaptive_over_oracle']:.2f}" for q in t2.ise_ratio
                            if q["axis"] == axis)
         fig = plt.figure(figsize=A4)
         table(fig.add_axes([0.05, 0.52, 0.9, 0.42]),
@@ -173,7 +172,7 @@ def _table2_page(out: Pdf, t2: dict) -> None:
                f"Table 2, {axis}: platform experiments in simulation (paper envelope: overshoot <= "
                f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s)\nISE adaptive / oracle: {ratios}",
                size=6.5)
-        d = t2["definitions"][axis]
+        d = t2.definitions[axis]
         para(fig, 0.05, 0.5, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
               f"{d['settle_before_s']:g} s settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']};"
               f" 'none': the box never left the band; 'not settled': not back in it when the run ended. Controllers: "

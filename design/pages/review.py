@@ -26,13 +26,16 @@ import pandas as pd
 
 from ..artefacts import REPORTS, SURFACES, Artefacts
 from ..config import load_axis
+from ..studies.coupled_result import CoupledResult
+from ..studies.montecarlo import MonteCarloResult
 from ..studies.table2 import table2, table2_case, table2_cases
 from .axis import axis_report
 from .reproduction import reproduction_report
 from ..studies.table1 import table1
 from ..runtime.schedule import GainSchedule
 from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
-from ..studies.validation import X1_FRACTIONS, X1_LEVELS, dense_config, design_points_in, validate_between, x1_point
+from ..studies.validation import dense_config, design_points_in, validate_between
+from ..studies.x1 import X1_FRACTIONS, X1_LEVELS, x1_point
 from ..runtime.contract import AXES
 
 __all__ = ["review"]
@@ -81,6 +84,8 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
     logs: dict = {}
     t2 = table2(t2_axes, surfaces, logs=logs, parts=t2_parts)
     mc, coupled = _json(files.montecarlo), _json(files.coupled)
+    mc = MonteCarloResult.from_dict(mc) if mc is not None else None
+    coupled = CoupledResult.from_dict(coupled) if coupled is not None else None
     # 3. and 4.: the validation statistics, then every PDF
     jobs, t0 = [], time.perf_counter()
     for cfg in cfgs:
@@ -88,7 +93,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
                                       table=dense[cfg.axis])
         x1 = pd.DataFrame([row for (c, _, _), part in zip(x1_tasks, x1_parts) if c is cfg for row in part])
         jobs.append(delayed(_render)("axis", cfg, files.report(cfg.axis), surfaces, validation, x1,
-                                     mc["axes"].get(cfg.axis) if mc else None, t2, coupled))
+                                     mc.axes.get(cfg.axis) if mc else None, t2, coupled))
     if reproduction:
         jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled))
     print(f"[review] validation statistics: {time.perf_counter() - t0:.1f} s", file=sys.stderr)

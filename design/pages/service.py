@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from ..config import GAIN_NAMES  # noqa: E402
 from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
 from .inputs import AxisInputs
-from .pdf import A4, Pdf, pad, para, pid_text, table, xy_labels
+from .pdf import A4, Pdf, para, pid_text, table
 
 
 def table2_montecarlo_page(out: Pdf, r: AxisInputs) -> None:
@@ -34,15 +34,15 @@ def _axis_table2(fig, r: AxisInputs) -> None:
     t2, axis = r.table2, r.cfg.axis
     rows = []
     for case in r.cfg.cases:
-        got = {(q["controller"], q["sensors"]): q for q in t2["rows"] if q["axis"] == axis and q["case"] == case.name}
+        got = {(q["controller"], q["sensors"]): q for q in t2.rows if q["axis"] == axis and q["case"] == case.name}
         for label, key in (("adaptive", ("adaptive", "exact")), ("adaptive, noisy sensors", ("adaptive", "noisy")),
                            ("oracle (gains for the true X)", ("oracle", "exact")), ("fixed PID", ("fixed", "exact"))):
             q = got[key]
             rows.append([case.name, label, f"{q['overshoot_deg']:.2f}", settling_text(q), f"{q['ise']:.3e}"])
-        paper = t2["paper"][axis][case.name]
+        paper = t2.paper[axis][case.name]
         rows.append([case.name, "paper, measured (Sim & Jin Table 2)", f"{paper['overshoot_deg']:.2f}",
                      f"{paper['settling_s']:.2f}", "-"])
-    env = t2["envelope"]
+    env = t2.envelope
     table(fig.add_axes([0.05, 0.6, 0.9, 0.35]), ["case", "controller", "overshoot (deg)", "settling (s)",
                                                   "ISE (rad^2 s)"], rows,
            f"Table 2, {axis}: the platform test (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, settling "
@@ -57,7 +57,7 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
     """The Monte Carlo's summary below ``top`` (a share of the page height)."""
     mc, env = r.montecarlo, TABLE2_ENVELOPE
     rows = []
-    for key, s in mc["summary"].items():
+    for key, s in mc.summary.items():
         if key.startswith("load-change"):
             continue
         rows.append([key, f"{100 * s['inside_envelope']:.1f}" if "inside_envelope" in s else "-",
@@ -68,9 +68,9 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
            ["test / sensors", "inside\n(%)", "P95 overshoot\n(deg)", "P95 overshoot,\ntrue X (deg)",
             "max overshoot\n(deg)", "P95 settling\n(s)", "X3 error\nmedian (%)", "X3 error\nP95 (%)",
             "ISE / oracle\nP95 (-)"], rows,
-           f"Monte Carlo of the whole chain: {mc['runs']} random boxes (seed {mc['seed']})", size=6.5,
+           f"Monte Carlo of the whole chain: {mc.runs} random boxes (seed {mc.seed})", size=6.5,
            widths=[0.14, 0.08, 0.11, 0.12, 0.11, 0.1, 0.11, 0.11, 0.12])
-    st = mc["settings"]
+    st = mc.settings
     lines = [f"Luggage drawn uniformly: mass {st['mass'][0]:g}-{st['mass'][1]:g} kg, centre of gravity "
              f"{st['cg_depth'][0]:g}-{st['cg_depth'][1]:g} m below the axis, holding torque "
              f"{st['offset'][0]:g} to {st['offset'][1]:g} of the domain's at that load.",
@@ -81,7 +81,7 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
              "X3 error: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
              "for the box's true X."]
     for sensors in ("exact", "noisy"):
-        s = mc["summary"][f"load-change/{sensors}"]
+        s = mc.summary[f"load-change/{sensors}"]
         lines.append(f"Load change mid-climb ({st['change_mass']:g} kg), {sensors} sensors: X3 estimate within 5 % "
                      f"after P95 {s['x3_settle_p95_s']:.2f} s, at most {s['x3_settle_max_s']:.2f} s; "
                      f"{100 * s['settled_share']:.0f} % of the runs within 5 % at the end.")
@@ -95,38 +95,15 @@ def robustness_page(out: Pdf, r: AxisInputs) -> None:
     """Robustness in service: the Monte Carlo's distributions, and Ms when the estimate is wrong."""
     from ..studies.signoff import robust_ms
 
-    mc, env = r.montecarlo, TABLE2_ENVELOPE
+    mc = r.montecarlo
     fig, axes = plt.subplots(3, 2, figsize=A4)
-    worst = max(100 * np.max(np.abs(mc["per_run"][f"table2/{sensors}/adaptive"][f"x3_error_{n}"]))
-                for sensors in ("exact", "noisy") for n in ("end_of_loading", "end_of_motion", "end"))
-    x3_bins = np.linspace(0, max(10.0, 10 * np.ceil(worst / 10)), 41)  # every box on the axis, the worst too
-    for col, sensors in enumerate(("exact", "noisy")):
-        run = mc["per_run"][f"table2/{sensors}/adaptive"]
-        true = mc["per_run"][f"table2/{sensors}/true-x"]
-        ax = axes[0, col]
-        bins = np.linspace(0, env["overshoot_deg"], 41)
-        ax.hist(run["overshoot_deg"], bins, alpha=0.7, label="adaptive")
-        ax.hist(true["overshoot_deg"], bins, histtype="step", color="k", label="true X given")
-        ax.axvline(env["overshoot_deg"], color="r", ls=":")
-        ax.set(xlabel="overshoot (deg)", ylabel="boxes", title=f"Table 2 test, {sensors} sensors")
-        ax.legend(loc="upper left", fontsize=6.5)
-        ax = axes[1, col]
-        ax.hist(run["settling_s"], np.linspace(0, env["settling_s"], 41), alpha=0.7)
-        ax.axvline(env["settling_s"], color="r", ls=":")
-        ax.set(xlabel="settling (s)", ylabel="boxes", title=f"settling, {sensors} sensors (0: never left the band)")
-        ax = axes[2, col]
-        for name, label in (("end_of_loading", "end of loading"), ("end_of_motion", "end of the tilt"),
-                            ("end", "end of the run")):
-            ax.hist(100 * np.abs(run[f"x3_error_{name}"]), x3_bins, histtype="step", label=label)
-        ax.set_yscale("log")  # the few boxes of the tail stay visible
-        ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes (log scale)", title=f"X3 estimate error, {sensors} sensors")
-        ax.legend(loc="upper right", fontsize=6.5)
-    error = mc["summary"]["table2/noisy"]["x3_error_end_p95"]
+    mc.plot(axes)
+    error = mc.summary["table2/noisy"]["x3_error_end_p95"]
     ms, x2, x3 = robust_ms(r.cfg, r.schedule, error)
     ms3, x23, x33 = robust_ms(r.cfg, r.schedule, 3 * error)
-    load = mc["summary"]["table2/noisy"]["x3_error_end_of_loading_p95"]
+    load = mc.summary["table2/noisy"]["x3_error_end_of_loading_p95"]
     ms_load, _, _ = robust_ms(r.cfg, r.schedule, load)
-    title = (f"Robustness in service: {mc['runs']} random boxes (reports/montecarlo.json); red dotted: the envelope's "
+    title = (f"Robustness in service: {mc.runs} random boxes (reports/montecarlo.json); red dotted: the envelope's "
              f"limit. Ms on the true plant with the scheduler's X3 off by +-{100 * error:.1f} % (the noisy sensors' "
              f"P95 error at the end of the run): <= {ms:.3f} (at X2 {x2:.3g} 1/s^2, X3 {x3:.4g} 1/(kg m^2)); off by "
              f"3 x that, +-{300 * error:.1f} %: <= {ms3:.3f}; off by +-{100 * load:.1f} % (the P95 error at the end of "
@@ -184,33 +161,15 @@ def margins_page(out: Pdf, r: AxisInputs) -> None:
 
 
 def validation_map_page(out: Pdf, r: AxisInputs) -> None:
-    v = r.validation
     fig, axes = plt.subplots(3, 1, figsize=A4)
-    cost = v["cost_increase_pct"]
-    # negative costs (gains past the point's tighter Ms bound) and positive ones apart: white at 0
-    # (a few 1e-8 % below 0 are the solver's tolerance, not a bound: they stay on the one-sided scale)
-    norm = (matplotlib.colors.TwoSlopeNorm(0.0, float(cost.min()), float(cost.max()))
-            if cost.min() < -1e-3 and cost.max() > 0 else None)
-    for ax, col, label, cmap in ((axes[0], "cost_increase_pct", "cost increase against the point optimum (%)",
-                                  "RdBu_r" if norm is not None else "magma_r"),
-                                 (axes[1], "ms", "Ms of the scheduled gains (-)", "viridis"),
-                                 (axes[2], "phase_margin_deg", "phase margin of the scheduled gains (deg)", "viridis")):
-        sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6, norm=norm if col == "cost_increase_pct" else None)
-        fig.colorbar(sc, ax=ax, label=label)
-        xy_labels(ax)
-        pad(ax, v["x2"], v["x3"])
-        ax.set_title(label)
-    worst = v.nlargest(8, "cost_increase_pct")
-    axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="k" if norm is not None else "r", ms=9)
-    axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points"
-                      + ("\nblue: below 0, where the gains break the point's tighter Ms bound" if norm is not None else ""))
+    r.validation.plot(axes)
     fig.tight_layout()
     out.save(fig)
 
 
 def validation_table_page(out: Pdf, r: AxisInputs) -> None:
-    v = r.validation
-    worst = v.nlargest(8, "cost_increase_pct")
+    v = r.validation.to_frame()
+    worst = r.validation.worst(8)
     fig = plt.figure(figsize=A4)
     cols = ["x2", "x3", "kp", "ki", "kd", "kp_opt", "ki_opt", "kd_opt", "cost_increase_pct", "ms", "phase_margin_deg"]
     table(fig.add_axes([0.04, 0.5, 0.92, 0.45]),

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import pandas as pd
+
 
 from ..fit.paper import TABLE2_ENVELOPE
 from ..model.coupled import AXES
@@ -66,6 +68,23 @@ class CoupledResult:
     @classmethod
     def from_dict(cls, d: dict) -> "CoupledResult":
         return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls)})
+
+    def to_frame(self) -> pd.DataFrame:
+        """Table 2 on both plants: one row per (sensors, case, axis), the one-axis and the coupled
+        figures side by side (``one_axis_*``, ``coupled_*``), the ISE ratio and the verdicts."""
+        rows = []
+        for t in self.table2:
+            row = {k: t[k] for k in ("case", "axis", "sensors", "ise_ratio", "inside", "ise_ok")}
+            for side in ("one_axis", "coupled"):
+                row.update({f"{side}_{k}": v for k, v in t[side].items()})
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+    def plot(self, axes=None):
+        """One Table 2 case's box tilt on both plants, one axis per joint (matplotlib)."""
+        from ..pages.plots import coupled_response
+
+        return coupled_response(self, axes)
 
     def outside(self) -> list:
         """The decompositions of the (case, axis) pairs whose ISE is outside the tolerance with any sensors."""

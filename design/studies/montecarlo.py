@@ -25,9 +25,11 @@ import hashlib
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text
@@ -40,7 +42,7 @@ from ..model.luggage import Draws, changed_luggage, draw_luggage
 from .simulate import EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
 from ..runtime.contract import AXES
 
-__all__ = ["Draws", "draw_luggage", "run", "run_adaptive", "summary_table", "main"]
+__all__ = ["AxisMonteCarlo", "MonteCarloResult", "run", "run_adaptive", "summary", "summary_table", "main"]
 
 SENSORS = {"exact": EXACT, "noisy": NOISY}
 SETTLE_X3 = 0.05
@@ -164,7 +166,7 @@ def _study(axes, surfaces, runs, seed):
 
 
 def run(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None, seed: int | None = None,
-        n_jobs: int = -1, backend: str = "loky", chunk: int = 200, progress: bool = True) -> dict:
+        n_jobs: int = -1, backend: str = "loky", chunk: int = 200, progress: bool = True) -> "MonteCarloResult":
     """The Monte Carlo of every axis: per axis the draws, per-run figures and :func:`summary`."""
     t0 = time.perf_counter()
     cfgs, docs, draws, seeds = _study(axes, surfaces, runs, seed)
@@ -176,28 +178,27 @@ def run(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None, seed: int
                                                                  seeds[c.axis]))
               for c in cfgs for lo in range(0, draws[c.axis].x.shape[1], chunk)]
     results.update(_execute(oracle, n_jobs, backend))
-    out = {"seconds": time.perf_counter() - t0, "axes": {}}
+    out = MonteCarloResult(time.perf_counter() - t0, {})
     for c in cfgs:
         names = sorted({n for a, n, _ in results if a == c.axis and n != "oracle-gains"})
         per_run = {n: _merge(results, c.axis, n) for n in names}
         d = draws[c.axis]
         surface_file = Artefacts(surfaces).surface(c.axis)
-        out["axes"][c.axis] = {"runs": int(d.x.shape[1]), "seed": seeds[c.axis],
-                               "surfaces_sha256": hashlib.sha256(surface_file.read_bytes()).hexdigest(),
-                               "settings": dataclasses.asdict(c.montecarlo), "stairs": dataclasses.asdict(c.stairs),
-                               "draws": {"mass": d.mass.tolist(), "cg_depth": d.cg_depth.tolist(),
-                                         "offset": d.offset.tolist(), "x": d.x.T.tolist()},
-                               "oracle_gains": gains[c.axis].T.tolist(), "per_run": per_run,
-                               "summary": summary(per_run)}
+        out.axes[c.axis] = AxisMonteCarlo(
+            runs=int(d.x.shape[1]), seed=seeds[c.axis],
+            surfaces_sha256=hashlib.sha256(surface_file.read_bytes()).hexdigest(),
+            settings=dataclasses.asdict(c.montecarlo), stairs=dataclasses.asdict(c.stairs),
+            draws={"mass": d.mass.tolist(), "cg_depth": d.cg_depth.tolist(), "offset": d.offset.tolist(),
+                   "x": d.x.T.tolist()},
+            oracle_gains=gains[c.axis].T.tolist(), per_run=per_run, summary=summary(per_run))
     if progress:
-        print(f"montecarlo: {sum(a['runs'] for a in out['axes'].values())} boxes in {out['seconds']:.1f} s",
-              file=sys.stderr)
+        print(f"montecarlo: {sum(a.runs for a in out.axes.values())} boxes in {out.seconds:.1f} s", file=sys.stderr)
     return out
 
 
 def run_adaptive(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None,
                  seed: int | None = None, n_jobs: int = -1, backend: str = "loky", chunk: int = 200,
-                 batch=BatchController) -> dict:
+                 batch=BatchController) -> "MonteCarloResult":
     """The study's runs of the product alone (``adaptive``: Table 2 and the stairs with both
     sensor sets, and the load-change runs; no oracle, no true X), its controllers a ``batch``
     class with BatchController's interface (``design.firmware.driver.CBatchController``: the C
@@ -205,11 +206,11 @@ def run_adaptive(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None,
     t0 = time.perf_counter()
     cfgs, docs, draws, seeds = _study(axes, surfaces, runs, seed)
     results = _execute(_tasks(cfgs, docs, draws, seeds[cfgs[0].axis], chunk, ("adaptive",), batch), n_jobs, backend)
-    return {"seconds": time.perf_counter() - t0,
-            "axes": {c.axis: {"runs": int(draws[c.axis].x.shape[1]),
-                              "per_run": {n: _merge(results, c.axis, n)
-                                          for n in sorted({n for a, n, _ in results if a == c.axis})}}
-                     for c in cfgs}}
+    return MonteCarloResult(time.perf_counter() - t0, {
+        c.axis: AxisMonteCarlo(runs=int(draws[c.axis].x.shape[1]), seed=seeds[c.axis],
+                               per_run={n: _merge(results, c.axis, n)
+                                        for n in sorted({n for a, n, _ in results if a == c.axis})})
+        for c in cfgs})
 
 
 def _oracle_task(cfg, doc, d: Draws, gains, lo, chunk, seed):
@@ -256,14 +257,77 @@ def summary(per_run: dict) -> dict:
     return out
 
 
-def summary_table(result: dict) -> str:
+@dataclass
+class AxisMonteCarlo:
+    """The Monte Carlo of one axis: ``runs`` boxes drawn from ``seed`` (``draws``: their luggage and
+    X), the surfaces' SHA-256 it ran on, the settings and stair profile, the oracle's gains per box,
+    ``per_run``: per "<scenario>/<sensors>/<controller>" the figures of every box (overshoot_deg, ise,
+    max_torque, settling_s, the X3 estimate's errors), and ``summary``: :func:`summary` of them.
+    A study of the product's runs alone (:func:`run_adaptive`) has ``runs``, ``seed``, ``per_run``."""
+
+    runs: int
+    seed: int
+    per_run: dict
+    summary: dict | None = None
+    surfaces_sha256: str | None = None
+    settings: dict | None = None
+    stairs: dict | None = None
+    draws: dict | None = None
+    oracle_gains: list | None = None
+
+    def to_dict(self) -> dict:
+        keys = ("runs", "seed", "surfaces_sha256", "settings", "stairs", "draws", "oracle_gains", "per_run", "summary")
+        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "AxisMonteCarlo":
+        return cls(**{f.name: d.get(f.name) for f in dataclasses.fields(cls)})
+
+    def to_frame(self, run: str = "table2/exact/adaptive") -> pd.DataFrame:
+        """One row per box of one run (``per_run``'s key), with the box's luggage beside its figures."""
+        frame = pd.DataFrame(self.per_run[run])
+        if self.draws is not None:
+            frame.insert(0, "mass", self.draws["mass"])
+            frame.insert(1, "cg_depth", self.draws["cg_depth"])
+            frame.insert(2, "offset", self.draws["offset"])
+        return frame
+
+    def plot(self, axes=None):
+        """The distributions over the boxes: overshoot, settling and the X3 estimate's error of the
+        Table 2 test, with exact and with noisy sensors (matplotlib, 3 x 2 axes; made if None)."""
+        from ..pages.plots import montecarlo_distributions
+
+        return montecarlo_distributions(self, axes)
+
+
+@dataclass
+class MonteCarloResult:
+    """The Monte Carlo of every axis (:func:`run`): ``axes`` maps an axis to its :class:`AxisMonteCarlo`;
+    ``seconds`` the study's wall time. :meth:`to_dict` is reports/montecarlo.json."""
+
+    seconds: float
+    axes: dict
+
+    def to_dict(self) -> dict:
+        return {"seconds": self.seconds, "axes": {a: m.to_dict() for a, m in self.axes.items()}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "MonteCarloResult":
+        return cls(d.get("seconds", 0.0), {a: AxisMonteCarlo.from_dict(m) for a, m in d["axes"].items()})
+
+    def to_frame(self) -> pd.DataFrame:
+        """The summary: one row per (axis, test/sensors) with its figures as columns."""
+        return pd.DataFrame([{"axis": a, "test": k, **v} for a, m in self.axes.items() for k, v in m.summary.items()])
+
+
+def summary_table(result: MonteCarloResult) -> str:
     """The printed summary of :func:`run`."""
-    lines = [f"Monte Carlo of the whole chain ({result['seconds']:.0f} s)"]
-    for axis, a in result["axes"].items():
-        lines.append(f"\n{axis}: {a['runs']} random boxes (seed {a['seed']})")
+    lines = [f"Monte Carlo of the whole chain ({result.seconds:.0f} s)"]
+    for axis, a in result.axes.items():
+        lines.append(f"\n{axis}: {a.runs} random boxes (seed {a.seed})")
         lines.append(f"  {'':18s}{'inside':>8s}{'P95 ovs':>9s}{'true X':>8s}{'max ovs':>9s}{'P95 set':>9s}"
                      f"{'X3 err med':>11s}{'P95':>7s}{'ISE/orc P95':>12s}")
-        for key, s in a["summary"].items():
+        for key, s in a.summary.items():
             if key.startswith("load-change"):
                 lines.append(f"  {key:18s} X3 estimate within 5 % after the change: P95 {s['x3_settle_p95_s']:.2f} s, "
                              f"max {s['x3_settle_max_s']:.2f} s, settled {100 * s['settled_share']:.0f} %")
@@ -282,6 +346,6 @@ def main(out: Path | None = Artefacts().montecarlo, runs: int | None = None, see
     result = run(axes, runs=runs, seed=seed, n_jobs=n_jobs, backend=backend)
     print(summary_table(result))
     if out is not None:
-        atomic_write_text(Path(out), json.dumps(result, allow_nan=False) + "\n")
+        atomic_write_text(Path(out), json.dumps(result.to_dict(), allow_nan=False) + "\n")
         print(f"wrote {out}", file=sys.stderr)
     return 0

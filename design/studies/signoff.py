@@ -126,9 +126,10 @@ def _grid_criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: p
 def _validation_criteria(cfg: AxisConfig, validation: pd.DataFrame) -> list[Criterion]:
     out: list[Criterion] = []
     service = Limit("<=", cfg.objective.service_max_sensitivity)
-    ms = float(validation["ms"].max())
+    table = validation.to_frame()
+    ms = float(table["ms"].max())
     _row(out, f"Ms of the schedule over the validation grid ({len(validation)} points), max", service, ms, f"{ms:.3f}")
-    cost = float(validation["cost_increase_pct"].max())
+    cost = float(table["cost_increase_pct"].max())
     _row(out, "cost of the schedule over the point optimum there, max", Limit("<=", COST_LIMIT_PCT, " %"), cost,
          f"{cost:.2g} %")
     return out
@@ -149,14 +150,14 @@ def _margin_criteria(cfg: AxisConfig, schedule: GainSchedule) -> list[Criterion]
 def _table2_criteria(cfg: AxisConfig, table2: dict) -> list[Criterion]:
     out: list[Criterion] = []
     env = TABLE2_ENVELOPE
-    rows = [r for r in table2["rows"] if r["axis"] == cfg.axis and r["controller"] == "adaptive"]
+    rows = table2.select(cfg.axis, "adaptive")
     ovs, settle = max(r["overshoot_deg"] for r in rows), max(r["settling_s"] for r in rows)
     settled = all(r["settled"] for r in rows)
     _row(out, "Table 2, adaptive (exact and noisy sensors): overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
          ovs, f"{ovs:.2f} deg")
     _row(out, "Table 2, adaptive: settling, max", Limit("<=", env["settling_s"], " s"), settle if settled else np.inf,
          f"{settle:.2f} s" if settled else "not settled")
-    ise = max(q["ise_adaptive_over_oracle"] for q in table2["ise_ratio"] if q["axis"] == cfg.axis)
+    ise = max(q["ise_adaptive_over_oracle"] for q in table2.ise_ratio if q["axis"] == cfg.axis)
     _row(out, "Table 2 (exact sensors): ISE adaptive / oracle, max", Limit("<=", ISE_OVER_ORACLE_LIMIT), ise,
          f"{ise:.3f}")
     return out
@@ -164,7 +165,7 @@ def _table2_criteria(cfg: AxisConfig, table2: dict) -> list[Criterion]:
 
 def _montecarlo_criteria(cfg: AxisConfig, schedule: GainSchedule, montecarlo: dict) -> list[Criterion]:
     out: list[Criterion] = []
-    s, n = montecarlo["summary"], montecarlo["runs"]
+    s, n = montecarlo.summary, montecarlo.runs
     for sensors, x3_limit in X3_ERROR_LIMITS.items():
         t2 = s[f"table2/{sensors}"]
         _row(out, f"Monte Carlo ({n} boxes, {sensors}): inside the envelope", Limit("==", 1.0, text="100 %"),
@@ -192,24 +193,27 @@ def _montecarlo_criteria(cfg: AxisConfig, schedule: GainSchedule, montecarlo: di
 def _coupled_criteria(cfg: AxisConfig, coupled: dict) -> list[Criterion]:
     out: list[Criterion] = []
     for sensors, x3_limit in X3_ERROR_LIMITS.items():
-        c = coupled["montecarlo"]["summary"][f"{sensors}/{cfg.axis}"]
+        c = coupled.montecarlo["summary"][f"{sensors}/{cfg.axis}"]
         _row(out, f"coupled 2-DOF gimbal, Monte Carlo ({sensors}): inside the envelope", Limit("==", 1.0, text="100 %"),
              c["inside_coupled"], f"{100 * c['inside_coupled']:.1f} %")
         _row(out, f"coupled 2-DOF gimbal ({sensors}): X3 error at the end, P95",
              Limit("<=", x3_limit, text=f"<= {100 * x3_limit:.0f} %"), c["x3_error_end_p95_coupled"],
              f"{100 * c['x3_error_end_p95_coupled']:.1f} %")
-    tolerance = coupled["settings"]["ise_tolerance"]
-    ratio = max(t["ise_ratio"] for t in coupled["table2"] if t["axis"] == cfg.axis)
+    tolerance = coupled.settings["ise_tolerance"]
+    ratio = max(t["ise_ratio"] for t in coupled.table2 if t["axis"] == cfg.axis)
     _row(out, "coupled 2-DOF gimbal, Table 2: ISE coupled / one-axis, max",
          Limit("<=", 1 + tolerance, text=f"<= {1 + tolerance:.2f}"), ratio, f"{ratio:.3f}")
     return out
 
 
-def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.DataFrame,
-             validation: pd.DataFrame | None, table2: dict | None, montecarlo: dict | None,
-             sensitivity: pd.DataFrame | None = None, coupled: dict | None = None) -> list[Criterion]:
-    """Every release criterion of the axis that its inputs allow (a missing input: its rows are left out):
-    ``sensitivity`` the X1 study (design.studies.validation.x1_sensitivity), ``coupled`` reports/coupled.json."""
+def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.DataFrame, validation, table2, montecarlo,
+             sensitivity: pd.DataFrame | None = None, coupled=None) -> list[Criterion]:
+    """Every release criterion of the axis that its inputs allow (a missing input, None: its rows are left
+    out): ``validation`` (:class:`design.studies.validation.ValidationResult`), ``table2``
+    (:class:`design.studies.table2.Table2Result`), ``montecarlo`` (this axis's
+    :class:`design.studies.montecarlo.AxisMonteCarlo`), ``sensitivity`` the X1 study
+    (:func:`design.studies.x1.x1_sensitivity`), ``coupled`` the
+    :class:`design.studies.coupled_result.CoupledResult` (reports/coupled.json)."""
     out = _grid_criteria(cfg, doc, schedule, points)
     if validation is not None:
         out += _validation_criteria(cfg, validation)

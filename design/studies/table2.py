@@ -8,7 +8,9 @@ for ``experiment.settle`` s, then the platform tilts and returns.
 
 from __future__ import annotations
 
+import dataclasses
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +24,7 @@ from ..model.scenario import band_status, response_metrics
 from .simulate import EXACT, NOISY, FixedGainController, PlantSetup, simulate
 from ..runtime.contract import AXES
 
-__all__ = ["CONTROLLERS", "RUNS", "run_case", "estimation_errors", "oracle_gains", "table2", "table2_case",
+__all__ = ["CONTROLLERS", "RUNS", "Table2Result", "run_case", "estimation_errors", "oracle_gains", "table2", "table2_case",
            "table2_cases", "settling_text", "main"]
 
 CONTROLLERS = ("adaptive", "adaptive-paper-estimator", "paper", "fixed", "oracle")
@@ -123,7 +125,7 @@ def table2_cases(axes=AXES) -> list[tuple[str, str]]:
     return [(axis, case.name) for axis in axes for case in load_axis(axis).cases]
 
 
-def table2(axes=AXES, surfaces: Path = SURFACES, logs: dict | None = None, parts=None) -> dict:
+def table2(axes=AXES, surfaces: Path = SURFACES, logs: dict | None = None, parts=None) -> "Table2Result":
     """All cases, axes and controllers. ``logs``, if given, receives the adaptive runs' time
     series as ``logs[axis][case]`` (the reproduction report's Figures 9-11). ``parts``: the
     results of :func:`table2_case` for :func:`table2_cases` (computed elsewhere, e.g. on a pool
@@ -137,9 +139,49 @@ def table2(axes=AXES, surfaces: Path = SURFACES, logs: dict | None = None, parts
         ratios.append(ratio)
         if logs is not None and log is not None:
             logs.setdefault(axis, {})[name] = log
-    return {"rows": rows, "ise_ratio": ratios, "definitions": _definitions(axes), "envelope": dict(TABLE2_ENVELOPE),
-            "paper": {a: {c: {"overshoot_deg": v[0], "settling_s": v[1]} for c, v in PAPER_TABLE2[a].items()}
-                      for a in axes}}
+    return Table2Result(rows, ratios, _definitions(axes), dict(TABLE2_ENVELOPE),
+                        {a: {c: {"overshoot_deg": v[0], "settling_s": v[1]} for c, v in PAPER_TABLE2[a].items()}
+                         for a in axes})
+
+
+@dataclass
+class Table2Result:
+    """Table 2 in simulation (:func:`table2`).
+
+    ``rows``: one per (axis, case, controller, sensors) with overshoot (deg), settling (s), ISE
+    (rad^2 s), whether the box left the band and settled, the largest torque and, for the adaptive
+    controllers, the X estimate's errors (:func:`run_case`); ``ise_ratio``: per (axis, case) the
+    adaptive controller's ISE over the oracle's; ``definitions``: the platform motion, band and
+    metrics per axis; ``envelope``: the paper's; ``paper``: its measured Table 2."""
+
+    rows: list
+    ise_ratio: list
+    definitions: dict
+    envelope: dict
+    paper: dict
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Table2Result":
+        return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls)})
+
+    def to_frame(self) -> pd.DataFrame:
+        """The rows as a table: axis, case, controller, sensors, overshoot_deg, settling_s, ise, ..."""
+        return pd.DataFrame(self.rows)
+
+    def select(self, axis: str, controller: str | None = None, sensors: str | None = None) -> list[dict]:
+        """The rows of one axis (one controller, one sensor set, if given), in Table 2's order."""
+        return [r for r in self.rows if r["axis"] == axis and controller in (None, r["controller"])
+                and sensors in (None, r.get("sensors", "exact"))]
+
+    def plot(self, axis: str, ax=None):
+        """Overshoot per case and controller against the paper's envelope and measurements
+        (matplotlib, :func:`design.pages.plots.table2_overshoot`); returns the axes."""
+        from ..pages.plots import table2_overshoot
+
+        return table2_overshoot(self, axis, ax)
 
 
 def _definitions(axes) -> dict:
@@ -167,28 +209,28 @@ def settling_text(row: dict) -> str:
 def main(as_json: bool = False) -> int:
     r = table2()
     if as_json:
-        print(json.dumps(r, indent=2))
+        print(json.dumps(r.to_dict(), indent=2))
         return 0
-    env = r["envelope"]
+    env = r.envelope
     print(f"Table 2 (simulation; paper envelope: overshoot <= {env['overshoot_deg']:g} deg, "
           f"settling <= {env['settling_s']:g} s; settling 'none': the box never left the band)")
     print(f"{'axis':6s} {'case':11s} {'controller':25s} {'overshoot deg':>14s} {'settling s':>12s} {'ISE rad^2 s':>12s}"
           f"   X3 error end of loading / motion max / end")
-    for row in r["rows"]:
+    for row in r.rows:
         name = row["controller"] + (" (noisy)" if row["sensors"] == "noisy" else "")
         est = (f"   {100 * row['x3_error_end_of_loading']:5.1f} / {100 * row['x3_error_motion_max']:5.1f} / "
                f"{100 * row['x3_error_end']:5.1f} %") if "x3_error_end" in row else ""
         print(f"{row['axis']:6s} {row['case']:11s} {name:25s} {row['overshoot_deg']:14.2f} {settling_text(row):>12s} "
               f"{row['ise']:12.3e}{est}")
         if row["controller"] == "oracle":
-            paper = r["paper"][row["axis"]][row["case"]]
+            paper = r.paper[row["axis"]][row["case"]]
             print(f"{row['axis']:6s} {row['case']:11s} {'paper (measured)':25s} {paper['overshoot_deg']:14.2f} "
                   f"{paper['settling_s']:12.2f}")
     print("ISE adaptive / oracle: " + ", ".join(f"{q['axis']} {q['case']} {q['ise_adaptive_over_oracle']:.2f}"
-                                               for q in r["ise_ratio"]))
-    d = r["definitions"]["pitch"]
-    print(f"Platform: pitch {r['definitions']['pitch']['platform_tilt_deg']:g} deg and roll "
-          f"{r['definitions']['roll']['platform_tilt_deg']:g} deg, {d['ramp_s']:g} s quintic ramps, "
+                                               for q in r.ise_ratio))
+    d = r.definitions["pitch"]
+    print(f"Platform: pitch {r.definitions['pitch']['platform_tilt_deg']:g} deg and roll "
+          f"{r.definitions['roll']['platform_tilt_deg']:g} deg, {d['ramp_s']:g} s quintic ramps, "
           f"{d['hold_s']:g} s hold, after {d['settle_before_s']:g} s settling with the luggage loaded. "
           f"Band {d['band']}; settling {d['settling']}. Noisy: IMU angle 0.05 deg and gyro 0.25 deg/s (1 sigma), "
           "no measured angular acceleration on box or robot.")

@@ -1,4 +1,4 @@
-"""Validation of a gain schedule between grid points, and sensitivity of the optima to X1.
+"""Validation of a gain schedule between grid points.
 
 MATLAB's advice for gain schedules: check the scheduled gains between the design points,
 not only at them. Here the closed-loop cost of the surface's gains is compared with gains
@@ -11,12 +11,12 @@ the design grid's own points, given, are taken as solved (:func:`design_points_i
 from __future__ import annotations
 
 import dataclasses
-import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
-from ..config import GAIN_NAMES, AxisConfig
+from ..config import AxisConfig
 from ..model.loop import margins, sensitivity_peak
 from ..runtime.domain import refine_levels
 from ..runtime.schedule import GainSchedule
@@ -25,8 +25,7 @@ from ..tuning.problem import PointResult, SolveFailure, TuningProblem
 
 POINT_FIELDS = [f.name for f in dataclasses.fields(PointResult)]
 
-__all__ = ["dense_config", "design_points_in", "validate_between", "x1_point", "x1_sensitivity", "X1_FACTORS",
-           "X1_LEVELS", "X1_FRACTIONS"]
+__all__ = ["dense_config", "design_points_in", "validate_between", "ValidationResult"]
 
 RESOLVE_MARGIN = 1e-5
 """A point is solved again from the scheduled gains only where they beat the dense optimum by
@@ -78,7 +77,7 @@ def design_points_in(cfg: AxisConfig, points: pd.DataFrame, density: int = 2) ->
 
 def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, *, n_jobs: int = -1,
                      cache=DEFAULT_CACHE, progress: bool = False, problem: TuningProblem | None = None,
-                     design: pd.DataFrame | None = None, table: pd.DataFrame | None = None) -> pd.DataFrame:
+                     design: pd.DataFrame | None = None, table: pd.DataFrame | None = None) -> "ValidationResult":
     """Cost of the scheduled gains against the point optimum on the denser grid.
 
     Returns one row per point: x1, x2, x3, the optimised and scheduled gains, ``cost_increase_pct``
@@ -126,61 +125,33 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
                      "meets_ms": meets,
                      "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": abs(margins(*ks, r.x1, r.x3, c).phase_margin_deg)})
     out = pd.DataFrame(rows)
-    out.attrs.update(density=density, resolved=int(out["resolved"].sum()))
-    return out
+    return ValidationResult(out, density, int(out["resolved"].sum()))
 
 
-X1_FACTORS, X1_LEVELS, X1_FRACTIONS = (0.5, 1.0, 1.5), (0, 2, 5), (0.0, 0.5, 1.0)
-"""The X1 study's defaults: X1 scaled by each factor, at these levels and X2 = fraction x half-width."""
+@dataclass
+class ValidationResult:
+    """The schedule between grid points (:func:`validate_between`): ``table`` one row per point of
+    the grid ``density`` times denser (x1, x2, x3, scheduled and optimised gains, objective of both,
+    ``cost_increase_pct``, ``meets_ms``, ``ms``, ``phase_margin_deg``), ``resolved`` the points solved
+    again from the scheduled gains."""
 
+    table: pd.DataFrame
+    density: int
+    resolved: int
 
-def _design_optimum(cfg: AxisConfig, design: pd.DataFrame, x) -> PointResult:
-    """The design grid's optimum at X (a row of surfaces/<axis>_points.csv)."""
-    at = design[np.isclose(design["x3"], x[2], rtol=1e-9) & np.isclose(design["x2"], x[1], rtol=1e-9, atol=1e-9)]
-    if len(at) != 1 or not np.isclose(at["x1"].iloc[0], x[0], rtol=1e-9) or not at["success"].iloc[0]:
-        raise ValueError(f"{cfg.axis}: no solved design point at X = {list(map(float, x))} in the points table "
-                         "(surfaces and configuration differ: make surfaces)")
-    row = at.iloc[0].to_dict()
-    return PointResult(**{f: row.get(f, math.nan) for f in POINT_FIELDS})
+    def __len__(self) -> int:
+        return len(self.table)
 
+    def to_frame(self) -> pd.DataFrame:
+        return self.table
 
-def x1_point(cfg: AxisConfig, level: int, frac: float, factors=X1_FACTORS,
-             problem: TuningProblem | None = None, design: pd.DataFrame | None = None) -> list[dict]:
-    """The X1 study's rows of one grid point (a joblib task). The nominal optimum is the design
-    grid's (``design``, its points table: the point is one of its points) or solved here from
-    every start; the perturbed plants are solved from it and from every start."""
-    problem = problem or TuningProblem(cfg)
-    x_nom = cfg.point(level, frac * cfg.grid.x2_halfwidth[level])
-    nominal = _design_optimum(cfg, design, x_nom) if design is not None else problem.solve_point(x_nom, explore=True)
-    rows = []
-    for f in factors:
-        x = x_nom * [f, 1, 1]
-        r = nominal if f == 1.0 else problem.solve_point(x, nominal.gains, explore=True)
-        j_nominal_gains = problem.objective(nominal.gains, x)
-        rows.append({"level": level, "x1": x[0], "x2": x[1], "x3": x[2], "x1_factor": f,
-                     "kp": r.kp, "ki": r.ki, "kd": r.kd,
-                     **{f"d{g}_pct": 100 * (getattr(r, g) / getattr(nominal, g) - 1) if getattr(nominal, g) else 0.0
-                        for g in GAIN_NAMES},
-                     "cost_increase_pct": 100 * (j_nominal_gains / r.objective - 1)})
-    return rows
+    def worst(self, n: int = 8) -> pd.DataFrame:
+        """The ``n`` points where the schedule costs most against the point optimum."""
+        return self.table.nlargest(n, "cost_increase_pct")
 
+    def plot(self, axes=None):
+        """Maps over the domain of the cost increase, Ms and phase margin of the scheduled gains
+        (matplotlib, 3 axes; made if None)."""
+        from ..pages.plots import validation_maps
 
-def x1_sensitivity(cfg: AxisConfig, factors=X1_FACTORS, levels=X1_LEVELS, fractions=X1_FRACTIONS,
-                   problem: TuningProblem | None = None, n_jobs: int = 1, design: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Optimised gains with X1 scaled by ``factors`` at a few grid points.
-
-    The paper does not schedule on X1 (its regressor sin(theta) ~ 0 makes it unobservable);
-    that is safe only if the optima move little when X1 changes. Also reports the cost of
-    keeping the nominal gains on the perturbed plant (``cost_increase_pct``). ``n_jobs`` > 1:
-    the points on as many joblib workers (``problem`` is then built in each). ``design``: the
-    design grid's points table, whose optima are the nominal ones (:func:`x1_point`).
-    """
-    points = [(level, frac) for level in levels for frac in fractions]
-    if n_jobs == 1:
-        parts = [x1_point(cfg, level, frac, factors, problem, design) for level, frac in points]
-    else:
-        from joblib import Parallel, delayed
-
-        parts = Parallel(n_jobs=n_jobs)(delayed(x1_point)(cfg, level, frac, factors, design=design)
-                                        for level, frac in points)
-    return pd.DataFrame([row for part in parts for row in part])
+        return validation_maps(self, axes)
