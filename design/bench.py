@@ -28,14 +28,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import plant
 from .artefacts import SURFACES, Artefacts
 from .atomic import atomic_write_text
-from .model.closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
 from .config import GAIN_NAMES, AxisConfig, load_axis
+from .model import plant
+from .model.closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
 from .model.loop import loop_response
-from .tuning.problem import TuningProblem
 from .runtime.contract import AXES
+from .tuning.problem import TuningProblem
 
 __all__ = ["ScipyProblem", "bench_points", "run_bench", "main"]
 
@@ -277,8 +277,8 @@ def _c_montecarlo(surfaces: Path, n_jobs: int, progress: bool) -> dict:
     and the stairs with both sensor sets, and the load change, at the configured number of
     boxes) with the C controllers stepped by ``gimbal_controller_step_many``, timed; the
     library is compiled in every worker, inside the time."""
-    from .studies import montecarlo
     from .firmware.driver import CBatchController
+    from .studies import montecarlo
 
     result = montecarlo.run_adaptive(surfaces=Path(surfaces), n_jobs=n_jobs, batch=CBatchController)
     simulated = {axis: sum(len(next(iter(figures.values()))) for figures in r.per_run.values())
@@ -361,14 +361,16 @@ def table(result: dict) -> str:
     lines += ["", f"Sweep, both axes ({result['sweep_points']} points): cold {result['sweep_cold_s']:.1f} s, "
                   f"warm {result['sweep_warm_s']:.2f} s", "", "  grid        workers  points  seconds  s/point"]
     for s in result["scaling"]:
-        lines.append(f"  {s['grid']:<11} {s['workers']:7d} {s['points']:7d} {s['seconds']:8.1f} {s['s_per_point']:8.4f}")
+        lines.append(f"  {s['grid']:<11} {s['workers']:7d} {s['points']:7d} {s['seconds']:8.1f} "
+                     f"{s['s_per_point']:8.4f}")
     fit = result["scaling_fit"]
     mc = result["montecarlo"]
     mc_runs = ", ".join(f"{n} boxes {axis}" for axis, n in mc["runs_per_axis"].items())
     cmc = result["c_montecarlo"]
     c_boxes = ", ".join(f"{n} boxes {axis}" for axis, n in cmc["boxes_per_axis"].items())
     c_runs = " + ".join(f"{n} {axis}" for axis, n in cmc["simulated_runs_per_axis"].items()) + " simulated runs"
-    lines += [f"  2 workers: seconds = {fit['intercept_s']:.1f} + {fit['s_per_point']:.4f} x points (R2 {fit['r2']:.4f})",
+    lines += [f"  2 workers: seconds = {fit['intercept_s']:.1f} + {fit['s_per_point']:.4f} x points "
+              f"(R2 {fit['r2']:.4f})",
               f"  2 workers against 1: {result['two_worker_speedup']:.2f}x faster", "",
               f"Monte Carlo ({mc_runs}): {mc['seconds']:.0f} s for {mc['simulated_runs']} simulated runs", "",
               f"Runtime, per sample: AdaptiveController.step {result['step_us']:.1f} us (identifying estimator, "

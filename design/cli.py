@@ -121,14 +121,16 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("surfaces", help="sweep, fit and export the gain surfaces")
-    p.add_argument("--axis", nargs="+", default=["pitch", "roll"], help="axis names or TOML paths (default: pitch roll)")
+    p.add_argument("--axis", nargs="+", default=["pitch", "roll"],
+                   help="axis names or TOML paths (default: pitch roll)")
     p.add_argument("--out", default="surfaces", help="output folder (default: surfaces)")
     p.add_argument("--jobs", type=int, default=-1, help="parallel workers (default: all cores)")
     p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"])
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.add_argument("--cache", help="per-point cache folder (default: .cache/points)")
     p.add_argument("--no-cache", action="store_true", help="solve every point, cache nothing")
-    p.add_argument("--allow-failures", action="store_true", help="fit without points that failed; they are listed in the JSON")
+    p.add_argument("--allow-failures", action="store_true",
+                   help="fit without points that failed; they are listed in the JSON")
     p.set_defaults(func=_cmd_surfaces)
 
     p = sub.add_parser("paper-surfaces", help="export the paper's published surfaces (surfaces/paper/<axis>.json)")

@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design.firmware import driver as firmware
 from design.config import load_axis
+from design.firmware import driver as firmware
 from design.firmware.headers import header_text
 from design.model.luggage import draw_luggage
 from design.runtime.controller import AdaptiveController, BatchController
-from design.runtime.smoothing import ESTIMATE_BOX
 from design.runtime.schedule import GainSchedule
+from design.runtime.smoothing import ESTIMATE_BOX
 from design.runtime.terms import poly_terms
 from design.studies.simulate import EXACT, NOISY, Faults, PlantSetup, simulate, simulate_batch
 
@@ -603,10 +603,12 @@ int main(void)
     CHECK(gimbal_controller_step(NULL, &in) == GIMBAL_REAL(0.0));
     gimbal_controller_reset(NULL);
     gimbal_controller_step_many(NULL, 1, &in, out);
-    CHECK(gimbal_controller_init(&c, pitch, GIMBAL_REAL(0.002)) == -1 && gimbal_controller_step(&c, &in) == GIMBAL_REAL(0.0));
+    CHECK(gimbal_controller_init(&c, pitch, GIMBAL_REAL(0.002)) == -1
+          && gimbal_controller_step(&c, &in) == GIMBAL_REAL(0.0));
     gimbal_controller_reset(&c);
     CHECK(!c.enabled && c.schedule == NULL && gimbal_controller_step(&c, &in) == GIMBAL_REAL(0.0));
-    CHECK(gimbal_controller_init(&c, pitch, GIMBAL_REAL(0.001)) == 0 && gimbal_controller_step(&c, NULL) == GIMBAL_REAL(0.0));
+    CHECK(gimbal_controller_init(&c, pitch, GIMBAL_REAL(0.001)) == 0
+          && gimbal_controller_step(&c, NULL) == GIMBAL_REAL(0.0));
     CHECK(gimbal_controller_step(&c, &in) < GIMBAL_REAL(0.0));
     out[0] = GIMBAL_REAL(7.0);
     gimbal_controller_step_many(&c, 1, NULL, out);
@@ -650,15 +652,14 @@ def test_gimbal_h_links_from_cpp(tmp_path):
         pytest.skip(f"no C++ compiler ({cxx!r})")
     (tmp_path / "pitch.c").write_text('#include "gimbal.h"\n#include "pitch.h"\n'
                                       "const gimbal_schedule *pitch_schedule(void);\n"
-                                      "const gimbal_schedule *pitch_schedule(void) { return &gimbal_schedule_pitch; }\n")
+                                      "const gimbal_schedule *pitch_schedule(void)\n"
+                                      "{ return &gimbal_schedule_pitch; }\n")
     (tmp_path / "main.cpp").write_text(
         '#include "gimbal.h"\n'
         'extern "C" const gimbal_schedule *pitch_schedule(void);\n'
-        "int main()\n{\n    gimbal_controller c;\n"
-        "    if (gimbal_controller_init(&c, pitch_schedule(), 0.001) != 0)\n        return 1;\n"
-        "    const gimbal_inputs in = {0.1, 0.0, GIMBAL_NOT_GIVEN, 0.0, GIMBAL_NOT_GIVEN, GIMBAL_NOT_GIVEN,"
-        " GIMBAL_NOT_GIVEN};\n"
-        "    return gimbal_controller_step(&c, &in) < 0.0 ? 0 : 2;\n}\n")
+        "int main()\n{\n    gimbal_controller c;\n    if (gimbal_controller_init(&c, pitch_schedule(), 0.001) != "
+        "0)\n        return 1;\n    const gimbal_inputs in = {0.1, 0.0, GIMBAL_NOT_GIVEN, 0.0, GIMBAL_NOT_GIVEN, "
+        "GIMBAL_NOT_GIVEN, GIMBAL_NOT_GIVEN};\n    return gimbal_controller_step(&c, &in) < 0.0 ? 0 : 2;\n}\n")
     include = [f"-I{firmware.C_DIR}", f"-I{SURFACES}"]
     objects = []
     for source in (firmware.C_DIR / "gimbal.c", tmp_path / "pitch.c"):

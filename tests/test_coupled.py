@@ -8,21 +8,19 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
-from design.config import coupled as coupled_config
-from design.model import bodies
-from design.model import coupled as coupled_model
-from design.studies import coupled, coupled_result, coupled_sim
-from design.model import plant
 from design.config import ConfigError, load_axis
-from design.model.integrate import rk4_step
+from design.config import coupled as coupled_config
 from design.fit.paper import TABLE2_ENVELOPE
+from design.model import bodies, plant
+from design.model import coupled as coupled_model
+from design.model.integrate import rk4_step
+from design.model.scenario import PlatformProfile
 from design.runtime.controller import BatchController
 from design.runtime.schedule import GainSchedule
-from design.model.scenario import PlatformProfile
+from design.studies import coupled, coupled_result, coupled_sim
 from design.studies.simulate import EXACT, NOISY, PlantSetup, simulate_batch
-
-from conftest import ROOT
 
 
 @pytest.fixture(scope="module")
@@ -90,9 +88,11 @@ def test_locked_closed_loop_is_the_one_axis_simulation(setup, docs):
     still = PlatformProfile(0.0, 0.2, 0.5, 0.2)
     for sensors in (EXACT, NOISY):
         ctrls = {a: BatchController(GainSchedule(docs[a]), 1, dt) for a in coupled_model.AXES}
-        log = coupled_sim.simulate_coupled(model, boxes, cfgs, ctrls, {"pitch": prof, "roll": still}, 1.5, sensors=sensors,
+        log = coupled_sim.simulate_coupled(model, boxes, cfgs, ctrls, {"pitch": prof, "roll": still}, 1.5,
+                                           sensors=sensors,
                                        runs=[0], lock="roll")
-        ref = simulate_batch(PlantSetup.from_config(cfgs["pitch"], x), BatchController(GainSchedule(docs["pitch"]), 1, dt),
+        ref = simulate_batch(PlantSetup.from_config(cfgs["pitch"], x), BatchController(GainSchedule(docs["pitch"]), 1,
+                                                                                       dt),
                              prof, 1.5, dt, sensors=sensors, runs=[0])
         np.testing.assert_allclose(log.theta[:, 0, 0], ref.theta[:, 0], rtol=0, atol=1e-9)
         assert np.all(log.theta[:, 1] == 0) and np.max(np.abs(ref.theta)) > math.radians(0.3)
@@ -211,7 +211,8 @@ def _result() -> coupled_result.CoupledResult:
     fig = {"overshoot_deg": 1.1, "settling_s": 1.0, "ise": 3.2e-4, "left_band": True, "settled": True,
            "x3_error_end": 0.01, "x3_error_max": 0.02}
     rows = [{"case": c, "axis": a, "sensors": s, "one_axis": fig, "coupled": {**fig, "ise": 3.6e-4}, "ise_ratio": 1.125,
-             "inside": True, "ise_ok": False} for s in ("exact", "noisy") for c in ("empty", "5kg") for a in coupled_model.AXES]
+             "inside": True, "ise_ok": False} for s in ("exact", "noisy") for c in ("empty",
+                                                                                    "5kg") for a in coupled_model.AXES]
     dec = [{"case": c, "axis": a, "ise_ratio": 1.125, "parts": {"geometry": 0.05, "estimation": 0.01, "pivot": 0.06,
                                                                  "rest": 0.005}, "own_platform_ratio": 1.0,
             "x3_error_end": {"one_axis": 0.001, "coupled": 0.2, "coupled_without_pivot": 0.01},
@@ -224,9 +225,11 @@ def _result() -> coupled_result.CoupledResult:
                             "overshoot_increase_max_deg": 0.2,
                             "ise_ratio_median_by_offset_side": {"positive_x2": 1.3, "negative_x2": None}}
                for s in ("exact", "noisy") for a in coupled_model.AXES}
-    summary.update({f"{s}/both": {"inside_both_one_axis": 1.0, "inside_both_coupled": 0.99} for s in ("exact", "noisy")})
+    summary.update({f"{s}/both": {"inside_both_one_axis": 1.0, "inside_both_coupled": 0.99} for s in ("exact",
+                                                                                                      "noisy")})
     t = np.arange(0, 12, 0.01)
-    series = {"case": "5kg", "time": t.tolist(), "coupled": {a: (0.01 * np.sin(t)).tolist() for a in coupled_model.AXES},
+    series = {"case": "5kg", "time": t.tolist(),
+              "coupled": {a: (0.01 * np.sin(t)).tolist() for a in coupled_model.AXES},
               "coupled_alpha": {}, "one_axis": {a: (0.011 * np.sin(t)).tolist() for a in coupled_model.AXES}}
     settings = {"ise_tolerance": 0.1, "envelope": dict(TABLE2_ENVELOPE), "tilt_deg": {"pitch": 20.0, "roll": 15.0},
                 "joint_tilt_deg": {"pitch": 20.65, "roll": 14.08}}
@@ -273,6 +276,7 @@ def test_coupled_page_and_table(tmp_path):
 
 
 def test_cli_has_the_subcommand():
-    out = subprocess.run([sys.executable, "-m", "design", "coupled", "--help"], cwd=ROOT, capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-m", "design", "coupled", "--help"], cwd=ROOT, capture_output=True,
+                         text=True)
     assert out.returncode == 0, out.stderr
     assert "--runs" in out.stdout

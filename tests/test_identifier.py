@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design.model import luggage
 from design.config import load_axis
+from design.model import luggage
 from design.runtime import AdaptiveController, BatchController, GainSchedule, IdentifyingEstimator
 from design.runtime.identifier import identifier_constants, identifier_start, identifier_update
 from design.runtime.ops import ARRAY

@@ -37,7 +37,6 @@ def _oracle(kp, ki, kd, x1, x3, c: LoopConstants, w):
 def test_margins_agree_with_python_control(axis):
     """20 grid points of each axis with their optimised gains (surfaces/<axis>_points.csv)."""
     import pandas as pd
-
     from conftest import ROOT
 
     cfg = load_axis(axis)

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design.model import luggage
-from design.studies import montecarlo
-from design.studies.signoff import OVERSHOOT_GAP_DEG, SETTLE_LIMIT_S, X3_ERROR_LIMITS
 from design.config import load_axis
 from design.fit.paper import TABLE2_ENVELOPE
+from design.model import luggage
 from design.model.scenario import PlatformProfile
+from design.studies import montecarlo
+from design.studies.signoff import OVERSHOOT_GAP_DEG, SETTLE_LIMIT_S, X3_ERROR_LIMITS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,6 +92,7 @@ def test_committed_study_meets_the_release_criteria(committed, axis):
         assert t2["x3_error_end_p95"] <= x3_p95, (sensors, t2)
         assert abs(t2["overshoot_p95_deg"] - t2["overshoot_p95_true_x_deg"]) <= OVERSHOOT_GAP_DEG, (sensors, t2)
         assert s[f"stairs/{sensors}"]["x3_error_end_p95"] <= x3_p95
-    assert s["load-change/exact"]["x3_settle_max_s"] <= SETTLE_LIMIT_S and s["load-change/exact"]["settled_share"] == 1.0
+    assert s["load-change/exact"]["x3_settle_max_s"] <= SETTLE_LIMIT_S
+    assert s["load-change/exact"]["settled_share"] == 1.0
     per_run = a["per_run"]["table2/exact/adaptive"]
     assert max(per_run["overshoot_deg"]) == pytest.approx(s["table2/exact"]["overshoot_max_deg"])

@@ -9,13 +9,13 @@ import jsonschema
 import numpy as np
 import pandas as pd
 import pytest
-
 from conftest import reduced_config
+
 from design.cli import main as cli_main
 from design.config import Physical, load_axis
 from design.fit.export import dumps, write_document
-from design.model.loop import dense_grid, loop_response, sensitivity_peak
 from design.fit.pipeline import PipelineError, check_positive, fit_axis, run_surfaces
+from design.model.loop import dense_grid, loop_response, sensitivity_peak
 from design.runtime import GainSchedule
 from design.tuning.sweep import sweep
 
@@ -88,7 +88,8 @@ def test_cache_key_covers_the_points_stage_source(monkeypatch):
     assert key != sweep_module.point_key(cfg, "problem", "other source", x, None, True)
     assert key != sweep_module.point_key(cfg, "problem", stages.digest("points"), x, [1.0, 2.0, 3.0], False)
     files = stages.files("points")
-    for module in ("config/schema", "config/load", "model/plant", "model/closedloop", "tuning/problem", "model/loop", "model/scenario",
+    for module in ("config/schema", "config/load", "model/plant", "model/closedloop", "tuning/problem", "model/loop",
+                   "model/scenario",
                    "tuning/sweep", "model/integrate"):
         assert f"design/{module}.py" in files
 

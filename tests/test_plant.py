@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from design.model import plant
-from design.model.scenario import PlatformProfile, quintic
 from design.model.closedloop import CASADI_OPS
 from design.model.integrate import rk4_step
+from design.model.scenario import PlatformProfile, quintic
 
 
 def test_table1_x_from_physical():

@@ -8,12 +8,12 @@ import pandas as pd
 import pytest
 from pypdf import PdfReader
 
-from design.pages.axis import axis_report
 from design.fit.paper import TABLE2_ENVELOPE
-from design.studies.table2 import Table2Result
-from design.studies.validation import ValidationResult
+from design.pages.axis import axis_report
 from design.pages.reproduction import reproduction_report
 from design.runtime import GainSchedule
+from design.studies.table2 import Table2Result
+from design.studies.validation import ValidationResult
 
 
 def _text(path) -> str:
@@ -63,7 +63,8 @@ def test_axis_report_pages_and_numbers(small):
     assert pages == len(reader.pages)
     texts = [page.extract_text() for page in reader.pages]
     # every page the review needs, in review order (a page may run over, so its count is not fixed)
-    expected = ["Sign-off: pitch axis gains", "Gain-surface design review: pitch axis", "Configuration design/axes/pitch.toml",
+    expected = ["Sign-off: pitch axis gains", "Gain-surface design review: pitch axis",
+                "Configuration design/axes/pitch.toml",
                 "pitch: kp surface", "pitch: ki surface", "pitch: kd surface", "Kp (N m/rad) along X3",
                 "optimised - surface", "Model selection",
                 "cost increase against the point optimum", "Worst points of the validation grid",
@@ -108,7 +109,8 @@ def test_reproduction_report(tmp_path):
           "nss": {"x": [-64.552, -6.74, 17.164], "error_pct": [0.928, 0.925, 0.925], "rmse": 9e-14}}
     log = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "theta_dot": 0.01 * np.cos(t), "platform": 0.3 + 0 * t,
                         "theta_ddot": np.cos(t), "theta_ddot_model": np.cos(t), "kp": 4 + 0 * t, "ki": 5 + 0 * t,
-                        "kd": 1 + 0 * t, "torque": 0.1 + 0 * t, "x1_est": -20 + 0 * t, "x2_est": 0 * t, "x3_est": 7 + 0 * t})
+                        "kd": 1 + 0 * t, "torque": 0.1 + 0 * t, "x1_est": -20 + 0 * t, "x2_est": 0 * t,
+                            "x3_est": 7 + 0 * t})
     rows = [{"axis": "pitch", "case": "5kg", "controller": c, "overshoot_deg": v, "settling_s": s, "ise": 8.7e-4,
              "left_band": True, "settled": ok, "x3_error_end_of_loading": 0.034, "x3_error_end": 0.002}
             for c, v, s, ok in (("adaptive", 1.893, 1.14, True), ("fixed", 4.671, 4.999, False))]

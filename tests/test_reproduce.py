@@ -6,11 +6,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design.studies import table1 as reproduce
 from design.config import load_axis
-from design.studies.table2 import run_case
 from design.fit.paper import TABLE2_ENVELOPE
+from design.studies import table1 as reproduce
 from design.studies.simulate import Faults
+from design.studies.table2 import run_case
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,8 +53,8 @@ def test_table2_adaptive_meets_envelope_and_beats_fixed(axis, request):
     * noisy sensors (IMU angle 0.05 deg, gyro 0.25 deg/s, theta'' from the gyro): the
       envelope, and X3 within 10 % by the end of the run.
     """
-    from design.studies.table2 import oracle_gains
     from design.studies.simulate import NOISY
+    from design.studies.table2 import oracle_gains
 
     cfg, problem = load_axis(axis), request.getfixturevalue(f"{axis}_problem")
     env = TABLE2_ENVELOPE

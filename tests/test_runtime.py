@@ -17,8 +17,17 @@ import pytest
 
 from design.model import plant
 from design.runtime import (
-    PID, AdaptiveController, Domain, GainSchedule, IdentifyingEstimator, SmoothingFilter, estimate, estimate_batch,
-    regressor, weight_factors, weights
+    PID,
+    AdaptiveController,
+    Domain,
+    GainSchedule,
+    IdentifyingEstimator,
+    SmoothingFilter,
+    estimate,
+    estimate_batch,
+    regressor,
+    weight_factors,
+    weights,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,7 +146,8 @@ def test_memoryless_form_matches_accumulated_form(rng, weighted):
     accs = ns @ X_LOADED_T1 + rng.normal(0, 0.5, k)
     ws = np.column_stack([1.5 + 0 * tm, 0.5 + 0 * tm, 6.0 + 0 * tm]) if weighted else None
     oracle = _literal_accumulated(X_EMPTY_T1, ns, accs, ws)
-    fast = np.array([estimate(X_EMPTY_T1, n, a, None if ws is None else ws[i]) for i, (n, a) in enumerate(zip(ns, accs))])
+    fast = np.array([estimate(X_EMPTY_T1, n, a, None if ws is None else ws[i]) for i, (n, a) in enumerate(zip(ns,
+                                                                                                              accs))])
     np.testing.assert_allclose(fast, oracle, rtol=1e-7, atol=1e-7)
     np.testing.assert_allclose(estimate_batch(X_EMPTY_T1, ns, accs, ws), fast, rtol=1e-10, atol=1e-10)
     # the estimate fits every sample exactly: N^T X_est = theta'' (PAPER.md §2)
@@ -165,7 +175,8 @@ def test_mirrored_luggage_gives_mirrored_estimate():
     doc = json.loads((ROOT / "surfaces" / "roll.json").read_text())
     factors = weight_factors(doc["estimator"])
     x_empty = np.array([-44.333, 0.0, 98.039])
-    a, b = (estimate(x_empty, regressor(0.0, tm, 0.0, 0.02), 0.0, weights(factors, 0.0, tm)) for tm in (0.3927, -0.3927))
+    a, b = (estimate(x_empty, regressor(0.0, tm, 0.0, 0.02), 0.0, weights(factors, 0.0, tm)) for tm in (0.3927,
+                                                                                                        -0.3927))
     assert a[1] == pytest.approx(-7.569, abs=5e-4)
     assert b[1] == pytest.approx(-a[1], rel=1e-12)
     assert (b[0], b[2]) == pytest.approx((a[0], a[2]), rel=1e-12)
@@ -341,9 +352,11 @@ def test_adaptive_controller_estimator_forms_and_measured_torque(roll_controller
                                   estimate(s.x_empty, n, acc, weights(s.weight_factors, theta, 0.25)))
     plain = AdaptiveController(s, sample_time=0.001, estimator="paper", refine=False)
     u0 = plain.step(theta, rate, acc, alpha)                       # applied torque: the initial 0 output
-    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, 0.0, alpha, s.damping), acc))
+    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, 0.0, alpha, s.damping),
+                                                                   acc))
     plain.step(theta, rate, acc, alpha)                            # now the previous output u0
-    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, u0, alpha, s.damping), acc))
+    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, u0, alpha, s.damping),
+                                                                   acc))
     ident = IdentifyingEstimator(s.identifying, s.x_empty, s.damping, s.pivot_height, s.gravity, 0.001)
     for k in range(30):  # the identifying one learns from the torque it is given
         roll_controller.step(theta, rate, acc, alpha, torque=0.1 * k, alpha=0.001 * k, platform_accel=0.2)

@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from design.config import load_axis
-from design.studies.table2 import run_case
 from design.runtime import ESTIMATORS, PID, AdaptiveController, GainSchedule, estimate
 from design.runtime.smoothing import ESTIMATE_BOX
 from design.studies.simulate import Faults
+from design.studies.table2 import run_case
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEDULES = {name: GainSchedule.load(ROOT / "surfaces" / name)
@@ -24,7 +24,9 @@ absurd = st.sampled_from([1e308, -1e308, 1e300, -1e300, math.inf, -math.inf, mat
 
 
 @settings(max_examples=300, deadline=None)
-@given(n=st.lists(anything, min_size=3, max_size=3), acc=anything, w=st.one_of(st.none(), st.lists(anything, min_size=3, max_size=3)))
+@given(n=st.lists(anything, min_size=3, max_size=3), acc=anything, w=st.one_of(st.none(), st.lists(anything,
+                                                                                                   min_size=3,
+                                                                                                       max_size=3)))
 def test_estimator_always_finite(n, acc, w):
     x = estimate([-44.333, 0.0, 98.039], n, acc, w)
     assert x.shape == (3,) and np.all(np.isfinite(x))

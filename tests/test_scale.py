@@ -5,9 +5,9 @@ backend gives the same surfaces as local processes."""
 
 import numpy as np
 import pytest
+from conftest import REDUCED, reduced_config
 
 import design.config
-from conftest import REDUCED, reduced_config
 from design.bench import ScipyProblem, bench_points
 from design.cli import main as cli_main
 from design.tuning.sweep import row_chains, sweep_axes

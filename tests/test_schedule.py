@@ -156,7 +156,8 @@ def test_not_json(tmp_path):
     # a negative Kd region (the constant term lowered until the minimum is below 0)
     (lambda d: d["gains"]["kd"]["terms"][0].__setitem__(2, d["gains"]["kd"]["terms"][0][2] - 1.5), "gains.kd: -"),
     # a Ki above the design's upper bound
-    (lambda d: d["controller"]["gain_bounds"]["ki"].__setitem__(1, 0.02), "gains.ki: "),  # the paper's Ki is about 0.066
+    (lambda d: d["controller"]["gain_bounds"]["ki"].__setitem__(1, 0.02), "gains.ki: "),
+        # the paper's Ki is about 0.066
 ])
 def test_loading_refuses_gains_unsafe_in_the_domain(tmp_path, mutation, message):
     path = tmp_path / "unsafe.json"

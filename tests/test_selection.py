@@ -13,10 +13,10 @@ from design.config import load_axis
 from design.fit.export import dumps, rounded, surface_document
 from design.fit.paper import PAPER_MODELS
 from design.fit.pipeline import PipelineError, check_gates, fit_axis
-from design.runtime import GainSchedule
-from design.runtime.models import Poly, Table
 from design.fit.selection import BAND, GRID_LIMITS, gate_failures, relative_error, score_rows
 from design.fit.surface import fit_surface, fit_table
+from design.runtime import GainSchedule
+from design.runtime.models import Poly, Table
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -6,12 +6,12 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from conftest import ROOT
+
 from design import stages
 
-
-ENTRIES = {"points": "design.tuning.sweep", "surfaces": "design.fit.pipeline", "paper": "design.fit.paper", "reports": "design.pages.review"}
+ENTRIES = {"points": "design.tuning.sweep", "surfaces": "design.fit.pipeline", "paper": "design.fit.paper",
+           "reports": "design.pages.review"}
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +19,8 @@ def loaded():
     """The design modules that importing each stage's entry loads (one fresh interpreter each,
     run side by side)."""
     code = "import sys, {}; print(' '.join(sorted(m for m in sys.modules if m.startswith('design'))))"
-    procs = {stage: subprocess.Popen([sys.executable, "-c", code.format(m)], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    procs = {stage: subprocess.Popen([sys.executable, "-c", code.format(m)], stdout=subprocess.PIPE, text=True,
+                                     cwd=ROOT)
              for stage, m in ENTRIES.items()}
     return {stage: p.communicate(timeout=120)[0].split() for stage, p in procs.items()}
 

@@ -3,9 +3,9 @@
 import dataclasses
 
 import pandas as pd
+from conftest import reduced_config
 
 import design.tuning.sweep
-from conftest import reduced_config
 from design.tuning.sweep import sweep
 
 

@@ -92,7 +92,8 @@ def test_fingerprint_is_the_nlp_and_not_the_grid(pitch_cfg):
 
 def test_failure_names_the_point(pitch_problem, pitch_cfg, monkeypatch):
     x = _point(pitch_cfg, 1, 0.25)
-    monkeypatch.setattr(pitch_problem, "_solve_once", lambda x, start: (np.asarray(start), "Infeasible_Problem_Detected", 3))
+    monkeypatch.setattr(pitch_problem, "_solve_once", lambda x, start: (np.asarray(start),
+                                                                        "Infeasible_Problem_Detected", 3))
     with pytest.raises(SolveFailure, match=r"X2 = 2\.25, X3 = 9\.699 \(level 1\) failed from 4 starts: "
                                            r"Infeasible_Problem_Detected, Infeasible"):
         pitch_problem.solve_point(x, warm_start=[3.0, 3.0, 0.6], level=1)

@@ -5,8 +5,8 @@ import pandas as pd
 import pytest
 
 from design.runtime import GainSchedule
-from design.tuning.sweep import sweep
 from design.studies.validation import dense_config, design_points_in, validate_between
+from design.tuning.sweep import sweep
 
 
 def test_dense_validation_reuses_the_design_points_and_solves_the_rest(reduced_run, reduced_configs):

@@ -18,9 +18,25 @@ import numpy as np
 
 from ..runtime.contract import AXES, GAIN_NAMES
 from ..runtime.models import COORDINATES
-from .schema import (CONFIG_DIR, AxisConfig, Case, ConfigError, ControllerConfig, EstimatorConfig, ExperimentConfig,
-                     GainBounds, Grid, MonteCarloConfig, ObjectiveConfig, Physical, PlantConfig, ScenarioConfig,
-                     SolverConfig, StairsConfig, FIT_MAX_DEGREE)
+from .schema import (
+    CONFIG_DIR,
+    FIT_MAX_DEGREE,
+    AxisConfig,
+    Case,
+    ConfigError,
+    ControllerConfig,
+    EstimatorConfig,
+    ExperimentConfig,
+    GainBounds,
+    Grid,
+    MonteCarloConfig,
+    ObjectiveConfig,
+    Physical,
+    PlantConfig,
+    ScenarioConfig,
+    SolverConfig,
+    StairsConfig,
+)
 
 __all__ = ["load_axis", "config_from_dict", "known", "number", "integer", "read_toml"]
 
@@ -225,7 +241,8 @@ def _check_montecarlo(mc: MonteCarloConfig, st: StairsConfig) -> None:
         if lo_min is not None and pair[0] < lo_min:
             raise ConfigError(f"montecarlo.{key}: must be >= {lo_min}, got {pair!r}")
     if mc.offset[1] > 1.0:
-        raise ConfigError(f"montecarlo.offset: a share of the domain's holding torque, within [-1, 1], got {mc.offset!r}")
+        raise ConfigError("montecarlo.offset: a share of the domain's holding torque, within [-1, 1], got "
+                          f"{mc.offset!r}")
     number(mc.change_mass, "montecarlo.change_mass", positive=True)
     for f in dataclasses.fields(st):
         number(getattr(st, f.name), f"stairs.{f.name}", positive=f.name not in ("tilt_deg", "amplitude_deg"))

@@ -17,9 +17,9 @@ import numpy as np
 
 from ..model.loop import LoopConstants
 from ..model.plant import GRAVITY, PendulumParams, x_from_physical
+from ..model.scenario import PlatformProfile, StairProfile
 from ..runtime.contract import AXES
 from ..runtime.domain import Domain
-from ..model.scenario import PlatformProfile, StairProfile
 
 __all__ = [
     "ConfigError",

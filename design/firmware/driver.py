@@ -250,7 +250,8 @@ class CController:
         self._fields = {f: np.frombuffer(self._struct, dtype=dtypes.get(f, lib.dtype),
                                          count=3 if f in ("x_estimate", "x_filtered", "gains") else 1,
                                          offset=lib.layout[f])
-                        for f in ("x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque", "held_samples")}
+                        for f in ("x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque",
+                                  "held_samples")}
 
     def reset(self) -> None:
         self.library.lib.gimbal_controller_reset(self._address)

@@ -4,8 +4,9 @@ Output is canonical (fixed key order, Python's shortest round-trip float repr, n
 timestamps), so the same configuration gives byte-identical files, and it is written
 atomically. Fitted numbers are rounded to :data:`DIGITS` significant digits relative to the
 largest of their surface (a coefficient that is zero by symmetry is written 0, not the
-least-squares solver's +-1e-16), so that a regeneration on another machine gives the same bytes. NaN and infinity are refused: a document never carries a number the runtime
-would have to guess about.
+least-squares solver's +-1e-16), so that a regeneration on another machine gives the same
+bytes. NaN and infinity are refused: a document never carries a number the runtime would have
+to guess about.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from ..model.plant import GRAVITY
 from ..runtime.contract import GAIN_NAMES, GAIN_UNITS, SCHEMA_ID, UNITS
 from .surface import Surface, TableSurface
 
-__all__ = ["SCHEMA_ID", "GAIN_UNITS", "DIGITS", "rounded", "surface_document", "dumps", "write_document", "tool_versions"]
+__all__ = ["SCHEMA_ID", "GAIN_UNITS", "DIGITS", "rounded", "surface_document", "dumps", "write_document",
+           "tool_versions"]
 
 
 def tool_versions() -> dict[str, str]:

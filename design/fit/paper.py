@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import AxisConfig
 from ..artefacts import Artefacts
+from ..config import AxisConfig
 from .export import surface_document, write_document
 from .surface import Normalisation, Surface, poly_terms
 

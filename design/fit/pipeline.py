@@ -2,9 +2,9 @@
 
 Writes ``<out>/<axis>_points.csv`` (one row per grid point) and ``<out>/<axis>.json`` (our
 surfaces), each atomically (the paper's surfaces are the `paper` stage,
-:func:`design.fit.paper.write_paper_surfaces`). Nothing is written for an axis whose sweep has a failed point (unless ``allow_failures``), whose
-surfaces are not positive over the domain, or that the runtime would refuse (a gain outside the
-design's bounds anywhere in the domain).
+:func:`design.fit.paper.write_paper_surfaces`). Nothing is written for an axis whose sweep has
+a failed point (unless ``allow_failures``), whose surfaces are not positive over the domain, or
+that the runtime would refuse (a gain outside the design's bounds anywhere in the domain).
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ import pandas as pd
 from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text
 from ..config import GAIN_NAMES, AxisConfig
-from .export import surface_document, tool_versions, write_document
 from ..runtime.schedule import GainSchedule, SurfaceFileError
+from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
+from .export import surface_document, tool_versions, write_document
 from .selection import gate_failures, select_models
 from .surface import Surface, TableSurface, fit_model
-from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
 
 __all__ = ["PipelineError", "fit_axis", "check_positive", "check_gates", "VOLATILE", "write_points", "run_surfaces"]
 

@@ -21,8 +21,8 @@ number of all those points where it breaks the service Ms bound
 (``objective.service_max_sensitivity``: ``ms_violations``). The choice: fewest Ms violations,
 then the smallest mean |cost change|, the average of between and at the grid points: a gain
 that costs less than the optimum does so by breaking the point's tighter design Ms bound, so
-following the optima is the goal, not undercutting them. A model whose y degree the remaining levels cannot determine has no leave-one-out
-score and is never chosen.
+following the optima is the goal, not undercutting them. A model whose y degree the remaining
+levels cannot determine has no leave-one-out score and is never chosen.
 
 Gates (:func:`gate_failures`): relative error at every grid point <= ``GRID_LIMITS``; on a
 sampling 4 times denser than the grid, no value below 70 % of the smallest or above 130 % of
@@ -36,12 +36,12 @@ import pandas as pd
 
 from ..config import FIT_MAX_DEGREE, AxisConfig
 from ..model.loop import sensitivity_peak
-from .paper import PAPER_MODELS
 from ..runtime.domain import Domain
 from ..runtime.models import COORDINATES
 from ..runtime.terms import poly_terms
-from .surface import fit_model
 from ..tuning.problem import TuningProblem
+from .paper import PAPER_MODELS
+from .surface import fit_model
 
 __all__ = ["CANDIDATES", "FLOOR", "GRID_LIMITS", "BAND", "SCORE_COLUMNS", "relative_error", "gate_failures",
            "select_models", "score_rows"]
@@ -118,7 +118,8 @@ def _cv_scores(gain: str, model: str, coord: str, table: pd.DataFrame, domain: D
     try:
         full = fit_model(x2, x3, opt, model, domain, coord)
     except ValueError:
-        return {**row, "grid_max": None, "grid_median": None, "lolo_max": None, "lolo_rms": None, "gates": ["not fitted"]}
+        return {**row, "grid_max": None, "grid_median": None, "lolo_max": None, "lolo_rms": None,
+                "gates": ["not fitted"]}
     err = relative_error(full(x2, x3), opt, scale)
     row.update(grid_max=float(err.max()), grid_median=float(np.median(err)))
     masks = _levels(table, domain)

@@ -12,7 +12,6 @@ from .coupled import N_PARAMS
 from .luggage import draw_luggage
 from .plant import GRAVITY, PendulumParams, x_from_physical
 
-
 _TOLERANCE = 1e-6
 """kg m^2: a moment this far below 0 still counts as 0 (the cases' inertias are rounded to 6 digits)."""
 

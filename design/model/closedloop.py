@@ -36,8 +36,8 @@ from types import SimpleNamespace
 import casadi as ca
 import numpy as np
 
-from . import plant
 from ..config import AxisConfig
+from . import plant
 
 __all__ = ["CASADI_OPS", "Channel", "CHANNELS", "LOOP_STATES", "StateLayout", "LAYOUT", "STATES",
            "closed_loop_rhs", "objective_terms", "companion", "scenario_params", "initial_state"]

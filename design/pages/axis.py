@@ -12,12 +12,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
 from ..artefacts import SURFACES  # noqa: E402
+from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
 from .inputs import AxisInputs
 from .pdf import A4, RC, Pdf, para, table, text_pages
-from .service import (margins_page, robustness_page, table2_montecarlo_page, validation_map_page,
-                      validation_table_page, x1_page)
+from .service import (
+    margins_page,
+    robustness_page,
+    table2_montecarlo_page,
+    validation_map_page,
+    validation_table_page,
+    x1_page,
+)
 from .surfaces import coefficient_pages, fit_page, paper_page, selection_page, slices_page, surface_page
 
 
@@ -106,7 +112,8 @@ def _cover_lines(r: AxisInputs) -> list[str]:
         f"retried {solver.get('retried', '?')}, with a gain at a bound {solver.get('at_bound', '?')}, "
         f"IPOPT iterations {solver.get('iterations', '?')} (solve times: make bench)",
         f"Ms {points['ms'].min():.2f} - {points['ms'].max():.2f}   phase margin {points['phase_margin_deg'].min():.1f}"
-        f" - {points['phase_margin_deg'].max():.1f} deg   design-scenario overshoot <= {points['overshoot_deg'].max():.2f} deg",
+        f" - {points['phase_margin_deg'].max():.1f} deg   design-scenario overshoot <= "
+        f"{points['overshoot_deg'].max():.2f} deg",
         "",
         "Gains: " + ", ".join(f"{g} {doc['gains'][g].get('model', 'fixed ' + str(doc['gains'][g].get('fixed')))}"
                               for g in GAIN_NAMES) + "   (units: N m/rad, N m/(rad s), N m s/rad)",
@@ -123,8 +130,10 @@ def _cover_page(out: Pdf, r: AxisInputs) -> None:
     fig.text(0.06, 0.95, f"Gain-surface design review: {r.cfg.axis} axis", fontsize=16, weight="bold", va="top")
     fig.text(0.06, 0.90, "\n".join(textwrap.fill(line, 130) for line in _cover_lines(r)), fontsize=8, va="top")
     fit = r.doc["fit"]
-    table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2 (-)", "RMSE (gain unit)", "max error (gain unit)"],
-           [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}", fit[g]["r2"], fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
+    table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2 (-)", "RMSE (gain unit)",
+                                                  "max error (gain unit)"],
+           [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}", fit[g]["r2"],
+             fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
            "Fit of the surfaces to the optimised points")
     if r.validation is not None:
         result = r.validation

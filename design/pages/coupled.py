@@ -72,13 +72,15 @@ def _comparison_page(out, r: CoupledResult) -> None:
     ax = fig.add_subplot(gs[2])
     mc = r.montecarlo
     if mc:
-        mrows = [[k.split("/")[0], k.split("/")[1], f"{100 * s['inside_one_axis']:.1f}", f"{100 * s['inside_coupled']:.1f}",
+        mrows = [[k.split("/")[0], k.split("/")[1], f"{100 * s['inside_one_axis']:.1f}",
+                  f"{100 * s['inside_coupled']:.1f}",
                   f"{s['overshoot_p95_one_axis_deg']:.2f}", f"{s['overshoot_p95_coupled_deg']:.2f}",
                   f"{s['ise_ratio_median']:.3f}", f"{s['ise_ratio_p95']:.3f}",
                   f"{100 * s['x3_error_end_p95_one_axis']:.1f}", f"{100 * s['x3_error_end_p95_coupled']:.1f}"]
                  for k, s in mc["summary"].items() if not k.endswith("/both")]
         _table(ax, ["sensors", "axis", "inside\n1-ax (%)", "inside\ncpl (%)", "P95 overshoot\n1-ax (deg)",
-                    "P95 overshoot\ncpl (deg)", "ISE ratio\nmedian (-)", "ISE ratio\nP95 (-)", "P95 |X3 error|\n1-ax (%)",
+                    "P95 overshoot\ncpl (deg)", "ISE ratio\nmedian (-)", "ISE ratio\nP95 (-)",
+                        "P95 |X3 error|\n1-ax (%)",
                     "P95 |X3 error|\ncpl (%)"], mrows,
                f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants",
                widths=[0.08, 0.07, 0.085, 0.085, 0.12, 0.12, 0.1, 0.1, 0.12, 0.12])

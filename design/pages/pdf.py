@@ -21,7 +21,6 @@ from ..atomic import atomic_write_bytes  # noqa: E402
 from ..fit.paper import PAPER_FIXED_PID  # noqa: E402
 from ..runtime.contract import GAIN_LABELS  # noqa: E402
 
-
 A4 = (8.27, 11.69)
 
 

@@ -71,7 +71,8 @@ def montecarlo_distributions(mc, axes=None):
                             ("end", "end of the run")):
             ax.hist(100 * np.abs(run[f"x3_error_{name}"]), x3_bins, histtype="step", label=label)
         ax.set_yscale("log")  # the few boxes of the tail stay visible
-        ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes (log scale)", title=f"X3 estimate error, {sensors} sensors")
+        ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes (log scale)",
+               title=f"X3 estimate error, {sensors} sensors")
         ax.legend(loc="upper right", fontsize=6.5)
     return axes
 
@@ -100,8 +101,8 @@ def validation_maps(result, axes=None):
         ax.set_title(label)
     worst = result.worst(8)
     axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="k" if norm is not None else "r", ms=9)
-    axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points"
-                      + ("\nblue: below 0, where the gains break the point's tighter Ms bound" if norm is not None else ""))
+    tighter = "\nblue: below 0, where the gains break the point's tighter Ms bound" if norm is not None else ""
+    axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points" + tighter)
     return axes
 
 

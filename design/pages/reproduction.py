@@ -12,9 +12,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ..config import GAIN_NAMES  # noqa: E402
+from ..runtime.contract import AXES
 from .coupled import coupled_page
 from .pdf import A4, GAIN_LABEL, RC, Pdf, para, pid_text, table
-from ..runtime.contract import AXES
 
 
 def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, table2: dict,
@@ -64,12 +64,11 @@ def _figure3_page(out: Pdf, t1: dict, series: pd.DataFrame) -> None:
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout(rect=(0, 0.075, 1, 1))
     para(fig, 0.06, 0.07, "The paper's section 2.4: the loaded box on the roll axis under the fixed PID (Kp N m/rad, "
-          "Ki N m/(rad s), Kd N m s/rad), the robot stepping 15 deg. X estimated from every sample with the empty box's "
-          "X as the prior: least squares (paper eq. 8) and with the null-space refinement (NSS, eq. 9-15). One sample "
-          "has one equation for three unknowns: least squares corrects the prior along the sample's regressor and "
-          "stays wrong, the null-space refinement corrects it along its weights, towards the loaded X (Table 1, next "
-          "page).", size=7.5,
-          width=130)
+          "Ki N m/(rad s), Kd N m s/rad), the robot stepping 15 deg. X estimated from every sample with the empty "
+          "box's X as the prior: least squares (paper eq. 8) and with the null-space refinement (NSS, eq. 9-15). "
+          "One sample has one equation for three unknowns: least squares corrects the prior along the sample's "
+          "regressor and stays wrong, the null-space refinement corrects it along its weights, towards the loaded X "
+          "(Table 1, next page).", size=7.5, width=130)
     out.save(fig)
 
 
@@ -80,9 +79,10 @@ def _table1_page(out: Pdf, t1: dict) -> None:
     rows = [["X_empty", *t1["x_empty"], "", "", "", ""], ["X_loaded", *t1["x_loaded"], "", "", "", ""]]
     for form, label in (("plain", "X_est"), ("nss", "X_est NSS")):
         rows.append([f"{label} ours", *t1[form]["x"], *t1[form]["error_pct"], t1[form]["rmse"]])
-        rows.append([f"{label} paper", *PAPER_TABLE1[form]["x"], *PAPER_TABLE1[form]["error_pct"], PAPER_TABLE1[form]["rmse"]])
-    rows = [[r[0]] + [v if isinstance(v, str) else f"{v + 0.0:.3f}" if abs(v) > 1e-6 or v == 0 else f"{v:.3e}" for v in r[1:]]  # + 0.0: no "-0.000"
-            for r in rows]
+        rows.append([f"{label} paper", *PAPER_TABLE1[form]["x"], *PAPER_TABLE1[form]["error_pct"],
+                     PAPER_TABLE1[form]["rmse"]])
+    cell = lambda v: v if isinstance(v, str) else f"{v + 0.0:.3f}" if abs(v) > 1e-6 or v == 0 else f"{v:.3e}"  # noqa: E731
+    rows = [[r[0]] + [cell(v) for v in r[1:]] for r in rows]  # + 0.0: no "-0.000"
     table(fig.add_axes([0.05, 0.7, 0.9, 0.25]), ["X", "X1\n(1/s^2)", "X2\n(1/s^2)", "X3\n(1/(kg m^2))", "err X1\n(%)",
                                                  "err X2\n(%)", "err X3\n(%)", "RMS error\n(rad/s^2)"],
            rows, f"Table 1: estimator check, values at t = {t1['time_s']:g} s (ours beside the paper's)")
@@ -101,8 +101,8 @@ def _case_page(out: Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | No
     """One case of Table 2 with the adaptive controller (exact sensors): tilt, the box's
     acceleration against the models at the estimated X, the scheduled gains, the torque."""
     from ..config import load_axis
-    from ..studies.table2 import settling_text
     from ..model.plant import box_acceleration
+    from ..studies.table2 import settling_text
 
     cfg = load_axis(axis)
     t = log["time"].to_numpy()
@@ -174,10 +174,11 @@ def _table2_page(out: Pdf, t2: dict) -> None:
                size=6.5)
         d = t2.definitions[axis]
         para(fig, 0.05, 0.5, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
-              f"{d['settle_before_s']:g} s settling with the luggage loaded. Band: {d['band']}. Settling: {d['settling']};"
-              f" 'none': the box never left the band; 'not settled': not back in it when the run ended. Controllers: "
-              "adaptive: our surfaces with the identifying estimator (the product), exact sensors or, 'noisy', IMU "
-              "angle 0.05 deg and gyro 0.25 deg/s with no measured acceleration; adaptive-paper-estimator: our "
+              f"{d['settle_before_s']:g} s settling with the luggage loaded. Band: {d['band']}. Settling: "
+              f"{d['settling']}; 'none': the box never left the band; 'not settled': not back in it when the run "
+              "ended. Controllers: adaptive: our surfaces with the identifying estimator (the product), exact "
+              "sensors or, 'noisy', IMU angle 0.05 deg and gyro 0.25 deg/s with no measured acceleration; "
+              "adaptive-paper-estimator: our "
               "surfaces with the paper's estimator; paper: the paper's surfaces and estimator; fixed: the paper's "
               f"fixed PID {pid_text()}; oracle: gains optimised by the design NLP for the case's true plant; paper, "
               "measured: the paper's Table 2 on the hardware.", size=7.5, width=130)

@@ -1,4 +1,5 @@
-"""The review stage: compute what the reports show, then render them (:mod:`design.pages.axis`, :mod:`design.pages.reproduction`).
+"""The review stage: compute what the reports show, then render them (:mod:`design.pages.axis`,
+:mod:`design.pages.reproduction`).
 
 ``python -m design report`` runs it, ``make reports`` once for every PDF. Everything runs in
 one process on one pool of workers, each result computed once for every report that shows it:
@@ -26,17 +27,17 @@ import pandas as pd
 
 from ..artefacts import REPORTS, SURFACES, Artefacts
 from ..config import load_axis
+from ..runtime.contract import AXES
+from ..runtime.schedule import GainSchedule
 from ..studies.coupled_result import CoupledResult
 from ..studies.montecarlo import MonteCarloResult
-from ..studies.table2 import table2, table2_case, table2_cases
-from .axis import axis_report
-from .reproduction import reproduction_report
 from ..studies.table1 import table1
-from ..runtime.schedule import GainSchedule
-from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
+from ..studies.table2 import table2, table2_case, table2_cases
 from ..studies.validation import dense_config, design_points_in, validate_between
 from ..studies.x1 import X1_FRACTIONS, X1_LEVELS, x1_point
-from ..runtime.contract import AXES
+from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
+from .axis import axis_report
+from .reproduction import reproduction_report
 
 __all__ = ["review"]
 
@@ -52,7 +53,8 @@ def _render(kind: str, *args) -> tuple[str, int]:
 
 
 def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
-           reproduction: bool = False, density: int = 2, n_jobs: int = -1, cache: Path | None = DEFAULT_CACHE) -> list[Path]:
+           reproduction: bool = False, density: int = 2, n_jobs: int = -1,
+               cache: Path | None = DEFAULT_CACHE) -> list[Path]:
     """reports/<axis>.pdf for every axis in ``axes`` (validation between grid points, X1 study,
     Table 2, the Monte Carlo and coupled study read from ``out``) and, with ``reproduction``,
     reports/reproduction.pdf (Table 1 with Figure 3, Table 2 with the adaptive runs, the coupled

@@ -74,9 +74,9 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
     lines = [f"Luggage drawn uniformly: mass {st['mass'][0]:g}-{st['mass'][1]:g} kg, centre of gravity "
              f"{st['cg_depth'][0]:g}-{st['cg_depth'][1]:g} m below the axis, holding torque "
              f"{st['offset'][0]:g} to {st['offset'][1]:g} of the domain's at that load.",
-             f"table2: loading, {r.cfg.experiment.settle:g} s settling, the platform test of Table 2; inside: overshoot "
-             f"<= {env['overshoot_deg']:g} deg and settling <= {env['settling_s']:g} s. stairs: the stair profile of "
-             "the configuration. exact: every sensor exact; noisy: IMU angle 0.05 deg, gyro 0.25 deg/s, no "
+             f"table2: loading, {r.cfg.experiment.settle:g} s settling, the platform test of Table 2; inside: "
+             f"overshoot <= {env['overshoot_deg']:g} deg and settling <= {env['settling_s']:g} s. stairs: the stair "
+             "profile of the configuration. exact: every sensor exact; noisy: IMU angle 0.05 deg, gyro 0.25 deg/s, no "
              "measured angular acceleration. true X: the same runs with the box's true X given to the scheduler. "
              "X3 error: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
              "for the box's true X."]
@@ -155,8 +155,9 @@ def margins_page(out: Pdf, r: AxisInputs) -> None:
     para(fig, 0.05, 0.07, "A crossover's phase margin is 180 deg + arg L wrapped to (-180, 180] (MATLAB's allmargin, "
           "python-control): a negative one where |L| rises through 1 over the pendulum's resonance is no instability "
           "(the closed loop's poles decide, last column); a delay turns L clockwise only, so there it must add "
-          f"360 deg + PM. C: PID with a derivative filter of {1e3 * c.d_filter:g} ms; P: the pendulum of the level's X; "
-          f"lag: the motor's torque lag, {1e3 * c.torque_lag:g} ms; Td: the loop delay, {1e3 * c.delay:g} ms.", size=7)
+          f"360 deg + PM. C: PID with a derivative filter of {1e3 * c.d_filter:g} ms; P: the pendulum of the "
+          f"level's X; lag: the motor's torque lag, {1e3 * c.torque_lag:g} ms; Td: the loop delay, "
+          f"{1e3 * c.delay:g} ms.", size=7)
     out.save(fig)
 
 

@@ -64,8 +64,8 @@ def fit_page(out: Pdf, r: AxisInputs) -> None:
         unit = GAIN_LABEL[g].split(" ", 1)[1]  # "(N m/rad)"
         exact = "\nlookup table: exact to the points table's 10 digits, the colours show rounding" \
             if r.doc["gains"][g].get("model") == "lut" else ""
-        ax.set_title(f"{GAIN_LABEL[g].split(' ')[0]} optimised - surface {unit}: R2 {f['r2']:.4f}, RMSE {f['rmse']:.3g}, "
-                     f"max {f['max_error']:.3g}{exact}", fontsize=7.5)
+        ax.set_title(f"{GAIN_LABEL[g].split(' ')[0]} optimised - surface {unit}: R2 {f['r2']:.4f}, RMSE "
+                     f"{f['rmse']:.3g}, max {f['max_error']:.3g}{exact}", fontsize=7.5)
         xy_labels(ax)
     fig.tight_layout()
     out.save(fig)
@@ -85,7 +85,8 @@ def selection_page(out: Pdf, r: AxisInputs) -> None:
     for k, (gain, entry) in enumerate(selection.items()):
         rows = score_rows(entry)
         chosen = (entry["model"], entry["coordinate"])
-        keep = [x for x in rows if (x["model"], x["coordinate"]) == chosen or x["paper"] or x["ms_violations"] is not None]
+        keep = [x for x in rows if (x["model"],
+                                    x["coordinate"]) == chosen or x["paper"] or x["ms_violations"] is not None]
         keep.sort(key=lambda x: ((x["model"], x["coordinate"]) != chosen, not x["paper"], x["lolo_rms"] or 1e9))
         cells = [[("* " if (x["model"], x["coordinate"]) == chosen else "") + x["model"]
                   + (" (paper)" if x["paper"] else ""), x["coordinate"], pct(x["grid_max"]), pct(x["grid_median"]),

@@ -41,8 +41,14 @@ from typing import NamedTuple
 import numpy as np
 
 from .estimator import MATH_OPS, estimate, estimate_batch, regressor, weights
-from .identifier import (WARMUP_TAUS, IdentifierConstants, identifier_constants, identifier_estimate, identifier_start,
-                         identifier_update)
+from .identifier import (
+    WARMUP_TAUS,
+    IdentifierConstants,
+    identifier_constants,
+    identifier_estimate,
+    identifier_start,
+    identifier_update,
+)
 from .ops import ARRAY
 from .pid import PidConstants, PidState, pid_constants, pid_update
 from .schedule import GainSchedule

@@ -50,7 +50,8 @@ from typing import NamedTuple
 
 from .ops import FLOAT
 
-__all__ = ["TINY", "WARMUP_TAUS", "IdentifierSettings", "IdentifierConstants", "IdentifierState", "identifier_constants",
+__all__ = ["TINY", "WARMUP_TAUS", "IdentifierSettings", "IdentifierConstants", "IdentifierState",
+           "identifier_constants",
            "identifier_start", "identifier_update", "identifier_estimate", "IdentifyingEstimator"]
 
 TINY = 1e-300

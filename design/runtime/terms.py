@@ -1,9 +1,9 @@
 """Surface terms: MATLAB's polyIJ term order and the evaluation of sum c x^i y^j.
 
 ``fit(..., 'polyIJ')`` names its coefficients by ascending total degree and, within one
-degree, by descending power of x (as the paper prints its surfaces, eq. 18-20 and 23-24): poly51 is p00 p10 p01 p20 p11 p30 p21 p40
-p31 p50 p41. The design side fits in this order (:mod:`design.fit.surface`), the runtime
-evaluates in it.
+degree, by descending power of x (as the paper prints its surfaces, eq. 18-20 and 23-24):
+poly51 is p00 p10 p01 p20 p11 p30 p21 p40 p31 p50 p41. The design side fits in this order
+(:mod:`design.fit.surface`), the runtime evaluates in it.
 """
 
 from __future__ import annotations

@@ -118,7 +118,8 @@ def _one_axis_task(cfg: AxisConfig, doc: dict, x, sensors: str, seed: int, runs,
     prof = cfg.experiment_profile()
     log = simulate_batch(PlantSetup.from_config(cfg, x), ctrl, tilt or prof, prof.end + cfg.experiment.after, dt,
                          sensors=SENSORS[sensors], seed=seed, runs=runs)
-    out = {**_metrics(cfg, log.time, log.theta, prof), **_x3_errors(log.time_coarse, log.x_filtered[:, 2], x[2], prof.start)}
+    out = {**_metrics(cfg, log.time, log.theta, prof), **_x3_errors(log.time_coarse, log.x_filtered[:, 2], x[2],
+                                                                    prof.start)}
     if series is not None:
         out["series"] = {"time": log.time[::10].tolist(), "theta": log.theta[::10, series].tolist()}
     return out
@@ -191,7 +192,8 @@ def _batches(cases: GimbalBoxes, mc: GimbalBoxes | None, which: str, sensors: st
     if sensors == "exact":
         both = _concat(cases, mc)
         runs = [0] * cases.n + list(range(mc.n))
-        return [(both.select(range(lo, min(lo + chunk, both.n))), 0, runs[lo:lo + chunk]) for lo in range(0, both.n, chunk)]
+        return [(both.select(range(lo, min(lo + chunk, both.n))), 0, runs[lo:lo + chunk]) for lo in range(0, both.n,
+                                                                                                          chunk)]
     return [(cases, 0, [0] * cases.n)] + [(mc.select(range(lo, min(lo + chunk, mc.n))), mc_seed,
                                            list(range(lo, min(lo + chunk, mc.n)))) for lo in range(0, mc.n, chunk)]
 
@@ -208,7 +210,8 @@ def _tasks(cc, cfgs, docs, cases: GimbalBoxes, mc: GimbalBoxes | None, mc_seed: 
             for k, (boxes, seed, runs) in enumerate(_batches(cases, mc, which, sensors, mc_seed, cc.chunk)):
                 extra = {"series": series} if k == 0 and sensors == "exact" and name in ("coupled", "one") else {}
                 if kind == "coupled":
-                    tasks.append(((name, sensors, None, k), delayed(_coupled_task)(boxes, cfgs, docs, sensors, seed, runs,
+                    tasks.append(((name, sensors, None, k), delayed(_coupled_task)(boxes, cfgs, docs, sensors, seed,
+                                                                                   runs,
                                                                                     **kwargs, **extra)))
                     continue
                 x = dict(zip(AXES, locked_x(boxes.params)))
@@ -256,7 +259,8 @@ def _decompose(fig: dict, names, tilts: dict, cfgs: dict) -> list:
             fmt = {"tilt": math.degrees(tilts[a].held()), "own": cfgs[a].scenario.tilt_deg}
             x3 = {"one_axis": fig["one", a]["x3_error_end"][j], "coupled": fig["coupled", a]["x3_error_end"][j],
                   "coupled_without_pivot": fig["coupled-h0", a]["x3_error_end"][j]}
-            out.append({"case": case, "axis": a, "ise_ratio": cpl / one, "parts": {k: v / one for k, v in parts.items()},
+            out.append({"case": case, "axis": a, "ise_ratio": cpl / one, "parts": {k: v / one for k,
+                                                                                   v in parts.items()},
                         "x3_error_end": x3, "own_platform_ratio": fig[f"coupled-own-{a}", a]["ise"][j] / one,
                         "joint_tilt_deg": fmt["tilt"], "cause": main_part, **explain(main_part, sign, fmt)})
     return out
@@ -288,11 +292,16 @@ def _mc_summary(draws: dict, mc: GimbalBoxes, tol: float) -> dict:
                 "overshoot_max_one_axis_deg": float(np.max(one["overshoot_deg"])),
                 "overshoot_max_coupled_deg": float(np.max(cpl["overshoot_deg"])),
                 "overshoot_increase_p95_deg": _pct(rise, 95), "overshoot_increase_max_deg": float(rise.max()),
-                "settling_p95_one_axis_s": _pct(one["settling_s"], 95), "settling_p95_coupled_s": _pct(cpl["settling_s"], 95),
-                "ise_ratio_median": _pct(ratio, 50), "ise_ratio_p95": _pct(ratio, 95), "ise_ratio_max": float(ratio.max()),
-                "ise_ratio_min": float(ratio.min()), "ise_ratio_within_tolerance": float(np.mean(np.abs(ratio - 1) <= tol)),
-                "ise_ratio_median_by_offset_side": {"positive_x2": _pct(ratio[side > 0], 50) if np.any(side > 0) else None,
-                                                    "negative_x2": _pct(ratio[side < 0], 50) if np.any(side < 0) else None},
+                "settling_p95_one_axis_s": _pct(one["settling_s"], 95),
+                    "settling_p95_coupled_s": _pct(cpl["settling_s"], 95),
+                "ise_ratio_median": _pct(ratio, 50), "ise_ratio_p95": _pct(ratio, 95),
+                    "ise_ratio_max": float(ratio.max()),
+                "ise_ratio_min": float(ratio.min()),
+                    "ise_ratio_within_tolerance": float(np.mean(np.abs(ratio - 1) <= tol)),
+                "ise_ratio_median_by_offset_side": {"positive_x2": _pct(ratio[side > 0],
+                                                                        50) if np.any(side > 0) else None,
+                                                    "negative_x2": _pct(ratio[side < 0],
+                                                                        50) if np.any(side < 0) else None},
                 "x3_error_end_p95_one_axis": _pct(np.abs(one["x3_error_end"]), 95),
                 "x3_error_end_p95_coupled": _pct(np.abs(cpl["x3_error_end"]), 95),
                 "physical_only": {"runs": int(phys.sum()), "inside_one_axis": float(ins["one"][phys].mean()),
@@ -314,7 +323,8 @@ def _mc_summary(draws: dict, mc: GimbalBoxes, tol: float) -> dict:
 
 def _bodies(b: GimbalBoxes) -> dict:
     xp, xr = locked_x(b.params)
-    return {"params": b.params.T.tolist(), "luggage_mass": b.luggage_mass.tolist(), "central_moments": b.central.T.tolist(),
+    return {"params": b.params.T.tolist(), "luggage_mass": b.luggage_mass.tolist(),
+            "central_moments": b.central.T.tolist(),
             "height_cut": b.height_cut.tolist(), "luggage_moments": b.luggage_moments.T.tolist(),
             "physical": b.physical.tolist(), "x_pitch_axis": b.x_pitch.T.tolist(), "x_roll_axis": b.x_roll.T.tolist(),
             "x_pitch_locked": xp.T.tolist(), "x_roll_locked": xr.T.tolist()}
@@ -348,7 +358,8 @@ def run(runs: int | None = None, seed: int | None = None, n_jobs: int = -1, mont
     mc_out = {}
     if mc is not None:
         mc_out = {"runs": mc.n, "seed": mc_seed, "non_physical": int(np.sum(~mc.physical)),
-                  "luggage_not_realizable": int(np.sum(~mc.luggage_realizable)), "height_cut": int(np.sum(mc.height_cut)),
+                  "luggage_not_realizable": int(np.sum(~mc.luggage_realizable)),
+                      "height_cut": int(np.sum(mc.height_cut)),
                   **_mc_summary({k: v for k, v in draws.items() if _VARIANTS[k[0]][3] == "all"}, mc, cc.ise_tolerance),
                   "bodies": _bodies(mc)}
     cs = res["coupled", "exact", None, 0]["series"]

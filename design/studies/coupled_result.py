@@ -7,10 +7,8 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-
 from ..fit.paper import TABLE2_ENVELOPE
 from ..model.coupled import AXES
-
 
 PARTS = ("geometry", "estimation", "pivot", "rest")
 """The coupled ISE's excess over the one-axis one, split by runs that remove one cause after the other."""
@@ -102,9 +100,11 @@ class CoupledResult:
             why = ("the regressor's one-axis pivot terms" if pivot <= 0.05 else
                    f"the regressor's one-axis pivot terms and its gravity about an untilted axis (without the pivot "
                    f"still {100 * pivot:.0f} %, {wn['case']})")
-            parts.append(f"{a}: X3 estimate at the end of the run off by up to {100 * w['x3_error_end']['coupled']:+.0f} % "
-                         f"({w['case']}) on the coupled plant against {100 * wo['x3_error_end']['one_axis']:+.1f} % on the "
-                         f"one-axis one; with no pivot height in plant and estimator {100 * wn['x3_error_end']['coupled_without_pivot']:+.0f} %: "
+            parts.append(f"{a}: X3 estimate at the end of the run off by up to "
+                         f"{100 * w['x3_error_end']['coupled']:+.0f} % "
+                         f"({w['case']}) on the coupled plant against {100 * wo['x3_error_end']['one_axis']:+.1f} % "
+                         "on the one-axis one; with no pivot height in plant and estimator "
+                         f"{100 * wn['x3_error_end']['coupled_without_pivot']:+.0f} %: "
                          f"{why}")
         return ("Estimator (exact sensors): " + "; ".join(parts) + ". The estimate stays off at rest (directional "
                 "forgetting keeps what the motion taught) and schedules the next motion's gains. The design would need "
@@ -128,7 +128,8 @@ class CoupledResult:
             lines.append(f"{r['case']:11s} {r['axis']:5s} {r['sensors']:7s} {o['overshoot_deg']:7.2f} "
                          f"{c['overshoot_deg']:7.2f} {o['settling_s']:6.2f} {c['settling_s']:6.2f} {o['ise']:10.3e} "
                          f"{c['ise']:10.3e} {r['ise_ratio']:6.3f}  {'yes' if r['inside'] else 'NO':6s}  "
-                         f"{'yes' if r['ise_ok'] else 'NO':6s}  {100 * o['x3_error_end']:7.1f} {100 * c['x3_error_end']:7.1f}")
+                         f"{'yes' if r['ise_ok'] else 'NO':6s}  {100 * o['x3_error_end']:7.1f} "
+                         f"{100 * c['x3_error_end']:7.1f}")
         lines.append(f"\nThe excess ISE (coupled - one-axis, / one-axis, exact sensors), split: {', '.join(PARTS)}; "
                      "other platform axis still: coupled / one-axis with only this axis's platform motion")
         for d in self.decomposition:
@@ -143,7 +144,8 @@ class CoupledResult:
         if mc:
             lines.append(f"\nMonte Carlo, Table 2 on {mc['runs']} random boxes (seed {mc['seed']}, the same luggage "
                          f"and noise as the one-axis runs); {mc['non_physical']} of them not a real rigid body (the "
-                         f"draws' J against their CG), {mc['luggage_not_realizable']} not a rigid parcel on the empty box")
+                         f"draws' J against their CG), {mc['luggage_not_realizable']} not a rigid parcel on the "
+                         "empty box")
             lines.append(f"  {'sensors':7s} {'axis':5s} {'inside 1-axis':>14s} {'coupled':>8s} {'P95 ovs 1-axis':>15s}"
                          f" {'coupled':>8s} {'ISE ratio med':>14s} {'P95':>6s} {'max':>6s} {'within tol':>11s}"
                          f" {'P95 |X3 err| 1-axis':>20s} {'coupled':>8s}")
@@ -153,23 +155,27 @@ class CoupledResult:
                     lines.append(f"  {sensors:7s} both  {100 * s['inside_both_one_axis']:13.1f}% "
                                  f"{100 * s['inside_both_coupled']:7.1f}%   (both axes of a box inside)")
                     continue
-                lines.append(f"  {sensors:7s} {axis:5s} {100 * s['inside_one_axis']:13.1f}% {100 * s['inside_coupled']:7.1f}%"
+                lines.append(f"  {sensors:7s} {axis:5s} {100 * s['inside_one_axis']:13.1f}% "
+                             f"{100 * s['inside_coupled']:7.1f}%"
                              f" {s['overshoot_p95_one_axis_deg']:15.2f} {s['overshoot_p95_coupled_deg']:8.2f}"
                              f" {s['ise_ratio_median']:14.3f} {s['ise_ratio_p95']:6.3f} {s['ise_ratio_max']:6.3f}"
-                             f" {100 * s['ise_ratio_within_tolerance']:10.1f}% {100 * s['x3_error_end_p95_one_axis']:19.1f}%"
+                             f" {100 * s['ise_ratio_within_tolerance']:10.1f}%"
+                             f" {100 * s['x3_error_end_p95_one_axis']:19.1f}%"
                              f" {100 * s['x3_error_end_p95_coupled']:7.1f}%")
             for key, s in mc["summary"].items():
                 if key.endswith("/both"):
                     continue
                 side = s["ise_ratio_median_by_offset_side"]
                 fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
-                lines.append(f"  {key:13s} overshoot coupled - one-axis: P95 {s['overshoot_increase_p95_deg']:+.2f}, max "
-                             f"{s['overshoot_increase_max_deg']:+.2f} deg; ISE ratio median by the luggage's side: X2 > 0 "
+                lines.append(f"  {key:13s} overshoot coupled - one-axis: P95 "
+                             f"{s['overshoot_increase_p95_deg']:+.2f}, max {s['overshoot_increase_max_deg']:+.2f} deg; "
+                             f"ISE ratio median by the luggage's side: X2 > 0 "
                              f"{fmt(side['positive_x2'])}, X2 < 0 {fmt(side['negative_x2'])}")
             for a in AXES:
                 g, e = mc["split"][a]["after_geometry"], mc["split"][a]["after_geometry_and_estimation"]
-                lines.append(f"  exact {a:5s} coupled / one-axis ISE at the tilt the joint cancels: median {g['median']:.3f}, "
-                             f"P95 {g['p95']:.3f}; and both with the true X: median {e['median']:.3f}, P95 {e['p95']:.3f}, "
+                lines.append(f"  exact {a:5s} coupled / one-axis ISE at the tilt the joint cancels: median "
+                             f"{g['median']:.3f}, P95 {g['p95']:.3f}; and both with the true X: median "
+                             f"{e['median']:.3f}, P95 {e['p95']:.3f}, "
                              f"max {e['max']:.3f}")
         return "\n".join(lines)
 

@@ -35,12 +35,12 @@ from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text
 from ..config import AxisConfig, load_axis
 from ..fit.paper import TABLE2_ENVELOPE
+from ..model.luggage import Draws, changed_luggage, draw_luggage
+from ..model.scenario import response_metrics
+from ..runtime.contract import AXES
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
-from ..model.scenario import response_metrics
-from ..model.luggage import Draws, changed_luggage, draw_luggage
 from .simulate import EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
-from ..runtime.contract import AXES
 
 __all__ = ["AxisMonteCarlo", "MonteCarloResult", "run", "run_adaptive", "summary", "summary_table", "main"]
 
@@ -172,9 +172,11 @@ def run(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None, seed: int
     cfgs, docs, draws, seeds = _study(axes, surfaces, runs, seed)
     tasks = _tasks(cfgs, docs, draws, seeds[cfgs[0].axis], chunk)
     results = _execute(tasks, n_jobs, backend)
-    gains = {c.axis: np.array(sum((r for (a, n, _), r in sorted(results.items()) if a == c.axis and n == "oracle-gains"),
+    gains = {c.axis: np.array(sum((r for (a, n, _),
+                                   r in sorted(results.items()) if a == c.axis and n == "oracle-gains"),
                                   [])).T for c in cfgs}
-    oracle = [((c.axis, "table2/exact/oracle", lo), _oracle_task(c, docs[c.axis], draws[c.axis], gains[c.axis], lo, chunk,
+    oracle = [((c.axis, "table2/exact/oracle", lo), _oracle_task(c, docs[c.axis], draws[c.axis], gains[c.axis], lo,
+                                                                 chunk,
                                                                  seeds[c.axis]))
               for c in cfgs for lo in range(0, draws[c.axis].x.shape[1], chunk)]
     results.update(_execute(oracle, n_jobs, backend))
@@ -232,7 +234,8 @@ def summary(per_run: dict) -> dict:
         for sensors in SENSORS:
             r = per_run[f"{scenario}/{sensors}/adaptive"]
             t = per_run[f"{scenario}/{sensors}/true-x"]
-            s = {"overshoot_p95_deg": _pct(r["overshoot_deg"], 95), "overshoot_max_deg": float(np.max(r["overshoot_deg"])),
+            s = {"overshoot_p95_deg": _pct(r["overshoot_deg"], 95),
+                 "overshoot_max_deg": float(np.max(r["overshoot_deg"])),
                  "overshoot_p95_true_x_deg": _pct(t["overshoot_deg"], 95),
                  "x3_error_end_median": _pct(np.abs(r["x3_error_end"]), 50),
                  "x3_error_end_p95": _pct(np.abs(r["x3_error_end"]), 95),

@@ -14,10 +14,10 @@ import numpy as np
 import pandas as pd
 
 from ..config import AxisConfig
-from ..model.loop import margins, sensitivity_peak
 from ..fit.paper import TABLE2_ENVELOPE
-from ..runtime.schedule import GainSchedule
 from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
+from ..model.loop import margins, sensitivity_peak
+from ..runtime.schedule import GainSchedule
 
 __all__ = ["Criterion", "Limit", "MS_TOLERANCE", "COST_LIMIT_PCT", "SETTLE_LIMIT_S", "X3_ERROR_LIMITS", "criteria",
            "robust_ms", "level_margins"]

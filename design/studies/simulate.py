@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..model import plant
 from ..config import PlantConfig
+from ..model import plant
 from ..model.integrate import rk4_step
-from ..runtime.estimator import MATH_OPS
 from ..runtime.controller import controller_constants
+from ..runtime.estimator import MATH_OPS
 from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
 

@@ -10,11 +10,11 @@ import math
 
 import numpy as np
 
-from ..model import plant
 from ..config import PlantConfig
 from ..fit.paper import PAPER_FIXED_PID
-from ..runtime.estimator import estimate_batch, regressor
+from ..model import plant
 from ..model.scenario import PlatformProfile
+from ..runtime.estimator import estimate_batch, regressor
 from .simulate import FixedGainController, PlantSetup, simulate
 
 __all__ = ["TABLE1", "PAPER_TABLE1", "table1", "main"]

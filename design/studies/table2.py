@@ -19,12 +19,13 @@ import pandas as pd
 from ..artefacts import SURFACES, Artefacts
 from ..config import AxisConfig, load_axis
 from ..fit.paper import PAPER_FIXED_PID, PAPER_TABLE2, TABLE2_ENVELOPE
-from ..runtime.controller import AdaptiveController
 from ..model.scenario import band_status, response_metrics
-from .simulate import EXACT, NOISY, FixedGainController, PlantSetup, simulate
 from ..runtime.contract import AXES
+from ..runtime.controller import AdaptiveController
+from .simulate import EXACT, NOISY, FixedGainController, PlantSetup, simulate
 
-__all__ = ["CONTROLLERS", "RUNS", "Table2Result", "run_case", "estimation_errors", "oracle_gains", "table2", "table2_case",
+__all__ = ["CONTROLLERS", "RUNS", "Table2Result", "run_case", "estimation_errors", "oracle_gains", "table2",
+           "table2_case",
            "table2_cases", "settling_text", "main"]
 
 CONTROLLERS = ("adaptive", "adaptive-paper-estimator", "paper", "fixed", "oracle")

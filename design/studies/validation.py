@@ -20,8 +20,8 @@ from ..config import AxisConfig
 from ..model.loop import margins, sensitivity_peak
 from ..runtime.domain import refine_levels
 from ..runtime.schedule import GainSchedule
-from ..tuning.sweep import DEFAULT_CACHE, sweep
 from ..tuning.problem import PointResult, SolveFailure, TuningProblem
+from ..tuning.sweep import DEFAULT_CACHE, sweep
 
 POINT_FIELDS = [f.name for f in dataclasses.fields(PointResult)]
 
@@ -123,7 +123,8 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
                      "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved,
                      "meets_ms": meets,
-                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": abs(margins(*ks, r.x1, r.x3, c).phase_margin_deg)})
+                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": abs(margins(*ks, r.x1, r.x3,
+                                                                                                 c).phase_margin_deg)})
     out = pd.DataFrame(rows)
     return ValidationResult(out, density, int(out["resolved"].sum()))
 

@@ -56,7 +56,8 @@ def x1_point(cfg: AxisConfig, level: int, frac: float, factors=X1_FACTORS,
 
 
 def x1_sensitivity(cfg: AxisConfig, factors=X1_FACTORS, levels=X1_LEVELS, fractions=X1_FRACTIONS,
-                   problem: TuningProblem | None = None, n_jobs: int = 1, design: pd.DataFrame | None = None) -> pd.DataFrame:
+                   problem: TuningProblem | None = None, n_jobs: int = 1,
+                       design: pd.DataFrame | None = None) -> pd.DataFrame:
     """Optimised gains with X1 scaled by ``factors`` at a few grid points.
 
     The paper does not schedule on X1 (its regressor sin(theta) ~ 0 makes it unobservable);

@@ -26,14 +26,20 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 import numpy as np
 
-from ..model.closedloop import (
-    CASADI_OPS, LAYOUT, STATES, closed_loop_rhs, initial_state, objective_terms, scenario_params
-)
 from ..config import GAIN_NAMES, AxisConfig
+from ..model.closedloop import (
+    CASADI_OPS,
+    LAYOUT,
+    STATES,
+    closed_loop_rhs,
+    initial_state,
+    objective_terms,
+    scenario_params,
+)
 from ..model.integrate import rk4_step
-from .jit import compiled
 from ..model.loop import is_stable, loop_response, margins, sensitivity_peak
 from ..model.scenario import response_metrics
+from .jit import compiled
 
 __all__ = ["TuningProblem", "PointResult", "SolveFailure", "SolveInterrupted", "SUCCESS_STATUSES", "IPOPT_DEFAULTS",
            "fingerprint",

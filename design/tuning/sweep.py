@@ -34,10 +34,10 @@ import numpy as np
 import pandas as pd
 
 from .. import stages
-from ..parallel import workers
 from ..atomic import atomic_write_text
-from ..model.closedloop import scenario_params
 from ..config import AxisConfig
+from ..model.closedloop import scenario_params
+from ..parallel import workers
 from ..parallel.progress import Progress
 from .problem import PointResult, SolveFailure, TuningProblem, fingerprint
 
@@ -272,7 +272,8 @@ class _Run:
                                for chain in self.chains[c.axis, level][0]))
         seeds = {(c.axis, level): self._seed(c, level) for c, level in self.levels}
         self._collect(parallel(self._task(c, level, chain, seeds[c.axis, level])
-                               for c, level in self.levels for side in self.sides for chain in self.chains[c.axis, level][side]))
+                               for c, level in self.levels for side in self.sides for chain in self.chains[c.axis,
+                                                                                                           level][side]))
         if MIRROR_X2:
             self._mirror()
 
