@@ -4,7 +4,7 @@ The C is built with the machine's compiler and the firmware's flags (every warni
 design.firmware.driver.WARNINGS), in double and in float (GIMBAL_FLOAT32), with every schedule at
 once in one translation unit: the committed surfaces/pitch.h and roll.h, the paper's
 polynomial documents and a document with a polynomial in 1/X3, exported here. A missing
-compiler fails these tests. Tolerances (issue 13): double gains 1e-12 relative and torques
+compiler fails these tests. Tolerances: double gains 1e-12 relative and torques
 1e-9 N m; float gains 1e-5 relative and torques 1e-4 of the torque limit. Run with -s to see
 the measured differences (double: none at all, the arithmetic is the same).
 

@@ -56,7 +56,7 @@ def test_per_level_ms_bound_is_linear_in_x3_between_levels():
 def test_torque_limit_message_gives_holding_torque():
     data = _data()
     data["plant"]["torque_limit"] = 0.8
-    with pytest.raises(ConfigError, match=r"holding torque 0\.928"):  # 9.5 / 10.32 (PAPER.md §5)
+    with pytest.raises(ConfigError, match=r"holding torque 0\.928"):  # 9.5 / 10.32 (docs/method.md §5)
         config_from_dict(data)
 
 

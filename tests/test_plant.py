@@ -11,14 +11,14 @@ from design.model.scenario import PlatformProfile, quintic
 
 
 def test_table1_x_from_physical():
-    # PAPER.md §4 (Table 1): empty and loaded roll box
+    # docs/method.md §4 (Table 1): empty and loaded roll box
     empty = plant.x_from_physical(plant.PendulumParams(0.718, 0.0642, 0.0, 0.0102))
     loaded = plant.x_from_physical(plant.PendulumParams(5.718, 0.0683, 0.007, 0.0588))
     np.testing.assert_allclose(empty, [-44.333, 0.0, 98.039], atol=5e-4)
     np.testing.assert_allclose(loaded, [-65.156, -6.678, 17.007], atol=5e-4)
     back = plant.physical_from_x(loaded, mass=5.718)
     assert (back.cp, back.ch, back.inertia) == pytest.approx((0.0683, 0.007, 0.0588), rel=1e-12)
-    # holding torque M g CH = -X2/X3 (PAPER.md §1)
+    # holding torque M g CH = -X2/X3 (docs/method.md §1)
     assert plant.holding_torque(loaded[1], loaded[2]) == pytest.approx(5.718 * 9.81 * 0.007, rel=1e-12)
 
 

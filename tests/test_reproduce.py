@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_table1_estimates_to_every_printed_digit(table1):
-    # Table 1 of the paper (PAPER.md §4)
+    # Table 1 of the paper (docs/method.md §4)
     assert np.round(table1["plain"]["x"], 3).tolist() == [-44.333, -33.351, 84.945]
     assert np.round(table1["nss"]["x"], 3).tolist() == [-64.552, -6.740, 17.164]
     assert np.round(table1["nss"]["error_pct"], 3).tolist() == [0.928, 0.925, 0.925]

@@ -101,7 +101,7 @@ print(json.dumps({"gains": gains, "torques": torques, "modules": sorted(m.split(
 # Estimator
 
 def test_table1_steady_state_single_sample():
-    # PAPER.md §4: at steady state theta = 0, Tm = M g CH = 0.3927 N m, theta'' = 0;
+    # docs/method.md §4: at steady state theta = 0, Tm = M g CH = 0.3927 N m, theta'' = 0;
     # plain gives [-44.333, -33.353, 84.943], NSS (w = [1.5, 0.5, 6]) [-64.552, -6.740, 17.164]
     tm = -X_LOADED_T1[1] / X_LOADED_T1[2]
     assert tm == pytest.approx(0.3927, abs=5e-5)
@@ -150,12 +150,12 @@ def test_memoryless_form_matches_accumulated_form(rng, weighted):
                                                                                                               accs))])
     np.testing.assert_allclose(fast, oracle, rtol=1e-7, atol=1e-7)
     np.testing.assert_allclose(estimate_batch(X_EMPTY_T1, ns, accs, ws), fast, rtol=1e-10, atol=1e-10)
-    # the estimate fits every sample exactly: N^T X_est = theta'' (PAPER.md §2)
+    # the estimate fits every sample exactly: N^T X_est = theta'' (docs/method.md §2)
     np.testing.assert_allclose(np.sum(ns * fast, axis=1), accs, atol=1e-9)
 
 
 def test_estimator_at_orthogonal_or_zero_weights():
-    """w^T N = 0 makes the refinement undefined (PAPER.md §2): least squares instead, which
+    """w^T N = 0 makes the refinement undefined (docs/method.md §2): least squares instead, which
     fits the sample along N; w^T N != 0 corrects along w. Both fit theta'' exactly."""
     n = np.array([0.0, 1.0, 0.0])       # zero torque: N = [0, 1, 0]
     e = 3.0 - n @ X_EMPTY_T1
@@ -170,7 +170,7 @@ def test_estimator_at_orthogonal_or_zero_weights():
 
 
 def test_mirrored_luggage_gives_mirrored_estimate():
-    """CH -> -CH with signed-torque weights: X2 -> -X2, X1 and X3 unchanged (PAPER.md §3:
+    """CH -> -CH with signed-torque weights: X2 -> -X2, X1 and X3 unchanged (docs/method.md §3:
     X2 = -7.569 and +7.569 at steady state with the roll weights of eq. 26)."""
     doc = json.loads((ROOT / "surfaces" / "roll.json").read_text())
     factors = weight_factors(doc["estimator"])
@@ -307,7 +307,7 @@ def test_paper_schedule_matches_printed_polynomial():
     s = GainSchedule.load(ROOT / "surfaces" / "paper" / "pitch.json")
     x2, x3 = 2.0, 8.0
     x, y = x2 / 4.610, (x3 - 8.446) / 1.412
-    # paper eq. 18 (signs restored, PAPER.md §6)
+    # paper eq. 18 (signs restored, docs/method.md §6)
     p = (2.376 - 0.0426 * x - 0.257 * y + 2.315 * x**2 + 0.02246 * x * y + 0.05377 * x**3 - 0.6863 * x**2 * y
          - 0.6768 * x**4 + 0.01042 * x**3 * y - 0.01188 * x**5 + 0.3795 * x**4 * y)
     assert s.gains(x2, x3)[0] == pytest.approx(p, rel=1e-12)

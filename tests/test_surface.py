@@ -10,7 +10,7 @@ from design.fit.surface import Normalisation, fit_surface, poly_terms
 
 def test_term_order_matches_matlab():
     # MATLAB Curve Fitting Toolbox coefficient names of poly51 / poly45 / poly43, as the
-    # paper prints them (PAPER.md §6): ascending total degree, descending power of x.
+    # paper prints them (docs/method.md §6): ascending total degree, descending power of x.
     names = lambda model: [f"p{i}{j}" for i, j in poly_terms(model)]  # noqa: E731
     assert names("poly51") == "p00 p10 p01 p20 p11 p30 p21 p40 p31 p50 p41".split()
     assert names("poly45") == ("p00 p10 p01 p20 p11 p02 p30 p21 p12 p03 p40 p31 p22 p13 p04 "
@@ -36,7 +36,7 @@ def test_normalisation_reproduces_paper_constants(axis, x_std, y_mean, y_std):
     assert norm.x_std == pytest.approx(x_std, abs=0.5 * 10 ** (np.floor(np.log10(x_std)) - 3))
     assert norm.y_mean == pytest.approx(y_mean, abs=0.5 * 10 ** (np.floor(np.log10(y_mean)) - 3))
     assert norm.y_std == pytest.approx(y_std, abs=0.5 * 10 ** (np.floor(np.log10(y_std)) - 3))
-    # MATLAB's std is the N-1 form; the N form would print 4.601 / 1.409 (PAPER.md §6)
+    # MATLAB's std is the N-1 form; the N form would print 4.601 / 1.409 (docs/method.md §6)
     assert np.std(x2) != pytest.approx(x_std, abs=5e-4)
 
 
@@ -87,7 +87,7 @@ def test_paper_normalisation_is_the_grid_s_to_the_printed_digits():
 
 
 @pytest.mark.parametrize("axis, ranges", [
-    # PAPER.md §6 sanity check of the restored signs over the grid
+    # docs/method.md §6 sanity check of the restored signs over the grid
     ("pitch", {"kp": ("2.03", "5.10"), "ki": ("0.048", "0.128"), "kd": ("0.59", "1.14")}),
     ("roll", {"ki": ("0.013", "0.046"), "kd": ("0.11", "0.42")}),
 ])

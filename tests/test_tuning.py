@@ -53,7 +53,7 @@ def test_optimum_symmetric_in_x2(pitch_problem, pitch_cfg):
 
 
 def test_integral_action_at_zero_offset(pitch_problem, roll_problem, pitch_cfg, roll_cfg):
-    """At X2 = 0 the unknown-sign torque keeps Ki well above zero (DESIGN.md)."""
+    """At X2 = 0 the unknown-sign torque keeps Ki well above zero (docs/decisions.md)."""
     for problem, cfg in ((pitch_problem, pitch_cfg), (roll_problem, roll_cfg)):
         r = problem.solve_point(_point(cfg, 0, 0.0))
         assert r.ki > 0.5, cfg.axis

@@ -56,7 +56,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class Grid:
-    """The paper's scheduling grid (paper eq. 16 and 21, PAPER.md §5)."""
+    """The paper's scheduling grid (paper eq. 16 and 21, docs/method.md §5)."""
 
     x3: tuple[float, ...]
     x2_halfwidth: tuple[float, ...]
@@ -81,7 +81,7 @@ class Grid:
 
     @property
     def holding_torque_max(self) -> float:
-        """The largest holding torque in the grid, max a / X3 (N m; PAPER.md §5)."""
+        """The largest holding torque in the grid, max a / X3 (N m; docs/method.md §5)."""
         return max(a / c for a, c in zip(self.x2_halfwidth, self.x3))
 
 

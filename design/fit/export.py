@@ -1,4 +1,4 @@
-"""Export: the surface JSON of DESIGN.md ("The JSON contract", ``surfaces/schema.json``).
+"""Export: the surface JSON (docs/contract.md, ``surfaces/schema.json``).
 
 Output is canonical (fixed key order, Python's shortest round-trip float repr, no
 timestamps), so the same configuration gives byte-identical files, and it is written

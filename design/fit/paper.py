@@ -1,4 +1,4 @@
-"""The paper's published gain surfaces (paper eq. 17-20 and 22-24, signs restored in PAPER.md §6).
+"""The paper's published gain surfaces (paper eq. 17-20 and 22-24, signs restored in docs/method.md §6).
 
 Coefficients are in MATLAB's polyIJ order (:func:`design.fit.surface.poly_terms`), with the
 normalisation constants the paper prints. The roll I surface is printed without its x^3 and

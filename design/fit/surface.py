@@ -1,4 +1,4 @@
-"""Gain surfaces: MATLAB's polyIJ models fitted with ``'Normalize', 'on'`` (PAPER.md §6).
+"""Gain surfaces: MATLAB's polyIJ models fitted with ``'Normalize', 'on'`` (docs/method.md §6).
 
 ``fit(..., 'polyIJ', 'Normalize', 'on')`` centres and scales each input by its mean and
 standard deviation (N-1 normalisation, as MATLAB's ``std``) and fits, by linear least

@@ -1,8 +1,7 @@
 """The closed loop of the design scenario: six channels of one grid point's objective.
 
 Each channel is one closed loop of the axis under a PID with filtered derivative on the
-gyro, with the loop state (theta, omega, Tm, integral, omega_f) (DESIGN.md, "What each grid
-point optimises"; README "How the gains are designed"):
+gyro, with the loop state (theta, omega, Tm, integral, omega_f) (docs/method.md §11):
 
 ======= ============== ========== ========================= ==============================
 channel  plant          platform   model                     starts with

@@ -1,6 +1,6 @@
 """Linearised loop of one axis: frequency response, sensitivity peak, phase margin, stability.
 
-Around the level box (theta = 0, PAPER.md §1 linearised) the loop transfer function is::
+Around the level box (theta = 0, docs/method.md §1 linearised) the loop transfer function is::
 
     L(s) = C(s) P(s) lag(s) exp(-s Td)
     C(s) = Kp + Ki/s + Kd s/(Tf s + 1)      (PID with filtered derivative)

@@ -1,16 +1,16 @@
 """Plant model of one gimbal axis, written once for numpy and CasADi.
 
-One axis of the gimbal is a pendulum (PAPER.md §1, paper eq. 1-4)::
+One axis of the gimbal is a pendulum (docs/method.md §1, paper eq. 1-4)::
 
     theta'' = X1 sin(theta) + X2 cos(theta) + X3 (Tm - Dm alpha')
     X1 = -M g CP / J,   X2 = -M g CH / J,   X3 = 1 / J
 
-The simulated device adds what the motion platform does to the box (DESIGN.md, "The plant
-used for design and validation"): the pivot sits at height ``h`` above the platform's
+The simulated device adds what the motion platform does to the box (docs/method.md §9): the
+pivot sits at height ``h`` above the platform's
 rotation axis and accelerates with the platform angle ``phi(t)``, the motor torque lags the
 command through a first-order current loop and saturates at the torque limit.
 
-Every function here takes an ``ops`` namespace (``NUMPY_OPS`` or ``CASADI_OPS`` of
+Every function here takes an ``ops`` namespace (:data:`NUMPY_OPS` here, or ``CASADI_OPS`` of
 :mod:`design.model.closedloop`) so that the optimiser and the simulator integrate the same
 equations. The estimator's regressor N is the runtime's (:func:`design.runtime.regressor`).
 """
@@ -104,7 +104,7 @@ def model_acceleration(x, theta, torque, alpha_dot, damping, ops=NUMPY_OPS):
 
 def box_acceleration(x, theta, omega, torque, phi, phi_dot, phi_ddot, damping, pivot_height,
                      g=GRAVITY, ops=NUMPY_OPS):
-    """theta'' of the box on the tilting platform (DESIGN.md, "The plant").
+    """theta'' of the box on the tilting platform (docs/method.md §9).
 
     The pivot is ``pivot_height`` above the platform's rotation axis, so the platform angle
     ``phi`` accelerates it with (a_x, a_z) and gravity appears scaled and rotated::

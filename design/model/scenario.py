@@ -1,8 +1,8 @@
 """Motion-platform profiles: the disturbance every design point and simulation sees.
 
 The platform tilts by ``amplitude`` along a quintic ramp (zero velocity and acceleration at
-both ends), holds, and returns along the same ramp (DESIGN.md, "What each grid point
-optimises"). Profiles are plain numpy; the optimiser samples them on its time grid.
+both ends), holds, and returns along the same ramp (docs/method.md §11). Profiles are plain
+numpy; the optimiser samples them on its time grid.
 """
 
 from __future__ import annotations

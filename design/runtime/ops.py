@@ -4,7 +4,7 @@ controller (Python floats) or many at once (numpy arrays of the same shape).
 A kernel computes every branch and picks with ``where``; it never divides by a value that
 could be zero or takes the square root of one that could be negative (``FLOAT`` would raise
 where numpy returns inf or NaN). Both namespaces do the same IEEE arithmetic, so the two
-paths agree to the last bit (tests/test_runtime_batch.py).
+paths agree to the last bit (tests/test_identifier.py::test_batch_controller_equals_single_controllers).
 """
 
 from __future__ import annotations

@@ -365,7 +365,7 @@ def check_file(path) -> list[str]:
 # --------------------------------------------------------------------------------------
 
 class GainSchedule:
-    """Gains of one axis read off the surfaces of a ``gimbal-gain-surface/1`` document.
+    """Gains of one axis read off the surfaces of a surface document (any version of :data:`SCHEMA_IDS`).
 
     The consumer's contract (``surfaces/schema.json``): clamp (X2, X3) into the grid's trapezoid domain,
     then evaluate; a surface is never extrapolated. Every gain is kept inside the design's

@@ -1,6 +1,6 @@
 """The coupled gimbal: both axes on one 2-DOF rigid-body model, to test the decoupling assumption.
 
-The paper designs each axis as an independent pendulum (PAPER.md §1) and tests both at once
+The paper designs each axis as an independent pendulum (docs/method.md §1) and tests both at once
 (§4). Here the outer (pitch) frame turns on the robot about the robot's y axis, the inner
 (roll) frame turns in it about the outer frame's x axis, the box with its luggage sits in the
 inner frame; both joint axes pass through the gimbal centre, ``pivot_height`` above the

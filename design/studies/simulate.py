@@ -43,7 +43,7 @@ class Luggage:
 
 @dataclass(frozen=True)
 class PlantSetup:
-    """The simulated device of one axis (DESIGN.md, "The plant used for design and validation"):
+    """The simulated device of one axis (docs/method.md §9):
     the true X (one box: 3 floats; a batch: an array (3, n)), the plant's damping, torque
     limit and lag, and pivot height, and a load change if any."""
 

@@ -19,16 +19,16 @@ from .simulate import FixedGainController, PlantSetup, simulate
 
 __all__ = ["TABLE1", "PAPER_TABLE1", "table1", "main"]
 
-# Paper §2.4 and Table 1 (PAPER.md §4): roll axis, loaded box, fixed PID, 15 deg robot step.
+# Paper §2.4 and Table 1 (docs/method.md §4): roll axis, loaded box, fixed PID, 15 deg robot step.
 TABLE1 = {
     "empty": plant.PendulumParams(mass=0.718, cp=0.0642, ch=0.0, inertia=0.0102),
     "loaded": plant.PendulumParams(mass=5.718, cp=0.0683, ch=0.007, inertia=0.0588),
     "pid": PAPER_FIXED_PID,
     "damping": 0.02,
     "step_deg": 15.0,
-    "weights": (1.5, 0.5, 6.0),   # the simulation's fixed null-space weights (PAPER.md §3)
+    "weights": (1.5, 0.5, 6.0),   # the simulation's fixed null-space weights (docs/method.md §3)
     # Our reading: the paper's printed plain estimate is passed at about t = 220 s with the PID
-    # on the angle in radians (PAPER.md §4); the steady state differs in the fifth digit.
+    # on the angle in radians (docs/method.md §4); the steady state differs in the fifth digit.
     "duration": 220.0,
     "sample_time": 0.001,
     "step_ramp": 0.01,             # the robot's step, as a 10 ms quintic ramp
@@ -68,7 +68,7 @@ def table1(duration: float | None = None, series: bool = False):
     return (out, keep) if series else out
 
 
-PAPER_TABLE1 = {  # Table 1 as printed (PAPER.md §4)
+PAPER_TABLE1 = {  # Table 1 as printed (docs/method.md §4)
     "plain": {"x": [-44.333, -33.351, 84.945], "error_pct": [31.960, 399.427, 399.479], "rmse": 4.378e-13},
     "nss": {"x": [-64.552, -6.740, 17.164], "error_pct": [0.928, 0.925, 0.925], "rmse": 8.438e-13},
 }

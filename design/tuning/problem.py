@@ -1,6 +1,6 @@
 """Per-point PID tuning: one CasADi NLP per axis, solved by IPOPT at every grid point.
 
-The problem at a plant X = [X1, X2, X3] (DESIGN.md, "What each grid point optimises")::
+The problem at a plant X = [X1, X2, X3] (docs/method.md §11)::
 
     min_K  J(K) = error + effort_weight * effort + noise      (design.model.closedloop)
     s.t.   |1 + L(jw_i)|^2 >= 1 / Ms^2   on a log grid of w_i   (design.model.loop)
