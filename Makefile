@@ -24,10 +24,10 @@ PAPER   := $(foreach a,$(AXES),surfaces/paper/$(a).json)
 HEADERS := $(foreach a,$(AXES),surfaces/$(a).h)
 MC      := reports/montecarlo.json
 COUPLED := reports/coupled.json
-REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf
+REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf reports/overview.png
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces montecarlo coupled reports test bench reproduce check clean distclean
+.PHONY: all help surfaces montecarlo coupled reports test test-fast bench reproduce check clean distclean
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
@@ -70,7 +70,8 @@ reports: $(REPORTS) ## render the review PDFs (axis reports with validation and 
 $(REPORTS) &: $(OURS) $(PAPER) $(TOMLS) $(MC) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis $(AXES) --reproduction
 
-check: $(STAMP) ## validate every surface JSON against the runtime's loader
+check: $(STAMP) ## lint the code (ruff) and validate every surface JSON against the runtime's loader
+	$(PY) -m ruff check design tests
 	$(PY) -m design check surfaces/*.json surfaces/paper/*.json
 
 reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
@@ -79,6 +80,9 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 
 test: $(STAMP) ## run the test suite
 	$(PY) -m pytest -q
+
+test-fast: $(STAMP) ## the quick part of the suite (the tests not marked slow)
+	$(PY) -m pytest -q -m "not slow"
 
 bench: $(STAMP) ## benchmarks (about 10 min): reports/bench.json and a table; not part of `make test`
 	$(PY) -m design bench --out reports/bench.json

@@ -59,3 +59,8 @@ class Artefacts:
     @property
     def reproduction(self) -> Path:
         return self.reports / "reproduction.pdf"
+
+    @property
+    def overview(self) -> Path:
+        """The README's picture."""
+        return self.reports / "overview.png"

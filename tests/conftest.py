@@ -88,6 +88,7 @@ def _table1_command() -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+@pytest.hookimpl(trylast=True)  # after -m has deselected: no background run for a test that will not run
 def pytest_collection_modifyitems(session, config, items):
     """The paper's section 2.4 simulation (220 s of plant, a few seconds of one core) starts
     through its command line as soon as a collected test needs it, beside the others."""

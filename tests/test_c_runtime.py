@@ -112,6 +112,7 @@ def test_committed_headers_are_their_json_exported(axis):
     assert f"static const gimbal_schedule gimbal_schedule_{axis} = {{" in header
 
 
+@pytest.mark.slow
 def test_export_c_command_writes_the_committed_headers_and_refuses_a_bad_file(tmp_path):
     run = subprocess.run([sys.executable, "-m", "design", "export-c", "--out", str(tmp_path), "surfaces/pitch.json",
                           "surfaces/roll.json"], cwd=ROOT, capture_output=True, text=True)
@@ -148,6 +149,7 @@ def _points(schedule: GainSchedule, rng, n: int = N_POINTS):
     return np.concatenate([x2, extra[:, 0]]), np.concatenate([x3, extra[:, 1]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", DOCUMENTS)
 def test_gains_equal_python_inside_and_outside_the_domain(name, documents, libraries, rng):
     schedule = documents[name][0]
@@ -244,6 +246,7 @@ def _tee_run(cfg, documents, libraries, axis, run, case, faults=None):
     return (log, *(np.array(c) for c in tee.commands), tee.python_states)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("run", RUNS)
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_table2_cases_with_the_c_controller(axis, run, documents, libraries):
@@ -267,6 +270,7 @@ def test_table2_cases_with_the_c_controller(axis, run, documents, libraries):
                                        err_msg=f"{where}: {names}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("run", ["adaptive", "adaptive-noisy"])
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_float_controller_driving_the_plant(axis, run, documents, libraries):
@@ -283,6 +287,7 @@ def test_float_controller_driving_the_plant(axis, run, documents, libraries):
     assert d <= 1e-4 * cfg.plant.torque_limit
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("axis, run", [("pitch", "adaptive"), ("roll", "adaptive-noisy")])
 def test_nan_imu_window_holds_the_same_torque(axis, run, documents, libraries):
     cfg = load_axis(axis)
@@ -301,6 +306,7 @@ def test_nan_imu_window_holds_the_same_torque(axis, run, documents, libraries):
 
 @pytest.mark.parametrize("axis, estimator, sensors", [("pitch", "identifying", EXACT), ("roll", "identifying", NOISY),
                                                       ("pitch", "paper", EXACT)])
+@pytest.mark.slow
 def test_batch_of_c_controllers_equals_the_python_batch(axis, estimator, sensors, documents, libraries):
     """gimbal_controller_step_many through CBatchController, as the Monte Carlo drives it."""
     cfg = load_axis(axis)

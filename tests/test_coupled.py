@@ -2,6 +2,7 @@
 conserves energy, and Table 2 on it stays inside the paper's envelope."""
 
 import dataclasses
+import json
 import math
 import subprocess
 import sys
@@ -21,6 +22,8 @@ from design.runtime.controller import BatchController
 from design.runtime.schedule import GainSchedule
 from design.studies import coupled, coupled_result, coupled_sim
 from design.studies.simulate import EXACT, NOISY, PlantSetup, simulate_batch
+
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
 
 
 @pytest.fixture(scope="module")
@@ -275,8 +278,18 @@ def test_coupled_page_and_table(tmp_path):
     assert table.count("\n5kg") == 4 and "pivot" in table and "+20 %" in table
 
 
-def test_cli_has_the_subcommand():
-    out = subprocess.run([sys.executable, "-m", "design", "coupled", "--help"], cwd=ROOT, capture_output=True,
-                         text=True)
-    assert out.returncode == 0, out.stderr
-    assert "--runs" in out.stdout
+@pytest.mark.slow
+def test_the_command_writes_table2_on_both_plants(tmp_path):
+    """`python -m design coupled --no-montecarlo` writes every Table 2 case of both axes, with exact and
+    noisy sensors, on both plants, and prints the comparison."""
+    out = tmp_path / "coupled.json"
+    run = subprocess.run([sys.executable, "-m", "design", "coupled", "--no-montecarlo", "--out", str(out)], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    r = coupled_result.CoupledResult.from_dict(json.loads(out.read_text()))
+    cases = [c.name for c in load_axis("pitch").cases]
+    assert sorted((t["case"], t["axis"], t["sensors"]) for t in r.table2) == sorted(
+        (c, a, s) for c in cases for a in coupled_model.AXES for s in ("exact", "noisy"))
+    assert r.montecarlo == {} and all(t["inside"] for t in r.table2)  # the envelope holds on the coupled plant
+    assert "Coupled 2-DOF gimbal against the one-axis plants" in run.stdout
+    assert all(f"{t['ise_ratio']:6.3f}" in run.stdout for t in r.table2)

@@ -71,6 +71,7 @@ def test_one_estimator_and_a_batch_agree_to_the_bit():
     assert np.all(np.linalg.eigvalsh(cov) > 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sensors", [EXACT, NOISY], ids=["exact", "noisy"])
 def test_batch_controller_equals_single_controllers(sensors):
     """A batch of boxes in simulate_batch gives each box's torques and angles of simulate with
@@ -115,6 +116,7 @@ def test_batch_controller_keeps_absurd_accelerations_in_the_box(estimator):
             np.testing.assert_allclose(x[:, j], one.state.x_filtered, rtol=1e-12 if estimator == "paper" else 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 @pytest.mark.parametrize("sensors", [EXACT, NOISY], ids=["exact", "noisy"])
 def test_a_new_load_is_found_within_two_seconds(axis, sensors):

@@ -33,6 +33,7 @@ def _oracle(kp, ki, kd, x1, x3, c: LoopConstants, w):
     return 1.0 / float(sm), float(pm)  # sm: the Nyquist curve's least distance from -1, 1 / Ms
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_margins_agree_with_python_control(axis):
     """20 grid points of each axis with their optimised gains (surfaces/<axis>_points.csv)."""

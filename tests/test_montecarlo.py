@@ -34,6 +34,7 @@ def test_draws_are_seeded_and_inside_the_domain():
     assert x[1] == pytest.approx(-0.5 * cfg.grid.x2_halfwidth[level], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_a_batch_gives_each_variant_its_figures(monkeypatch):
     """The three controllers on two boxes over a short platform test; the same twice."""
     cfg = load_axis("pitch")

@@ -19,6 +19,8 @@ from design.model.loop import dense_grid, loop_response, sensitivity_peak
 from design.runtime import GainSchedule
 from design.tuning.sweep import sweep
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = json.loads((ROOT / "surfaces" / "schema.json").read_text())
 

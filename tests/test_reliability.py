@@ -15,6 +15,8 @@ import pytest
 from design.cli import main as cli_main
 from design.tuning.problem import TuningProblem
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -15,6 +15,8 @@ from design.runtime import GainSchedule
 from design.studies.table2 import Table2Result
 from design.studies.validation import ValidationResult
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 
 def _text(path) -> str:
     return "\n".join(page.extract_text() for page in PdfReader(str(path)).pages)

@@ -12,6 +12,8 @@ from design.studies import table1 as reproduce
 from design.studies.simulate import Faults
 from design.studies.table2 import run_case
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -98,6 +98,7 @@ def test_held_samples_count_the_unusable_imu_samples_in_a_row(seq):
         assert ctrl.state.held_samples == run
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_closed_loop_recovers_from_dropouts_stuck_encoder_and_saturation(axis):
     import dataclasses

@@ -12,6 +12,8 @@ from design.bench import ScipyProblem, bench_points
 from design.cli import main as cli_main
 from design.tuning.sweep import row_chains, sweep_axes
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
 def test_scipy_baseline_is_the_same_problem(axis, request):

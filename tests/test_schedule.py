@@ -123,6 +123,7 @@ def test_integers_as_json_schema_reads_them():
     assert GainSchedule(doc).gains(1.0, 8.0) == GainSchedule(GOOD).gains(1.0, 8.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", COMMITTED)
 def test_schema_requires_every_field_the_runtime_reads(path):
     """Removing any one field of a committed file that the parser needs makes the schema

@@ -18,6 +18,8 @@ from design.fit.surface import fit_surface, fit_table
 from design.runtime import GainSchedule
 from design.runtime.models import Poly, Table
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

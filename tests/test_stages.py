@@ -10,6 +10,8 @@ from conftest import ROOT
 
 from design import stages
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 ENTRIES = {"points": "design.tuning.sweep", "surfaces": "design.fit.pipeline", "paper": "design.fit.paper",
            "reports": "design.pages.review"}
 

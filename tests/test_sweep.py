@@ -3,10 +3,13 @@
 import dataclasses
 
 import pandas as pd
+import pytest
 from conftest import reduced_config
 
 import design.tuning.sweep
 from design.tuning.sweep import sweep
+
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
 
 
 def test_mirrored_half_rows_equal_solved_ones(monkeypatch):

@@ -8,6 +8,8 @@ import pytest
 from design.model.closedloop import LAYOUT, STATES, initial_state, scenario_params
 from design.tuning.problem import IPOPT_DEFAULTS, SolveFailure, TuningProblem, fingerprint, merged_options
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 
 def _point(cfg, level, frac):
     return cfg.point(level, frac * cfg.grid.x2_halfwidth[level])

@@ -8,6 +8,8 @@ from design.runtime import GainSchedule
 from design.studies.validation import dense_config, design_points_in, validate_between
 from design.tuning.sweep import sweep
 
+pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
+
 
 def test_dense_validation_reuses_the_design_points_and_solves_the_rest(reduced_run, reduced_configs):
     """On a reduced pitch grid (3 levels x 5 points; dense: 5 x 9): the 15 design points enter

@@ -37,6 +37,7 @@ from ..studies.validation import dense_config, design_points_in, validate_betwee
 from ..studies.x1 import X1_FRACTIONS, X1_LEVELS, x1_point
 from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
 from .axis import axis_report
+from .overview import overview_figure
 from .reproduction import reproduction_report
 
 __all__ = ["review"]
@@ -98,6 +99,8 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
                                      mc.axes.get(cfg.axis) if mc else None, t2, coupled))
     if reproduction:
         jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled))
+        overview_figure(files.overview, GainSchedule.load(files.surface("pitch")),
+                        pd.read_csv(files.points("pitch"), keep_default_na=False), logs.get("pitch", {}))
     print(f"[review] validation statistics: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     written, t0 = [], time.perf_counter()
     for path, pages in Parallel(n_jobs=n_jobs)(jobs):

@@ -11,9 +11,8 @@ import numpy as np
 from ..model import plant
 from ..model.bodies import GimbalBoxes
 from ..model.coupled import AXES, CoupledPlant
-from ..model.integrate import rk4_step
 from ..model.scenario import PlatformProfile
-from .simulate import EXACT
+from .simulate import EXACT, sampled_loop
 
 
 @dataclass
@@ -69,13 +68,15 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
     lag = np.array([[cfgs[a].plant.torque_lag] for a in AXES])
     lagged = bool(np.all(lag > 0))
     params = boxes.params
-    state = np.zeros((6, n_box))
     coarse = range(0, steps, every)
     log = CoupledLog(np.arange(steps) * dt, np.empty((steps, 2, n_box)), np.empty((steps, 2, n_box)),
                      np.empty((steps, 2, n_box)), np.arange(0, steps, every) * dt,
                      np.empty((len(coarse), 2, 3, n_box)))
-    for k in range(steps):
+    first: dict = {}
+
+    def sample(k, state):
         acc = model.accelerations(state, pl[2 * k], params, lock)
+        first.update(state=state, acc=acc)  # RK4's first stage is this sample: its accelerations are reused
         s = model.sense(state, pl[2 * k], acc)
         command = np.empty((2, n_box))
         for j, a in enumerate(AXES):
@@ -87,19 +88,22 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
         if k % every == 0:
             for j, a in enumerate(AXES):
                 log.x_filtered[k // every, j] = controllers[a].x_filtered
+        return command
 
-        def rates(z, sample, first=state, first_acc=acc):
-            # RK4's first stage is the sample just evaluated: its accelerations are reused
-            dd = first_acc if z is first else model.accelerations(z, sample, params, lock)
-            dtm = plant.torque_rate(z[4:], command, limit, lag, ops=plant.NUMPY_OPS) if lagged else 0.0 * z[4:]
-            return np.vstack([z[2:4], dd, dtm])
+    def rates(k, z, u, command):
+        dd = first["acc"] if z is first["state"] else model.accelerations(z, u, params, lock)
+        dtm = plant.torque_rate(z[4:], command, limit, lag, ops=plant.NUMPY_OPS) if lagged else 0.0 * z[4:]
+        return np.vstack([z[2:4], dd, dtm])
 
-        state = rk4_step(rates, state, dt, pl[2 * k], pl[2 * k + 1], pl[2 * k + 2])
+    def after_step(state, command):
         if not lagged:
             state[4:] = plant.saturate(command, limit, ops=plant.NUMPY_OPS)
         if lock is not None:
             j = AXES.index(lock)
             state[[j, 2 + j]] = 0.0
+        return state
+
+    sampled_loop(np.zeros((6, n_box)), steps, dt, pl, sample, rates, after_step)
     return log
 
 

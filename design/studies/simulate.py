@@ -30,7 +30,7 @@ from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
 
 __all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "FixedGainController", "GivenGainsBatch", "Faults",
-           "simulate", "simulate_batch", "BatchLog"]
+           "simulate", "simulate_batch", "sampled_loop", "BatchLog"]
 
 
 @dataclass(frozen=True)
@@ -245,9 +245,9 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
     p = setup.plant
     noise = tuple(a[:, 0] for a in sensors.noise(n, seed, (run,)))
     readings, log = _Readings(sensors, noise, faults), _Log(n, controller, p.damping)
-    state = np.array([theta0, 0.0, torque0])
     platform = _platform_samples(profile, n, dt)
-    for k in range(n):
+
+    def sample(k, state):
         t = k * dt
         x = setup.x_at(t)
         phi, dphi, ddphi = platform[2 * k]
@@ -256,12 +256,39 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
         m_th, m_om, m_acc, alpha_dot, alpha, pacc = readings.read(k, t, th, om, acc, phi, dphi, ddphi)
         command = controller.step(m_th, m_om, m_acc, alpha_dot, torque=tm, alpha=alpha, platform_accel=pacc)
         log.record(k, t, x, th, om, tm, phi, dphi, acc, command, alpha_dot)
-        # RK4 over one period, command held (zero-order hold)
-        state = rk4_step(lambda z, pl: setup.rates(x, z, command, *pl), state, dt,
-                         platform[2 * k], platform[2 * k + 1], platform[2 * k + 2])
-        if p.torque_lag <= 0:
-            state[2] = plant.saturate(command, p.torque_limit)
+        return command
+
+    sampled_loop(np.array([theta0, 0.0, torque0]), n, dt, platform, sample,
+                 lambda k, z, pl, command: setup.rates(setup.x_at(k * dt), z, command, *pl), _without_lag(p))
     return log.frame()
+
+
+def _without_lag(p: PlantConfig, ops=MATH_OPS):
+    """With no torque lag the motor's torque is the saturated command: the step after each period."""
+    if p.torque_lag > 0:
+        return None
+
+    def hold(state, command):
+        state[2] = plant.saturate(command, p.torque_limit, ops=ops)
+        return state
+
+    return hold
+
+
+def sampled_loop(state, steps: int, dt: float, platform, sample, rates, after_step=None):
+    """The loop of every simulation here. At each controller period k, ``sample(k, state)`` reads
+    the sensors, steps the controller(s), logs, and returns the torque command; the command is held
+    over the period (zero-order hold) while one RK4 step integrates the plant, ``rates(k, z, u,
+    command)`` with the platform ``u`` at the period's start, middle and end (``platform``: its
+    samples at every half period); ``after_step(state, command)``, if given, returns the state after
+    the step (the torque without a lag, a locked joint). Returns the final state."""
+    for k in range(steps):
+        command = sample(k, state)
+        state = rk4_step(lambda z, u: rates(k, z, u, command), state, dt,
+                         platform[2 * k], platform[2 * k + 1], platform[2 * k + 2])
+        if after_step is not None:
+            state = after_step(state, command)
+    return state
 
 
 @dataclass
@@ -287,13 +314,13 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
     n, dt = int(round(duration / sample_time)), sample_time
     p = setup.plant
     noise_theta, noise_omega = sensors.noise(n, seed, runs)
-    state = np.zeros((3, m))
     platform = _platform_samples(profile, n, dt)
     out = BatchLog(np.arange(n) * dt, np.empty((n, m)), np.empty((n, m)), np.arange(0, n, every) * dt,
                    np.empty((len(range(0, n, every)), 3, m)))
-    for k in range(n):
-        t = k * dt
-        x = np.asarray(setup.x_at(t), dtype=float)
+    x_at = lambda k: np.asarray(setup.x_at(k * dt), dtype=float)  # noqa: E731
+
+    def sample(k, state):
+        x = x_at(k)
         phi, dphi, ddphi = platform[2 * k]
         th, om, tm = state
         acc = plant.box_acceleration(x, th, om, tm, phi, dphi, ddphi, p.damping, p.pivot_height, ops=plant.NUMPY_OPS)
@@ -303,8 +330,9 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
         out.theta[k], out.torque[k] = th, tm
         if k % every == 0:
             out.x_filtered[k // every] = controller.x_filtered
-        state = rk4_step(lambda z, pl: setup.rates(x, z, command, *pl, ops=plant.NUMPY_OPS), state, dt,
-                         platform[2 * k], platform[2 * k + 1], platform[2 * k + 2])
-        if p.torque_lag <= 0:
-            state[2] = plant.saturate(command, p.torque_limit, ops=plant.NUMPY_OPS)
+        return command
+
+    sampled_loop(np.zeros((3, m)), n, dt, platform, sample,
+                 lambda k, z, u, command: setup.rates(x_at(k), z, command, *u, ops=plant.NUMPY_OPS),
+                 _without_lag(p, plant.NUMPY_OPS))
     return out

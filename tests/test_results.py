@@ -1,0 +1,84 @@
+"""The studies' results as objects: their tables (to_frame) hold every run, their plots draw every
+box, and their JSON reads back to the same object."""
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from design.runtime.contract import AXES  # noqa: E402
+from design.studies.coupled_result import CoupledResult  # noqa: E402
+from design.studies.montecarlo import MonteCarloResult  # noqa: E402
+from design.studies.table2 import Table2Result  # noqa: E402
+from design.studies.validation import ValidationResult  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _montecarlo() -> MonteCarloResult:
+    return MonteCarloResult.from_dict(json.loads((ROOT / "reports" / "montecarlo.json").read_text()))
+
+
+def test_montecarlo_result_round_trips_and_tabulates_every_box():
+    data = json.loads((ROOT / "reports" / "montecarlo.json").read_text())
+    result = MonteCarloResult.from_dict(data)
+    assert result.to_dict() == data  # the committed JSON is exactly the object's
+    for axis in AXES:
+        mc = result.axes[axis]
+        frame = mc.to_frame("table2/noisy/adaptive")
+        assert len(frame) == mc.runs and {"mass", "overshoot_deg", "x3_error_end"} <= set(frame.columns)
+        np.testing.assert_array_equal(frame["mass"], mc.draws["mass"])
+    summary = result.to_frame()
+    assert set(summary["axis"]) == set(AXES) and "inside_envelope" in summary.columns
+
+
+def test_montecarlo_plot_draws_every_box():
+    mc = _montecarlo().axes["pitch"]
+    fig, axes = plt.subplots(3, 2)
+    mc.plot(axes)
+    for col in range(2):
+        overshoot = axes[0, col].patches[:40]  # the adaptive runs' 40 bins, drawn first
+        assert sum(p.get_height() for p in overshoot) == mc.runs  # every box inside the 2 deg axis
+    plt.close(fig)
+
+
+def test_table2_result_selects_and_plots():
+    rows = [{"axis": "pitch", "case": c, "controller": k, "sensors": "exact", "overshoot_deg": v, "settling_s": 1.0,
+             "ise": 1e-4, "left_band": True, "settled": True}
+            for c in ("empty", "5kg") for k, v in (("adaptive", 1.2), ("fixed", 3.0))]
+    paper = {"pitch": {"empty": {"overshoot_deg": 1.7, "settling_s": 0.64}, "5kg": {"overshoot_deg": 1.77,
+                                                                                   "settling_s": 2.19}}}
+    t2 = Table2Result(rows, [], {}, {"overshoot_deg": 2.0, "settling_s": 2.45}, paper)
+    assert len(t2.to_frame()) == 4 and [r["case"] for r in t2.select("pitch", "fixed")] == ["empty", "5kg"]
+    assert Table2Result.from_dict(t2.to_dict()) == t2
+    ax = t2.plot("pitch")
+    heights = [p.get_height() for p in ax.patches]
+    assert heights == [1.2, 1.2, 3.0, 3.0, 1.7, 1.77]  # adaptive, fixed, the paper's measurements, per case
+    plt.close(ax.figure)
+
+
+def test_validation_result_maps_every_point():
+    table = pd.DataFrame({"x1": -10.0, "x2": [0.0, 1.0, -1.0], "x3": [8.0, 9.0, 10.0],
+                          "cost_increase_pct": [0.1, 2.0, -1.0], "ms": [1.2, 1.3, 1.4],
+                          "phase_margin_deg": [50.0, 45.0, 40.0]})
+    v = ValidationResult(table, density=2, resolved=0)
+    assert len(v) == 3 and v.worst(1)["x2"].tolist() == [1.0]
+    axes = v.plot()
+    assert [len(ax.collections[0].get_offsets()) for ax in axes] == [3, 3, 3]
+    plt.close(axes[0].figure)
+
+
+def test_coupled_result_tabulates_table2_on_both_plants():
+    data = json.loads((ROOT / "reports" / "coupled.json").read_text())
+    r = CoupledResult.from_dict(data)
+    frame = r.to_frame()
+    assert len(frame) == len(r.table2) and {"one_axis_overshoot_deg", "coupled_overshoot_deg"} <= set(frame.columns)
+    np.testing.assert_allclose(frame["coupled_ise"] / frame["one_axis_ise"], frame["ise_ratio"], rtol=1e-12)
+    axes = r.plot()
+    assert len(axes) == len(AXES) and all(len(ax.lines) == 2 for ax in axes)
+    plt.close(axes[0].figure)
