@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from .runtime.contract import AXES
+
 __all__ = ["main"]
 
 
@@ -121,7 +123,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("surfaces", help="sweep, fit and export the gain surfaces")
-    p.add_argument("--axis", nargs="+", default=["pitch", "roll"],
+    p.add_argument("--axis", nargs="+", default=list(AXES),
                    help="axis names or TOML paths (default: pitch roll)")
     p.add_argument("--out", default="surfaces", help="output folder (default: surfaces)")
     p.add_argument("--jobs", type=int, default=-1, help="parallel workers (default: all cores)")
@@ -134,7 +136,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_surfaces)
 
     p = sub.add_parser("paper-surfaces", help="export the paper's published surfaces (surfaces/paper/<axis>.json)")
-    p.add_argument("--axis", nargs="+", default=["pitch", "roll"])
+    p.add_argument("--axis", nargs="+", default=list(AXES))
     p.add_argument("--out", default="surfaces")
     p.set_defaults(func=_cmd_paper)
 
@@ -149,7 +151,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser("report", help="render the review PDFs into reports/")
-    p.add_argument("--axis", nargs="*", default=["pitch", "roll"], help="axes to report (default: pitch roll)")
+    p.add_argument("--axis", nargs="*", default=list(AXES), help="axes to report (default: pitch roll)")
     p.add_argument("--reproduction", action="store_true", help="also reports/reproduction.pdf")
     p.add_argument("--surfaces", default="surfaces")
     p.add_argument("--out", default="reports")
@@ -163,7 +165,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("montecarlo", help="Monte Carlo of the whole chain over random luggage")
-    p.add_argument("--axis", nargs="+", default=["pitch", "roll"])
+    p.add_argument("--axis", nargs="+", default=list(AXES))
     p.add_argument("--runs", type=int, help="boxes per axis (default: the configuration's [montecarlo] runs)")
     p.add_argument("--seed", type=int, help="(default: the configuration's [montecarlo] seed)")
     p.add_argument("--out", default="reports/montecarlo.json")

@@ -278,18 +278,16 @@ def test_coupled_page_and_table(tmp_path):
     assert table.count("\n5kg") == 4 and "pivot" in table and "+20 %" in table
 
 
-@pytest.mark.slow
-def test_the_command_writes_table2_on_both_plants(tmp_path):
-    """`python -m design coupled --no-montecarlo` writes every Table 2 case of both axes, with exact and
-    noisy sensors, on both plants, and prints the comparison."""
+def test_the_command_writes_and_prints_the_study(tmp_path, monkeypatch, capsys):
+    """`python -m design coupled` writes the study's result as its JSON (which reads back to the same
+    result) and prints its table; the study itself is stubbed (the cases' runs are tested above)."""
+    from design.cli import main
+
+    result = _result()
+    calls = []
+    monkeypatch.setattr(coupled, "run", lambda *args, **kwargs: calls.append((args, kwargs)) or result)
     out = tmp_path / "coupled.json"
-    run = subprocess.run([sys.executable, "-m", "design", "coupled", "--no-montecarlo", "--out", str(out)], cwd=ROOT,
-                         capture_output=True, text=True)
-    assert run.returncode == 0, run.stderr
-    r = coupled_result.CoupledResult.from_dict(json.loads(out.read_text()))
-    cases = [c.name for c in load_axis("pitch").cases]
-    assert sorted((t["case"], t["axis"], t["sensors"]) for t in r.table2) == sorted(
-        (c, a, s) for c in cases for a in coupled_model.AXES for s in ("exact", "noisy"))
-    assert r.montecarlo == {} and all(t["inside"] for t in r.table2)  # the envelope holds on the coupled plant
-    assert "Coupled 2-DOF gimbal against the one-axis plants" in run.stdout
-    assert all(f"{t['ise_ratio']:6.3f}" in run.stdout for t in r.table2)
+    assert main(["coupled", "--no-montecarlo", "--runs", "7", "--out", str(out)]) == 0
+    assert calls and calls[0][0][0] == 7 and calls[0][0][3] is False  # runs, ..., montecarlo=False
+    assert coupled_result.CoupledResult.from_dict(json.loads(out.read_text())) == result
+    assert capsys.readouterr().out.strip() == result.table()

@@ -49,12 +49,12 @@ def montecarlo_distributions(mc, axes=None):
     if axes is None:
         _, axes = plt.subplots(3, 2)
     env = TABLE2_ENVELOPE
-    worst = max(100 * np.max(np.abs(mc.per_run[f"table2/{sensors}/adaptive"][f"x3_error_{n}"]))
+    worst = max(100 * np.max(np.abs(mc.figures("table2", sensors)[f"x3_error_{n}"]))
                 for sensors in ("exact", "noisy") for n in ("end_of_loading", "end_of_motion", "end"))
     x3_bins = np.linspace(0, max(10.0, 10 * np.ceil(worst / 10)), 41)  # every box on the axis, the worst too
     for col, sensors in enumerate(("exact", "noisy")):
-        run = mc.per_run[f"table2/{sensors}/adaptive"]
-        true = mc.per_run[f"table2/{sensors}/true-x"]
+        run = mc.figures("table2", sensors, "adaptive")
+        true = mc.figures("table2", sensors, "true-x")
         ax = axes[0, col]
         bins = np.linspace(0, env["overshoot_deg"], 41)
         ax.hist(run["overshoot_deg"], bins, alpha=0.7, label="adaptive")

@@ -107,13 +107,18 @@ class Domain:
         """(X2, X3) clamped into the domain, and whether clamping changed them.
 
         Raises ValueError for a non-finite input (there is no nearest point to NaN)."""
+        return self.place(x2, x3)[:3]
+
+    def place(self, x2, x3) -> tuple[float, float, bool, int, float]:
+        """:meth:`clamp`, with the clamped point's segment and half-width (:meth:`locate`), which
+        every model interpolated between levels reads: (X2, X3, clamped, k, a)."""
         x2, x3 = float(x2), float(x3)
         if not (math.isfinite(x2) and math.isfinite(x3)):
             raise ValueError(f"Domain.clamp: non-finite input X2 = {x2!r}, X3 = {x3!r}")
         x3c = self.clamp_x3(x3)
-        a = self.locate(x3c)[1]
+        k, a = self.locate(x3c)
         x2c = min(max(x2, -a), a)
-        return x2c, x3c, (x2c != x2 or x3c != x3)
+        return x2c, x3c, (x2c != x2 or x3c != x3), k, a
 
     def clamp_array(self, x2, x3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`clamp` for arrays (broadcast together): clamped X2, X3 and the flags."""

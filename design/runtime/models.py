@@ -50,6 +50,10 @@ class Fixed:
             return np.full(np.broadcast(x2, x3).shape, self.value)
         return self.value
 
+    def at(self, x2, x3, k, a) -> float:
+        """The value at a point inside the domain, its segment and half-width given (:meth:`Domain.place`)."""
+        return self.value
+
 
 class Poly:
     """sum c x^i y^j with x = (X2 - x_mean) / x_std, y = (s(X3) - y_mean) / y_std."""
@@ -62,6 +66,10 @@ class Poly:
     def __call__(self, x2, x3):
         xm, xs, ym, ys = self.norm
         return evaluate_powers(self.terms, *self._degrees, (x2 - xm) / xs, (coordinate(self.coordinate, x3) - ym) / ys)
+
+    def at(self, x2, x3, k, a) -> float:
+        """The value at a point inside the domain (the segment and half-width are not needed)."""
+        return self(x2, x3)
 
 
 class Table:
@@ -97,6 +105,11 @@ class Table:
             return self._array(*np.broadcast_arrays(np.asarray(x2, dtype=float), np.asarray(x3, dtype=float)))
         x3 = self.domain.clamp_x3(x3)
         k, a = self.domain.locate(x3)                                   # the half-width is linear in X3
+        return self.at(x2, x3, k, a)
+
+    def at(self, x2, x3, k, a) -> float:
+        """The value at a point inside the domain, its segment ``k`` and half-width ``a`` given
+        (:meth:`Domain.place`)."""
         s0, s1 = self._s[k], self._s[k + 1]
         t = (coordinate(self.coordinate, x3) - s0) / (s1 - s0)          # the rows are linear in s
         p = (min(max(float(x2) / a, -1.0), 1.0) + 1.0) * 0.5 * (self.n - 1)

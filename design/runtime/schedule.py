@@ -432,8 +432,9 @@ class GainSchedule:
     def lookup(self, x2, x3) -> tuple[tuple[float, float, float], bool]:
         """((kp, ki, kd), clamped): the gains at (X2, X3) after clamping into the domain,
         and whether it clamped. Raises ValueError for a non-finite input."""
-        x2c, x3c, clamped = self.domain.clamp(x2, x3)
-        gains = tuple(min(max(float(f(x2c, x3c)), lo), hi) for f, (lo, hi) in zip(self._gains, self.gain_bounds))
+        x2c, x3c, clamped, k, a = self.domain.place(x2, x3)
+        gains = tuple(min(max(float(f.at(x2c, x3c, k, a)), lo), hi)
+                      for f, (lo, hi) in zip(self._gains, self.gain_bounds))
         return gains, clamped
 
     def gains(self, x2, x3) -> tuple[float, float, float]:

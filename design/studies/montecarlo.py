@@ -286,6 +286,11 @@ class AxisMonteCarlo:
     def from_dict(cls, d: dict) -> "AxisMonteCarlo":
         return cls(**{f.name: d.get(f.name) for f in dataclasses.fields(cls)})
 
+    def figures(self, test: str = "table2", sensors: str = "exact", controller: str = "adaptive") -> dict:
+        """The per-box figures of one run: ``test`` "table2", "stairs" or "load-change", ``sensors``
+        "exact" or "noisy", ``controller`` "adaptive", "true-x" or "oracle"."""
+        return self.per_run[f"{test}/{sensors}/{controller}"]
+
     def to_frame(self, run: str = "table2/exact/adaptive") -> pd.DataFrame:
         """One row per box of one run (``per_run``'s key), with the box's luggage beside its figures."""
         frame = pd.DataFrame(self.per_run[run])
