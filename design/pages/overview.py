@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 
 from ..atomic import atomic_write_bytes  # noqa: E402
 from ..runtime.contract import GAIN_LABELS  # noqa: E402
-from .pdf import RC, xy_labels  # noqa: E402
+from .pdf import RC, pad, xy_labels  # noqa: E402
 
 __all__ = ["overview_figure"]
 
@@ -31,6 +31,7 @@ def overview_figure(path: Path, schedule, points, case_logs: dict, axis: str = "
         kp = schedule.gains_array(x2.ravel(), x3.ravel())[0].reshape(x2.shape)
         shade = left.contourf(x2, x3, kp, levels=15, cmap="viridis")
         left.plot(points["x2"], points["x3"], "k.", ms=1.5)
+        pad(left, points["x2"], points["x3"])
         fig.colorbar(shade, ax=left, label=GAIN_LABELS["kp"])
         xy_labels(left)
         left.set_title(f"{axis}: Kp scheduled over the luggage's (X2, X3); dots: the optimised grid", fontsize=8)
@@ -40,7 +41,10 @@ def overview_figure(path: Path, schedule, points, case_logs: dict, axis: str = "
             platform = log
         if platform is not None:
             right.plot(platform["time"], np.degrees(platform["platform"]), "k--", lw=0.8, label="robot (platform)")
-        right.axhspan(-2.0, 2.0, color="0.9", zorder=0, label="envelope: |tilt| <= 2 deg")
+        if platform is not None:
+            t = np.asarray(platform["time"])
+            moving = t >= t[np.argmax(np.abs(np.asarray(platform["platform"])) > 0)]
+            right.fill_between(t[moving], -2.0, 2.0, color="0.9", zorder=0, label="envelope: |tilt| <= 2 deg")
         right.set(xlabel="time (s)", ylabel="tilt (deg)")
         right.set_title(f"{axis}: the adaptive controller in the paper's three experiments (simulated)", fontsize=8)
         right.legend(loc="upper right", fontsize=6.5)
