@@ -4,8 +4,6 @@ conserves energy, and Table 2 on it stays inside the paper's envelope."""
 import dataclasses
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest

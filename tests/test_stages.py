@@ -56,7 +56,7 @@ def _tree_with_outputs_up_to_date(tmp_path):
         shutil.copy(ROOT / name, tmp_path / name)
     outputs = [p.relative_to(ROOT) for p in (ROOT / "surfaces").rglob("*.*")] + \
         [Path("reports/montecarlo.json"), Path("reports/coupled.json")] + \
-        [p.relative_to(ROOT) for p in (ROOT / "reports").glob("*.pdf")] + \
+        [p.relative_to(ROOT) for p in (ROOT / "reports").glob("*.pdf")] + [Path("reports/overview.png")] + \
         [Path(".venv/.installed-stamp")]
     for path in tmp_path.rglob("*"):
         os.utime(path, (1_000_000_000, 1_000_000_000))
