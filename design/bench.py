@@ -10,7 +10,7 @@ at the same frequencies, the same bounds and the same scaling of the gains. Both
 start from the same gains; their optima are compared with one evaluator (the SciPy
 objective, so that the fixed-step RK4 of the CasADi graph is not what decides).
 
-Benchmarks are not tests: CI runs ``make test``; the figures in the README come from here.
+Benchmarks are not tests: CI runs ``make test``; the figures in docs/results.md come from here.
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "design"
 MODULES = sorted(DESIGN.rglob("*.py"))
 MODULE_LINES, FUNCTION_LINES = 500, 80
-"""No module over 500 lines, no function over 80 (the issue's limits; no exception is needed today)."""
+"""No module over 500 lines, no function over 80 (the project's limits; no exception is needed today)."""
 
 
 def _ancestors(path: Path) -> set[Path]:
@@ -157,3 +157,15 @@ def test_the_linter_passes(name):
     run = subprocess.run([sys.executable, "-m", "ruff", "check", "design", "tests"], cwd=ROOT, capture_output=True,
                          text=True)
     assert run.returncode == 0, run.stdout + run.stderr
+
+
+def test_every_package_is_installed():
+    """A package missing from pyproject's list installs without its modules: an installed (not
+    editable) copy then fails to import. Every folder of design/ holding Python or the axis
+    configurations must be listed."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {p.parent for p in DESIGN.rglob("*.py")} | {p.parent for p in DESIGN.rglob("*.toml")}
+    wanted = {".".join(f.relative_to(ROOT).parts) for f in folders if "__pycache__" not in f.parts}
+    assert wanted - listed == set(), f"pyproject.toml [tool.setuptools] packages misses {sorted(wanted - listed)}"

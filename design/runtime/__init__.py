@@ -14,12 +14,13 @@ a package called ``design`` would clash.
     ctrl = AdaptiveController.from_json("surfaces/pitch.json", sample_time=0.001)
     torque = ctrl.step(theta, theta_dot, theta_ddot, alpha_dot)
 
-Modules: ``contract`` (schema ids, gain and axis names, units), ``terms`` (polyIJ term order
-and evaluation), ``domain`` (the trapezoid), ``schedule`` (document parsing, GainSchedule),
-``estimator`` (the paper's), ``identifier`` (the identifying estimator), ``smoothing`` (the
-smoothing filter on the estimate), ``pid``, ``ops`` (floats or arrays for the kernels), ``controller`` (one
-controller, or many at once). The names below are loaded from them on first use, so
-importing one module does not import the others.
+Modules: ``contract`` (schema ids, gain and axis names, units), ``terms`` (polyIJ term order and
+evaluation), ``domain`` (the trapezoid), ``models`` (the fixed, polyIJ and lookup-table gain
+models), ``schedule`` (document parsing, GainSchedule), ``estimator`` (the paper's),
+``identifier`` (the identifying estimator), ``smoothing`` (the smoothing filter on the
+estimate), ``pid``, ``ops`` (floats or arrays for the kernels), ``controller`` (one controller,
+or many at once). The names below are loaded from them on first use, so importing one module
+does not import the others.
 """
 
 import importlib

@@ -1,7 +1,7 @@
 """The coupled gimbal: both axes on one 2-DOF rigid-body model, to test the decoupling assumption.
 
 The paper designs each axis as an independent pendulum (docs/method.md §1) and tests both at once
-(§4). Here the outer (pitch) frame turns on the robot about the robot's y axis, the inner
+(method §4). Here the outer (pitch) frame turns on the robot about the robot's y axis, the inner
 (roll) frame turns in it about the outer frame's x axis, the box with its luggage sits in the
 inner frame; both joint axes pass through the gimbal centre, ``pivot_height`` above the
 platform's rotation centre. Attitudes (rotation matrices, body axes x fore-aft, y lateral, z up)::
@@ -18,7 +18,7 @@ whose platform part is prescribed. Each joint has its motor (first-order torque 
 Locking one joint (held at 0, its platform axis still) leaves the one-axis plant of
 :func:`design.model.plant.box_acceleration`, whose X = [X1, X2, X3] (paper eq. 4) the bodies are
 built to reproduce for every luggage level, Table 2 case and Monte Carlo draw
-(:func:`gimbal_boxes`; design/axes/coupled.toml). Each axis keeps its own adaptive controller
+(:func:`design.model.bodies.gimbal_boxes`; design/axes/coupled.toml). Each axis keeps its own adaptive controller
 (:class:`design.runtime.BatchController`, its own surfaces and estimator) and the sensors it
 has in service (:data:`design.studies.simulate.EXACT`, ``NOISY``):
 
