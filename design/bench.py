@@ -34,8 +34,9 @@ from .config import GAIN_NAMES, AxisConfig, load_axis
 from .model import plant
 from .model.closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
 from .model.loop import loop_response
+from .model.variant import loop_corners
 from .runtime.contract import AXES
-from .tuning.problem import TuningProblem
+from .tuning.problem import TuningProblem, start_slots
 
 __all__ = ["ScipyProblem", "bench_points", "run_bench", "main"]
 
@@ -62,6 +63,8 @@ class ScipyProblem:
         self.lbx = np.array([cfg.gains[g].bounds[0] for g in GAIN_NAMES])
         self.ubx = np.array([cfg.gains[g].bounds[1] for g in GAIN_NAMES])
         self.simulations = 0
+        corners = loop_corners(cfg)
+        self.corners = [corners[j] for j in start_slots(corners)]  # the CasADi NLP's slots from its start
 
     def objective(self, gains, x) -> float:
         """J(K) at plant X: the design scenario integrated by solve_ivp."""
@@ -69,13 +72,12 @@ class ScipyProblem:
 
         cfg = self.cfg
         p = scenario_params(cfg, x)
-        k = [float(v) for v in gains]
-        xa, xh = [float(v) for v in p[:3]], [float(v) for v in p[3:]]
+        k, pp = [float(v) for v in gains], [float(v) for v in p]
         d0 = cfg.objective.disturbance_torque
 
         def rhs(t, z):
             phi = self.profile(t)
-            return closed_loop_rhs(z.tolist(), [float(v) for v in phi], k, xa, xh, d0, cfg, plant.NUMPY_OPS)
+            return closed_loop_rhs(z.tolist(), [float(v) for v in phi], k, pp, d0, cfg, plant.NUMPY_OPS)
 
         sol = solve_ivp(rhs, (0.0, cfg.scenario.duration), initial_state(p), method="RK45",
                         rtol=self.rtol, atol=self.atol)
@@ -85,9 +87,15 @@ class ScipyProblem:
         return float(sum(objective_terms(cfg, sol.y[:, -1], k)))
 
     def constraint(self, gains, x) -> np.ndarray:
-        """|1 + L(jw_i)|^2 - 1/Ms^2 >= 0 at every frequency of the grid."""
+        """|1 + L(jw_i)|^2 - 1/Ms^2 >= 0 at every frequency of the grid, on the nominal loop and on
+        the corners the CasADi NLP constrains from its start (``corners``)."""
         re, im = loop_response(*gains, x[0], x[2], self.frequencies, self.constants)
-        return (1 + re) ** 2 + im**2 - 1.0 / self.cfg.max_sensitivity_at(x[2]) ** 2
+        out = [(1 + re) ** 2 + im**2 - 1.0 / self.cfg.max_sensitivity_at(x[2]) ** 2]
+        corner = 1.0 / self.cfg.objective.corner_max_sensitivity ** 2
+        for c, kt in self.corners:
+            re, im = loop_response(*(kt * np.asarray(gains)), x[0], x[2], self.frequencies, c)
+            out.append((1 + re) ** 2 + im**2 - corner)
+        return np.concatenate(out)
 
     def solve(self, x, start, maxiter: int = 100) -> dict:
         """SLSQP from ``start``; returns gains, J, constraint margin, iterations, simulations."""
@@ -144,15 +152,21 @@ def _per_point(cfgs, n_jobs, progress) -> list[dict]:
                               {"ipopt.fixed_variable_treatment": "make_parameter", "calc_lam_p": True})
         evaluator = ScipyProblem(cfg)
         for x in bench_points(cfg):
+            # one NLP each (the variant and corner slots of the start, no worst-case search): the problem
+            # the SciPy baseline solves
             t0 = time.perf_counter()
-            ours = fast.solve_point(x, start)
+            ours = fast.solve_once(x, start)[0]
             seconds = time.perf_counter() - t0
-            reference = plain.solve_point(x, start)
+            t0 = time.perf_counter()
+            reference = plain.solve_once(x, start)[0]
+            plain_s = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            robust = fast.solve_point(x, start)
             rows.append({"axis": cfg.axis, "x": [float(v) for v in x], "casadi_s": seconds,
-                         "casadi_build_s": build_fast, "casadi_gains": ours.gains.tolist(),
-                         "casadi_objective": ours.objective, "plain_objective": reference.objective,
-                         "plain_s": reference.seconds,
-                         "casadi_objective_scipy_eval": evaluator.objective(ours.gains, x)})
+                         "casadi_build_s": build_fast, "casadi_gains": ours.tolist(),
+                         "casadi_objective": fast.objective(ours, x), "plain_objective": plain.objective(reference, x),
+                         "plain_s": plain_s, "robust_s": time.perf_counter() - t0, "robust_rounds": robust.rounds,
+                         "casadi_objective_scipy_eval": evaluator.objective(ours, x)})
             scipy_jobs.append(delayed(_scipy_point)(cfg, x, start))
     if progress:
         print(f"bench: {len(scipy_jobs)} SciPy baseline solves on {n_jobs} workers ...", file=sys.stderr, flush=True)

@@ -36,6 +36,8 @@ from .schema import (
     ScenarioConfig,
     SolverConfig,
     StairsConfig,
+    UncertaintyConfig,
+    MotionLimitsConfig,
 )
 
 __all__ = ["load_axis", "config_from_dict", "known", "number", "integer", "read_toml"]
@@ -55,6 +57,8 @@ _SECTIONS = {
     "experiment": ExperimentConfig,
     "stairs": StairsConfig,
     "montecarlo": MonteCarloConfig,
+    "uncertainty": UncertaintyConfig,
+    "motion_limits": MotionLimitsConfig,
 }
 _GAINS = GAIN_NAMES
 
@@ -163,6 +167,9 @@ def _check_objective(ob: ObjectiveConfig, levels: int) -> None:
         v = getattr(ob, f.name)
         if f.name == "frequency_points":
             integer(v, key, 2)
+        elif f.name == "corner_max_sensitivity":
+            if number(v, key) <= 1:
+                raise ConfigError(f"{key}: must be > 1, got {v!r}")
         elif f.name == "max_sensitivity":
             for where, m in _per_level(v, key, levels):
                 if number(m, where) <= 1:
@@ -250,6 +257,41 @@ def _check_montecarlo(mc: MonteCarloConfig, st: StairsConfig) -> None:
         raise ConfigError("stairs.fade: twice the fade must fit in stairs.climb")
 
 
+def _check_uncertainty(cfg: AxisConfig) -> None:
+    """Each range [low, high] with low <= high, physical signs, and the design's nominal value inside."""
+    un = cfg.uncertainty
+    nominal = {"torque_lag": cfg.plant.torque_lag, "loop_delay": 0.0, "torque_constant": 1.0, "damping": 1.0,
+               "friction": 0.0, "pivot_height": cfg.plant.pivot_height, "ramp": cfg.scenario.ramp, "tilt": 1.0}
+    for name in UncertaintyConfig.RANGES:
+        key, pair = f"uncertainty.{name}", getattr(un, name)
+        if not isinstance(pair, tuple) or len(pair) != 2:
+            raise ConfigError(f"{key}: expected [low, high], got {pair!r}")
+        low, high = (number(v, key, nonneg=True) for v in pair)
+        if not low <= high:
+            raise ConfigError(f"{key}: expected [low, high] with low <= high, got {list(pair)!r}")
+        if name in ("torque_lag", "torque_constant", "damping", "ramp", "tilt") and not low > 0:
+            raise ConfigError(f"{key}: must be > 0, got {list(pair)!r}")
+        if not low <= nominal[name] <= high:
+            raise ConfigError(f"{key}: {list(pair)!r} does not hold the design's nominal {nominal[name]:g}")
+    for name in ("imu_bias", "gyro_bias"):
+        number(getattr(un, name), f"uncertainty.{name}", nonneg=True)
+
+
+def _check_motion_limits(cfg: AxisConfig) -> None:
+    ml = cfg.motion_limits
+    integer(ml.columns, "motion_limits.columns", 3)
+    if ml.columns % 2 == 0:
+        raise ConfigError(f"motion_limits.columns: must be odd (a column at X2 = 0), got {ml.columns}")
+    fastest = cfg.uncertainty.ramp[0]
+    if not number(ml.slowest, "motion_limits.slowest") > fastest:
+        raise ConfigError(f"motion_limits.slowest: must be above the fastest ramp uncertainty.ramp[0] = {fastest:g} s, "
+                          f"got {ml.slowest!r}")
+    for name in ("overshoot_margin", "settling_margin"):
+        number(getattr(ml, name), f"motion_limits.{name}", nonneg=True)
+    if not 0 < number(ml.resolution, "motion_limits.resolution") < 0.5:
+        raise ConfigError(f"motion_limits.resolution: expected 0 < resolution < 0.5, got {ml.resolution!r}")
+
+
 def _validate(cfg: AxisConfig) -> None:
     _check_grid(cfg.grid)
     _check_physical(cfg.physical, cfg.grid)
@@ -260,6 +302,8 @@ def _validate(cfg: AxisConfig) -> None:
     _check_solver(cfg.solver)
     _check_experiment(cfg.experiment, cfg.cases)
     _check_montecarlo(cfg.montecarlo, cfg.stairs)
+    _check_uncertainty(cfg)
+    _check_motion_limits(cfg)
 
 
 def config_from_dict(data: dict) -> AxisConfig:

@@ -37,6 +37,8 @@ __all__ = [
     "ExperimentConfig",
     "StairsConfig",
     "MonteCarloConfig",
+    "UncertaintyConfig",
+    "MotionLimitsConfig",
     "AXES",
     "CONFIG_DIR",
     "FIT_MAX_DEGREE",
@@ -161,6 +163,8 @@ class ObjectiveConfig:
     frequency_max: float
     frequency_points: int
     scale: float
+    variant_weight: float          # the platform test in the worst gimbal of the uncertainty box, a share of w_tilt
+    corner_max_sensitivity: float  # the Ms bound at every corner of the uncertainty box (lag, delay, Kt, damping)
     service_max_sensitivity: float = 2.0  # the Ms every scheduled gain must keep, between grid points too
 
     def frequencies(self) -> np.ndarray:
@@ -232,6 +236,49 @@ class MonteCarloConfig:
 
 
 @dataclass(frozen=True)
+class UncertaintyConfig:
+    """What the design does not know exactly about the gimbal that ships, and the robot's motion:
+    each a [low, high] range (``[uncertainty]`` of the axis configuration, every one with its reason
+    there). The design's nominal plant lies inside each range.
+
+    torque_lag (s): the current loop's time constant; loop_delay (s): extra measurement-to-torque
+    delay beyond ``controller.loop_delay``, whole samples in simulation; torque_constant: the torque
+    the motor gives per N m commanded; damping: a factor on ``plant.damping``; friction (N m): the
+    joint's Coulomb friction; pivot_height (m); imu_bias (deg) and gyro_bias (deg/s): +- offsets of
+    the box IMU; ramp (s): the robot's ramp times, on the platform test and onto the stairs; tilt: a
+    factor on the nominal tilt."""
+
+    torque_lag: tuple[float, float]
+    loop_delay: tuple[float, float]
+    torque_constant: tuple[float, float]
+    damping: tuple[float, float]
+    friction: tuple[float, float]
+    pivot_height: tuple[float, float]
+    imu_bias: float
+    gyro_bias: float
+    ramp: tuple[float, float]
+    tilt: tuple[float, float]
+
+    RANGES = ("torque_lag", "loop_delay", "torque_constant", "damping", "friction", "pivot_height", "ramp", "tilt")
+
+
+@dataclass(frozen=True)
+class MotionLimitsConfig:
+    """How the safe motion limits are searched (``[motion_limits]``, :mod:`design.fit.limits`).
+
+    columns: points per level at u = X2 / a(X3) = linspace(-1, 1, columns) where the limit is
+    computed (the exported table's); slowest (s): the slowest ramp considered; overshoot_margin
+    (deg) and settling_margin (s): how far inside the envelope the limit keeps a grid point, for
+    the boxes between; resolution: the relative precision of the ramp found."""
+
+    columns: int
+    slowest: float
+    overshoot_margin: float
+    settling_margin: float
+    resolution: float
+
+
+@dataclass(frozen=True)
 class Case:
     """One experiment case (paper §4, Table 2) as physical properties of this axis."""
 
@@ -262,6 +309,8 @@ class AxisConfig:
     experiment: ExperimentConfig
     stairs: StairsConfig
     montecarlo: MonteCarloConfig
+    uncertainty: UncertaintyConfig
+    motion_limits: MotionLimitsConfig
     cases: tuple[Case, ...]
     coordinate: str = "x3"   # the scheduling coordinate of every surface: "x3" or "inverse_x3"
 

@@ -35,11 +35,10 @@ import numpy as np
 import pandas as pd
 
 from ..config import FIT_MAX_DEGREE, AxisConfig
-from ..model.loop import sensitivity_peak
 from ..runtime.domain import Domain
 from ..runtime.models import COORDINATES
 from ..runtime.terms import poly_terms
-from ..tuning.problem import TuningProblem
+from ..tuning.problem import TuningProblem, variant_of
 from .paper import PAPER_MODELS
 from .surface import fit_model
 
@@ -143,13 +142,13 @@ def _cv_scores(gain: str, model: str, coord: str, table: pd.DataFrame, domain: D
 def _costs(gain: str, predicted, rows: pd.DataFrame, problem: TuningProblem) -> tuple[list, int]:
     """Cost increase (%) of ``predicted`` values of ``gain`` at ``rows`` (the other gains at their
     optima), and the number of rows where they break the service Ms bound."""
-    constants, bound = problem.cfg.loop_constants, problem.cfg.objective.service_max_sensitivity
+    bound = problem.cfg.objective.service_max_sensitivity
     costs, violations = [], 0
     for r, p in zip(rows.itertuples(), predicted):
         gains = np.array([float(p) if g == gain else getattr(r, g) for g in ("kp", "ki", "kd")])
         x = np.array([r.x1, r.x2, r.x3])
-        costs.append(100.0 * (problem.objective(gains, x) / r.objective - 1.0))
-        violations += sensitivity_peak(*gains, r.x1, r.x3, constants) > bound
+        costs.append(100.0 * (problem.objective(gains, x, variant_of(r)) / r.objective - 1.0))
+        violations += problem.service_sensitivity(gains, x) > bound
     return costs, violations
 
 

@@ -42,7 +42,7 @@ __all__ = [
 GRAVITY = 9.81
 """Gravitational acceleration used throughout (m/s^2), as in the paper's simulation."""
 
-NUMPY_OPS = SimpleNamespace(sin=np.sin, cos=np.cos, fmin=np.minimum, fmax=np.maximum)
+NUMPY_OPS = SimpleNamespace(sin=np.sin, cos=np.cos, tanh=np.tanh, fmin=np.minimum, fmax=np.maximum)
 """Elementary operations for plain floats and numpy arrays."""
 
 
@@ -102,24 +102,39 @@ def model_acceleration(x, theta, torque, alpha_dot, damping, ops=NUMPY_OPS):
     return x[0] * n1 + x[1] * n2 + x[2] * n3
 
 
+FRICTION_SPEED = 1e-3
+"""rad/s: the joint's Coulomb friction -Fc tanh(alpha' / this), a smooth sign (the integrators of the
+simulator and the optimiser step over it; 1 mrad/s is far below any speed the motion gives)."""
+
+
+def joint_torque(torque, alpha_dot, damping, torque_constant=1.0, friction=0.0, ops=NUMPY_OPS):
+    """The torque about the joint: the motor's (``torque_constant`` times the torque the current loop
+    delivers, ``torque``), the damping Dm alpha' and the Coulomb friction Fc (N m) on the joint's rate."""
+    out = torque_constant * torque - damping * alpha_dot
+    if not (isinstance(friction, (int, float)) and friction == 0):
+        out = out - friction * ops.tanh(alpha_dot / FRICTION_SPEED)
+    return out
+
+
 def box_acceleration(x, theta, omega, torque, phi, phi_dot, phi_ddot, damping, pivot_height,
-                     g=GRAVITY, ops=NUMPY_OPS):
+                     g=GRAVITY, ops=NUMPY_OPS, torque_constant=1.0, friction=0.0):
     """theta'' of the box on the tilting platform (docs/method.md §9).
 
     The pivot is ``pivot_height`` above the platform's rotation axis, so the platform angle
     ``phi`` accelerates it with (a_x, a_z) and gravity appears scaled and rotated::
 
         theta'' = (X1 sin th + X2 cos th)(1 + a_z/g) + (X1 cos th - X2 sin th)(a_x/g)
-                  + X3 (Tm - Dm (theta' - phi'))
+                  + X3 (Kt Tm - Dm (theta' - phi') - Fc tanh((theta' - phi') / v0))
 
-    With ``pivot_height = 0`` and a still platform this is exactly :func:`model_acceleration`.
+    (:func:`joint_torque`; the design's plant has Kt = 1 and Fc = 0). With ``pivot_height = 0``
+    and a still platform this is exactly :func:`model_acceleration`.
     """
     s_phi, c_phi = ops.sin(phi), ops.cos(phi)
     a_x = pivot_height * (-phi_ddot * c_phi + phi_dot**2 * s_phi)
     a_z = pivot_height * (-phi_ddot * s_phi - phi_dot**2 * c_phi)
     s_th, c_th = ops.sin(theta), ops.cos(theta)
     gravity_term = (x[0] * s_th + x[1] * c_th) * (1 + a_z / g) + (x[0] * c_th - x[1] * s_th) * (a_x / g)
-    return gravity_term + x[2] * (torque - damping * (omega - phi_dot))
+    return gravity_term + x[2] * joint_torque(torque, omega - phi_dot, damping, torque_constant, friction, ops)
 
 
 def saturate(command, limit, ops=NUMPY_OPS):

@@ -15,9 +15,10 @@ import numpy as np
 __all__ = ["PlatformProfile", "StairProfile", "quintic", "response_metrics", "band_status"]
 
 
-def quintic(tau):
-    """Quintic smooth step s(tau) on [0, 1] and its first two derivatives in tau."""
-    tau = np.clip(tau, 0.0, 1.0)
+def quintic(tau, ops=None):
+    """Quintic smooth step s(tau) on [0, 1] and its first two derivatives in tau (numpy, or
+    CasADi symbols with ``ops`` :data:`design.model.closedloop.CASADI_OPS`)."""
+    tau = np.clip(tau, 0.0, 1.0) if ops is None else ops.fmin(ops.fmax(tau, 0.0), 1.0)
     s = tau**3 * (10 - 15 * tau + 6 * tau**2)
     ds = 30 * tau**2 * (1 - tau) ** 2
     dds = 60 * tau * (1 - tau) * (1 - 2 * tau)

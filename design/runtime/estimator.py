@@ -15,7 +15,7 @@ import numpy as np
 
 __all__ = ["MATH_OPS", "REFINE_THRESHOLD", "regressor", "estimate", "estimate_batch", "weight_factors", "weights"]
 
-MATH_OPS = SimpleNamespace(sin=math.sin, cos=math.cos, fmin=min, fmax=max)
+MATH_OPS = SimpleNamespace(sin=math.sin, cos=math.cos, tanh=math.tanh, fmin=min, fmax=max)
 """Elementary operations for plain floats: the per-sample path without numpy's per-call
 overhead. ``design.model.plant.NUMPY_OPS`` and the CasADi set have the same names."""
 

@@ -18,12 +18,12 @@ __all__ = ["FLOAT", "ARRAY"]
 
 FLOAT = SimpleNamespace(
     sin=math.sin, cos=math.cos, sqrt=math.sqrt, isfinite=math.isfinite, minimum=min, maximum=max,
-    where=lambda c, a, b: a if c else b,
+    where=lambda c, a, b: a if c else b, both=lambda a, b: a and b, either=lambda a, b: a or b,
 )
 """Plain floats: one controller, no numpy call per operation."""
 
 ARRAY = SimpleNamespace(
     sin=np.sin, cos=np.cos, sqrt=np.sqrt, isfinite=np.isfinite, minimum=np.minimum, maximum=np.maximum,
-    where=np.where,
+    where=np.where, both=np.logical_and, either=np.logical_or,
 )
 """numpy arrays: many controllers, one operation each for all of them."""

@@ -47,7 +47,7 @@ def pid_update(s: PidState, theta, rate, kp, ki, kd, c: PidConstants, ops=FLOAT,
     to +-output limit. A non-finite theta or rate, or terms that overflow, leave the state
     as it was and return the last output.
     """
-    ok = ops.isfinite(theta) & ops.isfinite(rate)
+    ok = ops.both(ops.isfinite(theta), ops.isfinite(rate))
     theta, rate = ops.where(ok, theta, 0.0), ops.where(ok, rate, 0.0)
     rate_f = ops.where(s.started, s.rate_f + c.alpha * (rate - s.rate_f), rate)
     e = setpoint - theta
@@ -56,13 +56,13 @@ def pid_update(s: PidState, theta, rate, kp, ki, kd, c: PidConstants, ops=FLOAT,
     limit = c.integrator_limit
     grown = ops.minimum(ops.maximum(s.integral + ki * e * c.dt, -limit), limit)
     unclamped = p + grown + d
-    ok = ok & ops.isfinite(unclamped)
+    ok = ops.both(ok, ops.isfinite(unclamped))
     # conditional integration: may shrink, not grow, while saturated
-    grown = ops.where((abs(unclamped) > c.output_limit) & (abs(grown) > abs(s.integral)), s.integral, grown)
+    grown = ops.where(ops.both(abs(unclamped) > c.output_limit, abs(grown) > abs(s.integral)), s.integral, grown)
     u = p + grown + d
     out = ops.minimum(ops.maximum(u, -c.output_limit), c.output_limit)
     new = PidState(ops.where(ok, grown, s.integral), ops.where(ok, rate_f, s.rate_f), ops.where(ok, out, s.output),
-                   ops.where(ok, abs(u) > c.output_limit, s.saturated), s.started | ok)
+                   ops.where(ok, abs(u) > c.output_limit, s.saturated), ops.either(s.started, ok))
     return new, new.output, ok, (p, grown, d)
 
 

@@ -20,7 +20,7 @@ from ..config import AxisConfig
 from ..model.loop import margins, sensitivity_peak
 from ..runtime.domain import refine_levels
 from ..runtime.schedule import GainSchedule
-from ..tuning.problem import PointResult, SolveFailure, TuningProblem
+from ..tuning.problem import PointResult, SolveFailure, TuningProblem, variant_of
 from ..tuning.sweep import DEFAULT_CACHE, sweep
 
 POINT_FIELDS = [f.name for f in dataclasses.fields(PointResult)]
@@ -108,23 +108,23 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
     for k, r in enumerate(table.itertuples()):
         x = np.array([r.x1, r.x2, r.x3])
         ks = gains[:, k]
-        k_opt, j_opt, j_s = np.array([r.kp, r.ki, r.kd]), r.objective, problem.objective(ks, x)
+        variant = variant_of(r)
+        k_opt, j_opt, j_s = np.array([r.kp, r.ki, r.kd]), r.objective, problem.objective(ks, x, variant)
         resolved, meets = False, problem.meets_constraint(ks, x)
         # the schedule beats the dense optimum while meeting its constraint: a better optimum from it? (if it
         # breaks the constraint it buys cost with robustness, and IPOPT from it only returns to the bound)
         if meets and j_s < j_opt * (1 - RESOLVE_MARGIN):
             try:
-                again = problem.solve_point(x, ks)
+                again = problem.solve_point(x, ks, variant=variant)
             except SolveFailure:
                 again = None
             if again is not None and again.objective < j_opt:
                 k_opt, j_opt, resolved = again.gains, again.objective, True
         rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": k_opt[0], "ki_opt": k_opt[1], "kd_opt": k_opt[2],
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
-                     "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved,
-                     "meets_ms": meets,
-                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "phase_margin_deg": abs(margins(*ks, r.x1, r.x3,
-                                                                                                 c).phase_margin_deg)})
+                     "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved, "meets_ms": meets,
+                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "ms_corners": problem.corner_sensitivity(ks, x),
+                     "phase_margin_deg": abs(margins(*ks, r.x1, r.x3, c).phase_margin_deg)})
     out = pd.DataFrame(rows)
     return ValidationResult(out, density, int(out["resolved"].sum()))
 

@@ -45,8 +45,8 @@ def x1_point(cfg: AxisConfig, level: int, frac: float, factors=X1_FACTORS,
     rows = []
     for f in factors:
         x = x_nom * [f, 1, 1]
-        r = nominal if f == 1.0 else problem.solve_point(x, nominal.gains, explore=True)
-        j_nominal_gains = problem.objective(nominal.gains, x)
+        r = nominal if f == 1.0 else problem.solve_point(x, nominal.gains, explore=True, variant=nominal.variant)
+        j_nominal_gains = problem.objective(nominal.gains, x, r.variant)
         rows.append({"level": level, "x1": x[0], "x2": x[1], "x3": x[2], "x1_factor": f,
                      "kp": r.kp, "ki": r.ki, "kd": r.kd,
                      **{f"d{g}_pct": 100 * (getattr(r, g) / getattr(nominal, g) - 1) if getattr(nominal, g) else 0.0

@@ -39,7 +39,7 @@ from ..config import AxisConfig
 from ..model.closedloop import scenario_params
 from ..parallel import workers
 from ..parallel.progress import Progress
-from .problem import PointResult, SolveFailure, TuningProblem, fingerprint
+from .problem import PointResult, SolveFailure, TuningProblem, fingerprint, variant_of
 
 __all__ = ["sweep", "sweep_axes", "row_chains", "point_key", "DEFAULT_CACHE", "SweepFailed",
            "SweepInterrupted", "POINT_COLUMNS"]
@@ -104,9 +104,11 @@ def _mirrored(row: dict, x2: float) -> dict:
 
 def point_key(cfg: AxisConfig, problem: str, code: str, x, warm_start, explore: bool) -> str:
     """Cache key of one solve: the NLP's ``problem`` fingerprint, the ``code`` digest of the
-    points stage, and everything the solve receives at this point."""
-    starts = ([list(map(float, warm_start))] if warm_start is not None else []) + [list(s) for s in cfg.solver.starts]
-    data = {"problem": problem, "code": code, "p": scenario_params(cfg, x).tolist(),
+    points stage, and everything the solve receives at this point (``warm_start``: the inner
+    neighbour's (gains, variant), or None)."""
+    gains, variant = warm_start if warm_start is not None else (None, None)
+    starts = ([list(map(float, gains))] if gains is not None else []) + [list(s) for s in cfg.solver.starts]
+    data = {"problem": problem, "code": code, "p": scenario_params(cfg, x, variant).tolist(),
             "ms": cfg.max_sensitivity_at(x[2]), "starts": starts, "explore": bool(explore)}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
@@ -119,6 +121,11 @@ def _problem(cfg: AxisConfig, key: str) -> TuningProblem:
     if key not in _PROBLEMS:
         _PROBLEMS[key] = TuningProblem(cfg)
     return _PROBLEMS[key]
+
+
+def warm_start_of(row: dict) -> tuple[np.ndarray, np.ndarray]:
+    """What a solved point hands its outer neighbour: its gains and the worst variant it found."""
+    return np.array([row["kp"], row["ki"], row["kd"]]), variant_of(row)
 
 
 def _failed_row(level, x, message) -> dict:
@@ -145,8 +152,9 @@ def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | 
             row = {**json.loads(path.read_text()), "level": level, "x1": x[0], "x2": x[1], "x3": x[2]}
         else:
             try:
-                row = _problem(cfg, keys[0]).solve_point(x, warm, level, explore=explore,
-                                                         stop=workers.stop_requested).to_row()
+                row = _problem(cfg, keys[0]).solve_point(x, None if warm is None else warm[0], level, explore=explore,
+                                                         stop=workers.stop_requested,
+                                                         variant=None if warm is None else warm[1]).to_row()
             except SolveFailure as exc:
                 failures.append(str(exc))
                 rows[index] = _failed_row(level, x, str(exc))
@@ -156,7 +164,7 @@ def _solve_chain(cfg: AxisConfig, level: int, chain, start: dict, cache: Path | 
             if path is not None:
                 atomic_write_text(path, json.dumps(row, sort_keys=True))
         rows[index] = row
-        gains[index] = np.array([row["kp"], row["ki"], row["kd"]])
+        gains[index] = warm_start_of(row)
         report(1)
     return rows, solved, failures
 
@@ -231,12 +239,11 @@ class _Run:
     def _seed(self, cfg, level) -> dict:
         """The warm starts of the half-rows: the known points' gains and the middle point's
         (a failed middle point gives none)."""
-        seeds = {i: np.array([r["kp"], r["ki"], r["kd"]]) for i, r in self.known[cfg.axis, level].items()
-                 if r["success"]}
+        seeds = {i: warm_start_of(r) for i, r in self.known[cfg.axis, level].items() if r["success"]}
         for chain in self.chains[cfg.axis, level][0]:
             r = self.rows[cfg.axis][level, chain[0][0]]
             if r["success"]:
-                seeds[chain[0][0]] = np.array([r["kp"], r["ki"], r["kd"]])
+                seeds[chain[0][0]] = warm_start_of(r)
         return seeds
 
     def execute(self, backend: str, n_jobs: int, progress: bool, label: str) -> None:
