@@ -192,6 +192,46 @@ def test_gains_refuse_non_finite_input_and_leave_gains_untouched(precision, docu
 
 
 # --------------------------------------------------------------------------------------
+# Motion limits
+
+@pytest.mark.parametrize("name", ["pitch", "roll"])
+def test_motion_limit_equals_python_inside_and_outside_the_domain(name, documents, libraries, rng):
+    """gimbal_motion_limit against GainSchedule.motion_limit at 20000 points in and around the domain
+    (the design's documents carry limits): double to 1e-12 relative, float to 1e-5, the same clamp flags."""
+    schedule = documents[name][0]
+    assert schedule.motion_limits is not None, f"surfaces/{name}.json has no motion_limits (make surfaces)"
+    x2, x3 = _points(schedule, rng, 20_000)
+    ref = np.array([schedule.motion_limit(a, b) for a, b in zip(x2.tolist(), x3.tolist())])
+    ref_flags = np.array([schedule.lookup(a, b)[1] for a, b in zip(x2.tolist(), x3.tolist())], dtype=int)
+    np.testing.assert_allclose(schedule.motion_limit_array(x2, x3), ref, rtol=1e-12)
+    for precision, tol in (("double", 1e-12), ("float", 1e-5)):
+        ramps, flags = libraries[precision].motion_limits(name, x2, x3)
+        rel = np.abs(ramps - ref) / ref
+        print(f"\n{name} {precision}: motion limit max relative difference {rel.max():.3g}")
+        assert rel.max() <= tol, f"{name} {precision}: motion limit off Python's at X2, X3 = " \
+                                 f"{x2[rel.argmax()]}, {x3[rel.argmax()]}"
+        if precision == "double":
+            np.testing.assert_array_equal(flags, ref_flags)
+    ml = schedule.motion_limits
+    assert np.all((ref >= ml.fastest) & (ref <= ml.slowest))
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_motion_limit_refused_without_limits_or_for_non_finite_input(precision, documents, libraries):
+    """A paper document has no limits: Python raises NoMotionLimits, C returns -1 and leaves the ramp."""
+    from design.runtime.schedule import NoMotionLimits
+
+    lib = libraries[precision]
+    with pytest.raises(NoMotionLimits, match="no motion_limits"):
+        documents["paper_pitch"][0].motion_limit(0.0, 8.0)
+    for name, x2, x3 in [("paper_pitch", 0.0, 8.0), ("pitch", np.nan, 8.0), ("pitch", 0.0, np.inf)]:
+        ramp = lib.real(7.0)
+        assert lib.lib.gimbal_motion_limit(ctypes.c_void_p(lib.schedules[name]), lib.real(x2), lib.real(x3),
+                                           ctypes.byref(ramp)) == -1
+        assert ramp.value == 7.0
+
+
+# --------------------------------------------------------------------------------------
 # The adaptive controller in the simulator
 
 RUNS = {  # Table 2's adaptive controllers (design/studies/table2.py CONTROLLERS, RUNS): document, estimator, sensors

@@ -30,6 +30,7 @@ from .schema import (
     GainBounds,
     Grid,
     MonteCarloConfig,
+    MotionLimitsConfig,
     ObjectiveConfig,
     Physical,
     PlantConfig,
@@ -37,7 +38,6 @@ from .schema import (
     SolverConfig,
     StairsConfig,
     UncertaintyConfig,
-    MotionLimitsConfig,
 )
 
 __all__ = ["load_axis", "config_from_dict", "known", "number", "integer", "read_toml"]

@@ -94,6 +94,15 @@ void gimbal_py_gains_many(const gimbal_schedule *s, size_t n, const gimbal_real 
         flags[k] = gimbal_gains(s, x2[k], x3[k], gains + 3 * k);
 }}
 
+/* gimbal_motion_limit at n points: ramps n, flags n */
+void gimbal_py_motion_limit_many(const gimbal_schedule *s, size_t n, const gimbal_real *x2, const gimbal_real *x3,
+                                 gimbal_real *ramps, int *flags)
+{{
+    size_t k;
+    for (k = 0; k < n; k++)
+        flags[k] = gimbal_motion_limit(s, x2[k], x3[k], ramps + k);
+}}
+
 /* one controller through n samples */
 void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out)
 {{
@@ -161,8 +170,10 @@ class CLibrary:
                               ("gimbal_py_offset", [size], size), ("gimbal_py_input_offset", [size], size),
                               ("gimbal_py_estimator", [size], ctypes.c_int),
                               ("gimbal_py_gains_many", [vp, size, vp, vp, vp, vp], None),
+                              ("gimbal_py_motion_limit_many", [vp, size, vp, vp, vp, vp], None),
                               ("gimbal_py_run", [vp, size, vp, vp], None),
                               ("gimbal_gains", [vp, real, real, vp], ctypes.c_int),
+                              ("gimbal_motion_limit", [vp, real, real, vp], ctypes.c_int),
                               ("gimbal_schedule_check", [vp], ctypes.c_int),
                               ("gimbal_controller_init", [vp, vp, real], ctypes.c_int),
                               ("gimbal_controller_init_estimator", [vp, vp, real, ctypes.c_int], ctypes.c_int),
@@ -191,6 +202,16 @@ class CLibrary:
         self.lib.gimbal_py_gains_many(self.schedules[name], len(x2), x2.ctypes.data, x3.ctypes.data,
                                       gains.ctypes.data, flags.ctypes.data)
         return gains, flags
+
+    def motion_limits(self, name: str, x2, x3) -> tuple[np.ndarray, np.ndarray]:
+        """``gimbal_motion_limit`` of schedule ``name`` at every point: ramps (n,) and flags (n,);
+        NaN where it refuses (flag -1)."""
+        x2, x3 = (np.ascontiguousarray(v, dtype=self.dtype) for v in (x2, x3))
+        ramps = np.full(len(x2), np.nan, dtype=self.dtype)
+        flags = np.empty(len(x2), dtype=np.intc)
+        self.lib.gimbal_py_motion_limit_many(self.schedules[name], len(x2), x2.ctypes.data, x3.ctypes.data,
+                                             ramps.ctypes.data, flags.ctypes.data)
+        return ramps, flags
 
 
 @functools.lru_cache(maxsize=None)

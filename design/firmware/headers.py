@@ -5,11 +5,12 @@ a header holding one ``static const gimbal_schedule gimbal_schedule_<name>`` wit
 number of the document that the runtime reads: the domain, each gain's model (a fixed
 value; a polyIJ's normalisation, coordinate and terms in the document's order, MATLAB's;
 a lookup table's coordinate and rows), the gain bounds, the plant, the estimators'
-settings and the controller's constants, with the schema version and the SHA-256 of the
-JSON it came from. ``<name>`` is the axis (``pitch``, ``roll``) for the design's surfaces
-and ``<source>_<axis>`` otherwise (``paper_pitch``), so every header of the project can be
-included in one translation unit; each is meant for one translation unit only (its tables are
-``static const``: every file that includes it gets its own copy).
+settings, the controller's constants and the motion limits (where the document has them),
+with the schema version and the SHA-256 of the JSON it came from. ``<name>`` is the axis
+(``pitch``, ``roll``) for the design's surfaces and ``<source>_<axis>`` otherwise
+(``paper_pitch``), so every header of the project can be included in one translation unit;
+each is meant for one translation unit only (its tables are ``static const``: every file that
+includes it gets its own copy).
 
 A document is parsed and checked by :class:`design.runtime.schedule.GainSchedule` first,
 so a header only ever holds what the Python runtime accepts. Numbers are written with
@@ -118,6 +119,29 @@ def _preamble(doc: dict, name: str, label: str, digest: str) -> list[str]:
     ]
 
 
+def _limits_tables(doc: dict, prefix: str) -> list[str]:
+    """The motion limits' table (none for a document without them)."""
+    ml = doc.get("motion_limits")
+    if ml is None:
+        return []
+    return [f"/* motion limits: the shortest ramp time (s) to {float(ml['tilt_deg'])!r} deg that keeps the envelope "
+            "(overshoot <= " f"{float(ml['envelope']['overshoot_deg'])!r} deg, settling <= "
+            f"{float(ml['envelope']['settling_s'])!r} s); one row per level, at u = X2 / a(X3) from -1 to 1 */",
+            *_table(f"{prefix}_motion_limit_values", ml["values"], doc["domain"]["x3"])]
+
+
+def _limits_initializer(doc: dict, prefix: str) -> list[str]:
+    ml = doc.get("motion_limits")
+    if ml is None:
+        return ["    .motion_limits = {.present = 0},"]
+    return ["    .motion_limits = {",
+            "        .present = 1,",
+            *[f"        .{k} = {_num(ml[k])}," for k in ("tilt_deg", "fastest", "slowest")],
+            f"        .ramp = {{.kind = GIMBAL_TABLE, .coordinate = GIMBAL_X3, .n_u = {len(ml['values'][0])}, "
+            f".values = {prefix}_motion_limit_values}},",
+            "    },"]
+
+
 def _initializer(doc: dict, name: str, prefix: str, digest: str, models: list[str]) -> list[str]:
     """The ``gimbal_schedule`` itself (its tables written before it) and the guard's end."""
     dom, plant, est, ctrl = doc["domain"], doc["plant"], doc["estimator"], doc["controller"]
@@ -155,6 +179,7 @@ def _initializer(doc: dict, name: str, prefix: str, digest: str, models: list[st
         "    .controller = {",
         *[f"        .{k} = {_num(ctrl[k])}," for k in ("sample_time", "loop_delay", "d_filter", "integrator_limit")],
         "    },",
+        *_limits_initializer(doc, prefix),
         "};",
         "",
         f"#endif /* GIMBAL_SCHEDULE_{name.upper()}_H */",
@@ -190,6 +215,7 @@ def header_text(text: str | bytes, label: str, name: str | None = None) -> str:
     lines += _array(f"{prefix}_x2_halfwidth", dom["x2_halfwidth"],
                     "domain: the half-width a of X2 (1/s^2) at each level")
     models = [_model(prefix, g, doc["gains"][g], dom["x3"], lines) for g in GAIN_NAMES]
+    lines += _limits_tables(doc, prefix)
     lines += _initializer(doc, name, prefix, digest, models)
     return "\n".join(lines)
 

@@ -34,9 +34,11 @@ import numpy as np
 from ..config import AxisConfig
 from ..model.sampled import N_PARAMS, SampledLoop
 from ..model.variant import PARAMETERS, ranges
+from ..runtime.contract import MOTION_QUANTITY
 from .paper import TABLE2_ENVELOPE
 
-__all__ = ["LimitResult", "limit_points", "motion_limits", "CASE_NAMES", "envelope_violation"]
+__all__ = ["LimitResult", "limit_points", "motion_limits", "CASE_NAMES", "envelope_violation", "limits_section",
+           "axis_limits"]
 
 CASE_NAMES = (*PARAMETERS, "tilt", "direction")
 """A case: one end of each parameter of the uncertainty box, the tilt's end and the direction."""
@@ -240,8 +242,8 @@ def _shortest_safe(search: _Search, gains, x, pools, lo, cfg: AxisConfig) -> tup
         # then every rung above the ramp found up to the careful ramp; the highest rung outside is the new lower end
         check = idx[inside].tolist() + [i for i in out if todo[i]]
         ladders = _ladder(limit[check], cfg)
-        owner = np.concatenate([[i] * len(r) for i, r in zip(check, ladders)]).astype(int) if check else np.zeros(0, int)
-        rungs = np.concatenate(ladders) if check else np.zeros(0)
+        owner = np.concatenate([[i] * len(r) for i, r in zip(check, ladders)] + [[]]).astype(int)
+        rungs = np.concatenate(ladders + [np.zeros(0)])
         bad = {}
         if owner.size:
             v = search.worst(gains[:, owner], x[:, owner], pools[owner], rungs)[1]
@@ -313,3 +315,34 @@ def limit_points(cfg: AxisConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             cols.append(int(j))
     return np.array(xs).T, np.array(levels), np.array(cols)
 
+
+
+def limits_section(cfg: AxisConfig, result: LimitResult, level_of, columns) -> dict:
+    """The ``motion_limits`` section of the surface JSON (docs/contract.md) from the limits at
+    :func:`limit_points`'s columns (each point's level ``level_of`` and column index ``columns``): one row per level at
+    u = linspace(-1, 1, columns), mirrored in X2; ramps rounded up to the millisecond."""
+    ml, levels = cfg.motion_limits, len(cfg.grid.x3)
+    values = np.full((levels, ml.columns), np.nan)
+    for level, col, ramp in zip(level_of, columns, result.ramp):
+        values[level, col] = values[level, ml.columns - 1 - col] = math.ceil(ramp * 1000 - 1e-9) / 1000
+    if np.isnan(values).any():
+        raise ValueError(f"{cfg.axis}: motion limits missing at some columns of the table")
+    infeasible = sorted({(int(level), int(c)) for level, col, ok in zip(level_of, columns, result.feasible) if not ok
+                         for c in (col, ml.columns - 1 - col)})
+    return {
+        "quantity": MOTION_QUANTITY, "unit": "s",
+        "tilt_deg": float(cfg.scenario.tilt_deg),
+        "fastest": float(cfg.uncertainty.ramp[0]), "slowest": float(ml.slowest),
+        "envelope": {"overshoot_deg": TABLE2_ENVELOPE["overshoot_deg"] - ml.overshoot_margin,
+                     "settling_s": TABLE2_ENVELOPE["settling_s"] - ml.settling_margin},
+        "values": [[min(max(float(v), cfg.uncertainty.ramp[0]), ml.slowest) for v in row] for row in values],
+        "infeasible": [list(p) for p in infeasible],
+    }
+
+
+def axis_limits(cfg: AxisConfig, schedule) -> tuple[LimitResult, dict]:
+    """The limits of an axis with the gains its schedule applies (``GainSchedule``) at the table's
+    columns, and the JSON section."""
+    x, levels, columns = limit_points(cfg)
+    result = motion_limits(cfg, schedule.gains_array(x[1], x[2]), x)
+    return result, limits_section(cfg, result, levels, columns)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import joblib
 import numpy as np
 import pandas as pd
 
@@ -21,6 +22,7 @@ from ..config import GAIN_NAMES, AxisConfig
 from ..runtime.schedule import GainSchedule, SurfaceFileError
 from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
 from .export import surface_document, tool_versions, write_document
+from .limits import axis_limits
 from .selection import gate_failures, select_models
 from .surface import Surface, TableSurface, fit_model
 
@@ -117,8 +119,10 @@ def _export_axis(cfg: AxisConfig, table: pd.DataFrame, out_dir: Path, progress: 
     doc = surface_document(cfg, surfaces, provenance=_provenance(cfg, table, selection),
                            failed_points=[[int(r.level), float(r.x2), float(r.x3)] for r in failed.itertuples()])
     try:  # what is exported is what the runtime loads: within the gain bounds everywhere in the domain
+        schedule = GainSchedule(doc, source=f"{cfg.axis} (design)")
+        limits, doc["motion_limits"] = axis_limits(cfg, schedule)   # with the gains the runtime applies
         GainSchedule(doc, source=f"{cfg.axis} (design)")
-    except SurfaceFileError as exc:
+    except (SurfaceFileError, ValueError) as exc:
         raise PipelineError(f"{exc}; not exported") from None
     points_path, json_path = Artefacts(out_dir).points(cfg.axis), Artefacts(out_dir).surface(cfg.axis)
     write_points(table, points_path)
@@ -127,7 +131,8 @@ def _export_axis(cfg: AxisConfig, table: pd.DataFrame, out_dir: Path, progress: 
         fits = ", ".join(f"{g} {selection[g]['model']} ({selection[g]['coordinate']})" for g in selection)
         print(f"[{cfg.axis}] {len(table)} points ({table.attrs['solved']} solved now); {fits}; wrote {json_path}",
               file=sys.stderr)
-    return {"table": table, "surfaces": surfaces, "min_gain": lows, "paths": [points_path, json_path]}
+    return {"table": table, "surfaces": surfaces, "min_gain": lows, "limits": limits,
+            "paths": [points_path, json_path]}
 
 
 def run_surfaces(cfgs: list[AxisConfig], out_dir: Path = SURFACES, *, n_jobs: int = -1,
@@ -138,7 +143,11 @@ def run_surfaces(cfgs: list[AxisConfig], out_dir: Path = SURFACES, *, n_jobs: in
     # before anything is written
     tables = sweep_axes(cfgs, n_jobs=n_jobs, backend=backend, cache=cache, allow_failures=allow_failures,
                         progress=progress)
-    results = {cfg.axis: _export_axis(cfg, tables[cfg.axis], Path(out_dir), progress) for cfg in cfgs}
+    # the axes' selection and motion limits side by side (each single-threaded)
+    jobs = min(len(cfgs), joblib.effective_n_jobs(n_jobs)) if backend == "loky" else 1
+    done = joblib.Parallel(n_jobs=jobs)(joblib.delayed(_export_axis)(cfg, tables[cfg.axis], Path(out_dir), progress)
+                                        for cfg in cfgs)
+    results = {cfg.axis: r for cfg, r in zip(cfgs, done)}
     if progress:
         seconds = next(iter(tables.values())).attrs["seconds"] if tables else 0.0
         print(f"sweep of {sum(len(t) for t in tables.values())} points in {seconds:.1f} s", file=sys.stderr)

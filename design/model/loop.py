@@ -13,11 +13,14 @@ constraint of the optimiser and the numpy analysis of its result. Imports numpy 
 
 from __future__ import annotations
 
+import math
+
 from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LoopConstants", "Margins", "loop_response", "dense_grid", "sensitivity_peak", "margins", "is_stable"]
+__all__ = ["LoopConstants", "Margins", "DiskMargin", "loop_response", "dense_grid", "sensitivity_peak", "margins", "is_stable",
+           "disk_margin"]
 
 
 class LoopConstants(NamedTuple):
@@ -63,6 +66,29 @@ def sensitivity_peak(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
     w = dense_grid() if w is None else w
     re, im = loop_response(kp, ki, kd, x1, x3, w, c)
     return float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2)))
+
+
+class DiskMargin(NamedTuple):
+    """The balanced disk margin (skew 0) of the loop: ``alpha`` = 1 / max |S - T| / 2 over the
+    frequencies, and the gain (dB) and phase (deg) variations it tolerates at once, as
+    python-control's ``disk_margins`` defines them."""
+
+    alpha: float
+    gain_db: float
+    phase_deg: float
+
+
+def disk_margin(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> DiskMargin:
+    """:class:`DiskMargin` of the loop on a dense grid: alpha = 1 / max |S(jw) - 1/2|."""
+    w = dense_grid() if w is None else w
+    re, im = loop_response(kp, ki, kd, x1, x3, w, c)
+    den = (1 + re) ** 2 + im ** 2
+    s_re, s_im = (1 + re) / den - 0.5, -im / den            # S - 1/2 = (S - T) / 2
+    alpha = float(1 / np.sqrt(np.max(s_re ** 2 + s_im ** 2)))
+    if alpha >= 2:
+        return DiskMargin(alpha, math.inf, 90.0)
+    g = (1 + alpha / 2) / (1 - alpha / 2)
+    return DiskMargin(alpha, float(20 * np.log10(g)), float(np.degrees(np.arccos(2 / (g + 1 / g)))))
 
 
 class Margins(NamedTuple):

@@ -1,10 +1,12 @@
 """Names of the surface-file contract (``surfaces/schema.json``), defined once."""
 
-__all__ = ["SCHEMA_ID", "SCHEMA_IDS", "GAIN_NAMES", "GAIN_UNITS", "GAIN_LABELS", "AXES", "UNITS", "MAX_DEGREE"]
+__all__ = ["SCHEMA_ID", "SCHEMA_IDS", "GAIN_NAMES", "GAIN_UNITS", "GAIN_LABELS", "AXES", "UNITS", "MAX_DEGREE",
+           "MOTION_QUANTITY"]
 
-SCHEMA_IDS = ("gimbal-gain-surface/1", "gimbal-gain-surface/2", "gimbal-gain-surface/3")
+SCHEMA_IDS = ("gimbal-gain-surface/1", "gimbal-gain-surface/2", "gimbal-gain-surface/3", "gimbal-gain-surface/4")
 """Every version the runtime reads; version 2 adds what the identifying estimator needs, version 3
-the scheduling coordinate of every model and the lookup-table model."""
+the scheduling coordinate of every model and the lookup-table model, version 4 the safe motion
+limits (``motion_limits``, optional: the paper's surfaces have none)."""
 SCHEMA_ID = SCHEMA_IDS[-1]
 """The version written."""
 GAIN_NAMES = ("kp", "ki", "kd")
@@ -17,3 +19,6 @@ UNITS = {"angle": "rad", "torque": "N m", "time": "s"}
 MAX_DEGREE = 9
 """The highest power of x or y a polyIJ model of a surface file may have (I, J <= 9; the C
 runtime's ``GIMBAL_MAX_DEGREE`` sizes its power buffers by it)."""
+MOTION_QUANTITY = "ramp_time"
+"""What ``motion_limits`` limits: the platform's ramp time (s) to its tilt, the shortest that keeps
+the envelope; a robot that takes longer for the same tilt is inside too."""

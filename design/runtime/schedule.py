@@ -20,12 +20,14 @@ import numpy as np
 from .contract import AXES, GAIN_NAMES, SCHEMA_ID, SCHEMA_IDS, UNITS
 from .domain import Domain
 from .estimator import weight_factors
+from .fields import _finite, _integral, _number, _parse_table, _section
 from .identifier import IdentifierSettings
-from .models import COORDINATES, Fixed, Poly, Table
+from .models import COORDINATES, Fixed, Poly
+from .motion import MotionLimits, NoMotionLimits, parse_motion_limits
 from .terms import poly_terms
 
-__all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "SurfaceFileError", "GainSchedule", "check_document", "check_file",
-           "read_document"]
+__all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "SurfaceFileError", "GainSchedule", "MotionLimits", "check_document",
+           "check_file", "read_document", "NoMotionLimits"]
 
 SOURCES = ("design", "paper")
 CHECK_DENSITY = 8
@@ -34,40 +36,6 @@ CHECK_DENSITY = 8
 
 class SurfaceFileError(ValueError):
     """A surface file is not valid; the message names the file and the field."""
-
-
-def _finite(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _integral(value) -> bool:
-    """An integer as JSON Schema reads one: 41 or 41.0."""
-    return _finite(value) and float(value).is_integer()
-
-
-# --------------------------------------------------------------------------------------
-# Parsing: each helper appends "<field>: <problem>" to ``problems`` and returns None on error
-
-def _section(doc, key, problems):
-    value = doc.get(key)
-    if not isinstance(value, dict):
-        problems.append(f"{key}: missing (expected an object)")
-        return None
-    return value
-
-
-def _number(section, key, where, problems, *, minimum=None, positive=False):
-    value = section.get(key)
-    if not _finite(value):
-        problems.append(f"{where}.{key}: expected a finite number, got {value!r}")
-        return None
-    if positive and not value > 0:
-        problems.append(f"{where}.{key}: must be > 0, got {value!r}")
-        return None
-    if minimum is not None and value < minimum:
-        problems.append(f"{where}.{key}: must be >= {minimum}, got {value!r}")
-        return None
-    return float(value)
 
 
 def _parse_domain(doc, problems, version):
@@ -142,26 +110,6 @@ def _parse_poly(where, entry, problems, coord):
                         f"(expected {len(powers)} terms {powers})")
         return None
     return Poly(tuple(norm), tuple(parsed), coord)
-
-
-def _parse_table(where, entry, problems, coord, domain):
-    """A lookup table: one row of values per level of the domain, at u = linspace(-1, 1, n)."""
-    values = entry.get("values")
-    if domain is None:
-        return None
-    if not (isinstance(values, list) and len(values) == len(domain.x3)
-            and all(isinstance(r, list) for r in values)):
-        problems.append(f"{where}.values: expected one row per level of domain.x3 ({len(domain.x3)})")
-        return None
-    n = len(values[0])
-    if n < 2 or any(len(r) != n for r in values):
-        problems.append(f"{where}.values: every row needs the same number (>= 2) of values")
-        return None
-    for k, row in enumerate(values):
-        if not all(_finite(v) for v in row):
-            problems.append(f"{where}.values[{k}]: expected finite numbers")
-            return None
-    return Table(domain.x3, domain.x2_halfwidth, values, coord)
 
 
 _FIXED_KEYS, _POLY_KEYS, _TABLE_KEYS = {"fixed"}, {"model", "x", "y", "terms"}, {"model", "values"}
@@ -306,7 +254,8 @@ def _parse_controller(doc, problems, version):
 
 
 def _parse_document(doc, problems: list):
-    """(domain, gains, plant, estimator, controller) of a document, or None with ``problems``."""
+    """(domain, gains, plant, estimator, controller, motion limits or None) of a document, or None
+    with ``problems``."""
     if not isinstance(doc, dict):
         problems.append("top level: expected a JSON object")
         return None
@@ -324,7 +273,8 @@ def _parse_document(doc, problems: list):
     domain = _parse_domain(doc, problems, version)
     parts = (domain, _parse_gains(doc, problems, version, domain)) + tuple(
         parse(doc, problems, version) for parse in (_parse_plant, _parse_estimator, _parse_controller))
-    return None if problems or None in parts else parts
+    limits = parse_motion_limits(doc, problems, version, domain)
+    return None if problems or None in parts else (*parts, limits)
 
 
 def read_document(path) -> dict:
@@ -378,7 +328,8 @@ class GainSchedule:
     gravity (NaN in a version-1 document), sample_time and loop_delay (the controller period
     and dead time the surfaces were designed for), d_filter, integrator_limit, gain_bounds,
     weight_factors (the paper estimator's), smoothing_time_constant, identifying (the
-    identifying estimator's :class:`IdentifierSettings`; None in a version-1 document)
+    identifying estimator's :class:`IdentifierSettings`; None in a version-1 document),
+    motion_limits (:class:`MotionLimits`; None where the document has none)
     """
 
     def __init__(self, doc: dict, source: str = "<document>"):
@@ -389,7 +340,7 @@ class GainSchedule:
                                                                  if len(problems) > 1 else ""))
         doc = copy.deepcopy(doc)  # later changes to the caller's dict cannot bypass these checks
         self.document, self.source, self.axis = doc, source, doc["axis"]
-        self.domain, self._gains, plant, estimator, controller = parsed
+        self.domain, self._gains, plant, estimator, controller, self.motion_limits = parsed
         self.version = SCHEMA_IDS.index(doc["schema"]) + 1
         self.x_empty = np.array(plant[0])
         self.damping, self.torque_limit, self.pivot_height, self.gravity = plant[1:]
@@ -446,3 +397,22 @@ class GainSchedule:
         x2c, x3c, _ = self.domain.clamp_array(np.ravel(x2), np.ravel(x3))
         return np.vstack([np.clip(np.broadcast_to(f(x2c, x3c), x2c.shape), lo, hi)
                           for f, (lo, hi) in zip(self._gains, self.gain_bounds)])
+
+    def motion_limit(self, x2, x3) -> float:
+        """The shortest platform ramp time (s) to ``motion_limits.tilt_deg`` that keeps the envelope
+        for the box at (X2, X3), read off the table after clamping into the domain as the gains are
+        (never extrapolated). Raises :class:`NoMotionLimits` for a document without limits and
+        ValueError for a non-finite input."""
+        if self.motion_limits is None:
+            raise NoMotionLimits(f"{self.source}: no motion_limits (schema version {self.version}, source "
+                                 f"{self.document['source']!r}); design surfaces of version 4 carry them")
+        x2c, x3c, _, k, a = self.domain.place(x2, x3)
+        return self.motion_limits.at(x2c, x3c, k, a)
+
+    def motion_limit_array(self, x2, x3) -> np.ndarray:
+        """Vectorised :meth:`motion_limit` (clamped)."""
+        if self.motion_limits is None:
+            self.motion_limit(0.0, 1.0)
+        x2c, x3c, _ = self.domain.clamp_array(np.ravel(x2), np.ravel(x3))
+        ml = self.motion_limits
+        return np.clip(np.broadcast_to(ml.table(x2c, x3c), x2c.shape), ml.fastest, ml.slowest)

@@ -24,13 +24,15 @@ import pandas as pd
 from ..config import PlantConfig
 from ..model import plant
 from ..model.integrate import rk4_step
+from ..model.scenario import PlatformProfile, quintic
+from ..model.variant import PlantVariant
 from ..runtime.controller import controller_constants
 from ..runtime.estimator import MATH_OPS
 from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
 
 __all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "FixedGainController", "GivenGainsBatch", "Faults",
-           "simulate", "simulate_batch", "sampled_loop", "BatchLog"]
+           "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp"]
 
 
 @dataclass(frozen=True)
@@ -50,11 +52,13 @@ class PlantSetup:
     x: tuple
     plant: PlantConfig
     change: Luggage | None = None
+    variant: PlantVariant | None = None
+    """The gimbal of each box within the uncertainty box (a batch only; None: the design's plant)."""
 
     @classmethod
-    def from_config(cls, cfg, x, change: Luggage | None = None) -> "PlantSetup":
+    def from_config(cls, cfg, x, change: Luggage | None = None, variant: PlantVariant | None = None) -> "PlantSetup":
         x = tuple(float(v) for v in x) if np.ndim(x) == 1 else np.asarray(x, dtype=float)
-        return cls(x, cfg.plant, change)
+        return cls(x, cfg.plant, change, variant)
 
     def x_at(self, t: float):
         """X at time t (after a load change, the new one)."""
@@ -64,10 +68,24 @@ class PlantSetup:
         """d/dt of (theta, omega, Tm) under a held torque command; one box on floats
         (``MATH_OPS``) or a batch on arrays (``plant.NUMPY_OPS``)."""
         th, om, tm = state.tolist() if ops is MATH_OPS else state
-        p = self.plant
+        p, v = self.plant, self.variant
+        if v is not None:
+            dtm = plant.torque_rate(tm, command, p.torque_limit, v.torque_lag, ops=ops)
+            acc = plant.box_acceleration(x, th, om, tm, phi, phi_dot, phi_ddot, v.damping, v.pivot_height, ops=ops,
+                                         torque_constant=v.torque_constant, friction=v.friction)
+            return np.array([om, acc, dtm])
         dtm = plant.torque_rate(tm, command, p.torque_limit, p.torque_lag, ops=ops) if p.torque_lag > 0 else 0.0 * tm
         acc = plant.box_acceleration(x, th, om, tm, phi, phi_dot, phi_ddot, p.damping, p.pivot_height, ops=ops)
         return np.array([om, acc, dtm])
+
+    def acceleration(self, x, th, om, tm, phi, dphi, ddphi):
+        """theta'' of a batch (arrays), the variant's plant where given."""
+        p, v = self.plant, self.variant
+        if v is None:
+            return plant.box_acceleration(x, th, om, tm, phi, dphi, ddphi, p.damping, p.pivot_height,
+                                          ops=plant.NUMPY_OPS)
+        return plant.box_acceleration(x, th, om, tm, phi, dphi, ddphi, v.damping, v.pivot_height, ops=plant.NUMPY_OPS,
+                                      torque_constant=v.torque_constant, friction=v.friction)
 
 
 @dataclass(frozen=True)
@@ -137,6 +155,42 @@ class GivenGainsBatch:
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, **sensors):
         self._state, out, _, _ = pid_update(self._state, theta, theta_dot, *self.gains, self._pid, ops=ARRAY)
         return out
+
+
+class PlannedRamp:
+    """The platform test of a batch whose ramp time the robot's planner sets per box when the motion
+    starts: tilt ``amplitude`` (rad, (n,)) from ``start`` s, held ``hold`` s, and back, each ramp
+    ``max(requested, limit(x_filtered))`` s, ``limit`` the planner's rule on the controller's
+    estimate at that moment (``GainSchedule.motion_limit_array``; None: the requested ramp).
+    ``ramp`` holds the ramps once planned; ``PlatformProfile`` per box by :meth:`box`."""
+
+    def __init__(self, amplitude, start: float, hold: float, requested, limit=None):
+        self.amplitude, self.requested = np.asarray(amplitude, float), np.asarray(requested, float)
+        self.start, self.hold, self.limit = float(start), float(hold), limit
+        self.ramp = self.requested.copy()
+
+    def plan(self, x_filtered) -> None:
+        if self.limit is not None:
+            self.ramp = np.maximum(self.requested, self.limit(x_filtered[1], x_filtered[2]))
+
+    def __call__(self, t):
+        up = quintic((t - self.start) / self.ramp)
+        down = quintic((t - self.start - self.ramp - self.hold) / self.ramp)
+        a, r = self.amplitude, self.ramp
+        return a * (up[0] - down[0]), a * (up[1] - down[1]) / r, a * (up[2] - down[2]) / r ** 2
+
+    def box(self, j: int) -> PlatformProfile:
+        return PlatformProfile(float(self.amplitude[j]), self.start, float(self.ramp[j]), self.hold)
+
+
+class _LazyPlatform:
+    """A planned profile's (phi, phi', phi'') at half periods, evaluated when the loop asks."""
+
+    def __init__(self, profile: PlannedRamp, dt: float):
+        self.profile, self.dt = profile, dt
+
+    def __getitem__(self, i):
+        return self.profile(i * self.dt / 2)
 
 
 @dataclass
@@ -307,24 +361,40 @@ class BatchLog:
 def simulate_batch(setup: PlantSetup, controller, profile, duration: float, sample_time: float, *,
                    sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10) -> BatchLog:
     """Simulate n boxes at once (``setup.x``: (3, n)) with a batch controller (``step`` on
-    arrays (n,)); run j's noise is run ``runs[j]``'s of ``seed`` (default: 0..n-1)."""
+    arrays (n,)); run j's noise is run ``runs[j]``'s of ``seed`` (default: 0..n-1).
+
+    With ``setup.variant`` each box's gimbal is its own (torque lag and constant, damping, friction,
+    pivot height) and its IMU reads ``delay`` samples late with its biases. ``profile`` is one motion
+    for all boxes or a :class:`PlannedRamp` (planned from the controller's estimate at its start)."""
     x_all = np.asarray(setup.x, dtype=float)
     m = x_all.shape[1]
     runs = list(range(m)) if runs is None else list(runs)
     n, dt = int(round(duration / sample_time)), sample_time
-    p = setup.plant
     noise_theta, noise_omega = sensors.noise(n, seed, runs)
-    platform = _platform_samples(profile, n, dt)
+    planned = isinstance(profile, PlannedRamp)
+    platform = _LazyPlatform(profile, dt) if planned else _platform_samples(profile, n, dt)
+    k_plan = int(math.ceil(profile.start / dt - 1e-9)) if planned else -1
     out = BatchLog(np.arange(n) * dt, np.empty((n, m)), np.empty((n, m)), np.arange(0, n, every) * dt,
                    np.empty((len(range(0, n, every)), 3, m)))
     x_at = lambda k: np.asarray(setup.x_at(k * dt), dtype=float)  # noqa: E731
+    v = setup.variant
+    delay = np.zeros(m, int) if v is None else np.asarray(v.delay, int)
+    bias = (0.0, 0.0) if v is None else (np.asarray(v.imu_bias, float), np.asarray(v.gyro_bias, float))
+    history = np.zeros((int(delay.max()) + 1, 2, m))  # the IMU's last readings, newest first
+    cols = np.arange(m)
 
     def sample(k, state):
         x = x_at(k)
         phi, dphi, ddphi = platform[2 * k]
         th, om, tm = state
-        acc = plant.box_acceleration(x, th, om, tm, phi, dphi, ddphi, p.damping, p.pivot_height, ops=plant.NUMPY_OPS)
-        command = controller.step(th + noise_theta[k], om + noise_omega[k], acc if sensors.theta_ddot else None,
+        if k == k_plan:
+            profile.plan(controller.x_filtered)
+        acc = setup.acceleration(x, th, om, tm, phi, dphi, ddphi)
+        history[1:] = history[:-1]
+        history[0] = th + noise_theta[k], om + noise_omega[k]
+        m_th = history[np.minimum(delay, k), 0, cols] + bias[0]
+        m_om = history[np.minimum(delay, k), 1, cols] + bias[1]
+        command = controller.step(m_th, m_om, acc if sensors.theta_ddot else None,
                                   om - dphi, torque=tm, alpha=(th - phi) if sensors.alpha else None,
                                   platform_accel=(ddphi + 0 * th) if sensors.platform_accel else None)
         out.theta[k], out.torque[k] = th, tm
@@ -334,5 +404,5 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
 
     sampled_loop(np.zeros((3, m)), n, dt, platform, sample,
                  lambda k, z, u, command: setup.rates(x_at(k), z, command, *u, ops=plant.NUMPY_OPS),
-                 _without_lag(p, plant.NUMPY_OPS))
+                 _without_lag(setup.plant, plant.NUMPY_OPS) if v is None else None)
     return out

@@ -101,27 +101,46 @@ static gimbal_real table(const gimbal_gain_model *m, const gimbal_domain *d, siz
     return (ONE - t) * ((ONE - w) * lo[i] + w * lo[i + 1]) + t * ((ONE - w) * hi[i] + w * hi[i + 1]);
 }
 
+/* Domain.place: (X2, X3) clamped into the domain, the segment k below X3 and the half-width a there */
+static void place(const gimbal_domain *d, gimbal_real x2, gimbal_real x3, gimbal_real *x2c, gimbal_real *x3c,
+                  size_t *k, gimbal_real *a)
+{
+    *x3c = py_min(py_max(x3, d->x3[0]), d->x3[d->levels - 1]);
+    *k = level_below(d, *x3c);
+    *a = halfwidth(d, *k, *x3c);
+    *x2c = py_min(py_max(x2, -*a), *a);
+}
+
 /* GainSchedule.lookup: clamp (Domain.clamp), evaluate, keep inside the gain bounds */
 int gimbal_gains(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real gains[3])
 {
-    const gimbal_domain *d;
     gimbal_real x3c, x2c, a;
     size_t k;
     int g;
     if (s == NULL || gains == NULL || !(isfinite(x2) && isfinite(x3)))
         return -1;
-    d = &s->domain;
-    x3c = py_min(py_max(x3, d->x3[0]), d->x3[d->levels - 1]);
-    k = level_below(d, x3c);
-    a = halfwidth(d, k, x3c);
-    x2c = py_min(py_max(x2, -a), a);
+    place(&s->domain, x2, x3, &x2c, &x3c, &k, &a);
     for (g = 0; g < GIMBAL_GAINS; g++) {
         const gimbal_gain_model *m = &s->gains[g];
         const gimbal_real v = m->kind == GIMBAL_FIXED ? m->value
                               : m->kind == GIMBAL_POLY ? poly(m, x2c, x3c)
-                                                       : table(m, d, k, a, x2c, x3c);
+                                                       : table(m, &s->domain, k, a, x2c, x3c);
         gains[g] = py_min(py_max(v, s->gain_bounds[g][0]), s->gain_bounds[g][1]);
     }
+    return (x2c != x2 || x3c != x3) ? 1 : 0;
+}
+
+/* GainSchedule.motion_limit: clamp, read the table, keep inside [fastest, slowest] */
+int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *ramp)
+{
+    const gimbal_motion_limits *m;
+    gimbal_real x3c, x2c, a;
+    size_t k;
+    if (s == NULL || ramp == NULL || !s->motion_limits.present || !(isfinite(x2) && isfinite(x3)))
+        return -1;
+    m = &s->motion_limits;
+    place(&s->domain, x2, x3, &x2c, &x3c, &k, &a);
+    *ramp = py_min(py_max(table(&m->ramp, &s->domain, k, a, x2c, x3c), m->fastest), m->slowest);
     return (x2c != x2 || x3c != x3) ? 1 : 0;
 }
 
@@ -187,6 +206,11 @@ int gimbal_schedule_check(const gimbal_schedule *s)
         if (!(model_ok(&s->gains[g], s->domain.levels) && non_negative(s->gain_bounds[g][0])
               && isfinite(s->gain_bounds[g][1]) && s->gain_bounds[g][0] <= s->gain_bounds[g][1]))
             return -1;
+    if (s->motion_limits.present
+        && !(s->motion_limits.ramp.kind == GIMBAL_TABLE && model_ok(&s->motion_limits.ramp, s->domain.levels)
+             && positive(s->motion_limits.fastest) && s->motion_limits.fastest <= s->motion_limits.slowest
+             && positive(s->motion_limits.tilt_deg)))
+        return -1;
     p = &s->plant;
     e = &s->estimator;
     id = &e->identifying;

@@ -96,7 +96,7 @@ typedef double gimbal_wide;
 
 /* ------------------------------------------------------------------------------------
  * The schedule of one axis: every number of surfaces/<axis>.json that the runtime reads
- * (schema gimbal-gain-surface/3, surfaces/schema.json). Generated; never written by hand.
+ * (schema gimbal-gain-surface/4, surfaces/schema.json). Generated; never written by hand.
  */
 
 enum { GIMBAL_KP, GIMBAL_KI, GIMBAL_KD, GIMBAL_GAINS };
@@ -176,8 +176,18 @@ typedef struct {
     gimbal_real integrator_limit;   /* N m */
 } gimbal_controller_settings;
 
+/* The safe motion limits (motion_limits, schema version 4): the shortest platform ramp time (s)
+ * to tilt_deg that keeps the envelope over the uncertainty box, per box; a table like a gain's
+ * (GIMBAL_TABLE in X3), kept inside [fastest, slowest]. present = 0: the document has none. */
 typedef struct {
-    const char *schema;         /* "gimbal-gain-surface/3" */
+    int present;
+    gimbal_real tilt_deg;           /* deg, the platform tilt the ramp goes to */
+    gimbal_real fastest, slowest;   /* s, the ramps the design considered */
+    gimbal_gain_model ramp;         /* GIMBAL_TABLE, GIMBAL_X3 */
+} gimbal_motion_limits;
+
+typedef struct {
+    const char *schema;         /* "gimbal-gain-surface/4" */
     const char *json_sha256;    /* SHA-256 of the JSON file the header was generated from */
     const char *axis;           /* "pitch" or "roll" */
     const char *source;         /* "design" or "paper" */
@@ -187,6 +197,7 @@ typedef struct {
     gimbal_plant plant;
     gimbal_estimator_settings estimator;
     gimbal_controller_settings controller;
+    gimbal_motion_limits motion_limits;
 } gimbal_schedule;
 
 /* ------------------------------------------------------------------------------------
@@ -207,6 +218,13 @@ int gimbal_schedule_check(const gimbal_schedule *s);
  * if (X2, X3) was inside, and -1 with `gains` untouched for a non-finite input or a NULL
  * pointer. */
 int gimbal_gains(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real gains[3]);
+
+/* The shortest platform ramp time (s) to motion_limits.tilt_deg that keeps the envelope for the
+ * box at (X2 (1/s^2), X3 (1/(kg m^2))), read off after clamping into the domain as the gains
+ * are (GainSchedule.motion_limit), kept inside [fastest, slowest]. Returns 1 if it clamped, 0
+ * if (X2, X3) was inside, and -1 with `ramp` untouched for a non-finite input, a NULL pointer
+ * or a schedule without motion limits. */
+int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *ramp);
 
 /* ------------------------------------------------------------------------------------
  * The adaptive controller
