@@ -200,6 +200,33 @@ def _timed_sweep(cfgs, n_jobs, cache) -> tuple[float, int]:
     return time.perf_counter() - t0, sum(len(t) for t in tables.values())
 
 
+NOMINAL_STAGE_S = 121.0
+"""The `surfaces` stage of the nominal design (one plant, one motion; before the robust design and
+the motion limits), cold, both axes, on the 2-core CI machine kind: 2 min 1 s, of which the sweep
+68 s. Kept as the reference the robust stage is measured against."""
+
+
+def _surfaces_stage(cfgs, progress) -> dict:
+    """The whole `surfaces` stage cold (empty cache, fresh workers): sweep, selection, motion limits
+    and export of both axes, as `make surfaces` runs it."""
+    from joblib.externals.loky import get_reusable_executor
+
+    from .fit.pipeline import run_surfaces
+
+    get_reusable_executor().shutdown(wait=True)
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        results = run_surfaces(cfgs, Path(out), cache=Path(cache), progress=False)
+        total = time.perf_counter() - t0
+    sweep_s = next(iter(results.values()))["table"].attrs["seconds"]
+    out = {"surfaces_cold_s": total, "surfaces_sweep_s": sweep_s, "surfaces_export_s": total - sweep_s,
+           "surfaces_nominal_reference_s": NOMINAL_STAGE_S,
+           "limit_runs": {c.axis: int(results[c.axis]["limits"].runs) for c in cfgs}}
+    if progress:
+        print(f"bench: surfaces stage cold {total:.1f} s (sweep {sweep_s:.1f} s)", file=sys.stderr)
+    return out
+
+
 def _sweeps(cfgs, progress) -> dict:
     out = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -348,6 +375,7 @@ def run_bench(axes=AXES, surfaces: Path = SURFACES, n_jobs: int = -1,
         "plain_objective_ratio_max_deviation": float(max(abs(r["plain_ratio"] - 1) for r in points)),
         "points": points,
     }
+    out.update(_surfaces_stage(cfgs, progress))
     out.update(_sweeps(cfgs, progress))
     out.update(_montecarlo(Path(surfaces), n_jobs, progress))
     out.update(_c_montecarlo(Path(surfaces), n_jobs, progress))
@@ -372,6 +400,10 @@ def table(result: dict) -> str:
     for r in result["points"]:
         lines.append(f"  {r['axis']:<6} {r['x'][1]:7.3f} {r['x'][2]:7.3f} {r['casadi_s']:8.3f} "
                      f"{r['scipy_s']:9.1f} {r['scipy_simulations']:5d}  {r['objective_ratio']:.5f}")
+    lines += ["", f"`surfaces` stage, both axes, cold: {result['surfaces_cold_s']:.0f} s (sweep "
+                  f"{result['surfaces_sweep_s']:.0f} s, selection, motion limits and export "
+                  f"{result['surfaces_export_s']:.0f} s); the nominal design's: "
+                  f"{result['surfaces_nominal_reference_s']:.0f} s"]
     lines += ["", f"Sweep, both axes ({result['sweep_points']} points): cold {result['sweep_cold_s']:.1f} s, "
                   f"warm {result['sweep_warm_s']:.2f} s", "", "  grid        workers  points  seconds  s/point"]
     for s in result["scaling"]:

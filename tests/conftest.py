@@ -27,7 +27,9 @@ def reduced_config(axis: str, levels=(0, 2, 5), points: int = 5, surfaces: dict 
     objective = cfg.objective
     if isinstance(objective.max_sensitivity, tuple):
         objective = dataclasses.replace(objective, max_sensitivity=pick(objective.max_sensitivity))
-    return cfg.replace(grid=grid, physical=physical, objective=objective, surfaces={**cfg.surfaces, **(surfaces or {})})
+    limits = dataclasses.replace(cfg.motion_limits, columns=3)  # the limits at u = 0 and the edges only
+    return cfg.replace(grid=grid, physical=physical, objective=objective, surfaces={**cfg.surfaces, **(surfaces or {})},
+                       motion_limits=limits)
 
 
 # 3 levels x 5 points each; each gain's model chosen by cross-validation as on the full grid

@@ -56,6 +56,7 @@ def _inverse_poly_document() -> dict:
     doc["gains"]["ki"] = {"model": "poly33", "coordinate": "inverse_x3", "x": {"mean": 0.0, "std": x_std},
                           "y": {"mean": y_mean, "std": y_std},
                           "terms": [[i, j, float(v)] for (i, j), v in zip(powers, c)]}
+    doc["controller"]["gain_bounds"]["ki"][0] = 0.0  # the least-squares fit dips a little below the table's lowest Ki
     return doc
 
 

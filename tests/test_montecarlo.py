@@ -97,3 +97,26 @@ def test_committed_study_meets_the_release_criteria(committed, axis):
     assert s["load-change/exact"]["settled_share"] == 1.0
     per_run = a["per_run"]["table2/exact/adaptive"]
     assert max(per_run["overshoot_deg"]) == pytest.approx(s["table2/exact"]["overshoot_max_deg"])
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_committed_uncertainty_study_keeps_the_envelope_at_the_exported_limits(committed, axis):
+    """The uncertainty Monte Carlo (random gimbals and motions, the robot at or below the exported
+    motion limit): every box inside the envelope, exact and noisy; the robot moved at least as slowly
+    as the limit read off the true X says (true-x runs: exactly max(requested, limit)); the limit check
+    at random boxes: inside at every case at the limit, and 10 % faster outside for most boxes."""
+    from design.runtime import GainSchedule
+
+    a = committed["axes"][axis]
+    schedule = GainSchedule.load(ROOT / "surfaces" / f"{axis}.json")
+    x = np.array(a["draws"]["x"]).T
+    for sensors in ("exact", "noisy"):
+        assert a["summary"][f"uncertain/{sensors}"]["inside_envelope"] == 1.0, a["summary"][f"uncertain/{sensors}"]
+        true_x = a["per_run"][f"uncertain/{sensors}/true-x"]
+        expected = np.maximum(true_x["requested_ramp_s"], schedule.motion_limit_array(x[1], x[2]))
+        np.testing.assert_allclose(true_x["ramp_s"], expected, rtol=1e-12)
+        adaptive = a["per_run"][f"uncertain/{sensors}/adaptive"]
+        assert np.all(np.array(adaptive["ramp_s"]) >= np.array(adaptive["requested_ramp_s"]))
+    check = a["limit_check"]
+    assert check["boxes"] >= 20 and check["summary"]["inside_share"] == 1.0
+    assert check["summary"]["faster_outside_share"] > 0.5

@@ -55,6 +55,22 @@ def test_reduced_pipeline_end_to_end(reduced_run):
     assert json.loads((out / "roll.json").read_text())["gains"]["kp"] == {"fixed": 1.2}
 
 
+def test_exported_motion_limits_are_the_searched_ones_at_their_points(reduced_run, reduced_configs):
+    """At each point the limits were searched at, the runtime reads back the ramp found (rounded up to
+    the millisecond), mirrored in X2; every row belongs to its level (the table's rows ascend in X3)."""
+    out, _, results = reduced_run
+    for cfg in reduced_configs:
+        schedule = GainSchedule.load(out / f"{cfg.axis}.json")
+        limits = results[cfg.axis]["limits"]
+        assert schedule.motion_limits is not None and limits.feasible.all()
+        expected = np.ceil(limits.ramp * 1000 - 1e-9) / 1000
+        for j in range(limits.x.shape[1]):
+            x2, x3 = limits.x[1, j], limits.x[2, j]
+            assert schedule.motion_limit(x2, x3) == pytest.approx(expected[j], abs=1e-12), (cfg.axis, x2, x3)
+            assert schedule.motion_limit(-x2, x3) == pytest.approx(expected[j], abs=1e-12)
+        assert schedule.motion_limits.tilt_deg == pytest.approx(cfg.scenario.tilt_deg * cfg.uncertainty.tilt[1])
+
+
 def test_second_run_solves_nothing_and_is_byte_identical(reduced_run, reduced_configs, tmp_path):
     out, cache, _ = reduced_run
     results = run_surfaces(reduced_configs, tmp_path, cache=cache, progress=False)

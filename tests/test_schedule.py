@@ -12,7 +12,14 @@ import jsonschema
 import numpy as np
 import pytest
 
-from design.runtime import AdaptiveController, GainSchedule, SurfaceFileError, check_document, check_file
+from design.runtime import (
+    AdaptiveController,
+    GainSchedule,
+    NoMotionLimits,
+    SurfaceFileError,
+    check_document,
+    check_file,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = json.loads((ROOT / "surfaces" / "paper" / "pitch.json").read_text())  # polynomial surfaces
@@ -206,3 +213,67 @@ def test_step_never_raises_and_stays_finite():
             u = ctrl.step(a, b, b * 1e10, a, torque=b)
             assert math.isfinite(u) and abs(u) <= ctrl.schedule.torque_limit
             assert all(math.isfinite(v) for v in ctrl.state.x_filtered)
+
+
+# --------------------------------------------------------------------------------------
+# Motion limits (schema version 4)
+
+def _with_limits(values=None, **changes):
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    ml = doc["motion_limits"]
+    if values is not None:
+        ml["values"] = values
+    ml.update(changes)
+    return doc
+
+
+def test_motion_limit_reads_the_table_like_a_gain_clamped_and_bilinear():
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    schedule = GainSchedule(doc)
+    ml = doc["motion_limits"]
+    dom = schedule.domain
+    rows, n = ml["values"], len(ml["values"][0])
+    # at the nodes, the values; between two levels at X2 = 0 (the middle column) linear in X3
+    for k, (x3, a) in enumerate(zip(dom.x3, dom.x2_halfwidth)):
+        for i, u in enumerate(np.linspace(-1, 1, n)):
+            assert schedule.motion_limit(u * a, x3) == pytest.approx(rows[k][i], abs=1e-12)
+    mid = (dom.x3[0] + dom.x3[1]) / 2
+    assert schedule.motion_limit(0.0, mid) == pytest.approx((rows[0][n // 2] + rows[1][n // 2]) / 2, abs=1e-12)
+    # outside the domain: the clamped point's, never extrapolated
+    assert schedule.motion_limit(0.0, dom.x3[0] / 10) == schedule.motion_limit(0.0, dom.x3[0])
+    assert schedule.motion_limit(1e9, dom.x3[-1]) == schedule.motion_limit(dom.x2_halfwidth[-1], dom.x3[-1])
+    with pytest.raises(ValueError):
+        schedule.motion_limit(math.nan, 8.0)
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(quantity="speed"), "motion_limits.quantity/unit"),
+    (dict(fastest=2.0, slowest=1.0), "above slowest"),
+    (dict(tilt_deg=-1.0), "tilt_deg"),
+    (dict(envelope={"overshoot_deg": 2.0}), "motion_limits.envelope"),
+    (dict(infeasible=[[99, 0]]), "motion_limits.infeasible"),
+    (dict(extra=1), "motion_limits.extra: unknown key"),
+])
+def test_bad_motion_limits_are_refused_by_name(change, message):
+    with pytest.raises(SurfaceFileError, match=message):
+        GainSchedule(_with_limits(**change))
+
+
+def test_motion_limits_outside_fastest_slowest_or_of_the_wrong_shape_are_refused():
+    doc = _with_limits()
+    rows = doc["motion_limits"]["values"]
+    with pytest.raises(SurfaceFileError, match=r"motion_limits.values: every ramp must lie in"):
+        GainSchedule(_with_limits([[0.01] * len(r) for r in rows]))
+    with pytest.raises(SurfaceFileError, match="one row per level"):
+        GainSchedule(_with_limits(rows[:-1]))
+
+
+def test_motion_limits_only_in_version_4_and_absent_is_a_clear_error():
+    doc = _with_limits()
+    doc["schema"] = "gimbal-gain-surface/3"
+    with pytest.raises(SurfaceFileError, match="not part of schema version 3"):
+        GainSchedule(doc)
+    del doc["motion_limits"]
+    schedule = GainSchedule(doc)   # a version-3 file still loads, without limits
+    with pytest.raises(NoMotionLimits, match="no motion_limits"):
+        schedule.motion_limit(0.0, 8.0)

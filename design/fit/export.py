@@ -108,7 +108,9 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | TableSurface | 
             "loop_delay": cfg.controller.loop_delay,
             "d_filter": cfg.controller.d_filter,
             "integrator_limit": cfg.controller.integrator_limit,
-            "gain_bounds": {g: [float(v) for v in cfg.gains[g].bounds] for g in GAIN_NAMES},
+            # the paper's surfaces were not designed to this project's lower bounds (its roll Ki reaches 0.05)
+            "gain_bounds": {g: [0.0 if source == "paper" else float(cfg.gains[g].bounds[0]),
+                                float(cfg.gains[g].bounds[1])] for g in GAIN_NAMES},
         },
     }
     fits = {g: {"r2": _short(s.r2, 10), "rmse": _short(s.rmse, 10), "max_error": _short(s.max_error, 10)}

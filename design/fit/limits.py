@@ -32,16 +32,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import AxisConfig
+from ..model.luggage import boxes
 from ..model.sampled import N_PARAMS, SampledLoop
 from ..model.variant import PARAMETERS, ranges
 from ..runtime.contract import MOTION_QUANTITY
 from .paper import TABLE2_ENVELOPE
 
 __all__ = ["LimitResult", "limit_points", "motion_limits", "CASE_NAMES", "envelope_violation", "limits_section",
-           "axis_limits"]
+           "axis_limits", "x1_range"]
 
-CASE_NAMES = (*PARAMETERS, "tilt", "direction")
-"""A case: one end of each parameter of the uncertainty box, the tilt's end and the direction."""
+CASE_NAMES = (*PARAMETERS, "x1", "tilt", "direction")
+"""A case: one end of each parameter of the uncertainty box, of X1 (the luggage's centre of gravity,
+shallow or deep: the schedule does not know it), the tilt's end and the direction."""
+X1_CASE = CASE_NAMES.index("x1")
 MAX_ROUNDS = 6
 """Bisections resumed after the ascent found a worse case, at most."""
 MAX_PASSES = 4
@@ -93,15 +96,17 @@ class _Search:
         self.loops = (SampledLoop(cfg, self.short_max, window=window),
                       SampledLoop(cfg, cfg.motion_limits.slowest, window=window))
         ends = ranges(cfg)
-        self.ends = np.array([ends[p] for p in PARAMETERS] + [cfg.uncertainty.tilt, (1.0, -1.0)], dtype=float)
+        self.ends = np.array([ends[p] for p in PARAMETERS] + [(0.0, 1.0), cfg.uncertainty.tilt, (1.0, -1.0)],
+                             dtype=float)
         self.tilt = math.radians(cfg.scenario.tilt_deg)
         self.runs = 0
 
     def params(self, gains, x, cases, ramp) -> np.ndarray:
-        """(N_PARAMS, m) for m runs: gains (3, m), X (3, m), cases (m, 10) of 0/1, ramps (m,)."""
+        """(N_PARAMS, m) for m runs: gains (3, m), X (4, m: X1 at its shallow end, X2, X3, X1 at its
+        deep end), cases (m, 11) of 0/1, ramps (m,)."""
         values = np.take_along_axis(self.ends[None, :, :], cases[:, :, None].astype(int), axis=2)[:, :, 0]
         p = np.empty((N_PARAMS, len(cases)))
-        p[0:3], p[3:6] = gains, x
+        p[0:3], p[3], p[4:6] = gains, np.where(cases[:, X1_CASE] == 1, x[3], x[0]), x[1:3]
         p[6:14] = values[:, :len(PARAMETERS)].T
         p[14] = ramp
         p[15] = values[:, -2] * values[:, -1] * self.tilt
@@ -258,11 +263,13 @@ def _shortest_safe(search: _Search, gains, x, pools, lo, cfg: AxisConfig) -> tup
     return limit, found
 
 
-def motion_limits(cfg: AxisConfig, gains, x) -> LimitResult:
+def motion_limits(cfg: AxisConfig, gains, x, x1_range=None) -> LimitResult:
     """The shortest ramp keeping the envelope at each of the points X (3, n) with their gains (3, n),
-    over the uncertainty box, for that ramp and every slower one up to the uncertainty box's slowest
-    (the module's docstring)."""
-    gains, x = np.asarray(gains, float).reshape(3, -1), np.asarray(x, float).reshape(3, -1)
+    over the uncertainty box and X1 in ``x1_range`` (2, n; default X's own), for that ramp and every
+    slower one up to the uncertainty box's slowest (the module's docstring)."""
+    gains, x3 = np.asarray(gains, float).reshape(3, -1), np.asarray(x, float).reshape(3, -1)
+    ends = np.vstack([x3[0], x3[0]]) if x1_range is None else np.asarray(x1_range, float).reshape(2, -1)
+    x = np.vstack([ends[0], x3[1:], ends[1]])
     n = x.shape[1]
     search = _Search(cfg)
     fastest, careful = cfg.uncertainty.ramp[0], cfg.uncertainty.ramp[1]
@@ -297,7 +304,15 @@ def motion_limits(cfg: AxisConfig, gains, x) -> LimitResult:
     worst, v_limit, ov, st = search.worst(gains, x, pools, limit)
     v_slow = search.worst(gains, x, pools, np.maximum(limit, careful))[1]
     feasible = (v_limit <= 1) & (v_slow <= 1)
-    return LimitResult(x, gains, limit, feasible, worst, ov, st, search.runs)
+    return LimitResult(x3, gains, limit, feasible, worst, ov, st, search.runs)
+
+
+def x1_range(cfg: AxisConfig, levels) -> np.ndarray:
+    """(2, n): X1 of the luggage of each level at the shallowest and the deepest centre of gravity the
+    Monte Carlo draws (``montecarlo.cg_depth``): the boxes a point of the table stands for."""
+    mass = np.asarray(cfg.physical.luggage_mass, float)[np.asarray(levels)]
+    zero = np.zeros(len(mass))
+    return np.vstack([boxes(cfg, mass, zero + depth, zero)[0] for depth in cfg.montecarlo.cg_depth])
 
 
 def limit_points(cfg: AxisConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -323,6 +338,8 @@ def limits_section(cfg: AxisConfig, result: LimitResult, level_of, columns) -> d
     u = linspace(-1, 1, columns), mirrored in X2; ramps rounded up to the millisecond."""
     ml, levels = cfg.motion_limits, len(cfg.grid.x3)
     values = np.full((levels, ml.columns), np.nan)
+    row_of = [list(cfg.grid.domain.x3).index(v) for v in cfg.grid.x3]  # the table's rows: the domain's X3, ascending
+    level_of = [row_of[level] for level in level_of]
     for level, col, ramp in zip(level_of, columns, result.ramp):
         values[level, col] = values[level, ml.columns - 1 - col] = math.ceil(ramp * 1000 - 1e-9) / 1000
     if np.isnan(values).any():
@@ -331,7 +348,7 @@ def limits_section(cfg: AxisConfig, result: LimitResult, level_of, columns) -> d
                          for c in (col, ml.columns - 1 - col)})
     return {
         "quantity": MOTION_QUANTITY, "unit": "s",
-        "tilt_deg": float(cfg.scenario.tilt_deg),
+        "tilt_deg": float(cfg.scenario.tilt_deg * cfg.uncertainty.tilt[1]),   # every tilt up to it
         "fastest": float(cfg.uncertainty.ramp[0]), "slowest": float(ml.slowest),
         "envelope": {"overshoot_deg": TABLE2_ENVELOPE["overshoot_deg"] - ml.overshoot_margin,
                      "settling_s": TABLE2_ENVELOPE["settling_s"] - ml.settling_margin},
@@ -344,5 +361,5 @@ def axis_limits(cfg: AxisConfig, schedule) -> tuple[LimitResult, dict]:
     """The limits of an axis with the gains its schedule applies (``GainSchedule``) at the table's
     columns, and the JSON section."""
     x, levels, columns = limit_points(cfg)
-    result = motion_limits(cfg, schedule.gains_array(x[1], x[2]), x)
+    result = motion_limits(cfg, schedule.gains_array(x[1], x[2]), x, x1_range(cfg, levels))
     return result, limits_section(cfg, result, levels, columns)

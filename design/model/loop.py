@@ -14,13 +14,12 @@ constraint of the optimiser and the numpy analysis of its result. Imports numpy 
 from __future__ import annotations
 
 import math
-
 from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["LoopConstants", "Margins", "DiskMargin", "loop_response", "dense_grid", "sensitivity_peak", "margins", "is_stable",
-           "disk_margin"]
+__all__ = ["LoopConstants", "Margins", "DiskMargin", "loop_response", "dense_grid", "sensitivity_peak", "margins",
+           "is_stable", "disk_margin", "stacked", "corner_peaks"]
 
 
 class LoopConstants(NamedTuple):
@@ -58,7 +57,13 @@ def loop_response(kp, ki, kd, x1, x3, w, c: LoopConstants, ops=np):
 
 def dense_grid(w_min=1e-2, w_max=1e4, n=4000) -> np.ndarray:
     """The log-spaced frequencies (rad/s) on which Ms and the phase margin are evaluated."""
+    if (w_min, w_max, n) == (1e-2, 1e4, 4000):
+        return _DENSE
     return np.logspace(np.log10(w_min), np.log10(w_max), n)
+
+
+_DENSE = np.logspace(-2.0, 4.0, 4000)
+_DENSE.flags.writeable = False
 
 
 def sensitivity_peak(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
@@ -66,6 +71,23 @@ def sensitivity_peak(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> float:
     w = dense_grid() if w is None else w
     re, im = loop_response(kp, ki, kd, x1, x3, w, c)
     return float(1 / np.sqrt(np.min((1 + re) ** 2 + im**2)))
+
+
+def stacked(corners) -> tuple[LoopConstants, np.ndarray]:
+    """Loops ``corners`` ([(LoopConstants, torque constant)]) as one LoopConstants of columns (m, 1)
+    and the torque constants (m, 1): :func:`loop_response` of all at once on a row of frequencies,
+    each element the same arithmetic as one loop's."""
+    col = lambda v: np.array(v, dtype=float)[:, None]  # noqa: E731
+    c = LoopConstants(*(col([getattr(k, f) for k, _ in corners]) for f in LoopConstants._fields))
+    return c, col([kt for _, kt in corners])
+
+
+def corner_peaks(kp, ki, kd, x1, x3, stack: tuple[LoopConstants, np.ndarray], w=None) -> np.ndarray:
+    """(m,): Ms of each loop of a :func:`stacked` set, the torque constant scaling the gains."""
+    c, kt = stack
+    w = dense_grid() if w is None else w
+    re, im = loop_response(kt * kp, kt * ki, kt * kd, x1, x3, w[None, :], c)
+    return 1 / np.sqrt(np.min((1 + re) ** 2 + im ** 2, axis=1))
 
 
 class DiskMargin(NamedTuple):

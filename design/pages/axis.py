@@ -14,6 +14,7 @@ import pandas as pd  # noqa: E402
 
 from ..artefacts import SURFACES  # noqa: E402
 from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
+from .envelope import envelope_page
 from .inputs import AxisInputs
 from .pdf import A4, RC, Pdf, para, table, text_pages
 from .service import (
@@ -52,6 +53,8 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validati
             table2_montecarlo_page(out, r)
         if montecarlo is not None:
             robustness_page(out, r)
+            if montecarlo.summary.get("uncertain/exact") is not None:
+                envelope_page(out, r)
         margins_page(out, r)
         paper_page(out, r)
         if sensitivity is not None:

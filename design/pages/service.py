@@ -58,7 +58,7 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
     mc, env = r.montecarlo, TABLE2_ENVELOPE
     rows = []
     for key, s in mc.summary.items():
-        if key.startswith("load-change"):
+        if key.startswith(("load-change", "uncertain")):  # the load change below, the uncertainty on its own page
             continue
         rows.append([key, f"{100 * s['inside_envelope']:.1f}" if "inside_envelope" in s else "-",
                      s["overshoot_p95_deg"], s["overshoot_p95_true_x_deg"], s["overshoot_max_deg"],

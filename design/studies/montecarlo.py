@@ -40,13 +40,21 @@ from ..model.scenario import response_metrics
 from ..runtime.contract import AXES
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
+from .limit_check import check_limits
 from .simulate import EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
+from .uncertain import draw_plants, simulate_uncertain
+from .uncertain import inside as inside_envelope
 
 __all__ = ["AxisMonteCarlo", "MonteCarloResult", "run", "run_adaptive", "summary", "summary_table", "main"]
 
 SENSORS = {"exact": EXACT, "noisy": NOISY}
 SETTLE_X3 = 0.05
 """A load change is found once the X3 estimate stays within 5 % of the new truth."""
+TORQUE_AT_LIMIT = 1e-3
+"""A sample is at the torque limit when |torque| is within this share of it."""
+UNCERTAIN_CONTROLLERS = ("adaptive", "true-x")
+LIMIT_BOXES = 20
+"""Random boxes per axis at which the exported motion limits are checked (design.studies.limit_check)."""
 
 
 # --------------------------------------------------------------------------------------
@@ -78,7 +86,9 @@ def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: 
     after = log.time >= prof.start
     out = {"overshoot_deg": np.degrees(np.abs(log.theta[after]).max(axis=0)),
            "ise": np.sum(log.theta[after] ** 2, axis=0) * dt,
-           "max_torque": np.abs(log.torque).max(axis=0)}
+           "max_torque": np.abs(log.torque).max(axis=0),
+           "torque_limit_share": np.mean(np.abs(log.torque[after]) >= cfg.plant.torque_limit * (1 - TORQUE_AT_LIMIT),
+                                         axis=0)}
     if scenario == "table2":
         out["settling_s"] = np.array([response_metrics(log.time, log.theta[:, j], prof, cfg.experiment.band_fraction)[1]
                                       for j in range(x.shape[1])])
@@ -113,14 +123,19 @@ def _oracle(cfg: AxisConfig, x) -> list:
 # --------------------------------------------------------------------------------------
 # The whole study
 
-def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true-x"), batch=BatchController):
+def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true-x"), batch=BatchController,
+           uncertain=True):
     """(key, callable, args) for every batch of ``variants``; the oracle's runs need the
-    oracle's gains (a second pass). ``batch`` is the class of the adaptive controllers."""
+    oracle's gains (a second pass). ``batch`` is the class of the adaptive controllers;
+    ``uncertain``: with the uncertainty Monte Carlo's runs (design.studies.uncertain) and the
+    motion limits' check at random boxes (design.studies.limit_check)."""
     from joblib import delayed
 
     tasks = []
     for cfg in cfgs:
         a, x = cfg.axis, draws[cfg.axis].x
+        if uncertain:
+            tasks.append(((a, "limit-check", 0), delayed(check_limits)(cfg, docs[a], LIMIT_BOXES)))
         for lo in range(0, x.shape[1], chunk):
             idx = list(range(lo, min(lo + chunk, x.shape[1])))
             part = x[:, idx]
@@ -133,6 +148,12 @@ def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true
                             tasks.append(((a, f"{scenario}/{sensors}/{variant}", lo), delayed(_simulate)(
                                 cfg, docs[a], scenario, sensors, variant, part, None, idx, seed,
                                 batch=batch)))
+            plants = {k: v[..., idx] for k, v in draw_plants(cfg, x.shape[1], seed).items()}
+            for sensors in SENSORS:
+                for variant in UNCERTAIN_CONTROLLERS:
+                    if variant in variants and uncertain:
+                        tasks.append(((a, f"uncertain/{sensors}/{variant}", lo), delayed(simulate_uncertain)(
+                            cfg, docs[a], SENSORS[sensors], variant, part, plants, idx, seed)))
             if "adaptive" in variants:
                 t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
                 change = (t_change, changed_luggage(cfg, draws[a])[:, idx])
@@ -182,7 +203,7 @@ def run(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None, seed: int
     results.update(_execute(oracle, n_jobs, backend))
     out = MonteCarloResult(time.perf_counter() - t0, {})
     for c in cfgs:
-        names = sorted({n for a, n, _ in results if a == c.axis and n != "oracle-gains"})
+        names = sorted({n for a, n, _ in results if a == c.axis and n not in ("oracle-gains", "limit-check")})
         per_run = {n: _merge(results, c.axis, n) for n in names}
         d = draws[c.axis]
         surface_file = Artefacts(surfaces).surface(c.axis)
@@ -192,7 +213,8 @@ def run(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None, seed: int
             settings=dataclasses.asdict(c.montecarlo), stairs=dataclasses.asdict(c.stairs),
             draws={"mass": d.mass.tolist(), "cg_depth": d.cg_depth.tolist(), "offset": d.offset.tolist(),
                    "x": d.x.T.tolist()},
-            oracle_gains=gains[c.axis].T.tolist(), per_run=per_run, summary=summary(per_run))
+            oracle_gains=gains[c.axis].T.tolist(), per_run=per_run, summary=summary(per_run, c),
+            limit_check=results[(c.axis, "limit-check", 0)])
     if progress:
         print(f"montecarlo: {sum(a.runs for a in out.axes.values())} boxes in {out.seconds:.1f} s", file=sys.stderr)
     return out
@@ -207,7 +229,8 @@ def run_adaptive(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None,
     port). The same boxes and figures as :func:`run`: per axis ``runs`` and ``per_run``."""
     t0 = time.perf_counter()
     cfgs, docs, draws, seeds = _study(axes, surfaces, runs, seed)
-    results = _execute(_tasks(cfgs, docs, draws, seeds[cfgs[0].axis], chunk, ("adaptive",), batch), n_jobs, backend)
+    results = _execute(_tasks(cfgs, docs, draws, seeds[cfgs[0].axis], chunk, ("adaptive",), batch, uncertain=False),
+                       n_jobs, backend)
     return MonteCarloResult(time.perf_counter() - t0, {
         c.axis: AxisMonteCarlo(runs=int(draws[c.axis].x.shape[1]), seed=seeds[c.axis],
                                per_run={n: _merge(results, c.axis, n)
@@ -226,8 +249,9 @@ def _pct(v, q) -> float:
     return float(np.percentile(np.asarray(v, dtype=float), q))
 
 
-def summary(per_run: dict) -> dict:
-    """The figures the release depends on, per (scenario, sensors) of the adaptive runs."""
+def summary(per_run: dict, cfg: AxisConfig | None = None) -> dict:
+    """The figures the release depends on, per (scenario, sensors) of the adaptive runs (and of the
+    uncertainty Monte Carlo's where it ran)."""
     env = TABLE2_ENVELOPE
     out = {}
     for scenario in ("table2", "stairs"):
@@ -257,6 +281,26 @@ def summary(per_run: dict) -> dict:
         out[f"load-change/{sensors}"] = {"x3_settle_p95_s": _pct(r["x3_settle_s"], 95),
                                          "x3_settle_max_s": float(np.max(r["x3_settle_s"])),
                                          "settled_share": float(np.mean(r["x3_settled"]))}
+        if "overshoot_deg" in r:
+            out[f"load-change/{sensors}"]["overshoot_max_deg"] = float(np.max(r["overshoot_deg"]))
+        for scenario in ("stairs", "load-change"):
+            r = per_run[f"{scenario}/{sensors}/adaptive"]
+            if "torque_limit_share" in r:  # the share of samples at the torque limit, per box
+                out[f"{scenario}/{sensors}"].update(
+                    torque_limit_share_max=float(np.max(r["torque_limit_share"])),
+                    boxes_at_torque_limit=float(np.mean(np.asarray(r["torque_limit_share"]) > 0)))
+        if f"uncertain/{sensors}/adaptive" in per_run:
+            r, t = per_run[f"uncertain/{sensors}/adaptive"], per_run[f"uncertain/{sensors}/true-x"]
+            out[f"uncertain/{sensors}"] = {
+                "inside_envelope": float(inside_envelope(r).mean()),
+                "inside_envelope_true_x": float(inside_envelope(t).mean()),
+                "overshoot_max_deg": float(np.max(r["overshoot_deg"])),
+                "overshoot_p95_deg": _pct(r["overshoot_deg"], 95),
+                "settling_max_s": float(np.max(r["settling_s"])),
+                "overshoot_max_true_x_deg": float(np.max(t["overshoot_deg"])),
+                "slower_than_nominal_share": float(np.mean(np.asarray(r["ramp_s"]) > cfg.scenario.ramp * (1 + 1e-9))),
+                "limited_share": float(np.mean(np.asarray(r["ramp_s"]) > np.asarray(r["requested_ramp_s"]))),
+                "torque_limit_share_max": float(np.max(r["torque_limit_share"]))}
     return out
 
 
@@ -277,9 +321,11 @@ class AxisMonteCarlo:
     stairs: dict | None = None
     draws: dict | None = None
     oracle_gains: list | None = None
+    limit_check: dict | None = None
 
     def to_dict(self) -> dict:
-        keys = ("runs", "seed", "surfaces_sha256", "settings", "stairs", "draws", "oracle_gains", "per_run", "summary")
+        keys = ("runs", "seed", "surfaces_sha256", "settings", "stairs", "draws", "oracle_gains", "per_run", "summary",
+                "limit_check")
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
     @classmethod
@@ -336,6 +382,13 @@ def summary_table(result: MonteCarloResult) -> str:
         lines.append(f"  {'':18s}{'inside':>8s}{'P95 ovs':>9s}{'true X':>8s}{'max ovs':>9s}{'P95 set':>9s}"
                      f"{'X3 err med':>11s}{'P95':>7s}{'ISE/orc P95':>12s}")
         for key, s in a.summary.items():
+            if key.startswith("uncertain"):
+                lines.append(f"  {key:18s} inside {100 * s['inside_envelope']:.1f} % (true X "
+                             f"{100 * s['inside_envelope_true_x']:.1f} %), "
+                             f"max overshoot {s['overshoot_max_deg']:.2f} deg, "
+                             f"max settling {s['settling_max_s']:.2f} s; moved slower than the nominal ramp: "
+                             f"{100 * s['slower_than_nominal_share']:.0f} % of the boxes")
+                continue
             if key.startswith("load-change"):
                 lines.append(f"  {key:18s} X3 estimate within 5 % after the change: P95 {s['x3_settle_p95_s']:.2f} s, "
                              f"max {s['x3_settle_max_s']:.2f} s, settled {100 * s['settled_share']:.0f} %")
@@ -346,6 +399,11 @@ def summary_table(result: MonteCarloResult) -> str:
             lines.append(f"  {key:18s}{inside:>8s}{s['overshoot_p95_deg']:9.2f}{s['overshoot_p95_true_x_deg']:8.2f}"
                          f"{s['overshoot_max_deg']:9.2f}{settle:>9s}{100 * s['x3_error_end_median']:10.1f}%"
                          f"{100 * s['x3_error_end_p95']:6.1f}%{orc:>12s}")
+        if a.limit_check:
+            lc = a.limit_check["summary"]
+            faster = "-" if lc["faster_outside_share"] is None else f"{100 * lc['faster_outside_share']:.0f} %"
+            lines.append(f"  motion limits at {a.limit_check['boxes']} random boxes: inside at the limit over all "
+                         f"cases {100 * lc['inside_share']:.0f} %; 10 % faster outside at some case: {faster}")
     return "\n".join(lines)
 
 

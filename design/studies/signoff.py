@@ -93,6 +93,16 @@ OVERSHOOT_GAP_DEG = 0.2
 PHASE_MARGIN_DEG, GAIN_MARGIN_DB = 29.0, 6.0
 """The classical margins Ms <= 2 guarantees (gain margin >= 6 dB, phase margin >= 29 deg)."""
 PERCENT = {"unit": " %", "scale": 100.0}
+CORNER_MS_LIMIT = 2.0
+"""Ms at every corner of the uncertainty box (the loop's: torque lag, delay, damping, torque constant)."""
+DISK_MARGIN_LIMIT = 0.5
+"""The balanced disk margin alpha at every corner: +-4.4 dB of gain and +-28 deg of phase at once
+(Ms <= 2 alone guarantees only alpha >= 0.4)."""
+TORQUE_LIMIT_SHARE = 0.01
+"""In a service run (the stairs, a load change), at most this share of the samples at the torque limit."""
+FASTER_OUTSIDE_SHARE = 0.5
+"""The motion limit is tight: 10 % faster leaves the envelope at some case for more than this share of
+the boxes checked (those whose limit is not the fastest ramp considered)."""
 
 
 def _row(out: list, name: str, limit: Limit, measured, shown: str) -> None:
@@ -190,6 +200,57 @@ def _montecarlo_criteria(cfg: AxisConfig, schedule: GainSchedule, montecarlo: di
     return out
 
 
+def _robust_criteria(cfg: AxisConfig, validation) -> list[Criterion]:
+    out: list[Criterion] = []
+    table = validation.to_frame()
+    if "ms_corners" not in table:
+        return out
+    ms, alpha = float(table["ms_corners"].max()), float(table["disk_corners"].min())
+    n = len(table)
+    _row(out, f"Ms at every corner of the uncertainty box over the validation grid ({n} points x 16), max",
+         Limit("<=", CORNER_MS_LIMIT), ms, f"{ms:.3f}")
+    g = (1 + alpha / 2) / (1 - alpha / 2)
+    _row(out, "disk margin alpha there (balanced), min", Limit(">=", DISK_MARGIN_LIMIT,
+                                                             text=f">= {DISK_MARGIN_LIMIT:g} (4.4 dB, 28 deg)"),
+         alpha, f"{alpha:.3f} ({20 * np.log10(g):.1f} dB, {np.degrees(np.arccos(2 / (g + 1 / g))):.0f} deg)")
+    return out
+
+
+def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
+    out: list[Criterion] = []
+    s, env = montecarlo.summary, TABLE2_ENVELOPE
+    for sensors in X3_ERROR_LIMITS:
+        if f"uncertain/{sensors}" not in s:
+            continue
+        u = s[f"uncertain/{sensors}"]
+        _row(out, f"uncertainty Monte Carlo ({montecarlo.runs} gimbals and motions, {sensors}, at or below the "
+             "motion limit): inside the envelope", Limit("==", 1.0, text="100 %"), u["inside_envelope"],
+             f"{100 * u['inside_envelope']:.1f} % (true X {100 * u['inside_envelope_true_x']:.1f} %)")
+    if "uncertain/exact" in s:
+        share = s["uncertain/exact"]["slower_than_nominal_share"]
+        _row(out, "uncertainty Monte Carlo: boxes whose limit is slower than the nominal ramp",
+             Limit("<=", 1.0, text="stated"), share, f"{100 * share:.0f} %")
+    for sensors in X3_ERROR_LIMITS:
+        st = s[f"stairs/{sensors}"]
+        _row(out, f"stairs ({sensors}): overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
+             st["overshoot_max_deg"], f"{st['overshoot_max_deg']:.2f} deg")
+        for scenario in ("stairs", "load-change"):
+            if "torque_limit_share_max" in s[f"{scenario}/{sensors}"]:
+                v = s[f"{scenario}/{sensors}"]["torque_limit_share_max"]
+                _row(out, f"{scenario} ({sensors}): samples at the torque limit, max over the boxes",
+                     Limit("<=", TORQUE_LIMIT_SHARE, text=f"<= {100 * TORQUE_LIMIT_SHARE:g} %"), v, f"{100 * v:.2f} %")
+    lc = montecarlo.limit_check
+    if lc:
+        sm = lc["summary"]
+        _row(out, f"motion limit at {lc['boxes']} random boxes: inside the envelope at every case (1024)",
+             Limit("==", 1.0, text="100 %"), sm["inside_share"], f"{100 * sm['inside_share']:.0f} %")
+        faster = sm["faster_outside_share"]
+        _row(out, "motion limit 10 % faster: outside at some case (boxes not at the fastest ramp)",
+             Limit(">", FASTER_OUTSIDE_SHARE, text=f"> {100 * FASTER_OUTSIDE_SHARE:.0f} %"),
+             -1.0 if faster is None else faster, "-" if faster is None else f"{100 * faster:.0f} %")
+    return out
+
+
 def _coupled_criteria(cfg: AxisConfig, coupled: dict) -> list[Criterion]:
     out: list[Criterion] = []
     for sensors, x3_limit in X3_ERROR_LIMITS.items():
@@ -216,12 +277,12 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
     :class:`design.studies.coupled_result.CoupledResult` (reports/coupled.json)."""
     out = _grid_criteria(cfg, doc, schedule, points)
     if validation is not None:
-        out += _validation_criteria(cfg, validation)
+        out += _validation_criteria(cfg, validation) + _robust_criteria(cfg, validation)
     out += _margin_criteria(cfg, schedule)
     if table2 is not None:
         out += _table2_criteria(cfg, table2)
     if montecarlo is not None:
-        out += _montecarlo_criteria(cfg, schedule, montecarlo)
+        out += _montecarlo_criteria(cfg, schedule, montecarlo) + _service_criteria(cfg, montecarlo)
     if sensitivity is not None:
         cost = float(sensitivity.loc[sensitivity.x1_factor != 1.0, "cost_increase_pct"].max())
         _row(out, "X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max",

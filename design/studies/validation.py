@@ -124,6 +124,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
                      "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved, "meets_ms": meets,
                      "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "ms_corners": problem.corner_sensitivity(ks, x),
+                     "disk_corners": problem.corner_disk_margin(ks, x),
                      "phase_margin_deg": abs(margins(*ks, r.x1, r.x3, c).phase_margin_deg)})
     out = pd.DataFrame(rows)
     return ValidationResult(out, density, int(out["resolved"].sum()))
@@ -133,8 +134,9 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
 class ValidationResult:
     """The schedule between grid points (:func:`validate_between`): ``table`` one row per point of
     the grid ``density`` times denser (x1, x2, x3, scheduled and optimised gains, objective of both,
-    ``cost_increase_pct``, ``meets_ms``, ``ms``, ``phase_margin_deg``), ``resolved`` the points solved
-    again from the scheduled gains."""
+    ``cost_increase_pct``, ``meets_ms``, ``ms``, ``ms_corners`` and ``disk_corners`` (the largest Ms
+    and the smallest disk margin alpha over the uncertainty box's corners), ``phase_margin_deg``),
+    ``resolved`` the points solved again from the scheduled gains."""
 
     table: pd.DataFrame
     density: int

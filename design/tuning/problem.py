@@ -49,7 +49,16 @@ from ..model.closedloop import (
     worst_guess,
 )
 from ..model.integrate import rk4_step
-from ..model.loop import LoopConstants, is_stable, loop_response, margins, sensitivity_peak
+from ..model.loop import (
+    LoopConstants,
+    corner_peaks,
+    disk_margin,
+    is_stable,
+    loop_response,
+    margins,
+    sensitivity_peak,
+    stacked,
+)
 from ..model.scenario import response_metrics
 from ..model.variant import design_corners, loop_corners
 from .jit import compiled
@@ -216,6 +225,7 @@ class TuningProblem:
         self.frequencies = cfg.objective.frequencies()
         self._platform = platform_samples(cfg)
         self._loop_corners = loop_corners(cfg)
+        self._corner_stack = stacked(self._loop_corners)
         self.typical = np.array([cfg.gains[n].typical for n in GAIN_NAMES])
         bounds = [cfg.gains[n].bounds for n in GAIN_NAMES]
         self.lbx = np.array([b[0] for b in bounds])
@@ -328,7 +338,11 @@ class TuningProblem:
 
     def corner_sensitivity(self, gains, x) -> float:
         """The largest Ms over the loop's corners (a dense frequency grid)."""
-        return max(sensitivity_peak(kt * gains[0], kt * gains[1], kt * gains[2], x[0], x[2], c)
+        return float(np.max(corner_peaks(*gains, x[0], x[2], self._corner_stack)))
+
+    def corner_disk_margin(self, gains, x) -> float:
+        """The smallest balanced disk margin alpha over the loop's corners (a dense frequency grid)."""
+        return min(disk_margin(kt * gains[0], kt * gains[1], kt * gains[2], x[0], x[2], c).alpha
                    for c, kt in self._loop_corners)
 
     def trajectory(self, gains, x, variant=None) -> dict[str, np.ndarray]:

@@ -1,0 +1,94 @@
+"""The operating-envelope page of an axis report: the exported motion limits as a map, the
+uncertainty Monte Carlo, the limits' check at random boxes and the margins at the uncertainty
+box's corners (docs/method.md §14)."""
+
+from __future__ import annotations
+
+import textwrap
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .inputs import AxisInputs
+from .pdf import A4, Pdf, para, table
+
+
+def _limits_map(ax, r: AxisInputs) -> None:
+    """The ramp-time limit over (X2, X3): the table's points, interpolated as the runtime reads it."""
+    sch, dom = r.schedule, r.schedule.domain
+    x3 = np.linspace(dom.x3[0], dom.x3[-1], 120)
+    u = np.linspace(-1, 1, 121)
+    a = np.interp(x3, dom.x3, dom.x2_halfwidth)
+    x2 = u[None, :] * a[:, None]
+    ramp = sch.motion_limit_array(x2.ravel(), np.repeat(x3, len(u))).reshape(x2.shape)
+    mesh = ax.pcolormesh(x2, np.repeat(x3[:, None], len(u), axis=1), ramp, shading="auto", cmap="viridis")
+    cb = plt.colorbar(mesh, ax=ax)
+    cb.set_label("shortest ramp time (s)")
+    ml = sch.motion_limits
+    n = len(ml.table.values[0])
+    for k, (level, half) in enumerate(zip(dom.x3, dom.x2_halfwidth)):
+        ax.plot(np.linspace(-half, half, n), np.full(n, level), "k.", ms=3)
+    ax.set_xlabel("X2 (1/s^2)")
+    ax.set_ylabel("X3 (1/(kg m^2))")
+    ax.set_title(f"Motion limit: the shortest platform ramp to <= {ml.tilt_deg:g} deg that keeps the envelope\n"
+                 f"(black: the table's points; {ml.fastest:g} s = the fastest ramp considered)", fontsize=8, loc="left")
+
+
+def envelope_page(out: Pdf, r: AxisInputs) -> None:
+    """The motion limits, the uncertainty Monte Carlo and the limit check, the corner margins."""
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.965, f"Operating envelope, {r.cfg.axis} axis: plant tolerances and robot motion",
+             fontsize=13, weight="bold", va="top")
+    _limits_map(fig.add_axes([0.1, 0.62, 0.78, 0.3]), r)
+    mc, un = r.montecarlo, r.cfg.uncertainty
+    rows = []
+    for sensors in ("exact", "noisy"):
+        s = mc.summary.get(f"uncertain/{sensors}")
+        if s is None:
+            continue
+        rows.append([sensors, f"{100 * s['inside_envelope']:.1f}", f"{100 * s['inside_envelope_true_x']:.1f}",
+                     s["overshoot_p95_deg"], s["overshoot_max_deg"], s["overshoot_max_true_x_deg"],
+                     s["settling_max_s"], f"{100 * s['slower_than_nominal_share']:.0f}",
+                     f"{100 * s['torque_limit_share_max']:.2f}"])
+    if rows:
+        table(fig.add_axes([0.04, 0.39, 0.92, 0.13]),
+              ["sensors", "inside\n(%)", "inside,\ntrue X (%)", "P95 overshoot\n(deg)", "max overshoot\n(deg)",
+               "max overshoot,\ntrue X (deg)", "max settling\n(s)", "slower than\nnominal (%)",
+               "samples at the\ntorque limit, max (%)"], rows,
+              f"Uncertainty Monte Carlo: {mc.runs} random boxes, each on a random gimbal and motion", size=6.5,
+              widths=[0.08, 0.08, 0.1, 0.11, 0.11, 0.12, 0.1, 0.12, 0.18])
+    lines = [f"Each box's gimbal drawn uniformly from [uncertainty]: torque lag {1e3 * un.torque_lag[0]:g}-"
+             f"{1e3 * un.torque_lag[1]:g} ms, extra delay {1e3 * un.loop_delay[0]:g}-{1e3 * un.loop_delay[1]:g} ms "
+             f"(whole samples), torque constant x{un.torque_constant[0]:g}-{un.torque_constant[1]:g}, damping "
+             f"x{un.damping[0]:g}-{un.damping[1]:g}, Coulomb friction {un.friction[0]:g}-{un.friction[1]:g} N m, pivot "
+             f"{un.pivot_height[0]:g}-{un.pivot_height[1]:g} m, IMU bias +-{un.imu_bias:g} deg and +-{un.gyro_bias:g} "
+             f"deg/s; the robot asks for a ramp of {un.ramp[0]:g}-{un.ramp[1]:g} s to x{un.tilt[0]:g}-{un.tilt[1]:g} "
+             "the nominal tilt, either way, and its planner lengthens it to the motion limit read off the controller's "
+             "estimate as the motion starts (true X: the schedule and the limit at the true X). Inside: overshoot "
+             "<= 2 deg and settling <= 2.45 s (5 % band of the tilt, never narrower than the design tilt's). "
+             "Slower than nominal: the boxes whose ramp was longer than the paper's 1 s."]
+    lc = mc.limit_check
+    if lc:
+        sm = lc["summary"]
+        own = sm.get("faster_outside_share_own_depth")
+        lines.append(f"The limit checked at {lc['boxes']} random boxes (gains and limit read off the surface file at "
+                     f"the true X): at the limit, every one of the 1024 cases of the uncertainty box (each parameter "
+                     f"at an end, the tilt's ends, both directions) inside for {100 * sm['inside_share']:.0f} % of the "
+                     f"boxes (worst overshoot {sm['worst_overshoot_deg']:.2f} deg, settling "
+                     f"{sm['worst_settling_s']:.2f} s). 10 % faster, the worst case found leaves the envelope for "
+                     f"{100 * (sm['faster_outside_share'] or 0):.0f} % of them, the luggage's centre of gravity "
+                     "anywhere in its range (the limit is a function of X2 and X3 only)"
+                     + (f"; at each box's own centre of gravity for {100 * own:.0f} %." if own is not None else "."))
+    if r.validation is not None and "ms_corners" in r.validation.to_frame():
+        v = r.validation.to_frame()
+        lines.append(f"Margins at the 16 corners of the loop's uncertainty (torque lag, delay, damping and torque "
+                     f"constant at their ends) over the validation grid ({len(v)} points): Ms at most "
+                     f"{v['ms_corners'].max():.3f}, balanced disk margin at least {v['disk_corners'].min():.3f}.")
+    y = 0.37
+    for line in lines:
+        para(fig, 0.06, y, line, size=7.5, width=130)
+        y -= 0.0125 * (1 + len(textwrap.wrap(line, 130)))
+    out.save(fig)
