@@ -298,7 +298,7 @@ def motion_limits(cfg: AxisConfig, gains, x, x1_range=None) -> LimitResult:
             pool = np.vstack([pool, new])
             others = np.nonzero(~todo & (limit < cfg.motion_limits.slowest))[0]
             shared = np.broadcast_to(new, (others.size, *new.shape))
-            for ramp in (limit[others], np.maximum(limit[others], careful)):
+            for ramp in ((limit[others], np.maximum(limit[others], careful)) if others.size else ()):
                 todo[others[search.worst(gains[:, others], x[:, others], shared, ramp)[1] > 1]] = True
     pools = _pools(search, gains, x, pool, (limit, np.maximum(limit, careful)))
     worst, v_limit, ov, st = search.worst(gains, x, pools, limit)

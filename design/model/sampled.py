@@ -6,8 +6,10 @@ gains and motions in one call; the motion limits are searched with it (:mod:`des
 
 Per controller period: the measurements ``delay`` samples old plus the IMU's biases, the PID, the
 command held over the period while one RK4 step integrates the plant (the simulator's zero-order
-hold, :func:`design.studies.simulate.sampled_loop`). The box starts level, its luggage held (the
-integrator and the motor at the holding torque), ``LEAD`` s before the platform moves.
+hold, :func:`design.studies.simulate.sampled_loop`). Each run starts as the Monte Carlo's: the box
+level and at rest, the luggage just loaded, the PID and the motor at zero; it settles for
+``experiment.settle`` s (friction, the IMU's biases and a slow integrator may leave it off level
+then, as on the gimbal) before the platform moves.
 """
 
 from __future__ import annotations
@@ -25,13 +27,11 @@ from .closedloop import CASADI_OPS
 from .integrate import rk4_step
 from .scenario import quintic
 
-__all__ = ["SX_OPS", "SampledLoop", "LEAD", "N_PARAMS"]
+__all__ = ["SX_OPS", "SampledLoop", "N_PARAMS"]
 
 SX_OPS = SimpleNamespace(sin=ca.sin, cos=ca.cos, sqrt=ca.sqrt, isfinite=lambda v: True, minimum=ca.fmin,
                          maximum=ca.fmax, where=ca.if_else, both=ca.logic_and, either=ca.logic_or)
 """The runtime kernels' operations for CasADi symbols (every value of the simulation is finite)."""
-LEAD = 0.5
-"""s the box holds its luggage, level, before the platform moves."""
 N_PARAMS = 16
 """Per run: gains (3), X (3), the variant (torque lag, torque constant, damping, friction, pivot height,
 delay in samples, IMU angle bias, gyro bias), the ramp (s) and the signed tilt (rad)."""
@@ -39,10 +39,10 @@ _STATE = ("theta", "omega", "torque", "integral", "rate_f", "output", "saturated
           "theta_1", "omega_1", "theta_2", "omega_2", "peak", "last_1", "last_2")
 
 
-def _platform(t, ramp, tilt, hold):
-    """(phi, phi', phi'') of the tilt and return at time t (CasADi), the motion starting at LEAD."""
-    up = quintic((t - LEAD) / ramp, CASADI_OPS)
-    down = quintic((t - LEAD - ramp - hold) / ramp, CASADI_OPS)
+def _platform(t, ramp, tilt, hold, lead):
+    """(phi, phi', phi'') of the tilt and return at time t (CasADi), the motion starting at ``lead``."""
+    up = quintic((t - lead) / ramp, CASADI_OPS)
+    down = quintic((t - lead - ramp - hold) / ramp, CASADI_OPS)
     return [tilt * (up[0] - down[0]), tilt * (up[1] - down[1]) / ramp, tilt * (up[2] - down[2]) / ramp ** 2]
 
 
@@ -61,7 +61,8 @@ class SampledLoop:
         hold = cfg.scenario.hold
         # the return is watched for ``window`` s from its start (at least its own ramp)
         window = self.ramp_max + cfg.experiment.after if window is None else max(float(window), self.ramp_max)
-        self.duration = LEAD + self.ramp_max + hold + window
+        self.lead = lead = cfg.experiment.settle
+        self.duration = lead + self.ramp_max + hold + window
         self.steps = int(round(self.duration / dt))
         p, z, t = ca.SX.sym("p", N_PARAMS), ca.SX.sym("z", len(_STATE)), ca.SX.sym("t")
         k, x, (lag, kt, dm, fc, h, delay, b_th, b_om, ramp, tilt) = p[0:3], p[3:6], [p[6 + j] for j in range(10)]
@@ -79,12 +80,12 @@ class SampledLoop:
             return ca.vertcat(zz[1], acc, plant.torque_rate(zz[2], command, limit, lag, CASADI_OPS))
 
         plant_next = rk4_step(rates, ca.vertcat(s["theta"], s["omega"], s["torque"]), dt,
-                              *(_platform(t + f * dt, ramp, tilt, hold) for f in (0.0, 0.5, 1.0)))
+                              *(_platform(t + f * dt, ramp, tilt, hold, lead) for f in (0.0, 0.5, 1.0)))
         # the settling band: a share of the tilt, never narrower than the design tilt's (docs/method.md §14)
         band = cfg.experiment.band_fraction * ca.fmax(ca.fabs(tilt), np.radians(cfg.scenario.tilt_deg))
-        moving = t >= LEAD
+        moving = t >= lead
         outside = ca.logic_and(moving, ca.fabs(s["theta"]) > band)
-        first = t < LEAD + ramp + hold
+        first = t < lead + ramp + hold
         nxt = [plant_next[0], plant_next[1], plant_next[2], pid.integral, pid.rate_f, pid.output, pid.saturated,
                pid.started, s["theta"], s["omega"], s["theta_1"], s["omega_1"],
                ca.if_else(moving, ca.fmax(s["peak"], ca.fabs(s["theta"])), s["peak"]),
@@ -97,21 +98,15 @@ class SampledLoop:
         traj = step.mapaccum("sampled_run", self.steps)(z0, times, ca.repmat(pp, 1, self.steps))
         end = traj[:, -1]
         ix = {n: j for j, n in enumerate(_STATE)}
-        t1 = LEAD + pp[14] + hold
-        settling = ca.fmax(ca.fmax(end[ix["last_1"]] - LEAD, 0), ca.fmax(end[ix["last_2"]] - t1, 0))
+        t1 = lead + pp[14] + hold
+        settling = ca.fmax(ca.fmax(end[ix["last_1"]] - lead, 0), ca.fmax(end[ix["last_2"]] - t1, 0))
         out = ca.vertcat(end[ix["peak"]] * 180 / np.pi, settling)
         self._run = compiled(lambda o: ca.Function("sampled_metrics", [z0, pp], [out], o), jit, "sampled_metrics")
         self._maps: dict = {}
 
     def _initial(self, runs: np.ndarray) -> np.ndarray:
-        """The held start: level, at rest, the integrator and the motor at the holding torque / Kt."""
-        x2, x3, kt = runs[4], runs[5], runs[7]
-        held = np.clip(plant.holding_torque(x2, x3) / kt, -self.cfg.controller.integrator_limit,
-                       self.cfg.controller.integrator_limit)
-        z0 = np.zeros((len(_STATE), runs.shape[1]))
-        z0[_STATE.index("torque")] = z0[_STATE.index("integral")] = z0[_STATE.index("output")] = held
-        z0[_STATE.index("started")] = 1.0
-        return z0
+        """The Monte Carlo's start: level, at rest, the luggage just loaded, the PID and motor at zero."""
+        return np.zeros((len(_STATE), runs.shape[1]))
 
     def evaluate(self, runs) -> tuple[np.ndarray, np.ndarray]:
         """(overshoot deg, settling s) of each run (columns of ``runs``, :data:`N_PARAMS` rows)."""

@@ -68,8 +68,15 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
              f"deg/s; the robot asks for a ramp of {un.ramp[0]:g}-{un.ramp[1]:g} s to x{un.tilt[0]:g}-{un.tilt[1]:g} "
              "the nominal tilt, either way, and its planner lengthens it to the motion limit read off the controller's "
              "estimate as the motion starts (true X: the schedule and the limit at the true X). Inside: overshoot "
-             "<= 2 deg and settling <= 2.45 s (5 % band of the tilt, never narrower than the design tilt's). "
+             "<= 2 deg and settling <= 2.45 s (5 % band of the tilt, never narrower than the design tilt's), "
+             "of the boxes carried: a box whose limit is the slowest ramp considered has no safe motion and is "
+             f"refused ({100 * mc.summary['uncertain/exact'].get('refused_share', 0.0):.1f} % of the boxes). "
              "Slower than nominal: the boxes whose ramp was longer than the paper's 1 s."]
+    ml = r.schedule.motion_limits
+    if ml.infeasible:
+        u = np.linspace(-1, 1, len(ml.table.values[0]))
+        lines.append("No safe motion (the table's points in motion_limits.infeasible, at the slowest ramp on the map): "
+                     + ", ".join(f"X3 {r.schedule.domain.x3[k]:g} u {u[c]:+.1f}" for k, c in ml.infeasible) + ".")
     lc = mc.limit_check
     if lc:
         sm = lc["summary"]

@@ -291,9 +291,14 @@ def summary(per_run: dict, cfg: AxisConfig | None = None) -> dict:
                     boxes_at_torque_limit=float(np.mean(np.asarray(r["torque_limit_share"]) > 0)))
         if f"uncertain/{sensors}/adaptive" in per_run:
             r, t = per_run[f"uncertain/{sensors}/adaptive"], per_run[f"uncertain/{sensors}/true-x"]
+            # a box whose limit is the slowest ramp considered has no safe motion: the robot refuses it
+            slowest = cfg.motion_limits.slowest * (1 - 1e-9)
+            kept, kept_t = np.asarray(r["ramp_s"]) < slowest, np.asarray(t["ramp_s"]) < slowest
             out[f"uncertain/{sensors}"] = {
-                "inside_envelope": float(inside_envelope(r).mean()),
-                "inside_envelope_true_x": float(inside_envelope(t).mean()),
+                "inside_envelope": float(inside_envelope(r)[kept].mean()) if kept.any() else 1.0,
+                "inside_envelope_true_x": float(inside_envelope(t)[kept_t].mean()) if kept_t.any() else 1.0,
+                "refused_share": float(1 - kept.mean()), "refused_share_true_x": float(1 - kept_t.mean()),
+                "inside_envelope_all": float(inside_envelope(r).mean()),
                 "overshoot_max_deg": float(np.max(r["overshoot_deg"])),
                 "overshoot_p95_deg": _pct(r["overshoot_deg"], 95),
                 "settling_max_s": float(np.max(r["settling_s"])),

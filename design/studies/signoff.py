@@ -224,12 +224,17 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
             continue
         u = s[f"uncertain/{sensors}"]
         _row(out, f"uncertainty Monte Carlo ({montecarlo.runs} gimbals and motions, {sensors}, at or below the "
-             "motion limit): inside the envelope", Limit("==", 1.0, text="100 %"), u["inside_envelope"],
+             "motion limit): inside the envelope, of the boxes carried", Limit("==", 1.0, text="100 %"),
+             u["inside_envelope"],
              f"{100 * u['inside_envelope']:.1f} % (true X {100 * u['inside_envelope_true_x']:.1f} %)")
     if "uncertain/exact" in s:
-        share = s["uncertain/exact"]["slower_than_nominal_share"]
+        u = s["uncertain/exact"]
         _row(out, "uncertainty Monte Carlo: boxes whose limit is slower than the nominal ramp",
-             Limit("<=", 1.0, text="stated"), share, f"{100 * share:.0f} %")
+             Limit("<=", 1.0, text="stated"), u["slower_than_nominal_share"],
+             f"{100 * u['slower_than_nominal_share']:.0f} %")
+        refused = u.get("refused_share", 0.0)
+        _row(out, "uncertainty Monte Carlo: boxes refused (no safe motion: the limit is the slowest ramp considered)",
+             Limit("<=", 1.0, text="stated"), refused, f"{100 * refused:.1f} %")
     for sensors in X3_ERROR_LIMITS:
         st = s[f"stairs/{sensors}"]
         _row(out, f"stairs ({sensors}): overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
