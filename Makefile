@@ -72,7 +72,7 @@ $(REPORTS) &: $(OURS) $(PAPER) $(TOMLS) $(MC) $(COUPLED) $(REPORTS_CODE) | $(STA
 
 check: $(STAMP) ## lint the code (ruff) and validate every surface JSON against the runtime's loader
 	$(PY) -m ruff check design tests
-	$(PY) -m design check surfaces/*.json surfaces/paper/*.json
+	$(PY) -m design check $(foreach a,$(AXES),surfaces/$(a).json) $(PAPER)
 
 reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 	$(PY) -m design reproduce table1
