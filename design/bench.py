@@ -434,7 +434,15 @@ def table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def main(out: Path = Artefacts().bench, n_jobs: int = -1) -> int:
+def main(out: Path = Artefacts().bench, n_jobs: int = -1, only: str | None = None) -> int:
+    if only == "surfaces":  # the stage alone: its figures replace those of the last full bench
+        stage = _surfaces_stage([load_axis(a) for a in AXES], True)
+        result = json.loads(Path(out).read_text()) if Path(out).is_file() else {}
+        result.update(stage, surfaces_machine=_machine())
+        atomic_write_text(Path(out), json.dumps(result, indent=2, sort_keys=True) + "\n")
+        print(f"`surfaces` stage cold: {stage['surfaces_cold_s']:.1f} s (sweep {stage['surfaces_sweep_s']:.1f} s); "
+              f"wrote {out}")
+        return 0
     result = run_bench(n_jobs=n_jobs)
     atomic_write_text(Path(out), json.dumps(result, indent=2, sort_keys=True) + "\n")
     print(table(result))

@@ -90,7 +90,7 @@ def _cmd_report(args) -> int:
 def _cmd_bench(args) -> int:
     from . import bench
 
-    return bench.main(Path(args.out), n_jobs=args.jobs)
+    return bench.main(Path(args.out), n_jobs=args.jobs, only=args.only)
 
 
 def _cmd_montecarlo(args) -> int:
@@ -161,6 +161,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="benchmarks: per-point solve against SciPy, sweep scaling, runtime")
     p.add_argument("--out", default="reports/bench.json")
+    p.add_argument("--only", choices=["surfaces"], help="only the cold `surfaces` stage, its figures updated in --out")
     p.add_argument("--jobs", type=int, default=-1)
     p.set_defaults(func=_cmd_bench)
 
