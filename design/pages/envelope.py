@@ -70,8 +70,16 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
              "estimate as the motion starts (true X: the schedule and the limit at the true X). Inside: overshoot "
              "<= 2 deg and settling <= 2.45 s (5 % band of the tilt, never narrower than the design tilt's), "
              "of the boxes carried: a box whose limit is the slowest ramp considered has no safe motion and is "
-             f"refused ({100 * mc.summary['uncertain/exact'].get('refused_share', 0.0):.1f} % of the boxes). "
-             "Slower than nominal: the boxes whose ramp was longer than the paper's 1 s."]
+             f"refused ({100 * mc.summary['uncertain/exact'].get('refused_share', 0.0):.1f} % of the boxes with exact, "
+             f"{100 * mc.summary.get('uncertain/noisy', {}).get('refused_share', 0.0):.1f} % with noisy sensors). "
+             "Slower than nominal: the boxes whose ramp (the longer of the robot's request and the limit) was longer "
+             "than the paper's 1 s.",
+             "Terms: a box is one load of luggage (its X); a level is a luggage level of the design grid (a row of "
+             "domain.x3); u = X2 / a(X3), a the domain's half-width at that X3; overshoot: the largest |theta| of the "
+             "box (its tilt in the world) from the platform's start; the band: |theta| within 5 % of the platform's "
+             "tilt. The limit holds for tilts of 0.8-1.2 times the nominal one, up to the map's tilt, either way, and "
+             "for ramps from the limit up to the longest the robot asks for (1.5 s), read at the controller's "
+             "estimate; the estimate's error is covered only by what the Monte Carlo measures."]
     ml = r.schedule.motion_limits
     if ml.infeasible:
         u = np.linspace(-1, 1, len(ml.table.values[0]))

@@ -223,18 +223,18 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         if f"uncertain/{sensors}" not in s:
             continue
         u = s[f"uncertain/{sensors}"]
-        _row(out, f"uncertainty Monte Carlo ({montecarlo.runs} gimbals and motions, {sensors}, at or below the "
-             "motion limit): inside the envelope, of the boxes carried", Limit("==", 1.0, text="100 %"),
+        _row(out, f"uncertainty Monte Carlo ({montecarlo.runs} gimbals and motions, {sensors}, ramp no shorter than "
+             "the motion limit): inside the envelope, of the boxes carried", Limit("==", 1.0, text="100 %"),
              u["inside_envelope"],
              f"{100 * u['inside_envelope']:.1f} % (true X {100 * u['inside_envelope_true_x']:.1f} %)")
     if "uncertain/exact" in s:
-        u = s["uncertain/exact"]
-        _row(out, "uncertainty Monte Carlo: boxes whose limit is slower than the nominal ramp",
+        u, v = s["uncertain/exact"], s.get("uncertain/noisy", s["uncertain/exact"])
+        _row(out, "uncertainty Monte Carlo: boxes moved slower than the nominal 1 s ramp (exact / noisy), information",
              Limit("<=", 1.0, text="stated"), u["slower_than_nominal_share"],
-             f"{100 * u['slower_than_nominal_share']:.0f} %")
-        refused = u.get("refused_share", 0.0)
-        _row(out, "uncertainty Monte Carlo: boxes refused (no safe motion: the limit is the slowest ramp considered)",
-             Limit("<=", 1.0, text="stated"), refused, f"{100 * refused:.1f} %")
+             f"{100 * u['slower_than_nominal_share']:.0f} / {100 * v['slower_than_nominal_share']:.0f} %")
+        _row(out, "uncertainty Monte Carlo: boxes refused, no safe motion (exact / noisy), information",
+             Limit("<=", 1.0, text="stated"), u.get("refused_share", 0.0),
+             f"{100 * u.get('refused_share', 0.0):.1f} / {100 * v.get('refused_share', 0.0):.1f} %")
     for sensors in X3_ERROR_LIMITS:
         st = s[f"stairs/{sensors}"]
         _row(out, f"stairs ({sensors}): overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
@@ -250,9 +250,12 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         _row(out, f"motion limit at {lc['boxes']} random boxes: inside the envelope at every case (1024)",
              Limit("==", 1.0, text="100 %"), sm["inside_share"], f"{100 * sm['inside_share']:.0f} %")
         faster = sm["faster_outside_share"]
-        _row(out, "motion limit 10 % faster: outside at some case (boxes not at the fastest ramp)",
+        own = sm.get("faster_outside_share_own_depth")
+        _row(out, "motion limit 10 % faster: outside at some case, the luggage's depth anywhere in its range "
+             "(at each box's own depth: in brackets)",
              Limit(">", FASTER_OUTSIDE_SHARE, text=f"> {100 * FASTER_OUTSIDE_SHARE:.0f} %"),
-             -1.0 if faster is None else faster, "-" if faster is None else f"{100 * faster:.0f} %")
+             -1.0 if faster is None else faster,
+             "-" if faster is None else f"{100 * faster:.0f} % ({100 * (own or 0):.0f} %)")
     return out
 
 
