@@ -38,6 +38,7 @@ def _reduced_toml(tmp_path, points=5, model="auto", one_start=False) -> Path:
     text = _sub(text, "x2_halfwidth = [9.5, 9.0, 8.2, 7.2, 6.5, 5.5]", "x2_halfwidth = [9.5, 8.2, 5.5]")
     text = _sub(text, "x2_points = 41", f"x2_points = {points}")
     text = _sub(text, "luggage_mass = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]", "luggage_mass = [0.0, 2.0, 5.0]")
+    text = _sub(text, "columns = 11 ", "columns = 3 ")  # the motion limits at u = 0 and the edges (conftest)
     path = tmp_path / "pitch_small.toml"
     path.write_text(text)
     return path
@@ -51,8 +52,8 @@ def test_solver_failure_stops_run_names_point_and_keeps_cache(tmp_path, monkeypa
     out, cache = tmp_path / "out", tmp_path / "cache"
     solve_once = TuningProblem._solve_once
 
-    def failing(self, x, start):
-        gains, status, its = solve_once(self, x, start)
+    def failing(self, x, start, variant, slots):
+        gains, status, its = solve_once(self, x, start, variant, slots)
         return (gains, "Injected_Failure", its) if np.allclose(x[1:], [8.2, 9.017]) else (gains, status, its)
 
     monkeypatch.setattr(TuningProblem, "_solve_once", failing)

@@ -27,7 +27,10 @@ def test_scipy_baseline_is_the_same_problem(axis, request):
     for x in bench_points(cfg)[1::2]:  # X2 != 0: the luggage's offset torque is in play
         j_casadi, j_scipy = problem.objective(gains, x), baseline.objective(gains, x)
         assert j_scipy == pytest.approx(j_casadi, rel=1e-6)
-        assert baseline.constraint(gains, x).min() == pytest.approx(problem.constraint_margin(gains, x), abs=1e-12)
+        # the same constraints: the nominal loop's Ms bound and the corners the NLP constrains from its start
+        nominal = np.min(problem._loop_g(gains, x, problem.constants, 1.0, np)) - 1 / cfg.max_sensitivity_at(x[2]) ** 2
+        slots = problem.corner_margins(gains, x)[list(problem.start_slots())]
+        assert baseline.constraint(gains, x).min() == pytest.approx(min(nominal, slots.min()), abs=1e-12)
     # and the objective responds to the gains (not a constant)
     assert baseline.objective(gains * [1, 1, 1.2], x) != pytest.approx(j_scipy, rel=1e-4)
 

@@ -57,18 +57,20 @@ def test_polynomial_in_the_inverse_coordinate_is_fitted_and_evaluated_in_one_ove
     assert p(1.0, 50.0) == pytest.approx(1.0 + 0.1 + 0.8, rel=1e-12)
 
 
-def test_gates_refuse_the_papers_roll_ki_naming_gain_point_and_figure():
-    """The paper's roll Ki model (poly45 in X3) is 49 % off its optimum at X2 0, X3 20.37 and
-    dips between the two lightest levels: both gates say so."""
+def test_gates_refuse_a_poor_model_naming_gain_point_and_figure():
+    """A poly11 of roll's Kd (a plane in X2, X3) is 81 % off its optimum at X2 0, X3 98.04 and leaves
+    the band of the neighbouring levels' optima between levels: both gates say so, and the pipeline
+    refuses to export it. (The paper's roll Ki poly45, which these gates refused on the nominal
+    design's optima, passes on the robust design's: its Ki is flat at its floor on most levels.)"""
     cfg, table = load_axis("roll"), _points("roll")
-    poly45 = fit_surface(table["x2"], table["x3"], table["ki"], PAPER_MODELS["roll"]["ki"])
-    failures = gate_failures("ki", poly45, table, cfg.grid.domain)
+    plane = fit_surface(table["x2"], table["x3"], table["kd"], "poly11")
+    failures = gate_failures("kd", plane, table, cfg.grid.domain)
     assert len(failures) == 2
-    assert "gains.ki: relative error 49.2% at the grid point X2 = 0, X3 = 20.37 (optimum 0.9249) exceeds 25%" \
+    assert "gains.kd: relative error 81.2% at the grid point X2 = 0, X3 = 98.04 (optimum 0.1783) exceeds 10%" \
         in failures[0]
-    assert failures[1].startswith("gains.ki: ") and "of the optima of the neighbouring levels" in failures[1]
-    surfaces = {**fit_axis(cfg, table), "ki": poly45}
-    with pytest.raises(PipelineError, match=r"roll \(design\): gains.ki: relative error 49.2%.*not exported"):
+    assert failures[1].startswith("gains.kd: ") and "of the optima of the neighbouring levels" in failures[1]
+    surfaces = {**fit_axis(cfg, table), "kd": plane}
+    with pytest.raises(PipelineError, match=r"roll \(design\): gains.kd: relative error 81.2%.*not exported"):
         check_gates(cfg, table, surfaces, "roll (design)")
 
 

@@ -16,14 +16,14 @@ def _point(cfg, level, frac):
 
 
 @pytest.mark.parametrize("axis, level, frac", [("pitch", 0, 0.0), ("pitch", 3, 0.6), ("pitch", 5, -1.0),
-                                               ("roll", 0, 0.5), ("roll", 4, 0.0)])
+                                               ("roll", 0, 0.5), ("roll", 1, 0.9)])  # roll's Ki is free there
 def test_solution_is_a_local_optimum(axis, level, frac, request):
     """Perturbing the optimised gains within the bounds and the Ms constraint never lowers J."""
     problem = request.getfixturevalue(f"{axis}_problem")
     x = _point(problem.cfg, level, frac)
     r = problem.solve_point(x)
     k0 = r.gains
-    j0 = problem.objective(k0, x)
+    j0 = problem.objective(k0, x, r.variant)  # J with the variant gimbal the point was solved for
     free = np.nonzero(~problem.fixed)[0]
     checked = 0
     for rel in (1e-3, 1e-2, 5e-2):
@@ -35,7 +35,7 @@ def test_solution_is_a_local_optimum(axis, level, frac, request):
             if np.any(k < problem.lbx) or np.any(k > problem.ubx) or problem.constraint_margin(k, x) < 0:
                 continue
             checked += 1
-            assert problem.objective(k, x) >= j0 * (1 - 1e-7), (rel, signs)
+            assert problem.objective(k, x, r.variant) >= j0 * (1 - 1e-7), (rel, signs)
     assert checked >= 6  # feasible perturbations (Ki ~ 0 or Ms active remove some)
     assert r.at_bound == ""
     # the Ms bound holds on the constraint's 120 frequencies to IPOPT's feasibility (1e-6 in
@@ -94,16 +94,16 @@ def test_fingerprint_is_the_nlp_and_not_the_grid(pitch_cfg):
 
 def test_failure_names_the_point(pitch_problem, pitch_cfg, monkeypatch):
     x = _point(pitch_cfg, 1, 0.25)
-    monkeypatch.setattr(pitch_problem, "_solve_once", lambda x, start: (np.asarray(start),
-                                                                        "Infeasible_Problem_Detected", 3))
+    monkeypatch.setattr(pitch_problem, "_solve_once", lambda x, start, variant, slots: (
+        np.asarray(start), "Infeasible_Problem_Detected", 3))
     with pytest.raises(SolveFailure, match=r"X2 = 2\.25, X3 = 9\.699 \(level 1\) failed from 4 starts: "
                                            r"Infeasible_Problem_Detected, Infeasible"):
         pitch_problem.solve_point(x, warm_start=[3.0, 3.0, 0.6], level=1)
 
 
 def test_state_layout_is_named(pitch_cfg):
-    assert len(LAYOUT) == len(STATES) == 6 * 5 + 2
-    assert STATES[LAYOUT.index("theta", "a")] == "theta_a" and LAYOUT.index("cost_effort") == 31
+    assert len(LAYOUT) == len(STATES) == 8 * 5 + 3  # eight channels and three cost integrals
+    assert STATES[LAYOUT.index("theta", "a")] == "theta_a" and LAYOUT.index("cost_effort") == 41
     p = scenario_params(pitch_cfg, _point(pitch_cfg, 2, 0.5))
     z0 = initial_state(p)
     hold = -p[1] / p[2]

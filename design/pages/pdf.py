@@ -89,7 +89,7 @@ def _paginate(lines: list[str], per_page: int) -> list[tuple[int, int]]:
 
 def para(fig, x: float, y: float, text: str, size: float = 8.0, width: int = 120):
     """A paragraph wrapped to the page width (matplotlib's wrap=True does not wrap in PDFs)."""
-    fig.text(x, y, textwrap.fill(text, width), fontsize=size, va="top")
+    fig.text(x, y, textwrap.fill(text, width, break_on_hyphens=False), fontsize=size, va="top")
 
 
 def table(ax, header: list[str], rows: list[list], title: str | None = None, size: float = 7.0, widths=None,

@@ -19,7 +19,8 @@ from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
 from ..model.loop import margins, sensitivity_peak
 from ..runtime.schedule import GainSchedule
 
-__all__ = ["Criterion", "Limit", "MS_TOLERANCE", "COST_LIMIT_PCT", "SETTLE_LIMIT_S", "X3_ERROR_LIMITS", "criteria",
+__all__ = ["Criterion", "Limit", "causes", "KNOWN_CAUSES", "MS_TOLERANCE", "COST_LIMIT_PCT", "SETTLE_LIMIT_S",
+           "X3_ERROR_LIMITS", "criteria",
            "robust_ms", "level_margins"]
 
 MS_TOLERANCE = 1.005
@@ -103,6 +104,34 @@ TORQUE_LIMIT_SHARE = 0.01
 FASTER_OUTSIDE_SHARE = 0.5
 """The motion limit is tight: 10 % faster leaves the envelope at some case for more than this share of
 the boxes checked (those whose limit is not the fastest ramp considered)."""
+
+
+KNOWN_CAUSES = {
+    "samples at the torque limit": "the heaviest offset boxes need nearly all of the motor to hold their luggage on "
+    "the stairs' 30 deg flight, beyond the tilts the motion limits cover: the stair profile needs its own limit, or a "
+    "stronger motor",
+    "grid points with a gain at a bound": "roll's Ki sits at its floor of 2.5, which keeps a heavy box settling "
+    "against the joint's friction after loading (docs/decisions.md); the design's channels do not model that creep",
+    "X3 within 5 % after, P95": "with noisy sensors the filtered estimate of a heavy roll box needs a little over 2 s "
+    "to find a luggage change",
+    "X1 off by +-50 %": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
+    "coupled 2-DOF gimbal": "the one-axis estimator does not carry the other rotation's acceleration (the two-axis "
+    "estimator is the next step)",
+}
+"""Why a criterion that fails today fails, by a part of its name: printed under the failing rows."""
+
+
+def causes(rows) -> list[str]:
+    """"<criterion>: <cause>" for every failing row whose cause is known (once per cause)."""
+    out, seen = [], set()
+    for c in rows:
+        if c.ok:
+            continue
+        for key, why in KNOWN_CAUSES.items():
+            if key in c.name and key not in seen:
+                seen.add(key)
+                out.append(f"{key}: {why}")
+    return out
 
 
 def _row(out: list, name: str, limit: Limit, measured, shown: str) -> None:
@@ -207,7 +236,7 @@ def _robust_criteria(cfg: AxisConfig, validation) -> list[Criterion]:
         return out
     ms, alpha = float(table["ms_corners"].max()), float(table["disk_corners"].min())
     n = len(table)
-    _row(out, f"Ms at every corner of the uncertainty box over the validation grid ({n} points x 16), max",
+    _row(out, f"Ms at the 16 loop corners over the validation grid ({n} points), max",
          Limit("<=", CORNER_MS_LIMIT), ms, f"{ms:.3f}")
     g = (1 + alpha / 2) / (1 - alpha / 2)
     _row(out, "disk margin alpha there (balanced), min", Limit(">=", DISK_MARGIN_LIMIT,
@@ -223,16 +252,16 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         if f"uncertain/{sensors}" not in s:
             continue
         u = s[f"uncertain/{sensors}"]
-        _row(out, f"uncertainty Monte Carlo ({montecarlo.runs} gimbals and motions, {sensors}, ramp no shorter than "
-             "the motion limit): inside the envelope, of the boxes carried", Limit("==", 1.0, text="100 %"),
+        _row(out, f"uncertainty MC ({montecarlo.runs} boxes, {sensors}, ramp >= limit): inside, of the boxes carried",
+             Limit("==", 1.0, text="100 %"),
              u["inside_envelope"],
              f"{100 * u['inside_envelope']:.1f} % (true X {100 * u['inside_envelope_true_x']:.1f} %)")
     if "uncertain/exact" in s:
         u, v = s["uncertain/exact"], s.get("uncertain/noisy", s["uncertain/exact"])
-        _row(out, "uncertainty Monte Carlo: boxes moved slower than the nominal 1 s ramp (exact / noisy), information",
+        _row(out, "uncertainty MC: boxes moved slower than the 1 s ramp (exact / noisy)",
              Limit("<=", 1.0, text="stated"), u["slower_than_nominal_share"],
              f"{100 * u['slower_than_nominal_share']:.0f} / {100 * v['slower_than_nominal_share']:.0f} %")
-        _row(out, "uncertainty Monte Carlo: boxes refused, no safe motion (exact / noisy), information",
+        _row(out, "uncertainty MC: boxes refused, no safe motion (exact / noisy)",
              Limit("<=", 1.0, text="stated"), u.get("refused_share", 0.0),
              f"{100 * u.get('refused_share', 0.0):.1f} / {100 * v.get('refused_share', 0.0):.1f} %")
     for sensors in X3_ERROR_LIMITS:
@@ -242,17 +271,16 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         for scenario in ("stairs", "load-change"):
             if "torque_limit_share_max" in s[f"{scenario}/{sensors}"]:
                 v = s[f"{scenario}/{sensors}"]["torque_limit_share_max"]
-                _row(out, f"{scenario} ({sensors}): samples at the torque limit, max over the boxes",
+                _row(out, f"{scenario} ({sensors}): samples at the torque limit, max",
                      Limit("<=", TORQUE_LIMIT_SHARE, text=f"<= {100 * TORQUE_LIMIT_SHARE:g} %"), v, f"{100 * v:.2f} %")
     lc = montecarlo.limit_check
     if lc:
         sm = lc["summary"]
-        _row(out, f"motion limit at {lc['boxes']} random boxes: inside the envelope at every case (1024)",
+        _row(out, f"motion limit at {lc['boxes']} random boxes: inside at every case (1024)",
              Limit("==", 1.0, text="100 %"), sm["inside_share"], f"{100 * sm['inside_share']:.0f} %")
         faster = sm["faster_outside_share"]
         own = sm.get("faster_outside_share_own_depth")
-        _row(out, "motion limit 10 % faster: outside at some case, the luggage's depth anywhere in its range "
-             "(at each box's own depth: in brackets)",
+        _row(out, "motion limit 10 % faster: outside at some case (any luggage depth; own depth)",
              Limit(">", FASTER_OUTSIDE_SHARE, text=f"> {100 * FASTER_OUTSIDE_SHARE:.0f} %"),
              -1.0 if faster is None else faster,
              "-" if faster is None else f"{100 * faster:.0f} % ({100 * (own or 0):.0f} %)")
