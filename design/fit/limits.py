@@ -76,12 +76,13 @@ class LimitResult:
     runs: int
 
 
-def envelope_violation(overshoot, settling, cfg: AxisConfig) -> np.ndarray:
-    """max(overshoot / its bound, settling / its bound), the bounds the envelope less the margins:
-    > 1 outside."""
+def envelope_violation(overshoot, settling, cfg: AxisConfig, margins: bool = True) -> np.ndarray:
+    """max(overshoot / its bound, settling / its bound), the bounds the envelope less the margins
+    (``margins``) or the envelope itself: > 1 outside."""
     ml = cfg.motion_limits
-    return np.maximum(np.asarray(overshoot) / (TABLE2_ENVELOPE["overshoot_deg"] - ml.overshoot_margin),
-                      np.asarray(settling) / (TABLE2_ENVELOPE["settling_s"] - ml.settling_margin))
+    ov_m, st_m = (ml.overshoot_margin, ml.settling_margin) if margins else (0.0, 0.0)
+    return np.maximum(np.asarray(overshoot) / (TABLE2_ENVELOPE["overshoot_deg"] - ov_m),
+                      np.asarray(settling) / (TABLE2_ENVELOPE["settling_s"] - st_m))
 
 
 class _Search:

@@ -99,6 +99,14 @@ class DiskMargin(NamedTuple):
     gain_db: float
     phase_deg: float
 
+    @classmethod
+    def of(cls, alpha: float) -> "DiskMargin":
+        """The gain and phase variations a balanced disk margin ``alpha`` tolerates."""
+        if alpha >= 2:
+            return cls(alpha, math.inf, 90.0)
+        g = (1 + alpha / 2) / (1 - alpha / 2)
+        return cls(alpha, float(20 * np.log10(g)), float(np.degrees(np.arccos(2 / (g + 1 / g)))))
+
 
 def disk_margin(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> DiskMargin:
     """:class:`DiskMargin` of the loop on a dense grid: alpha = 1 / max |S(jw) - 1/2|."""
@@ -106,11 +114,7 @@ def disk_margin(kp, ki, kd, x1, x3, c: LoopConstants, w=None) -> DiskMargin:
     re, im = loop_response(kp, ki, kd, x1, x3, w, c)
     den = (1 + re) ** 2 + im ** 2
     s_re, s_im = (1 + re) / den - 0.5, -im / den            # S - 1/2 = (S - T) / 2
-    alpha = float(1 / np.sqrt(np.max(s_re ** 2 + s_im ** 2)))
-    if alpha >= 2:
-        return DiskMargin(alpha, math.inf, 90.0)
-    g = (1 + alpha / 2) / (1 - alpha / 2)
-    return DiskMargin(alpha, float(20 * np.log10(g)), float(np.degrees(np.arccos(2 / (g + 1 / g)))))
+    return DiskMargin.of(float(1 / np.sqrt(np.max(s_re ** 2 + s_im ** 2))))
 
 
 class Margins(NamedTuple):

@@ -403,16 +403,18 @@ class GainSchedule:
         for the box at (X2, X3), read off the table after clamping into the domain as the gains are
         (never extrapolated). Raises :class:`NoMotionLimits` for a document without limits and
         ValueError for a non-finite input."""
+        ml = self._limits()
+        x2c, x3c, _, k, a = self.domain.place(x2, x3)
+        return ml.at(x2c, x3c, k, a)
+
+    def _limits(self) -> MotionLimits:
         if self.motion_limits is None:
             raise NoMotionLimits(f"{self.source}: no motion_limits (schema version {self.version}, source "
                                  f"{self.document['source']!r}); design surfaces of version 4 carry them")
-        x2c, x3c, _, k, a = self.domain.place(x2, x3)
-        return self.motion_limits.at(x2c, x3c, k, a)
+        return self.motion_limits
 
     def motion_limit_array(self, x2, x3) -> np.ndarray:
         """Vectorised :meth:`motion_limit` (clamped)."""
-        if self.motion_limits is None:
-            self.motion_limit(0.0, 1.0)
+        ml = self._limits()
         x2c, x3c, _ = self.domain.clamp_array(np.ravel(x2), np.ravel(x3))
-        ml = self.motion_limits
         return np.clip(np.broadcast_to(ml.table(x2c, x3c), x2c.shape), ml.fastest, ml.slowest)

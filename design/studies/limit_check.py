@@ -21,7 +21,7 @@ import itertools
 import numpy as np
 
 from ..config import AxisConfig
-from ..fit.limits import CASE_NAMES, X1_CASE, _Search, _worst_case
+from ..fit.limits import CASE_NAMES, X1_CASE, _Search, _worst_case, envelope_violation
 from ..fit.paper import TABLE2_ENVELOPE
 from ..model.luggage import boxes, draw_luggage
 from ..runtime.schedule import GainSchedule
@@ -61,7 +61,7 @@ def check_limits(cfg: AxisConfig, doc: dict, n_boxes: int = 20, seed: int | None
     def outside_faster(xs):
         found, _ = _worst_case(search, gains, xs, faster)
         _, ov_f, st_f = search.violation(gains, xs, found, faster)
-        return np.maximum(ov_f / env["overshoot_deg"], st_f / env["settling_s"])   # > 1: outside the envelope
+        return envelope_violation(ov_f, st_f, cfg, margins=False)   # > 1: outside the envelope
 
     v_faster = outside_faster(x4)                       # the box itself
     # the boxes the limit stands for: this X2 and X3 with the luggage's centre of gravity anywhere in its range

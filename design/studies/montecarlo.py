@@ -34,7 +34,6 @@ import pandas as pd
 from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text
 from ..config import AxisConfig, load_axis
-from ..fit.paper import TABLE2_ENVELOPE
 from ..model.luggage import Draws, changed_luggage, draw_luggage
 from ..model.scenario import response_metrics
 from ..runtime.contract import AXES
@@ -42,7 +41,7 @@ from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from .limit_check import check_limits
 from .simulate import EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
-from .uncertain import draw_plants, simulate_uncertain
+from .uncertain import TORQUE_AT_LIMIT, draw_plants, simulate_uncertain
 from .uncertain import inside as inside_envelope
 
 __all__ = ["AxisMonteCarlo", "MonteCarloResult", "run", "run_adaptive", "summary", "summary_table", "main"]
@@ -50,8 +49,6 @@ __all__ = ["AxisMonteCarlo", "MonteCarloResult", "run", "run_adaptive", "summary
 SENSORS = {"exact": EXACT, "noisy": NOISY}
 SETTLE_X3 = 0.05
 """A load change is found once the X3 estimate stays within 5 % of the new truth."""
-TORQUE_AT_LIMIT = 1e-3
-"""A sample is at the torque limit when |torque| is within this share of it."""
 UNCERTAIN_CONTROLLERS = ("adaptive", "true-x")
 LIMIT_BOXES = 20
 """Random boxes per axis at which the exported motion limits are checked (design.studies.limit_check)."""
@@ -252,7 +249,6 @@ def _pct(v, q) -> float:
 def summary(per_run: dict, cfg: AxisConfig | None = None) -> dict:
     """The figures the release depends on, per (scenario, sensors) of the adaptive runs (and of the
     uncertainty Monte Carlo's where it ran)."""
-    env = TABLE2_ENVELOPE
     out = {}
     for scenario in ("table2", "stairs"):
         for sensors in SENSORS:
@@ -267,8 +263,7 @@ def summary(per_run: dict, cfg: AxisConfig | None = None) -> dict:
                  "x3_error_end_of_motion_p95": _pct(np.abs(r["x3_error_end_of_motion"]), 95),
                  "ise_over_true_x_p95": _pct(np.asarray(r["ise"]) / np.asarray(t["ise"]), 95)}
             if scenario == "table2":
-                inside = (np.asarray(r["overshoot_deg"]) <= env["overshoot_deg"]) & \
-                    (np.asarray(r["settling_s"]) <= env["settling_s"])
+                inside = inside_envelope(r)
                 s.update(inside_envelope=float(inside.mean()), settling_p95_s=_pct(r["settling_s"], 95),
                          settling_max_s=float(np.max(r["settling_s"])))
                 if sensors == "exact":

@@ -16,7 +16,7 @@ import pandas as pd
 from ..config import AxisConfig
 from ..fit.paper import TABLE2_ENVELOPE
 from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
-from ..model.loop import margins, sensitivity_peak
+from ..model.loop import DiskMargin, margins, sensitivity_peak
 from ..runtime.schedule import GainSchedule
 
 __all__ = ["Criterion", "Limit", "causes", "KNOWN_CAUSES", "MS_TOLERANCE", "COST_LIMIT_PCT", "SETTLE_LIMIT_S",
@@ -238,10 +238,10 @@ def _robust_criteria(cfg: AxisConfig, validation) -> list[Criterion]:
     n = len(table)
     _row(out, f"Ms at the 16 loop corners over the validation grid ({n} points), max",
          Limit("<=", CORNER_MS_LIMIT), ms, f"{ms:.3f}")
-    g = (1 + alpha / 2) / (1 - alpha / 2)
+    dm = DiskMargin.of(alpha)
     _row(out, "disk margin alpha there (balanced), min", Limit(">=", DISK_MARGIN_LIMIT,
                                                              text=f">= {DISK_MARGIN_LIMIT:g} (4.4 dB, 28 deg)"),
-         alpha, f"{alpha:.3f} ({20 * np.log10(g):.1f} dB, {np.degrees(np.arccos(2 / (g + 1 / g))):.0f} deg)")
+         alpha, f"{alpha:.3f} ({dm.gain_db:.1f} dB, {dm.phase_deg:.0f} deg)")
     return out
 
 

@@ -24,7 +24,7 @@ import pandas as pd
 from ..config import PlantConfig
 from ..model import plant
 from ..model.integrate import rk4_step
-from ..model.scenario import PlatformProfile, quintic
+from ..model.scenario import PlatformProfile
 from ..model.variant import PlantVariant
 from ..runtime.controller import controller_constants
 from ..runtime.estimator import MATH_OPS
@@ -173,11 +173,7 @@ class PlannedRamp:
         if self.limit is not None:
             self.ramp = np.maximum(self.requested, self.limit(x_filtered[1], x_filtered[2]))
 
-    def __call__(self, t):
-        up = quintic((t - self.start) / self.ramp)
-        down = quintic((t - self.start - self.ramp - self.hold) / self.ramp)
-        a, r = self.amplitude, self.ramp
-        return a * (up[0] - down[0]), a * (up[1] - down[1]) / r, a * (up[2] - down[2]) / r ** 2
+    __call__ = PlatformProfile.__call__  # the same tilt and return, on arrays of amplitudes and ramps
 
     def box(self, j: int) -> PlatformProfile:
         return PlatformProfile(float(self.amplitude[j]), self.start, float(self.ramp[j]), self.hold)

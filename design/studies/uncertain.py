@@ -24,8 +24,10 @@ from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from .simulate import GivenGainsBatch, PlannedRamp, PlantSetup, simulate_batch
 
-__all__ = ["draw_plants", "simulate_uncertain", "inside", "MOTION_SEED"]
+__all__ = ["draw_plants", "simulate_uncertain", "inside", "MOTION_SEED", "TORQUE_AT_LIMIT"]
 
+TORQUE_AT_LIMIT = 1e-3
+"""A sample is at the torque limit when |torque| is within this share of it."""
 MOTION_SEED = 21
 """The plants' and motions' generator is (seed, MOTION_SEED): the luggage draws stay as they are."""
 
@@ -67,7 +69,7 @@ def simulate_uncertain(cfg: AxisConfig, doc: dict, sensors, controller: str, x, 
         # the band: a share of the tilt, never narrower than the design tilt's (docs/method.md §14)
         fraction = cfg.experiment.band_fraction * max(abs(box.amplitude), design_tilt) / abs(box.amplitude)
         settling.append(response_metrics(log.time, log.theta[:, j], box, fraction)[1])
-    at_limit = np.abs(log.torque) >= cfg.plant.torque_limit * (1 - 1e-3)
+    at_limit = np.abs(log.torque) >= cfg.plant.torque_limit * (1 - TORQUE_AT_LIMIT)
     return {"overshoot_deg": np.degrees(np.abs(log.theta[after]).max(axis=0)).tolist(),
             "settling_s": settling, "ramp_s": profile.ramp.tolist(), "requested_ramp_s": plants["ramp"].tolist(),
             "torque_limit_share": at_limit[after].mean(axis=0).tolist()}
