@@ -79,9 +79,10 @@ def _signoff_page(out: Pdf, r: AxisInputs) -> None:
     para(fig, 0.06, 0.925, f"Surfaces {r.doc_path} ({r.doc['schema']}) sha256 {digest[:16]}... (as in "
           f"surfaces/{r.cfg.axis}.h and on the coefficient pages), configuration sha256 "
           f"{r.doc.get('provenance', {}).get('config_sha256', '?')[:16]}... " + verdict, size=8, width=125)
+    # the rows fit above the footnote whatever their number: 32 rows at the full height
     table(fig.add_axes([0.04, 0.19, 0.92, 0.665]), ["criterion", "limit", "measured", "result"],
-           [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=7,
-           widths=[0.6, 0.14, 0.14, 0.12])
+           [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=6.5 if len(rows) > 32 else 7,
+           widths=[0.54, 0.14, 0.22, 0.1], row_scale=min(1.25, 1.25 * 32 / len(rows)))
     para(fig, 0.06, 0.17, "Sources: the points table (grid), the validation between grid points (a grid 2x denser "
           "in X2 and X3, every point counted), Table 2 and the Monte Carlo (reports/montecarlo.json) on the "
           "simulated plant; margins of the linearised loop with the scheduled gains at X2 = 0 of each luggage "

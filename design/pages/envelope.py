@@ -109,7 +109,7 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
     if failing:
         lines.append("The sign-off's failing rows and their causes: " + "; ".join(failing) + ".")
     y = 0.37
-    for line in lines:
-        para(fig, 0.06, y, line, size=7.5, width=130)
-        y -= 0.0125 * (1 + len(textwrap.wrap(line, 130)))
+    for line in lines:  # 7 pt at 150 characters: every paragraph on the page
+        para(fig, 0.06, y, line, size=7, width=150)
+        y -= 0.0112 * (1 + len(textwrap.wrap(line, 150)))
     out.save(fig)
