@@ -154,3 +154,69 @@ def test_identifying_estimator_needs_its_settings(tmp_path):
     with pytest.raises(ValueError, match="v1.json: a version-1 document has no settings of the identifying"):
         AdaptiveController(schedule, 0.001)
     assert math.isfinite(AdaptiveController(schedule, 0.001, estimator="paper").step(0.01, 0.0, 0.0, 0.0))
+
+
+class _Recorder:
+    """An AdaptiveController that keeps the torque its estimator was given at every sample."""
+
+    def __init__(self, controller):
+        self.controller, self.state, self.applied = controller, controller.state, []
+
+    def step(self, *args, **kwargs):
+        out = self.controller.step(*args, **kwargs)
+        self.state = self.controller.state
+        self.applied.append(self.controller._torque)
+        return out
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_torque_not_measured_is_the_command_through_the_motors_lag(axis):
+    """Without a measured torque the controller's model of it (the commands through plant.torque_lag,
+    exactly discretised for the held command) equals the simulated motor's torque, which the RK4
+    integrates from the same held commands (to its truncation error, (dt/tau)^5 / 120 ~ 1e-7 of a
+    command step: < 1e-6 N m), while the command itself is off by more than 1e-2 N m; the document
+    carries the configuration's lag."""
+    cfg = load_axis(axis)
+    s = SCHEDULES[axis]
+    assert s.torque_lag == cfg.plant.torque_lag > 0
+    prof = cfg.experiment_profile()
+    x = cfg.cases[1].x
+    rec = _Recorder(AdaptiveController(s, cfg.controller.sample_time))
+    log = simulate(PlantSetup.from_config(cfg, x), rec, prof, prof.start + 2.0, cfg.controller.sample_time,
+                   sensors=NOISY, seed=2)
+    torque, command = log["torque"].to_numpy(), log["command"].to_numpy()
+    model = np.array(rec.applied)
+    assert np.abs(model - torque).max() < 1e-6
+    assert np.abs(np.r_[0.0, command[:-1]] - torque).max() > 1e-2  # what the model is needed for
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_the_load_is_found_from_the_commands_alone(axis):
+    """The sensor set a robot has (noisy IMU angle and gyro, encoders, the torque command; no torque,
+    no theta''), 12 random boxes through Table 2's test: the X3 estimate at the end as good as with
+    the torque measured (within 0.5 % of X3 at every box) and within 5 % for all but at most one box
+    (the issue's P95 <= 5 % is the Monte Carlo's, over 200). With the command taken for the torque (a
+    document without the lag) roll's median box ends 14 % off: the model is what makes it."""
+    import dataclasses
+    import json
+
+    cfg = load_axis(axis)
+    draws = luggage.draw_luggage(cfg, 12, 5)
+    prof = cfg.experiment_profile()
+    dt = cfg.controller.sample_time
+    duration = prof.end + cfg.experiment.after
+
+    def errors(schedule, sensors=NOISY):
+        log = simulate_batch(PlantSetup.from_config(cfg, draws.x), BatchController(schedule, draws.x.shape[1], dt),
+                             prof, duration, dt, sensors=sensors, seed=3)
+        return np.abs(log.x_filtered[-1, 2] / draws.x[2] - 1)
+
+    err = errors(SCHEDULES[axis])
+    measured = errors(SCHEDULES[axis], dataclasses.replace(NOISY, torque=True))
+    assert np.abs(err - measured).max() <= 0.005, (err, measured)
+    assert np.sum(err > 0.05) <= 1, err
+    doc = json.loads((ROOT / "surfaces" / f"{axis}.json").read_text())
+    doc["plant"]["torque_lag"] = 0.0
+    if axis == "roll":
+        assert np.median(errors(GainSchedule(doc))) > 0.1

@@ -53,8 +53,9 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis):
     # the figures themselves, read straight from the sources
     digest = hashlib.sha256((ROOT / "surfaces" / f"{axis}.json").read_bytes()).hexdigest()
     assert digest[:16] in page  # the surfaces signed are the bytes in the tree
-    worst = max(t["ise_ratio"] for t in _coupled().table2 if t["axis"] == axis)
-    assert f"ISE coupled / one-axis, max <= 1.10 {worst:.3f}" in page
+    ratios = [t["ise_ratio"] for t in _coupled().table2 if t["axis"] == axis]
+    # two-sided: within 10 % of the one-axis run either way
+    assert f"ISE coupled / one-axis, every case 0.90 to 1.10 {min(ratios):.3f} to {max(ratios):.3f}" in page
     solver = doc["provenance"]["solver"]
     assert f"{solver['solved']} / {solver['points']}" in page
     summary = mc.summary

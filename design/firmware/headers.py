@@ -161,6 +161,7 @@ def _initializer(doc: dict, name: str, prefix: str, digest: str, models: list[st
         f"        .x_empty = {{{_nums(plant['x_empty'])}}},",
         f"        .damping = {_num(plant['damping'])},",
         f"        .torque_limit = {_num(plant['torque_limit'])},",
+        f"        .torque_lag = {_num(plant.get('torque_lag', 0.0))},",
         f"        .pivot_height = {_num(plant['pivot_height'])},",
         f"        .gravity = {_num(plant['gravity'])},",
         "    },",

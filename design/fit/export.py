@@ -95,6 +95,7 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | TableSurface | 
             "x_empty": [float(v) for v in cfg.x_empty],
             "damping": cfg.plant.damping,
             "torque_limit": cfg.plant.torque_limit,
+            "torque_lag": cfg.plant.torque_lag,
             "pivot_height": cfg.plant.pivot_height,
             "gravity": GRAVITY,
         },

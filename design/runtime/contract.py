@@ -3,10 +3,12 @@
 __all__ = ["SCHEMA_ID", "SCHEMA_IDS", "GAIN_NAMES", "GAIN_UNITS", "GAIN_LABELS", "AXES", "UNITS", "MAX_DEGREE",
            "MOTION_QUANTITY"]
 
-SCHEMA_IDS = ("gimbal-gain-surface/1", "gimbal-gain-surface/2", "gimbal-gain-surface/3", "gimbal-gain-surface/4")
+SCHEMA_IDS = ("gimbal-gain-surface/1", "gimbal-gain-surface/2", "gimbal-gain-surface/3", "gimbal-gain-surface/4",
+               "gimbal-gain-surface/5")
 """Every version the runtime reads; version 2 adds what the identifying estimator needs, version 3
 the scheduling coordinate of every model and the lookup-table model, version 4 the safe motion
-limits (``motion_limits``, optional: the paper's surfaces have none)."""
+limits (``motion_limits``, optional: the paper's surfaces have none), version 5 the motor's torque
+lag (``plant.torque_lag``: the estimators' model of the torque that acted when it is not measured)."""
 SCHEMA_ID = SCHEMA_IDS[-1]
 """The version written."""
 GAIN_NAMES = ("kp", "ki", "kd")

@@ -9,12 +9,21 @@ theta          rad        box tilt in the world, from the IMU; positive as a pos
 theta_dot      rad/s      the IMU's rate (gyro)
 theta_ddot     rad/s^2    the IMU's angular acceleration, None where it is not measured
 alpha_dot      rad/s      encoder rate: the box against the robot, theta' - phi'
-torque         N m        the motor torque applied during the last period (None: the last output)
+torque         N m        the motor torque that acted over the last period, where measured (None:
+                          the commands through the motor's lag, ``plant.torque_lag``: see below)
 alpha          rad        encoder angle, theta - phi (None: integrated from alpha_dot, 0 at start
                           relative to theta, i.e. the robot level when the controller starts)
 platform_accel rad/s^2    the robot's angular acceleration phi'' about this axis from its own IMU
                           (None: not measured)
 ============== ========== =====================================================================
+
+A gimbal seldom measures its motor's torque: it knows the command. Without ``torque`` the
+estimators are given the torque the commands produce through the current loop's first-order lag
+tau_m (the surface document's ``plant.torque_lag``), exactly discretised for the held command,
+``T_k = T_(k-1) + (1 - exp(-dt / tau_m)) (u_(k-1) - T_(k-1))`` from ``T_0 = 0``
+(:func:`torque_model`); a measured torque replaces the model at its sample. The lag matters: the
+command itself is ahead of the torque by tau_m, and that difference enters the regression as a
+bias (with a 10 ms lag, X3 ends up tens of percent off).
 
 In :class:`AdaptiveController` a non-finite ``theta_ddot``, ``alpha`` or ``platform_accel``
 reads as None, not measured at this sample, as the C runtime reads its NaN "not given" (the
@@ -55,8 +64,8 @@ from .schedule import GainSchedule
 from .smoothing import ESTIMATE_BOX, SmoothingConstants, smooth, smoothing_constants
 
 __all__ = ["ESTIMATORS", "ESTIMATE_BOX", "COUNT_MAX", "SAMPLE_TIME_TOLERANCE", "PERIOD_DIVISOR", "WARMUP_TAUS",
-           "ControllerState", "ControllerConstants", "check_period", "controller_constants", "AdaptiveController",
-           "BatchController"]
+           "ControllerState", "ControllerConstants", "check_period", "controller_constants", "torque_model",
+           "AdaptiveController", "BatchController"]
 
 ESTIMATORS = ("identifying", "paper")
 """The estimators: "identifying" (recursive least squares on the moving robot's model, the
@@ -111,6 +120,9 @@ class ControllerConstants(NamedTuple):
 
     dt: float
     estimator: str
+    torque_step: float
+    """1 - exp(-dt / tau_m): the share of the command's change the motor's torque follows in one
+    period (1 without a lag)."""
     pid: PidConstants
     smoothing: SmoothingConstants
     identifier: IdentifierConstants | None
@@ -137,7 +149,19 @@ def controller_constants(schedule: GainSchedule, sample_time: float, estimator: 
                                     schedule.smoothing_time_constant, dt)
     identifier = identifier_constants(ident, schedule.x_empty, schedule.damping, schedule.pivot_height,
                                       schedule.gravity, dt) if estimator == "identifying" else None
-    return ControllerConstants(dt, estimator, pid, smoothing, identifier)
+    lag = schedule.torque_lag
+    torque_step = -math.expm1(-dt / lag) if lag > 0 else 1.0
+    return ControllerConstants(dt, estimator, torque_step, pid, smoothing, identifier)
+
+
+def torque_model(model, last_output, torque, step: float, ops=None):
+    """The torque that acted over the last period: ``torque`` where measured (finite), else the
+    model ``model`` moved ``step`` of the way to the last command (module docstring). Floats
+    (``torque`` None: not measured), or arrays with ``ops`` numpy."""
+    lagged = model + step * (last_output - model)
+    if ops is None:
+        return lagged if torque is None or not math.isfinite(torque) else float(torque)
+    return lagged if torque is None else ops.where(ops.isfinite(torque), torque, lagged)
 
 
 class AdaptiveController:
@@ -174,6 +198,7 @@ class AdaptiveController:
         self._id_state = identifier_start() if self.estimator == "identifying" else None
         self._x_f = self._x_empty
         self._pid_state = PidState(0.0, 0.0, 0.0, False, False)
+        self._torque = 0.0  # the torque model (module docstring)
         gains = self.schedule.gains(self._x_empty[1], self._x_empty[2])
         self.state = ControllerState(np.array(self._x_empty), np.array(self._x_empty), gains, False, False, 0.0, 0)
 
@@ -204,7 +229,8 @@ class AdaptiveController:
         advances the integrated encoder angle. The output is always finite and within the
         torque limit; this never raises.
         """
-        applied = self._pid_state.output if torque is None or not math.isfinite(torque) else float(torque)
+        applied = self._torque = torque_model(self._torque, self._pid_state.output, torque,
+                                              self.constants.torque_step)
         x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
         gains, clamped = self.state.gains, self.state.clamped
         self._x_f, moved = smooth(self._x_f, x_est, ok, self.constants.smoothing)
@@ -240,7 +266,7 @@ class BatchController:
         self.x_filtered = self.x_estimate.copy()
         self.gains = self.schedule.gains_array(*self.x_filtered[1:])
         self._pid_state = PidState(zero, zero, zero, zero != zero, zero != zero)
-        self.output = zero
+        self.output = self._torque = zero
 
     def _estimate(self, theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel):
         if self.mode == "identifying":
@@ -258,7 +284,7 @@ class BatchController:
 
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None):
         """One period of every controller: arrays (n,) in, torques (n,) out."""
-        applied = self.output if torque is None else np.where(np.isfinite(torque), torque, self.output)
+        applied = self._torque = torque_model(self._torque, self.output, torque, self.constants.torque_step, ops=np)
         x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
         self.x_estimate = x_est
         x_f, moved = smooth(self.x_filtered, x_est, ok, self.constants.smoothing, ops=ARRAY)

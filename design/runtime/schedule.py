@@ -183,9 +183,11 @@ def _parse_plant(doc, problems, version):
         gravity = _number(plant, "gravity", "plant", problems, positive=True)
     else:
         pivot = gravity = math.nan
-    if None in (xe, damping, limit, pivot, gravity):
+    # the current loop's first-order lag: the torque that acted when it is not measured (0: the command)
+    lag = _number(plant, "torque_lag", "plant", problems, minimum=0) if version >= 5 else 0.0
+    if None in (xe, damping, limit, pivot, gravity, lag):
         return None
-    return xe, damping, limit, pivot, gravity
+    return xe, damping, limit, pivot, gravity, lag
 
 
 def _parse_identifying(est, problems):
@@ -325,7 +327,7 @@ class GainSchedule:
     Attributes
     ----------
     axis, domain, version (of the schema), x_empty, damping, torque_limit, pivot_height and
-    gravity (NaN in a version-1 document), sample_time and loop_delay (the controller period
+    gravity (NaN in a version-1 document), torque_lag (0 before version 5), sample_time and loop_delay (the controller period
     and dead time the surfaces were designed for), d_filter, integrator_limit, gain_bounds,
     weight_factors (the paper estimator's), smoothing_time_constant, identifying (the
     identifying estimator's :class:`IdentifierSettings`; None in a version-1 document),
@@ -343,7 +345,7 @@ class GainSchedule:
         self.domain, self._gains, plant, estimator, controller, self.motion_limits = parsed
         self.version = SCHEMA_IDS.index(doc["schema"]) + 1
         self.x_empty = np.array(plant[0])
-        self.damping, self.torque_limit, self.pivot_height, self.gravity = plant[1:]
+        self.damping, self.torque_limit, self.pivot_height, self.gravity, self.torque_lag = plant[1:]
         self.weight_factors, self.smoothing_time_constant, self.identifying = estimator
         self.sample_time, self.loop_delay, self.d_filter, self.integrator_limit, self.gain_bounds = controller
         self._check_domain()

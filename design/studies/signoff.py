@@ -297,9 +297,11 @@ def _coupled_criteria(cfg: AxisConfig, coupled: dict) -> list[Criterion]:
              Limit("<=", x3_limit, text=f"<= {100 * x3_limit:.0f} %"), c["x3_error_end_p95_coupled"],
              f"{100 * c['x3_error_end_p95_coupled']:.1f} %")
     tolerance = coupled.settings["ise_tolerance"]
-    ratio = max(t["ise_ratio"] for t in coupled.table2 if t["axis"] == cfg.axis)
-    _row(out, "coupled 2-DOF gimbal, Table 2: ISE coupled / one-axis, max",
-         Limit("<=", 1 + tolerance, text=f"<= {1 + tolerance:.2f}"), ratio, f"{ratio:.3f}")
+    # both ways: a coupled run much better than the one-axis one is not the run the schedule was designed on either
+    ratios = [t["ise_ratio"] for t in coupled.table2 if t["axis"] == cfg.axis]
+    _row(out, "coupled 2-DOF gimbal, Table 2: ISE coupled / one-axis, every case",
+         Limit("<=", tolerance, text=f"{1 - tolerance:.2f} to {1 + tolerance:.2f}"),
+         max(abs(r - 1) for r in ratios), f"{min(ratios):.3f} to {max(ratios):.3f}")
     return out
 
 

@@ -93,9 +93,10 @@ class Sensors:
     """What the controller is given at each sample.
 
     Gaussian white noise on the IMU's angle (rad) and rate (rad/s), 1 sigma; whether the
-    IMU gives theta'' (else the controller gets None), whether the robot's IMU gives phi''
-    and whether the encoder gives its angle alpha (else None). The encoder's rate and the
-    motor's torque are exact.
+    IMU gives theta'' (else the controller gets None), whether the robot's IMU gives phi'',
+    whether the encoder gives its angle alpha and whether the motor's torque is measured (else
+    None: the controller models it from its commands). The encoder's rate, and the torque where
+    measured, are exact.
     """
 
     noise_theta: float = 0.0
@@ -103,6 +104,7 @@ class Sensors:
     theta_ddot: bool = True
     platform_accel: bool = True
     alpha: bool = True
+    torque: bool = True
 
     def noise(self, steps: int, seed: int, runs=(0,)) -> tuple[np.ndarray, np.ndarray]:
         """The noise of ``runs`` over ``steps`` samples, shape (steps, len(runs)): each run's
@@ -116,11 +118,11 @@ class Sensors:
 
 
 EXACT = Sensors()
-"""Every signal, exact: the IMU's theta'', the robot's phi'', the encoder's angle."""
+"""Every signal, exact: the IMU's theta'', the robot's phi'', the encoder's angle, the motor's torque."""
 NOISY = Sensors(noise_theta=math.radians(0.05), noise_omega=math.radians(0.25), theta_ddot=False,
-                platform_accel=False, alpha=True)
-"""A MEMS IMU: angle 0.05 deg and gyro 0.25 deg/s (1 sigma, white), no angular acceleration;
-no IMU on the robot; the encoder's angle and rate."""
+                platform_accel=False, alpha=True, torque=False)
+"""What a robot has: a MEMS IMU, angle 0.05 deg and gyro 0.25 deg/s (1 sigma, white), no angular
+acceleration; no IMU on the robot; the encoder's angle and rate; the torque command, not the torque."""
 
 
 class FixedGainController:
@@ -224,6 +226,9 @@ class _Readings:
             self._stuck_alpha = alpha_dot
         return m_th, m_om, m_acc, alpha_dot, (alpha if s.alpha else None), (ddphi if s.platform_accel else None)
 
+    def torque(self, tm):
+        return tm if self.sensors.torque else None
+
 
 _COLUMNS = ("time", "theta", "theta_dot", "platform", "alpha_dot", "torque", "command", "theta_ddot",
             "theta_ddot_model", "x1_est", "x2_est", "x3_est", "x1_f", "x2_f", "x3_f", "kp", "ki", "kd",
@@ -304,7 +309,8 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
         th, om, tm = state.tolist()
         acc = plant.box_acceleration(x, th, om, tm, phi, dphi, ddphi, p.damping, p.pivot_height, ops=MATH_OPS)
         m_th, m_om, m_acc, alpha_dot, alpha, pacc = readings.read(k, t, th, om, acc, phi, dphi, ddphi)
-        command = controller.step(m_th, m_om, m_acc, alpha_dot, torque=tm, alpha=alpha, platform_accel=pacc)
+        command = controller.step(m_th, m_om, m_acc, alpha_dot, torque=readings.torque(tm), alpha=alpha,
+                                  platform_accel=pacc)
         log.record(k, t, x, th, om, tm, phi, dphi, acc, command, alpha_dot)
         return command
 
@@ -391,7 +397,8 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
         m_th = history[np.minimum(delay, k), 0, cols] + bias[0]
         m_om = history[np.minimum(delay, k), 1, cols] + bias[1]
         command = controller.step(m_th, m_om, acc if sensors.theta_ddot else None,
-                                  om - dphi, torque=tm, alpha=(th - phi) if sensors.alpha else None,
+                                  om - dphi, torque=tm if sensors.torque else None,
+                                  alpha=(th - phi) if sensors.alpha else None,
                                   platform_accel=(ddphi + 0 * th) if sensors.platform_accel else None)
         out.theta[k], out.torque[k] = th, tm
         if k % every == 0:

@@ -216,6 +216,7 @@ int gimbal_schedule_check(const gimbal_schedule *s)
     id = &e->identifying;
     k = &s->controller;
     return all_finite(p->x_empty, 3) && non_negative(p->damping) && positive(p->torque_limit)
+           && non_negative(p->torque_lag)
            && isfinite(p->pivot_height) && positive(p->gravity)
            && isfinite(e->w1[0]) && positive(e->w1[1]) && isfinite(e->w2_cos_factor) && isfinite(e->w3[0])
            && positive(e->w3[1]) && positive(e->smoothing_time_constant)
@@ -490,6 +491,9 @@ int gimbal_controller_init_estimator(gimbal_controller *c, const gimbal_schedule
     c->weight[1] = s->estimator.w2_cos_factor;
     c->weight[2] = s->estimator.w3[0] / s->estimator.w3[1];
     c->pid.alpha = dt / (s->controller.d_filter + dt);
+    /* controller_constants: the torque model's step, in double in both builds as Python's */
+    c->torque_step = s->plant.torque_lag > ZERO ? (gimbal_real)(-expm1(-(double)dt / (double)s->plant.torque_lag))
+                                                : ONE;
     /* identifier_constants */
     c->id.forget = dt / id->memory;
     c->id.a = dt / (id->filter + dt);
@@ -530,7 +534,7 @@ void gimbal_controller_reset(gimbal_controller *c)
     c->id.alpha_ready = false;
     c->pid.integral = c->pid.rate_f = ZERO;
     c->pid.started = false;
-    c->torque = ZERO;
+    c->torque = c->torque_model = ZERO;
     c->held_samples = 0u;
     c->saturated = c->clamped = false;
     c->gains[0] = c->gains[1] = c->gains[2] = ZERO;
@@ -544,7 +548,9 @@ gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in
     int i;
     if (c == NULL || in == NULL || !c->enabled)
         return ZERO;
-    applied = isfinite(in->torque) ? in->torque : c->torque;
+    /* torque_model: the measured torque, else the commands through the motor's lag */
+    applied = isfinite(in->torque) ? in->torque : c->torque_model + c->torque_step * (c->torque - c->torque_model);
+    c->torque_model = applied;
     if (c->estimator == GIMBAL_ESTIMATOR_IDENTIFYING) {
         ok = identify(c, in, applied);
         for (i = 0; i < 3; i++)   /* identifier_estimate */

@@ -96,7 +96,7 @@ typedef double gimbal_wide;
 
 /* ------------------------------------------------------------------------------------
  * The schedule of one axis: every number of surfaces/<axis>.json that the runtime reads
- * (schema gimbal-gain-surface/4, surfaces/schema.json). Generated; never written by hand.
+ * (schema gimbal-gain-surface/5, surfaces/schema.json). Generated; never written by hand.
  */
 
 enum { GIMBAL_KP, GIMBAL_KI, GIMBAL_KD, GIMBAL_GAINS };
@@ -146,6 +146,7 @@ typedef struct {
     gimbal_real x_empty[3];     /* X1 (1/s^2), X2 (1/s^2), X3 (1/(kg m^2)) of the empty box */
     gimbal_real damping;        /* Dm, N m s/rad */
     gimbal_real torque_limit;   /* N m */
+    gimbal_real torque_lag;     /* s, the current loop's first-order lag from command to torque (0: none) */
     gimbal_real pivot_height;   /* h, m: the gimbal axis above the robot's rotation axis */
     gimbal_real gravity;        /* m/s^2 */
 } gimbal_plant;
@@ -187,7 +188,7 @@ typedef struct {
 } gimbal_motion_limits;
 
 typedef struct {
-    const char *schema;         /* "gimbal-gain-surface/4" */
+    const char *schema;         /* "gimbal-gain-surface/5" */
     const char *json_sha256;    /* SHA-256 of the JSON file the header was generated from */
     const char *axis;           /* "pitch" or "roll" */
     const char *source;         /* "design" or "paper" */
@@ -246,7 +247,10 @@ typedef struct {
     gimbal_real theta_dot;      /* rad/s, the IMU's rate (gyro) */
     gimbal_real theta_ddot;     /* rad/s^2, the IMU's angular acceleration; NaN: not measured */
     gimbal_real alpha_dot;      /* rad/s, encoder rate: the box against the robot, theta' - phi' */
-    gimbal_real torque;         /* N m, motor torque applied during the last period; NaN: the last command */
+    gimbal_real torque;         /* N m, motor torque that acted over the last period, where measured;
+                                 * NaN: the commands through plant.torque_lag (T += (1 - exp(-dt/lag))
+                                 * (last command - T) per period, from 0), what a gimbal that knows
+                                 * only its commanded current has */
     gimbal_real alpha;          /* rad, encoder angle theta - phi; NaN: integrated from alpha_dot,
                                  * 0 relative to theta at start (the robot level then) */
     gimbal_real platform_accel; /* rad/s^2, the robot's angular acceleration phi'' from its own IMU;
@@ -278,6 +282,8 @@ typedef struct {
     gimbal_real x_low[3], x_high[3];    /* x_empty -+ GIMBAL_ESTIMATE_BOX prior_std: the box of the
                                          * estimate fed to the smoothing filter */
     gimbal_real weight[3];          /* the paper's weight factors w1[0]/w1[1], w2_cos_factor, w3[0]/w3[1] */
+    gimbal_real torque_step;        /* 1 - exp(-dt / torque_lag), 1 without a lag */
+    gimbal_real torque_model;       /* N m, the torque that acted over the last period (measured or modelled) */
 
     /* PID: constants and state */
     struct {
