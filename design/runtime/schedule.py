@@ -327,8 +327,9 @@ class GainSchedule:
     Attributes
     ----------
     axis, domain, version (of the schema), x_empty, damping, torque_limit, pivot_height and
-    gravity (NaN in a version-1 document), torque_lag (0 before version 5), sample_time and loop_delay (the controller period
-    and dead time the surfaces were designed for), d_filter, integrator_limit, gain_bounds,
+    gravity (NaN in a version-1 document), torque_lag (0 before version 5), sample_time and
+    loop_delay (the controller period and dead time the surfaces were designed for), d_filter,
+    integrator_limit, gain_bounds,
     weight_factors (the paper estimator's), smoothing_time_constant, identifying (the
     identifying estimator's :class:`IdentifierSettings`; None in a version-1 document),
     motion_limits (:class:`MotionLimits`; None where the document has none)

@@ -83,7 +83,8 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
             nt, no = noise[a][0][k], noise[a][1][k]
             command[j] = controllers[a].step(
                 s[j] + nt, s[2 + j] + no, s[4 + j] if sensors.theta_ddot else None, state[2 + j],
-                torque=state[4 + j] if sensors.torque else None, alpha=state[j] if sensors.alpha else None, platform_accel=s[6 + j] if sensors.platform_accel else None)
+                torque=state[4 + j] if sensors.torque else None, alpha=state[j] if sensors.alpha else None,
+                platform_accel=s[6 + j] if sensors.platform_accel else None)
         log.theta[k], log.alpha[k], log.torque[k] = s[:2], state[:2], state[4:]
         if k % every == 0:
             for j, a in enumerate(AXES):
