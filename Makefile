@@ -37,7 +37,7 @@ help: ## list the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev,dask]'
+	$(PY) -m pip install --quiet -e '.[dev,dask,sim]'
 	touch $@
 
 surfaces: $(OURS) $(PAPER) $(HEADERS) ## sweep both axes, fit and export surfaces/<axis>.json and .h (cached per point)

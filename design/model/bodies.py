@@ -66,7 +66,14 @@ def _empty_bodies(cc: CoupledConfig, pitch: AxisConfig, roll: AxisConfig):
         raise ConfigError(f"coupled: the outer frame needs a positive mass and pitch moment; got {m_o:.4g} kg "
                           f"(pitch minus roll [physical] empty_mass), {i_yy:.4g} kg m^2 (1/X3 of pitch's empty box "
                           "minus coupled.inner.pitch_moment)")
-    outer = np.array([m_o, 0.0, 0.0, -first_o / m_o, cc.outer_roll_ratio * i_yy, i_yy, cc.outer_yaw_ratio * i_yy,
+    # the ratios hold about the frame's own CG (a flat ring: I_zz = I_xx + I_yy there, not about the centre
+    # the CG hangs below): moved to the gimbal centre by parallel axes, so the frame is a real rigid body
+    cz = -first_o / m_o
+    c_yy = i_yy - m_o * cz**2
+    if not c_yy > 0:
+        raise ConfigError(f"coupled: the outer frame's pitch moment about its own CG, {c_yy:.4g} kg m^2, must be > 0 "
+                          "(1/X3 of pitch's empty box minus coupled.inner.pitch_moment, less m d^2 of its CG)")
+    outer = np.array([m_o, 0.0, 0.0, cz, cc.outer_roll_ratio * c_yy + m_o * cz**2, i_yy, cc.outer_yaw_ratio * c_yy,
                       0.0, 0.0, 0.0])
     return outer, (m_b, cp_b, 1.0 / roll.x_empty[2], cc.inner_pitch_moment, cc.inner_yaw_moment)
 

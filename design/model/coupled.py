@@ -92,6 +92,9 @@ class CoupledPlant:
         """(z, pl + joint accelerations (8), params) -> total energy T + V (J) and its rate (W)."""
         self.mass_function = ca.Function("coupled_mass", [z, pl, p], [mass])
         """(z, pl, params) -> the 4x4 mass matrix of the extended coordinates."""
+        self.bias_function = ca.Function("coupled_bias", [z, pl, p], [bias])
+        """(z, pl, params) -> the bias forces (4,) of the extended coordinates: Coriolis, centrifugal
+        and gravity (M q'' + bias = the joint forces)."""
         self._maps: dict = {}
 
     def _evaluator(self, name: str, n: int) -> "_Evaluator":

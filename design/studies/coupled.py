@@ -127,17 +127,18 @@ def _one_axis_task(cfg: AxisConfig, doc: dict, x, sensors: str, seed: int, runs,
 
 def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed: int, runs, platform: str = "both",
                   variant: str = "adaptive", pivot: float | None = None, estimator_pivot: bool = False,
-                  series: int | None = None) -> dict:
+                  series: int | None = None, model=None) -> dict:
     """Both axes on the coupled plant (the pivot at ``pivot`` m if given, and in the estimators'
     model too if ``estimator_pivot``); per axis the per-run figures (and run ``series``'s time
-    series every 10 ms)."""
+    series every 10 ms). ``model``: another engine of the same boxes with CoupledPlant's
+    ``accelerations`` and ``sense`` (:class:`design.model.mujoco_gimbal.MujocoGimbal`)."""
     if pivot is not None:
         params = boxes.params.copy()
         params[20] = pivot
         boxes = dataclasses.replace(boxes, params=params)
         if estimator_pivot:
             docs = {a: {**d, "plant": {**d["plant"], "pivot_height": pivot}} for a, d in docs.items()}
-    model = coupled_plant(cfgs["pitch"].solver.jit)
+    model = model or coupled_plant(cfgs["pitch"].solver.jit)
     dt = cfgs["pitch"].controller.sample_time
     truth = dict(zip(AXES, locked_x(boxes.params)))
     ctrls = {a: GivenGainsBatch(GainSchedule(docs[a]), boxes.n, dt, x=truth[a]) if variant == "true-x" else
@@ -375,11 +376,36 @@ def run(runs: int | None = None, seed: int | None = None, n_jobs: int = -1, mont
                 "surfaces_sha256": {a: hashlib.sha256(Artefacts(surfaces).surface(a).read_bytes()).hexdigest()
                                     for a in AXES}}
     result = CoupledResult(rows, decomposition, mc_out, {"cases": dict(zip(cases.names, _case_bodies(cases)))},
-                           settings, series, time.perf_counter() - t0)
+                           settings, series, time.perf_counter() - t0, _on_mujoco(cases, cfgs, docs, fig))
     if progress:
         print(f"coupled: {len(rows)} Table 2 rows, {mc.n if mc is not None else 0} Monte Carlo boxes in "
               f"{result.seconds:.1f} s", file=sys.stderr)
     return result
+
+
+def _on_mujoco(cases: GimbalBoxes, cfgs: dict, docs: dict, fig: dict) -> dict:
+    """Table 2 with both motions on the same gimbal built in MuJoCo, through the runtime: per
+    (sensors, case, axis) the figures on MuJoCo beside the project's coupled plant's (``fig``)."""
+    try:
+        from ..model.mujoco_gimbal import MujocoGimbal
+    except ImportError as exc:
+        return {"skipped": str(exc)}
+    rows = []
+    for sensors in SENSORS:
+        res = _coupled_task(cases, cfgs, docs, sensors, 0, [0] * cases.n, model=MujocoGimbal(cases.params))
+        for k, case in enumerate(cases.names):
+            for a in AXES:
+                ours = fig["coupled", sensors, a]
+                rows.append({"case": case, "axis": a, "sensors": sensors,
+                             **{f"{key}_{side}": float(src[key][k]) for key in ("overshoot_deg", "settling_s", "ise",
+                                                                                "x3_error_end")
+                                for side, src in (("mujoco", res[a]), ("coupled", ours))}})
+    env = TABLE2_ENVELOPE
+    inside = all(r["overshoot_deg_mujoco"] <= env["overshoot_deg"] and r["settling_s_mujoco"] <= env["settling_s"]
+                 for r in rows)
+    return {"engine": f"MuJoCo {__import__('mujoco').__version__}", "table2": rows, "inside": inside,
+            "overshoot_difference_max_deg": max(abs(r["overshoot_deg_mujoco"] - r["overshoot_deg_coupled"])
+                                                for r in rows)}
 
 
 def _case_bodies(b: GimbalBoxes) -> list:

@@ -59,13 +59,14 @@ class CoupledResult:
     settings: dict
     series: dict            # one case's time series, coupled and one-axis (the report's figure)
     seconds: float
+    mujoco: dict | None = None  # Table 2 on the same gimbal built in MuJoCo, beside the coupled plant's figures
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> "CoupledResult":
-        return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls)})
+        return cls(**{f.name: d.get(f.name) for f in dataclasses.fields(cls)})
 
     def to_frame(self) -> pd.DataFrame:
         """Table 2 on both plants: one row per (sensors, case, axis), the one-axis and the coupled
