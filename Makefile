@@ -71,7 +71,7 @@ $(REPORTS) &: $(OURS) $(PAPER) $(TOMLS) $(MC) $(COUPLED) $(REPORTS_CODE) | $(STA
 	$(PY) -m design report --axis $(AXES) --reproduction
 
 check: $(STAMP) ## lint the code (ruff) and validate every surface JSON against the runtime's loader
-	$(PY) -m ruff check design tests
+	$(PY) -m ruff check design tests examples
 	$(PY) -m design check $(foreach a,$(AXES),surfaces/$(a).json) $(PAPER)
 
 reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here

@@ -83,3 +83,40 @@ def test_the_bodies_are_real_rigid_bodies_for_mujoco():
         model = mujoco.MjModel.from_xml_string(gimbal_mjcf(boxes.params[:, j]))
         assert model.nv == 4 and model.nu == 2
         np.testing.assert_allclose(model.body_mass[-2:], [boxes.params[0, j], boxes.params[10, j]], rtol=1e-12)
+
+
+def test_table2_on_mujoco_is_the_coupled_plants():
+    """reports/coupled.json's Table 2 on the MuJoCo gimbal through the runtime (both motions at once,
+    exact and noisy sensors): inside Table 2's envelope, and every figure the project's coupled
+    plant's to 1e-9 (overshoot in deg, settling in s, X3's error)."""
+    import json
+    from pathlib import Path
+
+    from design.fit.paper import TABLE2_ENVELOPE
+
+    d = json.loads((Path(__file__).resolve().parents[1] / "reports" / "coupled.json").read_text())["mujoco"]
+    assert d["engine"].startswith("MuJoCo") and len(d["table2"]) == 12 and d["inside"]
+    for r in d["table2"]:
+        assert r["overshoot_deg_mujoco"] <= TABLE2_ENVELOPE["overshoot_deg"]
+        assert r["settling_s_mujoco"] <= TABLE2_ENVELOPE["settling_s"]
+        for key in ("overshoot_deg", "settling_s", "x3_error_end"):
+            assert abs(r[f"{key}_mujoco"] - r[f"{key}_coupled"]) <= 1e-9, (r["case"], r["axis"], key)
+
+
+@pytest.mark.slow
+def test_the_example_runs_the_exported_surfaces_in_mujoco():
+    """examples/mujoco_gimbal.py: one line per axis and Table 2 box, inside the envelope, X3 found
+    within 5 % (exact sensors)."""
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, "examples/mujoco_gimbal.py"], cwd=root, capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    rows = [re.search(r"overshoot ([\d.]+) deg, settling ([\d.]+) s, .*\(box [\d.]+, ([-+\d.]+) %\)", line)
+            for line in out]
+    assert len(rows) == 6 and all(rows), out
+    for m in rows:
+        assert float(m[1]) <= 1.9 and float(m[2]) <= 2.35 and abs(float(m[3])) <= 5.0, m[0]

@@ -341,8 +341,9 @@ def test_adaptive_controller_reset_is_a_fresh_controller(roll_controller):
 
 
 def test_adaptive_controller_estimator_forms_and_measured_torque(roll_controller):
-    """The paper's estimator (refine=False: least squares) and the identifying one; a
-    measured torque replaces the previous output in the regressor."""
+    """The paper's estimator (refine=False: least squares) and the identifying one; without a
+    measured torque the regressor has the commands through the motor's lag (T_1 = (1 - exp(-dt /
+    torque_lag)) u_0 from T_0 = 0), a measured one replaces it."""
     s = roll_controller.schedule
     theta, rate, acc, alpha = 0.01, 0.02, 0.4, 0.03
     paper = AdaptiveController(s, sample_time=0.001, estimator="paper")
@@ -354,9 +355,11 @@ def test_adaptive_controller_estimator_forms_and_measured_torque(roll_controller
     u0 = plain.step(theta, rate, acc, alpha)                       # applied torque: the initial 0 output
     np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, 0.0, alpha, s.damping),
                                                                    acc))
-    plain.step(theta, rate, acc, alpha)                            # now the previous output u0
-    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, u0, alpha, s.damping),
-                                                                   acc))
+    plain.step(theta, rate, acc, alpha)                            # now u0 through one period of the lag
+    lagged = -math.expm1(-0.001 / s.torque_lag) * u0
+    assert u0 != 0 and 0 < lagged / u0 < 0.1                       # 1 ms of a 10 ms lag
+    np.testing.assert_array_equal(plain.state.x_estimate, estimate(s.x_empty, regressor(theta, lagged, alpha,
+                                                                                        s.damping), acc))
     ident = IdentifyingEstimator(s.identifying, s.x_empty, s.damping, s.pivot_height, s.gravity, 0.001)
     for k in range(30):  # the identifying one learns from the torque it is given
         roll_controller.step(theta, rate, acc, alpha, torque=0.1 * k, alpha=0.001 * k, platform_accel=0.2)

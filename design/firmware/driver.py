@@ -29,7 +29,10 @@ from ..runtime.controller import ESTIMATORS, AdaptiveController, ControllerState
 from .headers import c_name, header_text
 
 __all__ = ["C_DIR", "WARNINGS", "CompilerError", "compiler", "build", "CLibrary", "library_for", "CController",
-           "CBatchController"]
+           "CBatchController", "CPairController", "PAIR_INPUTS"]
+
+PAIR_INPUTS = (("theta", 2), ("theta_dot", 2), ("alpha", 2), ("alpha_dot", 2), ("robot_rate", 3), ("torque", 2))
+"""The arrays of ``gimbal_pair_inputs``, in order (design.runtime.pair.GimbalController.step's arguments)."""
 
 C_DIR = Path(__file__).resolve().parent.parent / "runtime" / "c"
 WARNINGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wconversion", "-Wdouble-promotion", "-Wshadow")
@@ -110,6 +113,22 @@ void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimb
     for (k = 0; k < n; k++)
         out[k] = gimbal_controller_step(c, &in[k]);
 }}
+
+/* the pair's layout: its size, its inputs' size, the offsets of its two axes */
+size_t gimbal_py_pair_layout(size_t k)
+{{
+    static const size_t v[] = {{sizeof(gimbal_pair), sizeof(gimbal_pair_inputs), offsetof(gimbal_pair, axis[0]),
+                                offsetof(gimbal_pair, axis[1])}};
+    return v[k];
+}}
+
+/* n pairs, one sample each: out n x 2 */
+void gimbal_py_pair_step_many(gimbal_pair *p, size_t n, const gimbal_pair_inputs *in, gimbal_real *out)
+{{
+    size_t k;
+    for (k = 0; k < n; k++)
+        gimbal_pair_step(&p[k], &in[k], out + 2 * k);
+}}
 """
 
 
@@ -179,7 +198,11 @@ class CLibrary:
                               ("gimbal_controller_init_estimator", [vp, vp, real, ctypes.c_int], ctypes.c_int),
                               ("gimbal_controller_reset", [vp], None),
                               ("gimbal_controller_step", [vp, vp], real),
-                              ("gimbal_controller_step_many", [vp, size, vp, vp], None)):
+                              ("gimbal_controller_step_many", [vp, size, vp, vp], None),
+                              ("gimbal_py_pair_layout", [size], size),
+                              ("gimbal_py_pair_step_many", [vp, size, vp, vp], None),
+                              ("gimbal_pair_init", [vp, vp, vp, real], ctypes.c_int),
+                              ("gimbal_pair_reset", [vp], None)):
             getattr(lib, fn).argtypes, getattr(lib, fn).restype = args, res
         self.lib = lib
         sizes = dict(zip(("controller", "inputs", "real"), (lib.gimbal_py_size(k) for k in range(len(_SIZES)))))
@@ -346,3 +369,56 @@ class CBatchController:
         self._step_many(self._address, self.n, i.ctypes.data, out.ctypes.data)
         self.output = out.astype(float, copy=False)
         return self.output
+
+
+@functools.lru_cache(maxsize=None)
+def _pair_library(texts: tuple, float32: bool) -> CLibrary:
+    with tempfile.TemporaryDirectory(prefix="gimbal-c-") as folder:
+        headers = {}
+        for name, text in zip(("pitch", "roll"), texts):
+            headers[name] = Path(folder) / f"{name}.h"
+            headers[name].write_text(header_text(text, "<document>", name=name))
+        return CLibrary(build(headers, Path(folder), float32), list(headers), float32)
+
+
+class CPairController:
+    """``n`` C pair controllers (``gimbal_pair``) with :class:`design.runtime.pair.GimbalController`'s
+    batch interface: ``step`` on arrays (2, n) per axis quantity, ``x_filtered`` per axis (3, n) read
+    in place. The library is built from the two schedules' documents (once per process)."""
+
+    def __init__(self, schedules, sample_time: float, n: int, *, float32: bool = False):
+        if isinstance(schedules, dict):
+            schedules = [schedules["pitch"], schedules["roll"]]
+        self.schedules, self.n, self.dt = list(schedules), int(n), float(sample_time)
+        texts = tuple(json.dumps(s.document, sort_keys=True) for s in self.schedules)
+        self.library = lib = _pair_library(texts, float32)
+        size, in_size, *axis = (lib.lib.gimbal_py_pair_layout(k) for k in range(4))
+        if in_size != sum(k for _, k in PAIR_INPUTS) * lib.dtype.itemsize:
+            raise CompilerError(f"gimbal_pair_inputs is not {PAIR_INPUTS} ({in_size} bytes)")
+        self._structs = np.zeros(self.n * size // 8 + 1)
+        self._address = self._structs.ctypes.data
+        for j in range(self.n):
+            if lib.lib.gimbal_pair_init(self._address + j * size, lib.schedules["pitch"], lib.schedules["roll"],
+                                        self.dt):
+                raise ValueError(f"sample_time {sample_time!r} s: the C runtime refuses the pair")
+        self._in = np.empty((self.n, sum(k for _, k in PAIR_INPUTS)), dtype=lib.dtype)
+        self._out = np.empty((self.n, 2), dtype=lib.dtype)
+
+        def view(a: int) -> np.ndarray:
+            return np.ndarray((3, self.n), dtype=lib.dtype, buffer=self._structs,
+                              offset=axis[a] + lib.layout["x_filtered"], strides=(lib.dtype.itemsize, size))
+
+        self.x_filtered = {"pitch": view(0), "roll": view(1)}
+
+    def step(self, theta, theta_dot, alpha, alpha_dot, robot_rate, torque=(None, None)):
+        """One period of every pair (GimbalController.step on arrays; None: not given); the torques
+        (pitch, roll), arrays (n,)."""
+        cols, k = self._in, 0
+        for (_, width), values in zip(PAIR_INPUTS, (theta, theta_dot, alpha, alpha_dot, robot_rate, torque)):
+            for i in range(width):
+                v = values[i]
+                cols[:, k] = np.nan if v is None else v
+                k += 1
+        self.library.lib.gimbal_py_pair_step_many(self._address, self.n, cols.ctypes.data, self._out.ctypes.data)
+        out = self._out.astype(float)
+        return out[:, 0], out[:, 1]

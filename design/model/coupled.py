@@ -92,6 +92,10 @@ class CoupledPlant:
         """(z, pl + joint accelerations (8), params) -> total energy T + V (J) and its rate (W)."""
         self.mass_function = ca.Function("coupled_mass", [z, pl, p], [mass])
         """(z, pl, params) -> the 4x4 mass matrix of the extended coordinates."""
+        self.rows_function = ca.Function("coupled_rows", [q, qd, qdd, p], [mass[2:, :] @ qdd + bias[2:]])
+        """(q, q', q'' of phi_p, phi_r, alpha_p, alpha_r; params) -> the joints' generalised forces
+        M q'' + bias (2,): what the motor and the damping supply. Linear in each body's mass, first
+        moment m cg and inertia: its derivatives by them are the identifying regressors' coefficients."""
         self.bias_function = ca.Function("coupled_bias", [z, pl, p], [bias])
         """(z, pl, params) -> the bias forces (4,) of the extended coordinates: Coriolis, centrifugal
         and gravity (M q'' + bias = the joint forces)."""

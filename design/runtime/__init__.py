@@ -19,8 +19,9 @@ evaluation), ``domain`` (the trapezoid), ``models`` (the fixed, polyIJ and looku
 models), ``schedule`` (document parsing, GainSchedule), ``estimator`` (the paper's),
 ``identifier`` (the identifying estimator), ``smoothing`` (the smoothing filter on the
 estimate), ``pid``, ``ops`` (floats or arrays for the kernels), ``controller`` (one controller,
-or many at once). The names below are loaded from them on first use, so importing one module
-does not import the others.
+or many at once), ``pair`` (both axes of one gimbal as one controller: ``GimbalController``).
+The names below are loaded from them on first use, so importing one module does not import the
+others.
 """
 
 import importlib
@@ -39,6 +40,7 @@ _EXPORTS = {
     "IdentifyingEstimator": "identifier", "IdentifierSettings": "identifier",
     "AdaptiveController": "controller", "BatchController": "controller", "ControllerState": "controller",
     "ESTIMATORS": "controller", "SCHEMA_IDS": "contract", "UNITS": "contract",
+    "GimbalController": "pair",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -18,8 +18,11 @@ whose platform part is prescribed. Each joint has its motor (first-order torque 
 Locking one joint (held at 0, its platform axis still) leaves the one-axis plant of
 :func:`design.model.plant.box_acceleration`, whose X = [X1, X2, X3] (paper eq. 4) the bodies are
 built to reproduce for every luggage level, Table 2 case and Monte Carlo draw
-(:func:`design.model.bodies.gimbal_boxes`; design/axes/coupled.toml). Each axis keeps its own adaptive controller
-(:class:`design.runtime.BatchController`, its own surfaces and estimator) and the sensors it
+(:func:`design.model.bodies.gimbal_boxes`; design/axes/coupled.toml). The product on this gimbal is
+the controller of the pair (:class:`design.runtime.pair.GimbalController`: each axis its own surfaces,
+the pair estimator whose regressor has both of the robot's rotations), given the box IMU, both
+encoders and the robot IMU's gyro (noisy like the box's); ``coupled-one-axis`` runs each axis's
+one-axis controller (:class:`design.runtime.BatchController`) on it instead, with the sensors it
 has in service (:data:`design.studies.simulate.EXACT`, ``NOISY``):
 
 ============== =================================================================================
@@ -30,7 +33,8 @@ theta_ddot     d/dt of that gyro component (exact sensors only)
 alpha, alpha'  the joint's encoder: alpha_p, alpha_r and their rates, exact
 platform_accel the angular acceleration of the body the joint sits on, about the joint's axis:
                the robot about its y (pitch), the outer frame about its x (roll); exact sensors only
-torque         the joint's motor torque, exact
+torque         the joint's motor torque, exact; not measured with noisy sensors (the commands through
+               the motor's lag)
 ============== =================================================================================
 
 Each axis's noise is the one its one-axis run draws (seed, run), so that coupled and one-axis
@@ -59,6 +63,7 @@ from ..model.bodies import GimbalBoxes, locked_x, montecarlo_boxes, table2_boxes
 from ..model.coupled import AXES, coupled_plant
 from ..model.scenario import PlatformProfile, band_status, response_metrics
 from ..runtime.controller import BatchController
+from ..runtime.pair import GimbalController
 from ..runtime.schedule import GainSchedule
 from .coupled_result import PARTS, CoupledResult, explain, table2_row
 from .coupled_sim import JointTilt, simulate_coupled
@@ -141,8 +146,13 @@ def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed
     model = model or coupled_plant(cfgs["pitch"].solver.jit)
     dt = cfgs["pitch"].controller.sample_time
     truth = dict(zip(AXES, locked_x(boxes.params)))
-    ctrls = {a: GivenGainsBatch(GainSchedule(docs[a]), boxes.n, dt, x=truth[a]) if variant == "true-x" else
-             BatchController(GainSchedule(docs[a]), boxes.n, dt) for a in AXES}
+    schedules = [GainSchedule(docs[a]) for a in AXES]
+    if variant == "true-x":
+        ctrls = {a: GivenGainsBatch(s, boxes.n, dt, x=truth[a]) for a, s in zip(AXES, schedules)}
+    elif variant == "one-axis":  # each axis's one-axis controller, as a single-axis gimbal has it
+        ctrls = {a: BatchController(s, boxes.n, dt) for a, s in zip(AXES, schedules)}
+    else:  # the product on the 2-axis gimbal: both axes as one controller, the pair estimator
+        ctrls = GimbalController(schedules, dt, n=boxes.n)
     profiles = _profiles(cfgs, platform)
     log = simulate_coupled(model, boxes, cfgs, ctrls, profiles, _duration(cfgs), sensors=SENSORS[sensors], seed=seed,
                            runs=runs)
@@ -163,6 +173,7 @@ _VARIANTS = {
     # name: (plant, keyword arguments of its task, sensor sets, boxes: "all" = cases and draws, "cases")
     "coupled": ("coupled", {}, ("exact", "noisy"), "all"),
     "one": ("one", {}, ("exact", "noisy"), "all"),
+    "coupled-one-axis": ("coupled", {"variant": "one-axis"}, ("exact", "noisy"), "all"),
     "coupled-own-pitch": ("coupled", {"platform": "pitch"}, ("exact",), "cases"),
     "coupled-own-roll": ("coupled", {"platform": "roll"}, ("exact",), "cases"),
     "one-tilt": ("one", {"tilt": True}, ("exact",), "all"),
@@ -305,6 +316,9 @@ def _mc_summary(draws: dict, mc: GimbalBoxes, tol: float) -> dict:
                                                                         50) if np.any(side < 0) else None},
                 "x3_error_end_p95_one_axis": _pct(np.abs(one["x3_error_end"]), 95),
                 "x3_error_end_p95_coupled": _pct(np.abs(cpl["x3_error_end"]), 95),
+                "x3_error_end_p95_coupled_physical": _pct(np.abs(arr(cpl, "x3_error_end"))[phys], 95),
+                "x3_error_end_p95_coupled_one_axis_estimator": _pct(
+                    np.abs(draws["coupled-one-axis", sensors, a]["x3_error_end"]), 95),
                 "physical_only": {"runs": int(phys.sum()), "inside_one_axis": float(ins["one"][phys].mean()),
                                   "inside_coupled": float(ins["coupled"][phys].mean()),
                                   "overshoot_p95_one_axis_deg": _pct(arr(one, "overshoot_deg")[phys], 95),
@@ -351,6 +365,9 @@ def run(runs: int | None = None, seed: int | None = None, n_jobs: int = -1, mont
                 fig[name, s, a], draws[name, s, a] = _gather(res, name, s, a, cases.n)
     rows = [table2_row(case, a, s, fig["one", s, a], fig["coupled", s, a], k, cc.ise_tolerance)
             for s in SENSORS for k, case in enumerate(cases.names) for a in AXES]
+    for r in rows:  # the one-axis estimators on the coupled gimbal, for comparison
+        r["x3_error_end_one_axis_estimator"] = float(
+            fig["coupled-one-axis", r["sensors"], r["axis"]]["x3_error_end"][cases.names.index(r["case"])])
     for r in rows:
         for side in ("one_axis", "coupled"):
             r[side] = {k: (bool(v) if isinstance(v, (bool, np.bool_)) else float(v)) for k, v in r[side].items()}

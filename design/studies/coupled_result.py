@@ -15,11 +15,10 @@ PARTS = ("geometry", "estimation", "pivot", "rest")
 _CAUSE = {
     "geometry": "the joint cancels another tilt than the platform's: through the other joint it is {tilt:.2f} deg, "
                 "not {own:g}",
-    "estimation": "the identifying estimator, whose regressor is the one-axis model, identifies another X on the "
-                  "coupled gimbal and the schedule gives other gains",
-    "pivot": "the gimbal centre's acceleration under both rotations: the one-axis base excitation "
-             "h (-phi'' cos phi + phi'^2 sin phi) of one angle lacks the terms of both rates and the tilt of this "
-             "joint's plane by the other motion",
+    "estimation": "the pair estimator identifies another X than the box's (the inertia its X do not carry: the "
+                  "products of inertia it leaves out, the frames' other moments) and the schedule gives other gains",
+    "pivot": "the gimbal centre's acceleration under both of the robot's rotations, which the design scenario (one "
+             "rotation, one joint) does not have: the gains were optimised for a smaller base excitation",
     "rest": "gravity about a joint axis tilted by the other motion, the IMU's Euler-angle kinematics, the inertial "
             "coupling of the frames",
 }
@@ -27,16 +26,14 @@ _REMEDY = {
     ("geometry", -1): "nothing: the one-axis design is conservative here (a smaller tilt to cancel)",
     ("geometry", 1): "the design scenario with the tilt the joint really cancels ({tilt:.2f} deg), or accept the "
                      "excess",
-    ("estimation", -1): "nothing for the envelope (the error goes to the safe side); for the one-axis figures and a "
-                        "right X, a coupling term in the estimator's regressor (the estimator note below)",
-    ("estimation", 1): "a coupling term in the estimator's regressor (the estimator note below), or a schedule that "
-                       "tolerates the error",
-    ("pivot", -1): "nothing for the envelope; the pivot's acceleration from both of the robot's rates in the "
-                   "regressor for the one-axis figures",
-    ("pivot", 1): "the pivot's acceleration from both of the robot's rates (its IMU's other axis) in the identifying "
-                  "estimator's regressor and in the design scenario's plant, or a gain margin for it",
+    ("estimation", -1): "nothing for the envelope (the error goes to the safe side)",
+    ("estimation", 1): "the products of inertia in this axis's estimator (design.runtime.pair.PRODUCT_SPREAD), or a "
+                       "schedule that tolerates the error",
+    ("pivot", -1): "nothing for the envelope",
+    ("pivot", 1): "the other rotation's centre acceleration in the design scenario's plant (the per-point NLP), or a "
+                  "gain margin for it; the estimator already carries it",
     ("rest", -1): "nothing for the envelope",
-    ("rest", 1): "the other axis's tilt in the regressor's gravity columns (cos of the other joint angle)",
+    ("rest", 1): "the frames' inertial coupling in the design scenario's plant",
 }
 
 
@@ -91,27 +88,20 @@ class CoupledResult:
         return [d for d in self.decomposition if (d["case"], d["axis"]) in bad]
 
     def estimator_note(self) -> str:
-        """What the identifying estimator makes of the coupled gimbal (exact sensors, Table 2)."""
+        """What the pair estimator makes of the coupled gimbal (Table 2), beside the one-axis estimators."""
         parts = []
         for a in AXES:
-            rows = [d for d in self.decomposition if d["axis"] == a]
-            worst = lambda k: max(rows, key=lambda d: abs(d["x3_error_end"][k]))  # noqa: E731
-            w, wo, wn = worst("coupled"), worst("one_axis"), worst("coupled_without_pivot")
-            pivot = abs(wn["x3_error_end"]["coupled_without_pivot"])
-            why = ("the regressor's one-axis pivot terms" if pivot <= 0.05 else
-                   f"the regressor's one-axis pivot terms and its gravity about an untilted axis (without the pivot "
-                   f"still {100 * pivot:.0f} %, {wn['case']})")
-            parts.append(f"{a}: X3 estimate at the end of the run off by up to "
-                         f"{100 * w['x3_error_end']['coupled']:+.0f} % "
-                         f"({w['case']}) on the coupled plant against {100 * wo['x3_error_end']['one_axis']:+.1f} % "
-                         "on the one-axis one; with no pivot height in plant and estimator "
-                         f"{100 * wn['x3_error_end']['coupled_without_pivot']:+.0f} %: "
-                         f"{why}")
-        return ("Estimator (exact sensors): " + "; ".join(parts) + ". The estimate stays off at rest (directional "
-                "forgetting keeps what the motion taught) and schedules the next motion's gains. The design would need "
-                "a coupling term in the identifier's regressor: the gimbal centre's acceleration from both of the "
-                "robot's rotations (its IMU's other axis, the other joint's encoder) and gravity about the joint axis "
-                "the other joint tilts.")
+            for sensors in ("exact", "noisy"):
+                rows = [t for t in self.table2 if t["axis"] == a and t["sensors"] == sensors]
+                if not rows or "x3_error_end_one_axis_estimator" not in rows[0]:
+                    return ""
+                w = max(rows, key=lambda t: abs(t["coupled"]["x3_error_end"]))
+                o = max(rows, key=lambda t: abs(t["x3_error_end_one_axis_estimator"]))
+                parts.append(f"{a} ({sensors}) {100 * w['coupled']['x3_error_end']:+.1f} % ({w['case']}; the one-axis "
+                             f"estimators {100 * o['x3_error_end_one_axis_estimator']:+.1f} %, {o['case']})")
+        return ("Pair estimator: X3 at the end of the coupled Table 2 runs off by at most " + ", ".join(parts)
+                + ". Its regressor has the gimbal centre's acceleration under both of the robot's rotations, gravity "
+                "about the joint axis the other joint tilts and roll's products of inertia (design/runtime/pair.py).")
 
     def table(self) -> str:
         """The printed comparison."""

@@ -36,7 +36,17 @@ def _platform(profiles: dict, n: int, dt: float) -> np.ndarray:
     return np.column_stack([pp, pr, dp, dr, ddp, ddr])
 
 
-def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, controllers: dict, profiles: dict,
+ROBOT_NOISE_SEED = 1000
+"""The robot IMU's gyro noise (axis i) is run j's rate noise of seed + ROBOT_NOISE_SEED + i."""
+
+
+def robot_rates(pl) -> np.ndarray:
+    """The robot's body rates (x, y, z) for R_P = Ry(phi_p) Rx(phi_r): what its own IMU's gyro reads."""
+    _, phi_r, dphi_p, dphi_r = pl[:4]
+    return np.array([dphi_r, np.cos(phi_r) * dphi_p, -np.sin(phi_r) * dphi_p])
+
+
+def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, controllers, profiles: dict,
                      duration: float, *, sensors=EXACT, seed: int = 0, runs=None, lock: str | None = None,
                      every: int = 10) -> CoupledLog:
     """Simulate ``boxes`` on the coupled gimbal for ``duration`` s, both axes at once.
@@ -45,10 +55,13 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
     ----------
     model : CoupledPlant
     boxes : GimbalBoxes
-    cfgs, controllers, profiles : dict
+    cfgs, profiles : dict
         Per axis name: its :class:`AxisConfig` (torque limit and lag, controller period), its
-        batch controller (``step`` on arrays (n,)), its platform motion ``profile(t) -> (phi,
-        phi', phi'')``.
+        platform motion ``profile(t) -> (phi, phi', phi'')``.
+    controllers : dict or GimbalController
+        Per axis name its one-axis batch controller (``step`` on arrays (n,)), or one
+        :class:`design.runtime.pair.GimbalController` of ``n`` gimbals for both (given the box IMU,
+        the encoders and the robot IMU's gyro, noisy like the box's).
     sensors : design.studies.simulate.Sensors
         What each controller is given; axis ``a``'s noise of run ``runs[j]`` is the one its
         one-axis run draws (``sensors.noise(steps, seed, runs)``).
@@ -63,6 +76,9 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
     dt = cfgs["pitch"].controller.sample_time
     steps = int(round(duration / dt))
     noise = {a: sensors.noise(steps, seed, runs) for a in AXES}
+    pair = not isinstance(controllers, dict)
+    if pair:
+        robot_noise = np.stack([sensors.noise(steps, seed + ROBOT_NOISE_SEED + i, runs)[1] for i in range(3)], 1)
     pl = _platform(profiles, steps, dt)
     limit = np.array([[cfgs[a].plant.torque_limit] for a in AXES])
     lag = np.array([[cfgs[a].plant.torque_lag] for a in AXES])
@@ -78,17 +94,15 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
         acc = model.accelerations(state, pl[2 * k], params, lock)
         first.update(state=state, acc=acc)  # RK4's first stage is this sample: its accelerations are reused
         s = model.sense(state, pl[2 * k], acc)
-        command = np.empty((2, n_box))
-        for j, a in enumerate(AXES):
-            nt, no = noise[a][0][k], noise[a][1][k]
-            command[j] = controllers[a].step(
-                s[j] + nt, s[2 + j] + no, s[4 + j] if sensors.theta_ddot else None, state[2 + j],
-                torque=state[4 + j] if sensors.torque else None, alpha=state[j] if sensors.alpha else None,
-                platform_accel=s[6 + j] if sensors.platform_accel else None)
+        if pair:
+            command = _step_pair(controllers, s, state, [noise[a][0][k] for a in AXES], [noise[a][1][k] for a in AXES],
+                                 robot_rates(pl[2 * k])[:, None] + robot_noise[k], sensors)
+        else:
+            command = _step_axes(controllers, s, state, k, noise, sensors)
         log.theta[k], log.alpha[k], log.torque[k] = s[:2], state[:2], state[4:]
         if k % every == 0:
             for j, a in enumerate(AXES):
-                log.x_filtered[k // every, j] = controllers[a].x_filtered
+                log.x_filtered[k // every, j] = controllers[a].x_filtered if not pair else controllers.x_filtered[a]
         return command
 
     def rates(k, z, u, command):
@@ -106,6 +120,27 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
 
     sampled_loop(np.zeros((6, n_box)), steps, dt, pl, sample, rates, after_step)
     return log
+
+
+def _step_pair(pair, s, state, noise_theta, noise_rate, robot_rate, sensors) -> np.ndarray:
+    """One period of a pair controller (:class:`design.runtime.pair.GimbalController`): the box
+    IMU's angles and rates with their noise, the encoders, the robot's gyro; the torques (2, n)."""
+    theta = [s[j] + noise_theta[j] for j in range(2)]
+    rate = [s[2 + j] + noise_rate[j] for j in range(2)]
+    return np.array(pair.step(theta, rate, state[:2], state[2:4], robot_rate,
+                              torque=tuple(state[4:]) if sensors.torque else (None, None)))
+
+
+def _step_axes(controllers: dict, s, state, k, noise, sensors) -> np.ndarray:
+    """One period of each axis's one-axis controller; the torques (2, n)."""
+    command = np.empty((2, state.shape[1]))
+    for j, a in enumerate(AXES):
+        nt, no = noise[a][0][k], noise[a][1][k]
+        command[j] = controllers[a].step(
+            s[j] + nt, s[2 + j] + no, s[4 + j] if sensors.theta_ddot else None, state[2 + j],
+            torque=state[4 + j] if sensors.torque else None, alpha=state[j] if sensors.alpha else None,
+            platform_accel=s[6 + j] if sensors.platform_accel else None)
+    return command
 
 
 @functools.cache

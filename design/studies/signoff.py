@@ -115,22 +115,29 @@ KNOWN_CAUSES = {
     "X3 within 5 % after, P95": "with noisy sensors the filtered estimate of a heavy roll box needs a little over 2 s "
     "to find a luggage change",
     "X1 off by +-50 %": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
-    "coupled 2-DOF gimbal": "the one-axis estimator does not carry the other rotation's acceleration (the two-axis "
-    "estimator is the next step)",
+    "ISE coupled / one-axis": "not the estimator (its part of the excess is within 1.2 %, reports/coupled.json): pitch's "
+    "design scenario has one rotation, and the gimbal centre's acceleration under both makes the empty box's run +26 % "
+    "of its +37 %; roll's joint cancels 14.1 deg of the robot's 15 deg through the pitch joint, so its run has less to "
+    "do (-8 to -12 %): the design scenario needs both rotations and the tilt the joint really cancels",
+    "coupled 2-DOF gimbal": "roll's pair estimator leaves out inertia its X do not carry and differentiates the robot "
+    "gyro's noise into its product columns (docs/results.md)",
 }
 """Why a criterion that fails today fails, by a part of its name: printed under the failing rows."""
 
 
 def causes(rows) -> list[str]:
-    """"<criterion>: <cause>" for every failing row whose cause is known (once per cause)."""
+    """"<criterion>: <cause>" for every failing row whose cause is known (the first key of
+    :data:`KNOWN_CAUSES` in its name; once per cause)."""
     out, seen = [], set()
     for c in rows:
         if c.ok:
             continue
-        for key, why in KNOWN_CAUSES.items():
-            if key in c.name and key not in seen:
-                seen.add(key)
-                out.append(f"{key}: {why}")
+        for key, why in KNOWN_CAUSES.items():  # the first cause that names the row
+            if key in c.name:
+                if key not in seen:
+                    seen.add(key)
+                    out.append(f"{key}: {why}")
+                break
     return out
 
 

@@ -541,6 +541,15 @@ void gimbal_controller_reset(gimbal_controller *c)
     (void)gimbal_gains(c->schedule, xe[1], xe[2], c->gains);
 }
 
+static void schedule_step(gimbal_controller *c, const gimbal_real x[3], bool ok);
+
+/* controller.torque_model: the measured torque, else the commands through the motor's lag */
+static gimbal_real torque_model(gimbal_controller *c, gimbal_real measured)
+{
+    c->torque_model = isfinite(measured) ? measured : c->torque_model + c->torque_step * (c->torque - c->torque_model);
+    return c->torque_model;
+}
+
 gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in)
 {
     gimbal_real applied, x[3];
@@ -548,9 +557,7 @@ gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in
     int i;
     if (c == NULL || in == NULL || !c->enabled)
         return ZERO;
-    /* torque_model: the measured torque, else the commands through the motor's lag */
-    applied = isfinite(in->torque) ? in->torque : c->torque_model + c->torque_step * (c->torque - c->torque_model);
-    c->torque_model = applied;
+    applied = torque_model(c, in->torque);
     if (c->estimator == GIMBAL_ESTIMATOR_IDENTIFYING) {
         ok = identify(c, in, applied);
         for (i = 0; i < 3; i++)   /* identifier_estimate */
@@ -558,6 +565,14 @@ gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in
     } else {
         ok = paper_estimate(c, in, applied, x);
     }
+    schedule_step(c, x, ok);
+    return pid_update(c, in->theta, in->theta_dot);
+}
+
+/* controller.py: the smoothing filter (smooth) on a usable estimate and the gains at the filtered X */
+static void schedule_step(gimbal_controller *c, const gimbal_real x[3], bool ok)
+{
+    int i;
     for (i = 0; i < 3; i++)
         c->x_estimate[i] = x[i];
     if (ok && isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2])) {
@@ -575,7 +590,6 @@ gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in
                 c->x_filtered[i] = c->schedule->plant.x_empty[i];
         c->clamped = gimbal_gains(c->schedule, c->x_filtered[1], c->x_filtered[2], c->gains) == 1;
     }
-    return pid_update(c, in->theta, in->theta_dot);
 }
 
 void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out)
@@ -585,4 +599,291 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
         return;
     for (k = 0; k < n; k++)
         out[k] = gimbal_controller_step(&c[k], &in[k]);
+}
+
+/* ------------------------------------------------------------------------------------
+ * Both axes of one gimbal (pair.py: pair_regressor, _solve, _learn, pair_update, GimbalController)
+ */
+
+#define PAIR_INFO (GIMBAL_PAIR_N * (GIMBAL_PAIR_N + 1) / 2)
+#define PAIR_BASES (GIMBAL_PAIR_N - 1)
+
+static const gimbal_real product_spread[2] = {GIMBAL_REAL(0.0), GIMBAL_REAL(0.1)};   /* pair.PRODUCT_SPREAD */
+
+/* pair._packed: R[i][j], i <= j, in the packed upper triangle */
+static int packed(int i, int j)
+{
+    return i * GIMBAL_PAIR_N - i * (i - 1) / 2 + (j - i);
+}
+
+/* pair._solve: R g = u by Cholesky; whether R was positive definite */
+static bool pair_solve(const gimbal_wide info[PAIR_INFO], const gimbal_wide u[GIMBAL_PAIR_N],
+                       gimbal_wide g[GIMBAL_PAIR_N])
+{
+    gimbal_wide low[GIMBAL_PAIR_N][GIMBAL_PAIR_N], z[GIMBAL_PAIR_N], acc;
+    bool definite = true;
+    int i, j, m;
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        for (j = 0; j <= i; j++) {
+            acc = info[packed(j, i)];
+            for (m = 0; m < j; m++)
+                acc = acc - low[i][m] * low[j][m];
+            if (i == j) {
+                definite = definite && acc > 0.0;
+                low[i][i] = sqrt(wide_max(acc, TINY));
+            } else {
+                low[i][j] = acc / low[j][j];
+            }
+        }
+    for (i = 0; i < GIMBAL_PAIR_N; i++) {
+        acc = u[i];
+        for (m = 0; m < i; m++)
+            acc = acc - low[i][m] * z[m];
+        z[i] = acc / low[i][i];
+    }
+    for (i = GIMBAL_PAIR_N - 1; i >= 0; i--) {
+        acc = z[i];
+        for (m = i + 1; m < GIMBAL_PAIR_N; m++)
+            acc = acc - low[m][i] * g[m];
+        g[i] = acc / low[i][i];
+    }
+    return definite;
+}
+
+/* pair.pair_regressor: one axis's bases (c1, c2, c4, c5) and derivative coefficients, and the
+ * box's yaw rate; in[]: theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, gyro x, gyro y, wx, wy, wz */
+static gimbal_real pair_regressor(const gimbal_real in[10], gimbal_real k, gimbal_real bases[2][PAIR_BASES],
+                                  gimbal_real coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1])
+{
+    const gimbal_real sp = SIN(in[0]), cp = COS(in[0]), sr = SIN(in[1]), cr = COS(in[1]);
+    const gimbal_real ub[3] = {-sp, cp * sr, cp * cr};
+    const gimbal_real ca = COS(in[2]), sa = SIN(in[2]), cb = COS(in[3]), sb = SIN(in[3]);
+    const gimbal_real wx = in[7], wy = in[8], wz = in[9];
+    const gimbal_real ap[3] = {k * wx * wz, k * wy * wz, -k * (wx * wx + wy * wy)};
+    const gimbal_real ao[3] = {ca * ap[0] - sa * ap[2], ap[1], sa * ap[0] + ca * ap[2]};
+    const gimbal_real ab[3] = {ao[0], cb * ao[1] + sb * ao[2], -sb * ao[1] + cb * ao[2]};
+    const gimbal_real uo[3] = {ub[0], cb * ub[1] - sb * ub[2], sb * ub[1] + cb * ub[2]};
+    const gimbal_real oz = sa * wx + ca * wz;
+    const gimbal_real gz = -sb * (wy + in[4]) + cb * oz;
+    const gimbal_real gx = in[5], gy = in[6];
+    int i, m;
+    for (i = 0; i < PAIR_BASES; i++)
+        for (m = 0; m < GIMBAL_PAIR_RATES - 1; m++)
+            coef[0][i][m] = coef[1][i][m] = ZERO;
+    bases[0][0] = -(uo[0] + ao[0]);
+    bases[0][1] = uo[2] + ao[2];
+    bases[0][2] = -(cb * gz * gy - sb * (gx * gx - gy * gy));
+    bases[0][3] = -(-cb * gx * gy - sb * gx * gz);
+    coef[0][0][1] = -k * ca;
+    coef[0][1][1] = k * sa;
+    coef[0][2][2] = -cb;
+    coef[0][3][3] = sb;
+    coef[0][3][4] = -cb;
+    bases[1][0] = ub[1] + ab[1];
+    bases[1][1] = ub[2] + ab[2];
+    bases[1][2] = gz * gx;
+    bases[1][3] = -gx * gy;
+    coef[1][0][0] = -k * cb;
+    coef[1][0][1] = k * sb * sa;
+    coef[1][1][0] = k * sb;
+    coef[1][1][1] = k * cb * sa;
+    coef[1][2][3] = -ONE;
+    coef[1][3][4] = -ONE;
+    return gz;
+}
+
+/* pair.pair_update: one sample of one axis's pair estimator (the identifier's filtered form) */
+static void pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gimbal_real spread,
+                        const gimbal_real rates[GIMBAL_PAIR_RATES], const gimbal_real bases[PAIR_BASES],
+                        const gimbal_real coef[PAIR_BASES][GIMBAL_PAIR_RATES - 1], gimbal_real torque,
+                        gimbal_real alpha_dot, bool ok)
+{
+    const gimbal_real *xe = c->schedule->plant.x_empty;
+    const gimbal_real threshold = c->schedule->estimator.identifying.change_threshold;
+    const bool started = s->count > 0;
+    static const int rows[PAIR_BASES] = {0, 1, 3, 4};
+    gimbal_real b[GIMBAL_PAIR_N], x[GIMBAL_PAIR_RATES + GIMBAL_PAIR_N], filt[2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N)];
+    gimbal_real d[GIMBAL_PAIR_RATES], f[GIMBAL_PAIR_N], t[GIMBAL_PAIR_N], prior[GIMBAL_PAIR_N], sc[GIMBAL_PAIR_N];
+    gimbal_real res, alarm;
+    gimbal_wide u[GIMBAL_PAIR_N], v[GIMBAL_PAIR_N], info[PAIR_INFO], g[GIMBAL_PAIR_N], q, w;
+    bool definite, finite, learn, changed;
+    int i, j, m;
+
+    b[0] = ok ? bases[0] : ZERO;
+    b[1] = ok ? bases[1] : ZERO;
+    b[2] = (ok ? torque : ZERO) - c->schedule->plant.damping * (ok ? alpha_dot : ZERO);
+    b[3] = ok ? bases[2] : ZERO;
+    b[4] = ok ? bases[3] : ZERO;
+    for (j = 0; j < GIMBAL_PAIR_RATES; j++)
+        x[j] = ok ? rates[j] : ZERO;
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        x[GIMBAL_PAIR_RATES + i] = started ? GIMBAL_REAL(0.5) * (b[i] + s->last[i]) : b[i];
+    for (j = 0; j < GIMBAL_PAIR_RATES + GIMBAL_PAIR_N; j++) {   /* identifier._lowpass2 */
+        filt[2 * j] = started ? s->filt[2 * j] + c->id.a * (x[j] - s->filt[2 * j]) : x[j];
+        filt[2 * j + 1] = started ? s->filt[2 * j + 1] + c->id.a * (filt[2 * j] - s->filt[2 * j + 1]) : x[j];
+    }
+    for (j = 0; j < GIMBAL_PAIR_RATES; j++)
+        d[j] = started ? (filt[2 * j + 1] - s->filt[2 * j + 1]) / c->dt : ZERO;
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        f[i] = filt[2 * (GIMBAL_PAIR_RATES + i) + 1];
+    for (i = 0; i < PAIR_BASES; i++)
+        for (m = 0; m < GIMBAL_PAIR_RATES - 1; m++)
+            f[rows[i]] = f[rows[i]] + (ok ? coef[i][m] : ZERO) * d[1 + m];
+
+    /* pair._learn */
+    for (i = 0; i < 3; i++) {
+        sc[i] = c->id.scale[i];
+        prior[i] = xe[i];
+    }
+    for (i = 3; i < GIMBAL_PAIR_N; i++) {
+        sc[i] = spread * c->id.inv_noise;
+        prior[i] = ZERO;
+    }
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        u[i] = (gimbal_wide)f[i] * (gimbal_wide)sc[i];
+    res = d[0];
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        res = res - f[i] * prior[i];
+    res = res * c->id.inv_noise;
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        res = res - (gimbal_real)(u[i] * (gimbal_wide)s->t[i]);
+    for (i = 0; i < GIMBAL_PAIR_N; i++) {
+        v[i] = s->info[packed(0, i)] * u[0];
+        for (j = 1; j < GIMBAL_PAIR_N; j++)
+            v[i] = v[i] + s->info[i <= j ? packed(i, j) : packed(j, i)] * u[j];
+    }
+    q = u[0] * v[0];
+    for (i = 1; i < GIMBAL_PAIR_N; i++)
+        q = q + u[i] * v[i];
+    w = (gimbal_wide)c->id.forget / wide_max(q, TINY) * (gimbal_wide)(q > TINY);
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        for (j = i; j < GIMBAL_PAIR_N; j++)
+            info[packed(i, j)] = s->info[packed(i, j)] - w * v[i] * v[j] + u[i] * u[j];
+    definite = pair_solve(info, u, g);
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        t[i] = s->t[i] + (gimbal_real)(g[i] * (gimbal_wide)res);
+    t[0] = py_min(t[0], c->id.t1_max);
+    t[2] = py_max(t[2], c->id.t3_min);
+
+    finite = definite && isfinite(res);
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        finite = finite && isfinite(t[i]);
+    for (i = 0; i < PAIR_INFO; i++)
+        finite = finite && isfinite(info[i]);
+    learn = ok && s->count >= c->id.warmup && finite;
+    alarm = s->alarm + c->id.alarm_a * (res * res - s->alarm);
+    changed = learn && alarm > threshold;
+    if (learn) {
+        for (i = 0; i < GIMBAL_PAIR_N; i++)
+            s->t[i] = t[i];
+        for (i = 0; i < PAIR_INFO; i++)
+            s->info[i] = info[i];
+        s->alarm = alarm;
+    }
+    if (changed) {   /* a new load, learnt afresh: the prior's information, the alarm at 0 */
+        for (i = 0; i < GIMBAL_PAIR_N; i++)
+            for (j = i; j < GIMBAL_PAIR_N; j++)
+                s->info[packed(i, j)] = i == j ? 1.0 : 0.0;
+        s->alarm = ZERO;
+    }
+    if (ok) {
+        for (i = 0; i < 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N); i++)
+            s->filt[i] = filt[i];
+        for (i = 0; i < GIMBAL_PAIR_N; i++)
+            s->last[i] = b[i];
+    }
+    s->count = (ok && !changed) ? (s->count < c->id.warmup ? s->count + 1u : c->id.warmup) : 0u;
+}
+
+static void pair_estimator_reset(gimbal_pair_estimator *s)
+{
+    int i, j;
+    for (i = 0; i < GIMBAL_PAIR_N; i++) {
+        s->t[i] = s->last[i] = ZERO;
+        for (j = i; j < GIMBAL_PAIR_N; j++)
+            s->info[packed(i, j)] = i == j ? 1.0 : 0.0;
+    }
+    for (i = 0; i < 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N); i++)
+        s->filt[i] = ZERO;
+    s->count = 0u;
+    s->alarm = ZERO;
+}
+
+static const gimbal_pair refused_pair;
+
+int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_schedule *roll,
+                     gimbal_real sample_time)
+{
+    if (p == NULL)
+        return -1;
+    *p = refused_pair;
+    if (gimbal_controller_init(&p->axis[0], pitch, sample_time) != 0
+        || gimbal_controller_init(&p->axis[1], roll, sample_time) != 0
+        || !(pitch->plant.pivot_height == roll->plant.pivot_height && pitch->plant.gravity == roll->plant.gravity)) {
+        *p = refused_pair;
+        return -1;
+    }
+    p->k = pitch->plant.pivot_height / pitch->plant.gravity;
+    p->spread[0] = product_spread[0];
+    p->spread[1] = product_spread[1];
+    p->enabled = true;
+    gimbal_pair_reset(p);
+    return 0;
+}
+
+void gimbal_pair_reset(gimbal_pair *p)
+{
+    int a;
+    if (p == NULL || !p->enabled)
+        return;
+    for (a = 0; a < 2; a++) {
+        gimbal_controller_reset(&p->axis[a]);
+        pair_estimator_reset(&p->est[a]);
+    }
+}
+
+void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real out[2])
+{
+    gimbal_real reg_in[10], bases[2][PAIR_BASES], coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1], rates[GIMBAL_PAIR_RATES];
+    gimbal_real yaw, x[3];
+    bool ok = true;
+    int a, i;
+    if (out == NULL)
+        return;
+    out[0] = out[1] = ZERO;
+    if (p == NULL || in == NULL || !p->enabled)
+        return;
+    for (i = 0; i < 3; i++)
+        ok = ok && isfinite(in->robot_rate[i]);
+    for (i = 0; i < 2; i++)
+        ok = ok && isfinite(in->theta[i]) && isfinite(in->theta_dot[i]) && isfinite(in->alpha[i])
+             && isfinite(in->alpha_dot[i]);
+    reg_in[0] = in->theta[0];
+    reg_in[1] = in->theta[1];
+    reg_in[2] = in->alpha[0];
+    reg_in[3] = in->alpha[1];
+    reg_in[4] = in->alpha_dot[0];
+    reg_in[5] = in->theta_dot[1];   /* the box gyro's x */
+    reg_in[6] = in->theta_dot[0];   /* and y */
+    for (i = 0; i < 3; i++)
+        reg_in[7 + i] = in->robot_rate[i];
+    for (i = 0; i < 10; i++)
+        reg_in[i] = ok ? reg_in[i] : ZERO;
+    yaw = pair_regressor(reg_in, p->k, bases, coef);
+    for (a = 0; a < 2; a++) {
+        gimbal_controller *c = &p->axis[a];
+        const gimbal_real applied = torque_model(c, in->torque[a]);
+        rates[0] = a == 0 ? in->robot_rate[1] + in->alpha_dot[0] : in->theta_dot[1];
+        rates[1] = in->robot_rate[0];
+        rates[2] = in->robot_rate[1];
+        rates[3] = in->theta_dot[1];
+        rates[4] = in->theta_dot[0];
+        rates[5] = yaw;
+        pair_update(&p->est[a], c, p->spread[a], rates, bases[a], (const gimbal_real (*)[GIMBAL_PAIR_RATES - 1])coef[a],
+                    applied, in->alpha_dot[a], ok && isfinite(applied));
+        for (i = 0; i < 3; i++)   /* pair_estimate */
+            x[i] = c->schedule->plant.x_empty[i] + c->schedule->estimator.identifying.prior_std[i] * p->est[a].t[i];
+        schedule_step(c, x, ok);
+        out[a] = pid_update(c, in->theta[a], in->theta_dot[a]);
+    }
 }

@@ -342,6 +342,60 @@ gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in
 /* gimbal_controller_step of c[k] with in[k] into out[k], for k < n. */
 void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out);
 
+/* ------------------------------------------------------------------------------------
+ * Both axes of one gimbal (design/runtime/pair.py: GimbalController)
+ */
+
+#define GIMBAL_PAIR_N 5         /* unknowns per axis: X1, X2, X3 and two products of inertia / J */
+#define GIMBAL_PAIR_RATES 6     /* rates whose filtered derivatives the pair form takes */
+
+/* The sensors of both axes at one sample, SI; any non-finite value reads as not given. */
+typedef struct {
+    gimbal_real theta[2];       /* rad, the box's (pitch, roll): the box IMU's Euler angles (ZYX) */
+    gimbal_real theta_dot[2];   /* rad/s, the box IMU's gyro about its y (pitch) and x (roll) */
+    gimbal_real alpha[2];       /* rad, encoder angles: the outer frame on the robot, the box in it */
+    gimbal_real alpha_dot[2];   /* rad/s, encoder rates */
+    gimbal_real robot_rate[3];  /* rad/s, the robot IMU's gyro (x, y, z) in the robot's frame */
+    gimbal_real torque[2];      /* N m, the torques that acted, where measured; NaN: the commands
+                                 * through plant.torque_lag */
+} gimbal_pair_inputs;
+
+/* One axis's pair estimator: its state (the runtime's). */
+typedef struct {
+    gimbal_real t[GIMBAL_PAIR_N];       /* normalised estimate */
+    gimbal_wide info[GIMBAL_PAIR_N * (GIMBAL_PAIR_N + 1) / 2];   /* information matrix, packed upper triangle */
+    gimbal_real filt[2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N)];   /* two stages per filtered signal */
+    gimbal_real last[GIMBAL_PAIR_N];    /* the bases of the last sample */
+    uint32_t count;                     /* samples since the filters (re)started, up to warmup */
+    gimbal_real alarm;                  /* low-passed squared residual */
+} gimbal_pair_estimator;
+
+/* The controller of both axes: each axis's gimbal_controller (its schedule, constants, smoothing,
+ * gains, PID and torque model; read axis[0] (pitch) and axis[1] (roll) as after
+ * gimbal_controller_step) with the pair estimator in place of the one-axis one. */
+typedef struct {
+    gimbal_controller axis[2];
+    gimbal_pair_estimator est[2];
+    gimbal_real k;                      /* h / g, s^2 */
+    gimbal_real spread[2];              /* the products' prior spread per axis (pair.PRODUCT_SPREAD) */
+    bool enabled;                       /* false after an init that returned -1: commands 0 N m */
+} gimbal_pair;
+
+/* The pair for the pitch and roll schedules (the same pivot_height and gravity) at `sample_time`;
+ * 0, or -1 (the pair then commands 0 N m) where gimbal_controller_init refuses either schedule or
+ * the two do not turn about one gimbal centre. */
+int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_schedule *roll,
+                     gimbal_real sample_time);
+
+/* Both axes back to the empty box. */
+void gimbal_pair_reset(gimbal_pair *p);
+
+/* One period of both axes: the sensors in, the torque commands (pitch, roll) out (N m, finite,
+ * each within its torque limit). A sample with any of theta, theta_dot, alpha, alpha_dot or
+ * robot_rate not finite teaches the estimators nothing; a non-finite theta or theta_dot of an
+ * axis holds that axis's command (held_samples). */
+void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real out[2]);
+
 #ifdef __cplusplus
 }
 #endif

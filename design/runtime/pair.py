@@ -1,0 +1,347 @@
+"""Both axes of the 2-axis gimbal as one controller: an identifying estimator whose model has both of
+the robot's rotations, and the pair stepped from one sample of sensors.
+
+The one-axis identifying estimator (:mod:`.identifier`) models the gimbal centre's acceleration
+under one rotation of the robot. On the robot that pitches and rolls at once the centre, ``h``
+above the robot's rotation centre, accelerates under both rotations, and each joint's plane is
+tilted by the other joint; the one-axis regressor then identifies another X. The equation of each
+joint about the moving gimbal centre O (the rigid body's Euler equation about a moving point: the
+box's first moment m c meets gravity less the centre's acceleration, in the joint's frame) is still
+linear in that axis's X::
+
+    y_a = X1 c1_a + X2 c2_a + X3 (Tm_a - Dm_a alpha_a')
+
+    s = R_a^T (a_O + g z_world) / g       what an accelerometer at the centre reads, per g, in the joint's frame
+    roll  (the box frame B):   c1 = s_y, c2 = s_z,  y = d/dt omega_B,x   (the box gyro's x)
+    pitch (the outer frame O): c1 = -s_x, c2 = s_z, y = d/dt omega_O,y = d/dt (omega_P,y + alpha_p')
+
+with the centre's acceleration in the robot's frame P from the robot's body rates omega_P (its
+IMU) and their rates, a_O = omega_P' x (0, 0, h) + omega_P x (omega_P x (0, 0, h)), turned into the
+joint's frame by the encoders (R_PO = Ry(alpha_p), R_PB = Ry(alpha_p) Rx(alpha_r)), and gravity's
+direction in the box frame from the box IMU's pitch and roll. With the other rotation still it is
+the one-axis model exactly. What it leaves out is the inertia the X do not carry: the box's other
+moments and products (omega x I omega and the products times the other axes' accelerations).
+``tests/test_pair.py`` proves c1, c2 and y equal to the coupled model's Lagrangian coefficients
+(:mod:`design.model.coupled`, derived with CasADi) of the joint's first moments and moment.
+
+The estimator runs the identifying estimator's filtered form (:mod:`.identifier`): the same
+second-order low-pass on both sides, the measured y from the filtered rate's difference, the
+robot's angular accelerations likewise from its filtered rates (multiplied outside the filter by
+the slowly varying rotations), least squares with the prior, directional forgetting and the
+load-change alarm of the one-axis estimator (its kernels).
+
+Sensor inputs of :meth:`GimbalController.step`, SI, per axis in :data:`.contract.AXES` order:
+
+============== ========== =====================================================================
+theta          rad        (pitch, roll) of the box in the world: the box IMU's Euler angles (ZYX)
+theta_dot      rad/s      (y, x) of the box IMU's gyro: the rates each axis's PID damps
+alpha          rad        (pitch, roll) encoder angles: the outer frame on the robot, the box in it
+alpha_dot      rad/s      (pitch, roll) encoder rates
+robot_rate     rad/s      (x, y, z) of the robot's own IMU gyro, in the robot's frame
+torque         N m        (pitch, roll) motor torques that acted, where measured (None: modelled
+                          from the commands through ``plant.torque_lag``, as the one-axis runtime)
+============== ========== =====================================================================
+
+A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite teaches the
+estimators nothing (and restarts their filters); a non-finite theta or theta_dot of an axis holds
+that axis's torque, as the one-axis controller does.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .contract import AXES
+from .controller import COUNT_MAX, controller_constants, torque_model
+from .identifier import TINY, _lowpass2
+from .ops import ARRAY, FLOAT
+from .pid import PidState, pid_update
+from .schedule import GainSchedule
+from .smoothing import smooth
+
+__all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "pair_regressor", "PairState", "pair_start", "pair_update",
+           "pair_estimate", "GimbalController"]
+
+N_PAIR = 5
+"""Unknowns of each axis's pair estimator: X1, X2, X3 and two products of inertia of the box about
+the gimbal centre over the joint's moment, q = (K_xy, K_xz) / J for roll, (K_xy, K_yz) / J for
+pitch (module docstring)."""
+PRODUCT_SPREAD = {"pitch": 0.0, "roll": 0.1}
+"""The prior's spread of each product over the moment about 0 (a symmetric empty box), per axis.
+Roll's row sees the products of an offset luggage (K_xz = -m c_x c_z reaches half of J_roll on
+the Monte Carlo's lightest offset boxes), pitch's barely: 0 leaves pitch's products out (their
+columns then carry no weight), which the coupled runs measured better than estimating them."""
+PAIR_RATES = 6
+"""Rates whose filtered derivatives the pair form takes: the axis's own (y), the robot's x and y,
+the box gyro's x and y, the box's yaw rate (from the robot's rates and the encoders)."""
+N_BASES = N_PAIR - 1
+"""Regressor columns built from the sensors (c3, the torque's, aside)."""
+
+
+def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, gyro_x, gyro_y, wx, wy, wz, k, ops=FLOAT):
+    """Each axis's regressor pieces at one sample (module docstring), ``k`` = h / g:
+    ``{axis: (bases (c1, c2, c4, c5), derivative coefficients ((c1, c2, c4, c5) x PAIR_RATES[1:])),
+    "yaw_rate": the box's yaw rate}``: c_i = base_i + sum_m coefficient_im d/dt r_m with r = (robot x,
+    robot y, gyro x, gyro y, box yaw rate)."""
+    sp, cp, sr, cr = ops.sin(theta_p), ops.cos(theta_p), ops.sin(theta_r), ops.cos(theta_r)
+    u_b = (-sp, cp * sr, cp * cr)                      # the world's up in the box frame
+    ca, sa, cb, sb = ops.cos(alpha_p), ops.sin(alpha_p), ops.cos(alpha_r), ops.sin(alpha_r)
+    # the centre's centripetal acceleration per g in the robot's frame: omega x (omega x (0, 0, h)) / g
+    a_p = (k * wx * wz, k * wy * wz, -k * (wx * wx + wy * wy))
+    a_o = (ca * a_p[0] - sa * a_p[2], a_p[1], sa * a_p[0] + ca * a_p[2])       # Ry(alpha_p)^T
+    a_b = (a_o[0], cb * a_o[1] + sb * a_o[2], -sb * a_o[1] + cb * a_o[2])     # Rx(alpha_r)^T
+    u_o = (u_b[0], cb * u_b[1] - sb * u_b[2], sb * u_b[1] + cb * u_b[2])     # Rx(alpha_r) u_B
+    # the box's yaw rate from the robot's rates and the encoders (Rx(alpha_r)^T of omega_O, whose y is wy + alpha_p')
+    o_z = sa * wx + ca * wz
+    w_bz = -sb * (wy + alpha_dot_p) + cb * o_z
+    gx, gy, gz = gyro_x, gyro_y, w_bz
+    # s = up + a / g; the tangential part omega_P' x (0, 0, h) / g = k (wy', -wx', 0) enters linearly;
+    # the products' columns: minus their coefficients in the joint's row (Euler: K w' + w x K w; pitch's
+    # the box's equation turned into the outer frame, cos alpha_r of its y less sin alpha_r of its z)
+    pitch = ((-(u_o[0] + a_o[0]), u_o[2] + a_o[2], -(cb * gz * gy - sb * (gx * gx - gy * gy)),
+              -(-cb * gx * gy - sb * gx * gz)),
+             ((0.0, -k * ca, 0.0, 0.0, 0.0), (0.0, k * sa, 0.0, 0.0, 0.0), (0.0, 0.0, -cb, 0.0, 0.0),
+              (0.0, 0.0, 0.0, sb, -cb)))
+    roll = ((u_b[1] + a_b[1], u_b[2] + a_b[2], gz * gx, -gx * gy),
+            ((-k * cb, k * sb * sa, 0.0, 0.0, 0.0), (k * sb, k * cb * sa, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, -1.0, 0.0),
+             (0.0, 0.0, 0.0, 0.0, -1.0)))
+    return {"pitch": pitch, "roll": roll, "yaw_rate": w_bz}
+
+
+def _packed(i, j, n=N_PAIR):
+    """The index of R[i][j] (i <= j) in the packed upper triangle, row by row."""
+    return i * n - i * (i - 1) // 2 + (j - i)
+
+
+class PairState(NamedTuple):
+    t: tuple            # normalised estimate (N_PAIR): (X - X_empty) / s, q / PRODUCT_SPREAD
+    info: tuple         # information matrix, packed upper triangle
+    filt: tuple         # 2 stages per filtered signal: PAIR_RATES rates, then the N_PAIR bases
+    last: tuple         # the N_PAIR bases of the last sample (the midpoint)
+    count: int          # samples since the filters (re)started
+    alarm: float        # low-passed squared residual (units of the noise)
+
+
+def pair_start(zero=0.0) -> PairState:
+    """The prior: t = 0, R = I."""
+    one = zero + 1.0
+    info = tuple(one if i == j else zero for i in range(N_PAIR) for j in range(i, N_PAIR))
+    return PairState((zero,) * N_PAIR, info, (zero,) * (2 * (PAIR_RATES + N_PAIR)), (zero,) * N_PAIR, zero * 0, zero)
+
+
+def _scales(c, spread: float):
+    return c.scale + (spread * c.inv_noise,) * (N_PAIR - 3)
+
+
+def _solve(info, u, ops):
+    """R g = u by Cholesky (the identifier's, for N_PAIR unknowns); also whether R was positive definite."""
+    n = N_PAIR
+    low = [[0.0] * n for _ in range(n)]
+    definite = True
+    for i in range(n):
+        for j in range(i + 1):
+            acc = info[_packed(j, i)]
+            for m in range(j):
+                acc = acc - low[i][m] * low[j][m]
+            if i == j:
+                definite = definite & (acc > 0)
+                low[i][i] = ops.sqrt(ops.maximum(acc, TINY))
+            else:
+                low[i][j] = acc / low[j][j]
+    z = []
+    for i in range(n):
+        acc = u[i]
+        for m in range(i):
+            acc = acc - low[i][m] * z[m]
+        z.append(acc / low[i][i])
+    g = [0.0] * n
+    for i in reversed(range(n)):
+        acc = z[i]
+        for m in range(i + 1, n):
+            acc = acc - low[m][i] * g[m]
+        g[i] = acc / low[i][i]
+    return tuple(g), definite
+
+
+def _learn(s: PairState, f, y, c, spread, ops):
+    """The identifier's least-squares step (directional forgetting, the bounds on X1 and X3) for
+    N_PAIR unknowns: regressor f = (c1, c2, c3, c4), measurement y."""
+    n, sc = N_PAIR, _scales(c, spread)
+    prior = c.x_empty + (0.0,) * (N_PAIR - 3)
+    u = tuple(f[i] * sc[i] for i in range(n))
+    res = y
+    for i in range(n):
+        res = res - f[i] * prior[i]
+    res = res * c.inv_noise
+    for i in range(n):
+        res = res - u[i] * s.t[i]
+    r = lambda i, j: s.info[_packed(min(i, j), max(i, j))]  # noqa: E731
+    v = []
+    for i in range(n):
+        acc = r(i, 0) * u[0]
+        for j in range(1, n):
+            acc = acc + r(i, j) * u[j]
+        v.append(acc)
+    q = u[0] * v[0]
+    for i in range(1, n):
+        q = q + u[i] * v[i]
+    w = c.forget / ops.maximum(q, TINY) * (q > TINY)  # forget along the sample's direction only
+    info = tuple(r(i, j) - w * v[i] * v[j] + u[i] * u[j] for i in range(n) for j in range(i, n))
+    g, definite = _solve(info, u, ops)
+    t = [s.t[i] + g[i] * res for i in range(n)]
+    t[0], t[2] = ops.minimum(t[0], c.t1_max), ops.maximum(t[2], c.t3_min)
+    return tuple(t), info, definite, res
+
+
+def pair_update(s: PairState, c, spread, rates, bases, coefficients, torque, alpha_dot, ok, ops=FLOAT) -> PairState:
+    """One sample of one axis's pair estimator (the identifier's filtered form): ``rates`` the
+    PAIR_RATES rates (the axis's own first), ``bases`` and ``coefficients`` its :func:`pair_regressor`
+    pieces, ``torque`` the torque that acted, ``alpha_dot`` its encoder rate (c3 = torque - Dm
+    alpha'), ``spread`` the axis's :data:`PRODUCT_SPREAD`, ``ok`` whether the sample's inputs are usable."""
+    safe = lambda v: ops.where(ok, v, 0.0)  # noqa: E731  every branch computed: no NaN reaches min/max
+    b = (safe(bases[0]), safe(bases[1]), safe(torque) - c.damping * safe(alpha_dot)) + tuple(safe(v) for v in bases[2:])
+    started = s.count > 0
+    mid = tuple(ops.where(started, 0.5 * (v + o), v) for v, o in zip(b, s.last))
+    pairs = [_lowpass2(s.filt[2 * j:2 * j + 2], x, c.a, started, ops)
+             for j, x in enumerate(tuple(safe(r) for r in rates) + mid)]
+    d = [ops.where(started, (pairs[j][1] - s.filt[2 * j + 1]) / c.dt, 0.0) for j in range(PAIR_RATES)]
+    f = [pairs[PAIR_RATES + i][1] for i in range(N_PAIR)]
+    for i, row in zip((0, 1) + tuple(range(3, N_PAIR)), coefficients):
+        for m, coef in enumerate(row):
+            f[i] = f[i] + safe(coef) * d[1 + m]
+    t, info, definite, res = _learn(s, f, d[0], c, spread, ops)
+    finite = definite & ops.isfinite(res)
+    for v in t + info:
+        finite = finite & ops.isfinite(v)
+    learn = ok & (s.count >= c.warmup) & finite
+    keep = lambda new, old: ops.where(learn, new, old)  # noqa: E731
+    alarm = s.alarm + c.alarm_a * (res * res - s.alarm)
+    changed = learn & (alarm > c.alarm_threshold)  # a new load: learnt afresh
+    prior = pair_start(0.0 * s.alarm).info
+    return PairState(
+        t=tuple(keep(a, o) for a, o in zip(t, s.t)),
+        info=tuple(ops.where(changed, p, keep(a, o)) for a, o, p in zip(info, s.info, prior)),
+        filt=tuple(ops.where(ok, v, o) for v, o in zip((v for pair in pairs for v in pair), s.filt)),
+        last=tuple(ops.where(ok, v, o) for v, o in zip(b, s.last)),
+        count=ops.where(ok & ~changed, s.count + 1, 0 * s.count),
+        alarm=ops.where(changed, 0 * s.count, keep(alarm, s.alarm)))
+
+
+def pair_estimate(s: PairState, c):
+    """X = X_empty + prior_std * t (the first three unknowns)."""
+    return tuple(xe + p * t for xe, p, t in zip(c.x_empty, c.prior_std, s.t[:3]))
+
+
+class GimbalController:
+    """The adaptive controllers of both axes of one gimbal (or of ``n`` gimbals at once), stepped
+    from one sample of sensors: per axis the pair estimator (module docstring) -> smoothing
+    filter -> its own schedule -> anti-windup PID, with the one-axis controller's constants and
+    kernels (:mod:`.controller`).
+
+    Parameters
+    ----------
+    schedules : dict or sequence
+        The pitch and roll :class:`GainSchedule` (``surfaces/pitch.json``, ``surfaces/roll.json``);
+        both axes turn about one gimbal centre (the same ``pivot_height`` and ``gravity``).
+    sample_time : float
+        The controller period (s), at most the schedules' design period.
+    n : int, optional
+        Step ``n`` gimbals at once on numpy arrays of shape (n,) (None: one, on floats).
+
+    After each step: ``x_estimate`` and ``x_filtered`` (per axis: 3 values, or (3, n)), ``gains``
+    (per axis), ``torque`` (per axis), ``clamped``, ``held_samples`` (per axis, as the one-axis
+    :class:`.controller.ControllerState`).
+    """
+
+    def __init__(self, schedules, sample_time: float, n: int | None = None):
+        if isinstance(schedules, dict):
+            schedules = [schedules[a] for a in AXES]
+        self.schedules = dict(zip(AXES, schedules))
+        p, r = self.schedules["pitch"], self.schedules["roll"]
+        if (p.axis, r.axis) != AXES:
+            raise ValueError(f"GimbalController: expected the pitch and the roll schedule, got {p.axis!r} and "
+                             f"{r.axis!r}")
+        if not (p.pivot_height == r.pivot_height and p.gravity == r.gravity):
+            raise ValueError("GimbalController: both axes turn about one gimbal centre: plant.pivot_height and "
+                             f"plant.gravity must agree ({p.pivot_height}, {p.gravity} against {r.pivot_height}, "
+                             f"{r.gravity})")
+        self.constants = {a: controller_constants(s, sample_time) for a, s in self.schedules.items()}
+        self.k = p.pivot_height / p.gravity
+        self.n, self.dt = n, self.constants["pitch"].dt
+        self.ops = FLOAT if n is None else ARRAY
+        self.reset()
+
+    @classmethod
+    def from_json(cls, pitch_path, roll_path, sample_time: float, n: int | None = None) -> "GimbalController":
+        return cls([GainSchedule.load(pitch_path), GainSchedule.load(roll_path)], sample_time, n)
+
+    def reset(self) -> None:
+        """Both axes back to the empty box."""
+        zero = 0.0 if self.n is None else np.zeros(self.n)
+        self._id = {a: pair_start(zero) for a in AXES}
+        self._pid = {a: PidState(zero, zero, zero, zero != zero, zero != zero) for a in AXES}
+        self._torque = {a: zero for a in AXES}
+        self.torque = {a: zero for a in AXES}
+        self.held_samples = {a: 0 if self.n is None else np.zeros(self.n, dtype=np.int64) for a in AXES}
+        self.x_estimate, self.x_filtered, self.gains, self.clamped = {}, {}, {}, {}
+        for a, s in self.schedules.items():
+            xe = self.constants[a].smoothing.x_empty
+            self.x_estimate[a] = self.x_filtered[a] = xe if self.n is None else tuple(v + zero for v in xe)
+            self.gains[a], self.clamped[a] = self._lookup(a, self.x_filtered[a])
+
+    def _lookup(self, axis, x_f):
+        s = self.schedules[axis]
+        if self.n is None:
+            return s.lookup(x_f[1], x_f[2])
+        return tuple(s.gains_array(x_f[1], x_f[2])), s.domain.clamp_array(x_f[1], x_f[2])[2]
+
+    def step(self, theta, theta_dot, alpha, alpha_dot, robot_rate, torque=(None, None)):
+        """One period of both axes: the sensors (module docstring) in, the torques (pitch, roll)
+        (N m, finite, each within its torque limit) out."""
+        ops = self.ops
+        th, om, al, ad = (tuple(v) for v in (theta, theta_dot, alpha, alpha_dot))
+        wx, wy, wz = robot_rate
+        fin = ops.isfinite
+        ok = fin(wx) & fin(wy) & fin(wz)
+        for v in th + om + al + ad:
+            ok = ok & fin(v)
+        safe = lambda v: ops.where(ok, v, 0.0)  # noqa: E731
+        reg = pair_regressor(*(safe(v) for v in th + al), safe(ad[0]), safe(om[1]), safe(om[0]), safe(wx), safe(wy),
+                             safe(wz), self.k, ops)
+        yaw = reg["yaw_rate"]
+        # the rate whose derivative is each axis's y: omega_O,y = omega_P,y + alpha_p'; the box gyro's x
+        own = {"pitch": wy + ad[0], "roll": om[1]}
+        out = []
+        for j, a in enumerate(AXES):
+            c = self.constants[a]
+            self._torque[a] = applied = torque_model(self._torque[a], self._pid[a].output, torque[j], c.torque_step,
+                                                     None if self.n is None else np)
+            bases, coefficients = reg[a]
+            self._id[a] = pair_update(self._id[a], c.identifier, PRODUCT_SPREAD[a], (own[a], wx, wy, om[1], om[0], yaw),
+                                      bases, coefficients,
+                                      applied, ad[j], ok & fin(applied), ops)
+            x_est = pair_estimate(self._id[a], c.identifier)
+            x_f, moved = smooth(self.x_filtered[a], x_est, ok, c.smoothing, ops)
+            if self.n is None:
+                if moved:
+                    self.gains[a], self.clamped[a] = self._lookup(a, x_f)
+            else:
+                gains, clamped = self._lookup(a, x_f)
+                self.gains[a] = tuple(np.where(moved, g, o) for g, o in zip(gains, self.gains[a]))
+                self.clamped[a] = np.where(moved, clamped, self.clamped[a])
+            self.x_estimate[a], self.x_filtered[a] = x_est, x_f
+            self._pid[a], u, used, _ = pid_update(self._pid[a], th[j], om[j], *self.gains[a], c.pid, ops)
+            held = self.held_samples[a]
+            self.held_samples[a] = (0 if used else min(held + 1, COUNT_MAX)) if self.n is None else \
+                np.where(used, 0, np.minimum(held + 1, COUNT_MAX))
+            self.torque[a] = u
+            out.append(u)
+        return tuple(out)
+
+    def state_of(self, axis: str) -> dict:
+        """One axis's figures after the last step (floats or arrays)."""
+        return {"x_estimate": self.x_estimate[axis], "x_filtered": self.x_filtered[axis], "gains": self.gains[axis],
+                "clamped": self.clamped[axis], "torque": self.torque[axis], "held_samples": self.held_samples[axis]}
+

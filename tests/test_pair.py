@@ -1,0 +1,141 @@
+"""Both axes as one gimbal: the pair estimator's regressor is the coupled model's, and the pair controller
+finds the load with the robot pitching and rolling at once."""
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from design.config import load_axis
+from design.config.coupled import load_coupled
+from design.model.bodies import montecarlo_boxes
+from design.model.coupled import coupled_plant
+from design.model.plant import GRAVITY
+from design.runtime import GainSchedule
+from design.runtime.pair import GimbalController, pair_regressor
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _rx(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+
+
+def _ry(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+def _kinematics():
+    """(q, q', q'') -> the robot's body rates and their rates, the box frame's Euler pitch and roll
+    and its x rate's rate: what the sensors read, from the coupled model's geometry."""
+    q, qd, qdd = ca.SX.sym("q", 4), ca.SX.sym("qd", 4), ca.SX.sym("qdd", 4)
+    r_p = _ry(q[0]) @ _rx(q[1])
+    r_b = r_p @ _ry(q[2]) @ _rx(q[3])
+
+    def rate(r):
+        w = r.T @ ca.reshape(ca.jtimes(ca.vec(r), q, qd), 3, 3)
+        return ca.vertcat(w[2, 1], w[0, 2], w[1, 0])
+
+    d = lambda e: ca.jtimes(e, ca.vertcat(q, qd), ca.vertcat(qd, qdd))  # noqa: E731
+    w_p, w_b = rate(r_p), rate(r_b)
+    euler = ca.vertcat(ca.asin(-r_b[2, 0]), ca.atan2(r_b[2, 1], r_b[2, 2]))
+    return ca.Function("sensed", [q, qd, qdd], [w_p, d(w_p), euler, w_b, d(w_b)])
+
+
+@pytest.mark.parametrize("roll_locked", [False, True])
+def test_regressor_is_the_coupled_lagrangians(roll_locked):
+    """At random joint and robot states and accelerations, for random luggage: each axis's c1, c2 (with
+    the robot's angular accelerations) are -/+ the joint row's derivative by the body's first moment
+    over g, and its y the derivative by the body's moment about the joint axis, of the coupled model's
+    Lagrangian rows (design.model.coupled, CasADi), to 1e-12: the outer frame for pitch (and the inner
+    body when the roll joint is at 0), the inner body for roll."""
+    cc, pitch, roll = load_coupled(), load_axis("pitch"), load_axis("roll")
+    boxes = montecarlo_boxes(cc, pitch, roll, 6, 2)
+    plant = coupled_plant(False)
+    q, qd, qdd, p = (ca.MX.sym(n, k) for n, k in (("q", 4), ("qd", 4), ("qdd", 4), ("p", 23)))
+    jac = ca.Function("row_jacobian", [q, qd, qdd, p], [ca.jacobian(plant.rows_function(q, qd, qdd, p), p)])
+    kin = _kinematics()
+    rng = np.random.default_rng(4)
+    for j in range(boxes.n):
+        par = boxes.params[:, j]
+        k = par[20] / GRAVITY
+        for _ in range(20):
+            qv, qdv, qddv = rng.uniform(-0.5, 0.5, 4), rng.uniform(-2, 2, 4), rng.uniform(-8, 8, 4)
+            if roll_locked:
+                qv[3] = qdv[3] = qddv[3] = 0.0
+            y = jac(qv, qdv, qddv, par).full()             # (2 rows, 23 params)
+            w, w_dot, euler, w_b, wb_dot = (v.full().ravel() for v in kin(qv, qdv, qddv))
+            reg = pair_regressor(euler[0], euler[1], qv[2], qv[3], qdv[2], w_b[0], w_b[1], *w, k)
+            assert abs(reg["yaw_rate"] - w_b[2]) < 1e-12
+            rates = (w_dot[0], w_dot[1], wb_dot[0], wb_dot[1], wb_dot[2])
+            fit = {axis: [b + sum(cf * r for cf, r in zip(row, rates)) for b, row in zip(*reg[axis])]
+                   for axis in ("pitch", "roll")}
+            # pitch row (0): the outer frame's cg (1:4) over its mass (0) and yy moment (5); the inner body's
+            # xy (17) and yz (19) products
+            d_mc = y[0, 1:4] / par[0]
+            np.testing.assert_allclose(fit["pitch"], (-d_mc[2] / GRAVITY, -d_mc[0] / GRAVITY, -y[0, 17], -y[0, 19]),
+                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(w_dot[1] + qddv[2], y[0, 5], rtol=0, atol=1e-12)
+            if roll_locked:  # the inner body's first-moment coefficients are the outer frame's
+                np.testing.assert_allclose(y[0, 11:14] / par[10], d_mc, rtol=0, atol=1e-12)
+            # roll row (1): the inner body's cg (11:14) over its mass (10), its xx moment (14), xy (17) and
+            # xz (18) products
+            d_mc = y[1, 11:14] / par[10]
+            np.testing.assert_allclose(fit["roll"], (-d_mc[2] / GRAVITY, d_mc[1] / GRAVITY, -y[1, 17], -y[1, 18]),
+                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(wb_dot[0], y[1, 14], rtol=0, atol=1e-12)
+
+
+def test_pair_controller_on_floats_equals_the_batch():
+    """One GimbalController on floats and a batch of three on arrays give the same torques and X
+    to the last bit on random sensor samples (one kernel, two operation sets)."""
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in ("pitch", "roll")]
+    batch = GimbalController(schedules, 0.001, n=3)
+    singles = [GimbalController(schedules, 0.001) for _ in range(3)]
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        th, om, al, ad = (rng.normal(0, 0.05, (2, 3)) for _ in range(4))
+        w = rng.normal(0, 0.3, (3, 3))
+        out = batch.step(th, om, al, ad, w)
+        for j, one in enumerate(singles):
+            single = one.step(th[:, j].tolist(), om[:, j].tolist(), al[:, j].tolist(), ad[:, j].tolist(),
+                              w[:, j].tolist())
+            assert single == tuple(float(u[j]) for u in out)
+            for a in ("pitch", "roll"):
+                assert tuple(float(v[j]) for v in batch.x_filtered[a]) == tuple(one.x_filtered[a])
+
+
+def _coupled_table2(controller_class, sensors, **kwargs):
+    from design.model.bodies import table2_boxes
+    from design.model.coupled import AXES
+    from design.studies.coupled import _duration, _profiles
+    from design.studies.coupled_sim import simulate_coupled
+
+    cc = load_coupled()
+    cfgs = {a: load_axis(a) for a in AXES}
+    boxes = table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in AXES]
+    ctrl = controller_class(schedules, cfgs["pitch"].controller.sample_time, n=boxes.n, **kwargs)
+    return simulate_coupled(coupled_plant(True), boxes, cfgs, ctrl, _profiles(cfgs, "both"), _duration(cfgs),
+                            sensors=sensors, seed=0, runs=[0] * boxes.n)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sensors", ["exact", "noisy"])
+def test_c_pair_controller_equals_the_python_one(sensors):
+    """The coupled Table 2 runs (both motions at once) with the C pair controller (gimbal_pair_step,
+    double) and with design.runtime.pair.GimbalController: the same torques at every sample (difference
+    0) and the same filtered X; in float within the one-axis runtime's tolerance."""
+    from design.firmware.driver import CPairController
+    from design.studies.simulate import EXACT, NOISY
+
+    s = {"exact": EXACT, "noisy": NOISY}[sensors]
+    ours, theirs = _coupled_table2(GimbalController, s), _coupled_table2(CPairController, s)
+    assert np.array_equal(ours.torque, theirs.torque)
+    assert np.array_equal(ours.x_filtered, theirs.x_filtered)
+    single = _coupled_table2(CPairController, s, float32=True)
+    # the one-axis runtime's float tolerance (tests/test_c_runtime.py): 1e-4 of the torque limit
+    assert np.abs(single.torque - ours.torque).max() <= 1e-4 * load_axis("pitch").plant.torque_limit
