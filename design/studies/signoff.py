@@ -117,8 +117,8 @@ KNOWN_CAUSES = {
     "X1 off by +-50 %": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
     "ISE coupled / one-axis": "not the estimator (its part of the excess is within 1.2 %, reports/coupled.json): "
     "pitch's design scenario has one rotation, and the gimbal centre's acceleration under both makes the empty box's "
-    "run +26 % of its +37 %; roll's joint cancels 14.1 deg of the robot's 15 deg through the pitch joint, so its run has less to "
-    "do (-8 to -12 %): the design scenario needs both rotations and the tilt the joint really cancels",
+    "run +26 % of its +37 %; roll's joint cancels 14.1 deg of the robot's 15 deg through the pitch joint, so its "
+    "run has less to do (-8 to -12 %): the design scenario needs both rotations and the tilt the joint really cancels",
     "coupled 2-DOF gimbal": "roll's pair estimator leaves out inertia its X do not carry and differentiates the robot "
     "gyro's noise into its product columns (docs/results.md)",
 }
