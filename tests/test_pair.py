@@ -137,5 +137,45 @@ def test_c_pair_controller_equals_the_python_one(sensors):
     assert np.array_equal(ours.torque, theirs.torque)
     assert np.array_equal(ours.x_filtered, theirs.x_filtered)
     single = _coupled_table2(CPairController, s, float32=True)
-    # the one-axis runtime's float tolerance (tests/test_c_runtime.py): 1e-4 of the torque limit
-    assert np.abs(single.torque - ours.torque).max() <= 1e-4 * load_axis("pitch").plant.torque_limit
+    for j, a in enumerate(("pitch", "roll")):  # the one-axis runtime's float tolerance: 1e-4 of its torque limit
+        assert np.abs(single.torque[:, j] - ours.torque[:, j]).max() <= 1e-4 * load_axis(a).plant.torque_limit
+
+
+def test_readings_no_sensor_gives_teach_nothing():
+    """A finite but impossible reading teaches the estimators nothing, exactly as its NaN: the robot
+    gyro or an encoder rate at 1e6 rad/s, an encoder angle of 10 rad (none of them reaches the PIDs)
+    leave both axes in the state their NaN leaves, and not in the state of the run without them."""
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in ("pitch", "roll")]
+    rng = np.random.default_rng(3)
+    samples = [[rng.normal(0, s, n) for s, n in ((0.05, 2), (0.2, 2), (0.05, 2), (0.2, 2), (0.3, 3))]
+               for _ in range(600)]
+
+    def run(where=None, value=None):
+        ctrl = GimbalController(schedules, 0.001)
+        for k, sample in enumerate(samples):
+            sample = [v.copy() for v in sample]
+            if k == 300 and where is not None:
+                sample[where[0]][where[1]] = value
+            ctrl.step(*(v.tolist() for v in sample))
+        return [ctrl.x_filtered[a] for a in ("pitch", "roll")], [ctrl.torque[a] for a in ("pitch", "roll")]
+
+    clean = run()
+    for where, value in (((4, 2), 1e6), ((3, 1), -1e6), ((2, 0), 10.0)):
+        spiked, nan = run(where, value), run(where, np.nan)
+        assert spiked == nan != clean, where
+
+
+def test_c_pair_refuses_schedules_swapped():
+    import ctypes
+
+    from design.firmware.driver import CPairController
+
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in ("pitch", "roll")]
+    c = CPairController(schedules, 0.001, n=1)
+    lib, buf = c.library, np.zeros(c._structs.size)
+    address = buf.ctypes.data
+    pitch, roll = lib.schedules["pitch"], lib.schedules["roll"]
+    assert lib.lib.gimbal_pair_init(address, pitch, roll, 0.001) == 0
+    for a, b in ((roll, pitch), (pitch, pitch), (roll, roll), (None, roll)):
+        assert lib.lib.gimbal_pair_init(address, a, b, 0.001) == -1
+    assert lib.lib.gimbal_pair_init(ctypes.c_void_p(), pitch, roll, 0.001) == -1

@@ -42,7 +42,8 @@ def _comparison_page(out, r: CoupledResult) -> None:
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.975, "Coupled 2-DOF gimbal: the decoupling assumption", fontsize=12, weight="bold", va="top")
     intro = (f"Both axes on one rigid-body model (outer pitch frame on the robot, inner roll frame, box and luggage; "
-             f"equations from the Lagrangian), each with its own adaptive controller and in-service sensors; locking "
+             f"equations from the Lagrangian), run by the pair controller (each axis its own surfaces and PID, an "
+             f"estimator whose model has both of the robot's rotations) from the sensors a robot has; locking "
              f"one joint gives the other axis's one-axis plant. Table 2 with pitch {st['tilt_deg']['pitch']:g} deg and "
              f"roll {st['tilt_deg']['roll']:g} deg at once; through the other joint the joints cancel "
              f"{st['joint_tilt_deg']['pitch']:.2f} and {st['joint_tilt_deg']['roll']:.2f} deg. Envelope: overshoot <= "
@@ -76,14 +77,15 @@ def _comparison_page(out, r: CoupledResult) -> None:
                   f"{100 * s['inside_coupled']:.1f}",
                   f"{s['overshoot_p95_one_axis_deg']:.2f}", f"{s['overshoot_p95_coupled_deg']:.2f}",
                   f"{s['ise_ratio_median']:.3f}", f"{s['ise_ratio_p95']:.3f}",
-                  f"{100 * s['x3_error_end_p95_one_axis']:.1f}", f"{100 * s['x3_error_end_p95_coupled']:.1f}"]
+                  f"{100 * s['x3_error_end_p95_one_axis']:.1f}", f"{100 * s['x3_error_end_p95_coupled']:.1f}",
+                  _pct_or_dash(s.get("x3_error_end_p95_coupled_one_axis_estimator"))]
                  for k, s in mc["summary"].items() if not k.endswith("/both")]
         _table(ax, ["sensors", "axis", "inside\n1-ax (%)", "inside\ncpl (%)", "P95 overshoot\n1-ax (deg)",
                     "P95 overshoot\ncpl (deg)", "ISE ratio\nmedian (-)", "ISE ratio\nP95 (-)",
                         "P95 |X3 error|\n1-ax (%)",
-                    "P95 |X3 error|\ncpl (%)"], mrows,
+                    "P95 |X3 error|\ncpl (%)", "cpl, one-axis\nestimators (%)"], mrows,
                f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants",
-               widths=[0.08, 0.07, 0.085, 0.085, 0.12, 0.12, 0.1, 0.1, 0.12, 0.12])
+               widths=[0.07, 0.06, 0.08, 0.08, 0.11, 0.11, 0.09, 0.09, 0.1, 0.1, 0.11])
         ax.text(0, -0.02, textwrap.fill(
             f"All {mc['runs']} boxes are counted: the one-axis Monte Carlo's draws, run as drawn. Of them "
             f"{mc['non_physical']} are no real rigid body on the coupled model (a central moment of the drawn "
@@ -101,6 +103,23 @@ def _comparison_page(out, r: CoupledResult) -> None:
     out.save(fig)
 
 
+def _pct_or_dash(v) -> str:
+    return "-" if v is None else f"{100 * v:.1f}"
+
+
+def _mujoco_note(r: CoupledResult) -> str:
+    """Table 2 on the gimbal built in MuJoCo, beside the coupled plant's figures."""
+    m = r.mujoco
+    if not m or "table2" not in m:
+        return "MuJoCo: not run" + (f" ({m['skipped']})" if m and "skipped" in m else "") + "."
+    exact = [t for t in m["table2"] if t["sensors"] == "exact"]
+    cases = ", ".join(f"{t['case']} {t['axis']} {t['overshoot_deg_mujoco']:.2f}" for t in exact)
+    return (f"The same gimbal built in {m['engine']} from the configuration (generated MJCF; its mass matrix and bias "
+            "forces equal the project's to 1e-14, tests/test_mujoco.py), Table 2 through the runtime: "
+            f"{'inside' if m['inside'] else 'NOT inside'} the envelope in every case; overshoot (deg, exact sensors) "
+            f"{cases}; the largest difference from the coupled plant's {m['overshoot_difference_max_deg']:.1g} deg.")
+
+
 def _excess_page(out, r: CoupledResult) -> None:
     """What the excess ISE comes from, and one case's response on both plants."""
     fig = plt.figure(figsize=A4)
@@ -108,7 +127,7 @@ def _excess_page(out, r: CoupledResult) -> None:
     notes = [f"{d['case']} {d['axis']}: {d['cause']}: {d['cause_text']}; the design would need: {d['remedy']}."
              for d in r.outside()]
     paragraphs = (["Outside the ISE tolerance (one effect removed at a time, the table of the excess ISE split on "
-                   "the previous page):"] + notes if notes else []) + [r.estimator_note()]
+                   "the previous page):"] + notes if notes else []) + [r.estimator_note(), _mujoco_note(r)]
     text = "\n\n".join(textwrap.fill(p, 110) for p in paragraphs)
     fig.text(0.06, 0.945, text, fontsize=8, va="top")
     gs = fig.add_gridspec(2, 1, left=0.1, right=0.95, top=0.5, bottom=0.06, hspace=0.35)

@@ -9,20 +9,22 @@ joint about the moving gimbal centre O (the rigid body's Euler equation about a 
 box's first moment m c meets gravity less the centre's acceleration, in the joint's frame) is still
 linear in that axis's X::
 
-    y_a = X1 c1_a + X2 c2_a + X3 (Tm_a - Dm_a alpha_a')
+    y_a = X1 c1_a + X2 c2_a + X3 (Tm_a - Dm_a alpha_a') + q1_a c4_a + q2_a c5_a
 
-    s = R_a^T (a_O + g z_world) / g       what an accelerometer at the centre reads, per g, in the joint's frame
+    s = R_a^T (a_O + g z_world) / g    what an accelerometer at the centre reads, per g, in the joint's frame
     roll  (the box frame B):   c1 = s_y, c2 = s_z,  y = d/dt omega_B,x   (the box gyro's x)
     pitch (the outer frame O): c1 = -s_x, c2 = s_z, y = d/dt omega_O,y = d/dt (omega_P,y + alpha_p')
+    c4, c5: minus the coefficients of the box's products of inertia (K_xy, K_xz for roll; K_xy, K_yz
+    for pitch) in the joint's Euler equation, q = K / J: the unknowns :data:`PRODUCT_SPREAD` admits
 
 with the centre's acceleration in the robot's frame P from the robot's body rates omega_P (its
 IMU) and their rates, a_O = omega_P' x (0, 0, h) + omega_P x (omega_P x (0, 0, h)), turned into the
 joint's frame by the encoders (R_PO = Ry(alpha_p), R_PB = Ry(alpha_p) Rx(alpha_r)), and gravity's
 direction in the box frame from the box IMU's pitch and roll. With the other rotation still it is
-the one-axis model exactly. What it leaves out is the inertia the X do not carry: the box's other
-moments and products (omega x I omega and the products times the other axes' accelerations).
-``tests/test_pair.py`` proves c1, c2 and y equal to the coupled model's Lagrangian coefficients
-(:mod:`design.model.coupled`, derived with CasADi) of the joint's first moments and moment.
+the one-axis model exactly. What it leaves out is the inertia neither the X nor q carry: the box's
+other moments and the frames' (omega x I omega). ``tests/test_pair.py`` proves every column equal
+to the coupled model's Lagrangian coefficients (:mod:`design.model.coupled`, derived with CasADi)
+of the joint's first moments, moment and products, to 1e-12.
 
 The estimator runs the identifying estimator's filtered form (:mod:`.identifier`): the same
 second-order low-pass on both sides, the measured y from the filtered rate's difference, the
@@ -42,13 +44,16 @@ torque         N m        (pitch, roll) motor torques that acted, where measured
                           from the commands through ``plant.torque_lag``, as the one-axis runtime)
 ============== ========== =====================================================================
 
-A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite teaches the
-estimators nothing (and restarts their filters); a non-finite theta or theta_dot of an axis holds
-that axis's torque, as the one-axis controller does.
+A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite, or beyond what a
+sensor can read (a rate beyond :data:`RATE_FULL_SCALE`, an angle beyond pi), teaches both axes'
+estimators nothing and restarts their filters (they learn again after the warm-up, 5 filter time
+constants: so one dead sensor of either axis stops both from learning, the gains held as they are);
+a non-finite theta or theta_dot of an axis holds that axis's torque, as the one-axis controller does.
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -61,8 +66,8 @@ from .pid import PidState, pid_update
 from .schedule import GainSchedule
 from .smoothing import smooth
 
-__all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "pair_regressor", "PairState", "pair_start", "pair_update",
-           "pair_estimate", "GimbalController"]
+__all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "RATE_FULL_SCALE", "pair_regressor", "PairState", "pair_start",
+           "pair_update", "pair_estimate", "GimbalController"]
 
 N_PAIR = 5
 """Unknowns of each axis's pair estimator: X1, X2, X3 and two products of inertia of the box about
@@ -73,11 +78,13 @@ PRODUCT_SPREAD = {"pitch": 0.0, "roll": 0.1}
 Roll's row sees the products of an offset luggage (K_xz = -m c_x c_z reaches half of J_roll on
 the Monte Carlo's lightest offset boxes), pitch's barely: 0 leaves pitch's products out (their
 columns then carry no weight), which the coupled runs measured better than estimating them."""
+RATE_FULL_SCALE = 35.0
+"""rad/s (2000 deg/s, a MEMS gyro's largest range): a rate beyond it is no reading of a gimbal on a
+robot, and a sample with one (or an angle beyond pi) teaches the estimators nothing; without it one
+finite spike (a gyro's 1e6 rad/s) left roll's X3 at 40 times the box's for good."""
 PAIR_RATES = 6
 """Rates whose filtered derivatives the pair form takes: the axis's own (y), the robot's x and y,
 the box gyro's x and y, the box's yaw rate (from the robot's rates and the encoders)."""
-N_BASES = N_PAIR - 1
-"""Regressor columns built from the sensors (c3, the torque's, aside)."""
 
 
 def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, gyro_x, gyro_y, wx, wy, wz, k, ops=FLOAT):
@@ -307,6 +314,10 @@ class GimbalController:
         ok = fin(wx) & fin(wy) & fin(wz)
         for v in th + om + al + ad:
             ok = ok & fin(v)
+        for v in (wx, wy, wz) + om + ad:  # physically possible readings only (RATE_FULL_SCALE)
+            ok = ok & (abs(v) <= RATE_FULL_SCALE)
+        for v in th + al:
+            ok = ok & (abs(v) <= math.pi)
         safe = lambda v: ops.where(ok, v, 0.0)  # noqa: E731
         reg = pair_regressor(*(safe(v) for v in th + al), safe(ad[0]), safe(om[1]), safe(om[0]), safe(wx), safe(wy),
                              safe(wz), self.k, ops)

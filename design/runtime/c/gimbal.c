@@ -811,13 +811,25 @@ static void pair_estimator_reset(gimbal_pair_estimator *s)
 
 static const gimbal_pair refused_pair;
 
+/* whether the schedule is the named axis's (its "axis" string) */
+static bool is_axis(const gimbal_schedule *s, const char *name)
+{
+    size_t i = 0;
+    if (s == NULL || s->axis == NULL)
+        return false;
+    while (name[i] != '\0' && s->axis[i] == name[i])
+        i++;
+    return name[i] == '\0' && s->axis[i] == '\0';
+}
+
 int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_schedule *roll,
                      gimbal_real sample_time)
 {
     if (p == NULL)
         return -1;
     *p = refused_pair;
-    if (gimbal_controller_init(&p->axis[0], pitch, sample_time) != 0
+    if (!is_axis(pitch, "pitch") || !is_axis(roll, "roll")
+        || gimbal_controller_init(&p->axis[0], pitch, sample_time) != 0
         || gimbal_controller_init(&p->axis[1], roll, sample_time) != 0
         || !(pitch->plant.pivot_height == roll->plant.pivot_height && pitch->plant.gravity == roll->plant.gravity)) {
         *p = refused_pair;
@@ -858,6 +870,13 @@ void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real 
     for (i = 0; i < 2; i++)
         ok = ok && isfinite(in->theta[i]) && isfinite(in->theta_dot[i]) && isfinite(in->alpha[i])
              && isfinite(in->alpha_dot[i]);
+    for (i = 0; i < 3; i++)   /* physically possible readings only (pair.RATE_FULL_SCALE) */
+        ok = ok && FABS(in->robot_rate[i]) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE);
+    for (i = 0; i < 2; i++)
+        ok = ok && FABS(in->theta_dot[i]) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE)
+             && FABS(in->alpha_dot[i]) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE);
+    for (i = 0; i < 2; i++)
+        ok = ok && FABS(in->theta[i]) <= GIMBAL_REAL(GIMBAL_PI) && FABS(in->alpha[i]) <= GIMBAL_REAL(GIMBAL_PI);
     reg_in[0] = in->theta[0];
     reg_in[1] = in->theta[1];
     reg_in[2] = in->alpha[0];

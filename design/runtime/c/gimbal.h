@@ -249,8 +249,9 @@ typedef struct {
     gimbal_real alpha_dot;      /* rad/s, encoder rate: the box against the robot, theta' - phi' */
     gimbal_real torque;         /* N m, motor torque that acted over the last period, where measured;
                                  * NaN: the commands through plant.torque_lag (T += (1 - exp(-dt/lag))
-                                 * (last command - T) per period, from 0), what a gimbal that knows
-                                 * only its commanded current has */
+                                 * (last command - T) per period, from 0 at init or from the last
+                                 * measured torque), what a gimbal that knows only its commanded
+                                 * current has */
     gimbal_real alpha;          /* rad, encoder angle theta - phi; NaN: integrated from alpha_dot,
                                  * 0 relative to theta at start (the robot level then) */
     gimbal_real platform_accel; /* rad/s^2, the robot's angular acceleration phi'' from its own IMU;
@@ -347,6 +348,8 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
  */
 
 #define GIMBAL_PAIR_N 5         /* unknowns per axis: X1, X2, X3 and two products of inertia / J */
+#define GIMBAL_RATE_FULL_SCALE 35.0   /* rad/s: a rate beyond it is no reading (pair.RATE_FULL_SCALE) */
+#define GIMBAL_PI 3.141592653589793   /* an angle beyond it is no reading */
 #define GIMBAL_PAIR_RATES 6     /* rates whose filtered derivatives the pair form takes */
 
 /* The sensors of both axes at one sample, SI; any non-finite value reads as not given. */
@@ -372,7 +375,10 @@ typedef struct {
 
 /* The controller of both axes: each axis's gimbal_controller (its schedule, constants, smoothing,
  * gains, PID and torque model; read axis[0] (pitch) and axis[1] (roll) as after
- * gimbal_controller_step) with the pair estimator in place of the one-axis one. */
+ * gimbal_controller_step, but never step or reset them directly: their one-axis estimator is not
+ * the pair's) with the pair estimator in place of the one-axis one. Some 2.2 KB of stack per
+ * gimbal_pair_step (x86-64 gcc -O2, double; 1.7 KB in float) and some 520 double operations with
+ * 10 square roots (the information matrices are double in both builds). */
 typedef struct {
     gimbal_controller axis[2];
     gimbal_pair_estimator est[2];
@@ -381,9 +387,10 @@ typedef struct {
     bool enabled;                       /* false after an init that returned -1: commands 0 N m */
 } gimbal_pair;
 
-/* The pair for the pitch and roll schedules (the same pivot_height and gravity) at `sample_time`;
- * 0, or -1 (the pair then commands 0 N m) where gimbal_controller_init refuses either schedule or
- * the two do not turn about one gimbal centre. */
+/* The pair for the pitch and roll schedules (in this order: their axis strings are checked; the same
+ * pivot_height and gravity) at `sample_time`; 0, or -1 (the pair then commands 0 N m) for a NULL
+ * pointer, schedules swapped or of one axis, one gimbal_controller_init refuses, or two that do not
+ * turn about one gimbal centre. */
 int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_schedule *roll,
                      gimbal_real sample_time);
 
@@ -391,9 +398,12 @@ int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_
 void gimbal_pair_reset(gimbal_pair *p);
 
 /* One period of both axes: the sensors in, the torque commands (pitch, roll) out (N m, finite,
- * each within its torque limit). A sample with any of theta, theta_dot, alpha, alpha_dot or
- * robot_rate not finite teaches the estimators nothing; a non-finite theta or theta_dot of an
- * axis holds that axis's command (held_samples). */
+ * each within its own torque limit; 0 and 0 for a NULL pointer or a refused pair; nothing written
+ * for out NULL). A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite
+ * or beyond what a sensor reads (a rate beyond GIMBAL_RATE_FULL_SCALE, an angle beyond pi) teaches
+ * both estimators nothing and restarts their filters: they learn again after the warm-up (5
+ * filter time constants), so one dead sensor stops both from learning while the gains hold; a
+ * non-finite theta or theta_dot of an axis holds that axis's command (its held_samples). */
 void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real out[2]);
 
 #ifdef __cplusplus
