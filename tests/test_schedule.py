@@ -72,6 +72,8 @@ STRUCTURAL = [
     ("domain.x2_points", _pop("domain", "x2_points")),
     ("plant.torque_limit", _set(0.0, "plant", "torque_limit")),
     ("plant.damping", _pop("plant", "damping")),
+    ("plant.torque_lag", _pop("plant", "torque_lag")),                       # required from version 5 on
+    ("plant.torque_lag", _set(-0.01, "plant", "torque_lag")),
     ("estimator.weights.w1", _set([1.2], "estimator", "weights", "w1")),
     ("estimator.smoothing_time_constant", _pop("estimator", "smoothing_time_constant")),
     ("controller", _pop("controller")),
@@ -277,3 +279,16 @@ def test_motion_limits_only_in_version_4_and_absent_is_a_clear_error():
     schedule = GainSchedule(doc)   # a version-3 file still loads, without limits
     with pytest.raises(NoMotionLimits, match="no motion_limits"):
         schedule.motion_limit(0.0, 8.0)
+
+
+def test_torque_lag_from_version_5_and_zero_before():
+    """A version-4 document has no torque lag: it reads as 0 (the controller then models the torque
+    as the last command, as before); version 5 carries it (surfaces/<axis>.json: 10 ms)."""
+    import copy
+
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    assert GainSchedule(doc).torque_lag == 0.01
+    old = copy.deepcopy(doc)
+    old["schema"] = "gimbal-gain-surface/4"
+    old["plant"].pop("torque_lag")
+    assert GainSchedule(old).torque_lag == 0.0
