@@ -211,9 +211,10 @@ def _result() -> coupled_result.CoupledResult:
     """A small stand-in result (the real one simulates for minutes)."""
     fig = {"overshoot_deg": 1.1, "settling_s": 1.0, "ise": 3.2e-4, "left_band": True, "settled": True,
            "x3_error_end": 0.01, "x3_error_max": 0.02}
-    rows = [{"case": c, "axis": a, "sensors": s, "one_axis": fig, "coupled": {**fig, "ise": 3.6e-4}, "ise_ratio": 1.125,
-             "inside": True, "ise_ok": False} for s in ("exact", "noisy") for c in ("empty",
-                                                                                    "5kg") for a in coupled_model.AXES]
+    coupled = {**fig, "ise": 3.6e-4, "x3_error_end": 0.2}
+    rows = [{"case": c, "axis": a, "sensors": s, "one_axis": fig, "coupled": coupled, "ise_ratio": 1.125, "inside": True,
+             "ise_ok": False, "x3_error_end_one_axis_estimator": -0.3}
+            for s in ("exact", "noisy") for c in ("empty", "5kg") for a in coupled_model.AXES]
     dec = [{"case": c, "axis": a, "ise_ratio": 1.125, "parts": {"geometry": 0.05, "estimation": 0.01, "pivot": 0.06,
                                                                  "rest": 0.005}, "own_platform_ratio": 1.0,
             "x3_error_end": {"one_axis": 0.001, "coupled": 0.2, "coupled_without_pivot": 0.01},
@@ -273,7 +274,8 @@ def test_coupled_page_and_table(tmp_path):
     assert "where the excess comes from" in reader.pages[1].extract_text()
     assert reader.pages[2].extract_text() == text  # the result and its JSON give the same page
     table = r.table()
-    assert table.count("\n5kg") == 4 and "pivot" in table and "+20 %" in table
+    # the pair estimator's X3 error beside the one-axis estimators' on the same gimbal
+    assert table.count("\n5kg") == 4 and "pivot" in table and "+20.0 %" in table and "-30.0 %" in table
 
 
 def test_the_command_writes_and_prints_the_study(tmp_path, monkeypatch, capsys):
