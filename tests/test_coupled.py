@@ -212,8 +212,8 @@ def _result() -> coupled_result.CoupledResult:
     fig = {"overshoot_deg": 1.1, "settling_s": 1.0, "ise": 3.2e-4, "left_band": True, "settled": True,
            "x3_error_end": 0.01, "x3_error_max": 0.02}
     coupled = {**fig, "ise": 3.6e-4, "x3_error_end": 0.2}
-    rows = [{"case": c, "axis": a, "sensors": s, "one_axis": fig, "coupled": coupled, "ise_ratio": 1.125, "inside": True,
-             "ise_ok": False, "x3_error_end_one_axis_estimator": -0.3}
+    rows = [{"case": c, "axis": a, "sensors": s, "one_axis": fig, "coupled": coupled, "ise_ratio": 1.125,
+             "inside": True, "ise_ok": False, "x3_error_end_one_axis_estimator": -0.3}
             for s in ("exact", "noisy") for c in ("empty", "5kg") for a in coupled_model.AXES]
     dec = [{"case": c, "axis": a, "ise_ratio": 1.125, "parts": {"geometry": 0.05, "estimation": 0.01, "pivot": 0.06,
                                                                  "rest": 0.005}, "own_platform_ratio": 1.0,
