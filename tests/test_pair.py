@@ -10,22 +10,12 @@ import pytest
 from design.config import load_axis
 from design.config.coupled import load_coupled
 from design.model.bodies import montecarlo_boxes
-from design.model.coupled import coupled_plant
+from design.model.coupled import _rx, _ry, coupled_plant
 from design.model.plant import GRAVITY
 from design.runtime import GainSchedule
 from design.runtime.pair import GimbalController, pair_regressor
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _rx(a):
-    c, s = ca.cos(a), ca.sin(a)
-    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
-
-
-def _ry(a):
-    c, s = ca.cos(a), ca.sin(a)
-    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
 
 
 def _kinematics():

@@ -238,17 +238,21 @@ class CLibrary:
 
 
 @functools.lru_cache(maxsize=None)
-def _library(text: str, float32: bool) -> CLibrary:
+def _library(documents: tuple, float32: bool) -> CLibrary:
+    """The C runtime built with the schedules ``documents`` ((C name, JSON text), ...), once per
+    documents, precision and process."""
     with tempfile.TemporaryDirectory(prefix="gimbal-c-") as folder:
-        header = Path(folder) / "schedule.h"
-        header.write_text(header_text(text, "<document>", name="document"))
-        return CLibrary(build({"document": header}, Path(folder), float32), ["document"], float32)
+        headers = {}
+        for name, text in documents:
+            headers[name] = Path(folder) / f"{name}.h"
+            headers[name].write_text(header_text(text, "<document>", name=name))
+        return CLibrary(build(headers, Path(folder), float32), list(headers), float32)
 
 
 def library_for(schedule, float32: bool = False) -> tuple[CLibrary, str]:
     """(library, schedule name) of the C runtime built for a :class:`GainSchedule`'s document
     (built once per document, precision and process)."""
-    return _library(json.dumps(schedule.document, sort_keys=True), float32), "document"
+    return _library((("document", json.dumps(schedule.document, sort_keys=True)),), float32), "document"
 
 
 def _opened(schedule, float32, library, name):
@@ -371,16 +375,6 @@ class CBatchController:
         return self.output
 
 
-@functools.lru_cache(maxsize=None)
-def _pair_library(texts: tuple, float32: bool) -> CLibrary:
-    with tempfile.TemporaryDirectory(prefix="gimbal-c-") as folder:
-        headers = {}
-        for name, text in zip(("pitch", "roll"), texts):
-            headers[name] = Path(folder) / f"{name}.h"
-            headers[name].write_text(header_text(text, "<document>", name=name))
-        return CLibrary(build(headers, Path(folder), float32), list(headers), float32)
-
-
 class CPairController:
     """``n`` C pair controllers (``gimbal_pair``) with :class:`design.runtime.pair.GimbalController`'s
     batch interface: ``step`` on arrays (2, n) per axis quantity, ``x_filtered`` per axis (3, n) read
@@ -390,8 +384,8 @@ class CPairController:
         if isinstance(schedules, dict):
             schedules = [schedules["pitch"], schedules["roll"]]
         self.schedules, self.n, self.dt = list(schedules), int(n), float(sample_time)
-        texts = tuple(json.dumps(s.document, sort_keys=True) for s in self.schedules)
-        self.library = lib = _pair_library(texts, float32)
+        self.library = lib = _library(tuple((name, json.dumps(s.document, sort_keys=True))
+                                            for name, s in zip(("pitch", "roll"), self.schedules)), float32)
         size, in_size, *axis = (lib.lib.gimbal_py_pair_layout(k) for k in range(4))
         if in_size != sum(k for _, k in PAIR_INPUTS) * lib.dtype.itemsize:
             raise CompilerError(f"gimbal_pair_inputs is not {PAIR_INPUTS} ({in_size} bytes)")
