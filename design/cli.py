@@ -8,7 +8,9 @@ SIGTERM), with one line per problem and no traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 from .runtime.contract import AXES
@@ -18,6 +20,68 @@ __all__ = ["main"]
 
 class UsageError(Exception):
     """The command line asks for something that cannot be done (exit 2)."""
+
+
+def _count(text: str) -> int:
+    """An argument that counts something: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def _jobs(text: str) -> int:
+    """--jobs: a number of workers >= 1, or -1 for every core (joblib's convention)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1 and value != -1:
+        raise argparse.ArgumentTypeError(f"expected a number of workers >= 1 or -1 (every core), got {text!r}")
+    return value
+
+
+SEED_MAX = 2**32 - 1
+
+
+def _seed(text: str) -> int:
+    """--seed: an integer in [0, 2**32 - 1] (numpy's seed range)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, {SEED_MAX}], got {text!r}")
+    return value
+
+
+def _writable(path: str, folder: bool) -> Path:
+    """``path`` as an output the command can write, checked before any work (a study that finds
+    out at its end loses its results): a folder that exists or can be made, or a file whose
+    folder exists and is writable and that is not a folder or a dangling link."""
+    p = Path(path)
+    if folder:
+        if p.exists() and not p.is_dir():
+            raise UsageError(f"--out {path}: not a folder")
+        probe = next((q for q in (p, *p.parents) if q.exists()), Path("."))
+    else:
+        if p.is_dir():
+            raise UsageError(f"--out {path}: is a folder, expected a file")
+        if p.is_symlink() and not p.exists():
+            raise UsageError(f"--out {path}: a link to nothing")
+        if not p.parent.is_dir():
+            raise UsageError(f"--out {path}: no folder {p.parent}")
+        probe = p.parent
+    try:  # the one sure test: write a file there (permissions, read-only mounts, /proc)
+        fd, tmp = tempfile.mkstemp(dir=probe, prefix=".write-test.")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise UsageError(f"--out {path}: {probe} cannot be written ({exc.strerror})") from None
+    return p
 
 
 def _dask_client(args):
@@ -38,10 +102,11 @@ def _cmd_surfaces(args) -> int:
     from .fit.pipeline import run_surfaces
     from .tuning.sweep import DEFAULT_CACHE
 
+    out = _writable(args.out, folder=True)
     cfgs = [load_axis(a) for a in args.axis]  # every configuration is checked before any solve
     client = _dask_client(args)
     try:
-        run_surfaces(cfgs, Path(args.out), n_jobs=args.jobs, backend=args.backend,
+        run_surfaces(cfgs, out, n_jobs=args.jobs, backend=args.backend,
                      cache=None if args.no_cache else Path(args.cache or DEFAULT_CACHE),
                      allow_failures=args.allow_failures)
     finally:
@@ -54,17 +119,26 @@ def _cmd_paper(args) -> int:
     from .config import load_axis
     from .fit.paper import write_paper_surfaces
 
+    out = _writable(args.out, folder=True)
     for axis in args.axis:
-        path = write_paper_surfaces(load_axis(axis), Path(args.out))
+        path = write_paper_surfaces(load_axis(axis), out)
         print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
 def _cmd_export_c(args) -> int:
-    from .firmware.headers import write_header
+    from .atomic import atomic_write_text
+    from .firmware.headers import plan_headers
 
-    for path in args.files:
-        print(f"wrote {write_header(path, None if args.out is None else Path(args.out))}", file=sys.stderr)
+    # every file read and checked, and no two writing one header, before anything is written
+    planned, problems = plan_headers(args.files, None if args.out is None else Path(args.out))
+    for p in problems:
+        print(f"error: {p}", file=sys.stderr)
+    if problems:
+        return 2
+    for target, text in planned:
+        atomic_write_text(target, text)
+        print(f"wrote {target}", file=sys.stderr)
     return 0
 
 
@@ -83,22 +157,24 @@ def _cmd_check(args) -> int:
 def _cmd_report(args) -> int:
     from .pages.review import review
 
-    review(tuple(args.axis), Path(args.surfaces), Path(args.out), args.reproduction, args.density, args.jobs)
+    out = _writable(args.out, folder=True)
+    review(tuple(args.axis), Path(args.surfaces), out, args.reproduction, args.density, args.jobs)
     return 0
 
 
 def _cmd_bench(args) -> int:
     from . import bench
 
-    return bench.main(Path(args.out), n_jobs=args.jobs, only=args.only)
+    return bench.main(_writable(args.out, folder=False), n_jobs=args.jobs, only=args.only)
 
 
 def _cmd_montecarlo(args) -> int:
     from .studies import montecarlo
 
+    out = _writable(args.out, folder=False)
     client = _dask_client(args)
     try:
-        return montecarlo.main(Path(args.out), runs=args.runs, seed=args.seed, n_jobs=args.jobs, axes=tuple(args.axis),
+        return montecarlo.main(out, runs=args.runs, seed=args.seed, n_jobs=args.jobs, axes=tuple(args.axis),
                                backend=args.backend)
     finally:
         if client is not None:
@@ -108,7 +184,7 @@ def _cmd_montecarlo(args) -> int:
 def _cmd_coupled(args) -> int:
     from .studies import coupled
 
-    return coupled.main(Path(args.out), runs=args.runs, seed=args.seed, n_jobs=args.jobs,
+    return coupled.main(_writable(args.out, folder=False), runs=args.runs, seed=args.seed, n_jobs=args.jobs,
                         montecarlo=not args.no_montecarlo)
 
 
@@ -126,7 +202,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--axis", nargs="+", default=list(AXES),
                    help="axis names or TOML paths (default: pitch roll)")
     p.add_argument("--out", default="surfaces", help="output folder (default: surfaces)")
-    p.add_argument("--jobs", type=int, default=-1, help="parallel workers (default: all cores)")
+    p.add_argument("--jobs", type=_jobs, default=-1, help="parallel workers (default: all cores)")
     p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"])
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.add_argument("--cache", help="per-point cache folder (default: .cache/points)")
@@ -155,32 +231,32 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--reproduction", action="store_true", help="also reports/reproduction.pdf")
     p.add_argument("--surfaces", default="surfaces")
     p.add_argument("--out", default="reports")
-    p.add_argument("--density", type=int, default=2, help="validation grid: this many times denser in X2 and X3")
-    p.add_argument("--jobs", type=int, default=-1)
+    p.add_argument("--density", type=_count, default=2, help="validation grid: this many times denser in X2 and X3")
+    p.add_argument("--jobs", type=_jobs, default=-1)
     p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("bench", help="benchmarks: per-point solve against SciPy, sweep scaling, runtime")
     p.add_argument("--out", default="reports/bench.json")
     p.add_argument("--only", choices=["surfaces"], help="only the cold `surfaces` stage, its figures updated in --out")
-    p.add_argument("--jobs", type=int, default=-1)
+    p.add_argument("--jobs", type=_jobs, default=-1)
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("montecarlo", help="Monte Carlo of the whole chain over random luggage")
     p.add_argument("--axis", nargs="+", default=list(AXES))
-    p.add_argument("--runs", type=int, help="boxes per axis (default: the configuration's [montecarlo] runs)")
-    p.add_argument("--seed", type=int, help="(default: the configuration's [montecarlo] seed)")
+    p.add_argument("--runs", type=_count, help="boxes per axis (default: the configuration's [montecarlo] runs)")
+    p.add_argument("--seed", type=_seed, help="(default: the configuration's [montecarlo] seed)")
     p.add_argument("--out", default="reports/montecarlo.json")
-    p.add_argument("--jobs", type=int, default=-1)
+    p.add_argument("--jobs", type=_jobs, default=-1)
     p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"])
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.set_defaults(func=_cmd_montecarlo)
 
     p = sub.add_parser("coupled", help="both axes on a coupled 2-DOF gimbal model against the one-axis plants")
-    p.add_argument("--runs", type=int, help="Monte Carlo boxes (default: the configuration's [montecarlo] runs)")
-    p.add_argument("--seed", type=int, help="(default: the configuration's [montecarlo] seed)")
+    p.add_argument("--runs", type=_count, help="Monte Carlo boxes (default: the configuration's [montecarlo] runs)")
+    p.add_argument("--seed", type=_seed, help="(default: the configuration's [montecarlo] seed)")
     p.add_argument("--no-montecarlo", action="store_true", help="Table 2 and its decomposition only")
     p.add_argument("--out", default="reports/coupled.json")
-    p.add_argument("--jobs", type=int, default=-1)
+    p.add_argument("--jobs", type=_jobs, default=-1)
     p.set_defaults(func=_cmd_coupled)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")

@@ -1,6 +1,7 @@
 """Bad configuration stops before any solve, with a message that names the key."""
 
 import copy
+import os
 import subprocess
 import sys
 import tomllib
@@ -35,6 +36,15 @@ def _data(axis="pitch"):
     (lambda d: d["objective"].update(max_sensitivity=[2.0, 2.0, 0.8, 2.0, 2.0, 2.0]), "objective.max_sensitivity[2]"),
     (lambda d: d["cases"]["5kg"].update(inertia=0.0), "cases.5kg.inertia"),
     (lambda d: d["physical"].update(empty_cp=-0.5), "physical"),
+    # sizes and ranges no real design has: refused before any work, naming the key
+    (lambda d: d["grid"].update(x3=[10.32, 9.699, 9.699, 8.190, 7.236, 6.215]), "grid.x3[2]"),  # a level twice
+    (lambda d: d["grid"].update(x2_points=10**9), "grid.x2_points"),
+    (lambda d: d["scenario"].update(step=1e-9), "scenario.step"),
+    (lambda d: d["objective"].update(frequency_points=10**8), "objective.frequency_points"),
+    (lambda d: d["scenario"].update(tilt_deg=1e308), "scenario.tilt_deg"),
+    (lambda d: d["stairs"].update(tilt_deg=-1e308), "stairs.tilt_deg"),
+    (lambda d: d["gains"]["kp"].update(typical=500.0), "gains.kp.typical"),  # bounds [0.1, 50]
+    (lambda d: d["physical"].update(luggage_mass=[0.0, 2.0, 1.0, 3.0, 4.0, 5.0]), "physical.luggage_mass[2]"),
 ])
 def test_bad_configuration_names_the_key(mutate, key):
     data = copy.deepcopy(_data())
@@ -101,3 +111,55 @@ def test_dense_config_carries_the_per_level_ms_bound():
     assert dense.objective.max_sensitivity[::2] == pytest.approx(cfg.objective.max_sensitivity)
     for x3 in np.linspace(min(cfg.grid.x3), max(cfg.grid.x3), 23):
         assert dense.max_sensitivity_at(x3) == pytest.approx(cfg.max_sensitivity_at(x3))
+
+
+@pytest.mark.parametrize("content, says", [
+    (b"axis = \"pitch\xff\"\n", "not UTF-8 text"),
+    (b"[grid\n", "not valid TOML"),
+    (None, "a folder, expected a configuration file"),
+])
+def test_unreadable_configuration_is_one_line_exit_2(tmp_path, content, says):
+    """A configuration that is not UTF-8, not TOML or a folder: one line naming it, exit 2, no
+    traceback, before any work."""
+    path = tmp_path / "axis.toml"
+    if content is None:
+        path.mkdir()
+    else:
+        path.write_bytes(content)
+    run = subprocess.run([sys.executable, "-m", "design", "montecarlo", "--axis", str(path), "--runs", "1",
+                          "--out", str(tmp_path / "mc.json")], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.strip().splitlines() == [f"configuration error: {path}: " + run.stderr.split(": ", 2)[2].strip()]
+    assert says in run.stderr and "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["montecarlo", "--runs", "0"], "argument --runs: expected an integer >= 1, got '0'"),
+    (["montecarlo", "--runs", "-3"], "argument --runs: expected an integer >= 1, got '-3'"),
+    (["montecarlo", "--jobs", "0"], "argument --jobs: expected a number of workers >= 1 or -1"),
+    (["coupled", "--seed", "-1"], "argument --seed: expected an integer in [0, 4294967295], got '-1'"),
+    (["report", "--density", "0"], "argument --density: expected an integer >= 1"),
+    (["montecarlo", "--out", "{tmp}"], "is a folder, expected a file"),
+    (["montecarlo", "--out", "{tmp}/no/such/folder/mc.json"], "no folder"),
+    (["coupled", "--out", "{tmp}/dangling.json"], "a link to nothing"),
+    (["coupled", "--out", "{tmp}/file/mc.json"], "no folder"),
+    (["surfaces", "--out", "{tmp}/file"], "not a folder"),
+])
+def test_bad_arguments_are_refused_before_any_work(tmp_path, argv, says):
+    """Counts, workers, seeds and outputs are checked before the work starts (a study that found
+    out at its end would lose its results): one line, exit 2."""
+    (tmp_path / "dangling.json").symlink_to(tmp_path / "nothing")
+    (tmp_path / "file").write_text("")
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    run = subprocess.run([sys.executable, "-m", "design", *argv], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2, run.stderr
+    assert says in run.stderr and "Traceback" not in run.stderr
+    assert run.stderr.strip().splitlines()[-1].count("error") == 1
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs Linux's /proc, a folder no one can write a file in")
+def test_an_output_folder_that_cannot_be_written_is_refused_first(tmp_path):
+    """Writability is tried, not guessed from permission bits (root passes every os.access)."""
+    run = subprocess.run([sys.executable, "-m", "design", "coupled", "--out", "/proc/coupled.json"],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and "/proc cannot be written" in run.stderr, run.stderr

@@ -151,3 +151,25 @@ def test_version_2_documents_still_load_and_mean_x3():
     old["gains"]["ki"] = {"model": "lut", "values": [[1.0, 1.0]] * 6}
     with pytest.raises(ValueError, match="gains.ki"):  # a table is version 3's
         GainSchedule(old)
+
+
+def test_equal_scores_rank_by_simplicity_whatever_the_noise_or_the_order():
+    """poly24 and poly34 of a gain even in X2 fit the same surface: their scores differ by
+    rounding noise only, which may straddle any rounding boundary (0.2286 + 5e-7 +- 1e-15 to 6
+    digits is 0.228601 or 0.2286). The simpler model ranks first whatever the noise's sign and
+    the order the candidates came in; a real difference (1e-4) still decides."""
+    from design.fit.selection import _ranked
+
+    base = 0.22860050000000000
+    for noise in (-1e-15, 0.0, 1e-15):
+        rows = [{"model": "poly34", "coordinate": "x3", "lolo_rms": base + noise},
+                {"model": "poly24", "coordinate": "x3", "lolo_rms": base - noise},
+                {"model": "lut", "coordinate": "x3", "lolo_rms": base}]
+        for order in (rows, rows[::-1]):
+            assert [r["model"] for r in _ranked(order, lambda r: (r["lolo_rms"],))] == ["poly24", "poly34", "lut"]
+    rows = [{"model": "poly34", "coordinate": "x3", "lolo_rms": 0.2285}, {"model": "poly24", "coordinate": "x3",
+                                                                         "lolo_rms": 0.2286}]
+    assert [r["model"] for r in _ranked(rows, lambda r: (r["lolo_rms"],))] == ["poly34", "poly24"]
+    inf = [{"model": "poly24", "coordinate": "x3", "s": float("inf")},
+           {"model": "poly34", "coordinate": "x3", "s": 1.0}]
+    assert [r["model"] for r in _ranked(inf, lambda r: (r["s"],))] == ["poly34", "poly24"]

@@ -99,9 +99,19 @@ def number(value, key: str, *, positive=False, nonneg=False) -> float:
     return float(value)
 
 
-def integer(value, key: str, minimum: int) -> None:
+def integer(value, key: str, minimum: int, maximum: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ConfigError(f"{key}: must be an integer >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise ConfigError(f"{key}: must be an integer <= {maximum}, got {value!r}")
+
+
+# Sizes no real design reaches, refused before any work: each multiplies memory or solve time.
+X2_POINTS_MAX = 1001         # the paper's grid has 41 X2 values per level; 1001 is 25 times denser
+LEVELS_MAX = 100             # luggage levels (the paper's 6); the sweep solves levels * x2_points points
+FREQUENCY_POINTS_MAX = 10_000  # the Ms evaluation's grid (120 in the design), per solve
+SIMULATION_STEPS_MAX = 1_000_000  # RK4 steps of one design simulation (the design's: 2.7 s / 2 ms = 1350)
+TILT_MAX_DEG = 60.0          # a robot's tilt, a stair's slope: a gimbal's range, not a number's
 
 
 def _levels(values, key: str, levels: int, **checks) -> None:
@@ -117,9 +127,15 @@ def _check_grid(g: Grid) -> None:
         raise ConfigError(f"grid.x3: needs at least two levels, got {len(g.x3)}")
     if len(g.x2_halfwidth) != len(g.x3):
         raise ConfigError(f"grid.x2_halfwidth: {len(g.x2_halfwidth)} values for {len(g.x3)} levels of grid.x3")
+    if len(g.x3) > LEVELS_MAX:
+        raise ConfigError(f"grid.x3: at most {LEVELS_MAX} levels, got {len(g.x3)}")
     _levels(g.x3, "grid.x3", len(g.x3), positive=True)
+    for k in range(1, len(g.x3)):  # the empty box first, each level's luggage heavier: more inertia, less X3
+        if not g.x3[k] < g.x3[k - 1]:
+            raise ConfigError(f"grid.x3[{k}]: levels must decrease strictly (more luggage, more inertia), got "
+                              f"{g.x3[k]!r} after {g.x3[k - 1]!r}")
     _levels(g.x2_halfwidth, "grid.x2_halfwidth", len(g.x3), positive=True)
-    integer(g.x2_points, "grid.x2_points", 2)
+    integer(g.x2_points, "grid.x2_points", 2, X2_POINTS_MAX)
 
 
 def _per_level(value, key: str, levels: int) -> tuple[tuple[str, Any], ...]:
@@ -137,6 +153,10 @@ def _check_physical(ph: Physical, g: Grid) -> None:
     for key, v in _per_level(ph.luggage_cg_depth, "physical.luggage_cg_depth", len(g.x3)):
         number(v, key)
     _levels(ph.luggage_mass, "physical.luggage_mass", len(g.x3), nonneg=True)
+    for k in range(1, len(ph.luggage_mass)):
+        if not ph.luggage_mass[k] > ph.luggage_mass[k - 1]:
+            raise ConfigError(f"physical.luggage_mass[{k}]: must increase strictly level by level (the levels of "
+                              f"grid.x3), got {ph.luggage_mass[k]!r} after {ph.luggage_mass[k - 1]!r}")
     if np.any(ph.x1(g.x3) >= 0):
         raise ConfigError("physical: X1 must be negative at every level (centre of gravity below the axis)")
 
@@ -159,6 +179,11 @@ def _check_numbers(cfg: AxisConfig) -> None:
         raise ConfigError("scenario.duration: must be longer than start + 2 ramp + hold")
     if sc.step > sc.duration / 10:
         raise ConfigError("scenario.step: too coarse for scenario.duration")
+    if sc.duration / sc.step > SIMULATION_STEPS_MAX:
+        raise ConfigError(f"scenario.step: {sc.step!r} s makes {sc.duration / sc.step:.3g} steps of scenario.duration, "
+                          f"at most {SIMULATION_STEPS_MAX}")
+    if not abs(sc.tilt_deg) <= TILT_MAX_DEG:
+        raise ConfigError(f"scenario.tilt_deg: must be within +-{TILT_MAX_DEG:g} deg, got {sc.tilt_deg!r}")
 
 
 def _check_objective(ob: ObjectiveConfig, levels: int) -> None:
@@ -166,7 +191,7 @@ def _check_objective(ob: ObjectiveConfig, levels: int) -> None:
         key = f"objective.{f.name}"
         v = getattr(ob, f.name)
         if f.name == "frequency_points":
-            integer(v, key, 2)
+            integer(v, key, 2, FREQUENCY_POINTS_MAX)
         elif f.name == "corner_max_sensitivity":
             if number(v, key) <= 1:
                 raise ConfigError(f"{key}: must be > 1, got {v!r}")
@@ -205,6 +230,9 @@ def _check_gains(cfg: AxisConfig) -> None:
             number(b.upper, f"gains.{name}.upper", positive=True)
             if b.upper <= b.lower:
                 raise ConfigError(f"gains.{name}.upper: must be above gains.{name}.lower")
+            if not b.lower <= b.typical <= b.upper:
+                raise ConfigError(f"gains.{name}.typical: {b.typical!r} is outside [lower, upper] = "
+                                  f"[{b.lower!r}, {b.upper!r}]")
         model = cfg.surfaces[name]
         if model not in ("fixed", "auto", "lut") and not (
                 isinstance(model, str) and re.fullmatch(f"poly[0-{FIT_MAX_DEGREE}][0-{FIT_MAX_DEGREE}]", model)):
@@ -253,6 +281,9 @@ def _check_montecarlo(mc: MonteCarloConfig, st: StairsConfig) -> None:
     number(mc.change_mass, "montecarlo.change_mass", positive=True)
     for f in dataclasses.fields(st):
         number(getattr(st, f.name), f"stairs.{f.name}", positive=f.name not in ("tilt_deg", "amplitude_deg"))
+    for name in ("tilt_deg", "amplitude_deg"):
+        if not abs(getattr(st, name)) <= TILT_MAX_DEG:
+            raise ConfigError(f"stairs.{name}: must be within +-{TILT_MAX_DEG:g} deg, got {getattr(st, name)!r}")
     if 2 * st.fade > st.climb:
         raise ConfigError("stairs.fade: twice the fade must fit in stairs.climb")
 
@@ -341,12 +372,21 @@ def config_from_dict(data: dict) -> AxisConfig:
 
 def read_toml(path: Path) -> dict:
     """The parsed TOML of a configuration file; :class:`ConfigError` naming the file if it cannot be read."""
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: a folder, expected a configuration file")
     try:
-        return tomllib.loads(Path(path).read_text())
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such configuration file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {exc.start}), as TOML must be") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: nested too deep") from None
 
 
 def load_axis(axis_or_path: str | Path) -> AxisConfig:

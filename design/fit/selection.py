@@ -31,6 +31,8 @@ the largest optimum of the two neighbouring levels (``BAND``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
 
@@ -173,13 +175,10 @@ def _closed_loop(gain: str, model: str, coord: str, table: pd.DataFrame, domain:
             "grid_cost_max_pct": float(at_grid.max()), "ms_violations": violations + v_grid}
 
 
-RANK_DIGITS = 6
-"""Scores are compared to this many significant digits: two candidates that fit the same surface (poly24 and
-poly34 of a gain even in X2, whose odd terms are 0) score the same up to rounding noise, which must not decide."""
-
-
-def _ranked(value: float) -> float:
-    return float(f"{value:.{RANK_DIGITS}g}")
+RANK_TOLERANCE = 1e-6
+"""Scores this close (relative) are equal: two candidates that fit the same surface (poly24 and poly34
+of a gain even in X2, whose odd terms are 0) score the same up to rounding noise, which must not decide.
+Rounding to a number of digits would not do: noise across a rounding boundary still decides."""
 
 
 def _simpler(row: dict) -> tuple:
@@ -189,13 +188,29 @@ def _simpler(row: dict) -> tuple:
     return (terms, row["model"], row["coordinate"])
 
 
+def _ranked(rows: list[dict], score) -> list[dict]:
+    """``rows`` best first by ``score(row)`` (a tuple compared element by element), a run of rows
+    whose scores are equal to :data:`RANK_TOLERANCE` of the run's best ordered by :func:`_simpler`:
+    the order depends on the values, never on the order the rows came in."""
+    def close(a: tuple, b: tuple) -> bool:
+        return all(x == y or (math.isfinite(x - y) and abs(x - y) <= RANK_TOLERANCE * max(abs(x), abs(y)))
+                   for x, y in zip(a, b))
+
+    runs: list[list[dict]] = []
+    for r in sorted(rows, key=lambda r: (score(r), *_simpler(r))):
+        if runs and close(score(runs[-1][0]), score(r)):
+            runs[-1].append(r)
+        else:
+            runs.append([r])
+    return [r for run in runs for r in sorted(run, key=_simpler)]
+
+
 def _score(row: dict) -> tuple:
     """The ranking of the shortlist: Ms violations, then the mean |cost change| between and at
-    the grid points, averaged (to :data:`RANK_DIGITS`), then the simpler model."""
+    the grid points, averaged (then the simpler model, :func:`_ranked`)."""
     if "cost_mean_abs_pct" not in row:
-        return (np.inf, np.inf, *_simpler(row))
-    return (row["ms_violations"], _ranked(0.5 * (row["cost_mean_abs_pct"] + row["grid_cost_mean_abs_pct"])),
-            *_simpler(row))
+        return (np.inf, np.inf)
+    return (row["ms_violations"], 0.5 * (row["cost_mean_abs_pct"] + row["grid_cost_mean_abs_pct"]))
 
 
 NOISE = 1e-9
@@ -224,8 +239,8 @@ def select_models(cfg: AxisConfig, table: pd.DataFrame, problem: TuningProblem |
         for r in rows:
             r["paper"] = r["model"] == paper and r["coordinate"] == "x3"
         if model == "auto":
-            eligible = sorted((r for r in rows if r["coordinate"] == cfg.coordinate and r["lolo_rms"] is not None
-                               and not r["gates"]), key=lambda r: (_ranked(r["lolo_rms"]), *_simpler(r)))
+            eligible = _ranked([r for r in rows if r["coordinate"] == cfg.coordinate and r["lolo_rms"] is not None
+                                and not r["gates"]], lambda r: (r["lolo_rms"],))
             pool = eligible[:SHORTLIST] + [r for r in eligible[SHORTLIST:] if r["model"] == "lut"]
         else:
             pool = [r for r in rows if r["model"] == model and r["coordinate"] == cfg.coordinate]
@@ -237,8 +252,7 @@ def select_models(cfg: AxisConfig, table: pd.DataFrame, problem: TuningProblem |
         for r in pool:
             if r["lolo_rms"] is not None:
                 r.update(_closed_loop(gain, r["model"], r["coordinate"], ok, domain, problem))
-        best = min(pool, key=_score) \
-            if model == "auto" else pool[0]
+        best = _ranked(pool, _score)[0] if model == "auto" else pool[0]
         out[gain] = {"model": best["model"], "coordinate": best["coordinate"], "scores": _score_table(rows)}
     return out
 

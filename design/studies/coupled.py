@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import math
 import sys
 import time
@@ -55,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from ..artefacts import SURFACES, Artefacts
-from ..atomic import atomic_write_text
+from ..atomic import atomic_write_text, study_json
 from ..config import AxisConfig, load_axis
 from ..config.coupled import load_coupled
 from ..fit.paper import TABLE2_ENVELOPE
@@ -435,6 +434,6 @@ def main(out: Path | None = Artefacts().coupled, runs: int | None = None, seed: 
     result = run(runs, seed, n_jobs, montecarlo)
     print(result.table())
     if out is not None:
-        atomic_write_text(Path(out), json.dumps(result.to_dict(), allow_nan=False) + "\n")
+        atomic_write_text(Path(out), study_json(result.to_dict()))
         print(f"wrote {out}", file=sys.stderr)
     return 0

@@ -59,11 +59,14 @@ class CoupledResult:
     mujoco: dict | None = None  # Table 2 on the same gimbal built in MuJoCo, beside the coupled plant's figures
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The JSON, without the wall time (printed, not kept: a regeneration writes the same bytes)."""
+        d = dataclasses.asdict(self)
+        del d["seconds"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "CoupledResult":
-        return cls(**{f.name: d.get(f.name) for f in dataclasses.fields(cls)})
+        return cls(**{f.name: d.get(f.name, 0.0 if f.name == "seconds" else None) for f in dataclasses.fields(cls)})
 
     def to_frame(self) -> pd.DataFrame:
         """Table 2 on both plants: one row per (sensors, case, axis), the one-axis and the coupled
@@ -106,7 +109,8 @@ class CoupledResult:
     def table(self) -> str:
         """The printed comparison."""
         env, tol, st = TABLE2_ENVELOPE, self.settings["ise_tolerance"], self.settings
-        lines = [f"Coupled 2-DOF gimbal against the one-axis plants ({self.seconds:.0f} s). Table 2 with pitch "
+        took = f" ({self.seconds:.0f} s)" if self.seconds else ""
+        lines = [f"Coupled 2-DOF gimbal against the one-axis plants{took}. Table 2 with pitch "
                  f"{st['tilt_deg']['pitch']:g} deg and roll {st['tilt_deg']['roll']:g} deg at once; envelope "
                  f"overshoot <= {env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s; ISE tolerance "
                  f"{100 * tol:g} %",

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -32,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from ..artefacts import SURFACES, Artefacts
-from ..atomic import atomic_write_text
+from ..atomic import atomic_write_text, study_json
 from ..config import AxisConfig, load_axis
 from ..model.luggage import Draws, changed_luggage, draw_luggage
 from ..model.scenario import response_metrics
@@ -357,13 +356,14 @@ class AxisMonteCarlo:
 @dataclass
 class MonteCarloResult:
     """The Monte Carlo of every axis (:func:`run`): ``axes`` maps an axis to its :class:`AxisMonteCarlo`;
-    ``seconds`` the study's wall time. :meth:`to_dict` is reports/montecarlo.json."""
+    ``seconds`` the study's wall time (0 when read back). :meth:`to_dict` is reports/montecarlo.json
+    (without the time: a regeneration writes the same bytes)."""
 
     seconds: float
     axes: dict
 
     def to_dict(self) -> dict:
-        return {"seconds": self.seconds, "axes": {a: m.to_dict() for a, m in self.axes.items()}}
+        return {"axes": {a: m.to_dict() for a, m in self.axes.items()}}  # the wall time is printed, not kept
 
     @classmethod
     def from_dict(cls, d: dict) -> "MonteCarloResult":
@@ -376,7 +376,7 @@ class MonteCarloResult:
 
 def summary_table(result: MonteCarloResult) -> str:
     """The printed summary of :func:`run`."""
-    lines = [f"Monte Carlo of the whole chain ({result.seconds:.0f} s)"]
+    lines = ["Monte Carlo of the whole chain" + (f" ({result.seconds:.0f} s)" if result.seconds else "")]
     for axis, a in result.axes.items():
         lines.append(f"\n{axis}: {a.runs} random boxes (seed {a.seed})")
         lines.append(f"  {'':18s}{'inside':>8s}{'P95 ovs':>9s}{'true X':>8s}{'max ovs':>9s}{'P95 set':>9s}"
@@ -412,6 +412,6 @@ def main(out: Path | None = Artefacts().montecarlo, runs: int | None = None, see
     result = run(axes, runs=runs, seed=seed, n_jobs=n_jobs, backend=backend)
     print(summary_table(result))
     if out is not None:
-        atomic_write_text(Path(out), json.dumps(result.to_dict(), allow_nan=False) + "\n")
+        atomic_write_text(Path(out), study_json(result.to_dict()))
         print(f"wrote {out}", file=sys.stderr)
     return 0
