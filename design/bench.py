@@ -35,6 +35,7 @@ from .model import plant
 from .model.closedloop import closed_loop_rhs, initial_state, objective_terms, scenario_params
 from .model.loop import loop_response
 from .model.variant import loop_corners
+from .parallel.workers import parallel
 from .runtime.contract import AXES
 from .tuning.problem import TuningProblem, start_slots
 
@@ -139,7 +140,7 @@ def _scipy_point(cfg, x, start):
 def _per_point(cfgs, n_jobs, progress) -> list[dict]:
     """Ours (fast options, compiled), the plain CasADi solve (no JIT, IPOPT's own handling
     of fixed gains) and the SciPy baseline at the same points from the same start."""
-    from joblib import Parallel, delayed
+    from joblib import delayed
 
     rows, scipy_jobs = [], []
     for cfg in cfgs:
@@ -170,7 +171,7 @@ def _per_point(cfgs, n_jobs, progress) -> list[dict]:
             scipy_jobs.append(delayed(_scipy_point)(cfg, x, start))
     if progress:
         print(f"bench: {len(scipy_jobs)} SciPy baseline solves on {n_jobs} workers ...", file=sys.stderr, flush=True)
-    for row, res in zip(rows, Parallel(n_jobs=n_jobs)(scipy_jobs)):
+    for row, res in zip(rows, parallel(scipy_jobs, n_jobs=n_jobs)):
         row.update(scipy_s=res["seconds"], scipy_gains=res["gains"].tolist(), scipy_objective=res["objective"],
                    scipy_margin=res["margin"], scipy_iterations=res["iterations"],
                    scipy_simulations=res["simulations"], scipy_success=res["success"])

@@ -270,20 +270,24 @@ def _failures():
     """(exception type, exit code, line printed): how a stage's refusal reaches the user."""
     from .config import ConfigError
     from .fit.pipeline import PipelineError
+    from .parallel.workers import Stopped
     from .runtime.schedule import SurfaceFileError
-    from .tuning.sweep import SweepFailed, SweepInterrupted
+    from .tuning.sweep import SweepFailed
 
     return ((ConfigError, lambda e: 2, "configuration error: {}"), (UsageError, lambda e: 2, "error: {}"),
             (SurfaceFileError, lambda e: 2, "error: {}"),
             (SweepFailed, lambda e: 1, "error: {}\nno surface written; solved points are kept in the cache "
                                        "(--allow-failures fits without the failed ones)"),
-            (PipelineError, lambda e: 1, "error: {}"), (SweepInterrupted, lambda e: 128 + e.signum, "{}"))
+            (PipelineError, lambda e: 1, "error: {}"), (Stopped, lambda e: 128 + e.signum, "{}"))
 
 
 def main(argv=None) -> int:
+    from .parallel import workers
+
     args = _parser().parse_args(argv)
     try:
-        return args.func(args)
+        with workers.stoppable():  # SIGINT, SIGTERM: one line, exit 128 + N, workers gone, nothing half-written
+            return args.func(args)
     except Exception as exc:
         for kind, code, line in _failures():
             if isinstance(exc, kind):

@@ -119,17 +119,19 @@ def interrupted(tmp_path_factory):
         cfg = _reduced_toml(tmp, points=9)  # 15 points to solve (27 with the mirrored ones): time to stop it
         jobs = str(SIGNALS[how][3])
         runs[how] = (cfg, tmp / "out", tmp / "cache", _start(cfg, tmp / "out", tmp / "cache", "--jobs", jobs))
-    pending, deadline = dict(runs), time.time() + 120
-    while pending and time.time() < deadline:  # each run is stopped as soon as it has cached 2 points
-        for how, (cfg, out, cache, proc) in list(pending.items()):
+    pending = dict(runs)
+    while pending:  # each run is stopped as soon as it has cached 2 points, however long that takes (a
+        for how, (cfg, out, cache, proc) in list(pending.items()):  # busy machine); 13 are left then
             if len(list(cache.rglob("*.json"))) >= 2:
                 signum, group, *_ = SIGNALS[how]
                 (os.killpg if group else os.kill)(proc.pid, signum)
                 del pending[how]
+            else:
+                assert proc.poll() is None, f"{how}: the sweep ended before 2 points were cached: {proc.stderr.read()}"
         time.sleep(0.02)
     results = {}
     for how, (cfg, out, cache, proc) in runs.items():
-        proc.wait(timeout=60)
+        proc.wait(timeout=600)
         results[how] = (cfg, out, cache, proc.returncode, proc.stderr.read(), not _none_left(proc.pid))
     return results
 
@@ -153,6 +155,43 @@ def test_interrupted_sweep_stops_cleanly(interrupted, how):
         assert last.startswith("interrupted after ") and last.endswith(" of 15 points; they are cached, run again "
                                                                        "to resume"), err
     assert not (out / "pitch.json").exists() and not (out / "pitch_points.csv").exists()
+
+
+# the long commands besides the sweep: each stopped once its pool's workers run (work left: minutes)
+LONG_COMMANDS = {"montecarlo": ["montecarlo", "--axis", "pitch", "--runs", "4", "--out", "{tmp}/montecarlo.json"],
+                 "coupled": ["coupled", "--runs", "2", "--out", "{tmp}/coupled.json"],
+                 "report": ["report", "--axis", "pitch", "--out", "{tmp}", "--jobs", "2"]}
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="process accounting through /proc")
+@pytest.mark.parametrize("command", sorted(LONG_COMMANDS))
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
+def test_long_commands_stop_cleanly(tmp_path, command, how):
+    """Ctrl-C (SIGINT to the group) or SIGTERM to the main process while the pool works: one
+    line, exit 130 / 143, no traceback or leak warning, no process left, no output written.
+    The signal is sent once the workers exist (the command is running), whatever the speed."""
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in LONG_COMMANDS[command]]
+    proc = subprocess.Popen([sys.executable, "-m", "design", *argv], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env={**os.environ, "PYTHONWARNINGS": "default"})
+    while len(_alive_in_session(proc.pid)) < 3:  # the main process and at least two workers
+        assert proc.poll() is None, f"{command} ended before its workers started: {proc.stderr.read()}"
+        time.sleep(0.05)
+    time.sleep(0.5)  # the workers have a task
+    if how == "ctrl-c":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, signal.SIGTERM)
+    proc.wait(timeout=600)
+    err = proc.stderr.read()
+    assert proc.returncode == {"ctrl-c": 130, "sigterm": 143}[how], err
+    assert _none_left(proc.pid, timeout=10)
+    assert "Traceback" not in err and "leaked" not in err and "Warning" not in err, err
+    last = err.strip().splitlines()[-1]
+    name = {"ctrl-c": "SIGINT", "sigterm": "SIGTERM"}[how]
+    assert last == f"stopped by {name}: outputs not finished are not written" \
+        or (last.startswith("interrupted after ") and "points" in last), err  # the validation sweep's own line
+    assert not [p for p in tmp_path.rglob("*") if p.is_file()], "an output was written"
 
 
 def test_interrupted_sweep_resumes(interrupted):

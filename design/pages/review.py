@@ -27,6 +27,7 @@ import pandas as pd
 
 from ..artefacts import REPORTS, SURFACES, Artefacts
 from ..config import load_axis
+from ..parallel import workers
 from ..runtime.contract import AXES
 from ..runtime.schedule import GainSchedule
 from ..studies.coupled_result import CoupledResult
@@ -60,7 +61,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
     Table 2, the Monte Carlo and coupled study read from ``out``) and, with ``reproduction``,
     reports/reproduction.pdf (Table 1 with Figure 3, Table 2 with the adaptive runs, the coupled
     page). Returns the paths written."""
-    from joblib import Parallel, delayed
+    from joblib import delayed
 
     surfaces, out = Path(surfaces), Path(out)
     cfgs = [load_axis(a) for a in axes]
@@ -79,7 +80,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
         + [delayed(table2_case)(axis, name, surfaces, reproduction) for axis, name in t2_cases] \
         + [delayed(x1_point)(c, level, frac, design=designs[c.axis]) for c, level, frac in x1_tasks]
     t0 = time.perf_counter()
-    results = Parallel(n_jobs=n_jobs)(tasks)
+    results = workers.parallel(tasks, n_jobs=n_jobs)
     print(f"[review] X1 study, Table 2{' and Table 1' if reproduction else ''}: {len(tasks)} tasks in "
           f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
     t1 = results.pop(0) if reproduction else None
@@ -103,7 +104,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
                         pd.read_csv(files.points("pitch"), keep_default_na=False), logs.get("pitch", {}))
     print(f"[review] validation statistics: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     written, t0 = [], time.perf_counter()
-    for path, pages in Parallel(n_jobs=n_jobs)(jobs):
+    for path, pages in workers.parallel(jobs, n_jobs=n_jobs):
         print(f"wrote {path} ({pages} pages)", file=sys.stderr)
         written.append(Path(path))
     print(f"[review] {len(written)} reports rendered in {time.perf_counter() - t0:.1f} s", file=sys.stderr)

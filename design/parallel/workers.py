@@ -9,7 +9,10 @@ Ctrl-C or SIGTERM that stop them all, and no worker left behind.
 * :class:`Channel`: a local socket the workers report to (their pid once, then each point
   they finish), read by threads of the main process into the progress bar.
 * Workers (:func:`worker_setup`): Ctrl-C is the main process's to handle, and a worker whose
-  main process is gone (SIGKILL) ends by itself.
+  main process is gone (SIGKILL) ends by itself. :func:`parallel` runs any joblib tasks so.
+* A long command (:func:`stoppable`): the first SIGINT or SIGTERM stops it, its pool's
+  workers killed, as :class:`Stopped` (the command line prints one line and exits 128 + N);
+  outputs are written whole (:mod:`design.atomic`), so what was not finished is not written.
 """
 
 from __future__ import annotations
@@ -20,8 +23,8 @@ import signal
 import threading
 import time
 
-__all__ = ["Interrupted", "interruptible", "stop_requested", "check_stop", "ignore_signals", "Channel",
-           "worker_setup", "reporter"]
+__all__ = ["Interrupted", "Stopped", "interruptible", "stoppable", "stop_requested", "check_stop", "ignore_signals",
+           "Channel", "worker_setup", "reporter", "parallel", "block_ctrl_c_in_new_workers"]
 
 _STOP: dict[str, int] = {}
 
@@ -31,6 +34,15 @@ class Interrupted(KeyboardInterrupt):
 
     def __init__(self, signum: int):
         super().__init__(signum)
+        self.signum = signum
+
+
+class Stopped(RuntimeError):
+    """A long command stopped by signal ``signum`` (SIGINT or SIGTERM) before it finished."""
+
+    def __init__(self, signum: int, message: str | None = None):
+        name = signal.Signals(signum).name
+        super().__init__(message or f"stopped by {name}: outputs not finished are not written")
         self.signum = signum
 
 
@@ -72,6 +84,35 @@ def interruptible():
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+def _kill_pool_workers() -> None:
+    """Kill the workers of joblib's process pool, if one was started, and wait for them."""
+    import sys
+
+    loky = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(loky, "_executor", None)
+    if executor is not None:
+        with contextlib.suppress(Exception):  # a pool broken by the stop is still shut down
+            executor.shutdown(wait=True, kill_workers=True)
+
+
+@contextlib.contextmanager
+def stoppable():
+    """A long command: a SIGINT or SIGTERM while it runs stops it (whatever the signal broke on
+    its way: joblib, CasADi, a worker), kills the pool's workers and raises :class:`Stopped`;
+    a second signal while stopping is ignored."""
+    with interruptible():
+        try:
+            yield
+        except Stopped:
+            raise  # stopped already, with its own account (the sweep's)
+        except BaseException:
+            if not stop_requested():
+                raise
+            ignore_signals()
+            _kill_pool_workers()
+            raise Stopped(stop_signal()) from None
 
 
 def ignore_signals() -> None:
@@ -196,3 +237,48 @@ def reporter(endpoint):
         conn.send(("pid", os.getpid()))
         _WORKER.update(address=address, conn=conn)
     return _WORKER["conn"].send
+
+
+def _launch_without_ctrl_c(launch):
+    def launch_blocked(*args, **kwargs):
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return launch(*args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+    launch_blocked.ctrl_c_blocked = True
+    return launch_blocked
+
+
+def block_ctrl_c_in_new_workers() -> None:
+    """Start joblib's local workers with SIGINT blocked: a Ctrl-C goes to the whole terminal
+    group, and a worker still importing numpy when it comes would print a traceback of its
+    own; the main process stops the pool. A blocked signal mask is inherited through fork and
+    exec (loky launches its workers with ``restore_signal`` off), so the worker never sees
+    SIGINT, from its first instruction on. Where loky launches otherwise, nothing changes."""
+    if not hasattr(signal, "pthread_sigmask"):
+        return
+    try:
+        from joblib.externals.loky.backend import fork_exec as module
+    except ImportError:
+        return
+    launch = getattr(module, "fork_exec", None)
+    if launch is not None and not getattr(launch, "ctrl_c_blocked", False):
+        module.fork_exec = _launch_without_ctrl_c(launch)
+
+
+def _in_worker(main_pid: int, fn, *args, **kwargs):
+    worker_setup(main_pid)
+    return fn(*args, **kwargs)
+
+
+def parallel(tasks, **options):
+    """``joblib.Parallel(**options)(tasks)`` with every task run as a worker should be
+    (:func:`worker_setup`: Ctrl-C is the main process's, an orphan ends): ``tasks`` are
+    ``joblib.delayed`` calls."""
+    from joblib import Parallel
+
+    block_ctrl_c_in_new_workers()
+    main_pid = os.getpid()
+    return Parallel(**options)((_in_worker, (main_pid, fn, *args), kwargs) for fn, args, kwargs in tasks)

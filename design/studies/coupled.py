@@ -61,6 +61,7 @@ from ..fit.paper import TABLE2_ENVELOPE
 from ..model.bodies import GimbalBoxes, locked_x, montecarlo_boxes, table2_boxes
 from ..model.coupled import AXES, coupled_plant
 from ..model.scenario import PlatformProfile, band_status, response_metrics
+from ..parallel import workers
 from ..runtime.controller import BatchController
 from ..runtime.pair import GimbalController
 from ..runtime.schedule import GainSchedule
@@ -234,9 +235,7 @@ def _tasks(cc, cfgs, docs, cases: GimbalBoxes, mc: GimbalBoxes | None, mc_seed: 
 
 
 def _execute(tasks, n_jobs: int) -> dict:
-    from joblib import Parallel
-
-    results = Parallel(n_jobs=n_jobs, return_as="generator", batch_size=1)(t for _, t in tasks)
+    results = workers.parallel((t for _, t in tasks), n_jobs=n_jobs, return_as="generator", batch_size=1)
     return {key: r for (key, _), r in zip(tasks, results)}
 
 

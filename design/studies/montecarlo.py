@@ -35,6 +35,7 @@ from ..atomic import atomic_write_text, study_json
 from ..config import AxisConfig, load_axis
 from ..model.luggage import Draws, changed_luggage, draw_luggage
 from ..model.scenario import response_metrics
+from ..parallel import workers
 from ..runtime.contract import AXES
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
@@ -160,10 +161,10 @@ def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true
 
 
 def _execute(tasks, n_jobs, backend):
-    from joblib import Parallel, parallel_config
+    from joblib import parallel_config
 
     with parallel_config(backend=backend, n_jobs=n_jobs):
-        results = Parallel(return_as="generator", batch_size=1)(t for _, t in tasks)
+        results = workers.parallel((t for _, t in tasks), return_as="generator", batch_size=1)
         return {key: r for (key, _), r in zip(tasks, results)}
 
 

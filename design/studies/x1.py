@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ..config import GAIN_NAMES, AxisConfig
+from ..parallel import workers
 from ..tuning.problem import PointResult, TuningProblem
 from .validation import POINT_FIELDS
 
@@ -70,8 +71,8 @@ def x1_sensitivity(cfg: AxisConfig, factors=X1_FACTORS, levels=X1_LEVELS, fracti
     if n_jobs == 1:
         parts = [x1_point(cfg, level, frac, factors, problem, design) for level, frac in points]
     else:
-        from joblib import Parallel, delayed
+        from joblib import delayed
 
-        parts = Parallel(n_jobs=n_jobs)(delayed(x1_point)(cfg, level, frac, factors, design=design)
-                                        for level, frac in points)
+        parts = workers.parallel((delayed(x1_point)(cfg, level, frac, factors, design=design)
+                                  for level, frac in points), n_jobs=n_jobs)
     return pd.DataFrame([row for part in parts for row in part])

@@ -57,13 +57,13 @@ class SweepFailed(RuntimeError):
         self.table = table
 
 
-class SweepInterrupted(RuntimeError):
+class SweepInterrupted(workers.Stopped):
     """The sweep was stopped by a signal after ``done`` of ``total`` points."""
 
     def __init__(self, done: int, total: int, signum: int, cached: bool):
         tail = "they are cached, run again to resume" if cached else "nothing was cached (no cache)"
-        super().__init__(f"interrupted after {done} of {total} points; {tail}")
-        self.done, self.total, self.signum = done, total, signum
+        super().__init__(signum, f"interrupted after {done} of {total} points; {tail}")
+        self.done, self.total = done, total
 
 
 # --------------------------------------------------------------------------------------
@@ -251,6 +251,7 @@ class _Run:
         stopped and :class:`SweepInterrupted` raised."""
         from joblib import Parallel, parallel_config
 
+        workers.block_ctrl_c_in_new_workers()
         with workers.interruptible():
             try:
                 self.bar = Progress(self.total, label, enabled=progress)
