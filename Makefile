@@ -12,6 +12,12 @@ TOMLS   := $(foreach a,$(AXES),design/axes/$(a).toml)
 # a stage's files; if design/stages.py fails (a module that does not parse), make stops here
 stage    = $(shell $(PYTHON) design/stages.py $(1))$(if $(filter 0,$(.SHELLSTATUS)),,$(error design/stages.py $(1) failed: see above))
 
+# up to date by content: outputs made from today's inputs (design/stages.lock) get a time just after
+# those inputs', the others the epoch (design/stages.py), so a fresh clone is up to date and an
+# edited comment rebuilds nothing; each recipe records what it made its outputs from
+STALE := $(shell $(PYTHON) design/stages.py --sync)$(if $(filter 0,$(.SHELLSTATUS)),,$(error design/stages.py --sync failed: see above))
+RECORD = $(PYTHON) design/stages.py --record
+
 SURFACES_CODE := $(call stage,surfaces)
 PAPER_CODE    := $(call stage,paper)
 HEADERS_CODE  := $(call stage,headers)
@@ -44,24 +50,28 @@ surfaces: $(OURS) $(PAPER) $(HEADERS) ## sweep both axes, fit and export surface
 
 $(OURS) &: $(SURFACES_CODE) $(TOMLS) | $(STAMP)
 	$(PY) -m design surfaces --axis $(AXES)
+	$(RECORD) surfaces
 
 $(PAPER) &: $(PAPER_CODE) $(TOMLS) | $(STAMP)
 	$(PY) -m design paper-surfaces --axis $(AXES)
+	$(RECORD) paper
 
-# the C runtime's header of a surface file, written from the JSON (made first): it depends on what
-# the JSON depends on (a JSON is rewritten exactly when those change) and on the generator's code
-surfaces/%.h: $(SURFACES_CODE) $(TOMLS) $(HEADERS_CODE) | surfaces/%.json $(STAMP)
+# the C runtime's header of a surface file, written from the JSON and the generator's code
+surfaces/%.h: surfaces/%.json $(HEADERS_CODE) | $(STAMP)
 	$(PY) -m design export-c surfaces/$*.json
+	$(RECORD) headers
 
 montecarlo: $(MC) ## Monte Carlo of the whole chain over random luggage: reports/montecarlo.json (about 3 min)
 
 $(MC): $(OURS) $(TOMLS) $(MC_CODE) | $(STAMP)
 	$(PY) -m design montecarlo --out $@
+	$(RECORD) montecarlo
 
 coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axis runs: reports/coupled.json (about 2 min)
 
 $(COUPLED): $(OURS) $(TOMLS) design/axes/coupled.toml $(COUPLED_CODE) | $(STAMP)
 	$(PY) -m design coupled --out $@
+	$(RECORD) coupled
 
 reports: $(REPORTS) ## render the review PDFs (axis reports with validation and Monte Carlo, reproduction)
 
@@ -69,6 +79,7 @@ reports: $(REPORTS) ## render the review PDFs (axis reports with validation and 
 # sweeps of both axes share one pool (design/pages/review.py)
 $(REPORTS) &: $(OURS) $(PAPER) $(TOMLS) $(MC) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
 	$(PY) -m design report --axis $(AXES) --reproduction
+	$(RECORD) reports
 
 check: $(STAMP) ## lint the code (ruff) and validate every surface JSON against the runtime's loader
 	$(PY) -m ruff check design tests examples

@@ -3,7 +3,6 @@ a stage runs, and Make must follow it."""
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from conftest import ROOT
@@ -46,26 +45,34 @@ def test_stages_keep_apart_what_does_not_shape_them():
     assert "design/runtime/controller.py" not in points and "design/fit/pipeline.py" not in points
 
 
-def _tree_with_outputs_up_to_date(tmp_path):
-    """A copy of the project's sources with every output (empty here) newer than every input."""
-    import os
+def _tree(tmp_path):
+    """A copy of the project's sources and committed outputs, its files' times in the order git
+    may write them (outputs before their inputs), the lock recorded for these outputs."""
     import shutil
 
     shutil.copytree(ROOT / "design", tmp_path / "design", ignore=shutil.ignore_patterns("__pycache__"))
     for name in ("Makefile", "pyproject.toml"):
         shutil.copy(ROOT / name, tmp_path / name)
-    outputs = [p.relative_to(ROOT) for p in (ROOT / "surfaces").rglob("*.*")] + \
-        [Path("reports/montecarlo.json"), Path("reports/coupled.json")] + \
-        [p.relative_to(ROOT) for p in (ROOT / "reports").glob("*.pdf")] + [Path("reports/overview.png")] + \
-        [Path(".venv/.installed-stamp")]
-    for path in tmp_path.rglob("*"):
-        os.utime(path, (1_000_000_000, 1_000_000_000))
-    order = {".venv": 0, "surfaces": 1, "montecarlo.json": 2, "coupled.json": 2}  # environment, surfaces, studies, PDFs
-    for k, rel in enumerate(sorted(outputs, key=lambda p: order.get(p.parts[0], order.get(p.name, 3)))):
-        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / rel).write_text("")
-        os.utime(tmp_path / rel, (2_000_000_000 + k, 2_000_000_000 + k))
+    for outputs, _, _ in stages.OUTPUTS.values():
+        for rel in outputs:
+            (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(ROOT / rel, tmp_path / rel)
+    (tmp_path / ".venv").mkdir()
+    for group in stages.OUTPUTS:
+        stages.record(group, tmp_path)
+    _scramble(tmp_path)
     return tmp_path
+
+
+def _scramble(tree):
+    """Every file's time as a checkout may leave it: outputs first, sources after."""
+    import os
+
+    files = sorted((p for p in tree.rglob("*") if p.is_file()), key=lambda p: (p.parts[len(tree.parts)] != "reports",
+                                                                            p.parts[len(tree.parts)] != "surfaces"))
+    for k, path in enumerate(files):
+        os.utime(path, (1_000_000_000 + k, 1_000_000_000 + k))
+    (tree / ".venv" / ".installed-stamp").write_text("")  # the environment, made after the checkout
 
 
 def _make_wants(tree, target) -> bool:
@@ -74,18 +81,39 @@ def _make_wants(tree, target) -> bool:
     return run.returncode == 1
 
 
-def test_make_rebuilds_only_what_a_change_shapes(tmp_path):
-    import os
-
-    tree = _tree_with_outputs_up_to_date(tmp_path)
-    assert not _make_wants(tree, "surfaces reports")
-    later = (3_000_000_000, 3_000_000_000)
-    os.utime(tree / "design" / "bench.py", later)           # the benchmarks shape no output
-    assert not _make_wants(tree, "surfaces reports")
-    os.utime(tree / "design" / "pages" / "axis.py", later)          # the report pages shape the reports only
-    assert _make_wants(tree, "reports/pitch.pdf") and not _make_wants(tree, "surfaces")
-    os.utime(tree / "design" / "model" / "closedloop.py", later)      # the NLP shapes the surfaces
+def test_make_decides_by_content_not_by_file_times(tmp_path):
+    """Outputs older than their inputs but made from today's inputs are up to date; an edited
+    comment or docstring rebuilds nothing; a change of code rebuilds what the change shapes."""
+    tree = _tree(tmp_path)
+    assert not _make_wants(tree, "surfaces montecarlo coupled reports")
+    axis_page = tree / "design" / "pages" / "axis.py"
+    axis_page.write_text(axis_page.read_text() + "\n# a comment shapes nothing\n")
+    bench = tree / "design" / "bench.py"
+    bench.write_text(bench.read_text() + "\n_UNUSED = 1\n")           # the benchmarks shape no output
+    assert not _make_wants(tree, "surfaces montecarlo coupled reports")
+    axis_page.write_text(axis_page.read_text() + "\n_UNUSED = 1\n")    # the report pages shape the reports only
+    assert _make_wants(tree, "reports/pitch.pdf")
+    assert not _make_wants(tree, "surfaces montecarlo coupled")
+    loop = tree / "design" / "model" / "closedloop.py"                  # the NLP shapes the surfaces
+    loop.write_text(loop.read_text() + "\n_UNUSED = 1\n")
+    _scramble(tree)                                                        # whatever the times
     assert _make_wants(tree, "surfaces/pitch.json") and not _make_wants(tree, "surfaces/paper/pitch.json")
+
+
+def test_a_fresh_clone_is_up_to_date(tmp_path):
+    """What is committed on this branch: outputs made from the committed code and data (its
+    lock), so a fresh clone needs no regeneration."""
+    clone = tmp_path / "clone"
+    run = subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], capture_output=True, text=True)
+    if run.returncode:
+        pytest.skip(f"no git clone of the project: {run.stderr.strip()}")
+    (clone / ".venv").mkdir()
+    (clone / ".venv" / ".installed-stamp").write_text("")
+    run = subprocess.run(["make", "-q", "surfaces", "reports", "montecarlo", "coupled"], cwd=clone,
+                         capture_output=True, text=True)
+    stale = subprocess.run([sys.executable, "design/stages.py", "--sync"], cwd=clone, capture_output=True,
+                           text=True).stdout.split()
+    assert run.returncode == 0 and stale == [], f"out of date after a clone: {stale} {run.stderr}"
 
 
 def test_stage_command_prints_the_map():
