@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+from .contract import MAX_POINTS
 from .models import Table
 
 __all__ = ["_finite", "_integral", "_section", "_number", "_parse_table"]
@@ -53,6 +54,9 @@ def _parse_table(where, entry, problems, coord, domain):
     n = len(values[0])
     if n < 2 or any(len(r) != n for r in values):
         problems.append(f"{where}.values: every row needs the same number (>= 2) of values")
+        return None
+    if n > MAX_POINTS:
+        problems.append(f"{where}.values: rows of {n} values, more than the {MAX_POINTS} a row may have")
         return None
     for k, row in enumerate(values):
         if not all(_finite(v) for v in row):
