@@ -22,8 +22,8 @@ import pytest
 from design import cli
 from design.firmware import driver as firmware
 from design.firmware import headers
-from design.runtime.contract import MAX_DEPTH, MAX_LEVELS, MAX_POINTS
 from design.runtime.controller import AdaptiveController
+from design.runtime.fields import MAX_DEPTH, MAX_LEVELS, MAX_POINTS
 from design.runtime.models import Poly
 from design.runtime.schedule import GainSchedule, SurfaceFileError, check_document, check_file
 from design.runtime.terms import poly_terms

@@ -130,15 +130,6 @@ class Domain:
         x2c = np.minimum(np.maximum(x2, -a), a)
         return x2c, x3c, (x2c != x2) | (x3c != x3)
 
-    def cell_points(self, k, u, t) -> tuple[np.ndarray, np.ndarray]:
-        """(X2, X3) of the cell between levels ``k`` and ``k + 1`` at u = X2 / a(X3) in [-1, 1] and
-        t in [0, 1] of the way from level k to k + 1 (arrays, broadcast together): the cells'
-        (u, t) squares cover the domain exactly."""
-        k, u, t = np.broadcast_arrays(np.asarray(k, dtype=int), np.asarray(u, dtype=float),
-                                      np.asarray(t, dtype=float))
-        x3 = np.where(t == 1.0, self._x3[k + 1], self._x3[k] + t * (self._x3[k + 1] - self._x3[k]))
-        return u * ((1.0 - t) * self._widths[k] + t * self._widths[k + 1]), x3
-
     def samples(self, density: int = 4) -> tuple[np.ndarray, np.ndarray]:
         """(X2, X3) on a grid ``density`` times denser than the design grid: ``density``
         rows per interval between levels (X3 linear between them) and ``(x2_points - 1)

@@ -1,14 +1,32 @@
 """The parser's field readers, shared by every section of a surface document: each appends
-``"<field>: <problem>"`` to ``problems`` and returns None on error."""
+``"<field>: <problem>"`` to ``problems`` and returns None on error; and the sizes a surface file
+may have."""
 
 from __future__ import annotations
 
 import math
 
-from .contract import MAX_POINTS
 from .models import Table
 
-__all__ = ["_finite", "_integral", "_section", "_number", "_parse_table"]
+__all__ = ["_finite", "_integral", "_section", "_number", "_parse_table", "MAX_LEVELS", "MAX_POINTS", "MAX_DEPTH"]
+
+MAX_LEVELS = 1000
+"""The most X3 levels a surface file may have (``domain.x3``, and so the rows of every table). The
+design's grids have one level per luggage mass of the configuration, 6 per axis, and each level
+costs ``x2_points`` solves of the tuning problem: a thousand is beyond any grid a sweep would solve,
+and it keeps every per-level computation of the runtime (the bounds' proof, one cell per level)
+small."""
+MAX_POINTS = 1001
+"""The most X2 points per level (``domain.x2_points``) and values per row of a table (a gain's
+lookup table, ``motion_limits.values``). The design's grids have 41 (the paper's); 1001 resolves a
+five-hundredth of the half-width, 25 times finer. With :data:`MAX_LEVELS` a table holds at most
+about a million values, so what a file asks the runtime to allocate stays proportional to the file
+(a grid sampled 8 times denser at the limits would already be 64 million points)."""
+MAX_DEPTH = 32
+"""The deepest nesting of objects and arrays a surface file may have. The runtime's fields nest 4
+deep (``gains.kp.terms[k][i]``), the design's free-form sections (``provenance``, ``fit``) 7; 32
+leaves room for any such record and keeps every walk of a document far from Python's recursion
+limit."""
 
 
 def _finite(value) -> bool:

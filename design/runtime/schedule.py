@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .contract import AXES, GAIN_NAMES, MAX_DEGREE, MAX_DEPTH, MAX_LEVELS, MAX_POINTS, SCHEMA_ID, SCHEMA_IDS, UNITS
+from .contract import AXES, GAIN_NAMES, MAX_DEGREE, SCHEMA_ID, SCHEMA_IDS, UNITS
 from .domain import Domain
 from .estimator import weight_factors
-from .fields import _finite, _integral, _number, _parse_table, _section
+from .fields import MAX_DEPTH, MAX_LEVELS, MAX_POINTS, _finite, _integral, _number, _parse_table, _section
 from .identifier import IdentifierSettings
 from .models import COORDINATES, Fixed, Poly, Table
 from .motion import MotionLimits, NoMotionLimits, parse_motion_limits
@@ -474,7 +474,7 @@ def check_file(path) -> list[str]:
 # A fixed gain is its value. A lookup table is bilinear in (u, t) on each cell between two
 # levels and two of its columns, so its extremes over the domain are its nodes: exact. A polyIJ
 # is bounded by branch and bound on the cells between levels: a box of a cell, u = X2 / a(X3) in
-# [u0, u1] and t in [t0, t1] of the way between the levels (:meth:`Domain.cell_points`: these
+# [u0, u1] and t in [t0, t1] of the way between the levels (:func:`_cell_points`: these
 # squares cover the domain exactly), lies inside the box of normalised (x, y) that interval
 # arithmetic gives for it (a(X3) between its values at t0 and t1, s(X3) monotone in X3), and the
 # polynomial's Bernstein coefficients on that (x, y) box enclose its values there (the range of a
@@ -517,6 +517,16 @@ def _bernstein(lo, hi, n: int) -> tuple[np.ndarray, np.ndarray]:
     # w^r in Bernstein form of degree n: coefficient C(q, r) / C(n, r) at q >= r
     to_bernstein = np.where(cols <= rows, _BINOMIALS[rows, cols] / _BINOMIALS[n, cols], 0.0)
     return to_bernstein @ monomial, to_bernstein @ np.abs(monomial)
+
+
+def _cell_points(domain: Domain, k, u, t) -> tuple[np.ndarray, np.ndarray]:
+    """(X2, X3) of the cell between levels ``k`` and ``k + 1`` at u = X2 / a(X3) in [-1, 1] and t in
+    [0, 1] of the way from level k to k + 1 (arrays, broadcast together): the cells' (u, t) squares
+    cover the domain exactly."""
+    levels, widths = np.array(domain.x3), np.array(domain.x2_halfwidth)
+    k, u, t = np.broadcast_arrays(np.asarray(k, dtype=int), np.asarray(u, dtype=float), np.asarray(t, dtype=float))
+    x3 = np.where(t == 1.0, levels[k + 1], levels[k] + t * (levels[k + 1] - levels[k]))
+    return u * ((1.0 - t) * widths[k] + t * widths[k + 1]), x3
 
 
 def _widened(lo, hi):
@@ -577,7 +587,7 @@ def _poly_problem(name: str, poly: Poly, domain: Domain, bounds) -> str | None:
                 return None
             k, u0, u1, t0, t1 = (v[~proven] for v in (k, u0, u1, t0, t1))
             um, tm = 0.5 * (u0 + u1), 0.5 * (t0 + t1)
-            x2, x3 = domain.cell_points(k[:, None, None], np.stack([u0, um, u1], axis=1)[:, :, None],
+            x2, x3 = _cell_points(domain, k[:, None, None], np.stack([u0, um, u1], axis=1)[:, :, None],
                                         np.stack([t0, tm, t1], axis=1)[:, None, :])
             v = np.asarray(poly(x2, x3), dtype=float)
             excess = np.where(np.isfinite(v), np.maximum(lo - v, v - hi), np.inf)
