@@ -21,6 +21,7 @@ RECORD = $(PYTHON) design/stages.py --record
 SURFACES_CODE := $(call stage,surfaces)
 PAPER_CODE    := $(call stage,paper)
 HEADERS_CODE  := $(call stage,headers)
+LOGS_CODE     := $(call stage,logs)
 REPORTS_CODE  := $(call stage,reports)
 MC_CODE       := $(call stage,montecarlo)
 COUPLED_CODE  := $(call stage,coupled)
@@ -28,6 +29,7 @@ COUPLED_CODE  := $(call stage,coupled)
 OURS    := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv)
 PAPER   := $(foreach a,$(AXES),surfaces/paper/$(a).json)
 HEADERS := $(foreach a,$(AXES),surfaces/$(a).h)
+LOGS    := $(foreach a,$(AXES),examples/logs/$(a)_stairs_3kg.csv)
 MC      := reports/montecarlo.json
 COUPLED := reports/coupled.json
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf reports/overview.png
@@ -46,7 +48,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev,dask,sim]'
 	touch $@
 
-surfaces: $(OURS) $(PAPER) $(HEADERS) ## sweep both axes, fit and export surfaces/<axis>.json and .h (cached per point)
+surfaces: $(OURS) $(PAPER) $(HEADERS) $(LOGS) ## sweep both axes, fit and export surfaces/<axis>.json and .h (cached per point), the example logs
 
 $(OURS) &: $(SURFACES_CODE) $(TOMLS) | $(STAMP)
 	$(PY) -m design surfaces --axis $(AXES)
@@ -60,6 +62,11 @@ $(PAPER) &: $(PAPER_CODE) $(TOMLS) | $(STAMP)
 surfaces/%.h: surfaces/%.json $(HEADERS_CODE) | $(STAMP)
 	$(PY) -m design export-c surfaces/$*.json
 	$(RECORD) headers
+
+# an example sensor log per axis: the stair profile with Table 2's 3 kg box, noisy sensors, through the runtime
+examples/logs/%_stairs_3kg.csv: surfaces/%.json $(TOMLS) $(LOGS_CODE) | $(STAMP)
+	$(PY) -m design simulate --axis $* --case 3kg-offset --profile stairs --sensors noisy --log $@
+	$(RECORD) logs
 
 montecarlo: $(MC) ## Monte Carlo of the whole chain over random luggage: reports/montecarlo.json (about 3 min)
 

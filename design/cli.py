@@ -188,6 +188,53 @@ def _cmd_coupled(args) -> int:
                         montecarlo=not args.no_montecarlo)
 
 
+def _cmd_simulate(args) -> int:
+    import numpy as np
+
+    from .config import load_axis
+    from .firmware.replay import simulated_log, write_log
+    from .runtime.schedule import GainSchedule
+
+    log = _writable(args.log, folder=False) if args.log else None
+    cfg = load_axis(args.axis)
+    surfaces = Path(args.surfaces or f"surfaces/{cfg.axis}.json")
+    GainSchedule.load(surfaces)  # a surface file the runtime refuses stops here, by name
+    columns, comment, run = simulated_log(cfg, surfaces, args.case, args.profile, args.sensors, args.seed)
+    theta = np.degrees(run["theta"].to_numpy())
+    print(f"{cfg.axis}, {args.case}, {args.profile}, {args.sensors} sensors: {len(run)} samples, box tilt within "
+          f"[{theta.min():.3f}, {theta.max():.3f}] deg, X3 at the end {run['x3_f'].iloc[-1]:.5g} (true "
+          f"{run['x3_true'].iloc[-1]:.5g})")
+    if log is not None:
+        write_log(log, columns, comment)
+        print(f"wrote {log}", file=sys.stderr)
+    return 0
+
+
+def _cmd_replay(args) -> int:
+    from .firmware.replay import plot, read_log, replay, summary
+    from .runtime.schedule import GainSchedule
+
+    log = read_log(args.log)
+    out = _writable(args.out, folder=True)
+    schedule = GainSchedule.load(args.surfaces)
+    try:
+        result = replay(log, schedule, args.estimator)
+    except ValueError as exc:  # a period the surfaces were not designed for
+        raise UsageError(f"{args.log}: {exc}") from None
+    stem = Path(args.log).stem
+    table, figure = out / f"{stem}_replay.csv", out / f"{stem}_replay.png"
+    from .atomic import atomic_write_text
+
+    atomic_write_text(table, result.to_csv(index=False, float_format="%.17g"))
+    plot(result, figure, f"{args.log} through {args.surfaces}: Python and C")
+    lines, ok = summary(result, args.tolerance)
+    print(f"{args.log}: {len(result)} samples at {1e3 * log.sample_time:g} ms through {args.surfaces}")
+    for line in lines:
+        print(f"  {line}")
+    print(f"wrote {table} and {figure}", file=sys.stderr)
+    return 0 if ok else 1
+
+
 def _cmd_reproduce(args) -> int:
     from .studies import table1
 
@@ -259,6 +306,26 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_jobs, default=-1)
     p.set_defaults(func=_cmd_coupled)
 
+    p = sub.add_parser("simulate", help="simulate one box through the runtime; --log writes the sensor log it got")
+    p.add_argument("--axis", default="pitch", help="axis name or TOML path (default: pitch)")
+    p.add_argument("--surfaces", help="surface file (default: surfaces/<axis>.json)")
+    p.add_argument("--case", default="3kg-offset", help="a Table 2 case of the configuration (default: 3kg-offset)")
+    p.add_argument("--profile", default="stairs", choices=["stairs", "table2"], help="the robot's motion")
+    p.add_argument("--sensors", default="noisy", choices=["noisy", "exact"],
+                   help="noisy: what a robot has (IMU, gyro, encoders, the command); exact: every signal")
+    p.add_argument("--seed", type=_seed, default=0, help="the sensor noise's seed (default: 0)")
+    p.add_argument("--log", help="write the sensor log (CSV, docs/replay.md) here")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("replay", help="step a sensor log through the Python and the C runtime side by side")
+    p.add_argument("log", help="the sensor log (CSV, docs/replay.md)")
+    p.add_argument("--surfaces", required=True, help="the surface file the device ran")
+    p.add_argument("--estimator", default="identifying", choices=["identifying", "paper"])
+    p.add_argument("--tolerance", type=float, default=0.0,
+                   help="a difference to the log's recorded command up to this (N m) is agreement (default: 0)")
+    p.add_argument("--out", default="build/replay", help="folder of <log>_replay.csv and .png (default: build/replay)")
+    p.set_defaults(func=_cmd_replay)
+
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")
     p.add_argument("table", choices=["table1", "table2"])
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -269,12 +336,14 @@ def _parser() -> argparse.ArgumentParser:
 def _failures():
     """(exception type, exit code, line printed): how a stage's refusal reaches the user."""
     from .config import ConfigError
+    from .firmware.replay import LogError
     from .fit.pipeline import PipelineError
     from .parallel.workers import Stopped
     from .runtime.schedule import SurfaceFileError
     from .tuning.sweep import SweepFailed
 
     return ((ConfigError, lambda e: 2, "configuration error: {}"), (UsageError, lambda e: 2, "error: {}"),
+            (LogError, lambda e: 2, "error: {}"),
             (SurfaceFileError, lambda e: 2, "error: {}"),
             (SweepFailed, lambda e: 1, "error: {}\nno surface written; solved points are kept in the cache "
                                        "(--allow-failures fits without the failed ones)"),

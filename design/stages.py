@@ -46,6 +46,8 @@ STAGES = {
     "paper": (("design/fit/paper.py",), COMMAND),
     # the C headers of the surfaces (surfaces/<axis>.h, from surfaces/<axis>.json)
     "headers": (("design/firmware/headers.py",), COMMAND),
+    # the example sensor logs (examples/logs/<axis>_stairs_3kg.csv): a simulated run through the runtime
+    "logs": (("design/firmware/replay.py",), COMMAND),
     # the Monte Carlo of the whole chain (reports/montecarlo.json)
     "montecarlo": (("design/studies/montecarlo.py",), COMMAND),
     # both axes on the coupled 2-DOF gimbal against the one-axis runs (reports/coupled.json)
@@ -67,6 +69,7 @@ OUTPUTS = {
     "surfaces": (_OURS, "surfaces", _TOMLS),
     "paper": (_PAPER, "paper", _TOMLS),
     "headers": (tuple(f"surfaces/{a}.h" for a in AXES), "headers", tuple(f"surfaces/{a}.json" for a in AXES)),
+    "logs": (tuple(f"examples/logs/{a}_stairs_3kg.csv" for a in AXES), "logs", _TOMLS + _OURS),
     "montecarlo": (("reports/montecarlo.json",), "montecarlo", _TOMLS + _OURS),
     "coupled": (("reports/coupled.json",), "coupled", _TOMLS + ("design/axes/coupled.toml",) + _OURS),
     "reports": (("reports/pitch.pdf", "reports/roll.pdf", "reports/reproduction.pdf", "reports/overview.png"),

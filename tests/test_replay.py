@@ -1,0 +1,117 @@
+"""Sensor logs replayed through the Python and the C runtime: the committed example logs, the
+log a simulation writes, and logs with gaps, missing columns and wrong units."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from design.config import load_axis
+from design.firmware.replay import LogError, read_log, replay, simulated_log, summary, write_log
+from design.runtime import GainSchedule
+
+pytestmark = pytest.mark.slow  # C builds and 19000-sample replays: make test runs it, make test-fast does not
+
+LOGS = {axis: ROOT / "examples" / "logs" / f"{axis}_stairs_3kg.csv" for axis in ("pitch", "roll")}
+
+
+@pytest.mark.parametrize("axis", sorted(LOGS))
+def test_committed_log_replays_equal_in_python_and_c_and_to_its_simulation(axis, tmp_path):
+    """The example log (the stair profile, Table 2's 3 kg box, a robot's noisy sensors) through
+    `python -m design replay`: Python and C equal at every sample (difference 0 in double) and
+    equal to the commands of the simulation that wrote it; the CSV and the plot written."""
+    run = subprocess.run([sys.executable, "-m", "design", "replay", str(LOGS[axis]), "--surfaces",
+                          f"surfaces/{axis}.json", "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "Python and C equal at every one of the 19000 samples" in run.stdout, run.stdout
+    assert "equals the recorded command at every sample given (largest difference 0 N m)" in run.stdout, run.stdout
+    import pandas as pd
+
+    table = pd.read_csv(tmp_path / f"{axis}_stairs_3kg_replay.csv")
+    assert len(table) == 19000 and not table["differ"].any()
+    assert np.array_equal(table["torque_python"].to_numpy(), table["command"].to_numpy())
+    assert (tmp_path / f"{axis}_stairs_3kg_replay.png").stat().st_size > 10_000
+    x3_true = load_axis(axis).cases[1].x[2]  # the box identified: X3 within 5 % at the end of the run
+    assert abs(table["x3_f_python"].iloc[-1] / x3_true - 1) < 0.05
+
+
+def test_committed_log_is_what_the_simulation_writes_today():
+    """The pitch example is the simulation's own log, to the bit (make surfaces regenerates it)."""
+    cfg = load_axis("pitch")
+    columns, _, _ = simulated_log(cfg, ROOT / "surfaces" / "pitch.json", "3kg-offset", "stairs", "noisy", 0)
+    log = read_log(LOGS["pitch"])
+    assert sorted(log.columns) == sorted(columns)
+    for name, values in columns.items():
+        assert np.array_equal(log.columns[name], values, equal_nan=True), name
+
+
+def _short_log(tmp_path, name="log.csv", n=3000, **changes):
+    """The first ``n`` samples of the pitch example, columns changed or dropped (None)."""
+    log = read_log(LOGS["pitch"])
+    cols = {k: v[:n].copy() for k, v in log.columns.items()}
+    for k, v in changes.items():
+        if v is None:
+            cols.pop(k)
+        else:
+            cols[k] = v
+    path = tmp_path / name
+    write_log(path, cols)
+    return path
+
+
+def test_gaps_and_missing_optional_columns_are_not_given(tmp_path):
+    """NaN gaps in theta (a lost IMU), an empty alpha stretch and no alpha column at all: the
+    runtimes hold or integrate as their contract says, never a non-finite torque, and still
+    equal to the bit."""
+    log = read_log(LOGS["pitch"])
+    theta = log.columns["theta"][:3000].copy()
+    theta[1000:1050] = math.nan
+    alpha = log.columns["alpha"][:3000].copy()
+    alpha[2000:2400] = math.nan
+    schedule = GainSchedule.load(ROOT / "surfaces" / "pitch.json")
+    results = {name: replay(read_log(_short_log(tmp_path, f"{name}.csv", **changes)), schedule)
+               for name, changes in (("gaps", {"theta": theta, "alpha": alpha}), ("no_alpha", {"alpha": None}))}
+    for name, result in results.items():
+        assert not result["differ"].any(), (name, summary(result)[0])
+        assert np.all(np.isfinite(result["torque_c"])), name
+    assert results["gaps"]["held_samples_python"].max() == 50  # the 50 lost IMU samples held the command
+
+
+@pytest.mark.parametrize("edit, says", [
+    (lambda t: t.replace("theta [rad]", "theta [deg]", 1), "column 'theta [deg]': its unit must be given as "
+                                                           "'theta [rad]'"),
+    (lambda t: t.replace("theta [rad],", "", 1), "no column 'theta' (required: time, theta, theta_dot, alpha_dot)"),
+    (lambda t: t.replace("alpha_dot [rad/s]", "beta [rad/s]", 1), "'beta [rad/s]': not a column of the log format"),
+    (lambda t: t.replace("theta_dot [rad/s],", "", 1).replace("time [s],", "time [s],theta_dot,", 1),
+     "column 'theta_dot': its unit must be given"),
+    (lambda t: t.replace("\n0.002,", "\n0.0025,", 1), "line 4, column 'time': 0.0025 s after 0.001 s, not one period"),
+    (lambda t: t.replace("\n0.001,", "\n0.001,abc", 1), "is not a number"),
+])
+def test_a_log_that_cannot_be_replayed_is_refused_in_one_line(tmp_path, edit, says):
+    path = _short_log(tmp_path, n=50)
+    path.write_text(edit(path.read_text()))
+    with pytest.raises(LogError) as info:
+        read_log(path)
+    assert says in str(info.value), str(info.value)
+    run = subprocess.run([sys.executable, "-m", "design", "replay", str(path), "--surfaces", "surfaces/pitch.json",
+                          "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and run.stderr.strip().splitlines() == [f"error: {info.value}"], run.stderr
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+
+
+def test_replay_names_the_sample_where_the_runtime_leaves_the_recording(tmp_path):
+    """A recorded command changed at one sample: the replay names that sample, exit 1."""
+    log = read_log(LOGS["pitch"])
+    command = log.columns["command"][:500].copy()
+    command[321] += 1e-3
+    path = _short_log(tmp_path, n=500, command=command)
+    run = subprocess.run([sys.executable, "-m", "design", "replay", str(path), "--surfaces", "surfaces/pitch.json",
+                          "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1, run.stdout + run.stderr
+    assert "differs from the recorded command at 1 samples (by more than 0 N m), first at sample 321 (t = 0.321 s)" \
+        in run.stdout, run.stdout
+    assert "Python and C equal at every one of the 500 samples" in run.stdout
