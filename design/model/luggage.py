@@ -15,7 +15,7 @@ import numpy as np
 from ..config import AxisConfig
 from .plant import GRAVITY, PendulumParams, x_from_physical
 
-__all__ = ["Draws", "boxes", "draw_luggage", "changed_luggage"]
+__all__ = ["Draws", "boxes", "draw_luggage", "changed_luggage", "outside_luggage"]
 
 
 @dataclass(frozen=True)
@@ -29,10 +29,14 @@ class Draws:
 
 
 def _inertia(cfg: AxisConfig, mass):
-    """J of the box with ``mass`` kg of luggage: linear in the mass between the grid's levels."""
+    """J of the box with ``mass`` kg of luggage: linear in the mass between the grid's levels,
+    and beyond the heaviest level on along its last segment (a box heavier than the design's)."""
     order = np.argsort(cfg.physical.luggage_mass)
     masses = np.asarray(cfg.physical.luggage_mass, dtype=float)[order]
-    return np.interp(mass, masses, 1.0 / np.asarray(cfg.grid.x3, dtype=float)[order])
+    inertias = 1.0 / np.asarray(cfg.grid.x3, dtype=float)[order]
+    slope = (inertias[-1] - inertias[-2]) / (masses[-1] - masses[-2])
+    mass = np.asarray(mass, dtype=float)
+    return np.where(mass > masses[-1], inertias[-1] + slope * (mass - masses[-1]), np.interp(mass, masses, inertias))
 
 
 def boxes(cfg: AxisConfig, mass, cg_depth, offset) -> np.ndarray:
@@ -53,6 +57,32 @@ def draw_luggage(cfg: AxisConfig, runs: int | None = None, seed: int | None = No
     rng = np.random.default_rng(mc.seed if seed is None else seed)
     n = mc.runs if runs is None else runs
     mass, depth, offset = (rng.uniform(*r, n) for r in (mc.mass, mc.cg_depth, mc.offset))
+    return Draws(mass, depth, offset, boxes(cfg, mass, depth, offset))
+
+
+OUTSIDE_MASS = 2.0
+"""kg beyond the heaviest level the boxes outside the design domain carry at most."""
+OUTSIDE_OFFSET = 1.2
+"""Their offset share of the domain's holding torque, at most (beyond its edge from 1)."""
+HOLD_SHARE = 0.9
+"""Their holding torque at most this share of the torque limit: the motor holds each of them."""
+
+
+def outside_luggage(cfg: AxisConfig, runs: int, seed: int) -> Draws:
+    """``runs`` boxes that leave the design domain: 0 to :data:`OUTSIDE_MASS` kg more luggage
+    than the heaviest level (X3 below the lowest level), an offset share up to
+    :data:`OUTSIDE_OFFSET` either way (X2 beyond the domain's edge for most), the CG depth of
+    the Monte Carlo's range. The scheduler clamps their estimate into the domain: these runs
+    show what the clamp does in closed loop."""
+    mc = cfg.montecarlo
+    rng = np.random.default_rng([seed, 1])  # apart from the in-domain draws
+    heaviest = max(cfg.physical.luggage_mass)
+    mass = rng.uniform(heaviest, heaviest + OUTSIDE_MASS, runs)
+    depth = rng.uniform(*mc.cg_depth, runs)
+    offset = rng.uniform(-OUTSIDE_OFFSET, OUTSIDE_OFFSET, runs)
+    x = boxes(cfg, mass, depth, offset)
+    hold = np.abs(x[1] / x[2])  # N m to hold the box level; a motor that cannot is not a gimbal for it
+    offset = offset * np.minimum(1.0, HOLD_SHARE * cfg.plant.torque_limit / np.maximum(hold, 1e-300))
     return Draws(mass, depth, offset, boxes(cfg, mass, depth, offset))
 
 

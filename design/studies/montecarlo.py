@@ -33,20 +33,27 @@ import pandas as pd
 from ..artefacts import SURFACES, Artefacts
 from ..atomic import atomic_write_text, study_json
 from ..config import AxisConfig, load_axis
-from ..model.luggage import Draws, changed_luggage, draw_luggage
+from ..model.luggage import Draws, changed_luggage, draw_luggage, outside_luggage
 from ..model.scenario import response_metrics
 from ..parallel import workers
 from ..runtime.contract import AXES
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from .limit_check import check_limits
-from .simulate import EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
+from .simulate import COLOURED, EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
 from .uncertain import TORQUE_AT_LIMIT, draw_plants, simulate_uncertain
 from .uncertain import inside as inside_envelope
 
 __all__ = ["AxisMonteCarlo", "MonteCarloResult", "run", "run_adaptive", "summary", "summary_table", "main"]
 
 SENSORS = {"exact": EXACT, "noisy": NOISY}
+SENSOR_SETS = {**SENSORS, "coloured": COLOURED}
+"""Besides the two sets every test runs with: the robot's sensors with coloured, biased IMU noise
+(design.studies.simulate.COLOURED), on Table 2 and the stairs with the product."""
+EXTRA_RUNS = (("table2", "coloured", "in"), ("stairs", "coloured", "in"), ("table2", "noisy", "outside"),
+              ("stairs", "noisy", "outside"))
+"""(scenario, sensors, boxes) of the product's runs beyond the main grid: coloured noise on the
+study's boxes, and boxes outside the design domain (design.model.luggage.outside_luggage)."""
 SETTLE_X3 = 0.05
 """A load change is found once the X3 estimate stays within 5 % of the new truth."""
 UNCERTAIN_CONTROLLERS = ("adaptive", "true-x")
@@ -79,7 +86,7 @@ def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: 
         ctrl = batch(schedule, x.shape[1], dt)
     prof, duration = _profile(cfg, scenario)
     setup = PlantSetup.from_config(cfg, x, None if change is None else Luggage(change[0], change[1]))
-    log = simulate_batch(setup, ctrl, prof, duration, dt, sensors=SENSORS[sensors], seed=seed, runs=runs)
+    log = simulate_batch(setup, ctrl, prof, duration, dt, sensors=SENSOR_SETS[sensors], seed=seed, runs=runs)
     after = log.time >= prof.start
     out = {"overshoot_deg": np.degrees(np.abs(log.theta[after]).max(axis=0)),
            "ise": np.sum(log.theta[after] ** 2, axis=0) * dt,
@@ -151,6 +158,13 @@ def _tasks(cfgs, docs, draws, seed, chunk, variants=("oracle", "adaptive", "true
                     if variant in variants and uncertain:
                         tasks.append(((a, f"uncertain/{sensors}/{variant}", lo), delayed(simulate_uncertain)(
                             cfg, docs[a], SENSORS[sensors], variant, part, plants, idx, seed)))
+            if "adaptive" in variants and uncertain:
+                outside = outside_luggage(cfg, x.shape[1], seed).x[:, idx]
+                for scenario, sensors, which in EXTRA_RUNS:
+                    key = f"{scenario if which == 'in' else 'outside-' + scenario}/{sensors}/adaptive"
+                    tasks.append(((a, key, lo), delayed(_simulate)(
+                        cfg, docs[a], scenario, sensors, "adaptive", part if which == "in" else outside, None, idx,
+                        seed, batch=batch)))
             if "adaptive" in variants:
                 t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
                 change = (t_change, changed_luggage(cfg, draws[a])[:, idx])
@@ -209,7 +223,7 @@ def run(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None, seed: int
             surfaces_sha256=hashlib.sha256(surface_file.read_bytes()).hexdigest(),
             settings=dataclasses.asdict(c.montecarlo), stairs=dataclasses.asdict(c.stairs),
             draws={"mass": d.mass.tolist(), "cg_depth": d.cg_depth.tolist(), "offset": d.offset.tolist(),
-                   "x": d.x.T.tolist()},
+                   "x": d.x.T.tolist(), "outside": _draws(outside_luggage(c, d.x.shape[1], seeds[cfgs[0].axis]))},
             oracle_gains=gains[c.axis].T.tolist(), per_run=per_run, summary=summary(per_run, c),
             limit_check=results[(c.axis, "limit-check", 0)])
     if progress:
@@ -233,6 +247,10 @@ def run_adaptive(axes=AXES, surfaces: Path = SURFACES, runs: int | None = None,
                                per_run={n: _merge(results, c.axis, n)
                                         for n in sorted({n for a, n, _ in results if a == c.axis})})
         for c in cfgs})
+
+
+def _draws(d: Draws) -> dict:
+    return {"mass": d.mass.tolist(), "cg_depth": d.cg_depth.tolist(), "offset": d.offset.tolist(), "x": d.x.T.tolist()}
 
 
 def _oracle_task(cfg, doc, d: Draws, gains, lo, chunk, seed):
@@ -301,7 +319,25 @@ def summary(per_run: dict, cfg: AxisConfig | None = None) -> dict:
                 "slower_than_nominal_share": float(np.mean(np.asarray(r["ramp_s"]) > cfg.scenario.ramp * (1 + 1e-9))),
                 "limited_share": float(np.mean(np.asarray(r["ramp_s"]) > np.asarray(r["requested_ramp_s"]))),
                 "torque_limit_share_max": float(np.max(r["torque_limit_share"]))}
+    for scenario, sensors, which in EXTRA_RUNS:
+        name = f"{scenario}/{sensors}" if which == "in" else f"outside-{scenario}/{sensors}"
+        if f"{name}/adaptive" in per_run:
+            out[name] = _extra_summary(per_run[f"{name}/adaptive"], scenario)
     return out
+
+
+def _extra_summary(r: dict, scenario: str) -> dict:
+    """The product's figures on the runs beyond the main grid (:data:`EXTRA_RUNS`)."""
+    s = {"overshoot_p95_deg": _pct(r["overshoot_deg"], 95), "overshoot_max_deg": float(np.max(r["overshoot_deg"])),
+         "x3_error_end_median": _pct(np.abs(r["x3_error_end"]), 50),
+         "x3_error_end_p95": _pct(np.abs(r["x3_error_end"]), 95),
+         "x3_error_end_of_motion_p95": _pct(np.abs(r["x3_error_end_of_motion"]), 95),
+         "max_torque": float(np.max(r["max_torque"])), "finite": bool(np.all(np.isfinite(r["overshoot_deg"]))),
+         "boxes_at_torque_limit": float(np.mean(np.asarray(r["torque_limit_share"]) > 0))}
+    if scenario == "table2":
+        s.update(inside_envelope=float(inside_envelope(r).mean()), settling_p95_s=_pct(r["settling_s"], 95),
+                 settling_max_s=float(np.max(r["settling_s"])))
+    return s
 
 
 @dataclass

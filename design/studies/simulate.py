@@ -15,6 +15,7 @@ The two share the physics, the RK4 step and the sensor model. Numpy only.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -31,8 +32,8 @@ from ..runtime.estimator import MATH_OPS
 from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
 
-__all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "FixedGainController", "GivenGainsBatch", "Faults",
-           "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp"]
+__all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "COLOURED", "FixedGainController", "GivenGainsBatch",
+           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp"]
 
 
 @dataclass(frozen=True)
@@ -92,11 +93,13 @@ class PlantSetup:
 class Sensors:
     """What the controller is given at each sample.
 
-    Gaussian white noise on the IMU's angle (rad) and rate (rad/s), 1 sigma; whether the
-    IMU gives theta'' (else the controller gets None), whether the robot's IMU gives phi'',
-    whether the encoder gives its angle alpha and whether the motor's torque is measured (else
-    None: the controller models it from its commands). The encoder's rate, and the torque where
-    measured, are exact.
+    Gaussian noise on the IMU's angle (rad) and rate (rad/s), 1 sigma: white, or coloured
+    (``correlation`` > 0: first-order Gauss-Markov with that correlation time in samples and
+    the same stationary sigma, as an IMU's own attitude filter leaves it), plus constant biases
+    (rad, rad/s); whether the IMU gives theta'' (else the controller gets None), whether the
+    robot's IMU gives phi'', whether the encoder gives its angle alpha and whether the motor's
+    torque is measured (else None: the controller models it from its commands). The encoder's
+    rate, and the torque where measured, are exact.
     """
 
     noise_theta: float = 0.0
@@ -105,6 +108,9 @@ class Sensors:
     platform_accel: bool = True
     alpha: bool = True
     torque: bool = True
+    correlation: float = 0.0
+    bias_theta: float = 0.0
+    bias_omega: float = 0.0
 
     def noise(self, steps: int, seed: int, runs=(0,)) -> tuple[np.ndarray, np.ndarray]:
         """The noise of ``runs`` over ``steps`` samples, shape (steps, len(runs)): each run's
@@ -114,7 +120,22 @@ class Sensors:
             for j, run in enumerate(runs):
                 rng = np.random.default_rng([seed, run])
                 th[:, j], om[:, j] = rng.normal(0, self.noise_theta, steps), rng.normal(0, self.noise_omega, steps)
+            if self.correlation > 0:
+                th, om = _gauss_markov(th, self.correlation), _gauss_markov(om, self.correlation)
+        if self.bias_theta or self.bias_omega:
+            th, om = th + self.bias_theta, om + self.bias_omega
         return th, om
+
+
+def _gauss_markov(white: np.ndarray, samples: float) -> np.ndarray:
+    """White noise (steps, n) made first-order Gauss-Markov with correlation time ``samples``:
+    y_k = a y_(k-1) + sqrt(1 - a^2) w_k, a = exp(-1 / samples), from y_0 = w_0 (stationary:
+    the same sigma)."""
+    from scipy.signal import lfilter
+
+    a = math.exp(-1.0 / samples)
+    b = math.sqrt(1.0 - a * a)
+    return lfilter([b], [1.0, -a], white, axis=0, zi=((1.0 - b) * white[:1]))[0]
 
 
 EXACT = Sensors()
@@ -123,6 +144,10 @@ NOISY = Sensors(noise_theta=math.radians(0.05), noise_omega=math.radians(0.25), 
                 platform_accel=False, alpha=True, torque=False)
 """What a robot has: a MEMS IMU, angle 0.05 deg and gyro 0.25 deg/s (1 sigma, white), no angular
 acceleration; no IMU on the robot; the encoder's angle and rate; the torque command, not the torque."""
+COLOURED = dataclasses.replace(NOISY, correlation=20.0, bias_theta=math.radians(0.1), bias_omega=math.radians(0.2))
+"""The robot's sensors with the IMU's noise coloured and biased: its attitude filter correlates the
+angle's and the rate's noise over 20 samples (20 ms at 1 ms), and it reads 0.1 deg and 0.2 deg/s
+off (mounting, uncompensated gyro bias)."""
 
 
 class FixedGainController:
