@@ -120,3 +120,51 @@ def test_committed_uncertainty_study_keeps_the_envelope_at_the_exported_limits(c
     check = a["limit_check"]
     assert check["boxes"] >= 20 and check["summary"]["inside_share"] == 1.0
     assert check["summary"]["faster_outside_share"] > 0.5
+
+
+def test_boxes_outside_the_domain_leave_it_and_stay_holdable():
+    """The Monte Carlo's boxes beyond the design: every one below the lowest X3 level (heavier
+    luggage), some beyond the X2 edge, each held by the motor within 90 % of its torque limit."""
+    for axis in ("pitch", "roll"):
+        cfg = load_axis(axis)
+        d = luggage.outside_luggage(cfg, 200, 20221012)
+        np.testing.assert_array_equal(d.x, luggage.outside_luggage(cfg, 200, 20221012).x)
+        x2, x3 = d.x[1], d.x[2]
+        domain = cfg.grid.domain
+        assert np.all(x3 < min(cfg.grid.x3))
+        beyond = [abs(a) > domain.halfwidth(min(cfg.grid.x3)) for a in x2]
+        assert 0.05 < np.mean(beyond) < 0.5
+        assert np.max(np.abs(x2 / x3)) <= 0.9 * cfg.plant.torque_limit * (1 + 1e-12)
+        # a draw inside the levels' masses is the in-domain boxes' model: the extrapolation starts at the top level
+        top = luggage.boxes(cfg, max(cfg.physical.luggage_mass), 0.069, 0.0)[2, 0]
+        assert top == pytest.approx(min(cfg.grid.x3), rel=1e-12)
+
+
+def test_coloured_noise_keeps_its_sigma_and_is_correlated_over_its_time():
+    """COLOURED: the white noise's sigma (first-order Gauss-Markov, stationary from the first
+    sample), correlation exp(-1/20) from one sample to the next, plus its biases; the white sets
+    unchanged (no bias, uncorrelated)."""
+    from design.studies.simulate import COLOURED, NOISY
+
+    th, om = COLOURED.noise(40_000, 7, (0, 1, 2))
+    w_th, _ = NOISY.noise(40_000, 7, (0, 1, 2))
+    for j in range(3):
+        c = th[:, j] - COLOURED.bias_theta
+        assert np.std(c) == pytest.approx(NOISY.noise_theta, rel=0.1)
+        assert np.corrcoef(c[1:], c[:-1])[0, 1] == pytest.approx(np.exp(-1 / 20), abs=0.01)
+        assert abs(np.corrcoef(w_th[1:, j], w_th[:-1, j])[0, 1]) < 0.02
+    assert np.mean(om - COLOURED.bias_omega) == pytest.approx(0.0, abs=3 * NOISY.noise_omega / np.sqrt(40_000 / 40))
+    np.testing.assert_array_equal(w_th, NOISY.noise(40_000, 7, (0, 1, 2))[0])
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_committed_study_has_the_runs_beyond_the_main_grid(committed, axis):
+    """Coloured noise and boxes outside the domain, both scenarios: finite, within the torque
+    limit; the figures the sign-off reads are there."""
+    s = committed["axes"][axis]["summary"]
+    limit = load_axis(axis).plant.torque_limit
+    for name in ("table2/coloured", "stairs/coloured", "outside-table2/noisy", "outside-stairs/noisy"):
+        assert s[name]["finite"] and s[name]["max_torque"] <= limit * (1 + 1e-9), name
+        assert 0 <= s[name]["x3_error_end_p95"] < 1, name
+    assert 0 <= s["outside-table2/noisy"]["inside_envelope"] <= 1
+    assert len(committed["axes"][axis]["draws"]["outside"]["x"]) == committed["axes"][axis]["runs"]
