@@ -1,5 +1,6 @@
 """Review reports built from small fixtures: page counts, numbers in the PDF text, determinism."""
 
+import hashlib
 import json
 import shutil
 
@@ -8,6 +9,7 @@ import pandas as pd
 import pytest
 from pypdf import PdfReader
 
+from design.config import CONFIG_DIR
 from design.fit.paper import TABLE2_ENVELOPE
 from design.pages.axis import axis_report
 from design.pages.reproduction import reproduction_report
@@ -66,10 +68,11 @@ def test_axis_report_pages_and_numbers(small):
     texts = [page.extract_text() for page in reader.pages]
     # every page the review needs, in review order (a page may run over, so its count is not fixed)
     expected = ["Sign-off: pitch axis gains", "Gain-surface design review: pitch axis",
-                "Configuration design/axes/pitch.toml",
+                "Glossary: the terms of the pitch report", "Configuration design/axes/pitch.toml",
                 "pitch: kp surface", "pitch: ki surface", "pitch: kd surface", "Kp (N m/rad) along X3",
-                "optimised - surface", "Model selection",
+                "surface check at and between the grid points", "Model selection",
                 "cost increase against the point optimum", "Worst points of the validation grid",
+                "margins of the scheduled gains over the domain",
                 "Margins at each luggage level", "gains along X2 for each luggage level",
                 "Sensitivity of the optimised gains to X1", "Coefficients firmware gets: pitch Kp",
                 "Coefficients firmware gets: pitch Ki", "Coefficients firmware gets: pitch Kd"]
@@ -89,6 +92,16 @@ def test_axis_report_pages_and_numbers(small):
     assert "FAILED POINTS" in cover and "X2 = 3.6 X3 = 8.19" in cover
     assert doc["provenance"]["config_sha256"] in text
     assert "assumption" in text  # the configuration's stated assumptions are printed
+    # the configuration file's own digest (sha256sum's), beside the parsed configuration's
+    assert hashlib.sha256((CONFIG_DIR / "pitch.toml").read_bytes()).hexdigest() in " ".join(text.split())
+    signoff = " ".join(texts[0].split())
+    assert signoff.split(" criterion limit")[0].count("RELEASABLE") >= 1  # the verdict box above the table
+    # the glossary: X with meaning and unit, and every abbreviation the pages use
+    glossary = " ".join(next(t for t in texts if "Glossary: the terms" in t).split())
+    for term in ("X1 (1/s^2)", "-M g CP / J", "X2 (1/s^2)", "-M g CH / J", "X3 (1/(kg m^2))", "= 1 / J", "Ms",
+                 "ISE (rad^2 s)", "P95", "past design Ms", "|cost| betw. %", "no rigid parcel", "NSS", "LUT",
+                 "polyIJ", "oracle", "LOLO", "true X", "envelope", "saturation", "disk margin"):
+        assert term in glossary, term
     selection = next(p.extract_text() for p in reader.pages if "Model selection" in p.extract_text())
     for gain, entry in doc["provenance"]["selection"].items():
         assert f"chosen {entry['model']} in {entry['coordinate']}" in selection

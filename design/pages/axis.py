@@ -10,14 +10,16 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from ..artefacts import SURFACES  # noqa: E402
 from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
 from .envelope import envelope_page
 from .inputs import AxisInputs
-from .pdf import A4, RC, Pdf, para, table, text_pages
+from .pdf import A4, RC, Pdf, mark_rows, para, pid_text, table, text_pages
 from .service import (
+    margin_maps_page,
     margins_page,
     robustness_page,
     table2_montecarlo_page,
@@ -38,6 +40,7 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validati
         out = Pdf(Path(path), f"Gain surfaces, {cfg.axis} axis")
         _signoff_page(out, r)
         _cover_page(out, r)
+        _glossary_page(out, r)
         text_pages(out, f"Configuration design/axes/{cfg.axis}.toml",
                     (CONFIG_DIR / f"{cfg.axis}.toml").read_text().splitlines())
         for g in r.scheduled:
@@ -56,6 +59,8 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validati
             if montecarlo.summary.get("uncertain/exact") is not None:
                 envelope_page(out, r)
         margins_page(out, r)
+        if validation is None:  # else on the validation table's page
+            margin_maps_page(out, r)
         paper_page(out, r)
         if sensitivity is not None:
             x1_page(out, r)
@@ -64,41 +69,148 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validati
     return out.pages
 
 
+def config_file_digest(cfg: AxisConfig) -> str:
+    """SHA-256 of the bytes of design/axes/<axis>.toml, the file the configuration pages print (what
+    ``sha256sum`` gives)."""
+    return hashlib.sha256((CONFIG_DIR / f"{cfg.axis}.toml").read_bytes()).hexdigest()
+
+
+def _config_line(r: AxisInputs) -> str:
+    """The configuration file's digest, and whether the surfaces were made from its content."""
+    from ..config import load_axis
+
+    path = CONFIG_DIR / f"{r.cfg.axis}.toml"
+    made = r.doc.get("provenance", {}).get("config_sha256")
+    try:
+        same = load_axis(path).digest() == made
+    except Exception:  # noqa: BLE001  (an unreadable file: the page says so rather than failing)
+        same = False
+    return (f"Configuration design/axes/{r.cfg.axis}.toml: file sha256 {config_file_digest(r.cfg)} (of the file's "
+            f"bytes, as sha256sum gives); the surfaces were made from "
+            + ("this file's content" if same else "a configuration other than this file's content")
+            + f" (their provenance's parsed-configuration digest {made or '?'}).")
+
+
 def _signoff_page(out: Pdf, r: AxisInputs) -> None:
-    """The release criteria (:func:`design.studies.signoff.criteria`): limit, measured, pass/fail."""
-    from ..studies.signoff import MS_TOLERANCE, criteria
+    """The release verdict in a box at the top, then every criterion (:func:`design.studies.signoff.criteria`):
+    limit, measured, pass/fail, the failing rows marked."""
+    from ..studies.signoff import MS_TOLERANCE, criteria, verdict
 
     rows = criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo, r.sensitivity,
                     r.coupled)
-    failed = [c for c in rows if not c.ok]
+    releasable, failed = verdict(rows)
     fig = plt.figure(figsize=A4)
-    fig.text(0.06, 0.965, f"Sign-off: {r.cfg.axis} axis gains", fontsize=16, weight="bold", va="top")
-    verdict = (f"All {len(rows)} criteria pass." if not failed else
-               f"{len(failed)} of {len(rows)} criteria FAIL: " + "; ".join(c.name for c in failed) + ".")
+    fig.text(0.06, 0.975, f"Sign-off: {r.cfg.axis} axis gains", fontsize=15, weight="bold", va="top")
+    if releasable:
+        head, body, color = "RELEASABLE", f"All {len(rows)} criteria pass.", "#d8f0d8"
+    else:
+        head = "NOT RELEASABLE"
+        body = f"{len(failed)} of {len(rows)} criteria FAIL: " + "; ".join(failed) + "."
+    color = "#d8f0d8" if releasable else "#f6c6c6"
+    fig.text(0.06, 0.94, head, fontsize=14, weight="bold", va="top", color="darkgreen" if releasable else "darkred",
+             bbox={"boxstyle": "square,pad=0.4", "facecolor": color, "edgecolor": "k", "linewidth": 1.0})
+    lines = textwrap.wrap(body, 125, break_on_hyphens=False)
+    fig.text(0.06, 0.905, "\n".join(lines), fontsize=7.5, va="top", weight="bold")
+    y = 0.905 - 0.0122 * len(lines) - 0.006
     digest = hashlib.sha256(r.doc_path.read_bytes()).hexdigest()
-    para(fig, 0.06, 0.925, f"Surfaces {r.doc_path} ({r.doc['schema']}) sha256 {digest[:16]}... (as in "
-          f"surfaces/{r.cfg.axis}.h and on the coefficient pages), configuration sha256 "
-          f"{r.doc.get('provenance', {}).get('config_sha256', '?')[:16]}... " + verdict, size=8, width=125)
-    # the rows fit above the footnote whatever their number: 32 rows at the full height
-    table(fig.add_axes([0.04, 0.19, 0.92, 0.665]), ["criterion", "limit", "measured", "result"],
-           [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=6.5 if len(rows) > 32 else 7,
-           widths=[0.54, 0.14, 0.22, 0.1], row_scale=min(1.25, 1.25 * 32 / len(rows)))
-    para(fig, 0.06, 0.17, "Sources: the points table (grid), the validation between grid points (a grid 2x denser "
-          "in X2 and X3, every point counted), Table 2 and the Monte Carlo (reports/montecarlo.json) on the "
-          "simulated plant; margins of the linearised loop with the scheduled gains at X2 = 0 of each luggage "
-          f"level. Ms at the grid points: the design constrains |1 + L| on 120 frequencies, Ms is measured on "
-          f"4000, so a peak between two constrained frequencies may exceed the bound by up to "
-          f"{100 * (MS_TOLERANCE - 1):.1f} %: that is the constraint met. Ms <= 2 gives a gain margin >= 6 dB and a "
-          "phase margin >= 29 deg. Luggage change: the mid-climb change of the Monte Carlo; with noisy sensors the "
-          "95th percentile is held to the limit. Coupled: both axes on the 2-DOF gimbal (reports/coupled.json, "
-          "the reproduction report's coupled gimbal pages). Terms: Ms = max |1 / (1 + L(jw))|, the sensitivity peak "
-          "of the linearised loop L; envelope: Table 2's overshoot <= 2 deg and settling <= 2.45 s (the paper's "
-          "measured worst); ISE: integral of theta^2 from the platform's start; oracle: gains optimised for the true "
-          "plant; P95: 95th percentile over the Monte Carlo's boxes; X = [X1, X2, X3] the plant parameters (paper "
-          "eq. 4). The lookup tables pass through the grid optima by construction: their grid errors are zero, "
-          "the validation between grid points is their check. "
-          + ("Signed: ____________________   date: ____________" if not failed else
-             "NOT RELEASABLE until every criterion passes."), size=7.5, width=135)
+    para(fig, 0.06, y, f"Surfaces {r.doc_path} ({r.doc['schema']}): file sha256 {digest[:16]}... (as in "
+          f"surfaces/{r.cfg.axis}.h and on the coefficient pages). Configuration design/axes/{r.cfg.axis}.toml: file "
+          f"sha256 {config_file_digest(r.cfg)[:16]}... (of the file's bytes; in full on the next page).", size=7.5,
+          width=130)
+    y -= 0.032
+    bottom = 0.085
+    t = table(fig.add_axes([0.04, bottom, 0.92, y - bottom]), ["criterion", "limit", "measured", "result"],
+              [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=6.5 if len(rows) > 32 else 7,
+              widths=[0.52, 0.16, 0.22, 0.1], row_scale=min(1.25, 46 / len(rows)))
+    mark_rows(t, [k for k, c in enumerate(rows) if not c.ok], 4)
+    para(fig, 0.06, 0.075, "Failing rows: red, bold. Sources: the points table (grid), the validation between grid "
+          "points (a grid 2x denser in X2 and X3, every point counted), Table 2 and the Monte Carlo "
+          "(reports/montecarlo.json) on the simulated plant, the coupled gimbal (reports/coupled.json); margins of "
+          "the linearised loop with the scheduled gains at X2 = 0 of each luggage level (over the whole grid: the "
+          f"margin maps page). Ms at the grid points may exceed its bound by up to {100 * (MS_TOLERANCE - 1):.1f} % "
+          "(120 constrained frequencies, 4000 measured): that is the constraint met. Every term and threshold: the "
+          "glossary (page 3). "
+          + ("Signed: ____________________   date: ____________" if releasable else
+             "NOT RELEASABLE until every criterion passes."), size=7, width=140)
+    out.save(fig)
+
+
+GLOSSARY = [
+    ("X = [X1, X2, X3]", "the plant parameters the scheduler is given (paper eq. 4): theta'' = X1 sin(theta) + "
+     "X2 cos(theta) + X3 (Tm - Dm alpha'). M: mass of the moving part with the luggage (kg), J: its inertia about "
+     "the axis (kg m^2), CP, CH: vertical and horizontal position of its centre of gravity from the axis (m), "
+     "g = 9.81 m/s^2 (design/model/plant.py, docs/method.md section 1)."),
+    ("X1 (1/s^2)", "= -M g CP / J: gravity's stiffness (negative: the box hangs below its axis and gravity "
+     "restores it). Not a scheduling variable: the estimator cannot see it at rest (sin theta ~ 0); the X1 page "
+     "shows what that costs."),
+    ("X2 (1/s^2)", "= -M g CH / J: the luggage's horizontal offset; -X2 / X3 = M g CH is the torque (N m) the "
+     "motor holds to keep the box level. First scheduling coordinate."),
+    ("X3 (1/(kg m^2))", "= 1 / J: the inverse inertia, set by the luggage; second scheduling coordinate. A luggage "
+     "level is one X3 of the design grid (its mass in kg beside it)."),
+    ("a(X3), u", "a: the domain's half-width in X2 at X3 (the largest holding torque there); u = X2 / a (-1 to 1)."),
+    ("Kp, Ki, Kd", "the PID gains: N m/rad, N m/(rad s), N m s/rad."),
+    ("L, S, Ms", "L(jw): the open loop (PID, pendulum, torque lag, delay); S = 1 / (1 + L); Ms = max |S(jw)|, the "
+     "sensitivity peak (-): Ms <= 2 guarantees gain margin >= 6 dB and phase margin >= 29 deg."),
+    ("design Ms bound / service Ms bound", "design: the Ms bound each grid point's optimum is constrained to "
+     "(objective.max_sensitivity, per level where a list); service: the bound the scheduled gains must keep "
+     "everywhere (objective.service_max_sensitivity)."),
+    ("past design Ms", "validation points where the scheduled gains exceed the design Ms bound (still within the "
+     "service bound unless counted as Ms > service)."),
+    ("GM, PM, delay margin", "gain margin (dB), phase margin (deg) at the crossover |L| = 1, delay margin (ms): the "
+     "extra dead time that brings L onto -1."),
+    ("disk margin alpha", "balanced disk margin: gain and phase may vary together by the stated dB and deg."),
+    ("ISE (rad^2 s)", "integral of theta^2 (the box's tilt squared) from the platform's start."),
+    ("cost, cost +%", "the design's closed-loop objective J (tilt ISE of the design scenario plus effort and noise "
+     "terms); +%: of the scheduled gains over the gains optimised at that point."),
+    ("oracle", "gains optimised by the design NLP for the box's true X (the best a schedule could do)."),
+    ("true X", "the same Monte Carlo run with the box's true X given to the scheduler instead of the estimate."),
+    ("exact / noisy sensors", "exact: every sensor exact; noisy: IMU angle 0.05 deg and gyro 0.25 deg/s (1 sigma), "
+     "no measured angular acceleration."),
+    ("envelope", "the paper's measured worst in Table 2: overshoot <= 2 deg and settling <= 2.45 s."),
+    ("P95", "95th percentile over the Monte Carlo's random boxes."),
+    ("X3 error", "|X3 estimate / X3 - 1| at the stated time (end of loading, end of the motion, end of the run)."),
+    ("saturation", "the motor torque at its limit: samples at the limit (share of a run's samples) and boxes "
+     "reaching it (share of the Monte Carlo's boxes)."),
+    ("LUT", "lookup table: the gains at the grid's nodes, bilinear in (u, X3 or 1/X3) between them; exact at the "
+     "nodes by construction."),
+    ("polyIJ", "a polynomial of degree I in X2 and J in X3 (or 1/X3), MATLAB's poly fit naming (poly45: I = 4, "
+     "J = 5)."),
+    ("LOLO", "leave one (interior luggage) level out: fit without it, predict it; the model selection's "
+     "cross-validation."),
+    ("grid / LOLO max %, median %, RMS %", "relative error of a surface against the optima, at the grid or at the "
+     "left-out level."),
+    ("gate fails", "the gates a model fails: grid error limits, and 70-130 % of the neighbouring levels' optima "
+     "between them."),
+    ("|cost| betw. %, |cost| grid %", "mean |closed-loop cost change| of a model's gains against the optima: "
+     "between levels (predicted with the level left out) and at the grid (fitted to all levels)."),
+    ("Ms viol.", "points where a model's gains exceed the service Ms bound."),
+    ("re-solved", "validation points where the scheduled gains beat the dense sweep's optimum, solved again from "
+     "them (the lower optimum kept)."),
+    ("NSS", "null-space refinement of the paper's estimator (eq. 9-15); least squares: eq. 8."),
+    ("fixed PID", f"the paper's fixed gains Kp / Ki / Kd = {pid_text()}."),
+    ("coupled 2-DOF gimbal", "both axes on one rigid-body model (reports/coupled.json): ISE coupled / one-axis "
+     "compares the same box and case on it and on the one-axis plant. 'no rigid parcel': a drawn box whose "
+     "inertia no real rigid body has on the empty box, left out."),
+    ("thresholds of the service rows", "overshoot <= 2 deg: the envelope, as in Table 2; X3 error P95 <= 10 % "
+     "exact, <= 20 % noisy: the Table 2 Monte Carlo's limits, within which Ms on the true plant stays below the "
+     "service bound; samples at the torque limit <= 1 % of a run; boxes reaching the limit <= 5 %: a 1-in-20 "
+     "share of boxes without control authority left is the most a service scenario may need; coupled ISE within "
+     "0.90-1.10 of the one-axis run for >= 95 % of the boxes: the coupled study's tolerance, held at P95 as every "
+     "Monte Carlo figure."),
+]
+"""Every term and abbreviation the axis report uses, with its unit: the glossary page."""
+
+
+def _glossary_page(out: Pdf, r: AxisInputs) -> None:
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.965, f"Glossary: the terms of the {r.cfg.axis} report", fontsize=13, weight="bold", va="top")
+    y = 0.935
+    for term, meaning in GLOSSARY:
+        terms = textwrap.wrap(term, 30, break_on_hyphens=False)
+        lines = textwrap.wrap(meaning, 108, break_on_hyphens=False)
+        fig.text(0.05, y, "\n".join(terms), fontsize=7, weight="bold", va="top")
+        fig.text(0.27, y, "\n".join(lines), fontsize=7, va="top")
+        y -= 0.0108 * max(len(lines), len(terms)) + 0.0045
     out.save(fig)
 
 
@@ -108,13 +220,13 @@ def _cover_lines(r: AxisInputs) -> list[str]:
     solver = prov.get("solver", {})
     lines = [
         f"Surfaces: {r.doc_path}   schema {doc['schema']}   source {doc['source']}",
-        f"Configuration: design/axes/{cfg.axis}.toml   sha256 {prov.get('config_sha256', '?')}",
+        _config_line(r),
         "Tools: " + ", ".join(f"{k} {v}" for k, v in prov.get("tools", {}).items()),
         "",
         f"Grid: {len(cfg.grid.x3)} luggage levels x {cfg.grid.x2_points} X2 values = {len(points)} points",
         f"Solved {solver.get('solved', '?')} / {solver.get('points', '?')}, failed {solver.get('failed', '?')}, "
         f"retried {solver.get('retried', '?')}, with a gain at a bound {solver.get('at_bound', '?')}, "
-        f"IPOPT iterations {solver.get('iterations', '?')} (solve times: make bench)",
+        f"IPOPT iterations {solver.get('iterations', '?')} (solve times: reports/bench.json)",
         f"Ms {points['ms'].min():.2f} - {points['ms'].max():.2f}   phase margin {points['phase_margin_deg'].min():.1f}"
         f" - {points['phase_margin_deg'].max():.1f} deg   design-scenario overshoot <= "
         f"{points['overshoot_deg'].max():.2f} deg",
@@ -129,6 +241,21 @@ def _cover_lines(r: AxisInputs) -> list[str]:
     return lines
 
 
+def _levels_table(fig, r: AxisInputs) -> None:
+    """The luggage levels of the design grid: what X1, X3 and the X2 range mean in mass, inertia and torque."""
+    pts = r.points
+    rows = []
+    for k, level in enumerate(r.cfg.grid.x3):
+        at = pts[np.isclose(pts["x3"], level)]
+        a = float(at["x2"].abs().max()) if len(at) else float("nan")
+        rows.append([f"{r.cfg.physical.luggage_mass[k]:g}", float(at["x1"].iloc[0]) if len(at) else float("nan"),
+                     level, 1 / level, a, a / level, str(len(at)), float(at["ms"].max()) if len(at) else float("nan")])
+    table(fig.add_axes([0.06, 0.05, 0.88, 0.14]),
+          ["luggage\n(kg)", "X1\n(1/s^2)", "X3\n(1/(kg m^2))", "J = 1/X3\n(kg m^2)", "X2 range +-a\n(1/s^2)",
+           "holding torque\n+-a/X3 (N m)", "grid points\n(-)", "Ms max at\nthe points (-)"], rows,
+          "The luggage levels of the design grid (X1, X2, X3: the glossary, next page)", size=7)
+
+
 def _cover_page(out: Pdf, r: AxisInputs) -> None:
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.95, f"Gain-surface design review: {r.cfg.axis} axis", fontsize=16, weight="bold", va="top")
@@ -136,9 +263,12 @@ def _cover_page(out: Pdf, r: AxisInputs) -> None:
     fit = r.doc["fit"]
     table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2 (-)", "RMSE (gain unit)",
                                                   "max error (gain unit)"],
-           [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}", fit[g]["r2"],
+           [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}",
+             (f"{fit[g]['r2']:.4g} (by construction)" if r.doc["gains"][g]["model"] == "lut" else fit[g]["r2"]),
              fit[g]["rmse"], fit[g]["max_error"]] for g in r.scheduled],
-           "Fit of the surfaces to the optimised points")
+           "Fit of the surfaces to the optimised points"
+           + ("\n(a lookup table passes through them: its check is between the nodes, on the surface-check page)"
+              if any(r.doc["gains"][g]["model"] == "lut" for g in r.scheduled) else ""))
     if r.validation is not None:
         result = r.validation
         v = result.to_frame()
@@ -153,14 +283,23 @@ def _cover_page(out: Pdf, r: AxisInputs) -> None:
                  float(v.ms.max()), float(v.phase_margin_deg.min())]],
                "Validation between grid points: cost increase of the scheduled gains against the point optimum")
         ms = r.cfg.objective.max_sensitivity
-        bound = f"{ms:g}" if not isinstance(ms, tuple) else "(" + ", ".join(f"{m:g}" for m in ms) + " by level)"
+        levels = list(ms) if isinstance(ms, (tuple, list)) else [ms]
+        bound = f"{ms:g}" if len(levels) == 1 else "(" + ", ".join(f"{m:g}" for m in levels) + " by level)"
+        if all(m >= service for m in levels):
+            design = (f"Past design Ms: points above the design bound of the point optima, {bound}, here equal to the "
+                      f"service bound, so the same points as Ms > {service:g}. ")
+        else:
+            design = (f"Past design Ms: points where they exceed the design bound of the point optima, {bound}, "
+                      f"tighter than the service bound {service:g} so that the schedule keeps it between grid points "
+                      "(there they can cost less than the constrained optimum, by robustness: a negative cost "
+                      "increase). ")
         note = (f"Statistics over all {len(v)} points of the denser grid. Ms > {service:g}: points where the scheduled "
-                f"gains break the service Ms bound (objective.service_max_sensitivity), Ms violations. Past design Ms: "
-                f"points where they exceed the tighter bound the point optimum is designed to, {bound} (there they "
-                f"can cost less than the constrained optimum, by robustness: a negative cost increase). "
+                f"gains break the service Ms bound (objective.service_max_sensitivity), Ms violations. " + design +
                 "re-solved: points where the scheduled gains beat the dense sweep's optimum, solved again from "
-                "the scheduled gains; the lower optimum is kept.")
+                "the scheduled gains; the lower optimum is kept. PM: phase margin.")
         fig.text(0.06, 0.27, textwrap.fill(note, 150), fontsize=7, va="top")
-    fig.text(0.06, 0.12, "Every assumption is listed, with its reason, in the configuration on the next pages.",
+    _levels_table(fig, r)
+    fig.text(0.06, 0.03, "Every assumption is listed, with its reason, in the configuration after the glossary "
+             "(next page).",
              fontsize=8)
     out.save(fig)

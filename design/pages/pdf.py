@@ -107,6 +107,16 @@ def table(ax, header: list[str], rows: list[list], title: str | None = None, siz
             t[0, k].set_height(2 * t[0, k].get_height())
     if title:
         ax.set_title(title, loc="left", **({} if title_size is None else {"fontsize": title_size}))
+    return t
+
+
+def mark_rows(t, rows: list[int], ncols: int, color: str = "#f6c6c6") -> None:
+    """Rows ``rows`` (0 = the first data row) of a :func:`table` on a coloured background, in bold."""
+    for k in rows:
+        for j in range(ncols):
+            cell = t[k + 1, j]
+            cell.set_facecolor(color)
+            cell.get_text().set_weight("bold")
 
 
 def pad(ax, x, y, share: float = 0.04) -> None:

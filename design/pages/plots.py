@@ -95,7 +95,11 @@ def validation_maps(result, axes=None):
                                  (axes[1], "ms", "Ms of the scheduled gains (-)", "viridis"),
                                  (axes[2], "phase_margin_deg", "phase margin of the scheduled gains (deg)", "viridis")):
         sc = ax.scatter(v["x2"], v["x3"], c=v[col], cmap=cmap, s=6, norm=norm if col == "cost_increase_pct" else None)
-        fig.colorbar(sc, ax=ax, label=label)
+        bar = fig.colorbar(sc, ax=ax, label=label)
+        if col == "cost_increase_pct" and norm is not None:  # both sides labelled, however small the positive one
+            lo, hi = float(cost.min()), float(cost.max())
+            bar.set_ticks([lo, lo / 2, 0.0, hi / 2, hi])
+            bar.set_ticklabels([f"{t:.2g}" for t in (lo, lo / 2, 0.0, hi / 2, hi)])
         xy_labels(ax)
         pad(ax, v["x2"], v["x3"])
         ax.set_title(label)

@@ -24,7 +24,7 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
     with plt.rc_context(RC):
         out = Pdf(Path(path), "Reproduction of Sim & Jin (2022), Tables 1 and 2")
         _figure3_page(out, table1, table1_series)
-        _table1_page(out, table1)
+        _table1_page(out, table1, table1_series)
         for axis in AXES:
             for case, log in case_logs.get(axis, {}).items():
                 row = next((q for q in table2.rows if q["axis"] == axis and q["case"] == case
@@ -38,11 +38,19 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
 
 
 def _tilt_panel(ax, t, theta, platform, platform_label: str, title: str):
-    """Box tilt against the platform (robot) tilt, in degrees."""
-    ax.plot(t, np.degrees(theta), label="box tilt")
-    ax.plot(t, np.degrees(platform), "--", label=platform_label)
-    ax.set_ylabel("angle (deg)")
-    ax.legend()
+    """Box tilt (left axis, scaled to its own range) against the platform (robot) tilt (right axis), in degrees:
+    a box tilt of a degree stays readable beside a platform tilt of 20."""
+    box = np.degrees(np.asarray(theta, dtype=float))
+    ax.plot(t, box, color="C0", label="box tilt (left axis)")
+    lo, hi = float(np.min(box)), float(np.max(box))
+    span = max(hi - lo, 0.1)
+    ax.set_ylim(lo - 0.1 * span, hi + 0.1 * span)
+    ax.set_ylabel("box tilt (deg)", color="C0")
+    right = ax.twinx()
+    right.plot(t, np.degrees(platform), "--", color="C1", label=platform_label + " (right axis)")
+    right.set_ylabel(f"{platform_label} (deg)", color="C1")
+    handles = ax.get_legend_handles_labels()[0] + right.get_legend_handles_labels()[0]
+    ax.legend(handles, [h.get_label() for h in handles], loc="right", fontsize=6.5)
     ax.set_title(title)
 
 
@@ -72,7 +80,7 @@ def _figure3_page(out: Pdf, t1: dict, series: pd.DataFrame) -> None:
     out.save(fig)
 
 
-def _table1_page(out: Pdf, t1: dict) -> None:
+def _table1_page(out: Pdf, t1: dict, series: pd.DataFrame | None = None) -> None:
     from ..studies.table1 import PAPER_TABLE1
 
     fig = plt.figure(figsize=A4)
@@ -94,7 +102,31 @@ def _table1_page(out: Pdf, t1: dict) -> None:
           "weights w (1.5, 0.5, 6), which here points towards the loaded X. Error %: |X_est - X_loaded| / "
           "|X_loaded|. The printed plain error rates 31.960 and 399.427 % are not reached at one instant of the "
           "simulation: 31.960 holds until t = 218.08 s, 399.427 only from t = 219.06 s.")
+    if series is not None:
+        _figure3_transient(fig, t1, series)
     out.save(fig)
+
+
+def _figure3_transient(fig, t1: dict, series: pd.DataFrame, until: float = 10.0) -> None:
+    """Figure 3's first seconds, where the 0-220 s page compresses the step's transient."""
+    t = series["time"].to_numpy()
+    w = t <= until
+    fig.text(0.05, 0.525, f"Figure 3, the first {until:g} s (the robot's step at t = 0; the previous page shows "
+             "the whole 220 s run)", fontsize=9, va="top")
+    panels = [fig.add_axes([0.1 + 0.46 * (k % 2), 0.30 - 0.245 * (k // 2), 0.35, 0.17]) for k in range(4)]
+    panels[0].plot(t[w], np.degrees(series["theta"].to_numpy()[w]), label="box tilt")
+    panels[0].set(ylabel="box tilt (deg)", title="box tilt")
+    panels[1].plot(t[w], series["torque"].to_numpy()[w])
+    panels[1].set(ylabel="motor torque (N m)", title="motor torque")
+    for ax, k in zip(panels[2:], (1, 2)):
+        ax.plot(t[w], series[f"plain_x{k + 1}"].to_numpy()[w], label="least squares")
+        ax.plot(t[w], series[f"nss_x{k + 1}"].to_numpy()[w], label="NSS")
+        ax.axhline(t1["x_loaded"][k], color="k", ls=(0, (4, 3)), lw=1.0, label="loaded (true)")
+        ax.set(ylabel=f"X{k + 1} ({'1/s^2' if k == 1 else '1/(kg m^2)'})", title=f"X{k + 1} estimated")
+        ax.legend(fontsize=6)
+    for ax in panels:
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
 
 
 def _case_page(out: Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | None = None) -> None:
@@ -151,11 +183,15 @@ def _case_page(out: Pdf, axis: str, case: str, log: pd.DataFrame, row: dict | No
 
 
 def _table2_page(out: Pdf, t2: dict) -> None:
-    """Table 2, one page per axis: every controller and the paper's measured values per case."""
+    """Table 2, both axes on one page: every controller and the paper's measured values per case."""
     from ..studies.table2 import settling_text
 
     env = t2.envelope
-    for axis in dict.fromkeys(r["axis"] for r in t2.rows):
+    axes_ = list(dict.fromkeys(r["axis"] for r in t2.rows))
+    fig = plt.figure(figsize=A4)
+    height = 0.86 / max(len(axes_), 1)
+    platform = []
+    for k, axis in enumerate(axes_):
         rows, cases = [], list(dict.fromkeys(r["case"] for r in t2.rows if r["axis"] == axis))
         for case in cases:
             for r in (q for q in t2.rows if q["axis"] == axis and q["case"] == case):
@@ -166,20 +202,21 @@ def _table2_page(out: Pdf, t2: dict) -> None:
                 rows.append([case, "paper, measured", f"{p['overshoot_deg']:.2f}", f"{p['settling_s']:.2f}", "-"])
         ratios = ", ".join(f"{q['case']} {q['ise_adaptive_over_oracle']:.2f}" for q in t2.ise_ratio
                            if q["axis"] == axis)
-        fig = plt.figure(figsize=A4)
-        table(fig.add_axes([0.05, 0.52, 0.9, 0.42]),
-               ["case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
-               f"Table 2, {axis}: platform experiments in simulation (paper envelope: overshoot <= "
-               f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s)\nISE adaptive / oracle: {ratios}",
-               size=6.5)
+        top = 0.965 - k * height
+        table(fig.add_axes([0.05, top - height + 0.02, 0.9, height - 0.04]),
+              ["case", "controller", "overshoot (deg)", "settling (s)", "ISE (rad^2 s)"], rows,
+              f"Table 2, {axis}: platform experiments in simulation (paper envelope: overshoot <= "
+              f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s)\nISE adaptive / oracle: {ratios}",
+              size=6.5, row_scale=1.15)
         d = t2.definitions[axis]
-        para(fig, 0.05, 0.5, f"Platform: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
-              f"{d['settle_before_s']:g} s settling with the luggage loaded. Band: {d['band']}. Settling: "
-              f"{d['settling']}; 'none': the box never left the band; 'not settled': not back in it when the run "
-              "ended. Controllers: adaptive: our surfaces with the identifying estimator (the product), exact "
-              "sensors or, 'noisy', IMU angle 0.05 deg and gyro 0.25 deg/s with no measured acceleration; "
-              "adaptive-paper-estimator: our "
-              "surfaces with the paper's estimator; paper: the paper's surfaces and estimator; fixed: the paper's "
-              f"fixed PID {pid_text()}; oracle: gains optimised by the design NLP for the case's true plant; paper, "
-              "measured: the paper's Table 2 on the hardware.", size=7.5, width=130)
-        out.save(fig)
+        platform.append(f"{axis}: {d['ramp_s']:g} s quintic ramps, {d['hold_s']:g} s hold, after "
+                        f"{d['settle_before_s']:g} s settling with the luggage loaded; band {d['band']}; settling "
+                        f"{d['settling']}")
+    para(fig, 0.05, 0.095, "Platform: " + "; ".join(platform) + ". 'none': the box never left the band; 'not "
+          "settled': not back in it when the run ended. Controllers: adaptive: our surfaces with the identifying "
+          "estimator (the product), exact sensors or, 'noisy', IMU angle 0.05 deg and gyro 0.25 deg/s with no "
+          "measured acceleration; adaptive-paper-estimator: our surfaces with the paper's estimator; paper: the "
+          f"paper's surfaces and estimator; fixed: the paper's fixed PID {pid_text()}; oracle: gains optimised by the "
+          "design NLP for the case's true plant; paper, measured: the paper's Table 2 on the hardware.", size=7,
+          width=140)
+    out.save(fig)

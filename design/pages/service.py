@@ -142,7 +142,7 @@ def margins_page(out: Pdf, r: AxisInputs) -> None:
            "Margins at each luggage level: the phase margin at the crossover where it is smallest in magnitude,\n"
            "the delay margin the smallest over all crossovers (python-control's margin() and stability_margins()\n"
            "agree, tests/test_signoff.py)",
-           size=6.5)
+           size=7)
     join = lambda values, fmt: " / ".join(fmt.format(v) for v in values)  # noqa: E731
     rows = [[f"{q.mass_kg:g}", str(len(q.crossovers)), join([w_ for w_, _ in q.crossovers], "{:.4g}"),
              join([pm for _, pm in q.crossovers], "{:.4g}"),
@@ -150,7 +150,7 @@ def margins_page(out: Pdf, r: AxisInputs) -> None:
              "yes" if is_stable(q.kp, q.ki, q.kd, q.x1, q.x3, c) else "NO"] for q in lm.itertuples()]
     table(fig.add_axes([0.05, 0.08, 0.9, 0.16]), ["luggage (kg)", "crossovers", "frequencies (rad/s)",
                                                    "phase margins (deg)", "delay margins (ms)", "closed loop stable"],
-           rows, "Every gain crossover (|L| = 1) at each level, in the order of frequency", size=6.5,
+           rows, "Every gain crossover (|L| = 1) at each level, in the order of frequency", size=7,
            widths=[0.1, 0.09, 0.22, 0.22, 0.22, 0.15])
     para(fig, 0.05, 0.07, "A crossover's phase margin is 180 deg + arg L wrapped to (-180, 180] (MATLAB's allmargin, "
           "python-control): a negative one where |L| rises through 1 over the pendulum's resonance is no instability "
@@ -159,6 +159,55 @@ def margins_page(out: Pdf, r: AxisInputs) -> None:
           f"level's X; lag: the motor's torque lag, {1e3 * c.torque_lag:g} ms; Td: the loop delay, "
           f"{1e3 * c.delay:g} ms.", size=7)
     out.save(fig)
+
+
+def margin_maps_page(out: Pdf, r: AxisInputs) -> None:
+    """The margin maps on a page of their own (a report without the validation: its table's page has them)."""
+    fig, axes = plt.subplots(3, 1, figsize=A4)
+    _margin_maps(fig, axes, r)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    out.save(fig)
+
+
+def _margin_maps(fig, axes, r: AxisInputs, top: float = 0.985) -> None:
+    """Gain, phase and delay margins of the scheduled gains over the whole domain (the validation's denser
+    grid where it was run, else the design grid), each map with its worst point named."""
+    from ..model.loop import margins
+    from ..studies.signoff import GAIN_MARGIN_DB, PHASE_MARGIN_DEG
+    from .pdf import pad, xy_labels
+
+    if r.validation is not None and "x1" in r.validation.to_frame():
+        pts, where = r.validation.to_frame(), f"the validation grid ({len(r.validation.to_frame())} points)"
+    else:
+        pts, where = r.points, f"the design grid ({len(r.points)} points)"
+    x1, x2, x3 = (pts[k].to_numpy(dtype=float) for k in ("x1", "x2", "x3"))
+    gains = r.schedule.gains_array(x2, x3)
+    m = [margins(*gains[:, k], x1[k], x3[k], r.cfg.loop_constants) for k in range(len(x2))]
+    gm = np.array([q.gain_margin_db for q in m])
+    pm = np.array([abs(q.phase_margin_deg) for q in m])
+    dm = 1e3 * np.array([q.delay_margin_s for q in m])
+    dt_ms = 1e3 * r.cfg.controller.sample_time
+    lines = []
+    for ax, v, label, limit in ((axes[0], gm, "gain margin (dB)", f">= {GAIN_MARGIN_DB:g} dB"),
+                                (axes[1], pm, "phase margin (deg)", f">= {PHASE_MARGIN_DEG:g} deg"),
+                                (axes[2], dm, "delay margin (ms)", f"> {dt_ms:g} ms (1 sample)")):
+        finite = np.isfinite(v)
+        shown = np.where(finite, v, np.nan)
+        sc = ax.scatter(x2[finite], x3[finite], c=shown[finite], cmap="viridis", s=6)
+        if (~finite).any():
+            ax.plot(x2[~finite], x3[~finite], "x", color="0.5", ms=3, label="infinite (phase never crosses -180 deg)")
+            ax.legend(loc="upper right", fontsize=6)
+        fig.colorbar(sc, ax=ax, label=label)
+        k = int(np.nanargmin(shown)) if finite.any() else 0
+        ax.plot(x2[k], x3[k], "o", mfc="none", mec="r", ms=10)
+        ax.set_title(f"{label}; red circle: the smallest, {shown[k]:.3g} at X2 = {x2[k]:.3g}, X3 = {x3[k]:.4g} "
+                     f"(limit {limit})", fontsize=7)
+        xy_labels(ax)
+        pad(ax, x2, x3)
+        lines.append(f"{label.split(' (')[0]} {shown[k]:.3g} at X2 = {x2[k]:.3g}, X3 = {x3[k]:.4g}")
+    fig.text(0.06, top, textwrap.fill(f"{r.cfg.axis}: margins of the scheduled gains over the domain, {where} (the "
+                                      "sign-off's margin rows are at X2 = 0 only). Smallest: " + "; ".join(lines), 115),
+             fontsize=7.5, va="top", weight="bold")
 
 
 def validation_map_page(out: Pdf, r: AxisInputs) -> None:
@@ -176,12 +225,31 @@ def validation_table_page(out: Pdf, r: AxisInputs) -> None:
     table(fig.add_axes([0.04, 0.5, 0.92, 0.45]),
            ["X2\n(1/s^2)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
             "Kp opt\n(N m/rad)", "Ki opt\n(N m/(rad s))", "Kd opt\n(N m s/rad)", "cost\n(+%)", "Ms\n(-)", "PM\n(deg)"],
-           worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=6.5,
+           worst[cols].to_numpy().tolist(), f"Worst points of the validation grid ({len(v)} points)", size=7,
            widths=[0.07, 0.09] + [0.092] * 6 + [0.09, 0.05, 0.05])
     para(fig, 0.05, 0.735, "Gains in N m/rad (Kp), N m/(rad s) (Ki), N m s/rad (Kd); scheduled and optimised at "
-          "the point ('opt'). cost: the closed-loop cost of the scheduled gains over the point optimum's, in %.",
-          size=7.5)
+          "the point ('opt'). cost: the closed-loop cost of the scheduled gains over the point optimum's, in %. "
+          "PM: phase margin.", size=7.5)
+    axes = [fig.add_axes([0.1, 0.50 - 0.205 * k, 0.72, 0.13]) for k in range(3)]
+    _margin_maps(fig, axes, r, top=0.705)
     out.save(fig)
+
+
+def _x1_title(s, r: AxisInputs) -> str:
+    """What the X1 study shows, from its numbers: small changes and cost, or not."""
+    from ..studies.signoff import COST_LIMIT_PCT
+
+    pert = s[s.x1_factor != 1.0]
+    change = float(pert[["dkp_pct", "dki_pct", "dkd_pct"]].abs().max().max())
+    cost = float(pert.cost_increase_pct.max())
+    if cost <= COST_LIMIT_PCT:
+        verdict = (f"keeping the nominal gains costs at most {cost:.2f} % (<= {COST_LIMIT_PCT:g} %): leaving X1 "
+                   "unscheduled is acceptable")
+    else:
+        verdict = (f"keeping the nominal gains costs up to {cost:.2f} % (> {COST_LIMIT_PCT:g} %): leaving X1 "
+                   "unscheduled costs more than the sign-off accepts")
+    return (f"Sensitivity of the optimised gains to X1, {r.cfg.axis}: gains change by up to {change:.0f} %,\n"
+            + verdict)
 
 
 def x1_page(out: Pdf, r: AxisInputs) -> None:
@@ -193,13 +261,14 @@ def x1_page(out: Pdf, r: AxisInputs) -> None:
             "Kd\n(N m s/rad)", "dKp\n(%)", "dKi\n(%)", "dKd\n(%)", "cost\n(+%)"],
            [[f"{masses[int(q.level)]:g}", q.x2, q.x1_factor, q.x1, q.kp, q.ki, q.kd, q.dkp_pct, q.dki_pct, q.dkd_pct,
              q.cost_increase_pct] for q in s.itertuples()],
-           "Sensitivity of the optimised gains to X1 (the reason X1 is not a scheduling variable)", size=6.5)
+           _x1_title(s, r), size=7)
     pert = s[s.x1_factor != 1.0]
     bounds = {g: r.cfg.gains[g].bounds for g in GAIN_NAMES if r.cfg.gains[g].fixed is None}
     at_bound = sorted({g for g, (lo, hi) in bounds.items() for v in pert[g] if v <= lo + 1e-6 * max(1, hi - lo)
                        or v >= hi - 1e-6 * max(1, hi - lo)})
     negative = float(pert.cost_increase_pct.min())
-    para(fig, 0.06, 0.33, f"X1 = -g m l / J (negative: the box hangs below its axis). dKp, dKi, dKd: change of the "
+    para(fig, 0.06, 0.33, f"X1 = -M g CP / J (1/s^2; negative: the box hangs below its axis). "
+          f"dKp, dKi, dKd: change of the "
           f"optimised gains against X1 factor 1; cost +%: the closed-loop cost of keeping the nominal gains on the "
           f"perturbed plant, against its own optimum. With X1 scaled by {sorted(set(pert.x1_factor))}, the optimised "
           f"gains change by at most {pert[['dkp_pct', 'dki_pct', 'dkd_pct']].abs().max().max():.1f} %, and keeping the "

@@ -50,24 +50,54 @@ def surface_page(out: Pdf, r: AxisInputs, g: str) -> None:
 
 
 def fit_page(out: Pdf, r: AxisInputs) -> None:
+    """Residuals of the fitted surfaces at the grid points; a lookup table passes through them by construction,
+    so for a table the page shows the check that matters: the scheduled gain against the gain optimised at the
+    validation's points between the nodes."""
+    luts = [g for g in r.scheduled if r.doc["gains"][g].get("model") == "lut"]
     fig, axes = plt.subplots(len(r.scheduled), 1, figsize=A4, squeeze=False)
+    between = None
+    if r.validation is not None:
+        v = r.validation.to_frame()
+        on_grid = np.zeros(len(v), bool)
+        for lvl in r.schedule.domain.x3:
+            on_grid |= np.isclose(v["x3"].to_numpy(), lvl)
+        between = v[~on_grid] if (~on_grid).any() else v
     fitted = r.schedule.gains_array(r.points["x2"], r.points["x3"])
     for ax, g in zip(axes[:, 0], r.scheduled):
-        res = r.points[g].to_numpy() - fitted[GAIN_NAMES.index(g)]
-        lim = np.max(np.abs(res))
-        lim = lim if lim > 0 else 1.0  # all zero: a symmetric scale, not a degenerate one
-        sc = ax.scatter(r.points["x2"], r.points["x3"], c=res, cmap="coolwarm", vmin=-lim, vmax=lim, s=12)
-        bar = fig.colorbar(sc, ax=ax, label=f"residual {GAIN_LABEL[g]}")
-        bar.formatter.set_powerlimits((-3, 3))
-        bar.ax.yaxis.get_offset_text().set(x=3.5, fontsize=6.5)  # the 1e-16 beside the bar, not on the title
         f = r.doc["fit"][g]
         unit = GAIN_LABEL[g].split(" ", 1)[1]  # "(N m/rad)"
-        exact = "\nlookup table: exact to the points table's 10 digits, the colours show rounding" \
-            if r.doc["gains"][g].get("model") == "lut" else ""
-        ax.set_title(f"{GAIN_LABEL[g].split(' ')[0]} optimised - surface {unit}: R2 {f['r2']:.4f}, RMSE "
-                     f"{f['rmse']:.3g}, max {f['max_error']:.3g}{exact}", fontsize=7.5)
+        name = GAIN_LABEL[g].split(" ")[0]
+        if g in luts and between is not None and f"{g}_opt" in between:
+            opt = between[f"{g}_opt"].to_numpy()
+            rel = 100 * (between[g].to_numpy() - opt) / np.maximum(np.abs(opt), 1e-3 * np.abs(opt).max())
+            lim = float(np.max(np.abs(rel))) or 1.0
+            sc = ax.scatter(between["x2"], between["x3"], c=rel, cmap="coolwarm", vmin=-lim, vmax=lim, s=8)
+            fig.colorbar(sc, ax=ax, label=f"{name} scheduled / optimised - 1 (%)")
+            cost = between["cost_increase_pct"]
+            ax.set_title(f"{name}, lookup table: exact at its {len(r.points)} nodes by construction (R2 1, no "
+                         "residual to show).\nBetween the nodes, at the validation's "
+                         f"{len(between)} points off the levels: scheduled vs optimised {name},\n|difference| "
+                         f"median {np.median(np.abs(rel)):.2g} %, max {lim:.3g} %; closed-loop cost there: median "
+                         f"{cost.median():.2g} %, max {cost.max():.2g} % over the point optimum", fontsize=7)
+            pad(ax, between["x2"], between["x3"])
+        elif g in luts:
+            ax.axis("off")
+            ax.text(0, 0.5, f"{name}: lookup table, exact at the grid nodes by construction (residual 0); its check is "
+                    "the validation between grid points, not run for this report.", fontsize=8)
+            continue
+        else:
+            res = r.points[g].to_numpy() - fitted[GAIN_NAMES.index(g)]
+            lim = np.max(np.abs(res))
+            lim = lim if lim > 0 else 1.0  # all zero: a symmetric scale, not a degenerate one
+            sc = ax.scatter(r.points["x2"], r.points["x3"], c=res, cmap="coolwarm", vmin=-lim, vmax=lim, s=12)
+            bar = fig.colorbar(sc, ax=ax, label=f"residual {GAIN_LABEL[g]}")
+            bar.formatter.set_powerlimits((-3, 3))
+            bar.ax.yaxis.get_offset_text().set(x=3.5, fontsize=6.5)
+            ax.set_title(f"{name} optimised - surface {unit}: R2 {f['r2']:.4f}, RMSE {f['rmse']:.3g}, max "
+                         f"{f['max_error']:.3g}", fontsize=7.5)
         xy_labels(ax)
-    fig.tight_layout()
+    fig.suptitle(f"{r.cfg.axis}: surface check at and between the grid points", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.98))
     out.save(fig)
 
 
@@ -166,7 +196,7 @@ def coefficient_pages(out: Pdf, r: AxisInputs) -> None:
             u = np.linspace(-1, 1, n)
             table(fig.add_axes([0.04, 0.03, 0.92, 0.85]), ["u = X2/a (-)"] + [f"X3 = {v:g} 1/(kg m^2)" for v in levels],
                    [[f"{u[i]:+.2f}"] + [f"{entry['values'][k][i]:.9e}" for k in range(len(levels))] for i in range(n)],
-                   None, size=5.5)
+                   None, size=7)
             fig.text(0.06, 0.97, title + f" (lookup table in {coord})", fontsize=11, weight="bold", va="top")
             para(fig, 0.06, 0.945, "Evaluation: clamp (X2, X3) into the domain; a = the domain's half-width at X3, "
                   "linear in X3 between the levels' (" + ", ".join(f"{h:g}" for h in domain.x2_halfwidth) +

@@ -20,7 +20,7 @@ from ..model.loop import DiskMargin, margins, sensitivity_peak
 from ..runtime.schedule import GainSchedule
 
 __all__ = ["Criterion", "Limit", "causes", "KNOWN_CAUSES", "MS_TOLERANCE", "COST_LIMIT_PCT", "SETTLE_LIMIT_S",
-           "X3_ERROR_LIMITS", "criteria",
+           "X3_ERROR_LIMITS", "SATURATED_BOXES_SHARE", "criteria", "verdict",
            "robust_ms", "level_margins"]
 
 MS_TOLERANCE = 1.005
@@ -101,6 +101,13 @@ DISK_MARGIN_LIMIT = 0.5
 (Ms <= 2 alone guarantees only alpha >= 0.4)."""
 TORQUE_LIMIT_SHARE = 0.01
 """In a service run (the stairs, a load change), at most this share of the samples at the torque limit."""
+COUPLED_ISE_SHARE = 0.95
+"""On the coupled gimbal's Monte Carlo, at least this share of the boxes with the ISE within the coupled
+study's tolerance of the one-axis run (the spread behind Table 2's three cases)."""
+SATURATED_BOXES_SHARE = 0.05
+"""In a service run, at most this share of the Monte Carlo's boxes reach the torque limit at all: a box
+that saturates has no control authority left, so a 1-in-20 share is the most a service scenario may need
+a stronger motor for."""
 FASTER_OUTSIDE_SHARE = 0.5
 """The motion limit is tight: 10 % faster leaves the envelope at some case for more than this share of
 the boxes checked (those whose limit is not the fastest ramp considered)."""
@@ -123,6 +130,12 @@ KNOWN_CAUSES = {
     "gyro's noise into its product columns (docs/results.md)",
 }
 """Why a criterion that fails today fails, by a part of its name: printed under the failing rows."""
+
+
+def verdict(rows) -> tuple[bool, list[str]]:
+    """(releasable, the names of the failing criteria): releasable only when every row passes."""
+    failed = [c.name for c in rows if not c.ok]
+    return not failed, failed
 
 
 def causes(rows) -> list[str]:
@@ -271,15 +284,28 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         _row(out, "uncertainty MC: boxes refused, no safe motion (exact / noisy)",
              Limit("<=", 1.0, text="stated"), u.get("refused_share", 0.0),
              f"{100 * u.get('refused_share', 0.0):.1f} / {100 * v.get('refused_share', 0.0):.1f} %")
-    for sensors in X3_ERROR_LIMITS:
+    for sensors, x3_limit in X3_ERROR_LIMITS.items():
         st = s[f"stairs/{sensors}"]
         _row(out, f"stairs ({sensors}): overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
              st["overshoot_max_deg"], f"{st['overshoot_max_deg']:.2f} deg")
+        if "x3_error_end_of_motion_p95" in st:
+            _row(out, f"stairs ({sensors}): X3 error at the end of the motion, P95",
+                 Limit("<=", x3_limit, text=f"<= {100 * x3_limit:.0f} %"), st["x3_error_end_of_motion_p95"],
+                 f"{100 * st['x3_error_end_of_motion_p95']:.1f} %")
+        lc = s[f"load-change/{sensors}"]
+        if "overshoot_max_deg" in lc:
+            _row(out, f"luggage change ({sensors}): overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
+                 lc["overshoot_max_deg"], f"{lc['overshoot_max_deg']:.2f} deg")
         for scenario in ("stairs", "load-change"):
             if "torque_limit_share_max" in s[f"{scenario}/{sensors}"]:
                 v = s[f"{scenario}/{sensors}"]["torque_limit_share_max"]
                 _row(out, f"{scenario} ({sensors}): samples at the torque limit, max",
                      Limit("<=", TORQUE_LIMIT_SHARE, text=f"<= {100 * TORQUE_LIMIT_SHARE:g} %"), v, f"{100 * v:.2f} %")
+            if "boxes_at_torque_limit" in s[f"{scenario}/{sensors}"]:
+                v = s[f"{scenario}/{sensors}"]["boxes_at_torque_limit"]
+                _row(out, f"{scenario} ({sensors}): boxes reaching the torque limit (saturation), share",
+                     Limit("<=", SATURATED_BOXES_SHARE, text=f"<= {100 * SATURATED_BOXES_SHARE:g} %"), v,
+                     f"{100 * v:.1f} %")
     lc = montecarlo.limit_check
     if lc:
         sm = lc["summary"]
@@ -309,6 +335,17 @@ def _coupled_criteria(cfg: AxisConfig, coupled: dict) -> list[Criterion]:
     _row(out, "coupled 2-DOF gimbal, Table 2: ISE coupled / one-axis, every case",
          Limit("<=", tolerance, text=f"{1 - tolerance:.2f} to {1 + tolerance:.2f}"),
          max(abs(r - 1) for r in ratios), f"{min(ratios):.3f} to {max(ratios):.3f}")
+    for sensors in X3_ERROR_LIMITS:
+        c = coupled.montecarlo["summary"][f"{sensors}/{cfg.axis}"]
+        if "ise_ratio_within_tolerance" not in c:
+            continue
+        # the spread over the random boxes, two-sided with the tolerance of Table 2's cases above: 95 % of the
+        # boxes, as every other Monte Carlo figure is held at its 95th percentile
+        _row(out, f"coupled 2-DOF gimbal, MC ({sensors}): ISE coupled / one-axis in {1 - tolerance:.2f}-"
+             f"{1 + tolerance:.2f}, boxes", Limit(">=", COUPLED_ISE_SHARE, text=f">= {100 * COUPLED_ISE_SHARE:.0f} %"),
+             c["ise_ratio_within_tolerance"],
+             f"{100 * c['ise_ratio_within_tolerance']:.0f} % (P95 {c['ise_ratio_p95']:.3f}, "
+             f"{c['ise_ratio_min']:.2f}-{c['ise_ratio_max']:.2f})")
     return out
 
 
