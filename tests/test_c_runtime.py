@@ -500,6 +500,7 @@ def test_a_filtered_estimate_that_overflows_starts_again_at_the_empty_box():
         if k == 2999:
             assert python.state.x_filtered[0] > 9.9e307
     np.testing.assert_array_equal(python.state.x_filtered, schedule.x_empty)
+    assert python.state.nonfinite_resets == c.state.nonfinite_resets == 1  # the restart, counted alike
 
 
 @pytest.mark.parametrize("estimator", ["identifying", "paper"])
@@ -524,6 +525,7 @@ def test_held_samples_count_the_unusable_imu_samples_in_a_row(estimator, documen
         if not 200 <= k < 204:
             assert held[1] == expected[k], (k, held, expected[k])
     assert [c.state.held_samples for c in controllers] == [0, 0, 0]
+    assert [c.state.nonfinite_resets for c in controllers] == [0, 0, 0]  # lost samples restart nothing
     controllers[0].step(math.nan, 0.0, 0.0, 0.0)
     controllers[0].reset()
     assert controllers[0].state.held_samples == 0

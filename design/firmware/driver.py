@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..runtime.controller import ESTIMATORS, AdaptiveController, ControllerState
+from ..runtime.controller import ESTIMATORS, AdaptiveController, ControllerState, reading
 from .headers import c_name, header_text
 
 __all__ = ["C_DIR", "WARNINGS", "CompilerError", "compiler", "build", "CLibrary", "library_for", "CController",
@@ -42,9 +42,18 @@ OPTIONS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 INPUTS = tuple(inspect.signature(AdaptiveController.step).parameters)[1:]
 """The fields of ``gimbal_inputs``, in order: AdaptiveController.step's arguments (the compiler's
 offsets of the struct are checked against this order when a library is loaded)."""
-_LAYOUT = ("x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque", "held_samples")
+_LAYOUT = ("x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque", "held_samples", "nonfinite_resets")
 """The readable fields of ``gimbal_controller``; their offsets are read from the compiler."""
+_INTERNAL = {"id.t": (None, 3), "id.info": (np.float64, 6), "id.filt": (None, 10), "id.last": (None, 3),
+             "id.count": (np.uint32, 1), "id.alpha": (None, 1), "id.alarm": (None, 1), "pid.integral": (None, 1),
+             "pid.rate_f": (None, 1), "torque_model": (None, 1), "x_filtered": (None, 3)}
+"""Fields of ``gimbal_controller`` that :meth:`CController.internal` exposes (dtype, None: gimbal_real; count)."""
+_PAIR_INTERNAL = {"t": (None, 5), "info": (np.float64, 15), "filt": (None, 22), "last": (None, 5),
+                  "count": (np.uint32, 1), "alarm": (None, 1)}
+"""Fields of ``gimbal_pair_estimator`` that :meth:`CPairController.internal` exposes."""
 _SIZES = ("gimbal_controller", "gimbal_inputs", "gimbal_real")
+_DTYPES = {"clamped": np.bool_, "saturated": np.bool_, "held_samples": np.uint32, "nonfinite_resets": np.uint32}
+"""The readable fields that are not gimbal_real."""
 
 _SHIM = """/* Glue for Python's ctypes (design/firmware/driver.py): the schedules, the layouts, loops. */
 #include <stddef.h>
@@ -114,11 +123,19 @@ void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimb
         out[k] = gimbal_controller_step(c, &in[k]);
 }}
 
-/* the pair's layout: its size, its inputs' size, the offsets of its two axes */
+/* the pair's layout: its size, its inputs' size, the offsets of its two axes and of its two estimators */
 size_t gimbal_py_pair_layout(size_t k)
 {{
     static const size_t v[] = {{sizeof(gimbal_pair), sizeof(gimbal_pair_inputs), offsetof(gimbal_pair, axis[0]),
-                                offsetof(gimbal_pair, axis[1])}};
+                                offsetof(gimbal_pair, axis[1]), offsetof(gimbal_pair, est[0]),
+                                offsetof(gimbal_pair, est[1])}};
+    return v[k];
+}}
+
+/* the offsets of the pair estimator's fields */
+size_t gimbal_py_pair_offset(size_t k)
+{{
+    static const size_t v[] = {{{pair_offsets}}};
     return v[k];
 }}
 
@@ -139,7 +156,8 @@ def _shim(headers: dict[str, Path]) -> str:
     return _SHIM.format(includes="\n".join(f"#include {q}" for q in quoted),
                         schedules=", ".join(f"&gimbal_schedule_{name}" for name in headers),
                         sizes=", ".join(f"sizeof({t})" for t in _SIZES),
-                        offsets=", ".join(f"offsetof(gimbal_controller, {f})" for f in _LAYOUT),
+                        offsets=", ".join(f"offsetof(gimbal_controller, {f})" for f in (*_LAYOUT, *_INTERNAL)),
+                        pair_offsets=", ".join(f"offsetof(gimbal_pair_estimator, {f})" for f in _PAIR_INTERNAL),
                         inputs=", ".join(f"offsetof(gimbal_inputs, {f})" for f in INPUTS),
                         estimators=", ".join(f"GIMBAL_ESTIMATOR_{e.upper()}" for e in ESTIMATORS))
 
@@ -199,14 +217,15 @@ class CLibrary:
                               ("gimbal_controller_reset", [vp], None),
                               ("gimbal_controller_step", [vp, vp], real),
                               ("gimbal_controller_step_many", [vp, size, vp, vp], None),
-                              ("gimbal_py_pair_layout", [size], size),
+                              ("gimbal_py_pair_layout", [size], size), ("gimbal_py_pair_offset", [size], size),
                               ("gimbal_py_pair_step_many", [vp, size, vp, vp], None),
                               ("gimbal_pair_init", [vp, vp, vp, real], ctypes.c_int),
                               ("gimbal_pair_reset", [vp], None)):
             getattr(lib, fn).argtypes, getattr(lib, fn).restype = args, res
         self.lib = lib
         sizes = dict(zip(("controller", "inputs", "real"), (lib.gimbal_py_size(k) for k in range(len(_SIZES)))))
-        self.layout = {**sizes, **{f: lib.gimbal_py_offset(k) for k, f in enumerate(_LAYOUT)}}
+        self.layout = {**sizes, **{f: lib.gimbal_py_offset(k) for k, f in enumerate((*_LAYOUT, *_INTERNAL))}}
+        self.pair_layout = {f: lib.gimbal_py_pair_offset(k) for k, f in enumerate(_PAIR_INTERNAL)}
         offsets = [lib.gimbal_py_input_offset(k) for k in range(len(INPUTS))]
         if sizes["real"] != self.dtype.itemsize or offsets != [k * self.dtype.itemsize for k in range(len(INPUTS))] \
                 or sizes["inputs"] != len(INPUTS) * self.dtype.itemsize or sizes["controller"] % 8:
@@ -294,24 +313,30 @@ class CController:
         self._in = lib.inputs()
         self._in_ref = ctypes.byref(self._in)
         self._step = lib.lib.gimbal_controller_step
-        dtypes = {"clamped": np.bool_, "saturated": np.bool_, "held_samples": np.uint32}
-        self._fields = {f: np.frombuffer(self._struct, dtype=dtypes.get(f, lib.dtype),
+        self._fields = {f: np.frombuffer(self._struct, dtype=_DTYPES.get(f, lib.dtype),
                                          count=3 if f in ("x_estimate", "x_filtered", "gains") else 1,
                                          offset=lib.layout[f])
-                        for f in ("x_estimate", "x_filtered", "gains", "clamped", "saturated", "torque",
-                                  "held_samples")}
+                        for f in _LAYOUT}
 
     def reset(self) -> None:
         self.library.lib.gimbal_controller_reset(self._address)
 
+    def internal(self, field: str) -> np.ndarray:
+        """A writable view of a field of the struct (:data:`_INTERNAL`: the identifying estimator's
+        ``id.t``, ``id.filt``, ``id.alpha``, ..., the PID's ``pid.rate_f``, ...): to read the runtime's
+        own state, or to corrupt it in a test."""
+        dtype, count = _INTERNAL[field]
+        return np.frombuffer(self._struct, dtype=dtype or self.library.dtype, count=count,
+                             offset=self.library.layout[field])
+
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None) -> float:
-        """One period (:meth:`AdaptiveController.step`; None: not given)."""
-        i, nan = self._in, np.nan
-        i.theta, i.theta_dot, i.alpha_dot = theta, theta_dot, alpha_dot
-        i.theta_ddot = nan if theta_ddot is None else theta_ddot
-        i.torque = nan if torque is None else torque
-        i.alpha = nan if alpha is None else alpha
-        i.platform_accel = nan if platform_accel is None else platform_accel
+        """One period (:meth:`AdaptiveController.step`): every input read by
+        :func:`design.runtime.controller.reading` (None, or anything else that is not a finite
+        number: NaN, not given), so that the C is given what the Python reads; never raises."""
+        i = self._in
+        i.theta, i.theta_dot, i.theta_ddot, i.alpha_dot = reading(theta), reading(theta_dot), reading(theta_ddot), \
+            reading(alpha_dot)
+        i.torque, i.alpha, i.platform_accel = reading(torque), reading(alpha), reading(platform_accel)
         return self._step(self._address, self._in_ref)
 
     def run(self, samples) -> np.ndarray:
@@ -328,7 +353,7 @@ class CController:
         f = self._fields
         return ControllerState(f["x_estimate"].astype(float), f["x_filtered"].astype(float),
                                tuple(f["gains"].tolist()), bool(f["clamped"][0]), bool(f["saturated"][0]),
-                               float(f["torque"][0]), int(f["held_samples"][0]))
+                               float(f["torque"][0]), int(f["held_samples"][0]), int(f["nonfinite_resets"][0]))
 
 
 class CBatchController:
@@ -377,8 +402,9 @@ class CBatchController:
 
 class CPairController:
     """``n`` C pair controllers (``gimbal_pair``) with :class:`design.runtime.pair.GimbalController`'s
-    batch interface: ``step`` on arrays (2, n) per axis quantity, ``x_filtered`` per axis (3, n) read
-    in place. The library is built from the two schedules' documents (once per process)."""
+    batch interface: ``step`` on arrays (2, n) per axis quantity; per axis, read in place,
+    ``x_estimate`` and ``x_filtered`` (3, n), ``held_samples`` and ``nonfinite_resets`` (n,). The
+    library is built from the two schedules' documents (once per process)."""
 
     def __init__(self, schedules, sample_time: float, n: int, *, float32: bool = False):
         if isinstance(schedules, dict):
@@ -387,6 +413,7 @@ class CPairController:
         self.library = lib = _library(tuple((name, json.dumps(s.document, sort_keys=True))
                                             for name, s in zip(("pitch", "roll"), self.schedules)), float32)
         size, in_size, *axis = (lib.lib.gimbal_py_pair_layout(k) for k in range(4))
+        self._size, self._estimators = size, [lib.lib.gimbal_py_pair_layout(k) for k in (4, 5)]
         if in_size != sum(k for _, k in PAIR_INPUTS) * lib.dtype.itemsize:
             raise CompilerError(f"gimbal_pair_inputs is not {PAIR_INPUTS} ({in_size} bytes)")
         self._structs = np.zeros(self.n * size // 8 + 1)
@@ -398,20 +425,34 @@ class CPairController:
         self._in = np.empty((self.n, sum(k for _, k in PAIR_INPUTS)), dtype=lib.dtype)
         self._out = np.empty((self.n, 2), dtype=lib.dtype)
 
-        def view(a: int) -> np.ndarray:
-            return np.ndarray((3, self.n), dtype=lib.dtype, buffer=self._structs,
-                              offset=axis[a] + lib.layout["x_filtered"], strides=(lib.dtype.itemsize, size))
+        def view(a: int, field: str) -> np.ndarray:
+            dtype = np.dtype(_DTYPES.get(field, lib.dtype))
+            if field in ("x_estimate", "x_filtered"):
+                return np.ndarray((3, self.n), dtype=dtype, buffer=self._structs, offset=axis[a] + lib.layout[field],
+                                  strides=(dtype.itemsize, size))
+            return np.ndarray((self.n,), dtype=dtype, buffer=self._structs, offset=axis[a] + lib.layout[field],
+                              strides=(size,))
 
-        self.x_filtered = {"pitch": view(0), "roll": view(1)}
+        for field in ("x_estimate", "x_filtered", "held_samples", "nonfinite_resets"):
+            setattr(self, field, {"pitch": view(0, field), "roll": view(1, field)})
+
+    def internal(self, axis: str, field: str, j: int = 0) -> np.ndarray:
+        """A writable view of a field of pair ``j``'s estimator of ``axis`` (:data:`_PAIR_INTERNAL`:
+        ``filt``, ``last``, ``t``, ``count``): to read it, or to corrupt it in a test."""
+        dtype, count = _PAIR_INTERNAL[field]
+        offset = j * self._size + self._estimators[("pitch", "roll").index(axis)] + self.library.pair_layout[field]
+        return np.frombuffer(self._structs, dtype=dtype or self.library.dtype, count=count, offset=offset)
 
     def step(self, theta, theta_dot, alpha, alpha_dot, robot_rate, torque=(None, None)):
-        """One period of every pair (GimbalController.step on arrays; None: not given); the torques
-        (pitch, roll), arrays (n,)."""
+        """One period of every pair (GimbalController.step on arrays); the torques (pitch, roll),
+        arrays (n,). A value that is not an array, and a whole quantity None, is read as
+        GimbalController.step reads it on floats (:func:`design.runtime.controller.reading`: NaN,
+        not given, for anything that is not a finite number), the same for every pair."""
         cols, k = self._in, 0
         for (_, width), values in zip(PAIR_INPUTS, (theta, theta_dot, alpha, alpha_dot, robot_rate, torque)):
             for i in range(width):
-                v = values[i]
-                cols[:, k] = np.nan if v is None else v
+                v = None if values is None else values[i]
+                cols[:, k] = v if isinstance(v, np.ndarray) else reading(v)
                 k += 1
         self.library.lib.gimbal_py_pair_step_many(self._address, self.n, cols.ctypes.data, self._out.ctypes.data)
         out = self._out.astype(float)

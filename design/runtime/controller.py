@@ -21,15 +21,22 @@ A gimbal seldom measures its motor's torque: it knows the command. Without ``tor
 estimators are given the torque the commands produce through the current loop's first-order lag
 tau_m (the surface document's ``plant.torque_lag``), exactly discretised for the held command,
 ``T_k = T_(k-1) + (1 - exp(-dt / tau_m)) (u_(k-1) - T_(k-1))`` from ``T_0 = 0``
-(:func:`torque_model`); a measured torque replaces the model at its sample. The lag matters: the
+(:func:`torque_model`); a measured torque replaces the model at its sample, if it is a reading (finite
+and within :data:`TORQUE_FULL_SCALE` torque limits: the motor never exceeds its limit, and one
+torque of 1e100 taken for a reading left X3 far off for seconds). The lag matters: the
 command itself is ahead of the torque by tau_m, and that difference enters the regression as a
 bias (with a 10 ms lag, X3 ends up tens of percent off).
 
-In :class:`AdaptiveController` a non-finite ``theta_ddot``, ``alpha`` or ``platform_accel``
-reads as None, not measured at this sample, as the C runtime reads its NaN "not given" (the
-identifying estimator then runs its filtered form, or integrates ``alpha_dot``); in
-:class:`BatchController` an input not measured is None for all, and a NaN in an array is a
-lost sample.
+In :class:`AdaptiveController` every input goes through :func:`reading`: anything that is not a
+finite number (None, NaN, +-inf, an int beyond the doubles, a bool, a string) reads as not given,
+as the C runtime reads its NaN "not given". A ``theta_ddot``, ``alpha`` or ``platform_accel`` not
+given is not measured at this sample (the identifying estimator then runs its filtered form, or
+integrates ``alpha_dot``), a ``torque`` not given (or beyond :data:`TORQUE_FULL_SCALE` torque
+limits) is modelled, a ``theta`` or ``theta_dot`` not given holds the torque and an ``alpha_dot``
+not given makes the sample one the estimators cannot use. A rate beyond the gyro's full scale
+(``RATE_FULL_SCALE``) teaches the estimator nothing, and the PID damps it clipped there
+(:func:`gyro_rate`). In :class:`BatchController` an input not measured is None for all, and a NaN
+in an array is a lost sample.
 
 :class:`AdaptiveController` is one controller on Python floats; :class:`BatchController`
 steps many on numpy arrays with the same kernels (:mod:`.pid`, :mod:`.identifier`), so a
@@ -44,6 +51,7 @@ and the PID's; the C runtime (``design/runtime/c``) does the same arithmetic.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -51,6 +59,7 @@ import numpy as np
 
 from .estimator import MATH_OPS, estimate, estimate_batch, regressor, weights
 from .identifier import (
+    RATE_FULL_SCALE,
     WARMUP_TAUS,
     IdentifierConstants,
     identifier_constants,
@@ -58,28 +67,34 @@ from .identifier import (
     identifier_start,
     identifier_update,
 )
-from .ops import ARRAY
+from .ops import ARRAY, FLOAT
 from .pid import PidConstants, PidState, pid_constants, pid_update
 from .schedule import GainSchedule
-from .smoothing import ESTIMATE_BOX, SmoothingConstants, smooth, smoothing_constants
+from .smoothing import ESTIMATE_BOX, SmoothingConstants, smooth, smooth_step, smoothing_constants
 
 __all__ = ["ESTIMATORS", "ESTIMATE_BOX", "COUNT_MAX", "SAMPLE_TIME_TOLERANCE", "PERIOD_DIVISOR", "WARMUP_TAUS",
-           "ControllerState", "ControllerConstants", "check_period", "controller_constants", "torque_model",
-           "AdaptiveController", "BatchController"]
+           "TORQUE_FULL_SCALE",
+           "ControllerState", "ControllerConstants", "check_period", "controller_constants", "reading",
+           "torque_model", "gyro_rate", "sound_output", "AdaptiveController", "BatchController"]
 
 ESTIMATORS = ("identifying", "paper")
 """The estimators: "identifying" (recursive least squares on the moving robot's model, the
 default) and "paper" (Sim & Jin's memoryless least squares, eq. 5-15)."""
 
 COUNT_MAX = 2**32 - 1
-"""The largest sample count kept (the C runtime's uint32_t): :attr:`ControllerState.held_samples`
-stops there, and the identifying estimator's warm-up must stay below it."""
+"""The largest count kept (the C runtime's uint32_t): :attr:`ControllerState.held_samples` and
+:attr:`~ControllerState.nonfinite_resets` stop there, and the identifying estimator's warm-up must
+stay below it."""
 
 SAMPLE_TIME_TOLERANCE = 1e-6
 """A period this much (relative) longer than the design's is still the design's: a float
 0.001f is 1.00000005e-3 s."""
 PERIOD_DIVISOR = 1000
 """The shortest period supported is the design's divided by this."""
+TORQUE_FULL_SCALE = 10.0
+"""A measured torque beyond this many torque limits (``plant.torque_limit``) is no reading of the
+motor, whose commands never exceed the limit (ten leave room for any sensor's error): it reads as not
+measured, and the torque is modelled (the C runtime's ``GIMBAL_TORQUE_FULL_SCALE``)."""
 
 
 @dataclass
@@ -96,6 +111,30 @@ class ControllerState:
     """Samples in a row whose theta or theta_dot could not be used (not finite, or the PID's
     terms overflowed): the torque was held at the last one; 0 after a sample used, at most
     :data:`COUNT_MAX`. The hook for an IMU timeout: past its budget (held_samples * dt), fail safe."""
+    nonfinite_resets: int = 0
+    """Samples since construction or :meth:`~AdaptiveController.reset` at which a value of the state
+    was found not finite and started again: the identifying estimator's estimate, information, alarm,
+    filters or integrated encoder angle (:mod:`.identifier`: the estimate at the prior, the filters
+    after their warm-up, the angle at theta), the smoothing filter (at x_empty, :mod:`.smoothing`),
+    the PID's state or the torque model (at 0, :func:`sound_output`). With the readings bounded as
+    the step reads them no input leads there (a corrupted memory does, or a schedule whose box is
+    wider than the doubles): 0 on a sane run. Counted once per sample, at most :data:`COUNT_MAX`, back
+    to 0 by a reset only: a hook for logging; no value that is not finite is ever kept."""
+
+
+def reading(value) -> float:
+    """A sensor input as a float, never raising: a float as it is (NaN and +-inf included); any
+    other real number (an int, a numpy integer or float, a Fraction) as the nearest double, NaN
+    where it is beyond the doubles (an int of 400 digits); NaN for anything else (None, a bool or
+    numpy bool, a string, a complex, an array, a Decimal). NaN, like +-inf, reads as not given."""
+    if type(value) is float:
+        return value
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        try:
+            return float(value)
+        except (ArithmeticError, TypeError, ValueError):  # beyond the doubles, or a number that is none
+            return math.nan
+    return math.nan
 
 
 def check_period(schedule: GainSchedule, sample_time: float) -> float:
@@ -123,6 +162,8 @@ class ControllerConstants(NamedTuple):
     torque_step: float
     """1 - exp(-dt / tau_m): the share of the command's change the motor's torque follows in one
     period (1 without a lag)."""
+    torque_full_scale: float
+    """N m, :data:`TORQUE_FULL_SCALE` torque limits: the largest measured torque read as one."""
     pid: PidConstants
     smoothing: SmoothingConstants
     identifier: IdentifierConstants | None
@@ -151,17 +192,36 @@ def controller_constants(schedule: GainSchedule, sample_time: float, estimator: 
                                       schedule.gravity, dt) if estimator == "identifying" else None
     lag = schedule.torque_lag
     torque_step = -math.expm1(-dt / lag) if lag > 0 else 1.0
-    return ControllerConstants(dt, estimator, torque_step, pid, smoothing, identifier)
+    return ControllerConstants(dt, estimator, torque_step, TORQUE_FULL_SCALE * schedule.torque_limit, pid, smoothing,
+                               identifier)
 
 
-def torque_model(model, last_output, torque, step: float, ops=None):
-    """The torque that acted over the last period: ``torque`` where measured (finite), else the
-    model ``model`` moved ``step`` of the way to the last command (module docstring). Floats
-    (``torque`` None: not measured), or arrays with ``ops`` numpy."""
+def torque_model(model, last_output, torque, step: float, ops=None, *, full_scale: float = math.inf):
+    """The torque that acted over the last period: ``torque`` where measured (finite, and within
+    ``full_scale``: ``ControllerConstants.torque_full_scale``), else the model ``model`` moved
+    ``step`` of the way to the last command (module docstring). Floats (``torque`` None: not
+    measured), or arrays with ``ops`` numpy."""
     lagged = model + step * (last_output - model)
     if ops is None:
-        return lagged if torque is None or not math.isfinite(torque) else float(torque)
-    return lagged if torque is None else ops.where(ops.isfinite(torque), torque, lagged)
+        return lagged if torque is None or not (math.isfinite(torque) and abs(torque) <= full_scale) else float(torque)
+    return lagged if torque is None else ops.where(ops.isfinite(torque) & (abs(torque) <= full_scale), torque, lagged)
+
+
+def gyro_rate(rate, ops=FLOAT):
+    """The rate the PID damps: a finite ``rate`` within the gyro's full scale (``RATE_FULL_SCALE``,
+    as a gyro clips it: a filtered rate of 1e307 from one absurd sample held the motor at its torque
+    limit for 8 s), NaN and +-inf as they are (not given)."""
+    return ops.where(ops.isfinite(rate), ops.minimum(ops.maximum(rate, -RATE_FULL_SCALE), RATE_FULL_SCALE), rate)
+
+
+def sound_output(pid: PidState, torque, ops=FLOAT):
+    """(PID state, torque model, whether they started again): a PID state (integrator, filtered rate,
+    last output) or a torque model that is not finite, which the kernels never leave (a corrupted
+    state), starts again at 0 as at reset. Floats, or arrays with ``ops`` :data:`.ops.ARRAY`."""
+    sound = ops.isfinite(torque) & ops.isfinite(pid.integral) & ops.isfinite(pid.rate_f) & ops.isfinite(pid.output)
+    start = (0.0, 0.0, 0.0, False, False)
+    return (PidState(*(ops.where(sound, v, z) for v, z in zip(pid, start))), ops.where(sound, torque, 0.0),
+            ops.where(sound, False, True))
 
 
 class AdaptiveController:
@@ -200,46 +260,61 @@ class AdaptiveController:
         self._pid_state = PidState(0.0, 0.0, 0.0, False, False)
         self._torque = 0.0  # the torque model (module docstring)
         gains = self.schedule.gains(self._x_empty[1], self._x_empty[2])
-        self.state = ControllerState(np.array(self._x_empty), np.array(self._x_empty), gains, False, False, 0.0, 0)
+        self.state = ControllerState(np.array(self._x_empty), np.array(self._x_empty), gains, False, False, 0.0, 0, 0)
 
     def _estimate(self, theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel):
-        """The estimator's X for this sample and whether the sample was good."""
+        """The estimator's X for this sample, whether the sample was good and whether the
+        estimator's state started again (floats in, NaN: not given)."""
         if self.estimator == "identifying":
-            theta_ddot, alpha, platform_accel = (None if v is None or not math.isfinite(v) else v
+            theta_ddot, alpha, platform_accel = (None if not math.isfinite(v) else v
                                                  for v in (theta_ddot, alpha, platform_accel))
             c = self.constants.identifier
             self._id_state, ok = identifier_update(self._id_state, c, theta, theta_dot, alpha_dot, applied,
                                                    theta_ddot, alpha, platform_accel)
-            return identifier_estimate(self._id_state, c), ok
-        ok = theta_ddot is not None and all(math.isfinite(v) for v in (theta, theta_dot, theta_ddot, alpha_dot))
+            return identifier_estimate(self._id_state, c), ok, self._id_state.restarted
+        ok = all(math.isfinite(v) for v in (theta, theta_dot, theta_ddot, alpha_dot))
         if not ok:
-            return tuple(self.state.x_estimate), False
+            return tuple(self.state.x_estimate), False, False
         n = regressor(theta, applied, alpha_dot, self.schedule.damping, ops=MATH_OPS)
         w = weights(self.schedule.weight_factors, theta, applied) if self.refine else None
-        return tuple(estimate(self._x_empty, n, theta_ddot, w).tolist()), True
+        return tuple(estimate(self._x_empty, n, theta_ddot, w).tolist()), True, False
 
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None) -> float:
         """One period: sensors in (module docstring for units and signs), torque out (N m).
 
-        A sample the estimator cannot use leaves the estimate, the filtered X and the gains
-        as they are. A non-finite theta or theta_dot also leaves the PID untouched and
-        returns the last torque (``state.held_samples`` counts such samples in a row); the
-        identifying estimator still runs on it: it learns nothing from it, but its filtered
-        form's filters restart, and with ``alpha`` not given a finite ``alpha_dot`` still
-        advances the integrated encoder angle. The output is always finite and within the
-        torque limit; this never raises.
+        Every input is read by :func:`reading`: anything that is not a finite number (None,
+        NaN, +-inf, an int beyond the doubles, a bool, a string) reads as not given, as NaN in
+        the C runtime. A sample the estimator cannot use leaves the estimate, the filtered X
+        and the gains as they are. A theta or theta_dot not given also leaves the PID
+        untouched and returns the last torque (``state.held_samples`` counts such samples in
+        a row); the identifying estimator still runs on it: it learns nothing from it, but its
+        filtered form's filters restart, and with ``alpha`` not given an ``alpha_dot`` that is a
+        reading (finite, within ``RATE_FULL_SCALE``) still advances the integrated encoder
+        angle. A rate beyond that full scale teaches the estimator nothing and reaches the PID
+        clipped there; a measured torque beyond :data:`TORQUE_FULL_SCALE` torque limits reads as
+        not measured. A value of the state found not finite starts again
+        (``state.nonfinite_resets`` counts such samples). The output is always finite and within
+        the torque limit; this never raises.
         """
+        theta, theta_dot, theta_ddot, alpha_dot, torque, alpha, platform_accel = (
+            reading(v) for v in (theta, theta_dot, theta_ddot, alpha_dot, torque, alpha, platform_accel))
+        self._pid_state, self._torque, restarted_pid = sound_output(self._pid_state, self._torque)
         applied = self._torque = torque_model(self._torque, self._pid_state.output, torque,
-                                              self.constants.torque_step)
-        x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
+                                              self.constants.torque_step, full_scale=self.constants.torque_full_scale)
+        x_est, ok, restarted = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha,
+                                              platform_accel)
         gains, clamped = self.state.gains, self.state.clamped
-        self._x_f, moved = smooth(self._x_f, x_est, ok, self.constants.smoothing)
+        self._x_f, moved, again = smooth_step(self._x_f, x_est, ok, self.constants.smoothing)
         if moved:
             gains, clamped = self.schedule.lookup(self._x_f[1], self._x_f[2])
-        self._pid_state, u, used, _ = pid_update(self._pid_state, theta, theta_dot, *gains, self.constants.pid)
+        self._pid_state, u, used, _ = pid_update(self._pid_state, theta, gyro_rate(theta_dot), *gains,
+                                                 self.constants.pid)
         held = 0 if used else min(self.state.held_samples + 1, COUNT_MAX)
+        resets = self.state.nonfinite_resets
+        if restarted_pid or restarted or again:
+            resets = min(resets + 1, COUNT_MAX)
         self.state = ControllerState(np.array(x_est), np.array(self._x_f), gains, clamped, self._pid_state.saturated, u,
-                                     held)
+                                     held, resets)
         return u
 
 
@@ -284,12 +359,14 @@ class BatchController:
 
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, *, alpha=None, platform_accel=None):
         """One period of every controller: arrays (n,) in, torques (n,) out."""
-        applied = self._torque = torque_model(self._torque, self.output, torque, self.constants.torque_step, ops=np)
+        applied = self._torque = torque_model(self._torque, self.output, torque, self.constants.torque_step, ops=np,
+                                              full_scale=self.constants.torque_full_scale)
         x_est, ok = self._estimate(theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel)
         self.x_estimate = x_est
         x_f, moved = smooth(self.x_filtered, x_est, ok, self.constants.smoothing, ops=ARRAY)
         self.x_filtered = np.array(x_f)
         self.gains = np.where(moved, self.schedule.gains_array(self.x_filtered[1], self.x_filtered[2]), self.gains)
-        self._pid_state, self.output, _, _ = pid_update(self._pid_state, theta, theta_dot, *self.gains,
-                                                        self.constants.pid, ops=ARRAY)
+        rate = gyro_rate(theta_dot, ARRAY)
+        self._pid_state, self.output, _, _ = pid_update(self._pid_state, theta, rate, *self.gains, self.constants.pid,
+                                                        ops=ARRAY)
         return self.output

@@ -29,15 +29,26 @@ information form, with u the normalised regressor::
 
     R <- R - (1 - lambda) R u u^T R / (u^T R u) + u u^T,     t <- t + R^-1 u (y - u^T t)
 
-then X1 <= x1_max and X3 >= x3_min. The information matrix R stays symmetric positive
+then X1 <= x1_max and X3 >= x3_min, and every t within +-:data:`ESTIMATE_LIMIT` spreads. The
+information matrix R stays symmetric positive
 definite; the covariance is R^-1. Directional forgetting keeps old information in the
 directions the robot's motion no longer excites, which is right until the load changes:
 when the squared residual, low-passed over ``change_window``, exceeds ``change_threshold``
-(the data no longer fit), R goes back to the prior's (the estimate itself is kept) and the
-new load is learnt afresh. A sample with any non-finite input teaches nothing (the estimate
-and the information are kept) and restarts the filters, though a finite alpha' still
-advances the encoder angle integrated when no angle is given; one whose update would not
-stay finite and positive definite teaches nothing either.
+(the data no longer fit), R goes back to the prior's (the estimate itself is kept, unless it
+lay beyond the smoothing filter's box, ``ESTIMATE_BOX`` spreads, where no box the gimbal carries
+is, but an absurd sample may have thrown it: then it starts again at the prior too) and the
+new load is learnt afresh. A sample with any non-finite input, or a rate (theta', alpha')
+beyond :data:`RATE_FULL_SCALE`, which no gyro or encoder reads, teaches nothing (the estimate
+and the information are kept) and restarts the filters, though an alpha' that is a reading
+(finite, within the full scale) still advances the encoder angle integrated when no angle is
+given (no other alpha' does: the angle stays finite); one whose update would not stay finite
+and positive definite teaches nothing either. With the rates bounded so, and the torque as the
+controllers give it (a measured torque beyond its full scale read as not measured), the filters
+cannot overflow; should any value of the state still be found not finite after a sample (a
+filter overflowed by a torque of 1e308 given here directly, a corrupted state), it starts again
+(the estimate and its information at the prior, the filters at the next sample, learning after
+their warm-up, the encoder angle at theta) and the state's ``restarted`` says so: no value that
+is not finite is ever kept, and the estimator learns again.
 
 :func:`identifier_update` is the kernel (floats or numpy arrays, ``ops``);
 :class:`IdentifyingEstimator` is one estimator around it.
@@ -49,16 +60,29 @@ import math
 from typing import NamedTuple
 
 from .ops import FLOAT
+from .smoothing import ESTIMATE_BOX
 
-__all__ = ["TINY", "WARMUP_TAUS", "IdentifierSettings", "IdentifierConstants", "IdentifierState",
-           "identifier_constants",
-           "identifier_start", "identifier_update", "identifier_estimate", "IdentifyingEstimator"]
+__all__ = ["TINY", "WARMUP_TAUS", "RATE_FULL_SCALE", "ESTIMATE_LIMIT", "IdentifierSettings", "IdentifierConstants",
+           "IdentifierState", "identifier_constants", "identifier_start", "identifier_update", "identifier_estimate",
+           "IdentifyingEstimator"]
 
 TINY = 1e-300
 """The smallest pivot of the Cholesky solve and the smallest excitation the forgetting divides by
 (the C runtime's ``TINY``)."""
 WARMUP_TAUS = 5
 """The filtered form waits this many filter time constants (its filters' transient) before it learns."""
+RATE_FULL_SCALE = 35.0
+"""rad/s (2000 deg/s, a MEMS gyro's largest range): a rate beyond it is no reading of a gimbal on a
+robot (the C runtime's ``GIMBAL_RATE_FULL_SCALE``). A sample with a theta' or alpha' beyond it
+teaches the estimator nothing, and the encoder angle is integrated from an alpha' within it only
+(as the pair estimator, :mod:`.pair`, learns from no rate beyond it): one gyro sample of 1e100
+rad/s, learnt from, left X3 at the smoothing box's edge for seconds."""
+ESTIMATE_LIMIT = 100.0
+"""Each component of the normalised estimate t = (X - X_empty) / prior_std is kept within +- this
+(the C runtime's ``GIMBAL_ESTIMATE_LIMIT``): ten times the smoothing filter's box
+(``ESTIMATE_BOX``), never reached by a box the gimbal carries, but a bound from which the estimator
+comes back in a few updates: one absurd acceleration (theta'' = 1e300, the direct form) left X2 at
+1e297 spreads, which took the estimator tens of seconds to unlearn."""
 
 
 class IdentifierSettings(NamedTuple):
@@ -107,6 +131,7 @@ class IdentifierState(NamedTuple):
     alpha: float        # encoder angle integrated from its rate, when no angle is given
     alpha_ready: bool
     alarm: float        # low-passed squared residual (units of the noise): a load change above the threshold
+    restarted: bool     # a value of the state was found not finite at this sample and started again
 
 
 def identifier_constants(settings: IdentifierSettings, x_empty, damping: float, pivot_height: float,
@@ -128,7 +153,8 @@ def identifier_start(zero=0.0) -> IdentifierState:
     array of zeros for as many estimators at once."""
     one = zero + 1.0
     return IdentifierState(t=(zero, zero, zero), info=(one, zero, zero, one, zero, one), filt=(zero,) * 10,
-                           last=(zero, zero, zero), count=zero * 0, alpha=zero, alpha_ready=zero != zero, alarm=zero)
+                           last=(zero, zero, zero), count=zero * 0, alpha=zero, alpha_ready=zero != zero, alarm=zero,
+                           restarted=zero != zero)
 
 
 def _lowpass2(state_pair, x, a, started, ops):
@@ -176,7 +202,12 @@ def _learn(s: IdentifierState, f, y, c: IdentifierConstants, ops):
             r11 - w * v1 * v1 + u[1] * u[1], r12 - w * v1 * v2 + u[1] * u[2], r22 - w * v2 * v2 + u[2] * u[2])
     g, definite = _solve(info, u, ops)
     t = (ops.minimum(t0 + g[0] * res, c.t1_max), t1 + g[1] * res, ops.maximum(t2 + g[2] * res, c.t3_min))
-    return t, info, definite, res
+    return tuple(_limited(v, ops) for v in t), info, definite, res
+
+
+def _limited(v, ops):
+    """v within +-ESTIMATE_LIMIT (NaN stays NaN)."""
+    return ops.minimum(ops.maximum(v, -ESTIMATE_LIMIT), ESTIMATE_LIMIT)
 
 
 def identifier_update(s: IdentifierState, c: IdentifierConstants, theta, theta_dot, alpha_dot, torque,
@@ -186,14 +217,18 @@ def identifier_update(s: IdentifierState, c: IdentifierConstants, theta, theta_d
     forms. A usable sample may still teach nothing (the filters warming up, an update that
     would not stay positive definite)."""
     direct = theta_ddot is not None and platform_accel is not None
-    ok = ops.isfinite(theta) & ops.isfinite(theta_dot) & ops.isfinite(alpha_dot) & ops.isfinite(torque)
+    # the rates within the full scale: readings (false for NaN and inf too)
+    ok = ops.isfinite(theta) & (abs(theta_dot) <= RATE_FULL_SCALE) & (abs(alpha_dot) <= RATE_FULL_SCALE) \
+        & ops.isfinite(torque)
     for v in (theta_ddot if direct else None, platform_accel if direct else None, alpha):
         if v is not None:
             ok = ok & ops.isfinite(v)
     safe = lambda v: ops.where(ok, v, 0.0)  # noqa: E731  every branch computed: no NaN reaches min/max
     th, om, ad, tq = safe(theta), safe(theta_dot), safe(alpha_dot), safe(torque)
-    rate_ok = ops.isfinite(alpha_dot)
-    integrated = ops.where(s.alpha_ready, s.alpha + ops.where(rate_ok, alpha_dot, 0.0) * c.dt, th)
+    rate_ok = abs(alpha_dot) <= RATE_FULL_SCALE  # a reading (false for NaN and inf too): the angle stays finite
+    stored = ops.isfinite(s.alpha)  # false only in a corrupted state: the angle then starts again at theta
+    s_alpha, ready = ops.where(stored, s.alpha, 0.0), s.alpha_ready & stored
+    integrated = ops.where(ready, s_alpha + ops.where(rate_ok, alpha_dot, 0.0) * c.dt, th)
     al = safe(alpha) if alpha is not None else integrated
     phid = om - ad
     sa, ca = ops.sin(al), ops.cos(al)
@@ -218,17 +253,32 @@ def identifier_update(s: IdentifierState, c: IdentifierConstants, theta, theta_d
     keep = lambda new, old: ops.where(learn, new, old)  # noqa: E731
     alarm = s.alarm + c.alarm_a * (res * res - s.alarm)
     changed = learn & (alarm > c.alarm_threshold)  # the data left the model: a new load; learn it afresh
-    prior = identifier_start(0.0 * s.alarm).info
+    # ... from the prior itself if the estimate lay beyond the smoothing box (an absurd sample's)
+    afresh = changed & ((abs(s.t[0]) > ESTIMATE_BOX) | (abs(s.t[1]) > ESTIMATE_BOX) | (abs(s.t[2]) > ESTIMATE_BOX))
+    prior = identifier_start(0.0 * s.count).info
+    t = tuple(ops.where(afresh, 0.0, keep(a, b)) for a, b in zip(t, s.t))
+    info = tuple(ops.where(changed, p, keep(a, b)) for a, b, p in zip(info, s.info, prior))
+    alarm = ops.where(changed, 0 * s.count, keep(alarm, s.alarm))  # not 0 * alarm: NaN if res^2 overflowed
+    filt = tuple(ops.where(ok, a, b) for a, b in zip(filt, s.filt))
+    last = tuple(ops.where(ok, a, b) for a, b in zip(last, s.last))
+    # a value that is not finite is never kept (none can arise from the inputs; a corrupted state): the
+    # estimate starts again at the prior, the filters at the next sample, the angle at theta
+    learnt = ops.isfinite(alarm)
+    for v in t + info:
+        learnt = learnt & ops.isfinite(v)
+    sound = learnt & stored
+    for v in filt + last:
+        sound = sound & ops.isfinite(v)
     new = IdentifierState(
-        t=tuple(keep(a, b) for a, b in zip(t, s.t)),
-        info=tuple(ops.where(changed, p, keep(a, b)) for a, b, p in zip(info, s.info, prior)),
-        filt=tuple(ops.where(ok, a, b) for a, b in zip(filt, s.filt)),
-        last=tuple(ops.where(ok, a, b) for a, b in zip(last, s.last)),
+        t=tuple(ops.where(learnt, v, 0.0) for v in t),
+        info=tuple(ops.where(learnt, v, p) for v, p in zip(info, prior)),
+        filt=tuple(ops.where(sound, v, 0.0) for v in filt),
+        last=tuple(ops.where(sound, v, 0.0) for v in last),
         # a bad sample, a new load or a sample of the direct form (which does not run the filters)
         # restarts the filtered form's filters
-        count=ops.where(ok & ~changed & (not direct), s.count + 1, 0 * s.count),
-        alpha=ops.where(rate_ok, integrated, s.alpha), alpha_ready=s.alpha_ready | ok,
-        alarm=ops.where(changed, 0 * s.count, keep(alarm, s.alarm)))  # not 0 * alarm: NaN if res^2 overflowed
+        count=ops.where(sound, ops.where(ok & ~changed & (not direct), s.count + 1, 0 * s.count), 0 * s.count),
+        alpha=ops.where(rate_ok, integrated, s_alpha), alpha_ready=ready | ok,
+        alarm=ops.where(learnt, alarm, 0.0), restarted=ops.where(sound, False, True))
     return new, ok
 
 

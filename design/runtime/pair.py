@@ -40,15 +40,22 @@ theta_dot      rad/s      (y, x) of the box IMU's gyro: the rates each axis's PI
 alpha          rad        (pitch, roll) encoder angles: the outer frame on the robot, the box in it
 alpha_dot      rad/s      (pitch, roll) encoder rates
 robot_rate     rad/s      (x, y, z) of the robot's own IMU gyro, in the robot's frame
-torque         N m        (pitch, roll) motor torques that acted, where measured (None: modelled
-                          from the commands through ``plant.torque_lag``, as the one-axis runtime)
+torque         N m        (pitch, roll) motor torques that acted, where measured (None, or beyond
+                          ``TORQUE_FULL_SCALE`` torque limits: modelled from the commands through
+                          ``plant.torque_lag``, as the one-axis runtime)
 ============== ========== =====================================================================
 
-A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite, or beyond what a
-sensor can read (a rate beyond :data:`RATE_FULL_SCALE`, an angle beyond pi), teaches both axes'
-estimators nothing and restarts their filters (they learn again after the warm-up, 5 filter time
-constants: so one dead sensor of either axis stops both from learning, the gains held as they are);
-a non-finite theta or theta_dot of an axis holds that axis's torque, as the one-axis controller does.
+On floats every value is read by :func:`.controller.reading` (anything that is not a finite number,
+None, NaN, +-inf, an int beyond the doubles, a bool, a string, reads as not given, as NaN in the C
+runtime; None for a whole quantity: none of it given). A sample with any of theta, theta_dot, alpha,
+alpha_dot or robot_rate not given, or beyond what a sensor can read (a rate beyond
+:data:`RATE_FULL_SCALE`, an angle beyond pi), teaches both axes' estimators nothing and restarts
+their filters (they learn again after the warm-up, 5 filter time constants: so one dead sensor of
+either axis stops both from learning, the gains held as they are); a theta or theta_dot of an axis
+not given holds that axis's torque, as the one-axis controller does. With every reading bounded so
+(and a measured torque beyond ``TORQUE_FULL_SCALE`` torque limits read as not measured) no value of
+the state can overflow; one still found not finite (a corrupted state) starts again, as in the
+one-axis controller, and the axis's ``nonfinite_resets`` counts it.
 """
 
 from __future__ import annotations
@@ -59,12 +66,12 @@ from typing import NamedTuple
 import numpy as np
 
 from .contract import AXES
-from .controller import COUNT_MAX, controller_constants, torque_model
-from .identifier import TINY, _lowpass2
+from .controller import COUNT_MAX, controller_constants, gyro_rate, reading, sound_output, torque_model
+from .identifier import RATE_FULL_SCALE, TINY, _lowpass2
 from .ops import ARRAY, FLOAT
 from .pid import PidState, pid_update
 from .schedule import GainSchedule
-from .smoothing import smooth
+from .smoothing import smooth_step
 
 __all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "RATE_FULL_SCALE", "pair_regressor", "PairState", "pair_start",
            "pair_update", "pair_estimate", "GimbalController"]
@@ -78,10 +85,9 @@ PRODUCT_SPREAD = {"pitch": 0.0, "roll": 0.1}
 Roll's row sees the products of an offset luggage (K_xz = -m c_x c_z reaches half of J_roll on
 the Monte Carlo's lightest offset boxes), pitch's barely: 0 leaves pitch's products out (their
 columns then carry no weight), which the coupled runs measured better than estimating them."""
-RATE_FULL_SCALE = 35.0
-"""rad/s (2000 deg/s, a MEMS gyro's largest range): a rate beyond it is no reading of a gimbal on a
-robot, and a sample with one (or an angle beyond pi) teaches the estimators nothing; without it one
-finite spike (a gyro's 1e6 rad/s) left roll's X3 at 40 times the box's for good."""
+# RATE_FULL_SCALE is the identifier's, exported here too: a sample with a rate beyond it (or an angle
+# beyond pi) teaches the pair estimators nothing; without it one finite spike (a gyro's 1e6 rad/s) left
+# roll's X3 at 40 times the box's for good.
 PAIR_RATES = 6
 """Rates whose filtered derivatives the pair form takes: the axis's own (y), the robot's x and y,
 the box gyro's x and y, the box's yaw rate (from the robot's rates and the encoders)."""
@@ -129,13 +135,15 @@ class PairState(NamedTuple):
     last: tuple         # the N_PAIR bases of the last sample (the midpoint)
     count: int          # samples since the filters (re)started
     alarm: float        # low-passed squared residual (units of the noise)
+    restarted: bool     # a value of the state was found not finite at this sample and started again
 
 
 def pair_start(zero=0.0) -> PairState:
     """The prior: t = 0, R = I."""
     one = zero + 1.0
     info = tuple(one if i == j else zero for i in range(N_PAIR) for j in range(i, N_PAIR))
-    return PairState((zero,) * N_PAIR, info, (zero,) * (2 * (PAIR_RATES + N_PAIR)), (zero,) * N_PAIR, zero * 0, zero)
+    return PairState((zero,) * N_PAIR, info, (zero,) * (2 * (PAIR_RATES + N_PAIR)), (zero,) * N_PAIR, zero * 0, zero,
+                     zero != zero)
 
 
 def _scales(c, spread: float):
@@ -226,14 +234,27 @@ def pair_update(s: PairState, c, spread, rates, bases, coefficients, torque, alp
     keep = lambda new, old: ops.where(learn, new, old)  # noqa: E731
     alarm = s.alarm + c.alarm_a * (res * res - s.alarm)
     changed = learn & (alarm > c.alarm_threshold)  # a new load: learnt afresh
-    prior = pair_start(0.0 * s.alarm).info
+    prior = pair_start(0.0 * s.count).info
+    t = tuple(keep(a, o) for a, o in zip(t, s.t))
+    info = tuple(ops.where(changed, p, keep(a, o)) for a, o, p in zip(info, s.info, prior))
+    alarm = ops.where(changed, 0 * s.count, keep(alarm, s.alarm))
+    filt = tuple(ops.where(ok, v, o) for v, o in zip((v for pair in pairs for v in pair), s.filt))
+    last = tuple(ops.where(ok, v, o) for v, o in zip(b, s.last))
+    # a value that is not finite is never kept (none can arise from the inputs; a corrupted state): the
+    # estimate starts again at the prior, the filters at the next sample
+    learnt = ops.isfinite(alarm)
+    for v in t + info:
+        learnt = learnt & ops.isfinite(v)
+    sound = learnt
+    for v in filt + last:
+        sound = sound & ops.isfinite(v)
     return PairState(
-        t=tuple(keep(a, o) for a, o in zip(t, s.t)),
-        info=tuple(ops.where(changed, p, keep(a, o)) for a, o, p in zip(info, s.info, prior)),
-        filt=tuple(ops.where(ok, v, o) for v, o in zip((v for pair in pairs for v in pair), s.filt)),
-        last=tuple(ops.where(ok, v, o) for v, o in zip(b, s.last)),
-        count=ops.where(ok & ~changed, s.count + 1, 0 * s.count),
-        alarm=ops.where(changed, 0 * s.count, keep(alarm, s.alarm)))
+        t=tuple(ops.where(learnt, v, 0.0) for v in t),
+        info=tuple(ops.where(learnt, v, p) for v, p in zip(info, prior)),
+        filt=tuple(ops.where(sound, v, 0.0) for v in filt),
+        last=tuple(ops.where(sound, v, 0.0) for v in last),
+        count=ops.where(sound, ops.where(ok & ~changed, s.count + 1, 0 * s.count), 0 * s.count),
+        alarm=ops.where(learnt, alarm, 0.0), restarted=ops.where(sound, False, True))
 
 
 def pair_estimate(s: PairState, c):
@@ -258,8 +279,9 @@ class GimbalController:
         Step ``n`` gimbals at once on numpy arrays of shape (n,) (None: one, on floats).
 
     After each step: ``x_estimate`` and ``x_filtered`` (per axis: 3 values, or (3, n)), ``gains``
-    (per axis), ``torque`` (per axis), ``clamped``, ``held_samples`` (per axis, as the one-axis
-    :class:`.controller.ControllerState`).
+    (per axis), ``torque`` (per axis), ``clamped``, ``held_samples`` and ``nonfinite_resets`` (per
+    axis, as the one-axis :class:`.controller.ControllerState`: a value of the axis's state, its pair
+    estimator's, smoothing filter's, PID's or torque model's, found not finite and started again).
     """
 
     def __init__(self, schedules, sample_time: float, n: int | None = None):
@@ -292,6 +314,7 @@ class GimbalController:
         self._torque = {a: zero for a in AXES}
         self.torque = {a: zero for a in AXES}
         self.held_samples = {a: 0 if self.n is None else np.zeros(self.n, dtype=np.int64) for a in AXES}
+        self.nonfinite_resets = {a: 0 if self.n is None else np.zeros(self.n, dtype=np.int64) for a in AXES}
         self.x_estimate, self.x_filtered, self.gains, self.clamped = {}, {}, {}, {}
         for a, s in self.schedules.items():
             xe = self.constants[a].smoothing.x_empty
@@ -306,8 +329,16 @@ class GimbalController:
 
     def step(self, theta, theta_dot, alpha, alpha_dot, robot_rate, torque=(None, None)):
         """One period of both axes: the sensors (module docstring) in, the torques (pitch, roll)
-        (N m, finite, each within its torque limit) out."""
+        (N m, finite, each within its torque limit) out. On floats each quantity is a sequence of
+        its values (2 per axis quantity, 3 robot rates) or None (none given), every value read by
+        :func:`.controller.reading`, and this never raises for any value; a sequence of another
+        length is refused (ValueError). On arrays (``n``) the values are float arrays (NaN: not given)."""
         ops = self.ops
+        if self.n is None:
+            theta, theta_dot, alpha, alpha_dot, robot_rate, torque = (
+                _readings(v, k, name) for v, k, name in ((theta, 2, "theta"), (theta_dot, 2, "theta_dot"),
+                                                         (alpha, 2, "alpha"), (alpha_dot, 2, "alpha_dot"),
+                                                         (robot_rate, 3, "robot_rate"), (torque, 2, "torque")))
         th, om, al, ad = (tuple(v) for v in (theta, theta_dot, alpha, alpha_dot))
         wx, wy, wz = robot_rate
         fin = ops.isfinite
@@ -327,14 +358,18 @@ class GimbalController:
         out = []
         for j, a in enumerate(AXES):
             c = self.constants[a]
+            self._pid[a], self._torque[a], restarted = sound_output(self._pid[a], self._torque[a], ops)
             self._torque[a] = applied = torque_model(self._torque[a], self._pid[a].output, torque[j], c.torque_step,
-                                                     None if self.n is None else np)
+                                                     None if self.n is None else np, full_scale=c.torque_full_scale)
             bases, coefficients = reg[a]
             self._id[a] = pair_update(self._id[a], c.identifier, PRODUCT_SPREAD[a], (own[a], wx, wy, om[1], om[0], yaw),
                                       bases, coefficients,
                                       applied, ad[j], ok & fin(applied), ops)
             x_est = pair_estimate(self._id[a], c.identifier)
-            x_f, moved = smooth(self.x_filtered[a], x_est, ok, c.smoothing, ops)
+            x_f, moved, again = smooth_step(self.x_filtered[a], x_est, ok, c.smoothing, ops)
+            restarted, resets = restarted | self._id[a].restarted | again, self.nonfinite_resets[a]
+            self.nonfinite_resets[a] = (min(resets + 1, COUNT_MAX) if restarted else resets) if self.n is None else \
+                np.where(restarted, np.minimum(resets + 1, COUNT_MAX), resets)
             if self.n is None:
                 if moved:
                     self.gains[a], self.clamped[a] = self._lookup(a, x_f)
@@ -343,7 +378,8 @@ class GimbalController:
                 self.gains[a] = tuple(np.where(moved, g, o) for g, o in zip(gains, self.gains[a]))
                 self.clamped[a] = np.where(moved, clamped, self.clamped[a])
             self.x_estimate[a], self.x_filtered[a] = x_est, x_f
-            self._pid[a], u, used, _ = pid_update(self._pid[a], th[j], om[j], *self.gains[a], c.pid, ops)
+            self._pid[a], u, used, _ = pid_update(self._pid[a], th[j], gyro_rate(om[j], ops), *self.gains[a], c.pid,
+                                                  ops)
             held = self.held_samples[a]
             self.held_samples[a] = (0 if used else min(held + 1, COUNT_MAX)) if self.n is None else \
                 np.where(used, 0, np.minimum(held + 1, COUNT_MAX))
@@ -354,5 +390,16 @@ class GimbalController:
     def state_of(self, axis: str) -> dict:
         """One axis's figures after the last step (floats or arrays)."""
         return {"x_estimate": self.x_estimate[axis], "x_filtered": self.x_filtered[axis], "gains": self.gains[axis],
-                "clamped": self.clamped[axis], "torque": self.torque[axis], "held_samples": self.held_samples[axis]}
+                "clamped": self.clamped[axis], "torque": self.torque[axis], "held_samples": self.held_samples[axis],
+                "nonfinite_resets": self.nonfinite_resets[axis]}
+
+
+def _readings(values, width: int, name: str) -> tuple:
+    """One quantity of :meth:`GimbalController.step` on floats: ``width`` floats (NaN: not given)."""
+    if values is None:
+        return (math.nan,) * width
+    values = tuple(values)
+    if len(values) != width:
+        raise ValueError(f"GimbalController.step: {name} has {width} values, got {len(values)}")
+    return tuple(reading(v) for v in values)
 

@@ -9,7 +9,8 @@ where [low, high] is x_empty +- :data:`ESTIMATE_BOX` prior spreads: far beyond a
 carries, but finite, so that an absurd acceleration (+-1e308) cannot drive the filtered X, and with
 it the gains, to infinity or NaN. A sample the estimator could not use, or whose estimate is not
 finite, leaves x_f as it is; a filtered X that is still not finite (a box too wide for the
-arithmetic) starts again at the empty box.
+arithmetic) starts again at the empty box (:func:`smooth_step` says when: the controllers count it
+in their ``nonfinite_resets``).
 
 :func:`smooth` is the kernel (floats or numpy arrays, ``ops``), used by both controllers;
 :class:`SmoothingFilter` is one filter around it. The C runtime does the same arithmetic.
@@ -22,7 +23,8 @@ from typing import NamedTuple
 
 from .ops import FLOAT
 
-__all__ = ["ESTIMATE_BOX", "SmoothingConstants", "smoothing_constants", "estimate_box", "smooth", "SmoothingFilter"]
+__all__ = ["ESTIMATE_BOX", "SmoothingConstants", "smoothing_constants", "estimate_box", "smooth", "smooth_step",
+           "SmoothingFilter"]
 
 ESTIMATE_BOX = 10.0
 """Each component of the estimate fed to the smoothing filter is kept within this many spreads of
@@ -61,14 +63,21 @@ def smoothing_constants(x_empty, spread, time_constant: float, sample_time: floa
                               tuple(float(v) for v in x_empty))
 
 
-def smooth(x_f, x, ok, c: SmoothingConstants, ops=FLOAT):
-    """One sample: (the new filtered X, whether it moved). ``x_f`` and ``x`` are 3-sequences (of
-    floats, or of arrays for many filters at once); ``ok`` whether the estimator could use the sample."""
+def smooth_step(x_f, x, ok, c: SmoothingConstants, ops=FLOAT):
+    """One sample: (the new filtered X, whether it moved, whether it was not finite and started
+    again at x_empty). ``x_f`` and ``x`` are 3-sequences (of floats, or of arrays for many filters
+    at once); ``ok`` whether the estimator could use the sample."""
     ok = ok & ops.isfinite(x[0]) & ops.isfinite(x[1]) & ops.isfinite(x[2])
     moved = [ops.where(ok, f + c.a * (ops.minimum(ops.maximum(v, lo), hi) - f), f)
              for f, v, lo, hi in zip(x_f, x, c.low, c.high)]
     finite = ops.isfinite(moved[0]) & ops.isfinite(moved[1]) & ops.isfinite(moved[2])
-    return tuple(ops.where(finite, v, e) for v, e in zip(moved, c.x_empty)), ok
+    return tuple(ops.where(finite, v, e) for v, e in zip(moved, c.x_empty)), ok, ops.where(finite, False, True)
+
+
+def smooth(x_f, x, ok, c: SmoothingConstants, ops=FLOAT):
+    """One sample: (the new filtered X, whether it moved) (:func:`smooth_step`)."""
+    x_f, moved, _ = smooth_step(x_f, x, ok, c, ops)
+    return x_f, moved
 
 
 class SmoothingFilter:

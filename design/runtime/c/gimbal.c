@@ -40,6 +40,11 @@
 static gimbal_real py_min(gimbal_real a, gimbal_real b) { return b < a ? b : a; }
 static gimbal_real py_max(gimbal_real a, gimbal_real b) { return b > a ? b : a; }
 static gimbal_wide wide_max(gimbal_wide a, gimbal_wide b) { return b > a ? b : a; }
+/* identifier._limited: within +-GIMBAL_ESTIMATE_LIMIT */
+static gimbal_real limited(gimbal_real v)
+{
+    return py_min(py_max(v, -GIMBAL_REAL(GIMBAL_ESTIMATE_LIMIT)), GIMBAL_REAL(GIMBAL_ESTIMATE_LIMIT));
+}
 
 /* ------------------------------------------------------------------------------------
  * Domain and surfaces (domain.py, models.py, schedule.py)
@@ -303,20 +308,28 @@ static bool solve(const gimbal_wide r[6], const gimbal_wide u[3], gimbal_wide g[
     return d0 > 0.0 && d1 > 0.0 && d2 > 0.0;
 }
 
-/* One sample of the estimator; whether its inputs were usable. The form is chosen per
+/* One sample of the estimator; whether its inputs were usable, and in *restarted whether a
+ * value of its state was found not finite and started again. The form is chosen per
  * sample by what is given: direct with theta'' and phi'', filtered without (Python: by
  * what is not None; here NaN is "not given", so a given input is always finite). */
-static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real torque)
+static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real torque, bool *restarted)
 {
     const gimbal_real *xe = c->schedule->plant.x_empty;
     const gimbal_real damping = c->schedule->plant.damping;
     const gimbal_real threshold = c->schedule->estimator.identifying.change_threshold;
     const bool direct = isfinite(in->theta_ddot) && isfinite(in->platform_accel);
-    const bool ok = isfinite(in->theta) && isfinite(in->theta_dot) && isfinite(in->alpha_dot) && isfinite(torque);
-    const bool rate_ok = isfinite(in->alpha_dot);
+    /* the rates within the full scale: readings (false for NaN and inf too) */
+    const bool ok = isfinite(in->theta) && FABS(in->theta_dot) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE)
+                    && FABS(in->alpha_dot) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE) && isfinite(torque);
+    /* a reading (false for NaN and inf too): the integrated angle stays finite */
+    const bool rate_ok = FABS(in->alpha_dot) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE);
     const gimbal_real th = ok ? in->theta : ZERO, om = ok ? in->theta_dot : ZERO;
     const gimbal_real ad = ok ? in->alpha_dot : ZERO, tq = ok ? torque : ZERO;
-    const gimbal_real integrated = c->id.alpha_ready ? c->id.alpha + (rate_ok ? in->alpha_dot : ZERO) * c->dt : th;
+    /* a stored angle not finite (only in a corrupted state) starts again at theta */
+    const bool stored = isfinite(c->id.alpha);
+    const bool ready = c->id.alpha_ready && stored;
+    const gimbal_real s_alpha = stored ? c->id.alpha : ZERO;
+    const gimbal_real integrated = ready ? s_alpha + (rate_ok ? in->alpha_dot : ZERO) * c->dt : th;
     const gimbal_real al = isfinite(in->alpha) ? (ok ? in->alpha : ZERO) : integrated;
     const gimbal_real phid = om - ad;
     const gimbal_real sa = SIN(al), ca = COS(al);
@@ -325,7 +338,7 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
     gimbal_real base[3], f[3], y, filt[10], t[3], res, alarm;
     gimbal_wide u[3], v[3], info[6], g[3], q, w;
     const gimbal_wide *r = c->id.info;
-    bool learn, finite, changed;
+    bool learn, finite, changed, learnt, sound, far = false;
     int i;
 
     base[0] = SIN(th) - k * phid * phid * sa;
@@ -373,9 +386,9 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
     info[4] = r[4] - w * v[1] * v[2] + u[1] * u[2];
     info[5] = r[5] - w * v[2] * v[2] + u[2] * u[2];
     finite = solve(info, u, g);
-    t[0] = py_min(c->id.t[0] + (gimbal_real)(g[0] * (gimbal_wide)res), c->id.t1_max);
-    t[1] = c->id.t[1] + (gimbal_real)(g[1] * (gimbal_wide)res);
-    t[2] = py_max(c->id.t[2] + (gimbal_real)(g[2] * (gimbal_wide)res), c->id.t3_min);
+    t[0] = limited(py_min(c->id.t[0] + (gimbal_real)(g[0] * (gimbal_wide)res), c->id.t1_max));
+    t[1] = limited(c->id.t[1] + (gimbal_real)(g[1] * (gimbal_wide)res));
+    t[2] = limited(py_max(c->id.t[2] + (gimbal_real)(g[2] * (gimbal_wide)res), c->id.t3_min));
 
     finite = finite && isfinite(res);
     for (i = 0; i < 3; i++)
@@ -385,6 +398,8 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
     learn = learn && finite;
     alarm = c->id.alarm + c->id.alarm_a * (res * res - c->id.alarm);
     changed = learn && alarm > threshold;   /* the data left the model: a new load, learnt afresh */
+    for (i = 0; i < 3; i++)   /* ... from the prior if the estimate lay beyond the smoothing box */
+        far = far || FABS(c->id.t[i]) > GIMBAL_REAL(GIMBAL_ESTIMATE_BOX);
     if (learn) {
         for (i = 0; i < 3; i++)
             c->id.t[i] = t[i];
@@ -392,11 +407,14 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
             c->id.info[i] = info[i];
         c->id.alarm = alarm;
     }
-    if (changed) {   /* the prior's information, R = I; the estimate is kept; the alarm restarts at 0
-                      * (not 0 * alarm: NaN after a residual whose square overflowed) */
+    if (changed) {   /* the prior's information, R = I; the estimate is kept (but beyond the box); the
+                      * alarm restarts at 0 (not 0 * alarm: NaN after a residual whose square overflowed) */
         for (i = 0; i < 6; i++)
             c->id.info[i] = (i == 0 || i == 3 || i == 5) ? 1.0 : 0.0;
         c->id.alarm = ZERO;
+        if (far)   /* an absurd sample's estimate, where no box is: the prior's too */
+            for (i = 0; i < 3; i++)
+                c->id.t[i] = ZERO;
     }
     if (ok && !direct) {
         for (i = 0; i < 10; i++)
@@ -408,9 +426,35 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
      * which does not run them (as design/runtime/identifier.py); counted up to warmup only: the
      * count is compared with 0 and warmup alone */
     c->id.count = (ok && !changed && !direct) ? (c->id.count < c->id.warmup ? c->id.count + 1u : c->id.warmup) : 0u;
-    if (rate_ok)
-        c->id.alpha = integrated;
-    c->id.alpha_ready = c->id.alpha_ready || ok;
+    c->id.alpha = rate_ok ? integrated : s_alpha;
+    c->id.alpha_ready = ready || ok;
+    /* a value that is not finite is never kept (none can arise from the inputs; a corrupted state):
+     * the estimate starts again at the prior, the filters at the next sample (the angle: above) */
+    learnt = isfinite(c->id.alarm);
+    for (i = 0; i < 3; i++)
+        learnt = learnt && isfinite(c->id.t[i]);
+    for (i = 0; i < 6; i++)
+        learnt = learnt && isfinite(c->id.info[i]);
+    if (!learnt) {
+        for (i = 0; i < 3; i++)
+            c->id.t[i] = ZERO;
+        for (i = 0; i < 6; i++)
+            c->id.info[i] = (i == 0 || i == 3 || i == 5) ? 1.0 : 0.0;
+        c->id.alarm = ZERO;
+    }
+    sound = learnt && stored;
+    for (i = 0; i < 10; i++)
+        sound = sound && isfinite(c->id.filt[i]);
+    for (i = 0; i < 3; i++)
+        sound = sound && isfinite(c->id.last[i]);
+    if (!sound) {
+        for (i = 0; i < 10; i++)
+            c->id.filt[i] = ZERO;
+        for (i = 0; i < 3; i++)
+            c->id.last[i] = ZERO;
+        c->id.count = 0u;
+    }
+    *restarted = !sound;
     return ok;
 }
 
@@ -426,7 +470,10 @@ static gimbal_real pid_update(gimbal_controller *c, gimbal_real theta, gimbal_re
     const gimbal_real out_limit = c->schedule->plant.torque_limit;
     const gimbal_real kp = c->gains[GIMBAL_KP], ki = c->gains[GIMBAL_KI], kd = c->gains[GIMBAL_KD];
     bool ok = isfinite(theta) && isfinite(rate);
-    const gimbal_real th = ok ? theta : ZERO, om = ok ? rate : ZERO;
+    /* the rate within the gyro's full scale, as a gyro clips it (controller.gyro_rate) */
+    const gimbal_real th = ok ? theta : ZERO;
+    const gimbal_real om = ok ? py_min(py_max(rate, -GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE)),
+                                       GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE)) : ZERO;
     const gimbal_real rate_f = c->pid.started ? c->pid.rate_f + c->pid.alpha * (om - c->pid.rate_f) : om;
     const gimbal_real e = ZERO - th;
     const gimbal_real p = kp * e;
@@ -535,61 +582,90 @@ void gimbal_controller_reset(gimbal_controller *c)
     c->pid.integral = c->pid.rate_f = ZERO;
     c->pid.started = false;
     c->torque = c->torque_model = ZERO;
-    c->held_samples = 0u;
+    c->held_samples = c->nonfinite_resets = 0u;
     c->saturated = c->clamped = false;
     c->gains[0] = c->gains[1] = c->gains[2] = ZERO;
     (void)gimbal_gains(c->schedule, xe[1], xe[2], c->gains);
 }
 
-static void schedule_step(gimbal_controller *c, const gimbal_real x[3], bool ok);
+static bool schedule_step(gimbal_controller *c, const gimbal_real x[3], bool ok);
 
-/* controller.torque_model: the measured torque, else the commands through the motor's lag */
+/* controller.sound_output: a PID state or torque model that is not finite (a corrupted state; the
+ * kernels never leave one) starts again at 0, as at reset; whether it did */
+static bool sound_output(gimbal_controller *c)
+{
+    if (isfinite(c->torque_model) && isfinite(c->pid.integral) && isfinite(c->pid.rate_f) && isfinite(c->torque))
+        return false;
+    c->pid.integral = c->pid.rate_f = ZERO;
+    c->torque = c->torque_model = ZERO;
+    c->saturated = c->pid.started = false;
+    return true;
+}
+
+/* nonfinite_resets: one more for a sample at which a state started again, up to UINT32_MAX */
+static void count_reset(gimbal_controller *c, bool restarted)
+{
+    if (restarted && c->nonfinite_resets < UINT32_MAX)
+        c->nonfinite_resets++;
+}
+
+/* controller.torque_model: the measured torque if it is a reading (finite, within
+ * GIMBAL_TORQUE_FULL_SCALE torque limits), else the commands through the motor's lag */
 static gimbal_real torque_model(gimbal_controller *c, gimbal_real measured)
 {
-    c->torque_model = isfinite(measured) ? measured : c->torque_model + c->torque_step * (c->torque - c->torque_model);
+    const gimbal_real full_scale = GIMBAL_REAL(GIMBAL_TORQUE_FULL_SCALE) * c->schedule->plant.torque_limit;
+    c->torque_model = isfinite(measured) && FABS(measured) <= full_scale
+                      ? measured : c->torque_model + c->torque_step * (c->torque - c->torque_model);
     return c->torque_model;
 }
 
 gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in)
 {
     gimbal_real applied, x[3];
-    bool ok;
+    bool ok, restarted;
     int i;
     if (c == NULL || in == NULL || !c->enabled)
         return ZERO;
+    restarted = sound_output(c);
     applied = torque_model(c, in->torque);
     if (c->estimator == GIMBAL_ESTIMATOR_IDENTIFYING) {
-        ok = identify(c, in, applied);
+        bool again;
+        ok = identify(c, in, applied, &again);
+        restarted = restarted || again;
         for (i = 0; i < 3; i++)   /* identifier_estimate */
             x[i] = c->schedule->plant.x_empty[i] + c->schedule->estimator.identifying.prior_std[i] * c->id.t[i];
     } else {
         ok = paper_estimate(c, in, applied, x);
     }
-    schedule_step(c, x, ok);
+    restarted = schedule_step(c, x, ok) || restarted;
+    count_reset(c, restarted);
     return pid_update(c, in->theta, in->theta_dot);
 }
 
-/* controller.py: the smoothing filter (smooth) on a usable estimate and the gains at the filtered X */
-static void schedule_step(gimbal_controller *c, const gimbal_real x[3], bool ok)
+/* controller.py: the smoothing filter (smooth_step) on a usable estimate and the gains at the
+ * filtered X; whether the filter was found not finite and started again */
+static bool schedule_step(gimbal_controller *c, const gimbal_real x[3], bool ok)
 {
+    bool finite = true;
     int i;
     for (i = 0; i < 3; i++)
         c->x_estimate[i] = x[i];
-    if (ok && isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2])) {
-        /* the smoothing filter on the estimate kept inside the box; a filtered X that is
-         * still not finite (a box too wide for the arithmetic) starts again at the empty box,
-         * so the gains are always looked up at a finite X */
-        bool finite = true;
+    ok = ok && isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]);
+    if (ok)   /* the smoothing filter on the estimate kept inside the box */
         for (i = 0; i < 3; i++) {
             const gimbal_real fed = py_min(py_max(x[i], c->x_low[i]), c->x_high[i]);
             c->x_filtered[i] = c->x_filtered[i] + c->smooth * (fed - c->x_filtered[i]);
-            finite = finite && isfinite(c->x_filtered[i]);
         }
-        if (!finite)
-            for (i = 0; i < 3; i++)
-                c->x_filtered[i] = c->schedule->plant.x_empty[i];
+    /* a filtered X that is not finite (a box too wide for the arithmetic, a corrupted state)
+     * starts again at the empty box, so the gains are always looked up at a finite X */
+    for (i = 0; i < 3; i++)
+        finite = finite && isfinite(c->x_filtered[i]);
+    if (!finite)
+        for (i = 0; i < 3; i++)
+            c->x_filtered[i] = c->schedule->plant.x_empty[i];
+    if (ok)
         c->clamped = gimbal_gains(c->schedule, c->x_filtered[1], c->x_filtered[2], c->gains) == 1;
-    }
+    return !finite;
 }
 
 void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out)
@@ -692,8 +768,9 @@ static gimbal_real pair_regressor(const gimbal_real in[10], gimbal_real k, gimba
     return gz;
 }
 
-/* pair.pair_update: one sample of one axis's pair estimator (the identifier's filtered form) */
-static void pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gimbal_real spread,
+/* pair.pair_update: one sample of one axis's pair estimator (the identifier's filtered form);
+ * whether a value of its state was found not finite and started again */
+static bool pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gimbal_real spread,
                         const gimbal_real rates[GIMBAL_PAIR_RATES], const gimbal_real bases[PAIR_BASES],
                         const gimbal_real coef[PAIR_BASES][GIMBAL_PAIR_RATES - 1], gimbal_real torque,
                         gimbal_real alpha_dot, bool ok)
@@ -706,7 +783,7 @@ static void pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gi
     gimbal_real d[GIMBAL_PAIR_RATES], f[GIMBAL_PAIR_N], t[GIMBAL_PAIR_N], prior[GIMBAL_PAIR_N], sc[GIMBAL_PAIR_N];
     gimbal_real res, alarm;
     gimbal_wide u[GIMBAL_PAIR_N], v[GIMBAL_PAIR_N], info[PAIR_INFO], g[GIMBAL_PAIR_N], q, w;
-    bool definite, finite, learn, changed;
+    bool definite, finite, learn, changed, learnt, sound;
     int i, j, m;
 
     b[0] = ok ? bases[0] : ZERO;
@@ -793,6 +870,34 @@ static void pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gi
             s->last[i] = b[i];
     }
     s->count = (ok && !changed) ? (s->count < c->id.warmup ? s->count + 1u : c->id.warmup) : 0u;
+    /* nothing that is not finite is kept (a corrupted state): the estimate starts again at the
+     * prior, the filters at the next sample */
+    learnt = isfinite(s->alarm);
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        learnt = learnt && isfinite(s->t[i]);
+    for (i = 0; i < PAIR_INFO; i++)
+        learnt = learnt && isfinite(s->info[i]);
+    if (!learnt) {
+        for (i = 0; i < GIMBAL_PAIR_N; i++)
+            for (j = i; j < GIMBAL_PAIR_N; j++)
+                s->info[packed(i, j)] = i == j ? 1.0 : 0.0;
+        for (i = 0; i < GIMBAL_PAIR_N; i++)
+            s->t[i] = ZERO;
+        s->alarm = ZERO;
+    }
+    sound = learnt;
+    for (i = 0; i < 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N); i++)
+        sound = sound && isfinite(s->filt[i]);
+    for (i = 0; i < GIMBAL_PAIR_N; i++)
+        sound = sound && isfinite(s->last[i]);
+    if (!sound) {
+        for (i = 0; i < 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N); i++)
+            s->filt[i] = ZERO;
+        for (i = 0; i < GIMBAL_PAIR_N; i++)
+            s->last[i] = ZERO;
+        s->count = 0u;
+    }
+    return !sound;
 }
 
 static void pair_estimator_reset(gimbal_pair_estimator *s)
@@ -891,6 +996,7 @@ void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real 
     yaw = pair_regressor(reg_in, p->k, bases, coef);
     for (a = 0; a < 2; a++) {
         gimbal_controller *c = &p->axis[a];
+        bool restarted = sound_output(c), again;
         const gimbal_real applied = torque_model(c, in->torque[a]);
         rates[0] = a == 0 ? in->robot_rate[1] + in->alpha_dot[0] : in->theta_dot[1];
         rates[1] = in->robot_rate[0];
@@ -898,11 +1004,14 @@ void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real 
         rates[3] = in->theta_dot[1];
         rates[4] = in->theta_dot[0];
         rates[5] = yaw;
-        pair_update(&p->est[a], c, p->spread[a], rates, bases[a], (const gimbal_real (*)[GIMBAL_PAIR_RATES - 1])coef[a],
-                    applied, in->alpha_dot[a], ok && isfinite(applied));
+        again = pair_update(&p->est[a], c, p->spread[a], rates, bases[a],
+                            (const gimbal_real (*)[GIMBAL_PAIR_RATES - 1])coef[a], applied, in->alpha_dot[a],
+                            ok && isfinite(applied));
+        restarted = restarted || again;
         for (i = 0; i < 3; i++)   /* pair_estimate */
             x[i] = c->schedule->plant.x_empty[i] + c->schedule->estimator.identifying.prior_std[i] * p->est[a].t[i];
-        schedule_step(c, x, ok);
+        restarted = schedule_step(c, x, ok) || restarted;
+        count_reset(c, restarted);
         out[a] = pid_update(c, in->theta[a], in->theta_dot[a]);
     }
 }

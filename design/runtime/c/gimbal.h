@@ -91,8 +91,20 @@ typedef double gimbal_wide;
 #define GIMBAL_SAMPLE_TIME_TOLERANCE 1e-6
 /* ... and at least the schedule's controller.sample_time / this. */
 #define GIMBAL_PERIOD_DIVISOR 1000
+/* A measured torque beyond this many torque limits is no reading of the motor (its commands never
+ * exceed the limit; ten leave room for any sensor's error): it reads as not measured, the torque
+ * modelled (controller.TORQUE_FULL_SCALE). */
+#define GIMBAL_TORQUE_FULL_SCALE 10
 /* The identifying estimator's filtered form learns after this many filter time constants. */
 #define GIMBAL_WARMUP_TAUS 5
+/* rad/s (2000 deg/s, a MEMS gyro's largest range): a rate beyond it is no reading. A sample with a
+ * theta_dot or alpha_dot beyond it teaches the estimators nothing, and the encoder angle is
+ * integrated from an alpha_dot within it only (identifier.RATE_FULL_SCALE). */
+#define GIMBAL_RATE_FULL_SCALE 35.0
+/* The identifying estimator's normalised estimate (X - x_empty) / prior_std is kept within +- this
+ * many spreads: ten times GIMBAL_ESTIMATE_BOX, never reached by a box, but a bound it comes back
+ * from in a few updates after an absurd acceleration (identifier.ESTIMATE_LIMIT). */
+#define GIMBAL_ESTIMATE_LIMIT 100
 
 /* ------------------------------------------------------------------------------------
  * The schedule of one axis: every number of surfaces/<axis>.json that the runtime reads
@@ -241,14 +253,16 @@ typedef enum {
  * step returns the last torque and leaves the PID, the estimate and the gains as they are
  * (held_samples counts such samples). The identifying estimator still runs on such a
  * sample: it learns nothing from it, but its filtered form's filters restart, and with
- * alpha not given a finite alpha_dot still advances the integrated encoder angle. */
+ * alpha not given an alpha_dot that is a reading (finite, within GIMBAL_RATE_FULL_SCALE)
+ * still advances the integrated encoder angle (no other does: the angle stays finite). */
 typedef struct {
     gimbal_real theta;          /* rad, box tilt in the world (IMU) */
     gimbal_real theta_dot;      /* rad/s, the IMU's rate (gyro) */
     gimbal_real theta_ddot;     /* rad/s^2, the IMU's angular acceleration; NaN: not measured */
     gimbal_real alpha_dot;      /* rad/s, encoder rate: the box against the robot, theta' - phi' */
     gimbal_real torque;         /* N m, motor torque that acted over the last period, where measured;
-                                 * NaN: the commands through plant.torque_lag (T += (1 - exp(-dt/lag))
+                                 * NaN (or beyond GIMBAL_TORQUE_FULL_SCALE torque limits): the
+                                 * commands through plant.torque_lag (T += (1 - exp(-dt/lag))
                                  * (last command - T) per period, from 0 at init or from the last
                                  * measured torque), what a gimbal that knows only its commanded
                                  * current has */
@@ -273,6 +287,16 @@ typedef struct {
                                      * held at the last one; 0 after a sample used, at most
                                      * UINT32_MAX. The firmware's hook for an IMU timeout: past its
                                      * budget (held_samples * dt), fail safe */
+    uint32_t nonfinite_resets;      /* samples since init or reset at which a value of the state was
+                                     * found not finite and started again: the identifying
+                                     * estimator's estimate, information, alarm, filters or
+                                     * integrated encoder angle (the estimate at the prior, the
+                                     * filters after their warm-up, the angle at theta), the
+                                     * smoothing filter (at x_empty), the PID's state or the torque
+                                     * model (at 0). No input leads there (a corrupted memory does):
+                                     * 0 on a sane run; once per sample, at most UINT32_MAX; the
+                                     * Python's state.nonfinite_resets. No value that is not finite
+                                     * is ever kept */
 
     /* configuration */
     const gimbal_schedule *schedule;
@@ -330,14 +354,16 @@ int gimbal_controller_init(gimbal_controller *c, const gimbal_schedule *s, gimba
 int gimbal_controller_init_estimator(gimbal_controller *c, const gimbal_schedule *s, gimbal_real sample_time,
                                      gimbal_estimator estimator);
 
-/* Back to the empty box: estimator, filter, PID, gains and held_samples as after init (a
- * refused controller stays refused). */
+/* Back to the empty box: estimator, filter, PID, gains, held_samples and nonfinite_resets as
+ * after init (a refused controller stays refused). */
 void gimbal_controller_reset(gimbal_controller *c);
 
 /* One period: the sensors in, the torque command out (N m, finite, within +-torque_limit).
  * A sample the estimator cannot use leaves the estimate, the filtered X and the gains as
  * they are; a non-finite theta or theta_dot also leaves the PID as it is and returns the
- * last command (gimbal_inputs: what the identifying estimator still does). */
+ * last command (gimbal_inputs: what the identifying estimator still does). A theta_dot
+ * beyond GIMBAL_RATE_FULL_SCALE reaches the PID clipped there, as a gyro clips it. A value
+ * of the state found not finite starts again, counted in nonfinite_resets. */
 gimbal_real gimbal_controller_step(gimbal_controller *c, const gimbal_inputs *in);
 
 /* gimbal_controller_step of c[k] with in[k] into out[k], for k < n. */
@@ -348,7 +374,6 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
  */
 
 #define GIMBAL_PAIR_N 5         /* unknowns per axis: X1, X2, X3 and two products of inertia / J */
-#define GIMBAL_RATE_FULL_SCALE 35.0   /* rad/s: a rate beyond it is no reading (pair.RATE_FULL_SCALE) */
 #define GIMBAL_PI 3.141592653589793   /* an angle beyond it is no reading */
 #define GIMBAL_PAIR_RATES 6     /* rates whose filtered derivatives the pair form takes */
 
@@ -359,8 +384,9 @@ typedef struct {
     gimbal_real alpha[2];       /* rad, encoder angles: the outer frame on the robot, the box in it */
     gimbal_real alpha_dot[2];   /* rad/s, encoder rates */
     gimbal_real robot_rate[3];  /* rad/s, the robot IMU's gyro (x, y, z) in the robot's frame */
-    gimbal_real torque[2];      /* N m, the torques that acted, where measured; NaN: the commands
-                                 * through plant.torque_lag */
+    gimbal_real torque[2];      /* N m, the torques that acted, where measured; NaN (or beyond
+                                 * GIMBAL_TORQUE_FULL_SCALE torque limits): the commands through
+                                 * plant.torque_lag */
 } gimbal_pair_inputs;
 
 /* One axis's pair estimator: its state (the runtime's). */
@@ -403,7 +429,9 @@ void gimbal_pair_reset(gimbal_pair *p);
  * or beyond what a sensor reads (a rate beyond GIMBAL_RATE_FULL_SCALE, an angle beyond pi) teaches
  * both estimators nothing and restarts their filters: they learn again after the warm-up (5
  * filter time constants), so one dead sensor stops both from learning while the gains hold; a
- * non-finite theta or theta_dot of an axis holds that axis's command (its held_samples). */
+ * non-finite theta or theta_dot of an axis holds that axis's command (its held_samples). An axis's
+ * pair estimator's filters or smoothing filter found not finite start again, counted in that
+ * axis's nonfinite_resets (axis[a]), as gimbal_controller_step does. */
 void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real out[2]);
 
 #ifdef __cplusplus
