@@ -211,7 +211,8 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_replay(args) -> int:
-    from .firmware.replay import plot, read_log, replay, summary
+    from .firmware.replay import read_log, replay, summary
+    from .pages.replay import replay_figure
     from .runtime.schedule import GainSchedule
 
     log = read_log(args.log)
@@ -226,7 +227,7 @@ def _cmd_replay(args) -> int:
     from .atomic import atomic_write_text
 
     atomic_write_text(table, result.to_csv(index=False, float_format="%.17g"))
-    plot(result, figure, f"{args.log} through {args.surfaces}: Python and C")
+    replay_figure(result, figure, f"{args.log} through {args.surfaces}: Python and C")
     lines, ok = summary(result, args.tolerance)
     print(f"{args.log}: {len(result)} samples at {1e3 * log.sample_time:g} ms through {args.surfaces}")
     for line in lines:
@@ -239,6 +240,29 @@ def _cmd_reproduce(args) -> int:
     from .studies import table1
 
     return table1.main(args.table, as_json=args.json)
+
+
+def _log_commands(sub) -> None:
+    """The sensor log's commands: simulate (--log writes one), replay (steps one through both runtimes)."""
+    p = sub.add_parser("simulate", help="simulate one box through the runtime; --log writes the sensor log it got")
+    p.add_argument("--axis", default="pitch", help="axis name or TOML path (default: pitch)")
+    p.add_argument("--surfaces", help="surface file (default: surfaces/<axis>.json)")
+    p.add_argument("--case", default="3kg-offset", help="a Table 2 case of the configuration (default: 3kg-offset)")
+    p.add_argument("--profile", default="stairs", choices=["stairs", "table2"], help="the robot's motion")
+    p.add_argument("--sensors", default="noisy", choices=["noisy", "exact"],
+                   help="noisy: what a robot has (IMU, gyro, encoders, the command); exact: every signal")
+    p.add_argument("--seed", type=_seed, default=0, help="the sensor noise's seed (default: 0)")
+    p.add_argument("--log", help="write the sensor log (CSV, docs/replay.md) here")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("replay", help="step a sensor log through the Python and the C runtime side by side")
+    p.add_argument("log", help="the sensor log (CSV, docs/replay.md)")
+    p.add_argument("--surfaces", required=True, help="the surface file the device ran")
+    p.add_argument("--estimator", default="identifying", choices=["identifying", "paper"])
+    p.add_argument("--tolerance", type=float, default=0.0,
+                   help="a difference to the log's recorded command up to this (N m) is agreement (default: 0)")
+    p.add_argument("--out", default="build/replay", help="folder of <log>_replay.csv and .png (default: build/replay)")
+    p.set_defaults(func=_cmd_replay)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -306,25 +330,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_jobs, default=-1)
     p.set_defaults(func=_cmd_coupled)
 
-    p = sub.add_parser("simulate", help="simulate one box through the runtime; --log writes the sensor log it got")
-    p.add_argument("--axis", default="pitch", help="axis name or TOML path (default: pitch)")
-    p.add_argument("--surfaces", help="surface file (default: surfaces/<axis>.json)")
-    p.add_argument("--case", default="3kg-offset", help="a Table 2 case of the configuration (default: 3kg-offset)")
-    p.add_argument("--profile", default="stairs", choices=["stairs", "table2"], help="the robot's motion")
-    p.add_argument("--sensors", default="noisy", choices=["noisy", "exact"],
-                   help="noisy: what a robot has (IMU, gyro, encoders, the command); exact: every signal")
-    p.add_argument("--seed", type=_seed, default=0, help="the sensor noise's seed (default: 0)")
-    p.add_argument("--log", help="write the sensor log (CSV, docs/replay.md) here")
-    p.set_defaults(func=_cmd_simulate)
-
-    p = sub.add_parser("replay", help="step a sensor log through the Python and the C runtime side by side")
-    p.add_argument("log", help="the sensor log (CSV, docs/replay.md)")
-    p.add_argument("--surfaces", required=True, help="the surface file the device ran")
-    p.add_argument("--estimator", default="identifying", choices=["identifying", "paper"])
-    p.add_argument("--tolerance", type=float, default=0.0,
-                   help="a difference to the log's recorded command up to this (N m) is agreement (default: 0)")
-    p.add_argument("--out", default="build/replay", help="folder of <log>_replay.csv and .png (default: build/replay)")
-    p.set_defaults(func=_cmd_replay)
+    _log_commands(sub)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")
     p.add_argument("table", choices=["table1", "table2"])

@@ -33,7 +33,8 @@ from pathlib import Path
 
 from ..atomic import atomic_write_text
 from ..runtime.contract import GAIN_LABELS, GAIN_NAMES
-from ..runtime.schedule import GainSchedule, SurfaceFileError, loads_document, read_bytes, shown
+from ..runtime.reading import SurfaceFileError, loads_document, read_bytes, shown
+from ..runtime.schedule import GainSchedule
 
 __all__ = ["c_name", "header_text", "write_header", "plan_headers", "comment_text", "LABEL_CHARACTERS"]
 

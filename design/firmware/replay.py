@@ -29,7 +29,7 @@ by one period) is refused with one line naming the line and column.
 runtime through :class:`design.firmware.driver.CController`, built in double) through the log
 and returns one row per sample: each runtime's torque, gains, X estimate and filtered X, clamp,
 saturation and hold counts, whether the two differ and, where the log has its commands, the
-difference to them.
+difference to them (plotted by :func:`design.pages.replay.replay_figure`).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ from ..runtime.controller import AdaptiveController, ControllerState
 from ..runtime.schedule import GainSchedule
 
 __all__ = ["LOG_UNITS", "REQUIRED", "INPUTS", "RECORDED", "LogError", "SensorLog", "read_log", "write_log", "replay",
-           "summary", "plot", "Recorder"]
+           "summary", "Recorder"]
 
 LOG_UNITS = {"time": "s", "theta": "rad", "theta_dot": "rad/s", "alpha_dot": "rad/s", "theta_ddot": "rad/s^2",
              "torque": "N m", "alpha": "rad", "platform_accel": "rad/s^2", "command": "N m", "kp": "N m/rad",
@@ -250,47 +250,6 @@ def summary(result: pd.DataFrame, tolerance: float = 0.0) -> tuple[list[str], bo
             lines.append(f"the runtime's torque equals the recorded command at every sample given (largest difference "
                          f"{largest:.3g} N m)")
     return lines, ok
-
-
-def plot(result: pd.DataFrame, path, title: str) -> None:
-    """Torque, gains and the filtered X3 of both runtimes over time, samples where they
-    differ marked; written atomically (PNG or PDF by the suffix)."""
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..atomic import atomic_write_bytes
-
-    t = result["time"].to_numpy()
-    fig, axes = plt.subplots(3, 1, figsize=(8.3, 8.0), sharex=True, constrained_layout=True)
-    ax = axes[0]
-    if "command" in result:
-        ax.plot(t, result["command"], color="0.6", lw=3, label="recorded command")
-    ax.plot(t, result["torque_python"], lw=1.2, label="Python")
-    ax.plot(t, result["torque_c"], "--", lw=1.0, label="C")
-    bad = result["differ"].to_numpy()
-    if bad.any():
-        ax.plot(t[bad], result["torque_c"].to_numpy()[bad], "rx", label="Python and C differ")
-    ax.set_ylabel("torque [N m]")
-    ax.legend(loc="best", fontsize=8)
-    for g in ("kp", "ki", "kd"):
-        axes[1].plot(t, result[f"{g}_python"], lw=1.2, label=f"{g} Python")
-        axes[1].plot(t, result[f"{g}_c"], "--", lw=1.0, label=f"{g} C")
-    axes[1].set_ylabel("gains (kp N m/rad, ki N m/(rad s), kd N m s/rad)", fontsize=8)
-    axes[1].legend(loc="best", fontsize=7, ncol=3)
-    axes[2].plot(t, result["x3_f_python"], lw=1.2, label="X3 filtered, Python")
-    axes[2].plot(t, result["x3_f_c"], "--", lw=1.0, label="X3 filtered, C")
-    axes[2].set_ylabel("X3 [1/(kg m^2)]")
-    axes[2].set_xlabel("time [s]")
-    axes[2].legend(loc="best", fontsize=8)
-    fig.suptitle(title, fontsize=10)
-    buf = io.BytesIO()
-    fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
 
 
 class Recorder:

@@ -15,41 +15,25 @@ one object), nested at most :data:`MAX_DEPTH` deep.
 
 from __future__ import annotations
 
-import codecs
-import copy
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 
-from .contract import AXES, GAIN_NAMES, MAX_DEGREE, SCHEMA_ID, SCHEMA_IDS, UNITS
+from .bounds import check_gain
+from .contract import AXES, GAIN_NAMES, SCHEMA_ID, SCHEMA_IDS, UNITS
 from .domain import Domain
 from .estimator import weight_factors
-from .fields import MAX_DEPTH, MAX_LEVELS, MAX_POINTS, _finite, _integral, _number, _parse_table, _section
+from .fields import MAX_LEVELS, MAX_POINTS, _finite, _integral, _number, _parse_table, _section
 from .identifier import IdentifierSettings
-from .models import COORDINATES, Fixed, Poly, Table
+from .models import COORDINATES, Fixed, Poly
 from .motion import MotionLimits, NoMotionLimits, parse_motion_limits
+from .reading import SurfaceFileError, copied, loads_document, read_bytes, read_document, shown
 from .terms import poly_terms
 
 __all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "SurfaceFileError", "GainSchedule", "MotionLimits", "check_document",
            "check_file", "read_document", "read_bytes", "loads_document", "shown", "NoMotionLimits"]
 
 SOURCES = ("design", "paper")
-
-
-def shown(text) -> str:
-    """``text`` (a path, a key) as one printable line: every character that is not printable
-    (a newline, a control character, an undecodable byte of a file name) written as its escape."""
-    text = str(text)
-    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
-
-
-class SurfaceFileError(ValueError):
-    """A surface file is not valid; the message (one printable line) names the file and the field."""
-
-    def __init__(self, message: str):
-        super().__init__(shown(message))
 
 
 def _parse_domain(doc, problems, version):
@@ -299,154 +283,12 @@ def _parse_document(doc, problems: list):
     return None if problems or None in parts else (*parts, limits)
 
 
-_BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"), (codecs.BOM_UTF8, "UTF-8"),
-         (codecs.BOM_UTF16_LE, "UTF-16"), (codecs.BOM_UTF16_BE, "UTF-16"))
-_ENCODING = "a surface file is UTF-8 without a byte-order mark"
-
-
-class _Refused(ValueError):
-    """What the JSON reader's hooks refuse (a number, a constant)."""
-
-
-class _Repeated(dict):
-    """An object of the document that had a key twice (``repeated``); refused after parsing."""
-
-    repeated = ""
-
-
-def _literal(text: str) -> str:
-    return text if len(text) <= 24 else f"{text[:12]}...{text[-4:]} ({len(text)} characters)"
-
-
-def _float(text: str) -> float:
-    value = float(text)
-    if not math.isfinite(value):
-        raise _Refused(f"the number {_literal(text)} is beyond the range of a double")
-    return value
-
-
-def _int(text: str) -> int:
-    if not math.isfinite(float(text)):  # float() reads any number of digits; int() stops at 4300
-        raise _Refused(f"the integer {_literal(text)} is beyond the range of a double")
-    return int(text)                   # at most 309 digits here
-
-
-def _constant(name: str):
-    raise _Refused(f"{name} is not a number JSON allows (a surface file holds finite numbers only)")
-
-
-def _object(pairs):
-    obj = dict(pairs)
-    if len(obj) != len(pairs):
-        seen = set()
-        for key, _ in pairs:
-            if key in seen:
-                break
-            seen.add(key)
-        obj = _Repeated(obj)
-        obj.repeated = key
-    return obj
-
-
-def _repeated_key(doc) -> str | None:
-    """What the first object (in document order) that had a key twice had twice, and where; None if none."""
-    stack = [(doc, "the top level")]
-    while stack:
-        value, where = stack.pop()
-        if isinstance(value, _Repeated):
-            return f"key {value.repeated!r} twice in {where} (a key may appear once in an object)"
-        if isinstance(value, dict):
-            prefix = "" if where == "the top level" else f"{where}."
-            stack += [(v, f"{prefix}{k}") for k, v in reversed(value.items()) if isinstance(v, (dict, list))]
-        elif isinstance(value, list):
-            stack += [(v, f"{where}[{k}]") for k, v in reversed(list(enumerate(value))) if isinstance(v, (dict, list))]
-    return None
-
-
-def read_bytes(path) -> bytes:
-    """The bytes of a surface file; :class:`SurfaceFileError` (one line) if it cannot be read."""
-    path = Path(path)
-    try:
-        return path.read_bytes()
-    except OSError as exc:
-        raise SurfaceFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-
-
-def loads_document(data: bytes | str, source: str = "<document>") -> object:
-    """The JSON value of a surface file's bytes (a str: its UTF-8), read as every consumer reads
-    it: UTF-8 without a byte-order mark, strict JSON, every number a finite double, no key twice in
-    one object. :class:`SurfaceFileError` naming ``source`` and the problem otherwise."""
-    data = data.encode("utf-8", "surrogatepass") if isinstance(data, str) else bytes(data)
-    for bom, name in _BOMS:
-        if data.startswith(bom):
-            raise SurfaceFileError(f"{source}: starts with a {name} byte-order mark; {_ENCODING}")
-    if b"\0" in data:
-        raise SurfaceFileError(f"{source}: a NUL byte at offset {data.index(0)} (UTF-16 or UTF-32?); {_ENCODING}")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise SurfaceFileError(f"{source}: not UTF-8: byte 0x{data[exc.start]:02x} at offset {exc.start} "
-                               f"({exc.reason}); {_ENCODING}") from None
-    try:
-        doc = json.loads(text, object_pairs_hook=_object, parse_float=_float, parse_int=_int,
-                         parse_constant=_constant)
-    except json.JSONDecodeError as exc:
-        raise SurfaceFileError(f"{source}: not JSON: {exc}") from None
-    except _Refused as exc:
-        raise SurfaceFileError(f"{source}: not a surface file's JSON: {exc}") from None
-    except RecursionError:
-        raise SurfaceFileError(f"{source}: objects and arrays nested deeper than the JSON reader goes; a surface "
-                               f"file nests them at most {MAX_DEPTH} deep") from None
-    repeated = _repeated_key(doc)
-    if repeated:
-        raise SurfaceFileError(f"{source}: {repeated}")
-    return doc
-
-
-def read_document(path) -> dict:
-    """The JSON value of a surface file (:func:`loads_document` of its bytes); :class:`SurfaceFileError`
-    if it cannot be read or is not a surface file's JSON."""
-    return loads_document(read_bytes(path), str(path))
-
-
-_ATOMS = (str, int, float, bool, type(None))
-
-
-def _copied(doc, source: str):
-    """A copy of a document (its objects and arrays new, without recursion), refused by
-    :class:`SurfaceFileError` if they nest deeper than :data:`MAX_DEPTH`."""
-    holder = [None]
-    stack = [(doc, holder, 0, 1, None)]  # (value, its container, its key there, its depth, top-level key)
-    while stack:
-        value, parent, key, depth, top = stack.pop()
-        if isinstance(value, (dict, list)):
-            if depth > MAX_DEPTH:
-                where = "the document" if top is None else shown(top)
-                raise SurfaceFileError(f"{source}: objects and arrays nested more than {MAX_DEPTH} deep in {where}; "
-                                       f"a surface file nests them at most {MAX_DEPTH} deep")
-            if isinstance(value, dict):
-                new = dict.fromkeys(value)
-                items = value.items()
-            else:
-                new = [None] * len(value)
-                items = enumerate(value)
-            for k, v in items:
-                if type(v) in _ATOMS:
-                    new[k] = v
-                else:
-                    stack.append((v, new, k, depth + 1, k if top is None else top))
-            parent[key] = new
-        else:
-            parent[key] = copy.deepcopy(value)
-    return holder[0]
-
-
 def check_document(doc, source: str = "<document>") -> list[str]:
     """Every problem of a surface document, one line each (``"<source>: <field>: <problem>"``):
     the parser's, or else the domain check's; [] for a document the runtime accepts."""
     source = shown(source)
     try:
-        doc = _copied(doc, source)
+        doc = copied(doc, source)
     except SurfaceFileError as exc:
         return [str(exc)]
     problems: list[str] = []
@@ -466,155 +308,6 @@ def check_file(path) -> list[str]:
         return check_document(read_document(path), str(path))
     except SurfaceFileError as exc:
         return [str(exc)]
-
-
-# --------------------------------------------------------------------------------------
-# The gain bounds over the whole domain, proven
-#
-# A fixed gain is its value. A lookup table is bilinear in (u, t) on each cell between two
-# levels and two of its columns, so its extremes over the domain are its nodes: exact. A polyIJ
-# is bounded by branch and bound on the cells between levels: a box of a cell, u = X2 / a(X3) in
-# [u0, u1] and t in [t0, t1] of the way between the levels (:func:`_cell_points`: these
-# squares cover the domain exactly), lies inside the box of normalised (x, y) that interval
-# arithmetic gives for it (a(X3) between its values at t0 and t1, s(X3) monotone in X3), and the
-# polynomial's Bernstein coefficients on that (x, y) box enclose its values there (the range of a
-# polynomial lies between its least and greatest Bernstein coefficient). A box whose enclosure
-# lies inside the bounds is proven; of the others, the values at their corners and centres (points
-# of the domain) are evaluated as the runtime evaluates them, and one outside the bounds or not
-# finite refuses the document; the rest are halved in u and in t and tried again, the enclosure
-# closing in quadratically on the values as the boxes shrink. What is not proven within
-# PROOF_ROUNDS halvings or PROOF_BOXES boxes at once is refused as not proven.
-
-PROOF_ROUNDING = 2.0 ** -40
-"""The rounding allowance of a computed Bernstein coefficient, relative to the same computation on
-the absolute values of every factor (the coefficients, the powers of the intervals' ends and
-widths): each coefficient is three sums of at most 10 products of factors rounded a few times,
-some 40 units of rounding (2^-53) at most by the usual a-priori bound (4 measured against exact
-rational arithmetic); this is 8192 units."""
-PROOF_WIDEN = 2.0 ** -48
-"""Each interval of normalised x and y is widened by this much of its size (16 units of rounding),
-so it holds every x and y the runtime computes with rounding for a point of the box."""
-PROOF_ROUNDS = 30
-"""Halvings of a cell's box at most: 2^-30 of a cell is below what the coordinates resolve."""
-PROOF_BOXES = 4096
-"""Boxes tried at once at most (memory: some 10 KB each)."""
-
-_BINOMIALS = np.array([[math.comb(n, k) for k in range(MAX_DEGREE + 1)] for n in range(MAX_DEGREE + 1)],
-                      dtype=float)
-
-
-def _bernstein(lo, hi, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(N, n + 1, n + 1) matrices T: T @ a are the Bernstein coefficients of degree n on [lo, hi]
-    (arrays of N intervals) of the polynomial sum a_i z^i; and the same product on the factors'
-    absolute values (what T's rounding is relative to)."""
-    k = np.arange(n + 1)
-    rows, cols = np.meshgrid(k, k, indexing="ij")
-    upper = cols >= rows
-    # z = lo + (hi - lo) w: z^i = sum_r C(i, r) lo^(i - r) (hi - lo)^r w^r
-    shift = np.where(upper, cols - rows, 0)
-    lo_pow, h_pow = lo[:, None] ** k, (hi - lo)[:, None] ** k
-    monomial = np.where(upper, _BINOMIALS[cols, rows] * lo_pow[:, shift] * h_pow[:, rows], 0.0)
-    # w^r in Bernstein form of degree n: coefficient C(q, r) / C(n, r) at q >= r
-    to_bernstein = np.where(cols <= rows, _BINOMIALS[rows, cols] / _BINOMIALS[n, cols], 0.0)
-    return to_bernstein @ monomial, to_bernstein @ np.abs(monomial)
-
-
-def _cell_points(domain: Domain, k, u, t) -> tuple[np.ndarray, np.ndarray]:
-    """(X2, X3) of the cell between levels ``k`` and ``k + 1`` at u = X2 / a(X3) in [-1, 1] and t in
-    [0, 1] of the way from level k to k + 1 (arrays, broadcast together): the cells' (u, t) squares
-    cover the domain exactly."""
-    levels, widths = np.array(domain.x3), np.array(domain.x2_halfwidth)
-    k, u, t = np.broadcast_arrays(np.asarray(k, dtype=int), np.asarray(u, dtype=float), np.asarray(t, dtype=float))
-    x3 = np.where(t == 1.0, levels[k + 1], levels[k] + t * (levels[k + 1] - levels[k]))
-    return u * ((1.0 - t) * widths[k] + t * widths[k + 1]), x3
-
-
-def _widened(lo, hi):
-    pad = PROOF_WIDEN * (np.abs(lo) + np.abs(hi)) + 1e-300
-    return lo - pad, hi + pad
-
-
-def _bounds_text(name: str, bounds) -> str:
-    return f"the design's gain bounds controller.gain_bounds.{name} = [{bounds[0]:g}, {bounds[1]:g}]"
-
-
-def _value_problem(name: str, v: float, x2: float, x3: float, bounds, where: str = "") -> str:
-    if not math.isfinite(v):
-        return (f"gains.{name}{where}: {v!r} at X2 = {x2:.4g}, X3 = {x3:.4g} is not a finite number, so not inside "
-                f"{_bounds_text(name, bounds)}")
-    return f"gains.{name}{where}: {v:.4g} at X2 = {x2:.4g}, X3 = {x3:.4g} is outside {_bounds_text(name, bounds)}"
-
-
-def _table_problem(name: str, table: Table, bounds) -> str | None:
-    """The node of a lookup table outside the bounds (exact: a bilinear cell's extremes are its corners)."""
-    values = table._grid
-    lo, hi = bounds
-    excess = np.maximum(lo - values, values - hi)
-    if not np.any(excess > 0):
-        return None
-    k, i = np.unravel_index(int(np.argmax(excess)), values.shape)
-    u = np.linspace(-1.0, 1.0, table.n)[i]
-    return _value_problem(name, float(values[k, i]), float(u * table.x2_halfwidth[k]), table.x3[k], bounds,
-                          f".values[{k}][{i}]")
-
-
-def _poly_problem(name: str, poly: Poly, domain: Domain, bounds) -> str | None:
-    """Branch and bound (above) of a polyIJ over the domain: None if proven inside the bounds."""
-    lo, hi = bounds
-    xm, xs, ym, ys = poly.norm
-    dx, dy = poly._degrees
-    c = np.zeros((dx + 1, dy + 1))
-    for i, j, v in poly.terms:
-        c[i, j] = v
-    levels, widths = np.array(domain.x3), np.array(domain.x2_halfwidth)
-    k = np.arange(len(levels) - 1)
-    u0, u1, t0, t1 = -np.ones(len(k)), np.ones(len(k)), np.zeros(len(k)), np.ones(len(k))
-    with np.errstate(all="ignore"):
-        for _ in range(PROOF_ROUNDS):
-            step = levels[k + 1] - levels[k]
-            x3a, x3b = levels[k] + t0 * step, np.where(t1 == 1.0, levels[k + 1], levels[k] + t1 * step)
-            a0, a1 = (1.0 - t0) * widths[k] + t0 * widths[k + 1], (1.0 - t1) * widths[k] + t1 * widths[k + 1]
-            amin, amax = np.minimum(a0, a1), np.maximum(a0, a1)
-            x2a, x2b = np.minimum(u0 * amin, u0 * amax), np.maximum(u1 * amin, u1 * amax)  # a > 0
-            xa, xb = _widened((x2a - xm) / xs, (x2b - xm) / xs)
-            sa, sb = (x3a, x3b) if poly.coordinate == "x3" else (1.0 / x3b, 1.0 / x3a)
-            ya, yb = _widened((sa - ym) / ys, (sb - ym) / ys)
-            (tx, tx_abs), (ty, ty_abs) = _bernstein(xa, xb, dx), _bernstein(ya, yb, dy)
-            coef = tx @ c @ ty.transpose(0, 2, 1)
-            slack = PROOF_ROUNDING * (tx_abs @ np.abs(c) @ ty_abs.transpose(0, 2, 1))
-            proven = ((coef - slack).min(axis=(1, 2)) >= lo) & ((coef + slack).max(axis=(1, 2)) <= hi)
-            if proven.all():
-                return None
-            k, u0, u1, t0, t1 = (v[~proven] for v in (k, u0, u1, t0, t1))
-            um, tm = 0.5 * (u0 + u1), 0.5 * (t0 + t1)
-            x2, x3 = _cell_points(domain, k[:, None, None], np.stack([u0, um, u1], axis=1)[:, :, None],
-                                        np.stack([t0, tm, t1], axis=1)[:, None, :])
-            v = np.asarray(poly(x2, x3), dtype=float)
-            excess = np.where(np.isfinite(v), np.maximum(lo - v, v - hi), np.inf)
-            if np.any(excess > 0):
-                j = int(np.argmax(excess))
-                return _value_problem(name, float(v.flat[j]), float(x2.flat[j]), float(x3.flat[j]), bounds)
-            if 4 * len(k) > PROOF_BOXES:
-                break
-            k = np.tile(k, 4)
-            u0, u1 = np.concatenate([u0, um, u0, um]), np.concatenate([um, u1, um, u1])
-            t0, t1 = np.concatenate([t0, t0, tm, tm]), np.concatenate([tm, tm, t1, t1])
-    margin = np.minimum(v - lo, hi - v)[:, 1, 1]
-    j = int(np.argmin(margin))
-    return (f"gains.{name}: not proven inside {_bounds_text(name, bounds)}: at X2 = {x2[j, 1, 1]:.4g}, "
-            f"X3 = {x3[j, 1, 1]:.4g} it is {v[j, 1, 1]:.6g}, within {margin[j]:.3g} of a bound, closer than the "
-            f"proof resolves ({PROOF_BOXES} boxes, {PROOF_ROUNDS} halvings)")
-
-
-def _check_gain(name: str, model, domain: Domain, bounds) -> str | None:
-    """Why a gain model leaves (or is not proven inside) its bounds somewhere in the domain, or None."""
-    if isinstance(model, Fixed):
-        if bounds[0] <= model.value <= bounds[1]:
-            return None
-        return f"gains.{name}.fixed: {model.value:.4g} is outside {_bounds_text(name, bounds)}"
-    if isinstance(model, Table):
-        return _table_problem(name, model, bounds)
-    return _poly_problem(name, model, domain, bounds)
 
 
 # --------------------------------------------------------------------------------------
@@ -640,7 +333,7 @@ class GainSchedule:
 
     def __init__(self, doc: dict, source: str = "<document>"):
         source = shown(source)
-        doc = _copied(doc, source)  # later changes to the caller's dict cannot bypass these checks
+        doc = copied(doc, source)  # later changes to the caller's dict cannot bypass these checks
         problems: list[str] = []
         parsed = _parse_document(doc, problems)
         if problems:
@@ -664,7 +357,7 @@ class GainSchedule:
         """Refuse gains that are not finite or leave the design's bounds anywhere in the domain,
         proven (:func:`_check_gain`), not sampled."""
         for name, model, bounds in zip(GAIN_NAMES, self._gains, self.gain_bounds):
-            problem = _check_gain(name, model, self.domain, bounds)
+            problem = check_gain(name, model, self.domain, bounds)
             if problem:
                 raise SurfaceFileError(f"{self.source}: {problem}")
 
