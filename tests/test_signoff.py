@@ -168,3 +168,25 @@ def test_margins_agree_with_python_control(axis):
         for (w_ours, pm_ours), (w_theirs, pm_theirs) in zip(ours.crossovers, theirs):
             assert w_ours == pytest.approx(w_theirs, rel=1e-3) and pm_ours == pytest.approx(pm_theirs, abs=0.05)
         assert ours.delay_margin_s == pytest.approx(min(np.radians(p % 360) / w for w, p in theirs), rel=1e-3)
+
+
+def test_rows_beyond_the_main_grid_read_the_monte_carlo():
+    """Coloured noise held to the noisy sensors' limits; boxes outside the domain: a non-finite
+    or over-limit torque fails, their envelope is stated, not required."""
+    from types import SimpleNamespace
+
+    from design.config import load_axis
+    from design.studies.signoff import _beyond_criteria
+
+    cfg = load_axis("pitch")
+    base = {"inside_envelope": 1.0, "x3_error_end_p95": 0.12, "overshoot_max_deg": 1.2, "finite": True,
+            "max_torque": 1.0}
+    summary = {"table2/coloured": base, "stairs/coloured": base, "outside-stairs/noisy": base,
+               "outside-table2/noisy": {**base, "inside_envelope": 0.7}}
+    rows = _beyond_criteria(cfg, SimpleNamespace(summary=summary, runs=200))
+    assert [r.ok for r in rows] == [True] * 5
+    summary["table2/coloured"] = {**base, "x3_error_end_p95": 0.25}
+    summary["outside-stairs/noisy"] = {**base, "max_torque": cfg.plant.torque_limit * 1.01}
+    rows = _beyond_criteria(cfg, SimpleNamespace(summary=summary, runs=200))
+    assert [r.ok for r in rows] == [True, False, True, False, True]
+    assert rows[4].value.startswith("70.0 %")

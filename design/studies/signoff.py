@@ -126,6 +126,9 @@ KNOWN_CAUSES = {
     "pitch's design scenario has one rotation, and the gimbal centre's acceleration under both makes the empty box's "
     "run +26 % of its +37 %; roll's joint cancels 14.1 deg of the robot's 15 deg through the pitch joint, so its "
     "run has less to do (-8 to -12 %): the design scenario needs both rotations and the tilt the joint really cancels",
+    "coloured and biased IMU noise": "the identifying estimator takes the IMU's noise for white: noise correlated "
+    "over 20 ms and a constant bias enter its regression as a signal, and X3 is found less well than with white noise "
+    "of the same size (reports/montecarlo.json)",
     "coupled 2-DOF gimbal": "roll's pair estimator leaves out inertia its X do not carry and differentiates the robot "
     "gyro's noise into its product columns (docs/results.md)",
 }
@@ -320,6 +323,33 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
     return out
 
 
+def _beyond_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
+    """The product beyond the main grid's runs: coloured, biased IMU noise (held to the noisy
+    sensors' limits), and boxes outside the design domain (the clamp: safe, its envelope stated)."""
+    out: list[Criterion] = []
+    s, env = montecarlo.summary, TABLE2_ENVELOPE
+    if "table2/coloured" in s:
+        t2, st = s["table2/coloured"], s["stairs/coloured"]
+        _row(out, "Monte Carlo, coloured and biased IMU noise: inside the envelope", Limit("==", 1.0, text="100 %"),
+             t2["inside_envelope"], f"{100 * t2['inside_envelope']:.1f} %")
+        limit = X3_ERROR_LIMITS["noisy"]
+        _row(out, "coloured and biased IMU noise: X3 error at the end, P95",
+             Limit("<=", limit, text=f"<= {100 * limit:.0f} %"), t2["x3_error_end_p95"],
+             f"{100 * t2['x3_error_end_p95']:.1f} %")
+        _row(out, "stairs, coloured and biased IMU noise: overshoot, max", Limit("<=", env["overshoot_deg"], " deg"),
+             st["overshoot_max_deg"], f"{st['overshoot_max_deg']:.2f} deg")
+    if "outside-table2/noisy" in s:
+        o, st = s["outside-table2/noisy"], s["outside-stairs/noisy"]
+        safe = o["finite"] and st["finite"] and max(o["max_torque"], st["max_torque"]) <= cfg.plant.torque_limit
+        _row(out, f"{montecarlo.runs} boxes outside the design domain (noisy): torque finite, within the limit",
+             Limit("==", True, text="always"), safe, "yes" if safe else "NO")
+        _row(out, "outside the domain, Table 2: inside the envelope (the clamp's gains; not designed for)",
+             Limit("<=", 1.0, text="stated"), o["inside_envelope"],
+             f"{100 * o['inside_envelope']:.1f} % (overshoot max {o['overshoot_max_deg']:.2f} deg, stairs "
+             f"{st['overshoot_max_deg']:.2f} deg)")
+    return out
+
+
 def _coupled_criteria(cfg: AxisConfig, coupled: dict) -> list[Criterion]:
     out: list[Criterion] = []
     for sensors, x3_limit in X3_ERROR_LIMITS.items():
@@ -364,7 +394,8 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
     if table2 is not None:
         out += _table2_criteria(cfg, table2)
     if montecarlo is not None:
-        out += _montecarlo_criteria(cfg, schedule, montecarlo) + _service_criteria(cfg, montecarlo)
+        out += _montecarlo_criteria(cfg, schedule, montecarlo) + _service_criteria(cfg, montecarlo) \
+            + _beyond_criteria(cfg, montecarlo)
     if sensitivity is not None:
         cost = float(sensitivity.loc[sensitivity.x1_factor != 1.0, "cost_increase_pct"].max())
         _row(out, "X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max",
