@@ -99,15 +99,16 @@ def robustness_page(out: Pdf, r: AxisInputs) -> None:
     fig, axes = plt.subplots(3, 2, figsize=A4)
     mc.plot(axes)
     error = mc.summary["table2/noisy"]["x3_error_end_p95"]
-    ms, x2, x3 = robust_ms(r.cfg, r.schedule, error)
-    ms3, x23, x33 = robust_ms(r.cfg, r.schedule, 3 * error)
+    ms, x2, x3, more = robust_ms(r.cfg, r.schedule, error)
+    ms3, _, _, more3 = robust_ms(r.cfg, r.schedule, 3 * error)
     load = mc.summary["table2/noisy"]["x3_error_end_of_loading_p95"]
-    ms_load, _, _ = robust_ms(r.cfg, r.schedule, load)
+    ms_load, _, _, more_load = robust_ms(r.cfg, r.schedule, load)
     title = (f"Robustness in service: {mc.runs} random boxes (reports/montecarlo.json); red dotted: the envelope's "
-             f"limit. Ms on the true plant with the scheduler's X3 off by +-{100 * error:.1f} % (the noisy sensors' "
-             f"P95 error at the end of the run): <= {ms:.3f} (at X2 {x2:.3g} 1/s^2, X3 {x3:.4g} 1/(kg m^2)); off by "
-             f"3 x that, +-{300 * error:.1f} %: <= {ms3:.3f}; off by +-{100 * load:.1f} % (the P95 error at the end of "
-             f"the loading, as the platform starts): <= {ms_load:.3f}.")
+             f"limit. Ms on the true plant (every level, 5 X2 from edge to edge) with the scheduler's X3 off by "
+             f"+-{100 * error:.1f} % and X2 by as much of the half-width, alone and together (the noisy sensors' P95 "
+             f"error at the end of the run): <= {ms:.3f} (at X2 {x2:.3g} 1/s^2, X3 {x3:.4g} 1/(kg m^2)), at most "
+             f"+{more:.3f} over the right X; off by 3 x that: <= {ms3:.3f} (+{more3:.3f}); off by +-{100 * load:.1f} % "
+             f"(the P95 error at the end of the loading, as the platform starts): <= {ms_load:.3f} (+{more_load:.3f}).")
     fig.suptitle(textwrap.fill(title, 125), fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 0.945))
     out.save(fig)

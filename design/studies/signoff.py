@@ -40,17 +40,29 @@ class Criterion:
     ok: bool
 
 
-def robust_ms(cfg: AxisConfig, schedule: GainSchedule, error: float) -> tuple[float, float, float]:
-    """Largest Ms on the true plant when the scheduler is given X3 off by +-``error`` (relative),
-    over every grid level at X2 = -a, 0, a: (Ms, X2, X3 of the true plant)."""
-    worst = (0.0, 0.0, 0.0)
-    for level, a in zip(schedule.domain.x3, schedule.domain.x2_halfwidth):
-        for x2 in (-a, 0.0, a):
+ROBUST_X2_POSITIONS = 5
+"""True plants per luggage level at which the estimate's error is tried: X2 from -a to a."""
+
+
+def robust_ms(cfg: AxisConfig, schedule: GainSchedule, error: float, x2_share: float | None = None) -> tuple:
+    """Largest Ms on the true plant when the scheduler is given X wrong: X3 off by +-``error``
+    (relative) and X2 off by +-``x2_share`` of the level's half-width a (default: the same share
+    as ``error``), each alone and both at once, at every grid level and :data:`ROBUST_X2_POSITIONS`
+    true X2 from -a to a. A wrong estimate outside the domain gets the gains the scheduler gives
+    it (clamped), as in service. Returns (Ms, X2, X3 of that true plant, the largest increase of Ms
+    over the right estimate's at the same plant): the increase says what the error costs where
+    the worst Ms is the domain edge's own."""
+    share = error if x2_share is None else x2_share
+    worst, increase = (0.0, 0.0, 0.0), 0.0
+    for k, (level, a) in enumerate(zip(schedule.domain.x3, schedule.domain.x2_halfwidth)):
+        for x2 in np.linspace(-a, a, ROBUST_X2_POSITIONS):
             x1 = cfg.point(cfg.grid.x3.index(level), x2)[0]
-            for wrong in (level * (1 - error), level * (1 + error)):
-                ms = sensitivity_peak(*schedule.gains(x2, wrong), x1, level, cfg.loop_constants)
-                worst = max(worst, (ms, x2, level))
-    return worst
+            right = sensitivity_peak(*schedule.gains(x2, level), x1, level, cfg.loop_constants)
+            for d2, d3 in ((0, -1), (0, 1), (-1, 0), (1, 0), (-1, -1), (-1, 1), (1, -1), (1, 1)):
+                gains = schedule.gains(x2 + d2 * share * a, level * (1 + d3 * error))
+                ms = sensitivity_peak(*gains, x1, level, cfg.loop_constants)
+                worst, increase = max(worst, (ms, float(x2), level)), max(increase, ms - right)
+    return (*worst, increase)
 
 
 def level_margins(cfg: AxisConfig, schedule: GainSchedule) -> pd.DataFrame:
@@ -246,9 +258,9 @@ def _montecarlo_criteria(cfg: AxisConfig, schedule: GainSchedule, montecarlo: di
     service = Limit("<=", cfg.objective.service_max_sensitivity)
     for key, when in (("x3_error_end_p95", "end of the run"), ("x3_error_end_of_loading_p95", "end of loading")):
         error = s["table2/noisy"][key]
-        ms, _, _ = robust_ms(cfg, schedule, error)
-        _row(out, f"Ms on the true plant, X3 estimate off by +-{100 * error:.1f} % (noisy P95, {when}), max", service,
-             ms, f"{ms:.3f}")
+        ms, _, _, more = robust_ms(cfg, schedule, error)
+        _row(out, f"Ms on the true plant, X3 and X2 estimates off by +-{100 * error:.1f} % (noisy P95, {when}; X2 of "
+                  "the half-width), max", service, ms, f"{ms:.3f} (+{more:.3f} over the right X)")
     return out
 
 
