@@ -431,8 +431,8 @@ def _case_bodies(b: GimbalBoxes) -> list:
 def main(out: Path | None = Artefacts().coupled, runs: int | None = None, seed: int | None = None,
          n_jobs: int = -1, montecarlo: bool = True) -> int:
     result = run(runs, seed, n_jobs, montecarlo)
-    print(result.table())
-    if out is not None:
+    if out is not None:  # the study first: nothing printed after it can lose it
         atomic_write_text(Path(out), study_json(result.to_dict()))
         print(f"wrote {out}", file=sys.stderr)
+    print(result.table())
     return 0

@@ -433,7 +433,8 @@ def summary_table(result: MonteCarloResult) -> str:
             inside = f"{100 * s['inside_envelope']:.1f}%" if "inside_envelope" in s else "-"
             settle = f"{s['settling_p95_s']:.2f}" if "settling_p95_s" in s else "-"
             orc = f"{s['ise_over_oracle_p95']:.2f}" if "ise_over_oracle_p95" in s else "-"
-            lines.append(f"  {key:18s}{inside:>8s}{s['overshoot_p95_deg']:9.2f}{s['overshoot_p95_true_x_deg']:8.2f}"
+            true_x = f"{s['overshoot_p95_true_x_deg']:.2f}" if "overshoot_p95_true_x_deg" in s else "-"
+            lines.append(f"  {key:18s}{inside:>8s}{s['overshoot_p95_deg']:9.2f}{true_x:>8s}"
                          f"{s['overshoot_max_deg']:9.2f}{settle:>9s}{100 * s['x3_error_end_median']:10.1f}%"
                          f"{100 * s['x3_error_end_p95']:6.1f}%{orc:>12s}")
         if a.limit_check:
@@ -447,8 +448,8 @@ def summary_table(result: MonteCarloResult) -> str:
 def main(out: Path | None = Artefacts().montecarlo, runs: int | None = None, seed: int | None = None,
          n_jobs: int = -1, axes=AXES, backend: str = "loky") -> int:
     result = run(axes, runs=runs, seed=seed, n_jobs=n_jobs, backend=backend)
-    print(summary_table(result))
-    if out is not None:
+    if out is not None:  # the study first: nothing printed after it can lose it
         atomic_write_text(Path(out), study_json(result.to_dict()))
         print(f"wrote {out}", file=sys.stderr)
+    print(summary_table(result))
     return 0
