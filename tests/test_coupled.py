@@ -289,5 +289,11 @@ def test_the_command_writes_and_prints_the_study(tmp_path, monkeypatch, capsys):
     out = tmp_path / "coupled.json"
     assert main(["coupled", "--no-montecarlo", "--runs", "7", "--out", str(out)]) == 0
     assert calls and calls[0][0][0] == 7 and calls[0][0][3] is False  # runs, ..., montecarlo=False
-    assert coupled_result.CoupledResult.from_dict(json.loads(out.read_text())) == result
+    written = json.loads(out.read_text())
+    assert "seconds" not in written  # a regeneration writes the same bytes: no wall time
+    from design.atomic import study_json
+
+    assert out.read_text() == study_json(result.to_dict())  # the result, its figures to 9 digits
+    back = coupled_result.CoupledResult.from_dict(written)
+    assert back.table2 == result.table2 and back.settings == result.settings and back.seconds == 0.0
     assert capsys.readouterr().out.strip() == result.table()

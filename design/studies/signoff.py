@@ -259,8 +259,8 @@ def _montecarlo_criteria(cfg: AxisConfig, schedule: GainSchedule, montecarlo: di
     for key, when in (("x3_error_end_p95", "end of the run"), ("x3_error_end_of_loading_p95", "end of loading")):
         error = s["table2/noisy"][key]
         ms, _, _, more = robust_ms(cfg, schedule, error)
-        _row(out, f"Ms on the true plant, X3 and X2 estimates off by +-{100 * error:.1f} % (noisy P95, {when}; X2 of "
-                  "the half-width), max", service, ms, f"{ms:.3f} (+{more:.3f} over the right X)")
+        _row(out, f"Ms on the true plant, X2 and X3 off by +-{100 * error:.1f} % (noisy P95, {when}), max", service,
+             ms, f"{ms:.3f} (+{more:.3f} over the right X)")
     return out
 
 
