@@ -61,10 +61,11 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
         if key.startswith(("load-change", "uncertain")):  # the load change below, the uncertainty on its own page
             continue
         rows.append([key, f"{100 * s['inside_envelope']:.1f}" if "inside_envelope" in s else "-",
-                     s["overshoot_p95_deg"], s["overshoot_p95_true_x_deg"], s["overshoot_max_deg"],
+                     s["overshoot_p95_deg"], s.get("overshoot_p95_true_x_deg", "-"), s["overshoot_max_deg"],
                      s.get("settling_p95_s", "-"), 100 * s["x3_error_end_median"], 100 * s["x3_error_end_p95"],
                      s.get("ise_over_oracle_p95", "-")])
-    table(fig.add_axes([0.04, top - 0.16, 0.92, 0.16]),
+    height = 0.16 + 0.022 * max(0, len(rows) - 4)  # the rows beyond the main grid's four
+    table(fig.add_axes([0.04, top - height, 0.92, height]),
            ["test / sensors", "inside\n(%)", "P95 overshoot\n(deg)", "P95 overshoot,\ntrue X (deg)",
             "max overshoot\n(deg)", "P95 settling\n(s)", "X3 error\nmedian (%)", "X3 error\nP95 (%)",
             "ISE / oracle\nP95 (-)"], rows,
@@ -79,13 +80,16 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
              "profile of the configuration. exact: every sensor exact; noisy: IMU angle 0.05 deg, gyro 0.25 deg/s, no "
              "measured angular acceleration. true X: the same runs with the box's true X given to the scheduler. "
              "X3 error: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
-             "for the box's true X."]
+             "for the box's true X. coloured: the noisy set with the IMU's noise correlated over 20 ms and biased "
+             "0.1 deg, 0.2 deg/s. outside-: as many boxes outside the design domain (0-2 kg more luggage than the "
+             "heaviest level, offset up to 1.2 of the domain's holding torque, each held within 90 % of the torque "
+             "limit): the scheduler clamps their estimate into the domain; not designed for, stated."]
     for sensors in ("exact", "noisy"):
         s = mc.summary[f"load-change/{sensors}"]
         lines.append(f"Load change mid-climb ({st['change_mass']:g} kg), {sensors} sensors: X3 estimate within 5 % "
                      f"after P95 {s['x3_settle_p95_s']:.2f} s, at most {s['x3_settle_max_s']:.2f} s; "
                      f"{100 * s['settled_share']:.0f} % of the runs within 5 % at the end.")
-    y = top - 0.14
+    y = top - height + 0.02
     for line in lines:
         para(fig, 0.06, y, line, size=7.5, width=130)
         y -= 0.0125 * (1 + len(textwrap.wrap(line, 130)))
