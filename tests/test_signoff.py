@@ -184,9 +184,9 @@ def test_rows_beyond_the_main_grid_read_the_monte_carlo():
     summary = {"table2/coloured": base, "stairs/coloured": base, "outside-stairs/noisy": base,
                "outside-table2/noisy": {**base, "inside_envelope": 0.7}}
     rows = _beyond_criteria(cfg, SimpleNamespace(summary=summary, runs=200))
-    assert [r.ok for r in rows] == [True] * 5
+    assert [r.ok for r in rows] == [True] * 6
     summary["table2/coloured"] = {**base, "x3_error_end_p95": 0.25}
     summary["outside-stairs/noisy"] = {**base, "max_torque": cfg.plant.torque_limit * 1.01}
     rows = _beyond_criteria(cfg, SimpleNamespace(summary=summary, runs=200))
-    assert [r.ok for r in rows] == [True, False, True, False, True]
+    assert [r.ok for r in rows] == [True, False, True, False, True, True]
     assert rows[4].value.startswith("70.0 %")

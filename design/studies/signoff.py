@@ -126,8 +126,9 @@ the boxes checked (those whose limit is not the fastest ramp considered)."""
 
 
 KNOWN_CAUSES = {
-    "samples at the torque limit": "the heaviest offset boxes need nearly all of the motor to hold their luggage on "
-    "the stairs' 30 deg flight, beyond the tilts the motion limits cover: the stair profile needs its own limit, or a "
+    "samples at the torque limit": "the heaviest offset boxes need nearly all of the motor to hold their luggage "
+    "through the stair profile's motion (its tilt and sway), beyond the ramps the motion limits cover: the stair "
+    "profile needs its own limit, or a "
     "stronger motor",
     "grid points with a gain at a bound": "roll's Ki sits at its floor of 2.5, which keeps a heavy box settling "
     "against the joint's friction after loading (docs/decisions.md); the design's channels do not model that creep",
@@ -353,12 +354,12 @@ def _beyond_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
     if "outside-table2/noisy" in s:
         o, st = s["outside-table2/noisy"], s["outside-stairs/noisy"]
         safe = o["finite"] and st["finite"] and max(o["max_torque"], st["max_torque"]) <= cfg.plant.torque_limit
-        _row(out, f"{montecarlo.runs} boxes outside the design domain (noisy): torque finite, within the limit",
+        _row(out, f"{montecarlo.runs} boxes outside the domain (noisy): torque finite, in limit",
              Limit("==", True, text="always"), safe, "yes" if safe else "NO")
-        _row(out, "outside the domain, Table 2: inside the envelope (the clamp's gains; not designed for)",
-             Limit("<=", 1.0, text="stated"), o["inside_envelope"],
-             f"{100 * o['inside_envelope']:.1f} % (overshoot max {o['overshoot_max_deg']:.2f} deg, stairs "
-             f"{st['overshoot_max_deg']:.2f} deg)")
+        _row(out, "outside the domain, Table 2: inside the envelope", Limit("<=", 1.0, text="stated"),
+             o["inside_envelope"], f"{100 * o['inside_envelope']:.1f} % (max {o['overshoot_max_deg']:.1f} deg)")
+        _row(out, "outside the domain, stairs: overshoot, max", Limit("<=", 1.0e9, text="stated"),
+             st["overshoot_max_deg"], f"{st['overshoot_max_deg']:.2f} deg")
     return out
 
 
