@@ -114,7 +114,9 @@ def test_committed_uncertainty_study_keeps_the_envelope_at_the_exported_limits(c
         assert a["summary"][f"uncertain/{sensors}"]["inside_envelope"] == 1.0, a["summary"][f"uncertain/{sensors}"]
         true_x = a["per_run"][f"uncertain/{sensors}/true-x"]
         expected = np.maximum(true_x["requested_ramp_s"], schedule.motion_limit_array(x[1], x[2]))
-        np.testing.assert_allclose(true_x["ramp_s"], expected, rtol=1e-12)
+        # the committed figures and draws carry 9 significant digits (design.atomic.STUDY_DIGITS): the ramp to
+        # 5e-9, and the limit evaluated at X rounded so moves by its slope times that (2e-8 measured)
+        np.testing.assert_allclose(true_x["ramp_s"], expected, rtol=1e-7)
         adaptive = a["per_run"][f"uncertain/{sensors}/adaptive"]
         assert np.all(np.array(adaptive["ramp_s"]) >= np.array(adaptive["requested_ramp_s"]))
     check = a["limit_check"]

@@ -78,7 +78,8 @@ def test_coupled_result_tabulates_table2_on_both_plants():
     r = CoupledResult.from_dict(data)
     frame = r.to_frame()
     assert len(frame) == len(r.table2) and {"one_axis_overshoot_deg", "coupled_overshoot_deg"} <= set(frame.columns)
-    np.testing.assert_allclose(frame["coupled_ise"] / frame["one_axis_ise"], frame["ise_ratio"], rtol=1e-12)
+    # each committed figure carries 9 significant digits (design.atomic.STUDY_DIGITS): the ratio of two, 1e-8
+    np.testing.assert_allclose(frame["coupled_ise"] / frame["one_axis_ise"], frame["ise_ratio"], rtol=2e-8)
     axes = r.plot()
     assert len(axes) == len(AXES) and all(len(ax.lines) == 2 for ax in axes)
     plt.close(axes[0].figure)
