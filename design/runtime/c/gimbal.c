@@ -390,9 +390,7 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
     t[1] = limited(c->id.t[1] + (gimbal_real)(g[1] * (gimbal_wide)res));
     t[2] = limited(py_max(c->id.t[2] + (gimbal_real)(g[2] * (gimbal_wide)res), c->id.t3_min));
 
-    finite = finite && isfinite(res);
-    for (i = 0; i < 3; i++)
-        finite = finite && isfinite(t[i]);
+    finite = finite && isfinite(res) && all_finite(t, 3);
     for (i = 0; i < 6; i++)
         finite = finite && isfinite(info[i]);
     learn = learn && finite;
@@ -430,9 +428,7 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
     c->id.alpha_ready = ready || ok;
     /* a value that is not finite is never kept (none can arise from the inputs; a corrupted state):
      * the estimate starts again at the prior, the filters at the next sample (the angle: above) */
-    learnt = isfinite(c->id.alarm);
-    for (i = 0; i < 3; i++)
-        learnt = learnt && isfinite(c->id.t[i]);
+    learnt = isfinite(c->id.alarm) && all_finite(c->id.t, 3);
     for (i = 0; i < 6; i++)
         learnt = learnt && isfinite(c->id.info[i]);
     if (!learnt) {
@@ -442,11 +438,7 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
             c->id.info[i] = (i == 0 || i == 3 || i == 5) ? 1.0 : 0.0;
         c->id.alarm = ZERO;
     }
-    sound = learnt && stored;
-    for (i = 0; i < 10; i++)
-        sound = sound && isfinite(c->id.filt[i]);
-    for (i = 0; i < 3; i++)
-        sound = sound && isfinite(c->id.last[i]);
+    sound = learnt && stored && all_finite(c->id.filt, 10) && all_finite(c->id.last, 3);
     if (!sound) {
         for (i = 0; i < 10; i++)
             c->id.filt[i] = ZERO;
@@ -658,8 +650,7 @@ static bool schedule_step(gimbal_controller *c, const gimbal_real x[3], bool ok)
         }
     /* a filtered X that is not finite (a box too wide for the arithmetic, a corrupted state)
      * starts again at the empty box, so the gains are always looked up at a finite X */
-    for (i = 0; i < 3; i++)
-        finite = finite && isfinite(c->x_filtered[i]);
+    finite = finite && all_finite(c->x_filtered, 3);
     if (!finite)
         for (i = 0; i < 3; i++)
             c->x_filtered[i] = c->schedule->plant.x_empty[i];
@@ -842,9 +833,7 @@ static bool pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gi
     t[0] = py_min(t[0], c->id.t1_max);
     t[2] = py_max(t[2], c->id.t3_min);
 
-    finite = definite && isfinite(res);
-    for (i = 0; i < GIMBAL_PAIR_N; i++)
-        finite = finite && isfinite(t[i]);
+    finite = definite && isfinite(res) && all_finite(t, GIMBAL_PAIR_N);
     for (i = 0; i < PAIR_INFO; i++)
         finite = finite && isfinite(info[i]);
     learn = ok && s->count >= c->id.warmup && finite;
@@ -872,9 +861,7 @@ static bool pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gi
     s->count = (ok && !changed) ? (s->count < c->id.warmup ? s->count + 1u : c->id.warmup) : 0u;
     /* nothing that is not finite is kept (a corrupted state): the estimate starts again at the
      * prior, the filters at the next sample */
-    learnt = isfinite(s->alarm);
-    for (i = 0; i < GIMBAL_PAIR_N; i++)
-        learnt = learnt && isfinite(s->t[i]);
+    learnt = isfinite(s->alarm) && all_finite(s->t, GIMBAL_PAIR_N);
     for (i = 0; i < PAIR_INFO; i++)
         learnt = learnt && isfinite(s->info[i]);
     if (!learnt) {
@@ -885,11 +872,8 @@ static bool pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gi
             s->t[i] = ZERO;
         s->alarm = ZERO;
     }
-    sound = learnt;
-    for (i = 0; i < 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N); i++)
-        sound = sound && isfinite(s->filt[i]);
-    for (i = 0; i < GIMBAL_PAIR_N; i++)
-        sound = sound && isfinite(s->last[i]);
+    sound = learnt && all_finite(s->filt, 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N))
+            && all_finite(s->last, GIMBAL_PAIR_N);
     if (!sound) {
         for (i = 0; i < 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N); i++)
             s->filt[i] = ZERO;
