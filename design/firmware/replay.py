@@ -105,12 +105,9 @@ def _number(path, row: int, name: str, cell: str) -> float:
     if text == "" or text.lower() == "nan":
         return math.nan
     try:
-        value = float(text)
+        return float(text)  # an inf too: a sensor's garbage, which the runtimes read as not given
     except ValueError:
         raise LogError(f"{path}: line {row}, column {name!r}: {text[:40]!r} is not a number") from None
-    if math.isinf(value):
-        return value  # a sensor's garbage: the runtime reads it as not given
-    return value
 
 
 def read_log(path) -> SensorLog:
