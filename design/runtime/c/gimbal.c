@@ -335,7 +335,7 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
     const gimbal_real sa = SIN(al), ca = COS(al);
     const gimbal_real k = c->id.k;
     const bool started = c->id.count > 0;
-    gimbal_real base[3], f[3], y, filt[10], t[3], res, alarm;
+    gimbal_real base[3], f[3], y, filt[GIMBAL_FILTERED], t[3], res, alarm;
     gimbal_wide u[3], v[3], info[6], g[3], q, w;
     const gimbal_wide *r = c->id.info;
     bool learn, finite, changed, learnt, sound, far = false;
@@ -415,7 +415,7 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
                 c->id.t[i] = ZERO;
     }
     if (ok && !direct) {
-        for (i = 0; i < 10; i++)
+        for (i = 0; i < GIMBAL_FILTERED; i++)
             c->id.filt[i] = filt[i];
         for (i = 0; i < 3; i++)
             c->id.last[i] = base[i];
@@ -438,9 +438,9 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
             c->id.info[i] = (i == 0 || i == 3 || i == 5) ? 1.0 : 0.0;
         c->id.alarm = ZERO;
     }
-    sound = learnt && stored && all_finite(c->id.filt, 10) && all_finite(c->id.last, 3);
+    sound = learnt && stored && all_finite(c->id.filt, GIMBAL_FILTERED) && all_finite(c->id.last, 3);
     if (!sound) {
-        for (i = 0; i < 10; i++)
+        for (i = 0; i < GIMBAL_FILTERED; i++)
             c->id.filt[i] = ZERO;
         for (i = 0; i < 3; i++)
             c->id.last[i] = ZERO;
@@ -566,7 +566,7 @@ void gimbal_controller_reset(gimbal_controller *c)
     }
     for (i = 0; i < 6; i++)
         c->id.info[i] = (i == 0 || i == 3 || i == 5) ? 1.0 : 0.0;
-    for (i = 0; i < 10; i++)
+    for (i = 0; i < GIMBAL_FILTERED; i++)
         c->id.filt[i] = ZERO;
     c->id.count = 0u;
     c->id.alpha = c->id.alarm = ZERO;

@@ -105,6 +105,9 @@ typedef double gimbal_wide;
  * many spreads: ten times GIMBAL_ESTIMATE_BOX, never reached by a box, but a bound it comes back
  * from in a few updates after an absurd acceleration (identifier.ESTIMATE_LIMIT). */
 #define GIMBAL_ESTIMATE_LIMIT 100
+/* The one-axis identifying estimator's filtered form: 5 signals (gyro, encoder rate, three regressor
+ * bases), each through 2 filter stages. */
+#define GIMBAL_FILTERED 10
 
 /* ------------------------------------------------------------------------------------
  * The schedule of one axis: every number of surfaces/<axis>.json that the runtime reads
@@ -330,7 +333,7 @@ typedef struct {
         gimbal_real alarm_a;            /* dt / (change_window + dt) */
         gimbal_real t[3];               /* normalised estimate (X - x_empty) / prior_std */
         gimbal_wide info[6];            /* information matrix, upper triangle r00 r01 r02 r11 r12 r22 */
-        gimbal_real filt[10];           /* filtered form: gyro, encoder rate, three regressor bases (2 stages each) */
+        gimbal_real filt[GIMBAL_FILTERED];  /* filtered form: gyro, encoder rate, three regressor bases (2 stages each) */
         gimbal_real last[3];            /* the bases of the last sample */
         uint32_t count;                 /* samples since the filters (re)started, counted up to warmup */
         gimbal_real alpha;              /* rad, encoder angle integrated from its rate */
