@@ -15,26 +15,71 @@ import numpy as np  # noqa: E402
 from .inputs import AxisInputs
 from .pdf import A4, Pdf, para, table
 
+BAND_STEPS = (0.05, 0.1, 0.2, 0.25, 0.5)
+"""The colour bands of the motion-limit map (s): the finest of these that needs no more than MAX_BANDS."""
+MAX_BANDS = 10
+OVER_COLOUR = "#d62728"
+"""The map's colour where the limit lies beyond the top band: towards a point with no safe motion."""
+
+
+def limit_bands(values, infeasible=()) -> np.ndarray:
+    """The colour bands' edges (s) for a motion-limit table: round steps spanning its points that have
+    a safe motion (those in ``infeasible``, [level, column], hold the slowest ramp and are left out)."""
+    table = np.asarray(values, dtype=float)
+    keep = np.ones(table.shape, dtype=bool)
+    for k, c in infeasible:
+        keep[k, c] = False
+    lo, hi = float(table[keep].min()), float(table[keep].max())
+    for step in BAND_STEPS:
+        first, last = np.floor(lo / step + 1e-9) * step, np.ceil(hi / step - 1e-9) * step
+        if last <= first:
+            last = first + step
+        if round((last - first) / step) <= MAX_BANDS:
+            break
+    return np.round(np.arange(first, last + step / 2, step), 6)
+
 
 def _limits_map(ax, r: AxisInputs) -> None:
-    """The ramp-time limit over (X2, X3): the table's points, interpolated as the runtime reads it."""
+    """The ramp-time limit over (X2, X3): the table's points, interpolated as the runtime reads it, in
+    round colour bands over the limits of the points that have a safe motion."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
     sch, dom = r.schedule, r.schedule.domain
     x3 = np.linspace(dom.x3[0], dom.x3[-1], 120)
     u = np.linspace(-1, 1, 121)
     a = np.interp(x3, dom.x3, dom.x2_halfwidth)
     x2 = u[None, :] * a[:, None]
     ramp = sch.motion_limit_array(x2.ravel(), np.repeat(x3, len(u))).reshape(x2.shape)
-    mesh = ax.pcolormesh(x2, np.repeat(x3[:, None], len(u), axis=1), ramp, shading="auto", cmap="viridis")
-    cb = plt.colorbar(mesh, ax=ax)
-    cb.set_label("shortest ramp time (s)")
     ml = sch.motion_limits
+    edges = limit_bands(ml.table.values, ml.infeasible)
+    cmap = ListedColormap(plt.get_cmap("viridis")(np.linspace(0, 1, len(edges) - 1)))
+    cmap.set_over(OVER_COLOUR)
+    cmap.set_under("white")
+    mesh = ax.pcolormesh(x2, np.repeat(x3[:, None], len(u), axis=1), ramp, shading="auto", cmap=cmap,
+                         norm=BoundaryNorm(edges, cmap.N))
+    cb = plt.colorbar(mesh, ax=ax, extend="max" if ramp.max() > edges[-1] else "neither", ticks=edges)
+    cb.ax.set_yticklabels([f"{v:g}" for v in edges])
+    over = ramp.max() > edges[-1]
+    cb.set_label("shortest ramp time (s)" + (f"; red: longer, to {ml.slowest:g} s" if over else ""), fontsize=7)
     n = len(ml.table.values[0])
+    cols = np.linspace(-1, 1, n)
     for k, (level, half) in enumerate(zip(dom.x3, dom.x2_halfwidth)):
-        ax.plot(np.linspace(-half, half, n), np.full(n, level), "k.", ms=3)
+        ax.plot(cols * half, np.full(n, level), "k.", ms=3)
+    if ml.infeasible:
+        bad = np.array([(cols[c] * dom.x2_halfwidth[k], dom.x3[k]) for k, c in ml.infeasible])
+        ax.plot(bad[:, 0], bad[:, 1], "x", color="k", ms=7, mew=1.5, clip_on=False)
     ax.set_xlabel("X2 (1/s^2)")
     ax.set_ylabel("X3 (1/(kg m^2))")
-    ax.set_title(f"Motion limit: the shortest platform ramp to <= {ml.tilt_deg:g} deg that keeps the envelope\n"
-                 f"(black: the table's points; {ml.fastest:g} s = the fastest ramp considered)", fontsize=8, loc="left")
+    span = dom.x3[-1] - dom.x3[0]
+    ax.set_ylim(dom.x3[0] - 0.03 * span, dom.x3[-1] + 0.03 * span)  # the outer rows' points off the spines
+    ax.set_xlim(-1.02 * max(dom.x2_halfwidth), 1.02 * max(dom.x2_halfwidth))
+    lines = [f"Motion limit: the shortest platform ramp to <= {ml.tilt_deg:g} deg that keeps the envelope, in bands "
+             f"of {edges[1] - edges[0]:g} s", f"(black dots: the table's points; {ml.fastest:g} s = the fastest ramp "
+             "considered)"]
+    if ml.infeasible:
+        lines.append(f"black crosses: no safe motion even at {ml.slowest:g} s, the box is refused"
+                     + ("; red: longer than the top band, next to them" if over else ""))
+    ax.set_title("\n".join(lines), fontsize=8, loc="left")
 
 
 def envelope_page(out: Pdf, r: AxisInputs) -> None:
@@ -42,7 +87,7 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.965, f"Operating envelope, {r.cfg.axis} axis: plant tolerances and robot motion",
              fontsize=13, weight="bold", va="top")
-    _limits_map(fig.add_axes([0.1, 0.62, 0.78, 0.3]), r)
+    _limits_map(fig.add_axes([0.1, 0.6, 0.78, 0.29]), r)
     mc, un = r.montecarlo, r.cfg.uncertainty
     rows = []
     for sensors in ("exact", "noisy"):
@@ -58,7 +103,7 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
               ["sensors", "inside\n(%)", "inside,\ntrue X (%)", "P95 overshoot\n(deg)", "max overshoot\n(deg)",
                "max overshoot,\ntrue X (deg)", "max settling\n(s)", "slower than\nnominal (%)",
                "samples at the\ntorque limit, max (%)"], rows,
-              f"Uncertainty Monte Carlo: {mc.runs} random boxes, each on a random gimbal and motion", size=6.5,
+              f"Uncertainty Monte Carlo: {mc.runs} random boxes, each on a random gimbal and motion", size=7,
               widths=[0.08, 0.08, 0.1, 0.11, 0.11, 0.12, 0.1, 0.12, 0.18])
     lines = [f"Each box's gimbal drawn uniformly from [uncertainty]: torque lag {1e3 * un.torque_lag[0]:g}-"
              f"{1e3 * un.torque_lag[1]:g} ms, extra delay {1e3 * un.loop_delay[0]:g}-{1e3 * un.loop_delay[1]:g} ms "

@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
 
 from ..config import GAIN_NAMES  # noqa: E402
 from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
@@ -137,8 +138,11 @@ def margins_page(out: Pdf, r: AxisInputs) -> None:
     mag_ax.set(xlabel="frequency (rad/s)", ylabel="|L(jw)| (dB)",
                title=f"{r.cfg.axis}: open loop L = C P lag e^(-s Td), scheduled gains, X2 = 0")
     ph_ax.set(xlabel="frequency (rad/s)", ylabel="phase of L (deg)")
-    mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=6.5, title="luggage, X3 (1/(kg m^2))",
-                  title_fontsize=6.5)
+    for ax in (mag_ax, ph_ax):  # 0.1, 1, 10 at the tick size (10 with a superscript exponent is drawn at 70 % of it)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    mag_ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, title="luggage, X3 (1/(kg m^2))",
+                  title_fontsize=7)
     table(fig.add_axes([0.05, 0.24, 0.9, 0.19]),
            ["luggage\n(kg)", "X3\n(1/(kg m^2))", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))", "Kd\n(N m s/rad)",
             "gain margin\n(dB)", "phase margin\n(deg)", "at crossover\n(rad/s)", "delay margin\n(ms)", "Ms\n(-)"],
