@@ -4,8 +4,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from design.config import load_axis
 from design.runtime import GainSchedule
 from design.studies.validation import dense_config, design_points_in, validate_between
+from design.tuning.problem import TuningProblem
 from design.tuning.sweep import sweep
 
 pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
@@ -67,3 +69,21 @@ def test_x1_study_from_the_design_optimum_equals_the_explored_one(reduced_run, r
     np.testing.assert_allclose(given[cols].to_numpy(), solved[cols].to_numpy(), rtol=1e-4, atol=1e-4)
     with pytest.raises(ValueError, match="no solved design point"):
         x1_point(cfg, 1, 0.5, design=design.assign(x1=design["x1"] * 1.1))
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_corner_robustness_is_the_problems_corner_ms_and_disk_margin(axis):
+    """The validation's one loop response of all corners gives the largest Ms and the smallest disk
+    margin the tuning problem gives corner by corner, to the last bit, on random gains and plants."""
+    from design.model.loop import stacked
+    from design.model.variant import loop_corners
+    from design.studies.validation import corner_robustness
+
+    cfg = load_axis(axis)
+    problem, stack, rng = TuningProblem(cfg), stacked(loop_corners(cfg)), np.random.default_rng(3)
+    for _ in range(20):
+        gains = rng.uniform([1.0, 0.1, 0.05], [20.0, 15.0, 1.5])
+        x = np.array([rng.uniform(-5, 5), rng.uniform(-30, 10), rng.uniform(6, 100)])
+        ms, alpha = corner_robustness(gains, x, stack)
+        assert ms == problem.corner_sensitivity(gains, x)
+        assert alpha == problem.corner_disk_margin(gains, x)

@@ -6,11 +6,10 @@ one process on one pool of workers, each result computed once for every report t
 
 1. the validation sweeps of every axis in one pool (:func:`design.tuning.sweep.sweep_axes`), the
    design grid's points taken as solved (:func:`design.studies.validation.design_points_in`);
-2. the X1 study's points (their nominal optima the design grid's), Table 2 case by case
-   (both axis reports and the reproduction show it) and Table 1, as tasks of one pool, the
-   longest first;
-3. the validation statistics per axis (the scheduled gains against the dense optima);
-4. the PDFs, rendered side by side on the pool.
+2. Table 1, the validation statistics per axis (the scheduled gains against the dense optima),
+   Table 2 case by case (both axis reports and the reproduction show it) and the X1 study's
+   points (their nominal optima the design grid's), as tasks of one pool, the longest first;
+3. the PDFs, rendered side by side on the pool.
 
 The Monte Carlo and the coupled study are stages of their own (reports/montecarlo.json,
 reports/coupled.json); the reports read them.
@@ -72,37 +71,39 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
     designs = {c.axis: pd.read_csv(files.points(c.axis), keep_default_na=False) for c in cfgs}
     dense = sweep_axes([dense_config(c, density) for c in cfgs], n_jobs=n_jobs, cache=cache, label="validation",
                        known={c.axis: design_points_in(c, designs[c.axis], density) for c in cfgs}) if cfgs else {}
-    # 2. the X1 study, Table 2 and Table 1 on one pool (longest tasks first, so both cores finish together)
+    # 2. Table 1, the validation statistics, Table 2 and the X1 study on one pool (longest tasks first, so both
+    # cores finish together)
     t2_axes = AXES if reproduction else tuple(axes)
     t2_cases = table2_cases(t2_axes)
     x1_tasks = [(c, level, frac) for c in cfgs for level in X1_LEVELS for frac in X1_FRACTIONS]
     tasks = ([delayed(table1)(series=True)] if reproduction else []) \
+        + [delayed(validate_between)(c, GainSchedule.load(files.surface(c.axis)), density, table=dense[c.axis])
+           for c in cfgs] \
         + [delayed(table2_case)(axis, name, surfaces, reproduction) for axis, name in t2_cases] \
         + [delayed(x1_point)(c, level, frac, design=designs[c.axis]) for c, level, frac in x1_tasks]
     t0 = time.perf_counter()
     results = workers.parallel(tasks, n_jobs=n_jobs)
-    print(f"[review] X1 study, Table 2{' and Table 1' if reproduction else ''}: {len(tasks)} tasks in "
-          f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    print(f"[review] validation statistics, X1 study, Table 2{' and Table 1' if reproduction else ''}: "
+          f"{len(tasks)} tasks in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     t1 = results.pop(0) if reproduction else None
+    validations = dict(zip((c.axis for c in cfgs), results[:len(cfgs)]))
+    results = results[len(cfgs):]
     t2_parts, x1_parts = results[:len(t2_cases)], results[len(t2_cases):]
     logs: dict = {}
     t2 = table2(t2_axes, surfaces, logs=logs, parts=t2_parts)
     mc, coupled = _json(files.montecarlo), _json(files.coupled)
     mc = MonteCarloResult.from_dict(mc) if mc is not None else None
     coupled = CoupledResult.from_dict(coupled) if coupled is not None else None
-    # 3. and 4.: the validation statistics, then every PDF
-    jobs, t0 = [], time.perf_counter()
+    # 3. every PDF
+    jobs = []
     for cfg in cfgs:
-        validation = validate_between(cfg, GainSchedule.load(files.surface(cfg.axis)), density,
-                                      table=dense[cfg.axis])
         x1 = pd.DataFrame([row for (c, _, _), part in zip(x1_tasks, x1_parts) if c is cfg for row in part])
-        jobs.append(delayed(_render)("axis", cfg, files.report(cfg.axis), surfaces, validation, x1,
+        jobs.append(delayed(_render)("axis", cfg, files.report(cfg.axis), surfaces, validations[cfg.axis], x1,
                                      mc.axes.get(cfg.axis) if mc else None, t2, coupled))
     if reproduction:
         jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled))
         overview_figure(files.overview, GainSchedule.load(files.surface("pitch")),
                         pd.read_csv(files.points("pitch"), keep_default_na=False), logs.get("pitch", {}))
-    print(f"[review] validation statistics: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     written, t0 = [], time.perf_counter()
     for path, pages in workers.parallel(jobs, n_jobs=n_jobs):
         print(f"wrote {path} ({pages} pages)", file=sys.stderr)

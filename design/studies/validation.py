@@ -17,7 +17,8 @@ import numpy as np
 import pandas as pd
 
 from ..config import AxisConfig
-from ..model.loop import margins, sensitivity_peak
+from ..model.loop import dense_grid, loop_response, margins, sensitivity_peak, stacked
+from ..model.variant import loop_corners
 from ..runtime.domain import refine_levels
 from ..runtime.schedule import GainSchedule
 from ..tuning.problem import PointResult, SolveFailure, TuningProblem, variant_of
@@ -25,11 +26,24 @@ from ..tuning.sweep import DEFAULT_CACHE, sweep
 
 POINT_FIELDS = [f.name for f in dataclasses.fields(PointResult)]
 
-__all__ = ["dense_config", "design_points_in", "validate_between", "ValidationResult"]
+__all__ = ["dense_config", "design_points_in", "validate_between", "corner_robustness", "ValidationResult"]
 
 RESOLVE_MARGIN = 1e-5
 """A point is solved again from the scheduled gains only where they beat the dense optimum by
 more than this share of its cost: below it the two are the same optimum to IPOPT's tolerance."""
+
+
+def corner_robustness(gains, x, stack) -> tuple[float, float]:
+    """(the largest Ms, the smallest balanced disk margin alpha) over the uncertainty box's corners
+    (``stack``: :func:`design.model.loop.stacked` of :func:`design.model.variant.loop_corners`) from one
+    loop response of all corners: what :meth:`TuningProblem.corner_sensitivity` and
+    :meth:`TuningProblem.corner_disk_margin` give, to the bit, at half the work."""
+    c, kt = stack
+    re, im = loop_response(kt * gains[0], kt * gains[1], kt * gains[2], x[0], x[2], dense_grid()[None, :], c)
+    den = (1 + re) ** 2 + im ** 2
+    s_re, s_im = (1 + re) / den - 0.5, -im / den            # S - 1/2 = (S - T) / 2
+    return float(np.max(1 / np.sqrt(np.min(den, axis=1)))), float(np.min(1 / np.sqrt(np.max(s_re ** 2 + s_im ** 2,
+                                                                                          axis=1))))
 
 
 def dense_config(cfg: AxisConfig, density: int = 2) -> AxisConfig:
@@ -102,7 +116,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         table = sweep(dense_config(cfg, density), n_jobs=n_jobs, cache=cache, progress=progress,
                       label=f"{cfg.axis} validation", known=known)
     problem = problem or TuningProblem(cfg)
-    c = cfg.loop_constants
+    c, stack = cfg.loop_constants, stacked(loop_corners(cfg))
     gains = schedule.gains_array(table["x2"], table["x3"])
     rows = []
     for k, r in enumerate(table.itertuples()):
@@ -111,6 +125,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         variant = variant_of(r)
         k_opt, j_opt, j_s = np.array([r.kp, r.ki, r.kd]), r.objective, problem.objective(ks, x, variant)
         resolved, meets = False, problem.meets_constraint(ks, x)
+        robust = corner_robustness(ks, x, stack)
         # the schedule beats the dense optimum while meeting its constraint: a better optimum from it? (if it
         # breaks the constraint it buys cost with robustness, and IPOPT from it only returns to the bound)
         if meets and j_s < j_opt * (1 - RESOLVE_MARGIN):
@@ -123,8 +138,7 @@ def validate_between(cfg: AxisConfig, schedule: GainSchedule, density: int = 2, 
         rows.append({"x1": r.x1, "x2": r.x2, "x3": r.x3, "kp_opt": k_opt[0], "ki_opt": k_opt[1], "kd_opt": k_opt[2],
                      "kp": ks[0], "ki": ks[1], "kd": ks[2], "objective_opt": j_opt, "objective": j_s,
                      "cost_increase_pct": 100.0 * (j_s / j_opt - 1.0), "resolved": resolved, "meets_ms": meets,
-                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "ms_corners": problem.corner_sensitivity(ks, x),
-                     "disk_corners": problem.corner_disk_margin(ks, x),
+                     "ms": sensitivity_peak(*ks, r.x1, r.x3, c), "ms_corners": robust[0], "disk_corners": robust[1],
                      "phase_margin_deg": abs(margins(*ks, r.x1, r.x3, c).phase_margin_deg)})
     out = pd.DataFrame(rows)
     return ValidationResult(out, density, int(out["resolved"].sum()))
