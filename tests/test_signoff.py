@@ -16,7 +16,7 @@ from design.model.loop import margins
 from design.runtime import GainSchedule
 from design.studies.coupled_result import CoupledResult
 from design.studies.montecarlo import MonteCarloResult
-from design.studies.signoff import criteria, level_margins
+from design.studies.signoff import bases, criteria, level_margins, scored
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,36 +63,40 @@ def _heights(page) -> dict:
     return out
 
 
-def _check_rows(axis, page):
-    """Every criterion computable from the committed outputs is on ``page`` with its value and verdict,
-    and the verdict box up top names every failing one."""
+def _check_rows(axis, page, numbered=True):
+    """Every criterion computable from the committed outputs is on ``page`` with its value, verdict (pass,
+    FAIL or stated) and, with ``numbered`` (the page shows exactly these rows), its basis's number; the verdict
+    box up top names every failing one."""
     cfg, doc, schedule, points, mc = _inputs(axis)
     assert f"Sign-off: {axis} axis gains" in page
     lines = page.splitlines()
     rows = criteria(cfg, doc, schedule, points, None, None, mc, coupled=_coupled())
+    number = {key: k for k, key in enumerate(bases(rows), 1)}
     for c in rows:
         row = next((line for line in lines if line.startswith(c.name)), None)
         assert row is not None, c.name
-        assert row == f"{c.name} {c.limit} {c.value} {'pass' if c.ok else 'FAIL'}", (row, c)
+        assert c.result == ("stated" if c.stated else "pass" if c.ok else "FAIL")
+        head = f"{c.name} {c.limit} {c.value} {c.result} ["
+        assert row == f"{head}{number[c.basis]}]" if numbered else row.startswith(head), (row, c)
     # the figures themselves, read straight from the sources
     digest = hashlib.sha256((ROOT / "surfaces" / f"{axis}.json").read_bytes()).hexdigest()
     assert digest[:16] in page  # the surfaces signed are the bytes in the tree
     ratios = [t["ise_ratio"] for t in _coupled().table2 if t["axis"] == axis]
     # two-sided: within 10 % of the one-axis run either way
-    assert f"ISE coupled / one-axis, every case 0.90 to 1.10 {min(ratios):.3f} to {max(ratios):.3f}" in page
+    assert f"ISE coupled / one-axis, two-sided, every case 0.90 to 1.10 {min(ratios):.3f} to {max(ratios):.3f}" in page
     solver = doc["provenance"]["solver"]
     assert f"{solver['solved']} / {solver['points']}" in page
     summary = mc.summary
     assert f"{100 * summary['table2/noisy']['x3_error_end_p95']:.1f} %" in page
     assert f"{summary['load-change/exact']['x3_settle_max_s']:.2f} s" in page
     flat = " ".join(page.split())  # the verdict paragraph is wrapped
-    failed = [c.name for c in rows if not c.ok]
+    failed = [c.name for c in scored(rows) if not c.ok]
     if failed:
-        assert "criteria FAIL:" in flat and "NOT RELEASABLE" in flat and "Signed:" not in flat
+        assert "criteria FAIL" in flat and "NOT RELEASABLE" in flat and "Signed:" not in flat
     else:  # all pass: the page says so and carries the signature line, and nothing says FAIL
-        assert "criteria pass." in flat and "Signed:" in flat and "NOT RELEASABLE" not in flat and " FAIL" not in flat
+        assert "criteria pass" in flat and "Signed:" in flat and "NOT RELEASABLE" not in flat and " FAIL" not in flat
     for name in failed:  # a failure is named in the verdict up top
-        assert name in flat.split("criteria FAIL:")[1].split(" criterion limit")[0], name
+        assert name in flat.split("criteria FAIL")[1].split(" criterion limit")[0], name
     return rows, flat
 
 
@@ -104,19 +108,22 @@ def test_signoff_page_states_the_verdict_and_the_service_criteria(axis, tmp_path
     pdf_page = _fresh_page(axis, tmp_path)
     page = pdf_page.extract_text()
     rows, flat = _check_rows(axis, page)
-    failed = [c for c in rows if not c.ok]
+    failed = [c for c in scored(rows) if not c.ok]
     word = "NOT RELEASABLE" if failed else "RELEASABLE"
     heights = _heights(pdf_page)
     assert heights[word] > heights["criterion"]  # the verdict box above the table, not in a footnote
-    if failed:
-        assert f"{len(failed)} of {len(rows)} criteria FAIL:" in flat
+    stated = [c for c in rows if c.stated]
+    assert stated and all(c.result == "stated" for c in stated)  # shown, neither pass nor failure
+    if failed:  # the count is of the scored rows only
+        assert f"{len(failed)} of {len(rows) - len(stated)} criteria FAIL ({len(stated)} rows stated, not counted):" \
+            in flat
     names = [c.name for c in rows]
     for sensors in ("exact", "noisy"):
         for name in (f"luggage change ({sensors}): overshoot, max",
                      f"stairs ({sensors}): X3 error at the end of the motion, P95",
                      f"stairs ({sensors}): boxes reaching the torque limit (saturation), share",
                      f"load-change ({sensors}): boxes reaching the torque limit (saturation), share",
-                     f"coupled 2-DOF gimbal, MC ({sensors}): ISE coupled / one-axis in 0.90-1.10, boxes"):
+                     f"coupled 2-DOF, MC ({sensors}): ISE coupled / one-axis in 0.90-1.10, boxes"):
             assert name in names, name
     mc = _inputs(axis)[4].summary
     lc = next(c for c in rows if c.name == "luggage change (noisy): overshoot, max")
@@ -137,11 +144,11 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis, tmp_path):
                if c.name not in page]
     if missing:
         pytest.skip(f"reports/{axis}.pdf predates the sign-off page's rows ({missing[0]!r}, ...): make reports")
-    _check_rows(axis, page)
+    _check_rows(axis, page, numbered=False)
     lines = page.splitlines()
     for name in ("Ms of the schedule over the validation grid (891 points), max",
                  "Table 2 (exact sensors): ISE adaptive / oracle, max",
-                 "X1 off by +-50 %: cost of the nominal gains over the plant's optimum, max"):
+                 "X1 off by +-50 % (CG depth: x"):
         assert any(line.startswith(name) for line in lines), name
 
 
@@ -184,9 +191,133 @@ def test_rows_beyond_the_main_grid_read_the_monte_carlo():
     summary = {"table2/coloured": base, "stairs/coloured": base, "outside-stairs/noisy": base,
                "outside-table2/noisy": {**base, "inside_envelope": 0.7}}
     rows = _beyond_criteria(cfg, SimpleNamespace(summary=summary, runs=200))
-    assert [r.ok for r in rows] == [True] * 6
+    assert [r.result for r in rows] == ["pass"] * 4 + ["stated"] * 2
     summary["table2/coloured"] = {**base, "x3_error_end_p95": 0.25}
     summary["outside-stairs/noisy"] = {**base, "max_torque": cfg.plant.torque_limit * 1.01}
     rows = _beyond_criteria(cfg, SimpleNamespace(summary=summary, runs=200))
-    assert [r.ok for r in rows] == [True, False, True, False, True, True]
+    assert [r.result for r in rows] == ["pass", "FAIL", "pass", "FAIL", "stated", "stated"]
     assert rows[4].value.startswith("70.0 %")
+
+
+def test_a_stated_row_is_neither_a_pass_nor_counted():
+    """The verdict counts the scored rows only: a stated row does not make a failing sign-off pass, nor a
+    passing one fail, and its result is 'stated', never 'pass'."""
+    from design.studies.signoff import Criterion, verdict
+
+    ok, bad = Criterion("a", "<= 1", "0.5", True), Criterion("b", "<= 1", "2", False)
+    info = Criterion("c", "none", "7 %", True, stated=True, basis="stated")
+    assert info.result == "stated" and ok.result == "pass" and bad.result == "FAIL"
+    assert verdict([ok, info]) == (True, []) and verdict([ok, bad, info]) == (False, ["b"])
+    assert scored([ok, bad, info]) == [ok, bad]
+
+
+def test_margin_rows_take_the_worst_over_the_domain_and_the_delay_bound_the_uncertainty():
+    """The margin rows hold the worst of the domain's points (here the design grid), not X2 = 0, and name where
+    it sits; the delay margin's bound is the largest extra delay of [uncertainty] (made larger than the loop's
+    delay margin, the row fails)."""
+    import dataclasses
+
+    from design.studies.signoff import _margin_criteria, domain_margins
+
+    cfg, _, schedule, points, _ = _inputs("pitch")
+    rows = {c.name.split(",")[0]: c for c in _margin_criteria(cfg, schedule, None, points)}
+    m = domain_margins(cfg, schedule, points)
+    k = int(m.gain_margin_db.idxmin())
+    gm = rows["gain margin there"]
+    assert gm.value == f"{m.gain_margin_db[k]:.1f} dB at X2 {m.x2[k]:.3g}, X3 {m.x3[k]:.4g}"
+    assert m.gain_margin_db.min() <= level_margins(cfg, schedule).gain_margin_db.min()
+    delay = rows["delay margin there"]
+    assert delay.limit == f"> {1e3 * max(cfg.uncertainty.loop_delay):g} ms (delay range)" and delay.ok
+    worst = float(m.delay_margin_s.min())
+    wider = cfg.replace(uncertainty=dataclasses.replace(cfg.uncertainty, loop_delay=(0.0, 1.5 * worst)))
+    late = next(c for c in _margin_criteria(wider, schedule, None, points) if c.name.startswith("delay margin"))
+    assert not late.ok and late.limit.startswith(f"> {1.5e3 * worst:g} ms")
+
+
+def test_a_gain_at_a_floor_set_on_purpose_is_stated_a_bound_of_the_search_fails():
+    """Roll's Ki sits at its configured floor at many grid points: stated, not failing; with the floor taken
+    for a bound of the search (lower = 0) the same points fail the bound row."""
+    import dataclasses
+
+    from design.studies.signoff import _grid_criteria, floors
+
+    cfg, doc, schedule, points, _ = _inputs("roll")
+    assert floors(cfg) == {"ki_lower": cfg.gains["ki"].lower}
+    n = int(points["at_bound"].str.contains("ki_lower").sum())
+    rows = _grid_criteria(cfg, doc, schedule, points)
+    search = next(c for c in rows if c.name.startswith("grid points with a gain at a bound of the search"))
+    floor = next(c for c in rows if "at its floor" in c.name)
+    assert search.ok and search.value == "0" and floor.stated and floor.value == f"{n} of {len(points)}" and n > 0
+    no_floor = cfg.replace(gains={**cfg.gains, "ki": dataclasses.replace(cfg.gains["ki"], lower=0.0)})
+    search = next(c for c in _grid_criteria(no_floor, doc, schedule, points) if "bound of the search" in c.name)
+    assert not search.ok and search.value == str(n)
+
+
+def test_corner_rows_state_the_design_bound_and_its_tolerance():
+    """1.95 at the grid points within MS_TOLERANCE, the service bound between them: both on the page."""
+    from design.studies.signoff import MS_TOLERANCE, _grid_criteria
+
+    cfg, doc, schedule, points, _ = _inputs("roll")
+    corner = cfg.objective.corner_max_sensitivity
+    row = next(c for c in _grid_criteria(cfg, doc, schedule, points) if "loop corners at the grid points" in c.name)
+    ratio = points["ms_corners"].max() / corner
+    assert f"corner bound {corner:g}" in row.name and row.limit == f"<= {MS_TOLERANCE:g}"
+    assert row.value == f"{ratio:.4f}" and row.ok == (ratio <= MS_TOLERANCE) and row.basis == "corner"
+
+
+def test_x1_row_states_the_range_the_cg_depth_implies():
+    """The X1 row's name carries the study's factors and the X1 range of the configuration's CG-depth range."""
+    from design.studies.signoff import _x1_criteria, x1_range
+
+    cfg = load_axis("roll")
+    ph, (d_lo, d_hi) = cfg.physical, cfg.montecarlo.cg_depth
+    m = max(ph.luggage_mass)
+    nominal = ph.empty_mass * ph.empty_cp + m * ph.luggage_cg_depth
+    lo, hi = x1_range(cfg)  # the heaviest level moves most
+    assert lo == pytest.approx((ph.empty_mass * ph.empty_cp + m * d_lo) / nominal)
+    assert hi == pytest.approx((ph.empty_mass * ph.empty_cp + m * d_hi) / nominal)
+    study = pd.DataFrame({"x1_factor": [0.5, 1.0, 1.5], "cost_increase_pct": [1.0, 0.0, 3.0]})
+    (row,) = _x1_criteria(cfg, study)
+    assert row.name.startswith(f"X1 off by +-50 % (CG depth: x{lo:.2f}-{hi:.2f})") and not row.ok
+
+
+def test_loading_sag_row_reads_the_table2_cases_loading():
+    """The luggage's sag while it is loaded (Table 2's cases before the platform moves) is held to the
+    envelope's overshoot, the worst case named."""
+    from design.fit.paper import TABLE2_ENVELOPE
+    from design.studies.signoff import _table2_criteria, loading_sag
+    from design.studies.table2 import Table2Result
+
+    cfg, _, schedule, _, _ = _inputs("pitch")
+    sag = loading_sag(cfg, schedule)
+    assert {(case.name, s) for case in cfg.cases for s in ("exact", "noisy")} == {(c, s) for c, s, _ in sag}
+    case, sensors, worst = max(sag, key=lambda s: s[2])
+    rows = [{"axis": "pitch", "controller": "adaptive", "overshoot_deg": 1.0, "settling_s": 1.0, "settled": True}]
+    t2 = Table2Result(rows, [{"axis": "pitch", "ise_adaptive_over_oracle": 1.0}], {}, dict(TABLE2_ENVELOPE), {})
+    row = next(c for c in _table2_criteria(cfg, schedule, t2) if "luggage sag while loaded" in c.name)
+    assert row.value == f"{worst:.2f} deg ({case}, {sensors})" and row.ok == (worst <= TABLE2_ENVELOPE["overshoot_deg"])
+    assert worst > 0.5  # the offset case's luggage tilts the box while the integrator fills
+
+
+def test_every_limit_has_its_basis_on_the_basis_page(tmp_path):
+    """Every row names a basis the basis page explains; the page numbers them as the sign-off's column."""
+    import matplotlib.pyplot as plt
+
+    from design.pages.axis import _basis_page, limit_bases
+    from design.pages.inputs import AxisInputs
+    from design.pages.pdf import RC, Pdf
+
+    cfg, doc, schedule, points, mc = _inputs("roll")
+    r = AxisInputs.load(cfg, ROOT / "surfaces", montecarlo=mc, coupled=_coupled())
+    rows = criteria(cfg, doc, schedule, points, None, None, mc, coupled=_coupled())
+    text = limit_bases(r)
+    assert all(c.basis in text for c in rows), [c.name for c in rows if c.basis not in text]
+    assert "two-sided" in text["coupled"] and "below" in text["coupled"]
+    assert f"{1e3 * max(cfg.uncertainty.loop_delay):g} ms" in text["delay"]
+    with plt.rc_context(RC):
+        out = Pdf(tmp_path / "basis.pdf", "basis")
+        _basis_page(out, r, rows)
+        out.close()
+    page = " ".join(PdfReader(str(tmp_path / "basis.pdf")).pages[0].extract_text().split())
+    for k, key in enumerate(bases(rows), 1):
+        assert f"[{k}] {' '.join(text[key].split())[:40]}" in page, key

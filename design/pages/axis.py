@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import textwrap
 from pathlib import Path
 
@@ -38,9 +39,10 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validati
     r = AxisInputs.load(cfg, Path(surfaces), validation, sensitivity, montecarlo, table2, coupled)
     with plt.rc_context(RC):
         out = Pdf(Path(path), f"Gain surfaces, {cfg.axis} axis")
-        _signoff_page(out, r)
+        rows = _signoff_page(out, r)
         _cover_page(out, r)
         _glossary_page(out, r)
+        _basis_page(out, r, rows)
         text_pages(out, f"Configuration design/axes/{cfg.axis}.toml",
                     (CONFIG_DIR / f"{cfg.axis}.toml").read_text().splitlines())
         for g in r.scheduled:
@@ -91,21 +93,27 @@ def _config_line(r: AxisInputs) -> str:
             + f" (their provenance's parsed-configuration digest {made or '?'}).")
 
 
-def _signoff_page(out: Pdf, r: AxisInputs) -> None:
+GLOSSARY_PAGE, BASIS_PAGE = 3, 4
+"""Where the axis report puts its glossary and the limits' bases (:func:`axis_report`'s order)."""
+
+
+def _signoff_page(out: Pdf, r: AxisInputs) -> list:
     """The release verdict in a box at the top, then every criterion (:func:`design.studies.signoff.criteria`):
-    limit, measured, pass/fail, the failing rows marked."""
-    from ..studies.signoff import MS_TOLERANCE, criteria, verdict
+    limit, measured, pass/FAIL or stated, the number of its limit's basis (:func:`_basis_page`), the failing rows
+    marked. Returns the rows."""
+    from ..studies.signoff import MS_TOLERANCE, bases, criteria, scored, verdict
 
     rows = criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo, r.sensitivity,
                     r.coupled)
     releasable, failed = verdict(rows)
+    n, stated = len(scored(rows)), len(rows) - len(scored(rows))
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.975, f"Sign-off: {r.cfg.axis} axis gains", fontsize=15, weight="bold", va="top")
+    extra = f" ({stated} rows stated, not counted)" if stated else ""
     if releasable:
-        head, body, color = "RELEASABLE", f"All {len(rows)} criteria pass.", "#d8f0d8"
+        head, body = "RELEASABLE", f"All {n} criteria pass{extra}."
     else:
-        head = "NOT RELEASABLE"
-        body = f"{len(failed)} of {len(rows)} criteria FAIL: " + "; ".join(failed) + "."
+        head, body = "NOT RELEASABLE", f"{len(failed)} of {n} criteria FAIL{extra}: " + "; ".join(failed) + "."
     color = "#d8f0d8" if releasable else "#f6c6c6"
     fig.text(0.06, 0.94, head, fontsize=14, weight="bold", va="top", color="darkgreen" if releasable else "darkred",
              bbox={"boxstyle": "square,pad=0.4", "facecolor": color, "edgecolor": "k", "linewidth": 1.0})
@@ -118,21 +126,28 @@ def _signoff_page(out: Pdf, r: AxisInputs) -> None:
           f"sha256 {config_file_digest(r.cfg)[:16]}... (of the file's bytes; in full on the next page).", size=7.5,
           width=130)
     y -= 0.032
-    bottom = 0.085
-    t = table(fig.add_axes([0.04, bottom, 0.92, y - bottom]), ["criterion", "limit", "measured", "result"],
-              [[c.name, c.limit, c.value, "pass" if c.ok else "FAIL"] for c in rows], size=6.5 if len(rows) > 32 else 7,
-              widths=[0.52, 0.16, 0.22, 0.1], row_scale=min(1.25, 46 / len(rows)))
-    mark_rows(t, [k for k, c in enumerate(rows) if not c.ok], 4)
-    para(fig, 0.06, 0.075, "Failing rows: red, bold. Sources: the points table (grid), the validation between grid "
-          "points (a grid 2x denser in X2 and X3, every point counted), Table 2 and the Monte Carlo "
-          "(reports/montecarlo.json) on the simulated plant, the coupled gimbal (reports/coupled.json); margins of "
-          "the linearised loop with the scheduled gains at X2 = 0 of each luggage level (over the whole grid: the "
-          f"margin maps page). Ms at the grid points may exceed its bound by up to {100 * (MS_TOLERANCE - 1):.1f} % "
-          "(120 constrained frequencies, 4000 measured): that is the constraint met. Every term and threshold: the "
-          "glossary (page 3). "
+    bottom, number = 0.085, {key: k for k, key in enumerate(bases(rows), 1)}
+    t = table(fig.add_axes([0.04, bottom, 0.92, y - bottom]), ["criterion", "limit", "measured", "result", "basis"],
+              [[c.name, c.limit, c.value, c.result, f"[{number[c.basis]}]"] for c in rows],
+              size=6.5 if len(rows) > 32 else 7, widths=[0.53, 0.155, 0.215, 0.055, 0.045],
+              row_scale=min(1.25, 46 / len(rows)))
+    mark_rows(t, [k for k, c in enumerate(rows) if not c.ok and not c.stated], 5)
+    for k in (k for k, c in enumerate(rows) if c.stated):
+        for j in range(5):
+            t[k + 1, j].set_facecolor("#e8e8e8")
+            t[k + 1, j].get_text().set_style("italic")
+    para(fig, 0.06, 0.075, "Failing rows: red, bold; stated rows (grey, italic): what the product does where no "
+          "requirement holds it, neither pass nor failure, not counted. Sources: the points table (grid), the "
+          "validation between grid points (a grid 2x denser in X2 and X3, every point counted), Table 2 and the Monte "
+          "Carlo (reports/montecarlo.json) on the simulated plant, the coupled gimbal (reports/coupled.json); margins "
+          "of the linearised loop with the scheduled gains, the worst over the validation grid and where it sits "
+          f"(the margin maps page). Ms at the grid points may exceed its bound by up to {100 * (MS_TOLERANCE - 1):.1f} "
+          f"% (that is the constraint met). basis: why each limit is what it is (page {BASIS_PAGE}); every term: the "
+          f"glossary (page {GLOSSARY_PAGE}). "
           + ("Signed: ____________________   date: ____________" if releasable else
              "NOT RELEASABLE until every criterion passes."), size=7, width=140)
     out.save(fig)
+    return rows
 
 
 GLOSSARY = [
@@ -154,8 +169,9 @@ GLOSSARY = [
     ("design Ms bound / service Ms bound", "design: the Ms bound each grid point's optimum is constrained to "
      "(objective.max_sensitivity, per level where a list); service: the bound the scheduled gains must keep "
      "everywhere (objective.service_max_sensitivity)."),
-    ("past design Ms", "validation points where the scheduled gains exceed the design Ms bound (still within the "
-     "service bound unless counted as Ms > service)."),
+    ("past design Ms", "validation points where the scheduled gains break a design Ms constraint of the point "
+     "optima on its frequencies: the nominal loop's bound, or only the corner bound (objective.corner_max_sensitivity"
+     ") at the uncertainty box's corners; within the service bound unless counted as Ms > service."),
     ("GM, PM, delay margin", "gain margin (dB), phase margin (deg) at the crossover |L| = 1, delay margin (ms): the "
      "extra dead time that brings L onto -1."),
     ("disk margin alpha", "balanced disk margin: gain and phase may vary together by the stated dB and deg."),
@@ -191,12 +207,24 @@ GLOSSARY = [
     ("coupled 2-DOF gimbal", "both axes on one rigid-body model (reports/coupled.json): ISE coupled / one-axis "
      "compares the same box and case on it and on the one-axis plant. 'no rigid parcel': a drawn box whose "
      "inertia no real rigid body has on the empty box, left out."),
-    ("thresholds of the service rows", "overshoot <= 2 deg: the envelope, as in Table 2; X3 error P95 <= 10 % "
-     "exact, <= 20 % noisy: the Table 2 Monte Carlo's limits, within which Ms on the true plant stays below the "
-     "service bound; samples at the torque limit <= 1 % of a run; boxes reaching the limit <= 5 %: a 1-in-20 "
-     "share of boxes without control authority left is the most a service scenario may need; coupled ISE within "
-     "0.90-1.10 of the one-axis run for >= 95 % of the boxes: the coupled study's tolerance, held at P95 as every "
-     "Monte Carlo figure."),
+    ("alpha'", "the motor shaft's rate (rad/s), the encoder's: the box against the robot; Dm alpha' the damping."),
+    ("channels, theta_a-f", "the design scenario's closed loops, J sums their tilt ISE (int theta_x^2): a, b the "
+     "platform tilting up and down, the box holding its luggage; c the luggage's offset arriving with the "
+     "integrator empty (the loading); d an unmodelled constant torque; e, f the platform test on the heaviest "
+     "level's plant; the variant channels: on the worst gimbal of the uncertainty box (docs/method.md sec. 11, 14)."),
+    ("filtered form", "the identifying estimator without a measured theta'': both sides of its equation through the "
+     "same low-pass 1/(tau s + 1)^2 (estimator.filter), so nothing is differentiated unfiltered."),
+    ("directional forgetting", "the estimator forgets old data only in the direction a new sample carries "
+     "(estimator.memory): at rest it neither winds up nor forgets what the robot's motion taught it."),
+    ("corner", "every range of the [uncertainty] box at one of its ends; the 16 loop corners: torque lag, extra delay,"
+     " damping and torque constant, where Ms and the disk margin are held."),
+    ("motion limit", "the shortest ramp onto a tilt that keeps the envelope over the whole uncertainty box, per X2, "
+     "X3 (in the surface file); the robot's planner slows to it."),
+    ("inside (the envelope)", "a run whose overshoot and settling are both within the envelope."),
+    ("refused", "a box whose estimate is where even the slowest ramp considered leaves the envelope (no safe motion):"
+     " the planner does not move it."),
+    ("stated, basis", f"stated: a sign-off row shown, not scored (neither pass nor failure, not counted); basis: why "
+     f"a limit is what it is, a requirement, derived, or an assumption with its reason (page {BASIS_PAGE})."),
 ]
 """Every term and abbreviation the axis report uses, with its unit: the glossary page."""
 
@@ -214,6 +242,16 @@ def _glossary_page(out: Pdf, r: AxisInputs) -> None:
     out.save(fig)
 
 
+def _bound_text(r: AxisInputs) -> str:
+    """How many grid points have a gain at a bound of the search, and at each floor set on purpose."""
+    from ..studies.signoff import floors
+
+    hits = [set(filter(None, str(s).split(";"))) for s in r.points.get("at_bound", pd.Series(dtype=str))]
+    floor = floors(r.cfg)
+    return ", ".join([f"of the search {sum(bool(h - set(floor)) for h in hits)}"]
+                     + [f"{k.split('_')[0]} at its floor {v:g} {sum(k in h for h in hits)}" for k, v in floor.items()])
+
+
 def _cover_lines(r: AxisInputs) -> list[str]:
     cfg, doc, points = r.cfg, r.doc, r.points
     prov = doc.get("provenance", {})
@@ -225,7 +263,8 @@ def _cover_lines(r: AxisInputs) -> list[str]:
         "",
         f"Grid: {len(cfg.grid.x3)} luggage levels x {cfg.grid.x2_points} X2 values = {len(points)} points",
         f"Solved {solver.get('solved', '?')} / {solver.get('points', '?')}, failed {solver.get('failed', '?')}, "
-        f"retried {solver.get('retried', '?')}, with a gain at a bound {solver.get('at_bound', '?')}, "
+        f"retried {solver.get('retried', '?')}, with a gain at a bound {solver.get('at_bound', '?')} "
+        f"({_bound_text(r)}), "
         f"IPOPT iterations {solver.get('iterations', '?')} (solve times: reports/bench.json)",
         f"Ms {points['ms'].min():.2f} - {points['ms'].max():.2f}   phase margin {points['phase_margin_deg'].min():.1f}"
         f" - {points['phase_margin_deg'].max():.1f} deg   design-scenario overshoot <= "
@@ -253,15 +292,30 @@ def _levels_table(fig, r: AxisInputs) -> None:
     table(fig.add_axes([0.06, 0.05, 0.88, 0.14]),
           ["luggage\n(kg)", "X1\n(1/s^2)", "X3\n(1/(kg m^2))", "J = 1/X3\n(kg m^2)", "X2 range +-a\n(1/s^2)",
            "holding torque\n+-a/X3 (N m)", "grid points\n(-)", "Ms max at\nthe points (-)"], rows,
-          "The luggage levels of the design grid (X1, X2, X3: the glossary, next page)", size=7)
+          f"The luggage levels of the design grid (X1, X2, X3: the glossary, page {GLOSSARY_PAGE})", size=7)
+
+
+def _design_breaks(cfg: AxisConfig, v: pd.DataFrame) -> tuple[int, int]:
+    """(points breaking the nominal loop's design Ms bound, points breaking only the corner bound) of the
+    validation table ``v``: its ``meets_ms`` is both constraints on the design's frequencies, to IPOPT's
+    feasibility; the nominal one is measured here on the same frequencies."""
+    from ..model.loop import sensitivity_peak
+    from ..tuning.problem import FEASIBILITY
+
+    w, c = cfg.objective.frequencies(), cfg.loop_constants
+    nominal = np.array([1 / sensitivity_peak(q.kp, q.ki, q.kd, q.x1, q.x3, c, w=w) ** 2
+                        - 1 / cfg.max_sensitivity_at(q.x3) ** 2 < -FEASIBILITY for q in v.itertuples()], dtype=bool)
+    return int(nominal.sum()), int((~v["meets_ms"].to_numpy(dtype=bool) & ~nominal).sum())
 
 
 def _cover_page(out: Pdf, r: AxisInputs) -> None:
     fig = plt.figure(figsize=A4)
     fig.text(0.06, 0.95, f"Gain-surface design review: {r.cfg.axis} axis", fontsize=16, weight="bold", va="top")
-    fig.text(0.06, 0.90, "\n".join(textwrap.fill(line, 130) for line in _cover_lines(r)), fontsize=8, va="top")
+    text = [part for line in _cover_lines(r) for part in (textwrap.wrap(line, 118, break_on_hyphens=False) or [""])]
+    fig.text(0.06, 0.90, "\n".join(text), fontsize=8, va="top")
+    top = 0.90 - 0.0135 * len(text) - 0.045  # the fit table's title below the last line
     fit = r.doc["fit"]
-    table(fig.add_axes([0.06, 0.55, 0.88, 0.2]), ["gain", "model", "R2 (-)", "RMSE (gain unit)",
+    table(fig.add_axes([0.06, top - 0.15, 0.88, 0.15]), ["gain", "model", "R2 (-)", "RMSE (gain unit)",
                                                   "max error (gain unit)"],
            [[g, f"{r.doc['gains'][g]['model']} in {r.doc['gains'][g].get('coordinate', 'x3')}",
              (f"{fit[g]['r2']:.4g} (by construction)" if r.doc["gains"][g]["model"] == "lut" else fit[g]["r2"]),
@@ -274,32 +328,152 @@ def _cover_page(out: Pdf, r: AxisInputs) -> None:
         v = result.to_frame()
         service = r.cfg.objective.service_max_sensitivity
         violations = int((v.ms > service).sum())
-        tighter = int((~v["meets_ms"]).sum())
+        nominal, corners = _design_breaks(r.cfg, v)
+        corner = r.cfg.objective.corner_max_sensitivity
         table(fig.add_axes([0.06, 0.30, 0.88, 0.2]),
-               ["points", "density (x grid)", "re-solved", f"Ms > {service:g}", "past design Ms", "median %", "max %",
-                "Ms max (-)", "PM min (deg)"],
-               [[str(len(v)), f"{result.density}x", str(result.resolved), str(violations),
-                 str(tighter), float(v.cost_increase_pct.median()), float(v.cost_increase_pct.max()),
-                 float(v.ms.max()), float(v.phase_margin_deg.min())]],
-               "Validation between grid points: cost increase of the scheduled gains against the point optimum")
+               ["points", "density\n(x grid)", "re-solved", f"Ms > {service:g}", "past design Ms\nnominal / corner",
+                "median %", "max %", "Ms max (-)", "corner Ms\nmax (-)", "PM min\n(deg)"],
+               [[str(len(v)), f"{result.density}x", str(result.resolved), str(violations), f"{nominal} / {corners}",
+                 float(v.cost_increase_pct.median()), float(v.cost_increase_pct.max()), float(v.ms.max()),
+                 float(v.ms_corners.max()) if "ms_corners" in v else "-", float(v.phase_margin_deg.min())]],
+               "Validation between grid points: cost increase of the scheduled gains against the point optimum",
+               widths=[0.08, 0.09, 0.09, 0.07, 0.15, 0.1, 0.09, 0.1, 0.11, 0.09])
         ms = r.cfg.objective.max_sensitivity
         levels = list(ms) if isinstance(ms, (tuple, list)) else [ms]
         bound = f"{ms:g}" if len(levels) == 1 else "(" + ", ".join(f"{m:g}" for m in levels) + " by level)"
-        if all(m >= service for m in levels):
-            design = (f"Past design Ms: points above the design bound of the point optima, {bound}, here equal to the "
-                      f"service bound, so the same points as Ms > {service:g}. ")
-        else:
-            design = (f"Past design Ms: points where they exceed the design bound of the point optima, {bound}, "
-                      f"tighter than the service bound {service:g} so that the schedule keeps it between grid points "
-                      "(there they can cost less than the constrained optimum, by robustness: a negative cost "
-                      "increase). ")
+        design = (f"Past design Ms: points where the scheduled gains break a constraint of the point optima on their "
+                  f"{r.cfg.objective.frequency_points} frequencies: nominal, the nominal loop's Ms bound {bound}"
+                  + (f" (here the service bound, so the same points as Ms > {service:g})" if all(
+                      m >= service for m in levels) else f", tighter than the service bound {service:g}")
+                  + f"; corners, only the corner bound {corner:g} at the 16 loop corners of the uncertainty box "
+                  f"(corner Ms max, on 4000 frequencies, against the service bound {service:g}: the sign-off's corner "
+                  "row). "
+                  "There they can cost less than the constrained optimum, by robustness: a negative cost increase. ")
         note = (f"Statistics over all {len(v)} points of the denser grid. Ms > {service:g}: points where the scheduled "
                 f"gains break the service Ms bound (objective.service_max_sensitivity), Ms violations. " + design +
                 "re-solved: points where the scheduled gains beat the dense sweep's optimum, solved again from "
                 "the scheduled gains; the lower optimum is kept. PM: phase margin.")
-        fig.text(0.06, 0.27, textwrap.fill(note, 150), fontsize=7, va="top")
+        fig.text(0.06, 0.42, textwrap.fill(note, 150), fontsize=7, va="top")
     _levels_table(fig, r)
-    fig.text(0.06, 0.03, "Every assumption is listed, with its reason, in the configuration after the glossary "
-             "(next page).",
-             fontsize=8)
+    fig.text(0.06, 0.03, "Every assumption is listed, with its reason, in the configuration (from page "
+             f"{BASIS_PAGE + 1}), after the glossary and the sign-off limits' bases.", fontsize=8)
+    out.save(fig)
+def _design_bases(cfg: AxisConfig) -> dict[str, str]:
+    """The bases of the design's limits (grid, validation, margins): :func:`limit_bases`."""
+    from ..studies import signoff as so
+
+    ms, corner, un = cfg.objective.service_max_sensitivity, cfg.objective.corner_max_sensitivity, cfg.uncertainty
+    n_w, tol = cfg.objective.frequency_points, so.MS_TOLERANCE
+    disk = so.DiskMargin.of(so.DISK_MARGIN_LIMIT)
+    return {
+        "solved": "requirement: every grid point an optimum; a surface through a failed point is not the design's.",
+        "bound": "requirement: an optimum at 0 or at an upper bound sits where the search's box stopped the optimiser,"
+                 " not where the cost is least. A lower bound above 0 is a floor the configuration sets on purpose "
+                 "([gains], its reason there, e.g. a heavy box settling against the joint's friction after loading): "
+                 "a gain at it is no optimiser failure, and its count is stated, not scored.",
+        "tolerance": f"derived from the frequency grids, its size an assumption: the constraint holds on {n_w} "
+                     f"frequencies, Ms is measured on 4000, where the peak can sit between two constrained ones: up to "
+                     f"{100 * (tol - 1):.1f} % above the bound is the constraint met.",
+        "corner": f"at the grid points the design's objective.corner_max_sensitivity = {corner:g} on its {n_w} "
+                  f"frequencies, measured on 4000 within the tolerance above (x{tol:g}: {corner * tol:.4g}); between "
+                  f"the grid points the service bound {ms:g} (the configuration's assumption, its reason there).",
+        "fit": "the model selection's gates (design/fit/selection.py); assumption: within them the fitted gains cost "
+               "little over the optima, which the validation rows check.",
+        "service": f"the configuration's assumption (objective.service_max_sensitivity = {ms:g}, its reason there): "
+                   "everywhere in the domain, between the grid points too.",
+        "cost": f"assumption (no requirement gives it): J's tilt part is an ISE, so {so.COST_LIMIT_PCT:g} % of J is "
+                f"about {100 * (math.sqrt(1 + so.COST_LIMIT_PCT / 100) - 1):.0f} % of RMS tilt.",
+        "disk": f"assumption: gain and phase wrong at once by +-{disk.gain_db:.1f} dB and +-{disk.phase_deg:.0f} deg "
+                f"at every corner (Ms <= 2 alone guarantees alpha >= 0.4); the torque constant's range alone is "
+                f"{20 * math.log10(max(un.torque_constant)):.1f} dB: room for what the corners do not hold.",
+        "margins": f"derived: what Ms <= {ms:g} guarantees, GM >= 20 log10(Ms/(Ms-1)) = "
+                   f"{20 * math.log10(ms / (ms - 1)):.2f} dB and PM >= 2 asin(1/(2 Ms)) = "
+                   f"{math.degrees(2 * math.asin(1 / (2 * ms))):.2f} deg; the worst over the domain, where it sits.",
+        "delay": f"derived from [uncertainty] loop_delay: the largest extra delay the design admits, "
+                 f"{1e3 * max(un.loop_delay):g} ms beyond the {1e3 * cfg.loop_constants.delay:g} ms already in L (the"
+                 " torque lag's range: the corner rows).",
+    }
+
+
+def _run_bases(cfg: AxisConfig) -> dict[str, str]:
+    """The bases of the simulated runs' limits (Table 2, Monte Carlo, service): :func:`limit_bases`."""
+    from ..studies import signoff as so
+
+    env, p95 = so.TABLE2_ENVELOPE, 1 - so.COUPLED_ISE_SHARE
+    return {
+        "envelope": f"requirement: the paper's measured Table 2 (sec. 4), overshoot <= {env['overshoot_deg']:g} deg "
+                    f"and settling <= {env['settling_s']:g} s, held for every run the product meets: Table 2, the "
+                    "stairs, a luggage change and the loading (the box sags alike whether the luggage comes at rest "
+                    "or on the stairs).",
+        "oracle": f"assumption (no requirement gives it): ISE is the tilt squared, so {so.ISE_OVER_ORACLE_LIMIT:g} is "
+                  f"{100 * (math.sqrt(so.ISE_OVER_ORACLE_LIMIT) - 1):.0f} % more RMS tilt than gains made for the true"
+                  " box: the most the estimate's learning may cost.",
+        "inside": "requirement: every box inside the envelope.",
+        "gap": f"assumption: a tenth of the envelope's overshoot ({so.OVERSHOOT_GAP_DEG:g} of "
+               f"{env['overshoot_deg']:g} deg), what the estimate may cost over the true X at P95.",
+        "x3": "assumption: noisy twice exact, for the IMU's noise; that such an error is safe is measured, not "
+              "assumed: the rows 'Ms on the true plant, X2 and X3 off'.",
+        "settle": f"assumption: the identifying estimator's target (estimator.memory's reason), "
+                  f"{so.SETTLE_LIMIT_S:g} s, inside the envelope's {env['settling_s']:g} s settling: the gains are "
+                  "there before the box must have settled.",
+        "torque": f"assumption (no requirement gives it): a moment at the limit is ordinary (the integrator's clamp "
+                  f"bounds its windup); beyond {100 * so.TORQUE_LIMIT_SHARE:g} % of a run the linear design, which "
+                  "knows no limit, no longer describes the loop.",
+        "p95": f"the Monte Carlo's P95 convention: {100 * p95:g} % of the boxes (1 in {1 / p95:.0f}) may lie outside "
+               "a P95 figure; more boxes at the torque limit and the scenario, not chance, needs a stronger motor.",
+        "faster": f"assumption: tight when 10 % faster leaves the envelope for most "
+                  f"(> {100 * so.FASTER_OUTSIDE_SHARE:g} %) of the boxes checked: a looser limit slows the robot "
+                  "for nothing.",
+        "safe": "requirement: outside the domain the scheduler's clamp keeps the torque finite and within "
+                "plant.torque_limit.",
+        "stated": "stated, not scored: what the product does where no requirement holds it (the planner's slower "
+                  "ramps and refusals, boxes outside the domain).",
+    }
+
+
+def limit_bases(r: AxisInputs) -> dict[str, str]:
+    """Why each sign-off limit is what it is, by the key its :class:`design.studies.signoff.Limit` names: a
+    requirement it is derived from, or an assumption with its reason (the basis page)."""
+    from ..studies import signoff as so
+
+    cfg = r.cfg
+    out = {**_design_bases(cfg), **_run_bases(cfg)}
+    if r.sensitivity is not None:
+        factors = sorted(set(float(f) for f in r.sensitivity.x1_factor) - {1.0})
+        (lo, hi), d = so.x1_range(cfg), cfg.montecarlo.cg_depth
+        out["x1"] = (f"the cost row's basis, at the X1 study's factors {', '.join(f'{f:g}' for f in factors)} "
+                     f"(design/studies/x1.py). The luggage's CG depth {d[0]:g}-{d[1]:g} m (montecarlo.cg_depth, "
+                     f"nominal physical.luggage_cg_depth) gives X1 x{lo:.2f}-{hi:.2f} of its nominal at the grid's "
+                     "levels: " + ("inside the factors tried, which so cover (and exceed) the X1 the product meets."
+                                   if min(factors) <= lo and hi <= max(factors) else
+                                   "beyond the factors tried: the study does not cover the X1 the product meets."))
+    if r.coupled is not None:
+        tol = r.coupled.settings["ise_tolerance"]
+        out["coupled"] = (f"the coupled study's tolerance (comparison.ise_tolerance = {tol:g}: within it, the same "
+                          "run), two-sided: the schedule was designed on the one-axis run, so a coupled ISE below the "
+                          "band fails as one above it does: either way the one-axis plant the design optimised on does "
+                          "not describe the gimbal (doing better there is luck, not design).")
+        out["coupled-boxes"] = (f"the tolerance {tol:g} and two-sided, as the Table 2 row; over the boxes, the Monte "
+                                f"Carlo's P95 convention: 1 box in {1 / (1 - so.COUPLED_ISE_SHARE):.0f} may lie "
+                                "outside a P95 figure.")
+    return out
+
+
+def _basis_page(out: Pdf, r: AxisInputs, rows) -> None:
+    """The basis of every limit on the sign-off page, numbered as its 'basis' column."""
+    from ..studies.signoff import bases
+
+    text = limit_bases(r)
+    fig = plt.figure(figsize=A4)
+    fig.text(0.06, 0.965, f"Sign-off: the basis of each limit, {r.cfg.axis} axis", fontsize=13, weight="bold",
+             va="top")
+    para(fig, 0.06, 0.94, "Numbered as the sign-off page's 'basis' column. requirement: what the product must do; "
+         "derived: computed from a requirement or from the configuration; assumption: ours, with its reason.",
+         size=7.5, width=130)
+    y = 0.91
+    for k, key in enumerate(bases(rows), 1):
+        lines = textwrap.wrap(text[key], 122, break_on_hyphens=False)
+        fig.text(0.05, y, f"[{k}]", fontsize=7.5, weight="bold", va="top")
+        fig.text(0.09, y, "\n".join(lines), fontsize=7.5, va="top")
+        y -= 0.0122 * len(lines) + 0.006
     out.save(fig)
