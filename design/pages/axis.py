@@ -249,7 +249,8 @@ def _bound_text(r: AxisInputs) -> str:
     hits = [set(filter(None, str(s).split(";"))) for s in r.points.get("at_bound", pd.Series(dtype=str))]
     floor = floors(r.cfg)
     return ", ".join([f"of the search {sum(bool(h - set(floor)) for h in hits)}"]
-                     + [f"{k.split('_')[0]} at its floor {v:g} {sum(k in h for h in hits)}" for k, v in floor.items()])
+                     + [f"{k.split('_')[0]} at its floor {v:g} {sum(k in h for h in hits)}" for k, v in floor.items()
+                        if any(k in h for h in hits)])
 
 
 def _cover_lines(r: AxisInputs) -> list[str]:
