@@ -115,26 +115,33 @@ def test_axis_report_is_byte_identical_when_rebuilt(small, tmp_path):
     assert b"CreationDate" not in again.read_bytes()
 
 
-def test_reproduction_report(tmp_path):
+def _reproduction_inputs(adaptive_deg: float = 1.893, nss_x3: float = 17.164):
+    """Table 1 with its series, a one-case Table 2 and the case's log: small stand-ins for the studies."""
     t = np.linspace(0, 10, 50)
     series = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "platform": 0.2 + 0 * t, "torque": 0.39 + 0 * t,
                            **{f"{f}_x{k}": t * 0 + k for f in ("plain", "nss") for k in (1, 2, 3)}})
     t1 = {"time_s": 220.0, "x_empty": [-44.333, 0.0, 98.039], "x_loaded": [-65.156, -6.678, 17.007],
           "plain": {"x": [-44.333, -33.351, 84.945], "error_pct": [31.959, 399.428, 399.479], "rmse": 6e-15},
-          "nss": {"x": [-64.552, -6.74, 17.164], "error_pct": [0.928, 0.925, 0.925], "rmse": 9e-14}}
+          "nss": {"x": [-64.552, -6.74, nss_x3], "error_pct": [0.928, 0.925, 0.925], "rmse": 9e-14}}
     log = pd.DataFrame({"time": t, "theta": 0.01 * np.sin(t), "theta_dot": 0.01 * np.cos(t), "platform": 0.3 + 0 * t,
                         "theta_ddot": np.cos(t), "theta_ddot_model": np.cos(t), "kp": 4 + 0 * t, "ki": 5 + 0 * t,
                         "kd": 1 + 0 * t, "torque": 0.1 + 0 * t, "x1_est": -20 + 0 * t, "x2_est": 0 * t,
                             "x3_est": 7 + 0 * t})
     rows = [{"axis": "pitch", "case": "5kg", "controller": c, "overshoot_deg": v, "settling_s": s, "ise": 8.7e-4,
              "left_band": True, "settled": ok, "x3_error_end_of_loading": 0.034, "x3_error_end": 0.002}
-            for c, v, s, ok in (("adaptive", 1.893, 1.14, True), ("fixed", 4.671, 4.999, False))]
+            for c, v, s, ok in (("adaptive", adaptive_deg, 1.14, True), ("fixed", 4.671, 4.999, False))]
     t2 = Table2Result(rows, [{"axis": "pitch", "case": "5kg", "ise_adaptive_over_oracle": 1.04}],
                       {"pitch": {"ramp_s": 1.0, "hold_s": 1.0, "settle_before_s": 5.0, "band": "5 % of the tilt",
-                                 "settling": "from the start of each motion"}}, dict(TABLE2_ENVELOPE), {})
+                                 "settling": "from the start of each motion"}}, dict(TABLE2_ENVELOPE),
+                      {"pitch": {"5kg": {"overshoot_deg": 1.77, "settling_s": 2.19}}})
+    return t1, series, t2, log
+
+
+def test_reproduction_report(tmp_path):
+    t1, series, t2, log = _reproduction_inputs()
     path = tmp_path / "reproduction.pdf"
     pages = reproduction_report(path, t1, series, t2, {"pitch": {"5kg": log}})
-    assert pages == len(PdfReader(str(path)).pages) == 4  # Figure 3, Table 1, one case, Table 2
+    assert pages == len(PdfReader(str(path)).pages) == 5  # summary, Figure 3, Table 1, one case, Table 2
     text = _text(path)
     for number in ("-33.351", "399.427", "31.959", "-6.740", "0.928", "1.89", "4.67", "1.14"):
         assert number in text, number
@@ -142,6 +149,41 @@ def test_reproduction_report(tmp_path):
     flat = " ".join(text.split())  # the case page's caption: its Table 2 row and the models' fit, stated
     assert "Table 2: overshoot 1.89 deg, settling 1.14 s" in flat and "off by 3.4 % at the end of the loading" in flat
     assert "rad/s^2 RMS" in flat
+
+
+def test_reproduction_summary_page(tmp_path):
+    """Page 1: the title, every reproduced figure beside the paper's with its verdict, the plant's
+    anchoring stated with the measured figures and Table 1's box against the roll grid."""
+    from design.config import load_axis
+
+    t1, series, t2, log = _reproduction_inputs()
+    path = tmp_path / "reproduction.pdf"
+    reproduction_report(path, t1, series, t2, {"pitch": {"5kg": log}})
+    first = " ".join(PdfReader(str(path)).pages[0].extract_text().split())
+    assert "Reproduction of Sim & Jin (2022)" in first and "Summary: reproduced against the paper's figures" in first
+    assert "-64.552 / -6.740 / 17.164" in first  # ours and the paper's NSS estimate, reproduced
+    assert "1.89 / 1.14" in first and "1.77 / 2.19" in first  # pitch 5kg: ours beside the paper's measurement
+    assert "inside the envelope, as the paper's" in first
+    assert "4.67 deg (5kg)" in first and "OUTSIDE in 1 of 1 cases" in first  # the fixed PID on this plant
+    assert "Not anchored to hardware" in first
+    low = min(load_axis("roll").grid.x3)
+    assert f"X3 = 17.0 1/(kg m^2): OUTSIDE roll's design grid (X3 {low:.2f}" in first
+    assert "NOT reproduced" not in first
+
+
+def test_reproduction_summary_verdicts_follow_the_data():
+    """The verdicts are computed: an estimate 1 % off the paper's is not reproduced, an overshoot past the
+    envelope is outside it."""
+    from design.pages.reproduction import anchoring, summary_rows
+
+    t1, _, t2, _ = _reproduction_inputs()
+    verdicts = {r[0]: r[3] for r in summary_rows(t1, t2, anchoring(t1, t2))}
+    assert verdicts["Table 1: X_est NSS, X1 / X2 / X3"] == "reproduced"
+    assert verdicts["Table 2 pitch 5kg (deg / s)"] == "inside the envelope, as the paper's"
+    t1, _, t2, _ = _reproduction_inputs(adaptive_deg=2.5, nss_x3=17.164 * 1.01)
+    verdicts = {r[0]: r[3] for r in summary_rows(t1, t2, anchoring(t1, t2))}
+    assert verdicts["Table 1: X_est NSS, X1 / X2 / X3"].startswith("NOT reproduced (1 % off")
+    assert verdicts["Table 2 pitch 5kg (deg / s)"] == "OUTSIDE the envelope"
 
 
 def test_configuration_pages_keep_a_key_with_its_comment_block():

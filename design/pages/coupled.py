@@ -53,17 +53,18 @@ def _comparison_page(out, r: CoupledResult) -> None:
              "assumptions, design/axes/coupled.toml), so they can differ from Table 2 of the axis reports in the "
              "last digit.")
     fig.text(0.06, 0.945, textwrap.fill(intro, 115), fontsize=8, va="top")
-    gs = fig.add_gridspec(3, 1, height_ratios=[3.0, 1.7, 1.6], left=0.06, right=0.97, top=0.83,
-                          bottom=0.06, hspace=0.3)
+    gs = fig.add_gridspec(3, 1, height_ratios=[3.0, 1.7, 2.2], left=0.06, right=0.97, top=0.83,
+                          bottom=0.17, hspace=0.38)
     rows = [[t["case"], t["axis"], t["sensors"], f"{t['one_axis']['overshoot_deg']:.2f}",
              f"{t['coupled']['overshoot_deg']:.2f}", settling_text(t["one_axis"]), settling_text(t["coupled"]),
              f"{t['one_axis']['ise']:.3e}", f"{t['coupled']['ise']:.3e}", f"{t['ise_ratio']:.3f}",
-             "yes" if t["inside"] else "NO", f"{100 * t['one_axis']['x3_error_end']:+.1f}",
-             f"{100 * t['coupled']['x3_error_end']:+.1f}"] for t in r.table2]
+             "yes" if t["inside"] else "NO", f"{100 * abs(t['one_axis']['x3_error_end']):.1f}",
+             f"{100 * abs(t['coupled']['x3_error_end']):.1f}"] for t in r.table2]
     _table(fig.add_subplot(gs[0]), ["case", "axis", "sensors", "overshoot\n1-ax (deg)", "overshoot\ncpl (deg)",
                                  "settling\n1-ax (s)", "settling\ncpl (s)", "ISE 1-ax\n(rad^2 s)", "ISE cpl\n(rad^2 s)",
-                                 "ISE ratio\n(-)", "inside\nenvelope", "X3 error\n1-ax (%)", "X3 error\ncpl (%)"],
-           rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant; X3 error: the estimate's at the end")
+                                 "ISE ratio\ncpl/1-ax (-)", "cpl inside\nenvelope", "|X3 error|\n1-ax (%)",
+                                 "|X3 error|\ncpl (%)"],
+           rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant; |X3 error|: the estimate's at the end")
     dec = [[d["case"], d["axis"], f"{100 * (d['ise_ratio'] - 1):+.1f}"] + [f"{100 * d['parts'][k]:+.1f}" for k in PARTS]
            + [f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
     _table(fig.add_subplot(gs[1]), ["case", "axis", "excess\n(%)"] + [f"{k}\n(%)" for k in PARTS]
@@ -73,34 +74,76 @@ def _comparison_page(out, r: CoupledResult) -> None:
     ax = fig.add_subplot(gs[2])
     mc = r.montecarlo
     if mc:
-        mrows = [[k.split("/")[0], k.split("/")[1], f"{100 * s['inside_one_axis']:.1f}",
-                  f"{100 * s['inside_coupled']:.1f}",
-                  f"{s['overshoot_p95_one_axis_deg']:.2f}", f"{s['overshoot_p95_coupled_deg']:.2f}",
-                  f"{s['ise_ratio_median']:.3f}", f"{s['ise_ratio_p95']:.3f}",
-                  f"{100 * s['x3_error_end_p95_one_axis']:.1f}", f"{100 * s['x3_error_end_p95_coupled']:.1f}",
-                  _pct_or_dash(s.get("x3_error_end_p95_coupled_one_axis_estimator"))]
-                 for k, s in mc["summary"].items() if not k.endswith("/both")]
-        _table(ax, ["sensors", "axis", "inside\n1-ax (%)", "inside\ncpl (%)", "P95 overshoot\n1-ax (deg)",
+        _table(ax, ["sensors", "axis", "boxes", "inside\n1-ax (%)", "inside\ncpl (%)", "P95 overshoot\n1-ax (deg)",
                     "P95 overshoot\ncpl (deg)", "ISE ratio\nmedian (-)", "ISE ratio\nP95 (-)",
-                        "P95 |X3 error|\n1-ax (%)",
-                    "P95 |X3 error|\ncpl (%)", "cpl, one-axis\nestimators (%)"], mrows,
-               f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants",
-               widths=[0.07, 0.06, 0.08, 0.08, 0.11, 0.11, 0.09, 0.09, 0.1, 0.1, 0.11])
-        ax.text(0, -0.02, textwrap.fill(
-            f"All {mc['runs']} boxes are counted: the one-axis Monte Carlo's draws, run as drawn. Of them "
-            f"{mc['non_physical']} are no real rigid body on the coupled model (a central moment of the drawn "
-            "inertia below 0)"
-            + (f", {mc['luggage_not_realizable']} no rigid parcel on the empty box" if "luggage_not_realizable" in mc
-               else "")
-            + (f", {mc['height_cut']} had the luggage's height spread cut to keep the inner body real" if "height_cut"
-               in mc else "")
-            + ". Inside: within the envelope (overshoot and settling); the ISE tolerance is judged in the excess "
-            "table above.", 150),
-            fontsize=7, va="top", transform=ax.transAxes)
+                    "P95 |X3 err.|\n1-ax (%)", "P95 |X3 err.|\ncpl (%)", "cpl, 1-ax\nestimators (%)"],
+               _mc_rows(mc, env),
+               f"Monte Carlo: {mc['runs']} random boxes, the same luggage and noise on both plants; "
+               f"{mc['runs'] - mc['non_physical']} of them real rigid bodies",
+               widths=[0.06, 0.055, 0.075, 0.075, 0.075, 0.1, 0.1, 0.08, 0.075, 0.1, 0.1, 0.105])
     else:
         ax.axis("off")
         ax.set_title("Monte Carlo: not run", loc="left", fontsize=8)
+    fig.text(0.04, 0.125, textwrap.fill(_columns_note(r), 165), fontsize=7, va="top")
     out.save(fig)
+
+
+def _mc_rows(mc: dict, env: dict) -> list[list[str]]:
+    """Per sensors and axis two rows: over the boxes that are real rigid bodies (computed from the per-box
+    figures) and over every box drawn (the study's summary)."""
+    import numpy as np
+
+    rigid = np.asarray(mc["bodies"]["physical"], bool)
+    out = []
+    for key, s in mc["summary"].items():
+        if key.endswith("/both"):
+            continue
+        sensors, axis = key.split("/")
+        runs = mc["per_run"].get(key)
+        if runs is not None:
+            one, cpl = ({k: np.asarray(v, float)[rigid] for k, v in runs[side].items()}
+                        for side in ("one_axis", "coupled"))
+            inside = lambda d: 100 * np.mean((d["overshoot_deg"] <= env["overshoot_deg"])  # noqa: E731
+                                             & (d["settling_s"] <= env["settling_s"]))
+            ratio = cpl["ise"] / one["ise"]
+            p95 = lambda v: float(np.percentile(v, 95))  # noqa: E731
+            out.append([sensors, axis, f"rigid {int(rigid.sum())}", f"{inside(one):.1f}", f"{inside(cpl):.1f}",
+                        f"{p95(one['overshoot_deg']):.2f}", f"{p95(cpl['overshoot_deg']):.2f}",
+                        f"{np.median(ratio):.3f}", f"{p95(ratio):.3f}", f"{100 * p95(np.abs(one['x3_error_end'])):.1f}",
+                        f"{100 * p95(np.abs(cpl['x3_error_end'])):.1f}", "-"])
+        out.append([sensors, axis, f"all {mc['runs']}", f"{100 * s['inside_one_axis']:.1f}",
+                    f"{100 * s['inside_coupled']:.1f}", f"{s['overshoot_p95_one_axis_deg']:.2f}",
+                    f"{s['overshoot_p95_coupled_deg']:.2f}", f"{s['ise_ratio_median']:.3f}",
+                    f"{s['ise_ratio_p95']:.3f}",
+                    f"{100 * s['x3_error_end_p95_one_axis']:.1f}", f"{100 * s['x3_error_end_p95_coupled']:.1f}",
+                    _pct_or_dash(s.get("x3_error_end_p95_coupled_one_axis_estimator"))])
+    return out
+
+
+def _columns_note(r: CoupledResult) -> str:
+    """Every column of the page's tables, and which Monte Carlo boxes the rows count."""
+    env, mc = r.settings["envelope"], r.montecarlo
+    text = ("Columns: overshoot: the box's largest tilt past the platform's motion (deg); settling: to the last exit "
+            "from the band ('none': never left it); ISE: the integral of the tilt squared; ISE ratio: coupled / "
+            f"one-axis ISE of the same box and case; inside (envelope): overshoot <= {env['overshoot_deg']:g} deg and "
+            f"settling <= {env['settling_s']:g} s (cpl inside: on the coupled plant; the Monte Carlo's: share of the "
+            "boxes); |X3 error|: |X3 estimate / X3 - 1| at the end of the run, always absolute; P95: the 95th "
+            "percentile over the boxes; excess: ISE ratio - 1, split into the parts named (one effect removed at a "
+            "time); cpl, one-axis estimators: P95 |X3 error| on the coupled plant with each axis's one-axis "
+            "estimator in place of the pair's.")
+    if mc:
+        text += (f" Boxes: 'rigid': the {mc['runs'] - mc['non_physical']} draws that are a real rigid body on the "
+                 "coupled model; 'all': every draw of the one-axis Monte Carlo, run as drawn, the "
+                 f"{mc['non_physical']} that are no real rigid body (a central moment of the drawn inertia below 0; "
+                 "their mass matrices still positive definite) included: figures over them are no real gimbal's"
+                 + (f"; {mc['luggage_not_realizable']} of all are no rigid parcel on the empty box (the luggage is no "
+                    "one rigid piece on it), kept in the rigid rows where the loaded body is real"
+                    if "luggage_not_realizable" in mc else "")
+                 + (f"; {mc['height_cut']} had the luggage's height spread cut to keep the inner body real" if
+                    "height_cut" in mc else "")
+                 + ". '-': not computed per box (the study keeps that figure over all boxes only). The ISE tolerance "
+                 "is judged in the excess table above.")
+    return text
 
 
 def _pct_or_dash(v) -> str:

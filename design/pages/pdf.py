@@ -133,3 +133,26 @@ def xy_labels(ax) -> None:
 
 def pid_text() -> str:
     return " / ".join(f"{g:g}" for g in PAPER_FIXED_PID)
+
+
+def plain_log_ticks(ax, which: str = "y", subs=(1.0,)) -> None:
+    """Log-scale tick labels as plain numbers (0.1, 1, 10), not 10 with a superscript: the
+    superscript is drawn at 70 % of the tick size, below the pages' smallest font. ``subs``: the
+    ticks in each decade (1, 2, 5: three per decade, for a short range)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    for axis in ([ax.xaxis] if which in ("x", "both") else []) + ([ax.yaxis] if which in ("y", "both") else []):
+        axis.set_major_locator(LogLocator(subs=subs))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(NullFormatter())
+
+
+MIN_FONT_PT = 7.0
+"""The smallest font a review page uses (pt)."""
+
+
+def table_bottom(fig, t) -> float:
+    """The lower edge of table ``t`` (from :func:`table`) in figure coordinates, as drawn: where the text
+    under a table of any length goes."""
+    box = t.get_window_extent(fig.canvas.get_renderer())
+    return float(fig.transFigure.inverted().transform((0.0, box.y0))[1])

@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 
 from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
 from ..runtime.contract import AXES  # noqa: E402
-from .pdf import pad, xy_labels  # noqa: E402
+from .pdf import MIN_FONT_PT, pad, plain_log_ticks, xy_labels  # noqa: E402
 
 __all__ = ["table2_overshoot", "montecarlo_distributions", "validation_maps", "coupled_response"]
 
@@ -38,7 +38,7 @@ def table2_overshoot(result, axis: str, ax=None):
     ax.axhline(result.envelope["overshoot_deg"], color="r", ls=":", label="envelope")
     ax.set_xticks(np.arange(len(cases)) + 0.4 - width / 2, cases)
     ax.set(ylabel="overshoot (deg)", title=f"Table 2, {axis}")
-    ax.legend(fontsize=6.5)
+    ax.legend(fontsize=MIN_FONT_PT)
     return ax
 
 
@@ -61,7 +61,7 @@ def montecarlo_distributions(mc, axes=None):
         ax.hist(true["overshoot_deg"], bins, histtype="step", color="k", label="true X given")
         ax.axvline(env["overshoot_deg"], color="r", ls=":")
         ax.set(xlabel="overshoot (deg)", ylabel="boxes", title=f"Table 2 test, {sensors} sensors")
-        ax.legend(loc="upper left", fontsize=6.5)
+        ax.legend(loc="upper left", fontsize=MIN_FONT_PT)
         ax = axes[1, col]
         ax.hist(run["settling_s"], np.linspace(0, env["settling_s"], 41), alpha=0.7)
         ax.axvline(env["settling_s"], color="r", ls=":")
@@ -71,9 +71,10 @@ def montecarlo_distributions(mc, axes=None):
                             ("end", "end of the run")):
             ax.hist(100 * np.abs(run[f"x3_error_{name}"]), x3_bins, histtype="step", label=label)
         ax.set_yscale("log")  # the few boxes of the tail stay visible
+        plain_log_ticks(ax)  # 1, 10, 100 at the tick size (a superscript would be 70 % of it)
         ax.set(xlabel="|X3 estimate / X3 - 1| (%)", ylabel="boxes (log scale)",
                title=f"X3 estimate error, {sensors} sensors")
-        ax.legend(loc="upper right", fontsize=6.5)
+        ax.legend(loc="upper right", fontsize=MIN_FONT_PT)
     return axes
 
 
@@ -127,5 +128,5 @@ def coupled_response(result, axes=None):
         ax.set_title(f"{result.series['case']}, {a}, during the platform's motion (exact sensors)", loc="left",
                      fontsize=8)
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=6)
+        ax.legend(loc="upper right", fontsize=MIN_FONT_PT)
     return axes
