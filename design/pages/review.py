@@ -101,7 +101,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
         jobs.append(delayed(_render)("axis", cfg, files.report(cfg.axis), surfaces, validations[cfg.axis], x1,
                                      mc.axes.get(cfg.axis) if mc else None, t2, coupled))
     if reproduction:
-        jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled))
+        jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled, surfaces))
         overview_figure(files.overview, GainSchedule.load(files.surface("pitch")),
                         pd.read_csv(files.points("pitch"), keep_default_na=False), logs.get("pitch", {}))
     written, t0 = [], time.perf_counter()
