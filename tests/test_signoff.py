@@ -19,6 +19,8 @@ from design.studies.montecarlo import MonteCarloResult
 from design.studies.signoff import bases, criteria, level_margins, scored
 
 ROOT = Path(__file__).resolve().parents[1]
+MARGIN_BASES = ("margins", "delay")
+"""The bases of the margin rows, whose grid (design or validation) depends on the inputs."""
 
 
 def _inputs(axis):
@@ -66,13 +68,14 @@ def _heights(page) -> dict:
 def _check_rows(axis, page, numbered=True):
     """Every criterion computable from the committed outputs is on ``page`` with its value, verdict (pass,
     FAIL or stated) and, with ``numbered`` (the page shows exactly these rows), its basis's number; the verdict
-    box up top names every failing one."""
+    box up top names every failing one. Without ``numbered`` (a full report) the margin rows are left out: there
+    they are the validation grid's, here the design grid's."""
     cfg, doc, schedule, points, mc = _inputs(axis)
     assert f"Sign-off: {axis} axis gains" in page
     lines = page.splitlines()
     rows = criteria(cfg, doc, schedule, points, None, None, mc, coupled=_coupled())
     number = {key: k for k, key in enumerate(bases(rows), 1)}
-    for c in rows:
+    for c in (c for c in rows if numbered or c.basis not in MARGIN_BASES):
         row = next((line for line in lines if line.startswith(c.name)), None)
         assert row is not None, c.name
         assert c.result == ("stated" if c.stated else "pass" if c.ok else "FAIL")
@@ -141,12 +144,13 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis, tmp_path):
     page = PdfReader(str(ROOT / "reports" / f"{axis}.pdf")).pages[0].extract_text()
     cfg, doc, schedule, points, mc = _inputs(axis)
     missing = [c.name for c in criteria(cfg, doc, schedule, points, None, None, mc, coupled=_coupled())
-               if c.name not in page]
+               if c.name not in page and c.basis not in MARGIN_BASES]
     if missing:
         pytest.skip(f"reports/{axis}.pdf predates the sign-off page's rows ({missing[0]!r}, ...): make reports")
     _check_rows(axis, page, numbered=False)
     lines = page.splitlines()
     for name in ("Ms of the schedule over the validation grid (891 points), max",
+                 "phase margin over the validation grid (891 points), smallest |PM|, min",
                  "Table 2 (exact sensors): ISE adaptive / oracle, max",
                  "X1 off by +-50 % (CG depth: x"):
         assert any(line.startswith(name) for line in lines), name
