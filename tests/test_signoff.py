@@ -124,8 +124,8 @@ def test_signoff_page_states_the_verdict_and_the_service_criteria(axis, tmp_path
     for sensors in ("exact", "noisy"):
         for name in (f"luggage change ({sensors}): overshoot, max",
                      f"stairs ({sensors}): X3 error at the end of the motion, P95",
-                     f"stairs ({sensors}): boxes reaching the torque limit (saturation), share",
-                     f"load-change ({sensors}): boxes reaching the torque limit (saturation), share",
+                     f"stairs ({sensors}): boxes reaching the torque limit, share",
+                     f"load-change ({sensors}): boxes reaching the torque limit, share",
                      f"coupled 2-DOF, MC ({sensors}): ISE coupled / one-axis in 0.90-1.10, boxes"):
             assert name in names, name
     mc = _inputs(axis)[4].summary

@@ -129,7 +129,7 @@ def _signoff_page(out: Pdf, r: AxisInputs) -> list:
     bottom, number = 0.085, {key: k for k, key in enumerate(bases(rows), 1)}
     t = table(fig.add_axes([0.04, bottom, 0.92, y - bottom]), ["criterion", "limit", "measured", "result", "basis"],
               [[c.name, c.limit, c.value, c.result, f"[{number[c.basis]}]"] for c in rows],
-              size=6.5 if len(rows) > 32 else 7, widths=[0.53, 0.155, 0.215, 0.055, 0.045],
+              size=7, widths=[0.53, 0.155, 0.215, 0.055, 0.045],
               row_scale=min(1.25, 46 / len(rows)))
     mark_rows(t, [k for k, c in enumerate(rows) if not c.ok and not c.stated], 5)
     for k in (k for k, c in enumerate(rows) if c.stated):

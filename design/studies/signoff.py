@@ -303,10 +303,9 @@ def _margin_criteria(cfg: AxisConfig, schedule: GainSchedule, validation, points
     out: list[Criterion] = []
     table = validation.to_frame() if validation is not None else None
     pts, kind = (table, "validation") if table is not None and "x1" in table else (points, "design")
-    where = f"the {kind} grid ({len(pts)} points)"
-    m, delay = domain_margins(cfg, schedule, pts), max(cfg.uncertainty.loop_delay)
+    m, delay, where = domain_margins(cfg, schedule, pts), max(cfg.uncertainty.loop_delay), f"the {kind} grid"
     for col, name, limit, scale, unit in (
-            ("phase_margin_deg", f"phase margin over {where}, smallest |PM|, min",
+            ("phase_margin_deg", f"phase margin over {where} ({len(pts)} points), smallest |PM|, min",
              Limit(">=", PHASE_MARGIN_DEG, " deg", basis="margins"), 1.0, "deg"),
             ("gain_margin_db", "gain margin there, min", Limit(">=", GAIN_MARGIN_DB, " dB", basis="margins"), 1.0,
              "dB"),
@@ -356,8 +355,8 @@ def _montecarlo_criteria(cfg: AxisConfig, schedule: GainSchedule, montecarlo: di
     for key, when in (("x3_error_end_p95", "end of the run"), ("x3_error_end_of_loading_p95", "end of loading")):
         error = s["table2/noisy"][key]
         ms, _, _, more = robust_ms(cfg, schedule, error)
-        _row(out, f"Ms on the true plant, X2 and X3 off by +-{100 * error:.1f} % (noisy P95, {when}), max", service,
-             ms, f"{ms:.3f} (+{more:.3f} over the right X)")
+        _row(out, f"Ms on the true plant, X2 and X3 off by +-{100 * error:.1f} % (noisy P95, {when})", service,
+             ms, f"{ms:.3f} (+{more:.3f} over right X)")
     return out
 
 
@@ -367,9 +366,10 @@ def _robust_criteria(cfg: AxisConfig, table: pd.DataFrame, out: list[Criterion])
     _row(out, f"Ms at the 16 loop corners over the validation grid ({len(table)} points), max",
          Limit("<=", service, text=f"<= {service:g} (design {corner:g})", basis="corner"), ms,
          f"{ms:.3f} ({ms / corner:.4f} x {corner:g})")
-    dm = DiskMargin.of(alpha)
+    dm, at = DiskMargin.of(alpha), DiskMargin.of(DISK_MARGIN_LIMIT)
     _row(out, "disk margin alpha there (balanced), min",
-         Limit(">=", DISK_MARGIN_LIMIT, text=f">= {DISK_MARGIN_LIMIT:g} (4.4 dB, 28 deg)", basis="disk"),
+         Limit(">=", DISK_MARGIN_LIMIT, text=f">= {DISK_MARGIN_LIMIT:g} ({at.gain_db:.1f} dB, {at.phase_deg:.0f} deg)",
+               basis="disk"),
          alpha, f"{alpha:.3f} ({dm.gain_db:.1f} dB, {dm.phase_deg:.0f} deg)")
     return out
 
@@ -381,7 +381,7 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         if f"uncertain/{sensors}" not in s:
             continue
         u = s[f"uncertain/{sensors}"]
-        _row(out, f"uncertainty MC ({montecarlo.runs} boxes, {sensors}, ramp >= limit): inside, of the boxes carried",
+        _row(out, f"uncertainty MC ({montecarlo.runs} boxes, {sensors}, ramp >= limit): inside, boxes carried",
              INSIDE, u["inside_envelope"], f"{_pc(u['inside_envelope'])} (true X {_pc(u['inside_envelope_true_x'])})")
     if "uncertain/exact" in s:
         u, v = s["uncertain/exact"], s.get("uncertain/noisy", s["uncertain/exact"])
@@ -401,7 +401,7 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
                  _deg(lc["overshoot_max_deg"]))
         for scenario, (key, what, limit, digits) in itertools.product(("stairs", "load-change"), (
                 ("torque_limit_share_max", "samples at the torque limit, max", _share(TORQUE_LIMIT_SHARE, "torque"), 2),
-                ("boxes_at_torque_limit", "boxes reaching the torque limit (saturation), share",
+                ("boxes_at_torque_limit", "boxes reaching the torque limit, share",
                  _share(SATURATED_BOXES_SHARE, "p95"), 1))):
             if key in s[f"{scenario}/{sensors}"]:
                 v = s[f"{scenario}/{sensors}"][key]
@@ -412,7 +412,7 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         _row(out, f"motion limit at {lc['boxes']} random boxes: inside at every case (1024)", INSIDE,
              sm["inside_share"], _pc(sm["inside_share"], 0))
         faster, own = sm["faster_outside_share"], sm.get("faster_outside_share_own_depth")
-        _row(out, "motion limit 10 % faster: outside at some case (any luggage depth; own depth)",
+        _row(out, "motion limit 10 % faster: outside at some case (any CG depth; own depth)",
              Limit(">", FASTER_OUTSIDE_SHARE, text=f"> {100 * FASTER_OUTSIDE_SHARE:.0f} %", basis="faster"),
              -1.0 if faster is None else faster,
              "-" if faster is None else f"{100 * faster:.0f} % ({100 * (own or 0):.0f} %)")
