@@ -286,21 +286,32 @@ def test_x1_row_states_the_range_the_cg_depth_implies():
 
 
 def test_loading_sag_row_reads_the_table2_cases_loading():
-    """The luggage's sag while it is loaded (Table 2's cases before the platform moves) is held to the
-    envelope's overshoot, the worst case named."""
+    """The luggage's sag while it is loaded (a Table 2 case before the platform moves) is what a run of
+    the loading alone gives, and its row holds the worst of the cases to the envelope's overshoot."""
+    import numpy as np
+
     from design.fit.paper import TABLE2_ENVELOPE
+    from design.runtime.controller import AdaptiveController
     from design.studies.signoff import _table2_criteria, loading_sag
-    from design.studies.table2 import Table2Result
+    from design.studies.simulate import EXACT, PlantSetup, simulate
+    from design.studies.table2 import Table2Result, run_case
 
     cfg, _, schedule, _, _ = _inputs("pitch")
-    sag = loading_sag(cfg, schedule)
-    assert {(case.name, s) for case in cfg.cases for s in ("exact", "noisy")} == {(c, s) for c, s, _ in sag}
-    case, sensors, worst = max(sag, key=lambda s: s[2])
-    rows = [{"axis": "pitch", "controller": "adaptive", "overshoot_deg": 1.0, "settling_s": 1.0, "settled": True}]
+    case, profile, dt = cfg.cases[1], cfg.experiment_profile(), cfg.controller.sample_time
+    row, _ = run_case(cfg, case, "adaptive", sensors=EXACT)   # (noisy sensors draw their noise for the run's length)
+    alone = simulate(PlantSetup.from_config(cfg, case.x), AdaptiveController(schedule, dt), profile, profile.start,
+                     dt, sensors=EXACT)
+    theta = alone["theta"].to_numpy()[alone["time"].to_numpy() < profile.start]
+    assert row["sag_deg"] == pytest.approx(np.degrees(np.abs(theta).max()), rel=1e-12)
+    assert row["sag_deg"] > 0.5  # the offset case's luggage tilts the box while the integrator fills
+    rows = [{"axis": "pitch", "case": c, "controller": "adaptive", "sensors": s, "overshoot_deg": 1.0,
+             "settling_s": 1.0, "settled": True, "sag_deg": v}
+            for c, s, v in (("empty", "exact", 0.1), (case.name, "noisy", row["sag_deg"]), ("5kg", "exact", 0.3))]
     t2 = Table2Result(rows, [{"axis": "pitch", "ise_adaptive_over_oracle": 1.0}], {}, dict(TABLE2_ENVELOPE), {})
-    row = next(c for c in _table2_criteria(cfg, schedule, t2) if "luggage sag while loaded" in c.name)
-    assert row.value == f"{worst:.2f} deg ({case}, {sensors})" and row.ok == (worst <= TABLE2_ENVELOPE["overshoot_deg"])
-    assert worst > 0.5  # the offset case's luggage tilts the box while the integrator fills
+    assert loading_sag(cfg, t2)[1] == (case.name, "noisy", row["sag_deg"])
+    crit = next(c for c in _table2_criteria(cfg, schedule, t2) if "luggage sag while loaded" in c.name)
+    assert crit.value == f"{row['sag_deg']:.2f} deg ({case.name}, noisy)"
+    assert crit.ok == (row["sag_deg"] <= TABLE2_ENVELOPE["overshoot_deg"])
 
 
 def test_every_limit_has_its_basis_on_the_basis_page(tmp_path):

@@ -5,9 +5,7 @@ pass). The report prints :func:`criteria` on its first page; the tests read them
 
 from __future__ import annotations
 
-import hashlib
 import itertools
-import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +30,6 @@ point optimum (%). J's tilt part is an ISE, so 2 % of J is about 1 % of RMS tilt
 SETTLE_LIMIT_S = 2.0
 """Assumption: after a luggage change, the X3 estimate back within 5 % in at most this (s): the estimator's
 target (``estimator.memory``'s reason), inside the envelope's 2.45 s settling, the gains there before it."""
-_SAG: dict = {}  # loading_sag's results, by configuration and surfaces
 
 
 @dataclass(frozen=True)
@@ -113,24 +110,11 @@ def x1_range(cfg: AxisConfig) -> tuple[float, float]:
     return float(ratios.min()), float(ratios.max())
 
 
-def loading_sag(cfg: AxisConfig, schedule: GainSchedule) -> list[tuple[str, str, float]]:
+def loading_sag(cfg: AxisConfig, table2) -> list[tuple[str, str, float]]:
     """(case, sensors, largest |theta| in deg) of every Table 2 case, exact and noisy sensors, while its
-    luggage is loaded: Table 2's adaptive runs up to the platform's start (the box level, the estimator at
-    the empty box and the integrator empty at t = 0). Computed once per configuration and surfaces."""
-    from ..runtime.controller import AdaptiveController
-    from .simulate import EXACT, NOISY, PlantSetup, simulate
-
-    key = (cfg.digest(), hashlib.sha256(json.dumps(schedule.document, sort_keys=True).encode()).hexdigest())
-    if key not in _SAG:
-        profile, dt, out = cfg.experiment_profile(), cfg.controller.sample_time, []
-        for case in cfg.cases:
-            for sensors, which in ((EXACT, "exact"), (NOISY, "noisy")):
-                log = simulate(PlantSetup.from_config(cfg, case.x), AdaptiveController(schedule, dt), profile,
-                               profile.start, dt, sensors=sensors)
-                theta = log["theta"].to_numpy()[log["time"].to_numpy() < profile.start]
-                out.append((case.name, which, float(np.degrees(np.abs(theta).max()))))
-        _SAG[key] = out
-    return _SAG[key]
+    luggage is loaded: Table 2's adaptive runs before the platform's start (the box level, the estimator at
+    the empty box and the integrator empty at t = 0), their rows' ``sag_deg``."""
+    return [(r["case"], r.get("sensors", "exact"), r["sag_deg"]) for r in table2.select(cfg.axis, "adaptive")]
 
 
 @dataclass(frozen=True)
@@ -325,7 +309,7 @@ def _table2_criteria(cfg: AxisConfig, schedule: GainSchedule, table2) -> list[Cr
     _row(out, "Table 2, adaptive (exact and noisy sensors): overshoot, max", OVERSHOOT, ovs, _deg(ovs))
     _row(out, "Table 2, adaptive: settling, max", Limit("<=", TABLE2_ENVELOPE["settling_s"], " s", basis="envelope"),
          settle if settled else np.inf, f"{settle:.2f} s" if settled else "not settled")
-    case, sensors, sag = max(loading_sag(cfg, schedule), key=lambda s: s[2])
+    case, sensors, sag = max(loading_sag(cfg, table2), key=lambda s: s[2])
     _row(out, "Table 2 cases, adaptive: luggage sag while loaded, max",
          OVERSHOOT, sag, f"{_deg(sag)} ({case}, {sensors})")
     ise = max(q["ise_adaptive_over_oracle"] for q in table2.ise_ratio if q["axis"] == cfg.axis)
@@ -482,7 +466,7 @@ def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.Data
              sensitivity: pd.DataFrame | None = None, coupled=None) -> list[Criterion]:
     """Every release criterion of the axis its inputs allow (an input None: its rows left out; the margins over
     the validation grid, else the design grid): ``validation`` a ValidationResult, ``table2`` a Table2Result
-    (with it the cases' loading is simulated, :func:`loading_sag`), ``montecarlo`` this axis's AxisMonteCarlo,
+    (its adaptive rows' sag while loaded too, :func:`loading_sag`), ``montecarlo`` this axis's AxisMonteCarlo,
     ``sensitivity`` the X1 study (:func:`design.studies.x1.x1_sensitivity`), ``coupled`` a CoupledResult."""
     out = _grid_criteria(cfg, doc, schedule, points)
     if validation is not None:

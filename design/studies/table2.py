@@ -72,7 +72,8 @@ def estimation_errors(cfg: AxisConfig, log: pd.DataFrame, profile) -> dict:
 
 def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, oracle=None,
              **sim_options) -> tuple[dict, pd.DataFrame]:
-    """Simulate one case with one controller; (metrics row, time series)."""
+    """Simulate one case with one controller; (metrics row, time series). The row's ``sag_deg`` is the
+    largest |theta| before the platform starts: the box's sag while its luggage is loaded."""
     x_true = case.x
     profile = cfg.experiment_profile()
     ctrl = _controller(cfg, controller, surfaces, oracle)
@@ -86,7 +87,8 @@ def run_case(cfg: AxisConfig, case, controller: str, surfaces: Path = SURFACES, 
     ise = float(np.sum(th[after] ** 2) * cfg.controller.sample_time)
     row = {"axis": cfg.axis, "case": case.name, "controller": controller, "overshoot_deg": overshoot,
            "settling_s": settling, "left_band": left, "settled": settled, "ise": ise,
-           "max_torque": float(np.max(np.abs(log["torque"]))), "finite": bool(np.all(np.isfinite(log["command"])))}
+           "max_torque": float(np.max(np.abs(log["torque"]))), "finite": bool(np.all(np.isfinite(log["command"]))),
+           "sag_deg": float(np.degrees(np.max(np.abs(th[~after]))))}   # while the luggage is loaded, before the motion
     if controller.startswith("adaptive"):
         row.update(estimation_errors(cfg, log, profile))
     return row, log
