@@ -28,6 +28,7 @@ from .service import (
     validation_table_page,
     x1_page,
 )
+from .stairs import stairs_page
 from .surfaces import coefficient_pages, fit_page, paper_page, selection_page, slices_page, surface_page
 
 
@@ -58,6 +59,7 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validati
             table2_montecarlo_page(out, r)
         if montecarlo is not None:
             robustness_page(out, r)
+            stairs_page(out, r)
             if montecarlo.summary.get("uncertain/exact") is not None:
                 envelope_page(out, r)
         margins_page(out, r)
@@ -205,8 +207,9 @@ GLOSSARY = [
     ("NSS", "null-space refinement of the paper's estimator (eq. 9-15); least squares: eq. 8."),
     ("fixed PID", f"the paper's fixed gains Kp / Ki / Kd = {pid_text()}."),
     ("coupled 2-DOF gimbal", "both axes on one rigid-body model (reports/coupled.json): ISE coupled / one-axis "
-     "compares the same box and case on it and on the one-axis plant. 'no rigid parcel': a drawn box whose "
-     "inertia no real rigid body has on the empty box, left out."),
+     "compares the same box and case on it and on the one-axis plant. 'no real rigid body': a draw whose inertia "
+     "has a central moment below 0; 'no rigid parcel': a draw whose luggage (its inertia less the empty box's) is "
+     "none. Both are counted in every figure and their number stated; the 'rigid' rows leave out the first."),
     ("alpha'", "the motor shaft's rate (rad/s), the encoder's: the box against the robot; Dm alpha' the damping."),
     ("channels, theta_a-f", "the design scenario's closed loops, J sums their tilt ISE (int theta_x^2): a, b the "
      "platform tilting up and down, the box holding its luggage; c the luggage's offset arriving with the "
