@@ -87,7 +87,7 @@ def validation_maps(result, axes=None):
     v = result.to_frame()
     fig = axes[0].figure
     cost = v["cost_increase_pct"]
-    # negative costs (gains past the point's tighter Ms bound) and positive ones apart: white at 0
+    # negative costs (gains past one of the point's Ms bounds, nominal or corner) and positive ones apart: white at 0
     # (a few 1e-8 % below 0 are the solver's tolerance, not a bound: they stay on the one-sided scale)
     norm = (matplotlib.colors.TwoSlopeNorm(0.0, float(cost.min()), float(cost.max()))
             if cost.min() < -1e-3 and cost.max() > 0 else None)
@@ -106,7 +106,7 @@ def validation_maps(result, axes=None):
         ax.set_title(label)
     worst = result.worst(8)
     axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="k" if norm is not None else "r", ms=9)
-    tighter = "\nblue: below 0, where the gains break the point's tighter Ms bound" if norm is not None else ""
+    tighter = "\nblue: below 0, where the gains break one of the point's Ms bounds (nominal or corner)" if norm is not None else ""
     axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points" + tighter)
     return axes
 

@@ -181,25 +181,21 @@ def margin_maps_page(out: Pdf, r: AxisInputs) -> None:
 def _margin_maps(fig, axes, r: AxisInputs, top: float = 0.985) -> None:
     """Gain, phase and delay margins of the scheduled gains over the whole domain (the validation's denser
     grid where it was run, else the design grid), each map with its worst point named."""
-    from ..model.loop import margins
-    from ..studies.signoff import GAIN_MARGIN_DB, PHASE_MARGIN_DEG
+    from ..studies.signoff import GAIN_MARGIN_DB, PHASE_MARGIN_DEG, domain_margins
     from .pdf import pad, xy_labels
 
     if r.validation is not None and "x1" in r.validation.to_frame():
         pts, where = r.validation.to_frame(), f"the validation grid ({len(r.validation.to_frame())} points)"
     else:
         pts, where = r.points, f"the design grid ({len(r.points)} points)"
-    x1, x2, x3 = (pts[k].to_numpy(dtype=float) for k in ("x1", "x2", "x3"))
-    gains = r.schedule.gains_array(x2, x3)
-    m = [margins(*gains[:, k], x1[k], x3[k], r.cfg.loop_constants) for k in range(len(x2))]
-    gm = np.array([q.gain_margin_db for q in m])
-    pm = np.array([abs(q.phase_margin_deg) for q in m])
-    dm = 1e3 * np.array([q.delay_margin_s for q in m])
-    dt_ms = 1e3 * r.cfg.controller.sample_time
+    m = domain_margins(r.cfg, r.schedule, pts)   # what the sign-off's margin rows hold to their limits
+    x2, x3 = m["x2"].to_numpy(), m["x3"].to_numpy()
+    gm, pm, dm = m["gain_margin_db"].to_numpy(), m["phase_margin_deg"].to_numpy(), 1e3 * m["delay_margin_s"].to_numpy()
+    delay_ms = 1e3 * max(r.cfg.uncertainty.loop_delay)
     lines = []
     for ax, v, label, limit in ((axes[0], gm, "gain margin (dB)", f">= {GAIN_MARGIN_DB:g} dB"),
                                 (axes[1], pm, "phase margin (deg)", f">= {PHASE_MARGIN_DEG:g} deg"),
-                                (axes[2], dm, "delay margin (ms)", f"> {dt_ms:g} ms (1 sample)")):
+                                (axes[2], dm, "delay margin (ms)", f"> {delay_ms:g} ms, the delay range")):
         finite = np.isfinite(v)
         shown = np.where(finite, v, np.nan)
         sc = ax.scatter(x2[finite], x3[finite], c=shown[finite], cmap="viridis", s=6)
@@ -214,8 +210,9 @@ def _margin_maps(fig, axes, r: AxisInputs, top: float = 0.985) -> None:
         xy_labels(ax)
         pad(ax, x2, x3)
         lines.append(f"{label.split(' (')[0]} {shown[k]:.3g} at X2 = {x2[k]:.3g}, X3 = {x3[k]:.4g}")
-    fig.text(0.06, top, textwrap.fill(f"{r.cfg.axis}: margins of the scheduled gains over the domain, {where} (the "
-                                      "sign-off's margin rows are at X2 = 0 only). Smallest: " + "; ".join(lines), 115),
+    title = (f"{r.cfg.axis}: margins of the scheduled gains over the domain, {where}, the points the sign-off's "
+             "margin rows hold to their limits. Smallest: " + "; ".join(lines))
+    fig.text(0.06, top, textwrap.fill(title, 115),
              fontsize=7.5, va="top", weight="bold")
 
 
