@@ -106,7 +106,8 @@ def validation_maps(result, axes=None):
         ax.set_title(label)
     worst = result.worst(8)
     axes[0].plot(worst["x2"], worst["x3"], "o", mfc="none", mec="k" if norm is not None else "r", ms=9)
-    tighter = "\nblue: below 0, where the gains break one of the point's Ms bounds (nominal or corner)" if norm is not None else ""
+    tighter = ("\nblue: below 0, where the gains break one of the point's Ms bounds (nominal or corner)"
+               if norm is not None else "")
     axes[0].set_title("cost increase against the point optimum (%); circles: the 8 worst points" + tighter)
     return axes
 
