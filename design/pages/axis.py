@@ -147,7 +147,9 @@ def _signoff_page(out: Pdf, r: AxisInputs) -> list:
           f"% (that is the constraint met). basis: why each limit is what it is (page {BASIS_PAGE}); every term: the "
           f"glossary (page {GLOSSARY_PAGE}). "
           + ("Signed: ____________________   date: ____________" if releasable else
-             "NOT RELEASABLE until every criterion passes."), size=7, width=140)
+             "NOT RELEASABLE until every criterion passes.") + " The figures are the simulated plant's, not yet "
+          "anchored to the hardware (reproduction report): a pass releases the gains to a bench test on the robot, "
+          "not to service.", size=7, width=150)
     out.save(fig)
     return rows
 
@@ -209,7 +211,8 @@ GLOSSARY = [
     ("coupled 2-DOF gimbal", "both axes on one rigid-body model (reports/coupled.json): ISE coupled / one-axis "
      "compares the same box and case on it and on the one-axis plant. 'no real rigid body': a draw whose inertia "
      "has a central moment below 0; 'no rigid parcel': a draw whose luggage (its inertia less the empty box's) is "
-     "none. Both are counted in every figure and their number stated; the 'rigid' rows leave out the first."),
+     "none. Both are counted in every figure here (all draws) and their number stated; the reproduction report's "
+     "coupled page also gives the figures over the real rigid bodies only."),
     ("alpha'", "the motor shaft's rate (rad/s), the encoder's: the box against the robot; Dm alpha' the damping."),
     ("channels, theta_a-f", "the design scenario's closed loops, J sums their tilt ISE (int theta_x^2): a, b the "
      "platform tilting up and down, the box holding its luggage; c the luggage's offset arriving with the "
@@ -226,6 +229,11 @@ GLOSSARY = [
     ("inside (the envelope)", "a run whose overshoot and settling are both within the envelope."),
     ("refused", "a box whose estimate is where even the slowest ramp considered leaves the envelope (no safe motion):"
      " the planner does not move it."),
+    ("sag (while loaded)", "the largest |theta| while the luggage is loaded onto the level box, before the "
+     "platform moves (Table 2's cases: the estimator at the empty box, the integrator empty at t = 0)."),
+    ("MC, IMU, CG, DOF", "Monte Carlo; inertial measurement unit (the box's angle and gyro); centre of gravity; "
+     "degrees of freedom. R2, RMSE: a fit's coefficient of determination, root mean square error. NLP, IPOPT: the "
+     "nonlinear program of each point's gains and the interior-point solver that solves it."),
     ("stated, basis", f"stated: a sign-off row shown, not scored (neither pass nor failure, not counted); basis: why "
      f"a limit is what it is, a requirement, derived, or an assumption with its reason (page {BASIS_PAGE})."),
 ]
@@ -241,7 +249,7 @@ def _glossary_page(out: Pdf, r: AxisInputs) -> None:
         lines = textwrap.wrap(meaning, 108, break_on_hyphens=False)
         fig.text(0.05, y, "\n".join(terms), fontsize=7, weight="bold", va="top")
         fig.text(0.27, y, "\n".join(lines), fontsize=7, va="top")
-        y -= 0.0108 * max(len(lines), len(terms)) + 0.0045
+        y -= 0.0102 * max(len(lines), len(terms)) + 0.0035
     out.save(fig)
 
 

@@ -59,7 +59,7 @@ def anchoring(t1: dict, t2, surfaces: Path = SURFACES) -> dict:
     env, out = t2.envelope, {"axes": {}}
     for axis in dict.fromkeys(r["axis"] for r in t2.rows):
         entry = {}
-        for controller in ("paper", "fixed"):
+        for controller in ("paper", "adaptive-paper-estimator", "fixed"):
             rows = [r for r in t2.rows if r["axis"] == axis and r["controller"] == controller
                     and r.get("sensors", "exact") == "exact"]
             if not rows:
@@ -143,7 +143,8 @@ def summary_rows(t1: dict, t2, a: dict) -> list[list[str]]:
                      "-" if p is None else f"{p['overshoot_deg']:.2f} / {p['settling_s']:.2f}",
                      "inside the envelope, as the paper's" if _inside(q, env) else "OUTSIDE the envelope"])
     for axis, e in a["axes"].items():
-        for key, name in (("paper", "paper's controller"), ("fixed", "fixed PID")):
+        for key, name in (("paper", "paper's controller"),
+                          ("adaptive-paper-estimator", "paper's estimator"), ("fixed", "fixed PID")):
             c = e.get(key)
             if c:
                 bad = key == "paper" and c["inside"] < c["cases"]
@@ -151,7 +152,7 @@ def summary_rows(t1: dict, t2, a: dict) -> list[list[str]]:
                            f"OUTSIDE in {c['cases'] - c['inside']} of {c['cases']} cases" if c["inside"] < c["cases"]
                            else f"inside in all {c['cases']} cases")
                 rows.append([f"Table 2 {axis}, {name}: worst", f"{c['worst_deg']:.2f} deg ({c['worst_case']})",
-                             "-" if c["paper_deg"] is None or key == "fixed" else f"{c['paper_deg']:.2f} deg", verdict])
+                             "-" if c["paper_deg"] is None or key != "paper" else f"{c['paper_deg']:.2f} deg", verdict])
         if e.get("ki_ratio"):
             rows.append([f"Gains {axis}: our Ki / the paper's", f"{e['ki_ratio'][0]:.3g} ({e['ki_ratio'][1]:.3g}-"
                          f"{e['ki_ratio'][2]:.3g})", "1", "plant not the paper's"])
@@ -185,7 +186,8 @@ def _summary_page(out: Pdf, t1: dict, t2, a: dict, cases: int, coupled: bool) ->
          f"{t2.envelope['overshoot_deg']:g} deg and settling <= {t2.envelope['settling_s']:g} s, its section 4), "
          "the only claim of a measurement a simulation can check. Red rows: not reproduced, or outside. Settling "
          "'none': the box never left the band; 'not settled': not back in it when the run ended. Paper's "
-         f"controller: its surfaces and estimator; fixed PID: its {pid_text()}; Ki ratio: median (range) over "
+         "controller: its surfaces and estimator; paper's estimator: our surfaces with it; "
+         f"fixed PID: its {pid_text()}; Ki ratio: median (range) over "
          "the domain.", size=MIN_FONT_PT + 0.5, width=130)
     text = anchoring_text(a) + " " + outside_grid_text(a)
     para(fig, 0.06, y - 0.065, text, size=8, width=122)

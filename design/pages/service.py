@@ -39,17 +39,19 @@ def _axis_table2(fig, r: AxisInputs) -> None:
         for label, key in (("adaptive", ("adaptive", "exact")), ("adaptive, noisy sensors", ("adaptive", "noisy")),
                            ("oracle (gains for the true X)", ("oracle", "exact")), ("fixed PID", ("fixed", "exact"))):
             q = got[key]
-            rows.append([case.name, label, f"{q['overshoot_deg']:.2f}", settling_text(q), f"{q['ise']:.3e}"])
+            rows.append([case.name, label, f"{q['sag_deg']:.2f}", f"{q['overshoot_deg']:.2f}", settling_text(q),
+                         f"{q['ise']:.3e}"])
         paper = t2.paper[axis][case.name]
-        rows.append([case.name, "paper, measured (Sim & Jin Table 2)", f"{paper['overshoot_deg']:.2f}",
+        rows.append([case.name, "paper, measured (Sim & Jin Table 2)", "-", f"{paper['overshoot_deg']:.2f}",
                      f"{paper['settling_s']:.2f}", "-"])
     env = t2.envelope
-    table(fig.add_axes([0.05, 0.6, 0.9, 0.35]), ["case", "controller", "overshoot (deg)", "settling (s)",
-                                                  "ISE (rad^2 s)"], rows,
+    table(fig.add_axes([0.05, 0.6, 0.9, 0.35]), ["case", "controller", "sag while\nloaded (deg)", "overshoot (deg)",
+                                                  "settling (s)", "ISE (rad^2 s)"], rows,
            f"Table 2, {axis}: the platform test (paper envelope: overshoot <= {env['overshoot_deg']:g} deg, settling "
-           f"<= {env['settling_s']:g} s)", size=7, widths=[0.12, 0.4, 0.16, 0.16, 0.16])
+           f"<= {env['settling_s']:g} s)", size=7, widths=[0.12, 0.34, 0.13, 0.14, 0.13, 0.14])
     para(fig, 0.05, 0.64, "Settling: from the start of each platform motion to the last exit from the band (5 % of "
-          "the platform tilt), the longer of tilt and return; 'none': the box never left the band; 'not settled': "
+          "the platform tilt), the longer of tilt and return; sag while loaded: the largest |theta| before the "
+          "platform moves; 'none': the box never left the band; 'not settled': "
           f"it had not come back when the run ended. Fixed PID: the paper's {pid_text()}. Simulation on this "
           "toolchain's plant; the paper's values are its measurements on the hardware.", size=7.5, width=130)
 
@@ -68,9 +70,9 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
     height = 0.16 + 0.022 * max(0, len(rows) - 4)  # the rows beyond the main grid's four
     table(fig.add_axes([0.04, top - height, 0.92, height]),
            ["test / sensors", "inside\n(%)", "P95 overshoot\n(deg)", "P95 overshoot,\ntrue X (deg)",
-            "max overshoot\n(deg)", "P95 settling\n(s)", "X3 error\nmedian (%)", "X3 error\nP95 (%)",
-            "ISE / oracle\nP95 (-)"], rows,
-           f"Monte Carlo of the whole chain: {mc.runs} random boxes (seed {mc.seed})", size=6.5,
+            "max overshoot\n(deg)", "P95 settling\n(s)", "X3 error, end\nof run, med. (%)",
+            "X3 error, end\nof run, P95 (%)", "ISE / oracle\nP95 (-)"], rows,
+           f"Monte Carlo of the whole chain: {mc.runs} random boxes (seed {mc.seed})", size=7,
            widths=[0.14, 0.08, 0.11, 0.12, 0.11, 0.1, 0.11, 0.11, 0.12])
     st = mc.settings
     lines = [f"Luggage drawn uniformly: mass {st['mass'][0]:g}-{st['mass'][1]:g} kg, centre of gravity "
@@ -80,11 +82,13 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
              f"overshoot <= {env['overshoot_deg']:g} deg and settling <= {env['settling_s']:g} s. stairs: the stair "
              "profile of the configuration. exact: every sensor exact; noisy: IMU angle 0.05 deg, gyro 0.25 deg/s, no "
              "measured angular acceleration. true X: the same runs with the box's true X given to the scheduler. "
-             "X3 error: |X3 estimate / X3 - 1| at the end of the run. ISE / oracle: against the design NLP's gains "
-             "for the box's true X. coloured: the noisy set with the IMU's noise correlated over 20 ms and biased "
-             "0.1 deg, 0.2 deg/s. outside-: as many boxes outside the design domain (0-2 kg more luggage than the "
-             "heaviest level, offset up to 1.2 of the domain's holding torque, each held within 90 % of the torque "
-             "limit): the scheduler clamps their estimate into the domain; not designed for, stated."]
+             "X3 error: |X3 estimate / X3 - 1| at the end of the run (the stairs' sign-off row and the stairs page "
+             "take it at the end of the motion onto the flight, where it is larger). ISE / oracle: against the "
+             "design NLP's gains for the box's true X. coloured: the noisy set with the IMU's noise correlated over "
+             "20 ms and biased 0.1 deg, 0.2 deg/s. outside-: as many boxes outside the design domain (0-2 kg more "
+             "luggage than the heaviest level, offset up to 1.2 of the domain's holding torque, each held within "
+             "90 % of the torque limit): the scheduler clamps their estimate into the domain; not designed for, "
+             "stated."]
     for sensors in ("exact", "noisy"):
         s = mc.summary[f"load-change/{sensors}"]
         lines.append(f"Load change mid-climb ({st['change_mass']:g} kg), {sensors} sensors: X3 estimate within 5 % "
