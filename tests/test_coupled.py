@@ -237,7 +237,11 @@ def _result() -> coupled_result.CoupledResult:
                 "joint_tilt_deg": {"pitch": 20.65, "roll": 14.08}}
     ratios = {"median": 1.01, "p95": 1.05, "max": 1.1, "within_tolerance": 1.0}
     split = {a: {"after_geometry": ratios, "after_geometry_and_estimation": ratios} for a in coupled_model.AXES}
-    mc = {"runs": 7, "seed": 1, "non_physical": 1, "luggage_not_realizable": 2, "summary": summary, "split": split}
+    box = {"overshoot_deg": [1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 9.0], "settling_s": [1.0] * 7, "ise": [1.0] * 7,
+           "x3_error_end": [0.01] * 6 + [0.9]}   # the last box: the one that is no real rigid body
+    per_run = {"noisy/roll": {"one_axis": box, "coupled": {**box, "ise": [1.1] * 7}}}
+    mc = {"runs": 7, "seed": 1, "non_physical": 1, "luggage_not_realizable": 2, "summary": summary, "split": split,
+          "bodies": {"physical": [True] * 6 + [False]}, "per_run": per_run}
     return coupled_result.CoupledResult(rows, dec, mc, {}, settings, series, 1.0)
 
 
@@ -271,6 +275,7 @@ def test_coupled_page_and_table(tmp_path):
     text = reader.pages[0].extract_text()
     for number in ("1.36", "1.125", "20.65", "+6.0"):
         assert number in text, number
+    assert "rigid 6" in text and "all 7" in text  # noisy roll over the real rigid bodies, beside every draw
     assert "where the excess comes from" in reader.pages[1].extract_text()
     assert reader.pages[2].extract_text() == text  # the result and its JSON give the same page
     table = r.table()

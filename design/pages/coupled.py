@@ -90,16 +90,17 @@ def _comparison_page(out, r: CoupledResult) -> None:
 
 def _mc_rows(mc: dict, env: dict) -> list[list[str]]:
     """Per sensors and axis two rows: over the boxes that are real rigid bodies (computed from the per-box
-    figures) and over every box drawn (the study's summary)."""
+    figures, where the result has them) and over every box drawn (the study's summary)."""
     import numpy as np
 
-    rigid = np.asarray(mc["bodies"]["physical"], bool)
+    # the per-box figures and bodies, where the result carries them (a study's JSON does)
+    rigid = np.asarray(mc["bodies"]["physical"], bool) if "bodies" in mc else None
     out = []
     for key, s in mc["summary"].items():
         if key.endswith("/both"):
             continue
         sensors, axis = key.split("/")
-        runs = mc["per_run"].get(key)
+        runs = mc.get("per_run", {}).get(key) if rigid is not None else None
         if runs is not None:
             one, cpl = ({k: np.asarray(v, float)[rigid] for k, v in runs[side].items()}
                         for side in ("one_axis", "coupled"))
