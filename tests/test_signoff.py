@@ -152,7 +152,7 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis, tmp_path):
     for name in ("Ms of the schedule over the validation grid (891 points), max",
                  "phase margin over the validation grid (891 points), smallest |PM|, min",
                  "Table 2 (exact sensors): ISE adaptive / oracle, max",
-                 "X1 off by +-50 % (CG depth: x"):
+                 "X1 over the CG-depth range (x"):
         assert any(line.startswith(name) for line in lines), name
 
 
@@ -272,6 +272,7 @@ def test_corner_rows_state_the_design_bound_and_its_tolerance():
 def test_x1_row_states_the_range_the_cg_depth_implies():
     """The X1 row's name carries the study's factors and the X1 range of the configuration's CG-depth range."""
     from design.studies.signoff import _x1_criteria, x1_range
+    from design.studies.x1 import study_factors
 
     cfg = load_axis("roll")
     ph, (d_lo, d_hi) = cfg.physical, cfg.montecarlo.cg_depth
@@ -281,8 +282,18 @@ def test_x1_row_states_the_range_the_cg_depth_implies():
     assert lo == pytest.approx((ph.empty_mass * ph.empty_cp + m * d_lo) / nominal)
     assert hi == pytest.approx((ph.empty_mass * ph.empty_cp + m * d_hi) / nominal)
     study = pd.DataFrame({"x1_factor": [0.5, 1.0, 1.5], "cost_increase_pct": [1.0, 0.0, 3.0]})
-    (row,) = _x1_criteria(cfg, study)
+    (row,) = _x1_criteria(cfg, study)  # a study short of the range's ends: held at its own factors
     assert row.name.startswith(f"X1 off by +-50 % (CG depth: x{lo:.2f}-{hi:.2f})") and not row.ok
+    # the study at the range's ends too (x1.study_factors): those are scored, the wider factors stated
+    low, one, high = study_factors(cfg)  # the report's study: the range's ends, widened to two decimals
+    assert low <= lo < low + 0.01 and high - 0.01 < hi <= high and one == 1.0
+    cost = {0.5: 9.0, low: 1.5, 1.0: 0.0, high: 2.5, 1.5: 4.0}
+    study = pd.DataFrame({"x1_factor": list(cost), "cost_increase_pct": list(cost.values())})
+    scored, stated = _x1_criteria(cfg, study)
+    assert scored.name.startswith(f"X1 over the CG-depth range (x{lo:.2f}-{hi:.2f}")
+    assert scored.value == "2.50 %" and not scored.ok and stated.stated and stated.value == "9.00 %"
+    study.loc[study.x1_factor == high, "cost_increase_pct"] = 1.0
+    assert _x1_criteria(cfg, study)[0].ok  # the range's own X1 decides, not the wider test
 
 
 def test_loading_sag_row_reads_the_table2_cases_loading():

@@ -453,12 +453,14 @@ def limit_bases(r: AxisInputs) -> dict[str, str]:
     if r.sensitivity is not None:
         factors = sorted(set(float(f) for f in r.sensitivity.x1_factor) - {1.0})
         (lo, hi), d = so.x1_range(cfg), cfg.montecarlo.cg_depth
-        out["x1"] = (f"the cost row's basis, at the X1 study's factors {', '.join(f'{f:g}' for f in factors)} "
-                     f"(design/studies/x1.py). The luggage's CG depth {d[0]:g}-{d[1]:g} m (montecarlo.cg_depth, "
-                     f"nominal physical.luggage_cg_depth) gives X1 x{lo:.2f}-{hi:.2f} of its nominal at the grid's "
-                     "levels: " + ("inside the factors tried, which so cover (and exceed) the X1 the product meets."
-                                   if min(factors) <= lo and hi <= max(factors) else
-                                   "beyond the factors tried: the study does not cover the X1 the product meets."))
+        out["x1"] = (f"X1 is not scheduled, so the nominal gains meet every X1 the luggage gives. The luggage's CG "
+                     f"depth {d[0]:g}-{d[1]:g} m (montecarlo.cg_depth, nominal physical.luggage_cg_depth) gives X1 "
+                     f"x{lo:.2f}-{hi:.2f} of its nominal at the grid's levels; the X1 study tries the factors "
+                     f"{', '.join(f'{f:g}' for f in factors)} (design/studies/x1.py): the scored row is the cost at "
+                     "the range's ends (the X1 the product meets); factors beyond it, where a study has them, are "
+                     "stated (a wider test, not a requirement). The cost limit: "
+                     f"{so.COST_LIMIT_PCT:g} %, the schedule's between the grid's points (about half of it in RMS "
+                     "tilt).")
     if r.coupled is not None:
         tol = r.coupled.settings["ise_tolerance"]
         out["coupled"] = (f"the coupled study's tolerance (comparison.ise_tolerance = {tol:g}: within it, the same "

@@ -34,7 +34,7 @@ from ..studies.montecarlo import MonteCarloResult
 from ..studies.table1 import table1
 from ..studies.table2 import table2, table2_case, table2_cases
 from ..studies.validation import dense_config, design_points_in, validate_between
-from ..studies.x1 import X1_FRACTIONS, X1_LEVELS, x1_point
+from ..studies.x1 import X1_FRACTIONS, X1_LEVELS, study_factors, x1_point
 from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
 from .axis import axis_report
 from .overview import overview_figure
@@ -80,7 +80,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
         + [delayed(validate_between)(c, GainSchedule.load(files.surface(c.axis)), density, table=dense[c.axis])
            for c in cfgs] \
         + [delayed(table2_case)(axis, name, surfaces, reproduction) for axis, name in t2_cases] \
-        + [delayed(x1_point)(c, level, frac, design=designs[c.axis]) for c, level, frac in x1_tasks]
+        + [delayed(x1_point)(c, level, frac, study_factors(c), design=designs[c.axis]) for c, level, frac in x1_tasks]
     t0 = time.perf_counter()
     results = workers.parallel(tasks, n_jobs=n_jobs)
     print(f"[review] validation statistics, X1 study, Table 2{' and Table 1' if reproduction else ''}: "

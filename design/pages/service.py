@@ -15,7 +15,7 @@ from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
 from ..config import GAIN_NAMES  # noqa: E402
 from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
 from .inputs import AxisInputs
-from .pdf import A4, Pdf, para, pid_text, table
+from .pdf import A4, Pdf, para, pid_text, table, table_bottom
 
 
 def table2_montecarlo_page(out: Pdf, r: AxisInputs) -> None:
@@ -248,16 +248,24 @@ def validation_table_page(out: Pdf, r: AxisInputs) -> None:
 def _x1_title(s, r: AxisInputs) -> str:
     """What the X1 study shows, from its numbers: small changes and cost, or not."""
     from ..studies.signoff import COST_LIMIT_PCT
+    from ..studies.x1 import in_range
 
     pert = s[s.x1_factor != 1.0]
     change = float(pert[["dkp_pct", "dki_pct", "dkd_pct"]].abs().max().max())
-    cost = float(pert.cost_increase_pct.max())
+    inside = in_range(r.cfg, s)
+    scored = pert if inside is None else inside   # the sign-off's row: the CG-depth range where the study has it
+    cost = float(scored.cost_increase_pct.max())
+    where = "" if inside is None else " over the CG-depth range"
     if cost <= COST_LIMIT_PCT:
-        verdict = (f"keeping the nominal gains costs at most {cost:.2f} % (<= {COST_LIMIT_PCT:g} %): leaving X1 "
-                   "unscheduled is acceptable")
+        verdict = (f"keeping the nominal gains costs{where} at most {cost:.2f} % (<= {COST_LIMIT_PCT:g} %):\nleaving "
+                   "X1 unscheduled is acceptable")
     else:
-        verdict = (f"keeping the nominal gains costs up to {cost:.2f} % (> {COST_LIMIT_PCT:g} %): leaving X1 "
-                   "unscheduled costs more than the sign-off accepts")
+        verdict = (f"keeping the nominal gains costs{where} up to {cost:.2f} % (> {COST_LIMIT_PCT:g} %):\nleaving "
+                   "X1 unscheduled costs more than the sign-off accepts")
+    wide = pert[~pert.index.isin(inside.index)] if inside is not None else pert.iloc[:0]
+    if len(wide):
+        verdict += f" (beyond the range, at x{wide.x1_factor.min():g}-{wide.x1_factor.max():g}: " \
+                   f"{wide.cost_increase_pct.max():.2f} %)"
     return (f"Sensitivity of the optimised gains to X1, {r.cfg.axis}: gains change by up to {change:.0f} %,\n"
             + verdict)
 
@@ -266,18 +274,18 @@ def x1_page(out: Pdf, r: AxisInputs) -> None:
     s = r.sensitivity
     fig = plt.figure(figsize=A4)
     masses = dict(zip(range(len(r.cfg.grid.x3)), r.cfg.physical.luggage_mass))
-    table(fig.add_axes([0.04, 0.35, 0.92, 0.6]),
+    t = table(fig.add_axes([0.04, 0.35, 0.92, 0.6]),
            ["luggage\n(kg)", "X2\n(1/s^2)", "X1\nfactor (-)", "X1\n(1/s^2)", "Kp\n(N m/rad)", "Ki\n(N m/(rad s))",
             "Kd\n(N m s/rad)", "dKp\n(%)", "dKi\n(%)", "dKd\n(%)", "cost\n(+%)"],
            [[f"{masses[int(q.level)]:g}", q.x2, q.x1_factor, q.x1, q.kp, q.ki, q.kd, q.dkp_pct, q.dki_pct, q.dkd_pct,
              q.cost_increase_pct] for q in s.itertuples()],
-           _x1_title(s, r), size=7)
+           _x1_title(s, r), size=7, row_scale=1.0 if len(s) > 30 else 1.25)
     pert = s[s.x1_factor != 1.0]
     bounds = {g: r.cfg.gains[g].bounds for g in GAIN_NAMES if r.cfg.gains[g].fixed is None}
     at_bound = sorted({g for g, (lo, hi) in bounds.items() for v in pert[g] if v <= lo + 1e-6 * max(1, hi - lo)
                        or v >= hi - 1e-6 * max(1, hi - lo)})
     negative = float(pert.cost_increase_pct.min())
-    para(fig, 0.06, 0.33, f"X1 = -M g CP / J (1/s^2; negative: the box hangs below its axis). "
+    para(fig, 0.06, table_bottom(fig, t) - 0.015, f"X1 = -M g CP / J (1/s^2; negative: the box hangs below its axis). "
           f"dKp, dKi, dKd: change of the "
           f"optimised gains against X1 factor 1; cost +%: the closed-loop cost of keeping the nominal gains on the "
           f"perturbed plant, against its own optimum. With X1 scaled by {sorted(set(pert.x1_factor))}, the optimised "

@@ -16,6 +16,7 @@ from ..fit.paper import TABLE2_ENVELOPE
 from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
 from ..model.loop import DiskMargin, margins, sensitivity_peak
 from ..runtime.schedule import GainSchedule
+from .x1 import in_range, x1_range
 
 __all__ = ["Criterion", "Limit", "causes", "KNOWN_CAUSES", "MS_TOLERANCE", "COST_LIMIT_PCT",
            "SETTLE_LIMIT_S", "X3_ERROR_LIMITS", "SATURATED_BOXES_SHARE", "criteria", "verdict", "scored",
@@ -99,15 +100,6 @@ def floors(cfg: AxisConfig) -> dict[str, float]:
     ([gains], its reason there). At 0 (it wants the other sign) or an upper bound the search's box stopped it."""
     return {f"{g}_lower": cfg.gains[g].lower for g in GAIN_NAMES
             if cfg.gains[g].fixed is None and cfg.gains[g].lower > 0}
-
-
-def x1_range(cfg: AxisConfig) -> tuple[float, float]:
-    """X1 over its nominal value at the grid's levels when the luggage's CG sits anywhere in the Monte
-    Carlo's ``cg_depth`` range instead of ``physical.luggage_cg_depth`` (J as the level's): (min, max)."""
-    ph, mass = cfg.physical, np.asarray(cfg.physical.luggage_mass, dtype=float)
-    nominal = ph.empty_mass * ph.empty_cp + mass * np.asarray(ph.luggage_cg_depth, dtype=float)
-    ratios = np.array([(ph.empty_mass * ph.empty_cp + mass * d) / nominal for d in cfg.montecarlo.cg_depth])
-    return float(ratios.min()), float(ratios.max())
 
 
 def loading_sag(cfg: AxisConfig, table2) -> list[tuple[str, str, float]]:
@@ -455,10 +447,23 @@ def _x1_criteria(cfg: AxisConfig, sensitivity: pd.DataFrame) -> list[Criterion]:
     """Leaving X1 unscheduled, at the X1 study's factors, beside the X1 range the luggage's CG depth implies."""
     out: list[Criterion] = []
     factors = sorted(set(float(f) for f in sensitivity.x1_factor) - {1.0})
-    spread, (lo, hi) = max(abs(f - 1) for f in factors), x1_range(cfg)
-    cost = float(sensitivity.loc[sensitivity.x1_factor != 1.0, "cost_increase_pct"].max())
-    _row(out, f"X1 off by +-{100 * spread:.0f} % (CG depth: x{lo:.2f}-{hi:.2f}): nominal gains' cost, max",
-         Limit("<=", COST_LIMIT_PCT, " %", basis="x1"), cost, f"{cost:.2f} %")
+    lo, hi = x1_range(cfg)
+    perturbed = sensitivity[sensitivity.x1_factor != 1.0]
+    inside = in_range(cfg, sensitivity)  # scored: the X1 the luggage's CG depth gives
+    if inside is not None:
+        cost = float(inside.cost_increase_pct.max())
+        ends = sorted(set(float(f) for f in inside.x1_factor))
+        _row(out, f"X1 over the CG-depth range (x{lo:.2f}-{hi:.2f}, tried x{ends[0]:g}, x{ends[-1]:g}): nominal gains' "
+             "cost, max", Limit("<=", COST_LIMIT_PCT, " %", basis="x1"), cost, f"{cost:.2f} %")
+        wide = perturbed[~perturbed.index.isin(inside.index)]
+        if len(wide):
+            spread, cost = max(abs(f - 1) for f in factors), float(wide.cost_increase_pct.max())
+            _stated(out, f"X1 off by +-{100 * spread:.0f} % (beyond the CG-depth range): nominal gains' cost, max",
+                    f"{cost:.2f} %", basis="x1")
+    else:  # a study that does not reach the range's ends: held at its own factors
+        spread, cost = max(abs(f - 1) for f in factors), float(perturbed.cost_increase_pct.max())
+        _row(out, f"X1 off by +-{100 * spread:.0f} % (CG depth: x{lo:.2f}-{hi:.2f}): nominal gains' cost, max",
+             Limit("<=", COST_LIMIT_PCT, " %", basis="x1"), cost, f"{cost:.2f} %")
     return out
 
 

@@ -18,11 +18,39 @@ from ..parallel import workers
 from ..tuning.problem import PointResult, TuningProblem
 from .validation import POINT_FIELDS
 
-__all__ = ["x1_point", "x1_sensitivity", "X1_FACTORS", "X1_LEVELS", "X1_FRACTIONS"]
+__all__ = ["x1_point", "x1_sensitivity", "x1_range", "study_factors", "in_range", "X1_FACTORS", "X1_LEVELS",
+           "X1_FRACTIONS"]
 
 
 X1_FACTORS, X1_LEVELS, X1_FRACTIONS = (0.5, 1.0, 1.5), (0, 2, 5), (0.0, 0.5, 1.0)
 """The X1 study's defaults: X1 scaled by each factor, at these levels and X2 = fraction x half-width."""
+
+
+def x1_range(cfg: AxisConfig) -> tuple[float, float]:
+    """X1 over its nominal value at the grid's levels when the luggage's CG sits anywhere in the Monte
+    Carlo's ``cg_depth`` range instead of ``physical.luggage_cg_depth`` (J as the level's): (min, max)."""
+    ph, mass = cfg.physical, np.asarray(cfg.physical.luggage_mass, dtype=float)
+    nominal = ph.empty_mass * ph.empty_cp + mass * np.asarray(ph.luggage_cg_depth, dtype=float)
+    ratios = np.array([(ph.empty_mass * ph.empty_cp + mass * d) / nominal for d in cfg.montecarlo.cg_depth])
+    return float(ratios.min()), float(ratios.max())
+
+
+def study_factors(cfg: AxisConfig) -> tuple[float, ...]:
+    """The report's X1 factors: the ends of the X1 range the luggage's CG depth gives (:func:`x1_range`, widened
+    to two decimals), the X1 the product meets, and 1. (:data:`X1_FACTORS`, x0.5 and x1.5, is the wider test
+    :func:`x1_sensitivity` runs by default.)"""
+    lo, hi = x1_range(cfg)
+    return math.floor(100 * lo) / 100, 1.0, math.ceil(100 * hi) / 100
+
+
+def in_range(cfg: AxisConfig, study: pd.DataFrame) -> pd.DataFrame | None:
+    """The perturbed rows of an X1 study (:func:`x1_sensitivity`) within the X1 range the CG depth gives (as
+    :func:`study_factors` widens it), or None when the study does not reach both of the range's ends."""
+    lo, hi = x1_range(cfg)
+    pert = study[study.x1_factor != 1.0]
+    rows = pert[(pert.x1_factor >= math.floor(100 * lo) / 100 - 1e-12)
+                & (pert.x1_factor <= math.ceil(100 * hi) / 100 + 1e-12)]
+    return rows if len(rows) and rows.x1_factor.min() <= lo + 0.01 and rows.x1_factor.max() >= hi - 0.01 else None
 
 
 def _design_optimum(cfg: AxisConfig, design: pd.DataFrame, x) -> PointResult:
