@@ -81,11 +81,17 @@ def _x3_panel(ax, figs: dict) -> None:
         ax.plot(f["x3_motion_p95_pct"], 95, "o", mfc="none", ms=6, **style)
     ax.axhline(95, color="0.4", lw=0.8, ls="--", label="95 % of the boxes")
     top = max(100 * max(X3_ERROR_LIMITS.values()), max(figs["stairs", s]["x3_motion_pct"].max() for s in SENSOR_STYLE))
+    _share_axes(ax, top, "|X3 estimate / X3 - 1| at the end of the motion onto the flight (%)",
+                "Stairs: X3 estimate error (dotted: each sensor set's limit on P95)")
+
+
+def _share_axes(ax, top: float, xlabel: str, title: str) -> None:
+    """The frame of a panel of the share of boxes at or below a figure, 0 to ``top``, and its legend."""
     ax.set_xlim(0, 1.05 * top)
     ax.set_ylim(0, 102)
-    ax.set_xlabel("|X3 estimate / X3 - 1| at the end of the motion onto the flight (%)", fontsize=FONT)
+    ax.set_xlabel(xlabel, fontsize=FONT)
     ax.set_ylabel("boxes at or below (%)", fontsize=FONT)
-    ax.set_title("Stairs: X3 estimate error (dotted: each sensor set's limit on P95)", fontsize=FONT, loc="left")
+    ax.set_title(title, fontsize=FONT, loc="left")
     ax.legend(loc="lower right", fontsize=7)
 
 
@@ -123,12 +129,8 @@ def _settle_panel(ax, figs: dict) -> None:
     ax.axhline(95, color="0.4", lw=0.8, ls="--", label="95 % of the boxes")
     _limit(ax, SETTLE_LIMIT_S, f"limit {SETTLE_LIMIT_S:g} s (exact: max, noisy: P95)")
     top = max(SETTLE_LIMIT_S, max(figs["load-change", s]["settle_max_s"] for s in SENSOR_STYLE))
-    ax.set_xlim(0, 1.05 * top)
-    ax.set_ylim(0, 102)
-    ax.set_xlabel("re-identification time: X3 estimate within 5 % of the new X3 after (s)", fontsize=FONT)
-    ax.set_ylabel("boxes at or below (%)", fontsize=FONT)
-    ax.set_title("Luggage change: re-identification time", fontsize=FONT, loc="left")
-    ax.legend(loc="lower right", fontsize=7)
+    _share_axes(ax, top, "re-identification time: X3 estimate within 5 % of the new X3 after (s)",
+                "Luggage change: re-identification time")
 
 
 def _rows(r: AxisInputs) -> list:
