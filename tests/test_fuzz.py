@@ -453,7 +453,8 @@ def _fuzz_pair(seed, n):
     print(f"\npair seed {seed}: {n} garbage samples ({spent:.2f} s), the Python and the C equal at every one; held "
           f"{tee.python.held_samples}, nonfinite_resets {tee.python.nonfinite_resets}; then on the excited box "
           f"pitch's estimate moved at {moved:.3f} s, X3 within 10 % for good from {settled:.3f} s")
-    assert moved <= _warmup("pitch") + DT and settled <= SETTLE["pitch"]
+    # the pair's filtered form learns after its own warm-up (pair.PAIR_FILTER)
+    assert moved <= tee.python.constants["pitch"].identifier.warmup * DT + DT and settled <= SETTLE["pitch"]
 
 
 def test_fuzz_pair():

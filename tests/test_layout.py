@@ -131,14 +131,15 @@ def _c_number(text: str) -> float:
 
 def test_the_constants_the_c_runtime_shares_with_the_python_are_the_same():
     """Every number typed on both sides of the C boundary, read from gimbal.h and gimbal.c."""
-    from design.runtime import contract, controller, estimator, identifier, smoothing
+    from design.runtime import contract, controller, estimator, identifier, pair, smoothing
 
     defines = _c_defines()
     shared = {"GIMBAL_ESTIMATE_BOX": smoothing.ESTIMATE_BOX,
               "GIMBAL_SAMPLE_TIME_TOLERANCE": controller.SAMPLE_TIME_TOLERANCE,
               "GIMBAL_PERIOD_DIVISOR": controller.PERIOD_DIVISOR, "GIMBAL_WARMUP_TAUS": identifier.WARMUP_TAUS,
               "TINY": identifier.TINY, "REFINE_THRESHOLD": estimator.REFINE_THRESHOLD,
-              "GIMBAL_MAX_DEGREE": contract.MAX_DEGREE}
+              "GIMBAL_MAX_DEGREE": contract.MAX_DEGREE, "GIMBAL_PAIR_FILTER": pair.PAIR_FILTER,
+              "GIMBAL_PAIR_RATES": pair.PAIR_RATES}
     for name, value in shared.items():
         assert name in defines, f"{name} is not #defined in design/runtime/c"
         assert _c_number(defines[name]) == value, (name, defines[name], value)

@@ -2,6 +2,7 @@
 finds the load with the robot pitching and rolling at once."""
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -35,19 +36,42 @@ def _kinematics():
     return ca.Function("sensed", [q, qd, qdd], [w_p, d(w_p), euler, w_b, d(w_b)])
 
 
+_SYMBOLIC = SimpleNamespace(sin=ca.sin, cos=ca.cos)
+"""CasADi's sin and cos for the runtime's kernels: pair_regressor on symbols."""
+
+
+def _regressor_terms():
+    """(q, q', q'', k) -> each axis's regressor columns c1, c2, c4, c5 (bases plus the coefficients times
+    the time derivatives of its rates, taken symbolically), its own rate's derivative and the box's yaw
+    rate, with pair_regressor fed what the sensors read."""
+    q, qd, qdd, k = ca.SX.sym("q", 4), ca.SX.sym("qd", 4), ca.SX.sym("qdd", 4), ca.SX.sym("k")
+    w, _, euler, w_b, _ = _kinematics()(q, qd, qdd)
+    reg = pair_regressor(euler[0], euler[1], q[2], q[3], qd[2], qd[3], w_b[0], w_b[1], w[0], w[1], w[2], k,
+                         _SYMBOLIC)
+    d = lambda e: ca.jtimes(e, ca.vertcat(q, qd), ca.vertcat(qd, qdd))  # noqa: E731
+    out = [reg["yaw_rate"]]
+    for axis in ("pitch", "roll"):
+        bases, coefficients, rates = reg[axis]
+        out.append(d(rates[0]))
+        out.append(ca.vertcat(*(b + sum(cf * d(r) for cf, r in zip(row, rates[1:]))
+                                for b, row in zip(bases, coefficients))))
+    return ca.Function("regressor", [q, qd, qdd, k], out)
+
+
 @pytest.mark.parametrize("roll_locked", [False, True])
 def test_regressor_is_the_coupled_lagrangians(roll_locked):
-    """At random joint and robot states and accelerations, for random luggage: each axis's c1, c2 (with
-    the robot's angular accelerations) are -/+ the joint row's derivative by the body's first moment
-    over g, and its y the derivative by the body's moment about the joint axis, of the coupled model's
-    Lagrangian rows (design.model.coupled, CasADi), to 1e-12: the outer frame for pitch (and the inner
-    body when the roll joint is at 0), the inner body for roll."""
+    """At random joint and robot states and accelerations, for random luggage: each axis's c1, c2 (the
+    robot's angular accelerations through the derivatives of its rates, as the filtered form takes them)
+    are -/+ the joint row's derivative by the body's first moment over g, and its y the derivative by the
+    body's moment about the joint axis, of the coupled model's Lagrangian rows (design.model.coupled,
+    CasADi), to 1e-12: the outer frame for pitch (and the inner body when the roll joint is at 0), the
+    inner body for roll."""
     cc, pitch, roll = load_coupled(), load_axis("pitch"), load_axis("roll")
     boxes = montecarlo_boxes(cc, pitch, roll, 6, 2)
     plant = coupled_plant(False)
     q, qd, qdd, p = (ca.MX.sym(n, k) for n, k in (("q", 4), ("qd", 4), ("qdd", 4), ("p", 23)))
     jac = ca.Function("row_jacobian", [q, qd, qdd, p], [ca.jacobian(plant.rows_function(q, qd, qdd, p), p)])
-    kin = _kinematics()
+    kin, terms = _kinematics(), _regressor_terms()
     rng = np.random.default_rng(4)
     for j in range(boxes.n):
         par = boxes.params[:, j]
@@ -58,25 +82,37 @@ def test_regressor_is_the_coupled_lagrangians(roll_locked):
                 qv[3] = qdv[3] = qddv[3] = 0.0
             y = jac(qv, qdv, qddv, par).full()             # (2 rows, 23 params)
             w, w_dot, euler, w_b, wb_dot = (v.full().ravel() for v in kin(qv, qdv, qddv))
-            reg = pair_regressor(euler[0], euler[1], qv[2], qv[3], qdv[2], w_b[0], w_b[1], *w, k)
-            assert abs(reg["yaw_rate"] - w_b[2]) < 1e-12
-            rates = (w_dot[0], w_dot[1], wb_dot[0], wb_dot[1], wb_dot[2])
-            fit = {axis: [b + sum(cf * r for cf, r in zip(row, rates)) for b, row in zip(*reg[axis])]
-                   for axis in ("pitch", "roll")}
+            yaw, own_p, fit_p, own_r, fit_r = (v.full().ravel() for v in terms(qv, qdv, qddv, k))
+            # the floats' kernel is the symbols' (the same expressions)
+            reg = pair_regressor(euler[0], euler[1], qv[2], qv[3], qdv[2], qdv[3], w_b[0], w_b[1], *w, k)
+            assert abs(reg["yaw_rate"] - w_b[2]) < 1e-12 and abs(yaw[0] - w_b[2]) < 1e-12
             # pitch row (0): the outer frame's cg (1:4) over its mass (0) and yy moment (5); the inner body's
             # xy (17) and yz (19) products
             d_mc = y[0, 1:4] / par[0]
-            np.testing.assert_allclose(fit["pitch"], (-d_mc[2] / GRAVITY, -d_mc[0] / GRAVITY, -y[0, 17], -y[0, 19]),
+            np.testing.assert_allclose(fit_p, (-d_mc[2] / GRAVITY, -d_mc[0] / GRAVITY, -y[0, 17], -y[0, 19]),
                                        rtol=0, atol=1e-12)
             np.testing.assert_allclose(w_dot[1] + qddv[2], y[0, 5], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(own_p, w_dot[1] + qddv[2], rtol=0, atol=1e-12)
             if roll_locked:  # the inner body's first-moment coefficients are the outer frame's
                 np.testing.assert_allclose(y[0, 11:14] / par[10], d_mc, rtol=0, atol=1e-12)
             # roll row (1): the inner body's cg (11:14) over its mass (10), its xx moment (14), xy (17) and
             # xz (18) products
             d_mc = y[1, 11:14] / par[10]
-            np.testing.assert_allclose(fit["roll"], (-d_mc[2] / GRAVITY, d_mc[1] / GRAVITY, -y[1, 17], -y[1, 18]),
+            np.testing.assert_allclose(fit_r, (-d_mc[2] / GRAVITY, d_mc[1] / GRAVITY, -y[1, 17], -y[1, 18]),
                                        rtol=0, atol=1e-12)
             np.testing.assert_allclose(wb_dot[0], y[1, 14], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(own_r, wb_dot[0], rtol=0, atol=1e-12)
+
+
+def test_no_coefficient_of_a_filtered_derivative_turns_with_the_joints():
+    """The filtered form is exact only where a filtered derivative is multiplied by a constant: roll's
+    (every column) and pitch's c1, c2 coefficients are constants, whatever the state."""
+    rng = np.random.default_rng(5)
+    seen = set()
+    for _ in range(20):
+        reg = pair_regressor(*rng.uniform(-0.6, 0.6, 6), *rng.uniform(-2, 2, 5), 0.03)
+        seen.add((reg["roll"][1], reg["pitch"][1][:2]))
+    assert len(seen) == 1
 
 
 def test_pair_controller_on_floats_equals_the_batch():

@@ -424,7 +424,9 @@ def _run_bases(cfg: AxisConfig) -> dict[str, str]:
         "gap": f"assumption: a tenth of the envelope's overshoot ({so.OVERSHOOT_GAP_DEG:g} of "
                f"{env['overshoot_deg']:g} deg), what the estimate may cost over the true X at P95.",
         "x3": "assumption: noisy twice exact, for the IMU's noise; that such an error is safe is measured, not "
-              "assumed: the rows 'Ms on the true plant, X2 and X3 off'.",
+              "assumed: the rows 'Ms on the true plant, X2 and X3 off'. The coupled Table 2 rows are held to "
+              f"half of it ({100 * so.COUPLED_TABLE2_X3_LIMITS['exact']:g} % / "
+              f"{100 * so.COUPLED_TABLE2_X3_LIMITS['noisy']:g} %, requirement): three named boxes, every case.",
         "settle": f"assumption: the identifying estimator's target (estimator.memory's reason), "
                   f"{so.SETTLE_LIMIT_S:g} s, inside the envelope's {env['settling_s']:g} s settling: the gains are "
                   "there before the box must have settled.",
@@ -466,7 +468,10 @@ def limit_bases(r: AxisInputs) -> dict[str, str]:
         out["coupled"] = (f"the coupled study's tolerance (comparison.ise_tolerance = {tol:g}: within it, the same "
                           "run), two-sided: the schedule was designed on the one-axis run, so a coupled ISE below the "
                           "band fails as one above it does: either way the one-axis plant the design optimised on does "
-                          "not describe the gimbal (doing better there is luck, not design).")
+                          "not describe the gimbal (doing better there is luck, not design). Scored against the "
+                          "one-axis run at the tilt the joint really cancels through the other joint (exact "
+                          "sensors): the paper's scenario tilts the joint by the robot's own angle, which the "
+                          "gimbal's joint does not see; that ratio is stated beside.")
         out["coupled-boxes"] = (f"the tolerance {tol:g} and two-sided, as the Table 2 row; over the boxes, the Monte "
                                 f"Carlo's P95 convention: 1 box in {1 / (1 - so.COUPLED_ISE_SHARE):.0f} may lie "
                                 "outside a P95 figure.")

@@ -27,10 +27,11 @@ to the coupled model's Lagrangian coefficients (:mod:`design.model.coupled`, der
 of the joint's first moments, moment and products, to 1e-12.
 
 The estimator runs the identifying estimator's filtered form (:mod:`.identifier`): the same
-second-order low-pass on both sides, the measured y from the filtered rate's difference, the
-robot's angular accelerations likewise from its filtered rates (multiplied outside the filter by
-the slowly varying rotations), least squares with the prior, directional forgetting and the
-load-change alarm of the one-axis estimator (its kernels).
+second-order low-pass on both sides (its time constant :data:`PAIR_FILTER`), the measured y from the
+filtered rate's difference, the robot's angular accelerations likewise from filtered rates: of the
+products of the robot's rates with the encoders' sines and cosines, so that nothing turning with the
+joints multiplies a filtered signal (:func:`pair_regressor`); least squares with the prior,
+directional forgetting and the load-change alarm of the one-axis estimator (its kernels).
 
 Sensor inputs of :meth:`GimbalController.step`, SI, per axis in :data:`.contract.AXES` order:
 
@@ -67,14 +68,14 @@ import numpy as np
 
 from .contract import AXES
 from .controller import COUNT_MAX, controller_constants, gyro_rate, reading, sound_output, torque_model
-from .identifier import RATE_FULL_SCALE, TINY, _lowpass2
+from .identifier import RATE_FULL_SCALE, TINY, WARMUP_TAUS, _lowpass2
 from .ops import ARRAY, FLOAT
 from .pid import PidState, pid_update
 from .schedule import GainSchedule
 from .smoothing import smooth_step
 
-__all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "RATE_FULL_SCALE", "pair_regressor", "PairState", "pair_start",
-           "pair_update", "pair_estimate", "GimbalController"]
+__all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "PAIR_FILTER", "RATE_FULL_SCALE", "pair_regressor", "PairState",
+           "pair_start", "pair_update", "pair_estimate", "GimbalController"]
 
 N_PAIR = 5
 """Unknowns of each axis's pair estimator: X1, X2, X3 and two products of inertia of the box about
@@ -93,11 +94,31 @@ PAIR_RATES = 6
 the box gyro's x and y, the box's yaw rate (from the robot's rates and the encoders)."""
 
 
-def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, gyro_x, gyro_y, wx, wy, wz, k, ops=FLOAT):
+PAIR_FILTER = 0.05
+"""The time constant (s) of each stage of the pair estimators' filtered form, both axes (the one-axis
+estimator's is each schedule's ``estimator.identifying.filter``: 0.02 s pitch, 0.04 s roll). The pair's
+regressor carries the robot's angular accelerations, differentiated from the robot gyro's rates, whose
+noise needs the slower filter. Measured on the coupled Monte Carlo's 200 boxes and on 200 others
+(docs/results.md): roll's X3 error at the end of the run, P95 over the real rigid bodies with noisy
+sensors, is 8.2 % (the study's boxes) and 8.9 % (the others) at 0.05 s; on the others 10.8 % at
+0.04 s and 11.9 % at 0.06 s. Pitch's barely moves."""
+
+
+def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, alpha_dot_r, gyro_x, gyro_y, wx, wy, wz, k,
+                   ops=FLOAT):
     """Each axis's regressor pieces at one sample (module docstring), ``k`` = h / g:
-    ``{axis: (bases (c1, c2, c4, c5), derivative coefficients ((c1, c2, c4, c5) x PAIR_RATES[1:])),
-    "yaw_rate": the box's yaw rate}``: c_i = base_i + sum_m coefficient_im d/dt r_m with r = (robot x,
-    robot y, gyro x, gyro y, box yaw rate)."""
+    ``{axis: (bases (c1, c2, c4, c5), derivative coefficients ((c1, c2, c4, c5) x PAIR_RATES[1:]), rates
+    (PAIR_RATES signals, the axis's own first)), "yaw_rate": the box's yaw rate}``: c_i = base_i +
+    sum_m coefficient_im d/dt r_m with r = rates[1:].
+
+    The robot's angular accelerations enter c1 and c2 multiplied by the encoders' sines and cosines.
+    The filtered form filters the signals whose derivatives it takes, and a coefficient that turns with
+    the encoders does not commute with the filter; so each axis's rates are the products themselves,
+    s = coefficient x robot rate, with coefficient x rate' = s' - coefficient' x rate: s' enters with
+    coefficient 1 and - coefficient' x rate (from the encoder rates) goes into the base, exact before any
+    filter. Rates 1 and 2 are these two signals of c1 and c2; then the box gyro's x and y and its yaw rate
+    (c4, c5: pitch's coefficients turn with the roll encoder, but pitch's products carry no weight,
+    :data:`PRODUCT_SPREAD`)."""
     sp, cp, sr, cr = ops.sin(theta_p), ops.cos(theta_p), ops.sin(theta_r), ops.cos(theta_r)
     u_b = (-sp, cp * sr, cp * cr)                      # the world's up in the box frame
     ca, sa, cb, sb = ops.cos(alpha_p), ops.sin(alpha_p), ops.cos(alpha_r), ops.sin(alpha_r)
@@ -110,16 +131,22 @@ def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, gyro_x, gyro
     o_z = sa * wx + ca * wz
     w_bz = -sb * (wy + alpha_dot_p) + cb * o_z
     gx, gy, gz = gyro_x, gyro_y, w_bz
-    # s = up + a / g; the tangential part omega_P' x (0, 0, h) / g = k (wy', -wx', 0) enters linearly;
-    # the products' columns: minus their coefficients in the joint's row (Euler: K w' + w x K w; pitch's
-    # the box's equation turned into the outer frame, cos alpha_r of its y less sin alpha_r of its z)
-    pitch = ((-(u_o[0] + a_o[0]), u_o[2] + a_o[2], -(cb * gz * gy - sb * (gx * gx - gy * gy)),
-              -(-cb * gx * gy - sb * gx * gz)),
-             ((0.0, -k * ca, 0.0, 0.0, 0.0), (0.0, k * sa, 0.0, 0.0, 0.0), (0.0, 0.0, -cb, 0.0, 0.0),
-              (0.0, 0.0, 0.0, sb, -cb)))
-    roll = ((u_b[1] + a_b[1], u_b[2] + a_b[2], gz * gx, -gx * gy),
-            ((-k * cb, k * sb * sa, 0.0, 0.0, 0.0), (k * sb, k * cb * sa, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, -1.0, 0.0),
-             (0.0, 0.0, 0.0, 0.0, -1.0)))
+    ap, ar = alpha_dot_p, alpha_dot_r
+    # s = up + a / g; the tangential part omega_P' x (0, 0, h) / g = k (wy', -wx', 0) enters linearly,
+    # as the derivative of the signals s_1, s_2 (docstring); the products' columns: minus their coefficients in
+    # the joint's row (Euler: K w' + w x K w; pitch's the box's equation turned into the outer frame, cos
+    # alpha_r of its y less sin alpha_r of its z)
+    unit = ((1.0, 0.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0, 0.0))
+    # pitch: s_1 = -k ca wy, s_2 = k sa wy
+    pitch = ((-(u_o[0] + a_o[0]) - k * sa * ap * wy, u_o[2] + a_o[2] - k * ca * ap * wy,
+              -(cb * gz * gy - sb * (gx * gx - gy * gy)), -(-cb * gx * gy - sb * gx * gz)),
+             unit + ((0.0, 0.0, -cb, 0.0, 0.0), (0.0, 0.0, 0.0, sb, -cb)),
+             (wy + alpha_dot_p, -k * ca * wy, k * sa * wy, gx, gy, gz))
+    # roll: s_1 = k (-cb wx + sb sa wy), s_2 = k (sb wx + cb sa wy)
+    roll = ((u_b[1] + a_b[1] - k * (sb * ar * wx + (cb * sa * ar + sb * ca * ap) * wy),
+             u_b[2] + a_b[2] - k * (cb * ar * wx + (cb * ca * ap - sb * sa * ar) * wy), gz * gx, -gx * gy),
+            unit + ((0.0, 0.0, 0.0, -1.0, 0.0), (0.0, 0.0, 0.0, 0.0, -1.0)),
+            (gx, k * (-cb * wx + sb * sa * wy), k * (sb * wx + cb * sa * wy), gx, gy, gz))
     return {"pitch": pitch, "roll": roll, "yaw_rate": w_bz}
 
 
@@ -296,7 +323,7 @@ class GimbalController:
             raise ValueError("GimbalController: both axes turn about one gimbal centre: plant.pivot_height and "
                              f"plant.gravity must agree ({p.pivot_height}, {p.gravity} against {r.pivot_height}, "
                              f"{r.gravity})")
-        self.constants = {a: controller_constants(s, sample_time) for a, s in self.schedules.items()}
+        self.constants = {a: _pair_constants(controller_constants(s, sample_time)) for a, s in self.schedules.items()}
         self.k = p.pivot_height / p.gravity
         self.n, self.dt = n, self.constants["pitch"].dt
         self.ops = FLOAT if n is None else ARRAY
@@ -350,20 +377,16 @@ class GimbalController:
         for v in th + al:
             ok = ok & (abs(v) <= math.pi)
         safe = lambda v: ops.where(ok, v, 0.0)  # noqa: E731
-        reg = pair_regressor(*(safe(v) for v in th + al), safe(ad[0]), safe(om[1]), safe(om[0]), safe(wx), safe(wy),
-                             safe(wz), self.k, ops)
-        yaw = reg["yaw_rate"]
-        # the rate whose derivative is each axis's y: omega_O,y = omega_P,y + alpha_p'; the box gyro's x
-        own = {"pitch": wy + ad[0], "roll": om[1]}
+        reg = pair_regressor(*(safe(v) for v in th + al), safe(ad[0]), safe(ad[1]), safe(om[1]), safe(om[0]),
+                             safe(wx), safe(wy), safe(wz), self.k, ops)
         out = []
         for j, a in enumerate(AXES):
             c = self.constants[a]
             self._pid[a], self._torque[a], restarted = sound_output(self._pid[a], self._torque[a], ops)
             self._torque[a] = applied = torque_model(self._torque[a], self._pid[a].output, torque[j], c.torque_step,
                                                      None if self.n is None else np, full_scale=c.torque_full_scale)
-            bases, coefficients = reg[a]
-            self._id[a] = pair_update(self._id[a], c.identifier, PRODUCT_SPREAD[a], (own[a], wx, wy, om[1], om[0], yaw),
-                                      bases, coefficients,
+            bases, coefficients, rates = reg[a]
+            self._id[a] = pair_update(self._id[a], c.identifier, PRODUCT_SPREAD[a], rates, bases, coefficients,
                                       applied, ad[j], ok & fin(applied), ops)
             x_est = pair_estimate(self._id[a], c.identifier)
             x_f, moved, again = smooth_step(self.x_filtered[a], x_est, ok, c.smoothing, ops)
@@ -392,6 +415,13 @@ class GimbalController:
         return {"x_estimate": self.x_estimate[axis], "x_filtered": self.x_filtered[axis], "gains": self.gains[axis],
                 "clamped": self.clamped[axis], "torque": self.torque[axis], "held_samples": self.held_samples[axis],
                 "nonfinite_resets": self.nonfinite_resets[axis]}
+
+
+def _pair_constants(c):
+    """An axis's controller constants with the pair's filter (:data:`PAIR_FILTER`) in its identifier's."""
+    dt = c.identifier.dt
+    return c._replace(identifier=c.identifier._replace(a=dt / (PAIR_FILTER + dt),
+                                                       warmup=int(math.ceil(WARMUP_TAUS * PAIR_FILTER / dt)) + 1))
 
 
 def _readings(values, width: int, name: str) -> tuple:

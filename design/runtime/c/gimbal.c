@@ -674,6 +674,7 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
 
 #define PAIR_INFO (GIMBAL_PAIR_N * (GIMBAL_PAIR_N + 1) / 2)
 #define PAIR_BASES (GIMBAL_PAIR_N - 1)
+#define GIMBAL_PAIR_INPUTS 11   /* the pair regressor's inputs */
 
 static const gimbal_real product_spread[2] = {GIMBAL_REAL(0.0), GIMBAL_REAL(0.1)};   /* pair.PRODUCT_SPREAD */
 
@@ -717,45 +718,55 @@ static bool pair_solve(const gimbal_wide info[PAIR_INFO], const gimbal_wide u[GI
     return definite;
 }
 
-/* pair.pair_regressor: one axis's bases (c1, c2, c4, c5) and derivative coefficients, and the
- * box's yaw rate; in[]: theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, gyro x, gyro y, wx, wy, wz */
-static gimbal_real pair_regressor(const gimbal_real in[10], gimbal_real k, gimbal_real bases[2][PAIR_BASES],
-                                  gimbal_real coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1])
+/* pair.pair_regressor: each axis's bases (c1, c2, c4, c5), derivative coefficients and the rates whose
+ * filtered derivatives they multiply (the axis's own first; the products of the robot's rates with the
+ * encoders' sines and cosines for c1 and c2), and the box's yaw rate; in[]: theta_p, theta_r, alpha_p,
+ * alpha_r, alpha_dot_p, alpha_dot_r, gyro x, gyro y, wx, wy, wz */
+static gimbal_real pair_regressor(const gimbal_real in[GIMBAL_PAIR_INPUTS], gimbal_real k, gimbal_real bases[2][PAIR_BASES],
+                                  gimbal_real coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1],
+                                  gimbal_real rates[2][GIMBAL_PAIR_RATES])
 {
     const gimbal_real sp = SIN(in[0]), cp = COS(in[0]), sr = SIN(in[1]), cr = COS(in[1]);
     const gimbal_real ub[3] = {-sp, cp * sr, cp * cr};
     const gimbal_real ca = COS(in[2]), sa = SIN(in[2]), cb = COS(in[3]), sb = SIN(in[3]);
-    const gimbal_real wx = in[7], wy = in[8], wz = in[9];
+    const gimbal_real ap_ = in[4], ar = in[5];
+    const gimbal_real wx = in[8], wy = in[9], wz = in[10];
     const gimbal_real ap[3] = {k * wx * wz, k * wy * wz, -k * (wx * wx + wy * wy)};
     const gimbal_real ao[3] = {ca * ap[0] - sa * ap[2], ap[1], sa * ap[0] + ca * ap[2]};
     const gimbal_real ab[3] = {ao[0], cb * ao[1] + sb * ao[2], -sb * ao[1] + cb * ao[2]};
     const gimbal_real uo[3] = {ub[0], cb * ub[1] - sb * ub[2], sb * ub[1] + cb * ub[2]};
     const gimbal_real oz = sa * wx + ca * wz;
-    const gimbal_real gz = -sb * (wy + in[4]) + cb * oz;
-    const gimbal_real gx = in[5], gy = in[6];
-    int i, m;
-    for (i = 0; i < PAIR_BASES; i++)
-        for (m = 0; m < GIMBAL_PAIR_RATES - 1; m++)
-            coef[0][i][m] = coef[1][i][m] = ZERO;
-    bases[0][0] = -(uo[0] + ao[0]);
-    bases[0][1] = uo[2] + ao[2];
+    const gimbal_real gz = -sb * (wy + ap_) + cb * oz;
+    const gimbal_real gx = in[6], gy = in[7];
+    int a, i, m;
+    for (a = 0; a < 2; a++) {
+        for (i = 0; i < PAIR_BASES; i++)
+            for (m = 0; m < GIMBAL_PAIR_RATES - 1; m++)
+                coef[a][i][m] = ZERO;
+        coef[a][0][0] = coef[a][1][1] = ONE;
+        rates[a][3] = gx;
+        rates[a][4] = gy;
+        rates[a][5] = gz;
+    }
+    bases[0][0] = -(uo[0] + ao[0]) - k * sa * ap_ * wy;
+    bases[0][1] = uo[2] + ao[2] - k * ca * ap_ * wy;
     bases[0][2] = -(cb * gz * gy - sb * (gx * gx - gy * gy));
     bases[0][3] = -(-cb * gx * gy - sb * gx * gz);
-    coef[0][0][1] = -k * ca;
-    coef[0][1][1] = k * sa;
     coef[0][2][2] = -cb;
     coef[0][3][3] = sb;
     coef[0][3][4] = -cb;
-    bases[1][0] = ub[1] + ab[1];
-    bases[1][1] = ub[2] + ab[2];
+    rates[0][0] = wy + ap_;
+    rates[0][1] = -k * ca * wy;
+    rates[0][2] = k * sa * wy;
+    bases[1][0] = ub[1] + ab[1] - k * (sb * ar * wx + (cb * sa * ar + sb * ca * ap_) * wy);
+    bases[1][1] = ub[2] + ab[2] - k * (cb * ar * wx + (cb * ca * ap_ - sb * sa * ar) * wy);
     bases[1][2] = gz * gx;
     bases[1][3] = -gx * gy;
-    coef[1][0][0] = -k * cb;
-    coef[1][0][1] = k * sb * sa;
-    coef[1][1][0] = k * sb;
-    coef[1][1][1] = k * cb * sa;
     coef[1][2][3] = -ONE;
     coef[1][3][4] = -ONE;
+    rates[1][0] = gx;
+    rates[1][1] = k * (-cb * wx + sb * sa * wy);
+    rates[1][2] = k * (sb * wx + cb * sa * wy);
     return gz;
 }
 
@@ -914,6 +925,7 @@ static bool is_axis(const gimbal_schedule *s, const char *name)
 int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_schedule *roll,
                      gimbal_real sample_time)
 {
+    int a;
     if (p == NULL)
         return -1;
     *p = refused_pair;
@@ -923,6 +935,11 @@ int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_
         || !(pitch->plant.pivot_height == roll->plant.pivot_height && pitch->plant.gravity == roll->plant.gravity)) {
         *p = refused_pair;
         return -1;
+    }
+    for (a = 0; a < 2; a++) {   /* pair._pair_constants: the pair's filter in each axis's identifier */
+        gimbal_controller *c = &p->axis[a];
+        c->id.a = c->dt / (GIMBAL_REAL(GIMBAL_PAIR_FILTER) + c->dt);
+        c->id.warmup = (uint32_t)ceil((double)GIMBAL_WARMUP_TAUS * GIMBAL_PAIR_FILTER / (double)c->dt) + 1u;
     }
     p->k = pitch->plant.pivot_height / pitch->plant.gravity;
     p->spread[0] = product_spread[0];
@@ -945,8 +962,8 @@ void gimbal_pair_reset(gimbal_pair *p)
 
 void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real out[2])
 {
-    gimbal_real reg_in[10], bases[2][PAIR_BASES], coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1], rates[GIMBAL_PAIR_RATES];
-    gimbal_real yaw, x[3];
+    gimbal_real reg_in[GIMBAL_PAIR_INPUTS], bases[2][PAIR_BASES], coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1];
+    gimbal_real rates[2][GIMBAL_PAIR_RATES], x[3];
     bool ok = true;
     int a, i;
     if (out == NULL)
@@ -971,24 +988,19 @@ void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real 
     reg_in[2] = in->alpha[0];
     reg_in[3] = in->alpha[1];
     reg_in[4] = in->alpha_dot[0];
-    reg_in[5] = in->theta_dot[1];   /* the box gyro's x */
-    reg_in[6] = in->theta_dot[0];   /* and y */
+    reg_in[5] = in->alpha_dot[1];
+    reg_in[6] = in->theta_dot[1];   /* the box gyro's x */
+    reg_in[7] = in->theta_dot[0];   /* and y */
     for (i = 0; i < 3; i++)
-        reg_in[7 + i] = in->robot_rate[i];
-    for (i = 0; i < 10; i++)
+        reg_in[8 + i] = in->robot_rate[i];
+    for (i = 0; i < GIMBAL_PAIR_INPUTS; i++)
         reg_in[i] = ok ? reg_in[i] : ZERO;
-    yaw = pair_regressor(reg_in, p->k, bases, coef);
+    (void)pair_regressor(reg_in, p->k, bases, coef, rates);
     for (a = 0; a < 2; a++) {
         gimbal_controller *c = &p->axis[a];
         bool restarted = sound_output(c), again;
         const gimbal_real applied = torque_model(c, in->torque[a]);
-        rates[0] = a == 0 ? in->robot_rate[1] + in->alpha_dot[0] : in->theta_dot[1];
-        rates[1] = in->robot_rate[0];
-        rates[2] = in->robot_rate[1];
-        rates[3] = in->theta_dot[1];
-        rates[4] = in->theta_dot[0];
-        rates[5] = yaw;
-        again = pair_update(&p->est[a], c, p->spread[a], rates, bases[a],
+        again = pair_update(&p->est[a], c, p->spread[a], rates[a], bases[a],
                             (const gimbal_real (*)[GIMBAL_PAIR_RATES - 1])coef[a], applied, in->alpha_dot[a],
                             ok && isfinite(applied));
         restarted = restarted || again;

@@ -379,6 +379,7 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
 #define GIMBAL_PAIR_N 5         /* unknowns per axis: X1, X2, X3 and two products of inertia / J */
 #define GIMBAL_PI 3.141592653589793   /* an angle beyond it is no reading */
 #define GIMBAL_PAIR_RATES 6     /* rates whose filtered derivatives the pair form takes */
+#define GIMBAL_PAIR_FILTER 0.05 /* s, each filter stage's time constant of the pair estimators (pair.PAIR_FILTER) */
 
 /* The sensors of both axes at one sample, SI; any non-finite value reads as not given. */
 typedef struct {
