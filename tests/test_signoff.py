@@ -87,13 +87,14 @@ def _check_rows(axis, page, numbered=True):
     cpl = _coupled()
     ratios = [t["ise_ratio"] for t in cpl.table2 if t["axis"] == axis]
     geometry = {d["case"]: d["parts"]["geometry"] for d in cpl.decomposition if d["axis"] == axis}
-    at_tilt = [t["ise_ratio"] / (1 + geometry[t["case"]]) for t in cpl.table2
+    at_tilt = [t["ise_ratio"] / (1 + geometry[t["case"]]) for t in cpl.table2  # the one-axis run at the joint's tilt
                if t["axis"] == axis and t["sensors"] == "exact"]
     # two-sided: within 10 % of the one-axis run at the joint's own tilt, either way; the paper's scenario's stated
-    row = f"ISE / one-axis at joint tilt, every case 0.90 to 1.10 {min(at_tilt):.3f} to {max(at_tilt):.3f} " \
+    row = f"Table 2 (exact): ISE / one-axis at joint tilt 0.90 to 1.10 {min(at_tilt):.3f} to {max(at_tilt):.3f} " \
         f"{'pass' if max(abs(r - 1) for r in at_tilt) <= 0.1 else 'FAIL'}"
     assert row in page
-    assert f"ISE / one-axis at robot tilt, every case none {min(ratios):.3f} to {max(ratios):.3f} stated" in page
+    assert f"Table 2 (exact, noisy): ISE / one-axis at robot tilt none {min(ratios):.3f} to {max(ratios):.3f} " \
+        "stated" in page
     x3 = max(abs(t["coupled"]["x3_error_end"]) for t in cpl.table2 if t["axis"] == axis and t["sensors"] == "noisy")
     assert f"Table 2 (noisy): X3 error at the end, every case <= 10 % {100 * x3:.1f} %" in page
     solver = doc["provenance"]["solver"]
@@ -135,9 +136,9 @@ def test_signoff_page_states_the_verdict_and_the_service_criteria(axis, tmp_path
                      f"stairs ({sensors}): X3 error at the end of the motion, P95",
                      f"stairs ({sensors}): boxes reaching the torque limit, share",
                      f"load-change ({sensors}): boxes reaching the torque limit, share",
-                     f"coupled 2-DOF, MC ({sensors}): ISE / one-axis at robot tilt in 0.90-1.10, boxes",
+                     f"coupled 2-DOF, MC ({sensors}): ISE / one-axis at robot tilt, in band",
                      f"coupled 2-DOF, Table 2 ({sensors}): X3 error at the end, every case",
-                     "coupled 2-DOF, MC: ISE / one-axis at joint tilt in 0.90-1.10, boxes"):
+                     "coupled 2-DOF, MC (exact): ISE / one-axis at joint tilt, in band"):
             assert name in names, name
     mc = _inputs(axis)[4].summary
     lc = next(c for c in rows if c.name == "luggage change (noisy): overshoot, max")
@@ -163,7 +164,7 @@ def test_signoff_page_matches_the_outputs_it_comes_from(axis, tmp_path):
     for name in ("Ms of the schedule over the validation grid (891 points), max",
                  "phase margin over the validation grid (891 points), smallest |PM|, min",
                  "Table 2 (exact sensors): ISE adaptive / oracle, max",
-                 "X1 over the CG-depth range (x"):
+                 "X1 at the CG-depth ends (x"):
         assert any(line.startswith(name) for line in lines), name
 
 
@@ -281,7 +282,8 @@ def test_corner_rows_state_the_design_bound_and_its_tolerance():
 
 
 def test_x1_row_states_the_range_the_cg_depth_implies():
-    """The X1 row's name carries the study's factors and the X1 range of the configuration's CG-depth range."""
+    """The X1 row's name carries the study's factors at the ends of the X1 range the configuration's CG-depth
+    range gives (x1_range: the study's factors widen it to two decimals)."""
     from design.studies.signoff import _x1_criteria, x1_range
     from design.studies.x1 import study_factors
 
@@ -301,7 +303,7 @@ def test_x1_row_states_the_range_the_cg_depth_implies():
     cost = {0.5: 9.0, low: 1.5, 1.0: 0.0, high: 2.5, 1.5: 4.0}
     study = pd.DataFrame({"x1_factor": list(cost), "cost_increase_pct": list(cost.values())})
     scored, stated = _x1_criteria(cfg, study)
-    assert scored.name.startswith(f"X1 over the CG-depth range (x{lo:.2f}-{hi:.2f}")
+    assert scored.name.startswith(f"X1 at the CG-depth ends (x{low:g}, x{high:g})")
     assert scored.value == "2.50 %" and not scored.ok and stated.stated and stated.value == "9.00 %"
     study.loc[study.x1_factor == high, "cost_increase_pct"] = 1.0
     assert _x1_criteria(cfg, study)[0].ok  # the range's own X1 decides, not the wider test

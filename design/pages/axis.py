@@ -16,6 +16,7 @@ import pandas as pd  # noqa: E402
 
 from ..artefacts import SURFACES  # noqa: E402
 from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
+from ..runtime.pair import PAIR_FILTER  # noqa: E402
 from .envelope import envelope_page
 from .inputs import AxisInputs
 from .pdf import A4, RC, Pdf, mark_rows, para, pid_text, table, text_pages
@@ -212,7 +213,10 @@ GLOSSARY = [
      "compares the same box and case on it and on the one-axis plant. 'no real rigid body': a draw whose inertia "
      "has a central moment below 0; 'no rigid parcel': a draw whose luggage (its inertia less the empty box's) is "
      "none. Both are counted in every figure here (all draws) and their number stated; the reproduction report's "
-     "coupled page also gives the figures over the real rigid bodies only."),
+     "coupled page also gives the figures over the real rigid bodies only. ISE at joint tilt: against the one-axis "
+     "run at the tilt the joint really cancels through the other joint; at robot tilt: at the robot's own angle "
+     "(the paper's scenario). Its estimator, the pair's, filters the products of the robot's rates with the "
+     f"encoders' sines and cosines (exact filtered form), through stages of {PAIR_FILTER:g} s (pair.PAIR_FILTER)."),
     ("alpha'", "the motor shaft's rate (rad/s), the encoder's: the box against the robot; Dm alpha' the damping."),
     ("channels, theta_a-f", "the design scenario's closed loops, J sums their tilt ISE (int theta_x^2): a, b the "
      "platform tilting up and down, the box holding its luggage; c the luggage's offset arriving with the "
@@ -424,9 +428,9 @@ def _run_bases(cfg: AxisConfig) -> dict[str, str]:
         "gap": f"assumption: a tenth of the envelope's overshoot ({so.OVERSHOOT_GAP_DEG:g} of "
                f"{env['overshoot_deg']:g} deg), what the estimate may cost over the true X at P95.",
         "x3": "assumption: noisy twice exact, for the IMU's noise; that such an error is safe is measured, not "
-              "assumed: the rows 'Ms on the true plant, X2 and X3 off'. The coupled Table 2 rows are held to "
-              f"half of it ({100 * so.COUPLED_TABLE2_X3_LIMITS['exact']:g} % / "
-              f"{100 * so.COUPLED_TABLE2_X3_LIMITS['noisy']:g} %, requirement): three named boxes, every case.",
+              "assumed: the rows 'Ms on the true plant, X2 and X3 off'. The coupled Table 2 rows: half of it "
+              f"({100 * so.COUPLED_TABLE2_X3_LIMITS['exact']:g} / {100 * so.COUPLED_TABLE2_X3_LIMITS['noisy']:g} %), "
+              "three named boxes each held at its own error (no tail allowed, as a P95 allows).",
         "settle": f"assumption: the identifying estimator's target (estimator.memory's reason), "
                   f"{so.SETTLE_LIMIT_S:g} s, inside the envelope's {env['settling_s']:g} s settling: the gains are "
                   "there before the box must have settled.",
@@ -467,11 +471,9 @@ def limit_bases(r: AxisInputs) -> dict[str, str]:
         tol = r.coupled.settings["ise_tolerance"]
         out["coupled"] = (f"the coupled study's tolerance (comparison.ise_tolerance = {tol:g}: within it, the same "
                           "run), two-sided: the schedule was designed on the one-axis run, so a coupled ISE below the "
-                          "band fails as one above it does: either way the one-axis plant the design optimised on does "
-                          "not describe the gimbal (doing better there is luck, not design). Scored against the "
-                          "one-axis run at the tilt the joint really cancels through the other joint (exact "
-                          "sensors): the paper's scenario tilts the joint by the robot's own angle, which the "
-                          "gimbal's joint does not see; that ratio is stated beside.")
+                          "band fails as one above it does (doing better there is luck, not design). Scored against "
+                          "the one-axis run at the tilt the joint really cancels through the other joint (exact "
+                          "sensors), not the robot's own angle (the paper's scenario): that ratio is stated beside.")
         out["coupled-boxes"] = (f"the tolerance {tol:g} and two-sided, as the Table 2 row; over the boxes, the Monte "
                                 f"Carlo's P95 convention: 1 box in {1 / (1 - so.COUPLED_ISE_SHARE):.0f} may lie "
                                 "outside a P95 figure.")

@@ -48,10 +48,10 @@ def _comparison_page(out, r: CoupledResult) -> None:
              f"roll {st['tilt_deg']['roll']:g} deg at once; through the other joint the joints cancel "
              f"{st['joint_tilt_deg']['pitch']:.2f} and {st['joint_tilt_deg']['roll']:.2f} deg. Envelope: overshoot <= "
              f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s; ISE within "
-             f"{100 * st['ise_tolerance']:g} % of the one-axis figure. The one-axis rows run the one-axis plant "
-             "with the X the coupled bodies give when the other joint is locked (the coupled model's inertias are "
-             "assumptions, design/axes/coupled.toml), so they can differ from Table 2 of the axis reports in the "
-             "last digit.")
+             f"{100 * st['ise_tolerance']:g} % of the one-axis figure at the joint's tilt (the ratio below: at the "
+             "robot's own tilt). The one-axis rows run the one-axis plant with the X the coupled bodies give with "
+             "the other joint locked (the coupled inertias are assumptions, design/axes/coupled.toml), so they can "
+             "differ from Table 2 of the axis reports in the last digit.")
     fig.text(0.06, 0.945, textwrap.fill(intro, 115), fontsize=8, va="top")
     gs = fig.add_gridspec(3, 1, height_ratios=[3.0, 1.7, 2.2], left=0.06, right=0.97, top=0.83,
                           bottom=0.17, hspace=0.38)
@@ -65,12 +65,14 @@ def _comparison_page(out, r: CoupledResult) -> None:
                                  "ISE ratio\ncpl/1-ax (-)", "cpl inside\nenvelope", "|X3 error|\n1-ax (%)",
                                  "|X3 error|\ncpl (%)"],
            rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant; |X3 error|: the estimate's at the end")
+    tilt = r.joint_tilt_ratios()
     dec = [[d["case"], d["axis"], f"{100 * (d['ise_ratio'] - 1):+.1f}"] + [f"{100 * d['parts'][k]:+.1f}" for k in PARTS]
-           + [f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
+           + [f"{tilt[d['case'], d['axis']]:.3f}", f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
     _table(fig.add_subplot(gs[1]), ["case", "axis", "excess\n(%)"] + [f"{k}\n(%)" for k in PARTS]
-           + ["own platform\nonly (-)"], dec,
-           "The excess ISE split (exact sensors, % of the one-axis ISE); own platform only: the ISE\nratio when "
-           "the other platform axis does not move")
+           + ["ratio at\njoint tilt (-)", "own platform\nonly (-)"], dec,
+           "The excess ISE split (exact sensors, % of the one-axis ISE); ratio at joint tilt: against the one-axis "
+           "run\nat the tilt the joint cancels; own platform only: the ISE ratio when the other platform axis does "
+           "not move")
     ax = fig.add_subplot(gs[2])
     mc = r.montecarlo
     if mc:
@@ -143,7 +145,7 @@ def _columns_note(r: CoupledResult) -> str:
                  + (f"; {mc['height_cut']} had the luggage's height spread cut to keep the inner body real" if
                     "height_cut" in mc else "")
                  + ". '-': not computed per box (the study keeps that figure over all boxes only). The ISE tolerance "
-                 "is judged in the excess table above.")
+                 "is judged at the joint's tilt: the excess table's 'ratio at joint tilt'.")
     return text
 
 
@@ -170,8 +172,9 @@ def _excess_page(out, r: CoupledResult) -> None:
     fig.text(0.06, 0.975, "Coupled 2-DOF gimbal: where the excess comes from", fontsize=12, weight="bold", va="top")
     notes = [f"{d['case']} {d['axis']}: {d['cause']}: {d['cause_text']}; the design would need: {d['remedy']}."
              for d in r.outside()]
-    paragraphs = (["Outside the ISE tolerance (one effect removed at a time, the table of the excess ISE split on "
-                   "the previous page):"] + notes if notes else []) + [r.estimator_note(), _mujoco_note(r)]
+    paragraphs = (["Outside the ISE tolerance at the joint's tilt (one effect removed at a time, the table of the "
+                   "excess ISE split on the previous page):"] + notes if notes else []) \
+        + [r.estimator_note(), _mujoco_note(r)]
     text = "\n\n".join(textwrap.fill(p, 110) for p in paragraphs)
     fig.text(0.06, 0.945, text, fontsize=8, va="top")
     gs = fig.add_gridspec(2, 1, left=0.1, right=0.95, top=0.5, bottom=0.06, hspace=0.35)

@@ -9,6 +9,7 @@ import pandas as pd
 
 from ..fit.paper import TABLE2_ENVELOPE
 from ..model.coupled import AXES
+from ..runtime.pair import PAIR_FILTER
 
 PARTS = ("geometry", "estimation", "pivot", "rest")
 """The coupled ISE's excess over the one-axis one, split by runs that remove one cause after the other."""
@@ -24,8 +25,8 @@ _CAUSE = {
 }
 _REMEDY = {
     ("geometry", -1): "nothing: the one-axis design is conservative here (a smaller tilt to cancel)",
-    ("geometry", 1): "the design scenario with the tilt the joint really cancels ({tilt:.2f} deg), or accept the "
-                     "excess",
+    ("geometry", 1): "nothing for the gains: the joint has more tilt to cancel ({tilt:.2f} deg); the comparison at "
+                     "that tilt (the sign-off's) is the one-axis run of this case",
     ("estimation", -1): "nothing for the envelope (the error goes to the safe side)",
     ("estimation", 1): "the products of inertia in this axis's estimator (design.runtime.pair.PRODUCT_SPREAD), or a "
                        "schedule that tolerates the error",
@@ -85,10 +86,15 @@ class CoupledResult:
 
         return coupled_response(self, axes)
 
+    def joint_tilt_ratios(self) -> dict:
+        """(case, axis) -> ISE coupled / one-axis at the tilt the joint really cancels through the other joint
+        (exact sensors): the excess less its geometric part, the sign-off's ratio."""
+        return {(d["case"], d["axis"]): d["ise_ratio"] / (1 + d["parts"]["geometry"]) for d in self.decomposition}
+
     def outside(self) -> list:
-        """The decompositions of the (case, axis) pairs whose ISE is outside the tolerance with any sensors."""
-        bad = {(r["case"], r["axis"]) for r in self.table2 if not r["ise_ok"]}
-        return [d for d in self.decomposition if (d["case"], d["axis"]) in bad]
+        """The decompositions of the (case, axis) pairs whose ISE at the joint's tilt is outside the tolerance."""
+        tol, ratio = self.settings["ise_tolerance"], self.joint_tilt_ratios()
+        return [d for d in self.decomposition if abs(ratio[d["case"], d["axis"]] - 1) > tol]
 
     def estimator_note(self) -> str:
         """What the pair estimator makes of the coupled gimbal (Table 2), beside the one-axis estimators."""
@@ -104,7 +110,10 @@ class CoupledResult:
                              f"estimators {100 * o['x3_error_end_one_axis_estimator']:+.1f} %, {o['case']})")
         return ("Pair estimator: X3 at the end of the coupled Table 2 runs off by at most " + ", ".join(parts)
                 + ". Its regressor has the gimbal centre's acceleration under both of the robot's rotations, gravity "
-                "about the joint axis the other joint tilts and roll's products of inertia (design/runtime/pair.py).")
+                "about the joint axis the other joint tilts and roll's products of inertia; its filtered form filters "
+                "the products of the robot's rates with the encoders' sines and cosines, so that nothing turning with "
+                f"the joints multiplies a filtered derivative, through stages of {PAIR_FILTER:g} s "
+                "(design/runtime/pair.py).")
 
     def table(self) -> str:
         """The printed comparison."""
@@ -132,7 +141,7 @@ class CoupledResult:
             lines.append(f"  {d['case']:11s} {d['axis']:5s} {100 * (d['ise_ratio'] - 1):+6.1f}% =  {parts}   "
                          f"other platform axis still {d['own_platform_ratio']:.3f}")
         for d in self.outside():
-            lines.append(f"  {d['case']} {d['axis']} (outside the tolerance): cause {d['cause']}: "
+            lines.append(f"  {d['case']} {d['axis']} (outside the tolerance at the joint's tilt): cause {d['cause']}: "
                          f"{d['cause_text']}; the design would need: {d['remedy']}")
         lines.append("\n" + self.estimator_note())
         mc = self.montecarlo

@@ -136,7 +136,8 @@ X3_ERROR_LIMITS = {"exact": 0.10, "noisy": 0.20}
 """Assumption: the X3 estimate's error at the end of a run, P95 over the Monte Carlo's boxes, by sensors;
 noisy twice exact for the IMU's noise. Checked, not assumed, to be safe: the Ms-on-the-true-plant rows."""
 COUPLED_TABLE2_X3_LIMITS = {"exact": 0.05, "noisy": 0.10}
-"""Requirement: X3's error at the end of every coupled Table 2 case, by sensors: half the P95 limits."""
+"""Assumption: X3's error at the end of every coupled Table 2 case, by sensors, half the P95 limits: three named
+boxes, each held at its own error (no tail to allow), the cases the design is shown on."""
 ISE_OVER_ORACLE_LIMIT = 1.25
 """Assumption (no requirement gives it): Table 2, exact sensors, the adaptive ISE at most this times the
 oracle's. ISE is the tilt squared, so 1.25 is 12 % more RMS tilt than gains made for the true box."""
@@ -168,9 +169,10 @@ KNOWN_CAUSES = {
     "X3 within 5 % after, P95": "with noisy sensors the filtered estimate of a heavy roll box needs a little over 2 s "
     "to find a luggage change",
     "X1 off by": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
-    "ISE / one-axis at joint tilt": "not the estimator (its part of the excess within 2 %, reports/coupled.json) nor "
-    "the tilt: pitch's design scenario has one rotation, and the gimbal centre's acceleration under the robot's roll "
-    "adds +26 % to the empty box's run; removing it needs that acceleration in the design scenario's plant (the "
+    "ISE / one-axis at joint tilt": "pitch's design scenario has one rotation: on Table 2 the gimbal centre's "
+    "acceleration under the robot's roll as well adds +26 % to the empty box's run (the estimator's part within 0.5 %, "
+    "reports/coupled.json); over the Monte Carlo's boxes with the true X in both runs still 56 % in band (P95 1.43), "
+    "the pivot's part not split there. Removing it needs that acceleration in the design scenario's plant (the "
     "per-point problem), or a gain margin for it",
     "coloured and biased IMU noise": "the identifying estimator takes the IMU's noise for white: noise correlated over "
     "20 ms and a constant bias enter its regression as a signal, and X3 is found less well than with white noise",
@@ -432,23 +434,21 @@ def _coupled_criteria(cfg: AxisConfig, coupled) -> list[Criterion]:
                  max(errors), _pc(max(errors)))
     # scored: the ISE against the one-axis run at the tilt the joint really cancels through the other joint (exact
     # sensors); the paper's scenario tilts the joint by the robot's own angle, a run the gimbal's joint never sees
-    band, span = f"{1 - tol:.2f}-{1 + tol:.2f}", lambda r: f"{min(r):.3f} to {max(r):.3f}"  # noqa: E731
+    span = lambda r: f"{min(r):.3f} to {max(r):.3f}"  # noqa: E731
     boxes = lambda share, p95, lo, hi: f"{_pc(share, 0)} (P95 {p95:.3f}, {lo:.2f}-{hi:.2f})"  # noqa: E731
     share = Limit(">=", COUPLED_ISE_SHARE, text=f">= {100 * COUPLED_ISE_SHARE:.0f} %", basis="coupled-boxes")
-    geometry = {d["case"]: d["parts"]["geometry"] for d in coupled.decomposition if d["axis"] == axis}
-    if at_tilt := [t["ise_ratio"] / (1 + geometry[t["case"]]) for t in rows
-                   if t["sensors"] == "exact" and t["case"] in geometry]:
-        _row(out, "coupled 2-DOF, Table 2: ISE / one-axis at joint tilt, every case",
+    if at_tilt := [v for (_, a), v in coupled.joint_tilt_ratios().items() if a == axis]:
+        _row(out, "coupled 2-DOF, Table 2 (exact): ISE / one-axis at joint tilt",
              Limit("<=", tol, text=f"{1 - tol:.2f} to {1 + tol:.2f}", basis="coupled"),
              max(abs(r - 1) for r in at_tilt), span(at_tilt))
     if (g := mc.get("split", {}).get(axis, {}).get("after_geometry")) is not None:
-        _row(out, f"coupled 2-DOF, MC: ISE / one-axis at joint tilt in {band}, boxes", share, g["within_tolerance"],
+        _row(out, "coupled 2-DOF, MC (exact): ISE / one-axis at joint tilt, in band", share, g["within_tolerance"],
              boxes(g["within_tolerance"], g["p95"], g["min"], g["max"]))
-    _stated(out, "coupled 2-DOF, Table 2: ISE / one-axis at robot tilt, every case",
+    _stated(out, "coupled 2-DOF, Table 2 (exact, noisy): ISE / one-axis at robot tilt",
             span([t["ise_ratio"] for t in rows]), basis="coupled")
     for sensors in X3_ERROR_LIMITS:
         if "ise_ratio_within_tolerance" in (c := mc["summary"][f"{sensors}/{axis}"]):
-            _stated(out, f"coupled 2-DOF, MC ({sensors}): ISE / one-axis at robot tilt in {band}, boxes",
+            _stated(out, f"coupled 2-DOF, MC ({sensors}): ISE / one-axis at robot tilt, in band",
                     boxes(*(c[f"ise_ratio_{k}"] for k in ("within_tolerance", "p95", "min", "max"))),
                     basis="coupled-boxes")
     return out
@@ -464,8 +464,8 @@ def _x1_criteria(cfg: AxisConfig, sensitivity: pd.DataFrame) -> list[Criterion]:
     if inside is not None:
         cost = float(inside.cost_increase_pct.max())
         ends = sorted(set(float(f) for f in inside.x1_factor))
-        _row(out, f"X1 over the CG-depth range (x{lo:.2f}-{hi:.2f}, tried x{ends[0]:g}, x{ends[-1]:g}): nominal gains' "
-             "cost, max", Limit("<=", COST_LIMIT_PCT, " %", basis="x1"), cost, f"{cost:.2f} %")
+        _row(out, f"X1 at the CG-depth ends (x{ends[0]:g}, x{ends[-1]:g}): nominal gains' cost, max",
+             Limit("<=", COST_LIMIT_PCT, " %", basis="x1"), cost, f"{cost:.2f} %")
         wide = perturbed[~perturbed.index.isin(inside.index)]
         if len(wide):
             spread, cost = max(abs(f - 1) for f in factors), float(wide.cost_increase_pct.max())
