@@ -63,8 +63,8 @@ from .ops import FLOAT
 from .smoothing import ESTIMATE_BOX
 
 __all__ = ["TINY", "WARMUP_TAUS", "RATE_FULL_SCALE", "ESTIMATE_LIMIT", "IdentifierSettings", "IdentifierConstants",
-           "IdentifierState", "identifier_constants", "identifier_start", "identifier_update", "identifier_estimate",
-           "IdentifyingEstimator"]
+           "IdentifierState", "filter_constants", "identifier_constants", "identifier_start", "identifier_update",
+           "identifier_estimate", "IdentifyingEstimator"]
 
 TINY = 1e-300
 """The smallest pivot of the Cholesky solve and the smallest excitation the forgetting divides by
@@ -134,14 +134,21 @@ class IdentifierState(NamedTuple):
     restarted: bool     # a value of the state was found not finite at this sample and started again
 
 
+def filter_constants(tau: float, dt: float) -> tuple[float, int]:
+    """(a, warmup) of a filtered form whose stages have the time constant ``tau`` (s) at the sample time
+    ``dt``: a = dt / (tau + dt) of each first-order stage, and the samples before its first update."""
+    return dt / (tau + dt), int(math.ceil(WARMUP_TAUS * tau / dt)) + 1
+
+
 def identifier_constants(settings: IdentifierSettings, x_empty, damping: float, pivot_height: float,
                          gravity: float, sample_time: float) -> IdentifierConstants:
     s = settings
     dt = float(sample_time)
     x_empty = tuple(float(v) for v in x_empty)
     scale = tuple(p / s.noise for p in s.prior_std)
+    a, warmup = filter_constants(s.filter, dt)
     return IdentifierConstants(
-        dt=dt, forget=dt / s.memory, a=dt / (s.filter + dt), warmup=int(math.ceil(WARMUP_TAUS * s.filter / dt)) + 1,
+        dt=dt, forget=dt / s.memory, a=a, warmup=warmup,
         k=pivot_height / gravity, damping=float(damping), x_empty=x_empty, prior_std=tuple(map(float, s.prior_std)),
         scale=scale, inv_noise=1.0 / s.noise,
         t1_max=(s.x1_max - x_empty[0]) / s.prior_std[0], t3_min=(s.x3_min - x_empty[2]) / s.prior_std[2],

@@ -68,7 +68,7 @@ import numpy as np
 
 from .contract import AXES
 from .controller import COUNT_MAX, controller_constants, gyro_rate, reading, sound_output, torque_model
-from .identifier import RATE_FULL_SCALE, TINY, WARMUP_TAUS, _lowpass2
+from .identifier import RATE_FULL_SCALE, TINY, _lowpass2, filter_constants
 from .ops import ARRAY, FLOAT
 from .pid import PidState, pid_update
 from .schedule import GainSchedule
@@ -141,7 +141,7 @@ def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, alpha_dot_r,
     pitch = ((-(u_o[0] + a_o[0]) - k * sa * ap * wy, u_o[2] + a_o[2] - k * ca * ap * wy,
               -(cb * gz * gy - sb * (gx * gx - gy * gy)), -(-cb * gx * gy - sb * gx * gz)),
              unit + ((0.0, 0.0, -cb, 0.0, 0.0), (0.0, 0.0, 0.0, sb, -cb)),
-             (wy + alpha_dot_p, -k * ca * wy, k * sa * wy, gx, gy, gz))
+             (wy + ap, -k * ca * wy, k * sa * wy, gx, gy, gz))
     # roll: s_1 = k (-cb wx + sb sa wy), s_2 = k (sb wx + cb sa wy)
     roll = ((u_b[1] + a_b[1] - k * (sb * ar * wx + (cb * sa * ar + sb * ca * ap) * wy),
              u_b[2] + a_b[2] - k * (cb * ar * wx + (cb * ca * ap - sb * sa * ar) * wy), gz * gx, -gx * gy),
@@ -419,9 +419,8 @@ class GimbalController:
 
 def _pair_constants(c):
     """An axis's controller constants with the pair's filter (:data:`PAIR_FILTER`) in its identifier's."""
-    dt = c.identifier.dt
-    return c._replace(identifier=c.identifier._replace(a=dt / (PAIR_FILTER + dt),
-                                                       warmup=int(math.ceil(WARMUP_TAUS * PAIR_FILTER / dt)) + 1))
+    a, warmup = filter_constants(PAIR_FILTER, c.identifier.dt)
+    return c._replace(identifier=c.identifier._replace(a=a, warmup=warmup))
 
 
 def _readings(values, width: int, name: str) -> tuple:

@@ -495,12 +495,25 @@ static gimbal_real pid_update(gimbal_controller *c, gimbal_real theta, gimbal_re
 /* A refused controller: enabled false, no schedule, every readable field 0. */
 static const gimbal_controller refused;
 
+/* identifier.filter_constants: each first-order stage's a and the warm-up count of a filtered form whose
+ * stages have the time constant tau (s) at the sample time dt; false (nothing set) when the count
+ * overflows */
+static bool filter_constants(gimbal_controller *c, double tau, gimbal_real dt)
+{
+    const double warmup = ceil((double)GIMBAL_WARMUP_TAUS * tau / (double)dt);
+    if (!(warmup < (double)UINT32_MAX))
+        return false;
+    c->id.a = dt / ((gimbal_real)tau + dt);
+    c->id.warmup = (uint32_t)warmup + 1u;
+    return true;
+}
+
 int gimbal_controller_init_estimator(gimbal_controller *c, const gimbal_schedule *s, gimbal_real sample_time,
                                      gimbal_estimator estimator)
 {
     const gimbal_identifying *id;
     const gimbal_real dt = sample_time;
-    double design, warmup;
+    double design;
     int i;
     if (c == NULL)
         return -1;
@@ -514,8 +527,7 @@ int gimbal_controller_init_estimator(gimbal_controller *c, const gimbal_schedule
           && (double)dt <= design * (1.0 + GIMBAL_SAMPLE_TIME_TOLERANCE)))   /* false for NaN */
         return -1;
     id = &s->estimator.identifying;
-    warmup = ceil((double)GIMBAL_WARMUP_TAUS * (double)id->filter / (double)dt);   /* identifier_constants */
-    if (!(warmup < (double)UINT32_MAX))   /* a filter so slow its warm-up count overflows */
+    if (!filter_constants(c, (double)id->filter, dt))   /* a filter so slow its warm-up count overflows */
         return -1;
     c->schedule = s;
     c->estimator = estimator;
@@ -535,8 +547,6 @@ int gimbal_controller_init_estimator(gimbal_controller *c, const gimbal_schedule
                                                 : ONE;
     /* identifier_constants */
     c->id.forget = dt / id->memory;
-    c->id.a = dt / (id->filter + dt);
-    c->id.warmup = (uint32_t)warmup + 1u;
     c->id.k = s->plant.pivot_height / s->plant.gravity;
     for (i = 0; i < 3; i++)
         c->id.scale[i] = id->prior_std[i] / id->noise;
@@ -674,7 +684,7 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
 
 #define PAIR_INFO (GIMBAL_PAIR_N * (GIMBAL_PAIR_N + 1) / 2)
 #define PAIR_BASES (GIMBAL_PAIR_N - 1)
-#define GIMBAL_PAIR_INPUTS 11   /* the pair regressor's inputs */
+#define PAIR_INPUTS 11          /* the pair regressor's inputs */
 
 static const gimbal_real product_spread[2] = {GIMBAL_REAL(0.0), GIMBAL_REAL(0.1)};   /* pair.PRODUCT_SPREAD */
 
@@ -720,11 +730,11 @@ static bool pair_solve(const gimbal_wide info[PAIR_INFO], const gimbal_wide u[GI
 
 /* pair.pair_regressor: each axis's bases (c1, c2, c4, c5), derivative coefficients and the rates whose
  * filtered derivatives they multiply (the axis's own first; the products of the robot's rates with the
- * encoders' sines and cosines for c1 and c2), and the box's yaw rate; in[]: theta_p, theta_r, alpha_p,
+ * encoders' sines and cosines for c1 and c2; the box's yaw rate last); in[]: theta_p, theta_r, alpha_p,
  * alpha_r, alpha_dot_p, alpha_dot_r, gyro x, gyro y, wx, wy, wz */
-static gimbal_real pair_regressor(const gimbal_real in[GIMBAL_PAIR_INPUTS], gimbal_real k, gimbal_real bases[2][PAIR_BASES],
-                                  gimbal_real coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1],
-                                  gimbal_real rates[2][GIMBAL_PAIR_RATES])
+static void pair_regressor(const gimbal_real in[PAIR_INPUTS], gimbal_real k, gimbal_real bases[2][PAIR_BASES],
+                           gimbal_real coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1],
+                           gimbal_real rates[2][GIMBAL_PAIR_RATES])
 {
     const gimbal_real sp = SIN(in[0]), cp = COS(in[0]), sr = SIN(in[1]), cr = COS(in[1]);
     const gimbal_real ub[3] = {-sp, cp * sr, cp * cr};
@@ -767,7 +777,6 @@ static gimbal_real pair_regressor(const gimbal_real in[GIMBAL_PAIR_INPUTS], gimb
     rates[1][0] = gx;
     rates[1][1] = k * (-cb * wx + sb * sa * wy);
     rates[1][2] = k * (sb * wx + cb * sa * wy);
-    return gz;
 }
 
 /* pair.pair_update: one sample of one axis's pair estimator (the identifier's filtered form);
@@ -936,11 +945,8 @@ int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_
         *p = refused_pair;
         return -1;
     }
-    for (a = 0; a < 2; a++) {   /* pair._pair_constants: the pair's filter in each axis's identifier */
-        gimbal_controller *c = &p->axis[a];
-        c->id.a = c->dt / (GIMBAL_REAL(GIMBAL_PAIR_FILTER) + c->dt);
-        c->id.warmup = (uint32_t)ceil((double)GIMBAL_WARMUP_TAUS * GIMBAL_PAIR_FILTER / (double)c->dt) + 1u;
-    }
+    for (a = 0; a < 2; a++)   /* pair._pair_constants: the pair's filter in each axis's identifier */
+        (void)filter_constants(&p->axis[a], GIMBAL_PAIR_FILTER, p->axis[a].dt);
     p->k = pitch->plant.pivot_height / pitch->plant.gravity;
     p->spread[0] = product_spread[0];
     p->spread[1] = product_spread[1];
@@ -962,7 +968,7 @@ void gimbal_pair_reset(gimbal_pair *p)
 
 void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real out[2])
 {
-    gimbal_real reg_in[GIMBAL_PAIR_INPUTS], bases[2][PAIR_BASES], coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1];
+    gimbal_real reg_in[PAIR_INPUTS], bases[2][PAIR_BASES], coef[2][PAIR_BASES][GIMBAL_PAIR_RATES - 1];
     gimbal_real rates[2][GIMBAL_PAIR_RATES], x[3];
     bool ok = true;
     int a, i;
@@ -993,9 +999,9 @@ void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real 
     reg_in[7] = in->theta_dot[0];   /* and y */
     for (i = 0; i < 3; i++)
         reg_in[8 + i] = in->robot_rate[i];
-    for (i = 0; i < GIMBAL_PAIR_INPUTS; i++)
+    for (i = 0; i < PAIR_INPUTS; i++)
         reg_in[i] = ok ? reg_in[i] : ZERO;
-    (void)pair_regressor(reg_in, p->k, bases, coef, rates);
+    pair_regressor(reg_in, p->k, bases, coef, rates);
     for (a = 0; a < 2; a++) {
         gimbal_controller *c = &p->axis[a];
         bool restarted = sound_output(c), again;
