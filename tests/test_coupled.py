@@ -156,6 +156,72 @@ def test_joint_tilt(setup):
         np.testing.assert_allclose((jt(t + h)[1] - jt(t - h)[1]) / (2 * h), ddf, atol=1e-7)
 
 
+
+def test_the_joint_base_on_one_platform_axis_is_the_one_axis_plant(setup, docs):
+    """The one-axis reference on the joint's base (coupled_sim.JointBase, simulate_base) with the other
+    platform axis still is the design's one-axis plant under the platform's motion: the same box tilt as
+    simulate_batch, both axes, to 1e-12 rad (measured: 5e-18)."""
+    cc, cfgs, _ = setup
+    boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
+    profiles = {a: cfgs[a].experiment_profile() for a in coupled_model.AXES}
+    for j, a in enumerate(coupled_model.AXES):
+        cfg, x = cfgs[a], bodies.locked_x(boxes.params)[j]
+        prof, duration, dt = profiles[a], profiles[a].end + cfg.experiment.after, cfg.controller.sample_time
+        own = {b: p if b == a else PlatformProfile(0.0, p.start, p.ramp, p.hold) for b, p in profiles.items()}
+        base = coupled_sim.JointBase(a, own["pitch"], own["roll"], cfg.plant.pivot_height)
+        schedule = GainSchedule(docs[a])
+        got = coupled_sim.simulate_base(PlantSetup.from_config(cfg, x), coupled.GivenGainsBatch(schedule, 3, dt, x=x),
+                                        base, duration, dt)
+        want = simulate_batch(PlantSetup.from_config(cfg, x), coupled.GivenGainsBatch(schedule, 3, dt, x=x), prof,
+                              duration, dt)
+        assert np.max(np.abs(want.theta)) > math.radians(0.3)
+        np.testing.assert_allclose(got.theta, want.theta, rtol=0, atol=1e-12, err_msg=a)
+
+
+def test_the_joint_base_carries_the_coupled_gimbals_pivot(setup):
+    """Both platform axes at once, the joint's pendulum rigid on its base (pitch: the inner joint held at 0 on
+    the robot; roll: on the outer frame held level) and the box at the joint's tilt: what the coupled gimbal
+    gives the box beyond the one-axis plant on the joint's base (its tilt, the gimbal centre's acceleration,
+    the base's turning) does not change with the pivot height: the base's centre terms are the Lagrangian's,
+    to 1e-9 of the largest acceleration (measured: 3e-15). What is left is the frames' coupling (with the
+    inner joint levelling too, pitch's pendulum is not rigid: its inner body rolls, and the centre's
+    acceleration acts on a rolled CG)."""
+    cc, cfgs, model = setup
+    boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).select([1])  # 3 kg offset: products of inertia
+    pp, pr = (cfgs[a].experiment_profile() for a in coupled_model.AXES)
+    t = np.linspace(pp.start, pp.end, 61)
+    (u, du, ddu), (v, dv, ddv) = pp(t), pr(t)
+    tilts = [coupled_sim.JointTilt(a, pp, pr)(t) for a in coupled_model.AXES]
+    torque = [plant.holding_torque(x[1, 0], x[2, 0]) for x in bodies.locked_x(boxes.params)]
+
+    def beyond(h):
+        """(2, t) the box's tilt acceleration on the coupled gimbal less the base's, level and still."""
+        params = boxes.params[:, 0].copy()
+        params[20] = h
+        out = np.empty((2, t.size, 2))
+        for j, a in enumerate(coupled_model.AXES):
+            x = bodies.locked_x(params[:, None])[j][:, 0]
+            base = np.vstack(coupled_sim.JointBase(a, pp, pr, h)(t))
+            for k in range(t.size):
+                inner = 0.0 if a == "pitch" else 1.0  # pitch's pendulum rigid: the inner joint held at 0
+                q = np.array([u[k], v[k], -tilts[0][0][k], -inner * tilts[1][0][k]])
+                qd = np.array([du[k], dv[k], -tilts[0][1][k], -inner * tilts[1][1][k]])
+                qdd = np.array([ddu[k], ddv[k], -tilts[0][2][k], -inner * tilts[1][2][k]])
+                rows = [float(model.rows_function(q, qd, qdd + np.eye(4)[2 + j] * e, params)[j]) for e in (0.0, 1.0)]
+                joint = (torque[j] - params[21 + j] * qd[2 + j] - rows[0]) / (rows[1] - rows[0]) + qdd[2 + j]
+                coupled_acc = joint + tilts[j][2][k]
+                base_acc = coupled_sim.base_acceleration(x, 0.0, 0.0, torque[j], base[:, k], params[21 + j])
+                out[j, k] = coupled_acc, base_acc
+        return out
+
+    ref = beyond(0.0)
+    for h in (0.25, 0.4):
+        got = beyond(h)
+        scale = np.max(np.abs(got[..., 0]))
+        assert np.max(np.abs(got[..., 1] - ref[..., 1])) > 1e-3 * scale  # the pivot moves the base's acceleration
+        np.testing.assert_allclose(got[..., 0] - got[..., 1], ref[..., 0] - ref[..., 1], rtol=0, atol=1e-9 * scale)
+
+
 def test_coupled_table2_case_inside_envelope(setup, docs):
     """Table 2's 5 kg case (the largest pitch overshoot) with both platform motions at once, exact
     sensors: both axes inside the paper's envelope (measured: pitch 1.58 deg / 1.11 s, roll

@@ -89,10 +89,14 @@ def _check_rows(axis, page, numbered=True):
     geometry = {d["case"]: d["parts"]["geometry"] for d in cpl.decomposition if d["axis"] == axis}
     at_tilt = [t["ise_ratio"] / (1 + geometry[t["case"]]) for t in cpl.table2  # the one-axis run at the joint's tilt
                if t["axis"] == axis and t["sensors"] == "exact"]
-    # two-sided: within 10 % of the one-axis run at the joint's own tilt, either way; the paper's scenario's stated
-    row = f"Table 2 (exact): ISE / one-axis at joint tilt 0.90 to 1.10 {min(at_tilt):.3f} to {max(at_tilt):.3f} " \
-        f"{'pass' if max(abs(r - 1) for r in at_tilt) <= 0.1 else 'FAIL'}"
+    # two-sided: within 10 % of the one-axis run on the same base motion, either way; at the joint's tilt alone and
+    # at the paper's scenario stated
+    base = [d["base_motion_ratio"] for d in cpl.decomposition if d["axis"] == axis]
+    row = f"Table 2 (exact): ISE / one-axis, same base motion 0.90 to 1.10 {min(base):.3f} to {max(base):.3f} " \
+        f"{'pass' if max(abs(r - 1) for r in base) <= 0.1 else 'FAIL'}"
     assert row in page
+    assert f"Table 2 (exact): ISE / one-axis, at joint tilt none {min(at_tilt):.3f} to {max(at_tilt):.3f} stated" \
+        in page
     assert f"Table 2 (exact, noisy): ISE / one-axis at robot tilt none {min(ratios):.3f} to {max(ratios):.3f} " \
         "stated" in page
     x3 = max(abs(t["coupled"]["x3_error_end"]) for t in cpl.table2 if t["axis"] == axis and t["sensors"] == "noisy")
@@ -138,7 +142,8 @@ def test_signoff_page_states_the_verdict_and_the_service_criteria(axis, tmp_path
                      f"load-change ({sensors}): boxes reaching the torque limit, share",
                      f"coupled 2-DOF, MC ({sensors}): ISE / one-axis at robot tilt, in band",
                      f"coupled 2-DOF, Table 2 ({sensors}): X3 error at the end, every case",
-                     "coupled 2-DOF, MC (exact): ISE / one-axis at joint tilt, in band"):
+                     "coupled 2-DOF, MC (exact): ISE / one-axis, at joint tilt, in band",
+                     "coupled 2-DOF, MC (exact): ISE / one-axis, same base motion, in band"):
             assert name in names, name
     mc = _inputs(axis)[4].summary
     lc = next(c for c in rows if c.name == "luggage change (noisy): overshoot, max")

@@ -213,10 +213,10 @@ GLOSSARY = [
      "compares the same box and case on it and on the one-axis plant. 'no real rigid body': a draw whose inertia "
      "has a central moment below 0; 'no rigid parcel': a draw whose luggage (its inertia less the empty box's) is "
      "none. Both are counted in every figure here (all draws) and their number stated; the reproduction report's "
-     "coupled page also gives the figures over the real rigid bodies only. ISE at joint tilt: against the one-axis "
-     "run at the tilt the joint really cancels through the other joint; at robot tilt: at the robot's own angle "
-     "(the paper's scenario). Its estimator, the pair's, filters the products of the robot's rates with the "
-     f"encoders' sines and cosines (exact filtered form), through stages of {PAIR_FILTER:g} s (pair.PAIR_FILTER)."),
+     "coupled page also gives the figures over the real rigid bodies only. Same base motion: against the one-axis "
+     "run whose base moves as the joint's does (the tilt it cancels, the gimbal centre's acceleration, the base's "
+     "turning; true X); at joint tilt: that tilt alone; at robot tilt: the robot's own angle. The pair estimator "
+     f"filters the robot's rates times the encoders' sines and cosines, in stages of {PAIR_FILTER:g} s."),
     ("alpha'", "the motor shaft's rate (rad/s), the encoder's: the box against the robot; Dm alpha' the damping."),
     ("channels, theta_a-f", "the design scenario's closed loops, J sums their tilt ISE (int theta_x^2): a, b the "
      "platform tilting up and down, the box holding its luggage; c the luggage's offset arriving with the "
@@ -471,9 +471,8 @@ def limit_bases(r: AxisInputs) -> dict[str, str]:
         tol = r.coupled.settings["ise_tolerance"]
         out["coupled"] = (f"the coupled study's tolerance (comparison.ise_tolerance = {tol:g}: within it, the same "
                           "run), two-sided: the schedule was designed on the one-axis run, so a coupled ISE below the "
-                          "band fails as one above it does (doing better there is luck, not design). Scored against "
-                          "the one-axis run at the tilt the joint really cancels through the other joint (exact "
-                          "sensors), not the robot's own angle (the paper's scenario): that ratio is stated beside.")
+                          "band fails as one above it does (luck, not design). Scored on the same base motion (the "
+                          "glossary; exact sensors, true X there): one disturbance, so it tests the decoupling.")
         out["coupled-boxes"] = (f"the tolerance {tol:g} and two-sided, as the Table 2 row; over the boxes, the Monte "
                                 f"Carlo's P95 convention: 1 box in {1 / (1 - so.COUPLED_ISE_SHARE):.0f} may lie "
                                 "outside a P95 figure.")

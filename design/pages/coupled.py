@@ -48,10 +48,10 @@ def _comparison_page(out, r: CoupledResult) -> None:
              f"roll {st['tilt_deg']['roll']:g} deg at once; through the other joint the joints cancel "
              f"{st['joint_tilt_deg']['pitch']:.2f} and {st['joint_tilt_deg']['roll']:.2f} deg. Envelope: overshoot <= "
              f"{env['overshoot_deg']:g} deg, settling <= {env['settling_s']:g} s; ISE within "
-             f"{100 * st['ise_tolerance']:g} % of the one-axis figure at the joint's tilt (the ratio below: at the "
-             "robot's own tilt). The one-axis rows run the one-axis plant with the X the coupled bodies give with "
-             "the other joint locked (the coupled inertias are assumptions, design/axes/coupled.toml), so they can "
-             "differ from Table 2 of the axis reports in the last digit.")
+             f"{100 * st['ise_tolerance']:g} % of the one-axis figure on the same base motion (the ratio below: at "
+             "the robot's own tilt). The one-axis rows run the one-axis plant with the X the coupled "
+             "bodies give with the other joint locked (the coupled inertias are assumptions, "
+             "design/axes/coupled.toml), so they can differ from Table 2 of the axis reports in the last digit.")
     fig.text(0.06, 0.945, textwrap.fill(intro, 115), fontsize=8, va="top")
     gs = fig.add_gridspec(3, 1, height_ratios=[3.0, 1.7, 2.2], left=0.06, right=0.97, top=0.83,
                           bottom=0.17, hspace=0.38)
@@ -65,14 +65,17 @@ def _comparison_page(out, r: CoupledResult) -> None:
                                  "ISE ratio\ncpl/1-ax (-)", "cpl inside\nenvelope", "|X3 error|\n1-ax (%)",
                                  "|X3 error|\ncpl (%)"],
            rows, "Table 2 on the one-axis (1-ax) and the coupled (cpl) plant; |X3 error|: the estimate's at the end")
-    tilt = r.joint_tilt_ratios()
+    tilt, base = r.joint_tilt_ratios(), r.base_motion_ratios()
     dec = [[d["case"], d["axis"], f"{100 * (d['ise_ratio'] - 1):+.1f}"] + [f"{100 * d['parts'][k]:+.1f}" for k in PARTS]
-           + [f"{tilt[d['case'], d['axis']]:.3f}", f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
-    _table(fig.add_subplot(gs[1]), ["case", "axis", "excess\n(%)"] + [f"{k}\n(%)" for k in PARTS]
-           + ["ratio at\njoint tilt (-)", "own platform\nonly (-)"], dec,
-           "The excess ISE split (exact sensors, % of the one-axis ISE); ratio at joint tilt: against the one-axis "
-           "run\nat the tilt the joint cancels; own platform only: the ISE ratio when the other platform axis does "
-           "not move")
+           + [f"{tilt[d['case'], d['axis']]:.3f}", f"{base.get((d['case'], d['axis']), float('nan')):.3f}",
+              _gain_range(d), f"{d['own_platform_ratio']:.3f}"] for d in r.decomposition]
+    factors = list(r.decomposition[0].get("true_x_ratio_by_gain_factor", {})) or ["-"]
+    heads = ["ratio at\njoint tilt (-)", "same base\nmotion (-)", f"gains x{factors[0]}\nto x{factors[-1]} (-)",
+             "own platform\nonly (-)"]
+    _table(fig.add_subplot(gs[1]), ["case", "axis", "excess\n(%)"] + [f"{k}\n(%)" for k in PARTS] + heads, dec,
+           "The excess ISE split (exact sensors, % of the one-axis ISE); ratio at joint tilt, same base motion (the "
+           "sign-off's):\nagainst those one-axis runs; gains: at joint tilt, both true X, the gains scaled; own "
+           "platform only: the other platform axis still")
     ax = fig.add_subplot(gs[2])
     mc = r.montecarlo
     if mc:
@@ -88,6 +91,12 @@ def _comparison_page(out, r: CoupledResult) -> None:
         ax.set_title("Monte Carlo: not run", loc="left", fontsize=8)
     fig.text(0.04, 0.125, textwrap.fill(_columns_note(r), 165), fontsize=7, va="top")
     out.save(fig)
+
+
+def _gain_range(d: dict) -> str:
+    """The ratio at the joint's tilt (true X) over the gain factors, lowest to highest."""
+    v = list(d.get("true_x_ratio_by_gain_factor", {}).values())
+    return f"{min(v):.3f}-{max(v):.3f}" if v else "-"
 
 
 def _mc_rows(mc: dict, env: dict) -> list[list[str]]:
@@ -144,13 +153,29 @@ def _columns_note(r: CoupledResult) -> str:
                     if "luggage_not_realizable" in mc else "")
                  + (f"; {mc['height_cut']} had the luggage's height spread cut to keep the inner body real" if
                     "height_cut" in mc else "")
-                 + ". '-': not computed per box (the study keeps that figure over all boxes only). The ISE tolerance "
-                 "is judged at the joint's tilt: the excess table's 'ratio at joint tilt'.")
+                 + ". '-': not computed per box (the study keeps that figure over all boxes only). The sign-off "
+                 "judges the ISE tolerance on the same base motion: the excess table's 'same base motion'.")
     return text
 
 
 def _pct_or_dash(v) -> str:
     return "-" if v is None else f"{100 * v:.1f}"
+
+
+def _base_motion_note(r: CoupledResult) -> str:
+    """The ISE on the same base motion, the sign-off's reference: Table 2 and the Monte Carlo, per axis."""
+    base, split = r.base_motion_ratios(), (r.montecarlo or {}).get("split", {})
+    parts = []
+    for a in AXES:
+        t2 = [v for (_, axis), v in base.items() if axis == a]
+        mc = split.get(a, {}).get("base_motion")
+        if t2 and mc:
+            true_x = split[a]["base_motion_true_x"]["within_tolerance"]
+            parts.append(f"{a} Table 2 {min(t2):.3f} to {max(t2):.3f}, the Monte Carlo's boxes "
+                         f"{100 * mc['within_tolerance']:.1f} % in band (P95 {mc['p95']:.3f}, {mc['min']:.2f}-"
+                         f"{mc['max']:.2f}; with the true X {100 * true_x:.1f} %)")
+    return ("On the same base motion (the sign-off's reference: the one-axis plant whose base moves as the joint's "
+            "does, exact sensors): " + "; ".join(parts) + ".") if parts else ""
 
 
 def _mujoco_note(r: CoupledResult) -> str:
@@ -172,10 +197,11 @@ def _excess_page(out, r: CoupledResult) -> None:
     fig.text(0.06, 0.975, "Coupled 2-DOF gimbal: where the excess comes from", fontsize=12, weight="bold", va="top")
     notes = [f"{d['case']} {d['axis']}: {d['cause']}: {d['cause_text']}; the design would need: {d['remedy']}."
              for d in r.outside()]
-    paragraphs = (["Outside the ISE tolerance at the joint's tilt (one effect removed at a time, the table of the "
-                   "excess ISE split on the previous page):"] + notes if notes else []) \
-        + [r.estimator_note(), _mujoco_note(r)]
-    text = "\n\n".join(textwrap.fill(p, 110) for p in paragraphs)
+    paragraphs = (["Outside the ISE tolerance at the joint's tilt alone (one effect removed at a time, the table of "
+                   "the excess ISE split on the previous page; on the same base motion, the sign-off's, the ratio "
+                   "column there):"] + notes if notes else []) \
+        + [_base_motion_note(r), r.gain_note(), r.estimator_note(), _mujoco_note(r)]
+    text = "\n\n".join(textwrap.fill(p, 110) for p in paragraphs if p)
     fig.text(0.06, 0.945, text, fontsize=8, va="top")
     gs = fig.add_gridspec(2, 1, left=0.1, right=0.95, top=0.5, bottom=0.06, hspace=0.35)
     r.plot([fig.add_subplot(gs[i]) for i in range(len(AXES))])

@@ -66,12 +66,18 @@ from ..runtime.controller import BatchController
 from ..runtime.pair import GimbalController
 from ..runtime.schedule import GainSchedule
 from .coupled_result import PARTS, CoupledResult, explain, table2_row
-from .coupled_sim import JointTilt, simulate_coupled
+from .coupled_sim import JointBase, JointTilt, simulate_base, simulate_coupled
 from .simulate import EXACT, NOISY, GivenGainsBatch, PlantSetup, simulate_batch
 
 __all__ = ["run", "main"]
 
 SENSORS = {"exact": EXACT, "noisy": NOISY}
+GAIN_FACTORS = (0.5, 2.0)
+"""The factors the schedule's gains are scaled by in the runs that ask whether another gain changes the
+coupled gimbal's ISE over the one-axis plant's (true X, exact sensors; at the joint's tilt the Table 2
+cases, on the same base motion every box)."""
+_FACTOR_TAGS = sorted([(1.0, "")] + [(f, f"-gains-x{f:g}") for f in GAIN_FACTORS])
+"""(factor, the variants' name suffix) in order, the schedule's own gains (1) among them."""
 
 
 def _metrics(cfg: AxisConfig, t, theta, profile) -> dict:
@@ -109,20 +115,30 @@ def _duration(cfgs: dict) -> float:
     return max(c.experiment_profile().end + c.experiment.after for c in cfgs.values())
 
 
+def _true_x_batch(schedule: GainSchedule, x, dt: float, gain_factor: float | None) -> GivenGainsBatch:
+    """The schedule at the true X (``x`` (3, n)), its gains times ``gain_factor`` if given."""
+    if gain_factor is None:
+        return GivenGainsBatch(schedule, x.shape[1], dt, x=x)
+    return GivenGainsBatch(schedule, x.shape[1], dt, gains=gain_factor * schedule.gains_array(*np.asarray(x)[1:]))
+
+
 def _one_axis_task(cfg: AxisConfig, doc: dict, x, sensors: str, seed: int, runs, variant: str = "adaptive",
-                   tilt: JointTilt | None = None, pivot: float | None = None, series: int | None = None) -> dict:
+                   tilt: JointTilt | None = None, pivot: float | None = None, series: int | None = None,
+                   base: JointBase | None = None, gain_factor: float | None = None) -> dict:
     """The one-axis plant of ``x`` (3, n) under Table 2's platform motion (or ``tilt``; the pivot
-    at ``pivot`` m if given), the batch controller (``variant`` "true-x": the schedule at the true
-    X); the per-run figures (and run ``series``'s theta every 10 ms)."""
+    at ``pivot`` m if given; or on the coupled joint's ``base``, exact sensors), the batch controller
+    (``variant`` "true-x": the schedule at the true X, its gains times ``gain_factor`` if given); the
+    per-run figures (and run ``series``'s theta every 10 ms)."""
     if pivot is not None:
         cfg = cfg.replace(plant=dataclasses.replace(cfg.plant, pivot_height=pivot))
     dt = cfg.controller.sample_time
     schedule = GainSchedule(doc)
-    ctrl = GivenGainsBatch(schedule, x.shape[1], dt, x=x) if variant == "true-x" else \
+    ctrl = _true_x_batch(schedule, x, dt, gain_factor) if variant == "true-x" else \
         BatchController(schedule, x.shape[1], dt)
     prof = cfg.experiment_profile()
-    log = simulate_batch(PlantSetup.from_config(cfg, x), ctrl, tilt or prof, prof.end + cfg.experiment.after, dt,
-                         sensors=SENSORS[sensors], seed=seed, runs=runs)
+    setup, duration = PlantSetup.from_config(cfg, x), prof.end + cfg.experiment.after
+    log = simulate_base(setup, ctrl, base, duration, dt) if base is not None else \
+        simulate_batch(setup, ctrl, tilt or prof, duration, dt, sensors=SENSORS[sensors], seed=seed, runs=runs)
     out = {**_metrics(cfg, log.time, log.theta, prof), **_x3_errors(log.time_coarse, log.x_filtered[:, 2], x[2],
                                                                     prof.start)}
     if series is not None:
@@ -132,11 +148,12 @@ def _one_axis_task(cfg: AxisConfig, doc: dict, x, sensors: str, seed: int, runs,
 
 def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed: int, runs, platform: str = "both",
                   variant: str = "adaptive", pivot: float | None = None, estimator_pivot: bool = False,
-                  series: int | None = None, model=None) -> dict:
+                  series: int | None = None, model=None, gain_factor: float | None = None) -> dict:
     """Both axes on the coupled plant (the pivot at ``pivot`` m if given, and in the estimators'
-    model too if ``estimator_pivot``); per axis the per-run figures (and run ``series``'s time
-    series every 10 ms). ``model``: another engine of the same boxes with CoupledPlant's
-    ``accelerations`` and ``sense`` (:class:`design.model.mujoco_gimbal.MujocoGimbal`)."""
+    model too if ``estimator_pivot``; ``gain_factor`` as :func:`_one_axis_task`'s); per axis the
+    per-run figures (and run ``series``'s time series every 10 ms). ``model``: another engine of the
+    same boxes with CoupledPlant's ``accelerations`` and ``sense``
+    (:class:`design.model.mujoco_gimbal.MujocoGimbal`)."""
     if pivot is not None:
         params = boxes.params.copy()
         params[20] = pivot
@@ -148,7 +165,7 @@ def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed
     truth = dict(zip(AXES, locked_x(boxes.params)))
     schedules = [GainSchedule(docs[a]) for a in AXES]
     if variant == "true-x":
-        ctrls = {a: GivenGainsBatch(s, boxes.n, dt, x=truth[a]) for a, s in zip(AXES, schedules)}
+        ctrls = {a: _true_x_batch(s, truth[a], dt, gain_factor) for a, s in zip(AXES, schedules)}
     elif variant == "one-axis":  # each axis's one-axis controller, as a single-axis gimbal has it
         ctrls = {a: BatchController(s, boxes.n, dt) for a, s in zip(AXES, schedules)}
     else:  # the product on the 2-axis gimbal: both axes as one controller, the pair estimator
@@ -182,10 +199,18 @@ _VARIANTS = {
     "one-tilt-true-x-h0": ("one", {"tilt": True, "variant": "true-x", "pivot": 0.0}, ("exact",), "cases"),
     "coupled-true-x-h0": ("coupled", {"variant": "true-x", "pivot": 0.0}, ("exact",), "cases"),
     "coupled-h0": ("coupled", {"pivot": 0.0, "estimator_pivot": True}, ("exact",), "cases"),
+    "one-base-true-x": ("one", {"base": True, "variant": "true-x"}, ("exact",), "all"),
+    **{f"{kind}-true-x-gains-x{f:g}": (plant, {**kw, "variant": "true-x", "gain_factor": f}, ("exact",), which)
+       for f in GAIN_FACTORS for kind, plant, kw, which in (("coupled", "coupled", {}, "all"),
+                                                           ("one-tilt", "one", {"tilt": True}, "cases"),
+                                                           ("one-base", "one", {"base": True}, "all"))},
 }
 """Every simulation of the comparison: Table 2 and the Monte Carlo on both plants, and the runs
 that split the coupled plant's excess ISE (:data:`PARTS`): the one-axis plant under the tilt the
-joint cancels (geometry), both with the true X (estimation), without the pivot height."""
+joint cancels (geometry), both with the true X (estimation), without the pivot height; the one-axis
+plant on the joint's base as the coupled gimbal moves it (:class:`JointBase`: tilt, the centre's
+acceleration, the base's turning), and both plants with the schedule's gains scaled by
+:data:`GAIN_FACTORS` (does another gain change the excess?)."""
 
 
 def _concat(a: GimbalBoxes, b: GimbalBoxes) -> GimbalBoxes:
@@ -216,6 +241,7 @@ def _tasks(cc, cfgs, docs, cases: GimbalBoxes, mc: GimbalBoxes | None, mc_seed: 
     from joblib import delayed
 
     tilts = {a: JointTilt(a, cfgs["pitch"].experiment_profile(), cfgs["roll"].experiment_profile()) for a in AXES}
+    bases = {a: JointBase(a, tilts[a].pitch, tilts[a].roll, cfgs[a].plant.pivot_height) for a in AXES}
     tasks = []
     for name, (kind, kwargs, sensor_sets, which) in _VARIANTS.items():
         for sensors in sensor_sets:
@@ -228,7 +254,8 @@ def _tasks(cc, cfgs, docs, cases: GimbalBoxes, mc: GimbalBoxes | None, mc_seed: 
                     continue
                 x = dict(zip(AXES, locked_x(boxes.params)))
                 for a in AXES:
-                    kw = {**kwargs, "tilt": tilts[a] if kwargs.get("tilt") else None}
+                    kw = {**kwargs, "tilt": tilts[a] if kwargs.get("tilt") else None,
+                          "base": bases[a] if kwargs.get("base") else None}
                     tasks.append(((name, sensors, a, k), delayed(_one_axis_task)(cfgs[a], docs[a], x[a], sensors, seed,
                                                                                  runs, **kw, **extra)))
     return tasks
@@ -269,8 +296,14 @@ def _decompose(fig: dict, names, tilts: dict, cfgs: dict) -> list:
             fmt = {"tilt": math.degrees(tilts[a].held()), "own": cfgs[a].scenario.tilt_deg}
             x3 = {"one_axis": fig["one", a]["x3_error_end"][j], "coupled": fig["coupled", a]["x3_error_end"][j],
                   "coupled_without_pivot": fig["coupled-h0", a]["x3_error_end"][j]}
+            scaled = {ref: {f"{f:g}": ise["coupled-true-x" + tag] / ise[f"one-{ref}-true-x" + tag]
+                            for f, tag in _FACTOR_TAGS} for ref in ("tilt", "base")}
             out.append({"case": case, "axis": a, "ise_ratio": cpl / one, "parts": {k: v / one for k,
                                                                                    v in parts.items()},
+                        "base_motion_ratio": cpl / ise["one-base-true-x"],
+                        "base_motion_ratio_true_x": ise["coupled-true-x"] / ise["one-base-true-x"],
+                        "true_x_ratio_by_gain_factor": scaled["tilt"],
+                        "base_motion_ratio_true_x_by_gain_factor": scaled["base"],
                         "x3_error_end": x3, "own_platform_ratio": fig[f"coupled-own-{a}", a]["ise"][j] / one,
                         "joint_tilt_deg": fmt["tilt"], "cause": main_part, **explain(main_part, sign, fmt)})
     return out
@@ -324,11 +357,20 @@ def _mc_summary(draws: dict, mc: GimbalBoxes, tol: float) -> dict:
                                   "ise_ratio_median": _pct(ratio[phys], 50), "ise_ratio_p95": _pct(ratio[phys], 95)}}
             per_run[f"{sensors}/{a}"] = {"one_axis": one, "coupled": cpl}
             if sensors == "exact":
+                base = arr(draws["one-base-true-x", sensors, a], "ise")
                 ratios = {"after_geometry": ratio * arr(one, "ise") / arr(draws["one-tilt", sensors, a], "ise"),
                           "after_geometry_and_estimation": arr(draws["coupled-true-x", sensors, a], "ise")
-                          / arr(draws["one-tilt-true-x", sensors, a], "ise")}
-                split[a] = {k: {"median": _pct(r, 50), "p95": _pct(r, 95), "max": float(r.max()), "min": float(r.min()),
-                                "within_tolerance": float(np.mean(np.abs(r - 1) <= tol))} for k, r in ratios.items()}
+                          / arr(draws["one-tilt-true-x", sensors, a], "ise"),
+                          "base_motion": arr(cpl, "ise") / base,
+                          "base_motion_true_x": arr(draws["coupled-true-x", sensors, a], "ise") / base}
+                by_gain = {f"{f:g}": arr(draws["coupled-true-x" + tag, sensors, a], "ise")
+                           / arr(draws["one-base-true-x" + tag, sensors, a], "ise") for f, tag in _FACTOR_TAGS}
+                stats = lambda r: {"median": _pct(r, 50), "p95": _pct(r, 95), "max": float(r.max()),  # noqa: E731
+                                   "min": float(r.min()), "within_tolerance": float(np.mean(np.abs(r - 1) <= tol))}
+                split[a] = {k: stats(r) for k, r in ratios.items()}
+                split[a]["base_motion_true_x_by_gain_factor"] = {  # and how far each box's ratio moves with the gains
+                    f: {**stats(r), "largest_change": float(np.max(np.abs(r - by_gain["1"])))}
+                    for f, r in by_gain.items()}
         summary[f"{sensors}/both"] = {"inside_both_one_axis": float(np.mean(both["one"])),
                                       "inside_both_coupled": float(np.mean(both["coupled"]))}
     return {"summary": summary, "split": split, "per_run": per_run}

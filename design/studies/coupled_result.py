@@ -19,7 +19,7 @@ _CAUSE = {
     "estimation": "the pair estimator identifies another X than the box's (the inertia its X do not carry: the "
                   "products of inertia it leaves out, the frames' other moments) and the schedule gives other gains",
     "pivot": "the gimbal centre's acceleration under both of the robot's rotations, which the design scenario (one "
-             "rotation, one joint) does not have: the gains were optimised for a smaller base excitation",
+             "rotation, one joint) does not have: a larger disturbance than the one the gains were optimised for",
     "rest": "gravity about a joint axis tilted by the other motion, the IMU's Euler-angle kinematics, the inertial "
             "coupling of the frames",
 }
@@ -31,8 +31,9 @@ _REMEDY = {
     ("estimation", 1): "the products of inertia in this axis's estimator (design.runtime.pair.PRODUCT_SPREAD), or a "
                        "schedule that tolerates the error",
     ("pivot", -1): "nothing for the envelope",
-    ("pivot", 1): "the other rotation's centre acceleration in the design scenario's plant (the per-point NLP), or a "
-                  "gain margin for it; the estimator already carries it",
+    ("pivot", 1): "no other gain: the excess is the same with the gains halved or doubled (the study's by-gain runs); "
+                  "a slower motion or a lower gimbal centre makes the disturbance smaller. Against the one-axis plant "
+                  "on the same base motion the excess is gone",
     ("rest", -1): "nothing for the envelope",
     ("rest", 1): "the frames' inertial coupling in the design scenario's plant",
 }
@@ -91,6 +92,26 @@ class CoupledResult:
         (exact sensors): the excess less its geometric part, the sign-off's ratio."""
         return {(d["case"], d["axis"]): d["ise_ratio"] / (1 + d["parts"]["geometry"]) for d in self.decomposition}
 
+    def base_motion_ratios(self) -> dict:
+        """(case, axis) -> ISE coupled / one-axis on the joint's base as the coupled gimbal moves it (exact
+        sensors; the one-axis run with the schedule at the true X, :class:`design.studies.coupled_sim.JointBase`):
+        the same disturbance on both, what is left is the frames' coupling and the pair estimator."""
+        return {(d["case"], d["axis"]): d["base_motion_ratio"] for d in self.decomposition if "base_motion_ratio" in d}
+
+    def gain_note(self) -> str:
+        """Whether another gain changes the Monte Carlo's ISE ratio on the same base motion (true X, exact)."""
+        split = (self.montecarlo or {}).get("split", {})
+        if not all("base_motion_true_x_by_gain_factor" in split.get(a, {}) for a in AXES):
+            return ""
+        parts = []
+        for a in AXES:
+            g = split[a]["base_motion_true_x_by_gain_factor"]
+            share = " / ".join(f"{100 * v['within_tolerance']:.1f}" for v in g.values())
+            moved = max(v["largest_change"] for v in g.values())
+            parts.append(f"{a} {share} % in band, each box's ratio moved by at most {moved:.3f}")
+        return (f"Monte Carlo, both with the true X on the same base motion, the gains x {' / '.join(g)}: "
+                + "; ".join(parts) + ".")
+
     def outside(self) -> list:
         """The decompositions of the (case, axis) pairs whose ISE at the joint's tilt is outside the tolerance."""
         tol, ratio = self.settings["ise_tolerance"], self.joint_tilt_ratios()
@@ -140,48 +161,70 @@ class CoupledResult:
             parts = "  ".join(f"{k} {100 * d['parts'][k]:+6.1f}%" for k in PARTS)
             lines.append(f"  {d['case']:11s} {d['axis']:5s} {100 * (d['ise_ratio'] - 1):+6.1f}% =  {parts}   "
                          f"other platform axis still {d['own_platform_ratio']:.3f}")
+        if self.base_motion_ratios():
+            lines.append("The same cases against the one-axis plant on the joint's base as the gimbal moves it "
+                         "(tilt, the centre's acceleration, the base's turning; the schedule at the true X): coupled / "
+                         "that; and, both with the true X, coupled / one-axis at the joint's tilt with the gains times "
+                         + ", ".join(self.decomposition[0]["true_x_ratio_by_gain_factor"]))
+            for d in self.decomposition:
+                by_gain = "  ".join(f"{v:.3f}" for v in d["true_x_ratio_by_gain_factor"].values())
+                lines.append(f"  {d['case']:11s} {d['axis']:5s} same base motion {d['base_motion_ratio']:.3f} "
+                             f"(true X {d['base_motion_ratio_true_x']:.3f});  by gain: {by_gain}")
         for d in self.outside():
             lines.append(f"  {d['case']} {d['axis']} (outside the tolerance at the joint's tilt): cause {d['cause']}: "
                          f"{d['cause_text']}; the design would need: {d['remedy']}")
         lines.append("\n" + self.estimator_note())
-        mc = self.montecarlo
-        if mc:
-            lines.append(f"\nMonte Carlo, Table 2 on {mc['runs']} random boxes (seed {mc['seed']}, the same luggage "
-                         f"and noise as the one-axis runs); {mc['non_physical']} of them not a real rigid body (the "
-                         f"draws' J against their CG), {mc['luggage_not_realizable']} not a rigid parcel on the "
-                         "empty box")
-            lines.append(f"  {'sensors':7s} {'axis':5s} {'inside 1-axis':>14s} {'coupled':>8s} {'P95 ovs 1-axis':>15s}"
-                         f" {'coupled':>8s} {'ISE ratio med':>14s} {'P95':>6s} {'max':>6s} {'within tol':>11s}"
-                         f" {'P95 |X3 err| 1-axis':>20s} {'coupled':>8s}")
-            for key, s in mc["summary"].items():
-                sensors, axis = key.split("/")
-                if axis == "both":
-                    lines.append(f"  {sensors:7s} both  {100 * s['inside_both_one_axis']:13.1f}% "
-                                 f"{100 * s['inside_both_coupled']:7.1f}%   (both axes of a box inside)")
-                    continue
-                lines.append(f"  {sensors:7s} {axis:5s} {100 * s['inside_one_axis']:13.1f}% "
-                             f"{100 * s['inside_coupled']:7.1f}%"
-                             f" {s['overshoot_p95_one_axis_deg']:15.2f} {s['overshoot_p95_coupled_deg']:8.2f}"
-                             f" {s['ise_ratio_median']:14.3f} {s['ise_ratio_p95']:6.3f} {s['ise_ratio_max']:6.3f}"
-                             f" {100 * s['ise_ratio_within_tolerance']:10.1f}%"
-                             f" {100 * s['x3_error_end_p95_one_axis']:19.1f}%"
-                             f" {100 * s['x3_error_end_p95_coupled']:7.1f}%")
-            for key, s in mc["summary"].items():
-                if key.endswith("/both"):
-                    continue
-                side = s["ise_ratio_median_by_offset_side"]
-                fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
-                lines.append(f"  {key:13s} overshoot coupled - one-axis: P95 "
-                             f"{s['overshoot_increase_p95_deg']:+.2f}, max {s['overshoot_increase_max_deg']:+.2f} deg; "
-                             f"ISE ratio median by the luggage's side: X2 > 0 "
-                             f"{fmt(side['positive_x2'])}, X2 < 0 {fmt(side['negative_x2'])}")
-            for a in AXES:
-                g, e = mc["split"][a]["after_geometry"], mc["split"][a]["after_geometry_and_estimation"]
-                lines.append(f"  exact {a:5s} coupled / one-axis ISE at the tilt the joint cancels: median "
-                             f"{g['median']:.3f}, P95 {g['p95']:.3f}; and both with the true X: median "
-                             f"{e['median']:.3f}, P95 {e['p95']:.3f}, "
-                             f"max {e['max']:.3f}")
+        if self.montecarlo:
+            lines += self._mc_lines()
         return "\n".join(lines)
+
+    def _mc_lines(self) -> list:
+        """The printed Monte Carlo part of :meth:`table`."""
+        mc, lines = self.montecarlo, []
+        lines.append(f"\nMonte Carlo, Table 2 on {mc['runs']} random boxes (seed {mc['seed']}, the same luggage "
+                     f"and noise as the one-axis runs); {mc['non_physical']} of them not a real rigid body (the "
+                     f"draws' J against their CG), {mc['luggage_not_realizable']} not a rigid parcel on the "
+                     "empty box")
+        lines.append(f"  {'sensors':7s} {'axis':5s} {'inside 1-axis':>14s} {'coupled':>8s} {'P95 ovs 1-axis':>15s}"
+                     f" {'coupled':>8s} {'ISE ratio med':>14s} {'P95':>6s} {'max':>6s} {'within tol':>11s}"
+                     f" {'P95 |X3 err| 1-axis':>20s} {'coupled':>8s}")
+        for key, s in mc["summary"].items():
+            sensors, axis = key.split("/")
+            if axis == "both":
+                lines.append(f"  {sensors:7s} both  {100 * s['inside_both_one_axis']:13.1f}% "
+                             f"{100 * s['inside_both_coupled']:7.1f}%   (both axes of a box inside)")
+                continue
+            lines.append(f"  {sensors:7s} {axis:5s} {100 * s['inside_one_axis']:13.1f}% "
+                         f"{100 * s['inside_coupled']:7.1f}%"
+                         f" {s['overshoot_p95_one_axis_deg']:15.2f} {s['overshoot_p95_coupled_deg']:8.2f}"
+                         f" {s['ise_ratio_median']:14.3f} {s['ise_ratio_p95']:6.3f} {s['ise_ratio_max']:6.3f}"
+                         f" {100 * s['ise_ratio_within_tolerance']:10.1f}%"
+                         f" {100 * s['x3_error_end_p95_one_axis']:19.1f}%"
+                         f" {100 * s['x3_error_end_p95_coupled']:7.1f}%")
+        for key, s in mc["summary"].items():
+            if key.endswith("/both"):
+                continue
+            side = s["ise_ratio_median_by_offset_side"]
+            fmt = lambda v: "-" if v is None else f"{v:.3f}"  # noqa: E731
+            lines.append(f"  {key:13s} overshoot coupled - one-axis: P95 "
+                         f"{s['overshoot_increase_p95_deg']:+.2f}, max {s['overshoot_increase_max_deg']:+.2f} deg; "
+                         f"ISE ratio median by the luggage's side: X2 > 0 "
+                         f"{fmt(side['positive_x2'])}, X2 < 0 {fmt(side['negative_x2'])}")
+        for a in AXES:
+            g, e = mc["split"][a]["after_geometry"], mc["split"][a]["after_geometry_and_estimation"]
+            lines.append(f"  exact {a:5s} coupled / one-axis ISE at the tilt the joint cancels: median "
+                         f"{g['median']:.3f}, P95 {g['p95']:.3f}; and both with the true X: median "
+                         f"{e['median']:.3f}, P95 {e['p95']:.3f}, "
+                         f"max {e['max']:.3f}")
+            if (b := mc["split"][a].get("base_motion")) is not None:
+                bt = mc["split"][a]["base_motion_true_x"]
+                lines.append(f"  exact {a:5s} coupled / one-axis on the same base motion: "
+                             f"{100 * b['within_tolerance']:.1f} % in band, P95 {b['p95']:.3f} "
+                             f"({b['min']:.3f}-{b['max']:.3f}); both with the true X "
+                             f"{100 * bt['within_tolerance']:.1f} % in band")
+        if note := self.gain_note():
+            lines.append("  " + note)
+        return lines
 
 
 def table2_row(case, axis, sensors, one, coupled, j, tol) -> dict:

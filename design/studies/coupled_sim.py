@@ -1,4 +1,5 @@
-"""Closed-loop simulation of both axes on the coupled gimbal, and the tilt each joint cancels."""
+"""Closed-loop simulation of both axes on the coupled gimbal, the tilt each joint cancels, and the one-axis
+plant on a joint's base as the coupled gimbal moves it (the one-axis figure for the same disturbance)."""
 
 from __future__ import annotations
 
@@ -10,9 +11,9 @@ import numpy as np
 
 from ..model import plant
 from ..model.bodies import GimbalBoxes
-from ..model.coupled import AXES, CoupledPlant
+from ..model.coupled import AXES, CoupledPlant, _rx, _ry
 from ..model.scenario import PlatformProfile
-from .simulate import EXACT, sampled_loop
+from .simulate import EXACT, BatchLog, PlantSetup, _without_lag, sampled_loop
 
 
 @dataclass
@@ -166,13 +167,91 @@ class JointTilt:
     roll: PlatformProfile
 
     def __call__(self, t):
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        (u, du, ddu), (v, dv, ddv) = self.pitch(t), self.roll(t)
-        f, fu, fv, fuu, fuv, fvv = _tilt_function(self.axis).map(t.size)(np.vstack([u, v])).full()
+        (u, v), (du, dv), (ddu, ddv) = q, qd, qdd = self.platform(t)
+        f, fu, fv, fuu, fuv, fvv = _tilt_function(self.axis).map(q.shape[1])(q).full()
         return f, fu * du + fv * dv, fuu * du**2 + 2 * fuv * du * dv + fvv * dv**2 + fu * ddu + fv * ddv
+
+    def platform(self, t) -> tuple:
+        """The platform's (phi_p, phi_r), their rates and accelerations at the times ``t``: three (2, n)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return tuple(np.vstack(pair) for pair in zip(self.pitch(t), self.roll(t)))
 
     def held(self) -> float:
         """The tilt (rad) while the platform holds its motion."""
         return float(self(self.pitch.start + self.pitch.ramp + 0.5 * self.pitch.hold)[0][0])
 
 
+@functools.cache
+def _base_function(axis: str) -> ca.Function:
+    """(phi, phi', phi'' of (pitch, roll), each (2,); pivot height) -> the joint's base (:class:`JointBase`)."""
+    q, qd, qdd, h = ca.SX.sym("q", 2), ca.SX.sym("qd", 2), ca.SX.sym("qdd", 2), ca.SX.sym("h")
+    d = lambda e: ca.jtimes(e, ca.vertcat(q, qd), ca.vertcat(qd, qdd))  # noqa: E731  d/dt along the motion
+    r_p = _ry(q[0]) @ _rx(q[1])
+    base = r_p if axis == "pitch" else r_p @ _ry(-_tilt_function("pitch")(q)[0])  # the outer frame held level
+    centre = r_p @ ca.vertcat(0, 0, h)
+    force = base.T @ (d(ca.jtimes(centre, q, qd)) + ca.vertcat(0, 0, plant.GRAVITY)) / plant.GRAVITY
+    w = base.T @ ca.reshape(ca.jtimes(ca.vec(base), q, qd), 3, 3)
+    spin = w[0, 2] if axis == "pitch" else w[2, 1]  # the base's rate about the joint's axis: its y (pitch), x (roll)
+    across = -force[0] if axis == "pitch" else force[1]  # the specific force across the joint, in its sense
+    tilt = _tilt_function(axis)(q)[0]
+    rate = d(tilt)
+    return ca.Function(f"base_{axis}", [q, qd, qdd, h],
+                       [ca.vertcat(tilt, rate, d(rate), ca.hypot(across, force[2]), ca.atan2(across, force[2]) - tilt,
+                                   d(spin) - d(rate))])
+
+
+@dataclass(frozen=True)
+class JointBase(JointTilt):
+    """How the base of one joint moves on the coupled gimbal while the platform pitches and rolls at once,
+    the other joint holding its frame level: pitch's base is the robot, roll's the outer frame. The base
+    carries the gimbal centre (``pivot_height`` above the platform's rotation centre) and turns about the
+    joint's axis. ``base(t)`` gives six rows (n,): the tilt the joint cancels (:class:`JointTilt`), its
+    rate and acceleration; the specific force across the joint (gravity less the centre's acceleration,
+    in g) as its magnitude and its angle from the tilt; and the base's angular acceleration about the
+    joint's axis less the tilt's. On one platform axis alone this is the one-axis plant's motion
+    (:func:`design.model.plant.box_acceleration`): :func:`base_acceleration` equals it there. A
+    :class:`JointTilt` (its :meth:`held` the tilt) whose call gives these rows."""
+
+    pivot_height: float = 0.0
+
+    def __call__(self, t):
+        q, qd, qdd = self.platform(t)
+        return tuple(_base_function(self.axis).map(q.shape[1])(q, qd, qdd, self.pivot_height).full())
+
+
+def base_acceleration(x, theta, omega, torque, sample, damping, ops=plant.NUMPY_OPS):
+    """theta'' of the one-axis box on a :class:`JointBase` (``sample``: its six rows at one time), theta the
+    box's tilt from level in the joint's plane: the pendulum of paper eq. 4 in the specific force across the
+    joint, the joint's rate theta' - tilt', less the base's extra angular acceleration."""
+    _, rate, _, scale, offset, excess = sample
+    return plant.model_acceleration((scale * x[0], scale * x[1], x[2]), theta + offset, torque, omega - rate, damping,
+                                    ops) - excess
+
+
+def simulate_base(setup: PlantSetup, controller, base: JointBase, duration: float, sample_time: float,
+                  every: int = 10) -> BatchLog:
+    """Simulate the batch of one-axis boxes ``setup.x`` (3, n) on the joint's base ``base``, exact sensors,
+    like :func:`design.studies.simulate.simulate_batch` (the design's plant: its damping, torque lag and limit;
+    zero-order hold, RK4): the one-axis figure for the disturbance the coupled gimbal's joint really meets."""
+    x, p = np.asarray(setup.x, dtype=float), setup.plant
+    steps, dt = int(round(duration / sample_time)), sample_time
+    u = np.column_stack(base(np.arange(2 * steps + 1) * (dt / 2))).tolist()
+    log = BatchLog(np.arange(steps) * dt, np.empty((steps, x.shape[1])), np.empty((steps, x.shape[1])),
+                   np.arange(0, steps, every) * dt, np.empty((len(range(0, steps, every)), 3, x.shape[1])))
+
+    def sample(k, z):
+        th, om, tm = z
+        tilt, rate, accel = u[2 * k][:3]
+        command = controller.step(th, om, base_acceleration(x, th, om, tm, u[2 * k], p.damping), om - rate, torque=tm,
+                                  alpha=th - tilt, platform_accel=accel + 0 * th)
+        log.theta[k], log.torque[k] = th, tm
+        if k % every == 0:
+            log.x_filtered[k // every] = controller.x_filtered
+        return command
+
+    def rates(k, z, row, command):
+        dtm = plant.torque_rate(z[2], command, p.torque_limit, p.torque_lag) if p.torque_lag > 0 else 0.0 * z[2]
+        return np.array([z[1], base_acceleration(x, z[0], z[1], z[2], row, p.damping), dtm])
+
+    sampled_loop(np.zeros((3, x.shape[1])), steps, dt, u, sample, rates, _without_lag(p, plant.NUMPY_OPS))
+    return log
