@@ -222,6 +222,45 @@ def test_the_joint_base_carries_the_coupled_gimbals_pivot(setup):
         np.testing.assert_allclose(got[..., 0] - got[..., 1], ref[..., 0] - ref[..., 1], rtol=0, atol=1e-9 * scale)
 
 
+
+def test_the_joint_base_at_rest_is_the_lagrangian(setup, rng):
+    """The platform at rest with any angles and angular accelerations (both axes), the box level, a box without
+    products of inertia: the coupled gimbal's box acceleration is the one-axis plant's on the joint's base, to 1e-9
+    of the largest (measured: 2e-14): the specific force across the joint (its magnitude and angle) and the base's
+    angular acceleration about the joint's axis are the Lagrangian's where no rate and no product of inertia adds
+    to them. The box IMU reads a tilt theta about pitch's joint axis as asin(reads sin theta), and a joint rate
+    times reads, exactly (CoupledPlant.sense)."""
+    cc, cfgs, model = setup
+    params = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).params[:, 2].copy()  # 5 kg
+    params[[7, 8, 9, 17, 18, 19]] = 0.0  # no products of inertia in either body
+    torque = [plant.holding_torque(x[1, 0], x[2, 0]) for x in bodies.locked_x(params[:, None])]
+    worst, scale = 0.0, 0.0
+    for _ in range(20):
+        q, qdd = rng.uniform(-0.4, 0.4, 2), rng.normal(0, 3.0, 2)
+        tilt = [coupled_sim._tilt_function(a)(q).full().ravel() for a in coupled_model.AXES]  # f, grad, Hessian
+        for j, a in enumerate(coupled_model.AXES):
+            x = bodies.locked_x(params[:, None])[j][:, 0]
+            base = coupled_sim.base_rows(a, q, np.zeros(2), qdd, params[20])[:, 0]
+            accel = [t[1] * qdd[0] + t[2] * qdd[1] for t in tilt]  # the tilts' accelerations at rest
+            inner = 0.0 if a == "pitch" else 1.0  # pitch's pendulum rigid: the inner joint held at 0
+            joints = np.array([-tilt[0][0], -inner * tilt[1][0]])
+            ddq = np.r_[qdd, -accel[0], -inner * accel[1]]
+            rows = [float(model.rows_function(np.r_[q, joints], np.zeros(4), ddq + np.eye(4)[2 + j] * e, params)[j])
+                    for e in (0.0, 1.0)]
+            coupled_acc = (torque[j] - rows[0]) / (rows[1] - rows[0]) + ddq[2 + j] + accel[j]
+            base_acc = coupled_sim.base_acceleration(x, 0.0, 0.0, torque[j], base, params[21 + j])
+            worst, scale = max(worst, abs(coupled_acc - base_acc)), max(scale, abs(coupled_acc))
+            assert abs(base[5]) > 0 or a == "roll"  # the base turns under pitch's joint: the row is exercised
+        # the IMU's reading of a tilt about pitch's axis, the roll joint levelling
+        reads = coupled_sim.base_rows("pitch", q, np.zeros(2), qdd, params[20])[6, 0]
+        theta, rate = rng.normal(0, 0.2), rng.normal(0, 1.0)
+        z = np.array([theta - tilt[0][0], -tilt[1][0], rate, 0.0, 0.0, 0.0])
+        s = model.sense(z, np.r_[q, 0.0, 0.0, qdd], np.zeros(2))[:, 0]
+        np.testing.assert_allclose([s[0], s[2]], [np.arcsin(reads * np.sin(theta)), reads * rate], atol=1e-12)
+        assert reads < 1 - 1e-3 or abs(q[1]) < 0.05  # the robot's roll tilts pitch's axis
+    assert worst <= 1e-9 * scale, (worst, scale)
+
+
 def test_coupled_table2_case_inside_envelope(setup, docs):
     """Table 2's 5 kg case (the largest pitch overshoot) with both platform motions at once, exact
     sensors: both axes inside the paper's envelope (measured: pitch 1.58 deg / 1.11 s, roll

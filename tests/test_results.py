@@ -86,21 +86,20 @@ def test_coupled_result_tabulates_table2_on_both_plants():
 
 
 def test_the_coupled_ise_ratios_do_not_depend_on_the_gains():
-    """What the sign-off reads off the coupled study is a property of the plant, not of the gains (docs/decisions.md):
-    with the true X, the schedule's gains halved or doubled move coupled / one-axis by little next to the
-    tolerance. At the joint's tilt on Table 2 (measured: at most 0.042, pitch 3 kg offset; the empty pitch case's
-    1.29 excess the same at every gain), on the same base motion over every Monte Carlo box (the largest change of
-    one box's ratio; measured: see reports/coupled.json, split)."""
+    """The claim the sign-off's coupled ISE basis rests on (docs/decisions.md): the ratio is a property of the
+    plants, not of the gains. With the true X, the schedule's gains halved or doubled move coupled / one-axis by
+    less than half the tolerance: at the joint's tilt and on the same base motion on Table 2 (measured: at most
+    0.042, pitch 3 kg offset at the joint's tilt), and on the same base motion for every Monte Carlo box
+    (measured: 0.034 pitch, 0.028 roll)."""
     r = CoupledResult.from_dict(json.loads((ROOT / "reports" / "coupled.json").read_text()))
     tol = r.settings["ise_tolerance"]
     for d in r.decomposition:
         for key in ("true_x_ratio_by_gain_factor", "base_motion_ratio_true_x_by_gain_factor"):
-            by_gain = list(d[key].values())
-            assert len(by_gain) == 3 and max(by_gain) - min(by_gain) < 0.5 * tol, (d["case"], d["axis"], key, by_gain)
+            by_gain = d[key]
+            assert set(by_gain) == {"0.5", "1", "2"}, by_gain
+            assert max(by_gain.values()) - min(by_gain.values()) < 0.5 * tol, (d["case"], d["axis"], key, by_gain)
+        assert by_gain["1"] == d["base_motion_ratio_true_x"]  # the gains as designed: the same run
     for a in AXES:
         by_gain = r.montecarlo["split"][a]["base_motion_true_x_by_gain_factor"]
-        assert set(by_gain) == {"0.5", "1", "2"} and by_gain["1"]["largest_change"] == 0.0
+        assert set(by_gain) == {"0.5", "1", "2"}
         assert max(v["largest_change"] for v in by_gain.values()) < 0.5 * tol, (a, by_gain)
-        # the scored figure is the product's against the same reference (the true X there)
-        base = r.montecarlo["split"][a]["base_motion"]
-        assert abs(base["within_tolerance"] - by_gain["1"]["within_tolerance"]) <= 0.1

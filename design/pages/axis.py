@@ -210,13 +210,12 @@ GLOSSARY = [
     ("NSS", "null-space refinement of the paper's estimator (eq. 9-15); least squares: eq. 8."),
     ("fixed PID", f"the paper's fixed gains Kp / Ki / Kd = {pid_text()}."),
     ("coupled 2-DOF gimbal", "both axes on one rigid-body model (reports/coupled.json): ISE coupled / one-axis "
-     "compares the same box and case on it and on the one-axis plant. 'no real rigid body': a draw whose inertia "
-     "has a central moment below 0; 'no rigid parcel': a draw whose luggage (its inertia less the empty box's) is "
-     "none. Both are counted in every figure here (all draws) and their number stated; the reproduction report's "
-     "coupled page also gives the figures over the real rigid bodies only. Same base motion: against the one-axis "
-     "run whose base moves as the joint's does (the tilt it cancels, the gimbal centre's acceleration, the base's "
-     "turning; true X); at joint tilt: that tilt alone; at robot tilt: the robot's own angle. The pair estimator "
-     f"filters the robot's rates times the encoders' sines and cosines, in stages of {PAIR_FILTER:g} s."),
+     "compares the same box and case on it and on the one-axis plant. 'no real rigid body': a draw with a central "
+     "moment of inertia below 0; 'no rigid parcel': one whose luggage (its inertia less the empty box's) is none; "
+     "both counted in every figure here, their number stated (the reproduction report: real rigid bodies only "
+     "too). Same base motion: the one-axis run on the joint's base as the gimbal moves it (tilt, centre's "
+     "acceleration, turning; true X); at joint tilt: that tilt alone; at robot tilt: the robot's own. The pair "
+     f"estimator's filter stages: {PAIR_FILTER:g} s."),
     ("alpha'", "the motor shaft's rate (rad/s), the encoder's: the box against the robot; Dm alpha' the damping."),
     ("channels, theta_a-f", "the design scenario's closed loops, J sums their tilt ISE (int theta_x^2): a, b the "
      "platform tilting up and down, the box holding its luggage; c the luggage's offset arriving with the "
@@ -253,7 +252,7 @@ def _glossary_page(out: Pdf, r: AxisInputs) -> None:
         lines = textwrap.wrap(meaning, 108, break_on_hyphens=False)
         fig.text(0.05, y, "\n".join(terms), fontsize=7, weight="bold", va="top")
         fig.text(0.27, y, "\n".join(lines), fontsize=7, va="top")
-        y -= 0.0102 * max(len(lines), len(terms)) + 0.0035
+        y -= 0.0100 * max(len(lines), len(terms)) + 0.0035
     out.save(fig)
 
 
@@ -472,7 +471,9 @@ def limit_bases(r: AxisInputs) -> dict[str, str]:
         out["coupled"] = (f"the coupled study's tolerance (comparison.ise_tolerance = {tol:g}: within it, the same "
                           "run), two-sided: the schedule was designed on the one-axis run, so a coupled ISE below the "
                           "band fails as one above it does (luck, not design). Scored on the same base motion (the "
-                          "glossary; exact sensors, true X there): one disturbance, so it tests the decoupling.")
+                          "glossary; exact sensors, true X there): one disturbance on both, so it gates the design "
+                          "model, not the gains (halved or doubled they move it little; it includes the pair "
+                          "estimator).")
         out["coupled-boxes"] = (f"the tolerance {tol:g} and two-sided, as the Table 2 row; over the boxes, the Monte "
                                 f"Carlo's P95 convention: 1 box in {1 / (1 - so.COUPLED_ISE_SHARE):.0f} may lie "
                                 "outside a P95 figure.")

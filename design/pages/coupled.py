@@ -89,7 +89,7 @@ def _comparison_page(out, r: CoupledResult) -> None:
     else:
         ax.axis("off")
         ax.set_title("Monte Carlo: not run", loc="left", fontsize=8)
-    fig.text(0.04, 0.125, textwrap.fill(_columns_note(r), 165), fontsize=7, va="top")
+    fig.text(0.04, 0.125, textwrap.fill(_columns_note(r), 160), fontsize=7, va="top")
     out.save(fig)
 
 
@@ -153,8 +153,8 @@ def _columns_note(r: CoupledResult) -> str:
                     if "luggage_not_realizable" in mc else "")
                  + (f"; {mc['height_cut']} had the luggage's height spread cut to keep the inner body real" if
                     "height_cut" in mc else "")
-                 + ". '-': not computed per box (the study keeps that figure over all boxes only). The sign-off "
-                 "judges the ISE tolerance on the same base motion: the excess table's 'same base motion'.")
+                 + ". '-': not computed per box (the study keeps that figure over all boxes only). The sign-off's "
+                 "ISE reference: 'same base motion'.")
     return text
 
 

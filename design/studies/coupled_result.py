@@ -26,14 +26,14 @@ _CAUSE = {
 _REMEDY = {
     ("geometry", -1): "nothing: the one-axis design is conservative here (a smaller tilt to cancel)",
     ("geometry", 1): "nothing for the gains: the joint has more tilt to cancel ({tilt:.2f} deg); the comparison at "
-                     "that tilt (the sign-off's) is the one-axis run of this case",
+                     "that tilt (stated in the sign-off) is the one-axis run of this case",
     ("estimation", -1): "nothing for the envelope (the error goes to the safe side)",
     ("estimation", 1): "the products of inertia in this axis's estimator (design.runtime.pair.PRODUCT_SPREAD), or a "
                        "schedule that tolerates the error",
     ("pivot", -1): "nothing for the envelope",
-    ("pivot", 1): "no other gain: the excess is the same with the gains halved or doubled (the study's by-gain runs); "
-                  "a slower motion or a lower gimbal centre makes the disturbance smaller. Against the one-axis plant "
-                  "on the same base motion the excess is gone",
+    ("pivot", 1): "a smaller disturbance (a slower motion, a lower gimbal centre), not other gains: the excess is the "
+                  "same with the gains halved or doubled (the study's by-gain runs); on the same base motion (the "
+                  "sign-off's reference) it is gone",
     ("rest", -1): "nothing for the envelope",
     ("rest", 1): "the frames' inertial coupling in the design scenario's plant",
 }
@@ -89,7 +89,8 @@ class CoupledResult:
 
     def joint_tilt_ratios(self) -> dict:
         """(case, axis) -> ISE coupled / one-axis at the tilt the joint really cancels through the other joint
-        (exact sensors): the excess less its geometric part, the sign-off's ratio."""
+        (exact sensors): the excess less its geometric part, stated in the sign-off beside its scored ratio
+        (:meth:`base_motion_ratios`)."""
         return {(d["case"], d["axis"]): d["ise_ratio"] / (1 + d["parts"]["geometry"]) for d in self.decomposition}
 
     def base_motion_ratios(self) -> dict:

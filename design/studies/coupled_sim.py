@@ -195,9 +195,20 @@ def _base_function(axis: str) -> ca.Function:
     across = -force[0] if axis == "pitch" else force[1]  # the specific force across the joint, in its sense
     tilt = _tilt_function(axis)(q)[0]
     rate = d(tilt)
+    # what the box IMU reads of a tilt about the joint's axis: pitch's axis lies in the robot's roll, the box's y axis
+    # (its Euler pitch, its gyro) at the roll joint's tilt to it; roll's axis, in the level outer frame, is horizontal
+    reads = ca.cos(_tilt_function("roll")(q)[0]) if axis == "pitch" else 1
     return ca.Function(f"base_{axis}", [q, qd, qdd, h],
                        [ca.vertcat(tilt, rate, d(rate), ca.hypot(across, force[2]), ca.atan2(across, force[2]) - tilt,
-                                   d(spin) - d(rate))])
+                                   d(spin) - d(rate), reads)])
+
+
+def base_rows(axis: str, q, qd, qdd, pivot_height: float) -> np.ndarray:
+    """The seven rows of :class:`JointBase` (7, n) at platform states ``q``, ``qd``, ``qdd`` (2, n): phi_p, phi_r,
+    their rates and accelerations."""
+    q = np.asarray(q, dtype=float).reshape(2, -1)
+    return _base_function(axis).map(q.shape[1])(q, np.reshape(qd, (2, -1)), np.reshape(qdd, (2, -1)),
+                                                 pivot_height).full()
 
 
 @dataclass(frozen=True)
@@ -205,25 +216,26 @@ class JointBase(JointTilt):
     """How the base of one joint moves on the coupled gimbal while the platform pitches and rolls at once,
     the other joint holding its frame level: pitch's base is the robot, roll's the outer frame. The base
     carries the gimbal centre (``pivot_height`` above the platform's rotation centre) and turns about the
-    joint's axis. ``base(t)`` gives six rows (n,): the tilt the joint cancels (:class:`JointTilt`), its
+    joint's axis. ``base(t)`` gives seven rows (n,): the tilt the joint cancels (:class:`JointTilt`), its
     rate and acceleration; the specific force across the joint (gravity less the centre's acceleration,
-    in g) as its magnitude and its angle from the tilt; and the base's angular acceleration about the
-    joint's axis less the tilt's. On one platform axis alone this is the one-axis plant's motion
-    (:func:`design.model.plant.box_acceleration`): :func:`base_acceleration` equals it there. A
-    :class:`JointTilt` (its :meth:`held` the tilt) whose call gives these rows."""
+    in g) as its magnitude and its angle from the tilt; the base's angular acceleration about the
+    joint's axis less the tilt's; and what the box IMU reads of a tilt about the joint's axis (its angle
+    asin(reads sin theta), its gyro reads x theta'; pitch's axis is tilted by the roll joint's tilt). On one
+    platform axis alone this is the one-axis plant's motion (:func:`design.model.plant.box_acceleration`):
+    :func:`base_acceleration` equals it there, and the IMU reads theta. A :class:`JointTilt` (its :meth:`held`
+    the tilt) whose call gives these rows."""
 
     pivot_height: float = 0.0
 
     def __call__(self, t):
-        q, qd, qdd = self.platform(t)
-        return tuple(_base_function(self.axis).map(q.shape[1])(q, qd, qdd, self.pivot_height).full())
+        return tuple(base_rows(self.axis, *self.platform(t), self.pivot_height))
 
 
 def base_acceleration(x, theta, omega, torque, sample, damping, ops=plant.NUMPY_OPS):
     """theta'' of the one-axis box on a :class:`JointBase` (``sample``: its six rows at one time), theta the
     box's tilt from level in the joint's plane: the pendulum of paper eq. 4 in the specific force across the
     joint, the joint's rate theta' - tilt', less the base's extra angular acceleration."""
-    _, rate, _, scale, offset, excess = sample
+    _, rate, _, scale, offset, excess, _ = sample
     return plant.model_acceleration((scale * x[0], scale * x[1], x[2]), theta + offset, torque, omega - rate, damping,
                                     ops) - excess
 
@@ -232,7 +244,8 @@ def simulate_base(setup: PlantSetup, controller, base: JointBase, duration: floa
                   every: int = 10) -> BatchLog:
     """Simulate the batch of one-axis boxes ``setup.x`` (3, n) on the joint's base ``base``, exact sensors,
     like :func:`design.studies.simulate.simulate_batch` (the design's plant: its damping, torque lag and limit;
-    zero-order hold, RK4): the one-axis figure for the disturbance the coupled gimbal's joint really meets."""
+    zero-order hold, RK4): the one-axis figure for the disturbance the coupled gimbal's joint really meets.
+    The controller is given, and ``theta`` logs, what the box IMU reads (:class:`JointBase`'s last row)."""
     x, p = np.asarray(setup.x, dtype=float), setup.plant
     steps, dt = int(round(duration / sample_time)), sample_time
     u = np.column_stack(base(np.arange(2 * steps + 1) * (dt / 2))).tolist()
@@ -241,10 +254,11 @@ def simulate_base(setup: PlantSetup, controller, base: JointBase, duration: floa
 
     def sample(k, z):
         th, om, tm = z
-        tilt, rate, accel = u[2 * k][:3]
-        command = controller.step(th, om, base_acceleration(x, th, om, tm, u[2 * k], p.damping), om - rate, torque=tm,
-                                  alpha=th - tilt, platform_accel=accel + 0 * th)
-        log.theta[k], log.torque[k] = th, tm
+        tilt, rate, accel, reads = u[2 * k][0], u[2 * k][1], u[2 * k][2], u[2 * k][6]
+        seen = np.arcsin(reads * np.sin(th))
+        command = controller.step(seen, reads * om, reads * base_acceleration(x, th, om, tm, u[2 * k], p.damping),
+                                  om - rate, torque=tm, alpha=th - tilt, platform_accel=accel + 0 * th)
+        log.theta[k], log.torque[k] = seen, tm
         if k % every == 0:
             log.x_filtered[k // every] = controller.x_filtered
         return command

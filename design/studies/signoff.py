@@ -169,9 +169,9 @@ KNOWN_CAUSES = {
     "X3 within 5 % after, P95": "with noisy sensors the filtered estimate of a heavy roll box needs a little over 2 s "
     "to find a luggage change",
     "X1 off by": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
-    "same base motion": "roll's dynamics beyond the one-axis model for large offsets (the inner body's inertia under "
-    "the robot's rotations; it stays with the pivot height 0), the same with the true X, the gains halved or doubled "
-    "(reports/coupled.json, split): no gain moves it; the model does not predict these boxes' ISE, the envelope holds",
+    "same base motion": "a gate on the design model, not on the gains: roll's loop on the coupled gimbal differs from "
+    "the one-axis model's for the disturbance it meets, the same with the true X and with the gains halved or doubled "
+    "(reports/coupled.json, split): the frames' coupling the one-axis model leaves out; every box keeps the envelope",
     "coloured and biased IMU noise": "the identifying estimator takes the IMU's noise for white: noise correlated over "
     "20 ms and a constant bias enter its regression as a signal, and X3 is found less well than with white noise",
 }
@@ -430,12 +430,12 @@ def _coupled_criteria(cfg: AxisConfig, coupled) -> list[Criterion]:
         if errors := [abs(t["coupled"]["x3_error_end"]) for t in rows if t["sensors"] == sensors]:
             _row(out, f"coupled 2-DOF, Table 2 ({sensors}): X3 error at the end, every case", _share(x3_limit, "x3"),
                  max(errors), _pc(max(errors)))
-    # scored on the same base motion (one disturbance on both: the ratio tests the decoupling); at joint tilt: stated
     span = lambda r: f"{min(r):.3f} to {max(r):.3f}"  # noqa: E731
-    boxes = lambda g: f"{_pc(g['within_tolerance'])} (P95 {g['p95']:.3f}, {g['min']:.2f}-{g['max']:.2f})"  # noqa: E731
+    boxes = lambda g: (f"{_pc(g['within_tolerance'])} ({round((1 - g['within_tolerance']) * mc['runs'])} out, "  # noqa: E731
+                       f"{g['min']:.2f}-{g['max']:.2f})")
     band = Limit("<=", tol, text=f"{1 - tol:.2f} to {1 + tol:.2f}", basis="coupled")
     share = Limit(">=", COUPLED_ISE_SHARE, text=f">= {100 * COUPLED_ISE_SHARE:.0f} %", basis="coupled-boxes")
-    for ratios, key, where in ((coupled.base_motion_ratios(), "base_motion", "same base motion"),
+    for ratios, key, where in ((coupled.base_motion_ratios(), "base_motion", "same base motion"),  # the one scored
                                (coupled.joint_tilt_ratios(), "after_geometry", "at joint tilt")):
         put = _row if where == "same base motion" else lambda o, n, lim, m, shown: _stated(o, n, shown, lim.basis)
         if t2 := [v for (_, a), v in ratios.items() if a == axis]:
