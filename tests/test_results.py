@@ -11,9 +11,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from design.model.bodies import locked_x  # noqa: E402
 from design.runtime.contract import AXES  # noqa: E402
+from design.studies.coupled import PRODUCT_ROWS  # noqa: E402
 from design.studies.coupled_result import CoupledResult  # noqa: E402
 from design.studies.montecarlo import MonteCarloResult  # noqa: E402
+from design.studies.signoff import COUPLED_ISE_SHARE  # noqa: E402
 from design.studies.table2 import Table2Result  # noqa: E402
 from design.studies.validation import ValidationResult  # noqa: E402
 
@@ -103,3 +106,20 @@ def test_the_coupled_ise_ratios_do_not_depend_on_the_gains():
         by_gain = r.montecarlo["split"][a]["base_motion_true_x_by_gain_factor"]
         assert set(by_gain) == {"0.5", "1", "2"}
         assert max(v["largest_change"] for v in by_gain.values()) < 0.5 * tol, (a, by_gain)
+
+
+def test_the_coupled_ise_exception_is_the_products_of_inertia():
+    """What the sign-off names as the cause of the coupled ISE rows outside the band (signoff.KNOWN_CAUSES): the
+    bodies' products of inertia. The same boxes with them zeroed (X unchanged: design.model.bodies.locked_x does not
+    read them), both runs with the true X on the same base motion, meet the Monte Carlo's share on both axes
+    (measured: 100 % on both; with them roll 87.5 %)."""
+    r = CoupledResult.from_dict(json.loads((ROOT / "reports" / "coupled.json").read_text()))
+    params = np.asarray(r.montecarlo["bodies"]["params"], float).T
+    bare = params.copy()
+    bare[list(PRODUCT_ROWS)] = 0.0
+    assert np.any(params[list(PRODUCT_ROWS)] != 0)
+    for with_products, without in zip(locked_x(params), locked_x(bare)):
+        np.testing.assert_array_equal(with_products, without)
+    for a in AXES:
+        split = r.montecarlo["split"][a]
+        assert split["base_motion_true_x_without_products"]["within_tolerance"] >= COUPLED_ISE_SHARE, a

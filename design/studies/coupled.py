@@ -76,6 +76,9 @@ GAIN_FACTORS = (0.5, 2.0)
 """The factors the schedule's gains are scaled by in the runs that ask whether another gain changes the
 coupled gimbal's ISE over the one-axis plant's (true X, exact sensors; at the joint's tilt the Table 2
 cases, on the same base motion every box)."""
+PRODUCT_ROWS = (7, 8, 9, 17, 18, 19)
+"""The rows of a box's parameters (:data:`design.model.coupled.N_PARAMS`) that hold the products of inertia
+xy, xz, yz of the outer frame and of the inner body."""
 _FACTOR_TAGS = sorted([(1.0, "")] + [(f, f"-gains-x{f:g}") for f in GAIN_FACTORS])
 """(factor, the variants' name suffix) in order, the schedule's own gains (1) among them."""
 
@@ -148,9 +151,11 @@ def _one_axis_task(cfg: AxisConfig, doc: dict, x, sensors: str, seed: int, runs,
 
 def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed: int, runs, platform: str = "both",
                   variant: str = "adaptive", pivot: float | None = None, estimator_pivot: bool = False,
-                  series: int | None = None, model=None, gain_factor: float | None = None) -> dict:
+                  series: int | None = None, model=None, gain_factor: float | None = None,
+                  products: bool = True) -> dict:
     """Both axes on the coupled plant (the pivot at ``pivot`` m if given, and in the estimators'
-    model too if ``estimator_pivot``; ``gain_factor`` as :func:`_one_axis_task`'s); per axis the
+    model too if ``estimator_pivot``; ``gain_factor`` as :func:`_one_axis_task`'s; without ``products``
+    both bodies' products of inertia zeroed, which leaves every X as it is); per axis the
     per-run figures (and run ``series``'s time series every 10 ms). ``model``: another engine of the
     same boxes with CoupledPlant's ``accelerations`` and ``sense``
     (:class:`design.model.mujoco_gimbal.MujocoGimbal`)."""
@@ -160,6 +165,10 @@ def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed
         boxes = dataclasses.replace(boxes, params=params)
         if estimator_pivot:
             docs = {a: {**d, "plant": {**d["plant"], "pivot_height": pivot}} for a, d in docs.items()}
+    if not products:
+        params = boxes.params.copy()
+        params[list(PRODUCT_ROWS)] = 0.0
+        boxes = dataclasses.replace(boxes, params=params)
     model = model or coupled_plant(cfgs["pitch"].solver.jit)
     dt = cfgs["pitch"].controller.sample_time
     truth = dict(zip(AXES, locked_x(boxes.params)))
@@ -200,6 +209,7 @@ _VARIANTS = {
     "coupled-true-x-h0": ("coupled", {"variant": "true-x", "pivot": 0.0}, ("exact",), "cases"),
     "coupled-h0": ("coupled", {"pivot": 0.0, "estimator_pivot": True}, ("exact",), "cases"),
     "one-base-true-x": ("one", {"base": True, "variant": "true-x"}, ("exact",), "all"),
+    "coupled-true-x-no-products": ("coupled", {"variant": "true-x", "products": False}, ("exact",), "all"),
     **{f"{kind}-true-x-gains-x{f:g}": (plant, {**kw, "variant": "true-x", "gain_factor": f}, ("exact",), which)
        for f in GAIN_FACTORS for kind, plant, kw, which in (("coupled", "coupled", {}, "all"),
                                                            ("one-tilt", "one", {"tilt": True}, "cases"),
@@ -209,8 +219,9 @@ _VARIANTS = {
 that split the coupled plant's excess ISE (:data:`PARTS`): the one-axis plant under the tilt the
 joint cancels (geometry), both with the true X (estimation), without the pivot height; the one-axis
 plant on the joint's base as the coupled gimbal moves it (:class:`JointBase`: tilt, the centre's
-acceleration, the base's turning), and both plants with the schedule's gains scaled by
-:data:`GAIN_FACTORS` (does another gain change the excess?)."""
+acceleration, the base's turning), the coupled plant without the bodies' products of inertia (the
+same X), and both plants with the schedule's gains scaled by :data:`GAIN_FACTORS` (does another
+gain change the excess?)."""
 
 
 def _concat(a: GimbalBoxes, b: GimbalBoxes) -> GimbalBoxes:
@@ -302,6 +313,8 @@ def _decompose(fig: dict, names, tilts: dict, cfgs: dict) -> list:
                                                                                    v in parts.items()},
                         "base_motion_ratio": cpl / ise["one-base-true-x"],
                         "base_motion_ratio_true_x": ise["coupled-true-x"] / ise["one-base-true-x"],
+                        "base_motion_ratio_true_x_without_products": ise["coupled-true-x-no-products"]
+                        / ise["one-base-true-x"],
                         "true_x_ratio_by_gain_factor": scaled["tilt"],
                         "base_motion_ratio_true_x_by_gain_factor": scaled["base"],
                         "x3_error_end": x3, "own_platform_ratio": fig[f"coupled-own-{a}", a]["ise"][j] / one,
@@ -362,7 +375,9 @@ def _mc_summary(draws: dict, mc: GimbalBoxes, tol: float) -> dict:
                           "after_geometry_and_estimation": arr(draws["coupled-true-x", sensors, a], "ise")
                           / arr(draws["one-tilt-true-x", sensors, a], "ise"),
                           "base_motion": arr(cpl, "ise") / base,
-                          "base_motion_true_x": arr(draws["coupled-true-x", sensors, a], "ise") / base}
+                          "base_motion_true_x": arr(draws["coupled-true-x", sensors, a], "ise") / base,
+                          "base_motion_true_x_without_products":
+                              arr(draws["coupled-true-x-no-products", sensors, a], "ise") / base}
                 by_gain = {f"{f:g}": arr(draws["coupled-true-x" + tag, sensors, a], "ise")
                            / arr(draws["one-base-true-x" + tag, sensors, a], "ise") for f, tag in _FACTOR_TAGS}
                 stats = lambda r: {"median": _pct(r, 50), "p95": _pct(r, 95), "max": float(r.max()),  # noqa: E731

@@ -218,11 +218,14 @@ class CoupledResult:
                          f"{e['median']:.3f}, P95 {e['p95']:.3f}, "
                          f"max {e['max']:.3f}")
             if (b := mc["split"][a].get("base_motion")) is not None:
-                bt = mc["split"][a]["base_motion_true_x"]
+                split = mc["split"][a]
+                bt, bp = split["base_motion_true_x"], split.get("base_motion_true_x_without_products")
                 lines.append(f"  exact {a:5s} coupled / one-axis on the same base motion: "
                              f"{100 * b['within_tolerance']:.1f} % in band, P95 {b['p95']:.3f} "
                              f"({b['min']:.3f}-{b['max']:.3f}); both with the true X "
-                             f"{100 * bt['within_tolerance']:.1f} % in band")
+                             f"{100 * bt['within_tolerance']:.1f} % in band"
+                             + (f", and without the bodies' products of inertia {100 * bp['within_tolerance']:.1f} %"
+                                f" ({bp['min']:.3f}-{bp['max']:.3f})" if bp else ""))
         if note := self.gain_note():
             lines.append("  " + note)
         return lines

@@ -169,9 +169,9 @@ KNOWN_CAUSES = {
     "X3 within 5 % after, P95": "with noisy sensors the filtered estimate of a heavy roll box needs a little over 2 s "
     "to find a luggage change",
     "X1 off by": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
-    "same base motion": "a gate on the design model, not on the gains: roll's loop on the coupled gimbal differs from "
-    "the one-axis model's for the disturbance it meets, the same with the true X and with the gains halved or doubled "
-    "(reports/coupled.json, split): the frames' coupling the one-axis model leaves out; every box keeps the envelope",
+    "same base motion": "a gate on the design model, not on the gains (halved or doubled they move it little): the "
+    "luggage's products of inertia under the robot's rotations, which the one-axis model leaves out; with both bodies' "
+    "zeroed (the same X) the boxes are in band (reports/coupled.json, split); every box keeps the envelope",
     "coloured and biased IMU noise": "the identifying estimator takes the IMU's noise for white: noise correlated over "
     "20 ms and a constant bias enter its regression as a signal, and X3 is found less well than with white noise",
 }
