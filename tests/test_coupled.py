@@ -232,7 +232,7 @@ def test_the_joint_base_at_rest_is_the_lagrangian(setup, rng):
     times reads, exactly (CoupledPlant.sense)."""
     cc, cfgs, model = setup
     params = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).params[:, 2].copy()  # 5 kg
-    params[[7, 8, 9, 17, 18, 19]] = 0.0  # no products of inertia in either body
+    params[list(coupled.PRODUCT_ROWS)] = 0.0  # no products of inertia in either body
     torque = [plant.holding_torque(x[1, 0], x[2, 0]) for x in bodies.locked_x(params[:, None])]
     worst, scale = 0.0, 0.0
     for _ in range(20):
