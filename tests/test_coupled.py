@@ -197,7 +197,7 @@ def test_the_joint_base_carries_the_coupled_gimbals_pivot(setup):
     def beyond(h):
         """(2, t) the box's tilt acceleration on the coupled gimbal less the base's, level and still."""
         params = boxes.params[:, 0].copy()
-        params[20] = h
+        params[coupled_model.PIVOT_ROW] = h
         out = np.empty((2, t.size, 2))
         for j, a in enumerate(coupled_model.AXES):
             x = bodies.locked_x(params[:, None])[j][:, 0]
@@ -232,7 +232,7 @@ def test_the_joint_base_at_rest_is_the_lagrangian(setup, rng):
     times reads, exactly (CoupledPlant.sense)."""
     cc, cfgs, model = setup
     params = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).params[:, 2].copy()  # 5 kg
-    params[list(coupled.PRODUCT_ROWS)] = 0.0  # no products of inertia in either body
+    params[list(coupled_model.PRODUCT_ROWS)] = 0.0  # no products of inertia in either body
     torque = [plant.holding_torque(x[1, 0], x[2, 0]) for x in bodies.locked_x(params[:, None])]
     worst, scale = 0.0, 0.0
     for _ in range(20):
@@ -240,7 +240,7 @@ def test_the_joint_base_at_rest_is_the_lagrangian(setup, rng):
         tilt = [coupled_sim._tilt_function(a)(q).full().ravel() for a in coupled_model.AXES]  # f, grad, Hessian
         for j, a in enumerate(coupled_model.AXES):
             x = bodies.locked_x(params[:, None])[j][:, 0]
-            base = coupled_sim.base_rows(a, q, np.zeros(2), qdd, params[20])[:, 0]
+            base = coupled_sim.base_rows(a, q, np.zeros(2), qdd, params[coupled_model.PIVOT_ROW])[:, 0]
             accel = [t[1] * qdd[0] + t[2] * qdd[1] for t in tilt]  # the tilts' accelerations at rest
             inner = 0.0 if a == "pitch" else 1.0  # pitch's pendulum rigid: the inner joint held at 0
             joints = np.array([-tilt[0][0], -inner * tilt[1][0]])
@@ -252,7 +252,7 @@ def test_the_joint_base_at_rest_is_the_lagrangian(setup, rng):
             worst, scale = max(worst, abs(coupled_acc - base_acc)), max(scale, abs(coupled_acc))
             assert abs(base[5]) > 0 or a == "roll"  # the base turns under pitch's joint: the row is exercised
         # the IMU's reading of a tilt about pitch's axis, the roll joint levelling
-        reads = coupled_sim.base_rows("pitch", q, np.zeros(2), qdd, params[20])[6, 0]
+        reads = coupled_sim.base_rows("pitch", q, np.zeros(2), qdd, params[coupled_model.PIVOT_ROW])[6, 0]
         theta, rate = rng.normal(0, 0.2), rng.normal(0, 1.0)
         z = np.array([theta - tilt[0][0], -tilt[1][0], rate, 0.0, 0.0, 0.0])
         s = model.sense(z, np.r_[q, 0.0, 0.0, qdd], np.zeros(2))[:, 0]

@@ -139,10 +139,14 @@ def test_the_constants_the_c_runtime_shares_with_the_python_are_the_same():
               "GIMBAL_PERIOD_DIVISOR": controller.PERIOD_DIVISOR, "GIMBAL_WARMUP_TAUS": identifier.WARMUP_TAUS,
               "TINY": identifier.TINY, "REFINE_THRESHOLD": estimator.REFINE_THRESHOLD,
               "GIMBAL_MAX_DEGREE": contract.MAX_DEGREE, "GIMBAL_PAIR_FILTER": pair.PAIR_FILTER,
-              "GIMBAL_PAIR_RATES": pair.PAIR_RATES}
+              "GIMBAL_PAIR_RATES": pair.PAIR_RATES, "GIMBAL_PAIR_FEEDFORWARD_SHARE": pair.FEEDFORWARD_SHARE}
     for name, value in shared.items():
         assert name in defines, f"{name} is not #defined in design/runtime/c"
         assert _c_number(defines[name]) == value, (name, defines[name], value)
+    spread = re.search(r"product_spread\[2\] = \{(.*?)\};", (C_DIR / "gimbal.c").read_text(), re.S)
+    assert spread, "gimbal.c: product_spread[2] not found"
+    numbers = [float(v) for v in re.findall(r"GIMBAL_REAL\(([-+0-9.eE]+)\)", spread.group(1))]
+    assert numbers == [pair.PRODUCT_SPREAD[a] for a in contract.AXES], numbers
     assert controller.COUNT_MAX == 2**32 - 1  # the C counts in uint32_t
     assert "uint32_t held_samples" in (C_DIR / "gimbal.h").read_text()
     # and the C uses the names where the Python uses its constants: no literal left outside the #defines

@@ -205,3 +205,31 @@ def test_c_pair_refuses_schedules_swapped():
     for a, b in ((roll, pitch), (pitch, pitch), (roll, roll), (None, roll)):
         assert lib.lib.gimbal_pair_init(address, a, b, 0.001) == -1
     assert lib.lib.gimbal_pair_init(ctypes.c_void_p(), pitch, roll, 0.001) == -1
+
+
+@pytest.mark.slow
+def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out():
+    """Table 2's offset box (its luggage gives the inner body products of inertia, K_xy and K_xz) on the
+    coupled plant, both motions at once, exact sensors: roll's ISE over the one-axis plant's on the same
+    base motion (the sign-off's reference, which has no products) with the products feed-forward and
+    without it. Without, the products' torque is left to the PID (measured 0.971); with it the loop is
+    the design model's (measured 1.006 at PRODUCT_SPREAD 0.1, 1.001 at (0.3, 0.1)): a feed-forward of the
+    wrong sign, or none, fails it."""
+    from design.model.bodies import locked_x, table2_boxes
+    from design.studies.coupled import _coupled_task, _one_axis_task
+    from design.studies.coupled_sim import JointBase, JointTilt
+
+    cc = load_coupled()
+    cfgs = {a: load_axis(a) for a in ("pitch", "roll")}
+    docs = {a: GainSchedule.load(ROOT / "surfaces" / f"{a}.json").document for a in cfgs}
+    cases = table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
+    box = cases.select([cases.names.index("3kg-offset")])
+    assert abs(box.params[18, 0]) > 0.1 * box.params[14, 0]  # K_xz of the inner body: over a tenth of its J_xx
+    tilt = JointTilt("roll", cfgs["pitch"].experiment_profile(), cfgs["roll"].experiment_profile())
+    base = JointBase("roll", tilt.pitch, tilt.roll, cfgs["roll"].plant.pivot_height)
+    reference = _one_axis_task(cfgs["roll"], docs["roll"], locked_x(box.params)[1], "exact", 0, [0],
+                               variant="true-x", base=base)["ise"][0]
+    ratio = {ff: _coupled_task(box, cfgs, docs, "exact", 0, [0], feedforward=ff)["roll"]["ise"][0] / reference
+             for ff in (True, False)}
+    assert abs(ratio[True] - 1) <= 0.01, ratio
+    assert abs(ratio[False] - 1) >= 2 * abs(ratio[True] - 1) + 0.01, ratio

@@ -12,8 +12,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from design.model.bodies import locked_x  # noqa: E402
+from design.model.coupled import PRODUCT_ROWS  # noqa: E402
 from design.runtime.contract import AXES  # noqa: E402
-from design.studies.coupled import PRODUCT_ROWS  # noqa: E402
 from design.studies.coupled_result import CoupledResult  # noqa: E402
 from design.studies.montecarlo import MonteCarloResult  # noqa: E402
 from design.studies.signoff import COUPLED_ISE_SHARE  # noqa: E402
@@ -123,3 +123,18 @@ def test_the_coupled_ise_exception_is_the_products_of_inertia():
     for a in AXES:
         split = r.montecarlo["split"][a]
         assert split["base_motion_true_x_without_products"]["within_tolerance"] >= COUPLED_ISE_SHARE, a
+
+
+def test_the_products_feedforward_brings_the_coupled_loop_to_the_design_models():
+    """The coupled study's Monte Carlo on the same base motion (exact sensors, the sign-off's reference): with the
+    pair controller's feed-forward of the products of inertia at least the sign-off's share in band on both axes
+    (measured: pitch 100 %, roll 95.0 %); on roll well above the same boxes without it (88.0 %, the study's
+    coupled-no-feedforward run), and on pitch, whose q is 0, the same."""
+    r = CoupledResult.from_dict(json.loads((ROOT / "reports" / "coupled.json").read_text()))
+    share = {a: {k: r.montecarlo["split"][a][k]["within_tolerance"] for k in ("base_motion",
+                                                                               "base_motion_without_feedforward")}
+             for a in AXES}
+    for a in AXES:
+        assert share[a]["base_motion"] >= COUPLED_ISE_SHARE, (a, share)
+    assert share["roll"]["base_motion"] >= share["roll"]["base_motion_without_feedforward"] + 0.03, share
+    assert abs(share["pitch"]["base_motion"] - share["pitch"]["base_motion_without_feedforward"]) <= 0.01, share

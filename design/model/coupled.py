@@ -21,13 +21,18 @@ from ..runtime.contract import AXES
 from ..tuning.jit import compiled
 from .plant import GRAVITY
 
-__all__ = ["AXES", "N_PARAMS", "CoupledPlant", "coupled_plant"]
+__all__ = ["AXES", "N_PARAMS", "PIVOT_ROW", "PRODUCT_ROWS", "CoupledPlant", "coupled_plant"]
 
 
 N_PARAMS = 23
 """Parameter vector of one box: outer frame [m, cg (3), inertia (6)], inner body [the same],
 pivot height, damping pitch, damping roll. Inertias about the gimbal centre in the body's axes,
 as tensor entries xx, yy, zz, xy, xz, yz (xy = -sum m x y)."""
+PIVOT_ROW = 20
+"""The row of :data:`N_PARAMS` that holds the pivot height."""
+PRODUCT_ROWS = (7, 8, 9, 17, 18, 19)
+"""The rows of :data:`N_PARAMS` that hold the products of inertia xy, xz, yz of the outer frame and of the
+inner body."""
 
 
 def _rx(a):
@@ -63,7 +68,7 @@ class CoupledPlant:
             w = r.T @ ca.reshape(ca.jtimes(ca.vec(r), q, qd), 3, 3)
             return ca.vertcat(w[2, 1], w[0, 2], w[1, 0])
 
-        centre = r_p @ ca.vertcat(0, 0, p[20])
+        centre = r_p @ ca.vertcat(0, 0, p[PIVOT_ROW])
         v = ca.jtimes(centre, q, qd)
         kinetic = potential = 0
         for r, k in ((r_o, 0), (r_b, 10)):

@@ -473,7 +473,7 @@ def limit_bases(r: AxisInputs) -> dict[str, str]:
                           "band fails as one above it does (luck, not design). Scored on the same base motion (the "
                           "glossary; exact sensors, true X there): one disturbance on both, so it gates the design "
                           "model, not the gains (halved or doubled they move it little; it includes the pair "
-                          "estimator).")
+                          "estimator and its feed-forward of the products of inertia, which the model lacks).")
         out["coupled-boxes"] = (f"the tolerance {tol:g} and two-sided, as the Table 2 row; over the boxes, the Monte "
                                 f"Carlo's P95 convention: 1 box in {1 / (1 - so.COUPLED_ISE_SHARE):.0f} may lie "
                                 "outside a P95 figure.")

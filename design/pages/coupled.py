@@ -172,9 +172,12 @@ def _base_motion_note(r: CoupledResult) -> str:
         if t2 and mc:
             true_x = split[a]["base_motion_true_x"]["within_tolerance"]
             bare = split[a].get("base_motion_true_x_without_products")
+            off = split[a].get("base_motion_without_feedforward")
             parts.append(f"{a} Table 2 {min(t2):.3f} to {max(t2):.3f}, the Monte Carlo's boxes "
                          f"{100 * mc['within_tolerance']:.1f} % in band (P95 {mc['p95']:.3f}, {mc['min']:.2f}-"
-                         f"{mc['max']:.2f}; with the true X {100 * true_x:.1f} %"
+                         f"{mc['max']:.2f}"
+                         + (f"; without the products feed-forward {100 * off['within_tolerance']:.1f} %" if off else "")
+                         + f"; with the true X and no feed-forward {100 * true_x:.1f} %"
                          + (f", and without the bodies' products of inertia {100 * bare['within_tolerance']:.1f} %"
                             if bare else "") + ")")
     return ("On the same base motion (the sign-off's reference: the one-axis plant whose base moves as the joint's "

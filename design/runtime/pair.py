@@ -33,6 +33,15 @@ products of the robot's rates with the encoders' sines and cosines, so that noth
 joints multiplies a filtered signal (:func:`pair_regressor`); least squares with the prior,
 directional forgetting and the load-change alarm of the one-axis estimator (its kernels).
 
+The products of inertia are the one part of the joint's equation that the one-axis plant, on which
+the gains were designed, does not have: an offset luggage's K_xy and K_xz turn the robot's rotations
+into a torque about roll. Each axis cancels what it identifies of them: the PID's torque plus the
+feed-forward - q . (c4, c5) / X3 (:func:`feedforward`: the filtered form's c4 and c5, the estimate's
+q and X3; 0 until the filters are warm, held within :data:`FEEDFORWARD_SHARE` of the torque limit),
+the sum within the torque limit. Pitch's q is 0 (:data:`PRODUCT_SPREAD`), so is its feed-forward.
+The motor's torque, where not measured, is modelled from this command (the PID's and the
+feed-forward); a sample the PID holds holds the whole command.
+
 Sensor inputs of :meth:`GimbalController.step`, SI, per axis in :data:`.contract.AXES` order:
 
 ============== ========== =====================================================================
@@ -74,8 +83,9 @@ from .pid import PidState, pid_update
 from .schedule import GainSchedule
 from .smoothing import smooth_step
 
-__all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "PAIR_FILTER", "RATE_FULL_SCALE", "pair_regressor", "PairState",
-           "pair_start", "pair_update", "pair_estimate", "GimbalController"]
+__all__ = ["N_PAIR", "PRODUCT_SPREAD", "PAIR_RATES", "PAIR_FILTER", "FEEDFORWARD_SHARE", "RATE_FULL_SCALE",
+           "pair_regressor", "PairState", "pair_start", "pair_update", "pair_estimate", "feedforward",
+           "GimbalController"]
 
 N_PAIR = 5
 """Unknowns of each axis's pair estimator: X1, X2, X3 and two products of inertia of the box about
@@ -85,7 +95,8 @@ PRODUCT_SPREAD = {"pitch": 0.0, "roll": 0.1}
 """The prior's spread of each product over the moment about 0 (a symmetric empty box), per axis.
 Roll's row sees the products of an offset luggage (K_xz = -m c_x c_z reaches half of J_roll on
 the Monte Carlo's lightest offset boxes), pitch's barely: 0 leaves pitch's products out (their
-columns then carry no weight), which the coupled runs measured better than estimating them."""
+columns then carry no weight), which the coupled runs measured better than estimating them; roll's 0.1 against
+a wider 0.3, which resolves more of an offset light luggage's K_xy and costs the noisy X3 more (docs/results.md)."""
 # RATE_FULL_SCALE is the identifier's, exported here too: a sample with a rate beyond it (or an angle
 # beyond pi) teaches the pair estimators nothing; without it one finite spike (a gyro's 1e6 rad/s) left
 # roll's X3 at 40 times the box's for good.
@@ -102,6 +113,11 @@ noise needs the slower filter. Measured on the coupled Monte Carlo's 200 boxes a
 (docs/results.md): roll's X3 error at the end of the run, P95 over the real rigid bodies with noisy
 sensors, is 8.2 % (the study's boxes) and 8.9 % (the others) at 0.05 s; on the others 10.8 % at
 0.04 s and 11.9 % at 0.06 s. Pitch's barely moves."""
+
+FEEDFORWARD_SHARE = 0.25
+"""The products' feed-forward (:func:`feedforward`) is held within this share of the axis's torque limit: a
+bound against an estimate gone astray, never reached by a box (at most 5.3 mN m, 0.9 % of roll's limit, on the
+coupled Monte Carlo's boxes)."""
 
 
 def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, alpha_dot_r, gyro_x, gyro_y, wx, wy, wz, k,
@@ -163,6 +179,7 @@ class PairState(NamedTuple):
     count: int          # samples since the filters (re)started
     alarm: float        # low-passed squared residual (units of the noise)
     restarted: bool     # a value of the state was found not finite at this sample and started again
+    products: float = 0.0  # rad/s^2, q . (c4, c5): what the products of inertia add to y (0 until warm)
 
 
 def pair_start(zero=0.0) -> PairState:
@@ -275,13 +292,18 @@ def pair_update(s: PairState, c, spread, rates, bases, coefficients, torque, alp
     sound = learnt
     for v in filt + last:
         sound = sound & ops.isfinite(v)
+    warm = ok & (s.count >= c.warmup) & sound
+    products = spread * t[3] * f[3]
+    for i in range(4, N_PAIR):
+        products = products + spread * t[i] * f[i]
     return PairState(
         t=tuple(ops.where(learnt, v, 0.0) for v in t),
         info=tuple(ops.where(learnt, v, p) for v, p in zip(info, prior)),
         filt=tuple(ops.where(sound, v, 0.0) for v in filt),
         last=tuple(ops.where(sound, v, 0.0) for v in last),
         count=ops.where(sound, ops.where(ok & ~changed, s.count + 1, 0 * s.count), 0 * s.count),
-        alarm=ops.where(learnt, alarm, 0.0), restarted=ops.where(sound, False, True))
+        alarm=ops.where(learnt, alarm, 0.0), restarted=ops.where(sound, False, True),
+        products=ops.where(warm & ops.isfinite(products), products, 0.0))
 
 
 def pair_estimate(s: PairState, c):
@@ -292,8 +314,8 @@ def pair_estimate(s: PairState, c):
 class GimbalController:
     """The adaptive controllers of both axes of one gimbal (or of ``n`` gimbals at once), stepped
     from one sample of sensors: per axis the pair estimator (module docstring) -> smoothing
-    filter -> its own schedule -> anti-windup PID, with the one-axis controller's constants and
-    kernels (:mod:`.controller`).
+    filter -> its own schedule -> anti-windup PID, plus the products' feed-forward
+    (:func:`feedforward`), with the one-axis controller's constants and kernels (:mod:`.controller`).
 
     Parameters
     ----------
@@ -304,6 +326,9 @@ class GimbalController:
         The controller period (s), at most the schedules' design period.
     n : int, optional
         Step ``n`` gimbals at once on numpy arrays of shape (n,) (None: one, on floats).
+    feedforward : bool
+        Add the products' feed-forward (the default, as the C runtime); False: the PIDs' torques
+        alone, to measure what the feed-forward does.
 
     After each step: ``x_estimate`` and ``x_filtered`` (per axis: 3 values, or (3, n)), ``gains``
     (per axis), ``torque`` (per axis), ``clamped``, ``held_samples`` and ``nonfinite_resets`` (per
@@ -311,7 +336,7 @@ class GimbalController:
     estimator's, smoothing filter's, PID's or torque model's, found not finite and started again).
     """
 
-    def __init__(self, schedules, sample_time: float, n: int | None = None):
+    def __init__(self, schedules, sample_time: float, n: int | None = None, feedforward: bool = True):
         if isinstance(schedules, dict):
             schedules = [schedules[a] for a in AXES]
         self.schedules = dict(zip(AXES, schedules))
@@ -325,7 +350,7 @@ class GimbalController:
                              f"{r.gravity})")
         self.constants = {a: _pair_constants(controller_constants(s, sample_time)) for a, s in self.schedules.items()}
         self.k = p.pivot_height / p.gravity
-        self.n, self.dt = n, self.constants["pitch"].dt
+        self.n, self.dt, self.feedforward = n, self.constants["pitch"].dt, bool(feedforward)
         self.ops = FLOAT if n is None else ARRAY
         self.reset()
 
@@ -383,7 +408,8 @@ class GimbalController:
         for j, a in enumerate(AXES):
             c = self.constants[a]
             self._pid[a], self._torque[a], restarted = sound_output(self._pid[a], self._torque[a], ops)
-            self._torque[a] = applied = torque_model(self._torque[a], self._pid[a].output, torque[j], c.torque_step,
+            last = ops.where(restarted, 0.0, self.torque[a])  # the last command: the PID's and the feed-forward
+            self._torque[a] = applied = torque_model(self._torque[a], last, torque[j], c.torque_step,
                                                      None if self.n is None else np, full_scale=c.torque_full_scale)
             bases, coefficients, rates = reg[a]
             self._id[a] = pair_update(self._id[a], c.identifier, PRODUCT_SPREAD[a], rates, bases, coefficients,
@@ -403,6 +429,9 @@ class GimbalController:
             self.x_estimate[a], self.x_filtered[a] = x_est, x_f
             self._pid[a], u, used, _ = pid_update(self._pid[a], th[j], gyro_rate(om[j], ops), *self.gains[a], c.pid,
                                                   ops)
+            limit = c.pid.output_limit  # a sample the PID holds holds the command, feed-forward and all
+            ff = feedforward(self._id[a].products, x_est[2], limit, ops) if self.feedforward else 0.0
+            u = ops.where(used, ops.minimum(ops.maximum(u + ff, -limit), limit), last)
             held = self.held_samples[a]
             self.held_samples[a] = (0 if used else min(held + 1, COUNT_MAX)) if self.n is None else \
                 np.where(used, 0, np.minimum(held + 1, COUNT_MAX))
@@ -415,6 +444,14 @@ class GimbalController:
         return {"x_estimate": self.x_estimate[axis], "x_filtered": self.x_filtered[axis], "gains": self.gains[axis],
                 "clamped": self.clamped[axis], "torque": self.torque[axis], "held_samples": self.held_samples[axis],
                 "nonfinite_resets": self.nonfinite_resets[axis]}
+
+
+def feedforward(products, x3, limit: float, ops=FLOAT):
+    """The torque (N m) that cancels what the box's products of inertia add to the joint's
+    acceleration: - products / X3 (``products`` :attr:`PairState.products`, ``x3`` the pair
+    estimate's X3, > 0 by its bound), within +-:data:`FEEDFORWARD_SHARE` of the torque ``limit``."""
+    bound = FEEDFORWARD_SHARE * limit
+    return ops.minimum(ops.maximum(-products / x3, -bound), bound)
 
 
 def _pair_constants(c):

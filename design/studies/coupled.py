@@ -59,7 +59,7 @@ from ..config import AxisConfig, load_axis
 from ..config.coupled import load_coupled
 from ..fit.paper import TABLE2_ENVELOPE
 from ..model.bodies import GimbalBoxes, locked_x, montecarlo_boxes, table2_boxes
-from ..model.coupled import AXES, coupled_plant
+from ..model.coupled import AXES, PIVOT_ROW, PRODUCT_ROWS, coupled_plant
 from ..model.scenario import PlatformProfile, band_status, response_metrics
 from ..parallel import workers
 from ..runtime.controller import BatchController
@@ -76,9 +76,6 @@ GAIN_FACTORS = (0.5, 2.0)
 """The factors the schedule's gains are scaled by in the runs that ask whether another gain changes the
 coupled gimbal's ISE over the one-axis plant's (true X, exact sensors; at the joint's tilt the Table 2
 cases, on the same base motion every box)."""
-PRODUCT_ROWS = (7, 8, 9, 17, 18, 19)
-"""The rows of a box's parameters (:data:`design.model.coupled.N_PARAMS`) that hold the products of inertia
-xy, xz, yz of the outer frame and of the inner body."""
 _FACTOR_TAGS = sorted([(1.0, "")] + [(f, f"-gains-x{f:g}") for f in GAIN_FACTORS])
 """(factor, the variants' name suffix) in order, the schedule's own gains (1) among them."""
 
@@ -152,23 +149,22 @@ def _one_axis_task(cfg: AxisConfig, doc: dict, x, sensors: str, seed: int, runs,
 def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed: int, runs, platform: str = "both",
                   variant: str = "adaptive", pivot: float | None = None, estimator_pivot: bool = False,
                   series: int | None = None, model=None, gain_factor: float | None = None,
-                  products: bool = True) -> dict:
+                  products: bool = True, feedforward: bool = True) -> dict:
     """Both axes on the coupled plant (the pivot at ``pivot`` m if given, and in the estimators'
     model too if ``estimator_pivot``; ``gain_factor`` as :func:`_one_axis_task`'s; without ``products``
-    both bodies' products of inertia zeroed, which leaves every X as it is); per axis the
+    both bodies' products of inertia zeroed, which leaves every X as it is; without ``feedforward`` the
+    pair controller's products feed-forward off); per axis the
     per-run figures (and run ``series``'s time series every 10 ms). ``model``: another engine of the
     same boxes with CoupledPlant's ``accelerations`` and ``sense``
     (:class:`design.model.mujoco_gimbal.MujocoGimbal`)."""
-    if pivot is not None:
+    rows = {**({PIVOT_ROW: pivot} if pivot is not None else {}), **({r: 0.0 for r in PRODUCT_ROWS} if not products
+                                                                    else {})}
+    if rows:
         params = boxes.params.copy()
-        params[20] = pivot
+        params[list(rows)] = np.array(list(rows.values()))[:, None]
         boxes = dataclasses.replace(boxes, params=params)
-        if estimator_pivot:
-            docs = {a: {**d, "plant": {**d["plant"], "pivot_height": pivot}} for a, d in docs.items()}
-    if not products:
-        params = boxes.params.copy()
-        params[list(PRODUCT_ROWS)] = 0.0
-        boxes = dataclasses.replace(boxes, params=params)
+    if pivot is not None and estimator_pivot:
+        docs = {a: {**d, "plant": {**d["plant"], "pivot_height": pivot}} for a, d in docs.items()}
     model = model or coupled_plant(cfgs["pitch"].solver.jit)
     dt = cfgs["pitch"].controller.sample_time
     truth = dict(zip(AXES, locked_x(boxes.params)))
@@ -178,7 +174,7 @@ def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed
     elif variant == "one-axis":  # each axis's one-axis controller, as a single-axis gimbal has it
         ctrls = {a: BatchController(s, boxes.n, dt) for a, s in zip(AXES, schedules)}
     else:  # the product on the 2-axis gimbal: both axes as one controller, the pair estimator
-        ctrls = GimbalController(schedules, dt, n=boxes.n)
+        ctrls = GimbalController(schedules, dt, n=boxes.n, feedforward=feedforward)
     profiles = _profiles(cfgs, platform)
     log = simulate_coupled(model, boxes, cfgs, ctrls, profiles, _duration(cfgs), sensors=SENSORS[sensors], seed=seed,
                            runs=runs)
@@ -210,6 +206,7 @@ _VARIANTS = {
     "coupled-h0": ("coupled", {"pivot": 0.0, "estimator_pivot": True}, ("exact",), "cases"),
     "one-base-true-x": ("one", {"base": True, "variant": "true-x"}, ("exact",), "all"),
     "coupled-true-x-no-products": ("coupled", {"variant": "true-x", "products": False}, ("exact",), "all"),
+    "coupled-no-feedforward": ("coupled", {"feedforward": False}, ("exact",), "all"),
     **{f"{kind}-true-x-gains-x{f:g}": (plant, {**kw, "variant": "true-x", "gain_factor": f}, ("exact",), which)
        for f in GAIN_FACTORS for kind, plant, kw, which in (("coupled", "coupled", {}, "all"),
                                                            ("one-tilt", "one", {"tilt": True}, "cases"),
@@ -220,8 +217,8 @@ that split the coupled plant's excess ISE (:data:`PARTS`): the one-axis plant un
 joint cancels (geometry), both with the true X (estimation), without the pivot height; the one-axis
 plant on the joint's base as the coupled gimbal moves it (:class:`JointBase`: tilt, the centre's
 acceleration, the base's turning), the coupled plant without the bodies' products of inertia (the
-same X), and both plants with the schedule's gains scaled by :data:`GAIN_FACTORS` (does another
-gain change the excess?)."""
+same X), the pair controller without its products feed-forward, and both plants with the schedule's
+gains scaled by :data:`GAIN_FACTORS` (does another gain change the excess?)."""
 
 
 def _concat(a: GimbalBoxes, b: GimbalBoxes) -> GimbalBoxes:
@@ -315,6 +312,7 @@ def _decompose(fig: dict, names, tilts: dict, cfgs: dict) -> list:
                         "base_motion_ratio_true_x": ise["coupled-true-x"] / ise["one-base-true-x"],
                         "base_motion_ratio_true_x_without_products": ise["coupled-true-x-no-products"]
                         / ise["one-base-true-x"],
+                        "base_motion_ratio_without_feedforward": ise["coupled-no-feedforward"] / ise["one-base-true-x"],
                         "true_x_ratio_by_gain_factor": scaled["tilt"],
                         "base_motion_ratio_true_x_by_gain_factor": scaled["base"],
                         "x3_error_end": x3, "own_platform_ratio": fig[f"coupled-own-{a}", a]["ise"][j] / one,
@@ -375,6 +373,8 @@ def _mc_summary(draws: dict, mc: GimbalBoxes, tol: float) -> dict:
                           "after_geometry_and_estimation": arr(draws["coupled-true-x", sensors, a], "ise")
                           / arr(draws["one-tilt-true-x", sensors, a], "ise"),
                           "base_motion": arr(cpl, "ise") / base,
+                          "base_motion_without_feedforward": arr(draws["coupled-no-feedforward", sensors, a], "ise")
+                          / base,
                           "base_motion_true_x": arr(draws["coupled-true-x", sensors, a], "ise") / base,
                           "base_motion_true_x_without_products":
                               arr(draws["coupled-true-x-no-products", sensors, a], "ise") / base}

@@ -110,7 +110,8 @@ class CoupledResult:
             share = " / ".join(f"{100 * v['within_tolerance']:.1f}" for v in g.values())
             moved = max(v["largest_change"] for v in g.values())
             parts.append(f"{a} {share} % in band, each box's ratio moved by at most {moved:.3f}")
-        return (f"Monte Carlo, both with the true X on the same base motion, the gains x {' / '.join(g)}: "
+        factors = " / ".join(split[AXES[0]]["base_motion_true_x_by_gain_factor"])  # the same factors on both axes
+        return (f"Monte Carlo, both with the true X on the same base motion, the gains x {factors}: "
                 + "; ".join(parts) + ".")
 
     def outside(self) -> list:
@@ -220,9 +221,12 @@ class CoupledResult:
             if (b := mc["split"][a].get("base_motion")) is not None:
                 split = mc["split"][a]
                 bt, bp = split["base_motion_true_x"], split.get("base_motion_true_x_without_products")
+                bf = split.get("base_motion_without_feedforward")
                 lines.append(f"  exact {a:5s} coupled / one-axis on the same base motion: "
                              f"{100 * b['within_tolerance']:.1f} % in band, P95 {b['p95']:.3f} "
-                             f"({b['min']:.3f}-{b['max']:.3f}); both with the true X "
+                             f"({b['min']:.3f}-{b['max']:.3f})"
+                             + (f", without the products feed-forward {100 * bf['within_tolerance']:.1f} %" if bf
+                                else "") + "; both with the true X (no feed-forward) "
                              f"{100 * bt['within_tolerance']:.1f} % in band"
                              + (f", and without the bodies' products of inertia {100 * bp['within_tolerance']:.1f} %"
                                 f" ({bp['min']:.3f}-{bp['max']:.3f})" if bp else ""))

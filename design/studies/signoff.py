@@ -170,8 +170,8 @@ KNOWN_CAUSES = {
     "to find a luggage change",
     "X1 off by": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
     "same base motion": "a gate on the design model, not on the gains (halved or doubled they move it little): the "
-    "luggage's products of inertia under the robot's rotations, which the one-axis model leaves out; with both bodies' "
-    "zeroed (the same X) the boxes are in band (reports/coupled.json, split); every box keeps the envelope",
+    "luggage's products of inertia, which the one-axis model leaves out and the pair controller's feed-forward cancels "
+    "as far as its estimator finds them (reports/coupled.json, split); every box keeps the envelope",
     "coloured and biased IMU noise": "the identifying estimator takes the IMU's noise for white: noise correlated over "
     "20 ms and a constant bias enter its regression as a signal, and X3 is found less well than with white noise",
 }

@@ -788,7 +788,7 @@ static bool pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gi
 {
     const gimbal_real *xe = c->schedule->plant.x_empty;
     const gimbal_real threshold = c->schedule->estimator.identifying.change_threshold;
-    const bool started = s->count > 0;
+    const bool started = s->count > 0, warm = s->count >= c->id.warmup;
     static const int rows[PAIR_BASES] = {0, 1, 3, 4};
     gimbal_real b[GIMBAL_PAIR_N], x[GIMBAL_PAIR_RATES + GIMBAL_PAIR_N], filt[2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N)];
     gimbal_real d[GIMBAL_PAIR_RATES], f[GIMBAL_PAIR_N], t[GIMBAL_PAIR_N], prior[GIMBAL_PAIR_N], sc[GIMBAL_PAIR_N];
@@ -901,6 +901,11 @@ static bool pair_update(gimbal_pair_estimator *s, const gimbal_controller *c, gi
             s->last[i] = ZERO;
         s->count = 0u;
     }
+    s->products = spread * s->t[3] * f[3];
+    for (i = 4; i < GIMBAL_PAIR_N; i++)
+        s->products = s->products + spread * s->t[i] * f[i];
+    if (!(ok && warm && sound && isfinite(s->products)))
+        s->products = ZERO;
     return !sound;
 }
 
@@ -915,7 +920,15 @@ static void pair_estimator_reset(gimbal_pair_estimator *s)
     for (i = 0; i < 2 * (GIMBAL_PAIR_RATES + GIMBAL_PAIR_N); i++)
         s->filt[i] = ZERO;
     s->count = 0u;
-    s->alarm = ZERO;
+    s->alarm = s->products = ZERO;
+}
+
+/* pair.feedforward: the torque that cancels what the products of inertia add to the joint's
+ * acceleration, -products / X3, within GIMBAL_PAIR_FEEDFORWARD_SHARE of the torque limit */
+static gimbal_real feedforward(gimbal_real products, gimbal_real x3, gimbal_real limit)
+{
+    const gimbal_real bound = GIMBAL_REAL(GIMBAL_PAIR_FEEDFORWARD_SHARE) * limit;
+    return py_min(py_max(-products / x3, -bound), bound);
 }
 
 static const gimbal_pair refused_pair;
@@ -1015,5 +1028,10 @@ void gimbal_pair_step(gimbal_pair *p, const gimbal_pair_inputs *in, gimbal_real 
         restarted = schedule_step(c, x, ok) || restarted;
         count_reset(c, restarted);
         out[a] = pid_update(c, in->theta[a], in->theta_dot[a]);
+        if (c->held_samples == 0u) {   /* a sample the PID holds holds the command, feed-forward and all */
+            const gimbal_real limit = c->schedule->plant.torque_limit;
+            out[a] = py_min(py_max(out[a] + feedforward(p->est[a].products, x[2], limit), -limit), limit);
+            c->torque = out[a];
+        }
     }
 }

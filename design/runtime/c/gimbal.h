@@ -380,6 +380,8 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
 #define GIMBAL_PI 3.141592653589793   /* an angle beyond it is no reading */
 #define GIMBAL_PAIR_RATES 6     /* rates whose filtered derivatives the pair form takes */
 #define GIMBAL_PAIR_FILTER 0.05 /* s, each filter stage's time constant of the pair estimators (pair.PAIR_FILTER) */
+#define GIMBAL_PAIR_FEEDFORWARD_SHARE 0.25   /* the products' feed-forward within this share of the torque
+                                              * limit (pair.FEEDFORWARD_SHARE) */
 
 /* The sensors of both axes at one sample, SI; any non-finite value reads as not given. */
 typedef struct {
@@ -401,13 +403,15 @@ typedef struct {
     gimbal_real last[GIMBAL_PAIR_N];    /* the bases of the last sample */
     uint32_t count;                     /* samples since the filters (re)started, up to warmup */
     gimbal_real alarm;                  /* low-passed squared residual */
+    gimbal_real products;               /* rad/s^2, what the products of inertia add to the joint's
+                                         * acceleration, q . (c4, c5) (0 until warm): the feed-forward's */
 } gimbal_pair_estimator;
 
 /* The controller of both axes: each axis's gimbal_controller (its schedule, constants, smoothing,
  * gains, PID and torque model; read axis[0] (pitch) and axis[1] (roll) as after
  * gimbal_controller_step, but never step or reset them directly: their one-axis estimator is not
- * the pair's) with the pair estimator in place of the one-axis one. Some 2.2 KB of stack per
- * gimbal_pair_step (x86-64 gcc -O2, double; 1.7 KB in float) and some 520 double operations with
+ * the pair's) with the pair estimator in place of the one-axis one. Some 2.1 KB of stack per
+ * gimbal_pair_step (x86-64 gcc -O2, double; 1.5 KB in float) and some 530 double operations with
  * 10 square roots (the information matrices are double in both builds). */
 typedef struct {
     gimbal_controller axis[2];
@@ -428,7 +432,8 @@ int gimbal_pair_init(gimbal_pair *p, const gimbal_schedule *pitch, const gimbal_
 void gimbal_pair_reset(gimbal_pair *p);
 
 /* One period of both axes: the sensors in, the torque commands (pitch, roll) out (N m, finite,
- * each within its own torque limit; 0 and 0 for a NULL pointer or a refused pair; nothing written
+ * each the PID's torque plus the products of inertia's feed-forward, -q . (c4, c5) / X3 of the pair
+ * estimator (its products; 0 for pitch, whose q is 0), within its own torque limit; 0 and 0 for a NULL pointer or a refused pair; nothing written
  * for out NULL). A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite
  * or beyond what a sensor reads (a rate beyond GIMBAL_RATE_FULL_SCALE, an angle beyond pi) teaches
  * both estimators nothing and restarts their filters: they learn again after the warm-up (5
