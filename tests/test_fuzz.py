@@ -415,8 +415,8 @@ class _PairTee:
             assert _bits(p.x_filtered[a]) == _bits(self.c.x_filtered[a][:, 0]), (k, a)
             assert (p.held_samples[a], p.nonfinite_resets[a]) == \
                 (self.c.held_samples[a][0], self.c.nonfinite_resets[a][0]), (k, a)
-            assert [_bits(v) for v in (s.t, s.info, s.filt, s.last, s.alarm)] == \
-                [_bits(self.c.internal(a, f)) for f in ("t", "info", "filt", "last", "alarm")], (k, a)
+            assert [_bits(v) for v in (s.t, s.info, s.filt, s.last, s.alarm, s.products)] == \
+                [_bits(self.c.internal(a, f)) for f in ("t", "info", "filt", "last", "alarm", "products")], (k, a)
             assert all(math.isfinite(x) for x in s.t + s.info + s.filt + s.last + (s.alarm,)), (k, a)
         self.samples += 1
         return u

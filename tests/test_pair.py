@@ -191,6 +191,34 @@ def test_readings_no_sensor_gives_teach_nothing():
         assert spiked == nan != clean, where
 
 
+def test_a_corrupted_command_starts_the_axis_again_in_c_and_python():
+    """A last command found not finite (a corrupted state, which no input can make) starts that axis
+    again in both runtimes: on a sample its PID holds the command is 0, not the NaN, and its
+    nonfinite_resets counts it (the C's sound_output checks the whole command, PID and feed-forward;
+    so does the Python's)."""
+    import math
+
+    from design.firmware.driver import CPairController
+
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in ("pitch", "roll")]
+    py, c = GimbalController(schedules, 0.001), CPairController(schedules, 0.001, n=1)
+    rng = np.random.default_rng(5)
+
+    def sample():
+        return [rng.normal(0, s, n).tolist() for s, n in ((0.05, 2), (0.2, 2), (0.05, 2), (0.2, 2), (0.3, 3))]
+
+    for _ in range(200):
+        args = sample()
+        assert py.step(*args) == tuple(float(x[0]) for x in c.step(*args))
+    for j, a in enumerate(("pitch", "roll")):
+        py.torque[a], c.torque[a][0] = math.nan, math.nan
+        args = sample()
+        args[1][j] = math.nan  # this axis's rate not given: its PID holds
+        u, v = py.step(*args), tuple(float(x[0]) for x in c.step(*args))
+        assert u == v and u[j] == 0.0, (a, u, v)
+        assert py.nonfinite_resets[a] == c.nonfinite_resets[a][0] == 1, a
+
+
 def test_c_pair_refuses_schedules_swapped():
     import ctypes
 

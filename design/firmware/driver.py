@@ -49,7 +49,7 @@ _INTERNAL = {"id.t": (None, 3), "id.info": (np.float64, 6), "id.filt": (None, 10
              "pid.rate_f": (None, 1), "torque_model": (None, 1), "x_filtered": (None, 3)}
 """Fields of ``gimbal_controller`` that :meth:`CController.internal` exposes (dtype, None: gimbal_real; count)."""
 _PAIR_INTERNAL = {"t": (None, 5), "info": (np.float64, 15), "filt": (None, 22), "last": (None, 5),
-                  "count": (np.uint32, 1), "alarm": (None, 1)}
+                  "count": (np.uint32, 1), "alarm": (None, 1), "products": (None, 1)}
 """Fields of ``gimbal_pair_estimator`` that :meth:`CPairController.internal` exposes."""
 _SIZES = ("gimbal_controller", "gimbal_inputs", "gimbal_real")
 _DTYPES = {"clamped": np.bool_, "saturated": np.bool_, "held_samples": np.uint32, "nonfinite_resets": np.uint32}
@@ -403,7 +403,8 @@ class CBatchController:
 class CPairController:
     """``n`` C pair controllers (``gimbal_pair``) with :class:`design.runtime.pair.GimbalController`'s
     batch interface: ``step`` on arrays (2, n) per axis quantity; per axis, read in place,
-    ``x_estimate`` and ``x_filtered`` (3, n), ``held_samples`` and ``nonfinite_resets`` (n,). The
+    ``x_estimate`` and ``x_filtered`` (3, n), ``held_samples``, ``nonfinite_resets`` and ``torque``
+    (the last command) (n,). The
     library is built from the two schedules' documents (once per process)."""
 
     def __init__(self, schedules, sample_time: float, n: int, *, float32: bool = False):
@@ -433,7 +434,7 @@ class CPairController:
             return np.ndarray((self.n,), dtype=dtype, buffer=self._structs, offset=axis[a] + lib.layout[field],
                               strides=(size,))
 
-        for field in ("x_estimate", "x_filtered", "held_samples", "nonfinite_resets"):
+        for field in ("x_estimate", "x_filtered", "held_samples", "nonfinite_resets", "torque"):
             setattr(self, field, {"pitch": view(0, field), "roll": view(1, field)})
 
     def internal(self, axis: str, field: str, j: int = 0) -> np.ndarray:

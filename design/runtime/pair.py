@@ -38,9 +38,11 @@ the gains were designed, does not have: an offset luggage's K_xy and K_xz turn t
 into a torque about roll. Each axis cancels what it identifies of them: the PID's torque plus the
 feed-forward - q . (c4, c5) / X3 (:func:`feedforward`: the filtered form's c4 and c5, the estimate's
 q and X3; 0 until the filters are warm, held within :data:`FEEDFORWARD_SHARE` of the torque limit),
-the sum within the torque limit. Pitch's q is 0 (:data:`PRODUCT_SPREAD`), so is its feed-forward.
-The motor's torque, where not measured, is modelled from this command (the PID's and the
-feed-forward); a sample the PID holds holds the whole command.
+the sum within the torque limit. The filtered columns lag the disturbance (two stages of
+:data:`PAIR_FILTER` and the half-sample midpoint, about 0.1 s): it cancels some 70 % of a 0.5 Hz
+products' torque and 40 % of a 1 Hz one, and beyond about 2.2 Hz it would add to it. Pitch's q is 0
+(:data:`PRODUCT_SPREAD`), so is its feed-forward. The motor's torque, where not measured, is modelled
+from this command (the PID's and the feed-forward); a sample the PID holds holds the whole command.
 
 Sensor inputs of :meth:`GimbalController.step`, SI, per axis in :data:`.contract.AXES` order:
 
@@ -114,10 +116,11 @@ noise needs the slower filter. Measured on the coupled Monte Carlo's 200 boxes a
 sensors, is 8.2 % (the study's boxes) and 8.9 % (the others) at 0.05 s; on the others 10.8 % at
 0.04 s and 11.9 % at 0.06 s. Pitch's barely moves."""
 
-FEEDFORWARD_SHARE = 0.25
+FEEDFORWARD_SHARE = 0.05
 """The products' feed-forward (:func:`feedforward`) is held within this share of the axis's torque limit: a
-bound against an estimate gone astray, never reached by a box (at most 5.3 mN m, 0.9 % of roll's limit, on the
-coupled Monte Carlo's boxes)."""
+bound against an estimate gone astray, never reached by a box (at most 5.3 mN m, 0.9 % of roll's limit, over
+every fifth of the coupled Monte Carlo's boxes). The PID's anti-windup sees its own torque, not the sum: the
+bound also bounds what the feed-forward can hide from it."""
 
 
 def pair_regressor(theta_p, theta_r, alpha_p, alpha_r, alpha_dot_p, alpha_dot_r, gyro_x, gyro_y, wx, wy, wz, k,
@@ -407,8 +410,11 @@ class GimbalController:
         out = []
         for j, a in enumerate(AXES):
             c = self.constants[a]
-            self._pid[a], self._torque[a], restarted = sound_output(self._pid[a], self._torque[a], ops)
-            last = ops.where(restarted, 0.0, self.torque[a])  # the last command: the PID's and the feed-forward
+            # the last command (the PID's and the feed-forward), checked with the PID's state as the C checks its
+            # torque: 0 after a restart
+            self._pid[a], self._torque[a], restarted = sound_output(self._pid[a]._replace(output=self.torque[a]),
+                                                                    self._torque[a], ops)
+            last = self._pid[a].output
             self._torque[a] = applied = torque_model(self._torque[a], last, torque[j], c.torque_step,
                                                      None if self.n is None else np, full_scale=c.torque_full_scale)
             bases, coefficients, rates = reg[a]
@@ -450,8 +456,8 @@ def feedforward(products, x3, limit: float, ops=FLOAT):
     """The torque (N m) that cancels what the box's products of inertia add to the joint's
     acceleration: - products / X3 (``products`` :attr:`PairState.products`, ``x3`` the pair
     estimate's X3, > 0 by its bound), within +-:data:`FEEDFORWARD_SHARE` of the torque ``limit``."""
-    bound = FEEDFORWARD_SHARE * limit
-    return ops.minimum(ops.maximum(-products / x3, -bound), bound)
+    bound, v = FEEDFORWARD_SHARE * limit, -products / x3
+    return ops.where(ops.isfinite(v), ops.minimum(ops.maximum(v, -bound), bound), 0.0)
 
 
 def _pair_constants(c):

@@ -135,8 +135,8 @@ class CoupledResult:
                 + ". Its regressor has the gimbal centre's acceleration under both of the robot's rotations, gravity "
                 "about the joint axis the other joint tilts and roll's products of inertia; its filtered form filters "
                 "the products of the robot's rates with the encoders' sines and cosines, so that nothing turning with "
-                f"the joints multiplies a filtered derivative, through stages of {PAIR_FILTER:g} s "
-                "(design/runtime/pair.py).")
+                f"the joints multiplies a filtered derivative, through stages of {PAIR_FILTER:g} s; the controller "
+                "cancels the products of inertia it finds by a feed-forward (design/runtime/pair.py).")
 
     def table(self) -> str:
         """The printed comparison."""

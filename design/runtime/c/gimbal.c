@@ -927,8 +927,8 @@ static void pair_estimator_reset(gimbal_pair_estimator *s)
  * acceleration, -products / X3, within GIMBAL_PAIR_FEEDFORWARD_SHARE of the torque limit */
 static gimbal_real feedforward(gimbal_real products, gimbal_real x3, gimbal_real limit)
 {
-    const gimbal_real bound = GIMBAL_REAL(GIMBAL_PAIR_FEEDFORWARD_SHARE) * limit;
-    return py_min(py_max(-products / x3, -bound), bound);
+    const gimbal_real bound = GIMBAL_REAL(GIMBAL_PAIR_FEEDFORWARD_SHARE) * limit, v = -products / x3;
+    return isfinite(v) ? py_min(py_max(v, -bound), bound) : ZERO;
 }
 
 static const gimbal_pair refused_pair;

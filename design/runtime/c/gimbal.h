@@ -283,7 +283,8 @@ typedef struct {
     gimbal_real x_filtered[3];      /* X after the smoothing filter: what the gains are scheduled on */
     gimbal_real gains[3];           /* Kp, Ki, Kd in use */
     bool clamped;                   /* the gains' (X2, X3) lay outside the domain and was clamped */
-    bool saturated;                 /* the command reached the torque limit */
+    bool saturated;                 /* the command reached the torque limit (in gimbal_pair: the PID's
+                                     * own torque, before the products' feed-forward) */
     gimbal_real torque;             /* N m, the last command, within +-torque_limit */
     uint32_t held_samples;          /* samples in a row whose theta or theta_dot could not be used
                                      * (not finite, or the PID's terms overflowed): the command was
@@ -380,7 +381,7 @@ void gimbal_controller_step_many(gimbal_controller *c, size_t n, const gimbal_in
 #define GIMBAL_PI 3.141592653589793   /* an angle beyond it is no reading */
 #define GIMBAL_PAIR_RATES 6     /* rates whose filtered derivatives the pair form takes */
 #define GIMBAL_PAIR_FILTER 0.05 /* s, each filter stage's time constant of the pair estimators (pair.PAIR_FILTER) */
-#define GIMBAL_PAIR_FEEDFORWARD_SHARE 0.25   /* the products' feed-forward within this share of the torque
+#define GIMBAL_PAIR_FEEDFORWARD_SHARE 0.05   /* the products' feed-forward within this share of the torque
                                               * limit (pair.FEEDFORWARD_SHARE) */
 
 /* The sensors of both axes at one sample, SI; any non-finite value reads as not given. */
