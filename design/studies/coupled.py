@@ -157,8 +157,9 @@ def _coupled_task(boxes: GimbalBoxes, cfgs: dict, docs: dict, sensors: str, seed
     per-run figures (and run ``series``'s time series every 10 ms). ``model``: another engine of the
     same boxes with CoupledPlant's ``accelerations`` and ``sense``
     (:class:`design.model.mujoco_gimbal.MujocoGimbal`)."""
-    rows = {**({PIVOT_ROW: pivot} if pivot is not None else {}), **({r: 0.0 for r in PRODUCT_ROWS} if not products
-                                                                    else {})}
+    rows = {} if products else dict.fromkeys(PRODUCT_ROWS, 0.0)
+    if pivot is not None:
+        rows[PIVOT_ROW] = pivot
     if rows:
         params = boxes.params.copy()
         params[list(rows)] = np.array(list(rows.values()))[:, None]
@@ -368,18 +369,16 @@ def _mc_summary(draws: dict, mc: GimbalBoxes, tol: float) -> dict:
                                   "ise_ratio_median": _pct(ratio[phys], 50), "ise_ratio_p95": _pct(ratio[phys], 95)}}
             per_run[f"{sensors}/{a}"] = {"one_axis": one, "coupled": cpl}
             if sensors == "exact":
-                base = arr(draws["one-base-true-x", sensors, a], "ise")
-                ratios = {"after_geometry": ratio * arr(one, "ise") / arr(draws["one-tilt", sensors, a], "ise"),
-                          "after_geometry_and_estimation": arr(draws["coupled-true-x", sensors, a], "ise")
-                          / arr(draws["one-tilt-true-x", sensors, a], "ise"),
+                ise = lambda v: arr(draws[v, sensors, a], "ise")  # noqa: E731  a variant's ISE per box
+                base = ise("one-base-true-x")
+                ratios = {"after_geometry": ratio * arr(one, "ise") / ise("one-tilt"),
+                          "after_geometry_and_estimation": ise("coupled-true-x") / ise("one-tilt-true-x"),
                           "base_motion": arr(cpl, "ise") / base,
-                          "base_motion_without_feedforward": arr(draws["coupled-no-feedforward", sensors, a], "ise")
-                          / base,
-                          "base_motion_true_x": arr(draws["coupled-true-x", sensors, a], "ise") / base,
-                          "base_motion_true_x_without_products":
-                              arr(draws["coupled-true-x-no-products", sensors, a], "ise") / base}
-                by_gain = {f"{f:g}": arr(draws["coupled-true-x" + tag, sensors, a], "ise")
-                           / arr(draws["one-base-true-x" + tag, sensors, a], "ise") for f, tag in _FACTOR_TAGS}
+                          "base_motion_without_feedforward": ise("coupled-no-feedforward") / base,
+                          "base_motion_true_x": ise("coupled-true-x") / base,
+                          "base_motion_true_x_without_products": ise("coupled-true-x-no-products") / base}
+                by_gain = {f"{f:g}": ise("coupled-true-x" + tag) / ise("one-base-true-x" + tag)
+                           for f, tag in _FACTOR_TAGS}
                 stats = lambda r: {"median": _pct(r, 50), "p95": _pct(r, 95), "max": float(r.max()),  # noqa: E731
                                    "min": float(r.min()), "within_tolerance": float(np.mean(np.abs(r - 1) <= tol))}
                 split[a] = {k: stats(r) for k, r in ratios.items()}

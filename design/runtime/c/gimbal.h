@@ -434,8 +434,8 @@ void gimbal_pair_reset(gimbal_pair *p);
 
 /* One period of both axes: the sensors in, the torque commands (pitch, roll) out (N m, finite,
  * each the PID's torque plus the products of inertia's feed-forward, -q . (c4, c5) / X3 of the pair
- * estimator (its products; 0 for pitch, whose q is 0), within its own torque limit; 0 and 0 for a NULL pointer or a refused pair; nothing written
- * for out NULL). A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite
+ * estimator (its products; 0 for pitch, whose q is 0), within its own torque limit; 0 and 0 for a
+ * NULL pointer or a refused pair; nothing written for out NULL). A sample with any of theta, theta_dot, alpha, alpha_dot or robot_rate not finite
  * or beyond what a sensor reads (a rate beyond GIMBAL_RATE_FULL_SCALE, an angle beyond pi) teaches
  * both estimators nothing and restarts their filters: they learn again after the warm-up (5
  * filter time constants), so one dead sensor stops both from learning while the gains hold; a
