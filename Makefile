@@ -1,30 +1,13 @@
 # Gain-surface design toolchain. `make help` lists the targets.
 # Every target sets up its own environment (.venv) from pyproject.toml on first use.
-# Each output depends on the files of the stage that makes it, as design/stages.py lists them
-# (the same list keys the per-point cache): editing a module rebuilds only what it shapes.
+# Each output is rebuilt when what shapes it changed (design/stages.py: the code of the stage that makes
+# it, its data, its command), the same map that keys the per-point cache.
 
 PYTHON  ?= python3
 VENV    := .venv
 PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed-stamp
 AXES    := pitch roll
-TOMLS   := $(foreach a,$(AXES),design/axes/$(a).toml)
-# a stage's files; if design/stages.py fails (a module that does not parse), make stops here
-stage    = $(shell $(PYTHON) design/stages.py $(1))$(if $(filter 0,$(.SHELLSTATUS)),,$(error design/stages.py $(1) failed: see above))
-
-# up to date by content: outputs made from today's inputs (design/stages.lock) get a time just after
-# those inputs', the others the epoch (design/stages.py), so a fresh clone is up to date and an
-# edited comment rebuilds nothing; each recipe records what it made its outputs from
-STALE := $(shell $(PYTHON) design/stages.py --sync)$(if $(filter 0,$(.SHELLSTATUS)),,$(error design/stages.py --sync failed: see above))
-RECORD = $(PYTHON) design/stages.py --record
-
-SURFACES_CODE := $(call stage,surfaces)
-PAPER_CODE    := $(call stage,paper)
-HEADERS_CODE  := $(call stage,headers)
-LOGS_CODE     := $(call stage,logs)
-REPORTS_CODE  := $(call stage,reports)
-MC_CODE       := $(call stage,montecarlo)
-COUPLED_CODE  := $(call stage,coupled)
 
 OURS    := $(foreach a,$(AXES),surfaces/$(a).json surfaces/$(a)_points.csv)
 PAPER   := $(foreach a,$(AXES),surfaces/paper/$(a).json)
@@ -33,60 +16,74 @@ LOGS    := $(foreach a,$(AXES),examples/logs/$(a)_stairs_3kg.csv)
 MC      := reports/montecarlo.json
 COUPLED := reports/coupled.json
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf reports/overview.png
+FIGURES := docs/figures.md
+
+# Up to date by content, not by file times (design/stages.py): one question, asked only when a goal
+# makes outputs, names the units whose outputs are not made from today's inputs; only those rebuild.
+# Nothing is touched by asking; each recipe runs its unit's command and records it when it succeeded.
+OFFLINE_GOALS := help test test-fast check bench reproduce clean distclean
+ifneq ($(if $(MAKECMDGOALS),$(filter-out $(OFFLINE_GOALS),$(MAKECMDGOALS)),all),)
+STALE := $(shell $(PYTHON) design/stages.py --stale)$(if $(filter 0,$(.SHELLSTATUS)),,$(error design/stages.py --stale failed: see above))
+endif
+force = $(if $(filter $(1),$(STALE)),FORCE)
+RUN   = $(PY) design/stages.py --run
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces montecarlo coupled reports test test-fast bench reproduce check clean distclean
+.PHONY: all help surfaces montecarlo coupled reports test test-fast bench reproduce check clean distclean FORCE
+# every output is written whole (renamed over) and recorded only when its command succeeded:
+# one interrupted is kept, not deleted
+.PRECIOUS: $(OURS) $(PAPER) $(HEADERS) $(LOGS) $(MC) $(COUPLED) $(REPORTS) $(FIGURES)
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F ':.*## ' '{printf "  %-12s %s\n", $$1, $$2}'
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev,dask,sim]'
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[dev,dask,sim]'
 	touch $@
 
 surfaces: $(OURS) $(PAPER) $(HEADERS) $(LOGS) ## sweep both axes, fit and export surfaces/<axis>.json and .h (cached per point), the example logs
 
-$(OURS) &: $(SURFACES_CODE) $(TOMLS) | $(STAMP)
-	$(PY) -m design surfaces --axis $(AXES)
-	$(RECORD) surfaces
+$(OURS) &: $(call force,surfaces) | $(STAMP)
+	$(RUN) surfaces
 
-$(PAPER) &: $(PAPER_CODE) $(TOMLS) | $(STAMP)
-	$(PY) -m design paper-surfaces --axis $(AXES)
-	$(RECORD) paper
+# per axis: the paper's surfaces, the C header of ours, an example sensor log (the stair profile
+# with Table 2's 3 kg box, noisy sensors, through the runtime)
+define AXIS_RULES
+surfaces/paper/$(1).json: $(call force,paper-$(1)) | $(STAMP)
+	$(RUN) paper-$(1)
+surfaces/$(1).h: $(call force,header-$(1)) | surfaces/$(1).json $(STAMP)
+	$(RUN) header-$(1)
+examples/logs/$(1)_stairs_3kg.csv: $(call force,log-$(1)) | surfaces/$(1).json $(STAMP)
+	$(RUN) log-$(1)
+endef
+$(foreach a,$(AXES),$(eval $(call AXIS_RULES,$(a))))
 
-# the C runtime's header of a surface file, written from the JSON and the generator's code
-surfaces/%.h: surfaces/%.json $(HEADERS_CODE) | $(STAMP)
-	$(PY) -m design export-c surfaces/$*.json
-	$(RECORD) headers
+montecarlo: $(MC) ## Monte Carlo of the whole chain over random luggage: reports/montecarlo.json (about 14 min)
 
-# an example sensor log per axis: the stair profile with Table 2's 3 kg box, noisy sensors, through the runtime
-examples/logs/%_stairs_3kg.csv: surfaces/%.json $(TOMLS) $(LOGS_CODE) | $(STAMP)
-	$(PY) -m design simulate --axis $* --case 3kg-offset --profile stairs --sensors noisy --log $@
-	$(RECORD) logs
+$(MC): $(call force,montecarlo) | $(OURS) $(STAMP)
+	$(RUN) montecarlo
 
-montecarlo: $(MC) ## Monte Carlo of the whole chain over random luggage: reports/montecarlo.json (about 3 min)
+coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axis runs: reports/coupled.json (about 6 min)
 
-$(MC): $(OURS) $(TOMLS) $(MC_CODE) | $(STAMP)
-	$(PY) -m design montecarlo --out $@
-	$(RECORD) montecarlo
+$(COUPLED): $(call force,coupled) | $(OURS) $(STAMP)
+	$(RUN) coupled
 
-coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axis runs: reports/coupled.json (about 2 min)
-
-$(COUPLED): $(OURS) $(TOMLS) design/axes/coupled.toml $(COUPLED_CODE) | $(STAMP)
-	$(PY) -m design coupled --out $@
-	$(RECORD) coupled
-
-reports: $(REPORTS) ## render the review PDFs (axis reports with validation and Monte Carlo, reproduction)
+reports: $(REPORTS) $(FIGURES) ## render the review PDFs (axis reports, Monte Carlo, reproduction), docs/figures.md
 
 # one process for the three PDFs: Table 2 is computed once for all of them and the validation
 # sweeps of both axes share one pool (design/pages/review.py)
-$(REPORTS) &: $(OURS) $(PAPER) $(TOMLS) $(MC) $(COUPLED) $(REPORTS_CODE) | $(STAMP)
-	$(PY) -m design report --axis $(AXES) --reproduction
-	$(RECORD) reports
+$(REPORTS) &: $(call force,reports) | $(OURS) $(PAPER) $(MC) $(COUPLED) $(STAMP)
+	$(RUN) reports
+
+# the committed outputs' figures as tables, for the docs to quote
+$(FIGURES): $(call force,figures) | $(OURS) $(MC) $(COUPLED) $(STAMP)
+	$(RUN) figures
+
+FORCE:
 
 check: $(STAMP) ## lint the code (ruff) and validate every surface JSON against the runtime's loader
 	$(PY) -m ruff check design tests examples
@@ -96,11 +93,12 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 	$(PY) -m design reproduce table1
 	$(PY) -m design reproduce table2
 
-test: $(STAMP) ## run the test suite
-	$(PY) -m pytest -q
+# a pytest worker per core (pytest-xdist); the tests of one shared fixture on one worker (tests/conftest.py)
+test: $(STAMP) ## run the test suite (about 5 min on 2 cores)
+	$(PY) -m pytest -q -n auto --dist loadgroup
 
 test-fast: $(STAMP) ## the quick part of the suite (the tests not marked slow)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -n auto --dist loadgroup -m "not slow"
 
 bench: $(STAMP) ## benchmarks (about 10 min): reports/bench.json and a table; not part of `make test`
 	$(PY) -m design bench --out reports/bench.json

@@ -1,144 +1,161 @@
-"""The pipeline's stages and the files each depends on: one map for Make and the point cache.
+"""The pipeline's stages, the outputs they make, and whether each output is up to date: one map
+for Make and the point cache.
 
-A stage is named by the modules that run it; it depends on those modules, every module of
-``design`` they import (followed through the source, imports inside functions included),
-and the files listed with it that are not followed (the command line, which dispatches to
-every stage). ``make`` asks for the list (``python3 design/stages.py STAGE``); the point
-cache hashes the ``points`` stage's modules (:func:`digest`), so the two can never disagree.
+A *stage* is code: the modules that run it, every module of ``design`` they import (followed
+through the source, imports inside functions included). The command line is not in it: it
+dispatches and shapes no number, so a help text rebuilds nothing. The point cache hashes the
+``points`` stage (:func:`digest`), so the cache and Make can never disagree.
 
-Up to date by content, not by file times: :data:`OUTPUTS` names each group of committed
-outputs with what it is made from (its stage's code, the configurations, the outputs it
-reads); ``design/stages.lock`` records the digest of those inputs (:func:`inputs_digest`) the
-outputs were made from (``stages.py --record GROUP``, the last step of its Make recipe).
-Before Make decides anything, ``stages.py --sync`` gives the outputs whose recorded digest is
-today's a time just after their inputs' (in group order: surfaces before the studies that
-read them), and the others the epoch, so Make rebuilds exactly what changed in content: a
-fresh clone, whose files all carry the checkout's time in the order git wrote them, is up to
-date; an edited comment rebuilds nothing.
+A *unit* (:data:`UNITS`) is what one command makes: its outputs, its stage, the data it reads
+(configurations, the outputs of other units) and the command's arguments, which carry every
+value that shapes the outputs. ``design/stages.lock`` (committed) records per unit the digest of
+those inputs (:func:`unit_digest`: code as syntax, so comments and docstrings do not count; data
+by its bytes) that the outputs were made from. A unit is stale when its digest is not the
+recorded one, an output is missing, or a unit it reads is stale.
 
-Standard library only, and importing nothing of ``design``: Make runs it with the
-machine's python3 before any environment exists.
+Make asks once per invocation (``--stale``) and rebuilds the stale units; file times play no part.
+Each recipe is ``--run UNIT``: the command, then the unit recorded (under a lock) if it succeeded,
+with the committed bytes kept for outputs equal to them within :data:`TOLERANCE`, so that another
+machine, whose floating point differs in the last bits, leaves the tree as it was.
+
+Standard library only, and importing nothing of ``design``: Make runs it with the machine's
+python3 before any environment exists.
 """
 
 from __future__ import annotations
 
 import ast
+import contextlib
+import csv
+import fcntl
 import functools
 import hashlib
 import json
+import math
 import os
+import signal
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from typing import NamedTuple
 
-__all__ = ["STAGES", "OUTPUTS", "ROOT", "LOCK", "files", "digest", "inputs_digest", "record", "sync"]
+__all__ = ["STAGES", "UNITS", "ROOT", "LOCK", "TOLERANCE", "LockError", "files", "digest", "unit_digest", "stale",
+           "record", "run", "difference"]
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = "design"
-COMMAND = ("design/cli.py", "design/__main__.py")  # `python -m design STAGE`: shapes how a stage runs
+LOCK = Path("design/stages.lock")   # relative to the tree's root
+INDEX = Path(".cache/stages-index.json")   # per-file facts of this checkout (not committed)
+BUILD_MAP = "design/stages.py"   # this file: the sweep asks it for the cache's key, it shapes no number
 
 STAGES = {
-    # one solved grid point: the sweep, the NLP and everything they import
-    "points": (("design/tuning/sweep.py",), ()),
-    # our surfaces: points, fit, export (design/axes/<axis>.toml are the data)
-    "surfaces": (("design/fit/pipeline.py",), COMMAND),
-    # the paper's published surfaces in the same format
-    "paper": (("design/fit/paper.py",), COMMAND),
-    # the C headers of the surfaces (surfaces/<axis>.h, from surfaces/<axis>.json)
-    "headers": (("design/firmware/headers.py",), COMMAND),
-    # the example sensor logs (examples/logs/<axis>_stairs_3kg.csv): a simulated run through the runtime
-    "logs": (("design/firmware/replay.py",), COMMAND),
-    # the Monte Carlo of the whole chain (reports/montecarlo.json)
-    "montecarlo": (("design/studies/montecarlo.py",), COMMAND),
-    # both axes on the coupled 2-DOF gimbal against the one-axis runs (reports/coupled.json)
-    "coupled": (("design/studies/coupled.py",), COMMAND),
-    # the review reports: validation sweeps, X1 study, Table 1 and 2, their pages
-    "reports": (("design/pages/review.py",), COMMAND),
-    # the benchmarks of `make bench`
-    "bench": (("design/bench.py",), COMMAND),
+    "points": "design/tuning/sweep.py",        # one solved grid point: the sweep, the NLP and what they import
+    "surfaces": "design/fit/pipeline.py",      # our surfaces: points, fit, export
+    "paper": "design/fit/paper.py",            # the paper's published surfaces in the same format
+    "headers": "design/firmware/headers.py",   # the C headers of the surfaces
+    "logs": "design/firmware/replay.py",       # the example sensor logs: a simulated run through the runtime
+    "montecarlo": "design/studies/montecarlo.py",  # the Monte Carlo of the whole chain
+    "coupled": "design/studies/coupled.py",    # both axes on the coupled 2-DOF gimbal against the one-axis runs
+    "reports": "design/pages/review.py",       # the review PDFs: validation sweeps, X1 study, Tables 1 and 2
+    "figures": "design/pages/figures.py",      # docs/figures.md: the committed outputs' figures, quoted
+    "bench": "design/bench.py",                # the benchmarks of `make bench` (no committed output is made by it)
 }
+
+
+class Unit(NamedTuple):
+    outputs: tuple[str, ...]
+    stage: str
+    data: tuple[str, ...]      # files read besides the stage's code: configurations, other units' outputs
+    command: tuple[str, ...]   # `python -m design ...`: every argument that shapes the outputs, spelled out
 
 
 AXES = ("pitch", "roll")
-_TOMLS = tuple(f"design/axes/{a}.toml" for a in AXES)
+_TOML = {a: f"design/axes/{a}.toml" for a in AXES}
+_TOMLS = tuple(_TOML.values())
+_COUPLED_TOML = "design/axes/coupled.toml"
 _OURS = tuple(f"surfaces/{a}{end}" for a in AXES for end in (".json", "_points.csv"))
 _PAPER = tuple(f"surfaces/paper/{a}.json" for a in AXES)
-
-OUTPUTS = {
-    # group: (outputs, stage of its code, the files it is made from besides that code), in build order
-    "surfaces": (_OURS, "surfaces", _TOMLS),
-    "paper": (_PAPER, "paper", _TOMLS),
-    "headers": (tuple(f"surfaces/{a}.h" for a in AXES), "headers", tuple(f"surfaces/{a}.json" for a in AXES)),
-    "logs": (tuple(f"examples/logs/{a}_stairs_3kg.csv" for a in AXES), "logs", _TOMLS + _OURS),
-    "montecarlo": (("reports/montecarlo.json",), "montecarlo", _TOMLS + _OURS),
-    "coupled": (("reports/coupled.json",), "coupled", _TOMLS + ("design/axes/coupled.toml",) + _OURS),
-    "reports": (("reports/pitch.pdf", "reports/roll.pdf", "reports/reproduction.pdf", "reports/overview.png"),
-                "reports", _TOMLS + _OURS + _PAPER + ("reports/montecarlo.json", "reports/coupled.json")),
-}
-LOCK = ROOT / "design" / "stages.lock"
+_MC, _COUPLED = "reports/montecarlo.json", "reports/coupled.json"
 
 
-def _module_file(name: str) -> Path | None:
+def _units() -> dict[str, Unit]:
+    units = {"surfaces": Unit(_OURS, "surfaces", _TOMLS, ("surfaces", "--axis", *AXES, "--out", "surfaces"))}
+    for a in AXES:
+        units[f"paper-{a}"] = Unit((f"surfaces/paper/{a}.json",), "paper", (_TOML[a],),
+                                   ("paper-surfaces", "--axis", a, "--out", "surfaces"))
+    for a in AXES:
+        units[f"header-{a}"] = Unit((f"surfaces/{a}.h",), "headers", (f"surfaces/{a}.json",),
+                                    ("export-c", f"surfaces/{a}.json"))
+    for a in AXES:
+        log = f"examples/logs/{a}_stairs_3kg.csv"
+        units[f"log-{a}"] = Unit((log,), "logs", (_TOML[a], f"surfaces/{a}.json"),
+                                 ("simulate", "--axis", a, "--surfaces", f"surfaces/{a}.json", "--case", "3kg-offset",
+                                  "--profile", "stairs", "--sensors", "noisy", "--seed", "0", "--log", log))
+    units["montecarlo"] = Unit((_MC,), "montecarlo", _TOMLS + _OURS, ("montecarlo", "--axis", *AXES, "--out", _MC))
+    units["coupled"] = Unit((_COUPLED,), "coupled", _TOMLS + (_COUPLED_TOML,) + _OURS, ("coupled", "--out", _COUPLED))
+    units["reports"] = Unit(("reports/pitch.pdf", "reports/roll.pdf", "reports/reproduction.pdf",
+                             "reports/overview.png"), "reports", _TOMLS + _OURS + _PAPER + (_MC, _COUPLED),
+                            ("report", "--axis", *AXES, "--reproduction", "--surfaces", "surfaces", "--out", "reports",
+                             "--density", "2"))
+    units["figures"] = Unit(("docs/figures.md",), "figures", tuple(f"surfaces/{a}.json" for a in AXES)
+                            + (_MC, _COUPLED, "reports/bench.json"),
+                            ("figures", "--surfaces", "surfaces", "--reports", "reports", "--out", "docs/figures.md"))
+    return units
+
+
+UNITS = _units()
+"""Every committed output's unit, in build order (a unit after the units whose outputs it reads)."""
+
+TOLERANCE = 1e-6
+"""Relative agreement within which a regenerated number is the committed one (IPOPT solves to 1e-8,
+the optima agree across machines to about 1e-9, the simulations to 1e-15), of the largest magnitude
+of its list or column (a coefficient near zero is held to its surface's scale), 1e-12 absolute at
+least. Two numbers both written to :data:`SCORE_DIGITS` digits or fewer may differ by one unit of the last."""
+
+SCORE_DIGITS = 4
+"""Significant digits of the numbers that are reported, not used (design.fit.selection's scores)."""
+
+
+class LockError(Exception):
+    """The lock cannot be read or names no known unit: one line, naming the file and what to run."""
+
+
+# --------------------------------------------------------------------------------------
+# The code of a stage
+
+def _root(root: Path | None) -> Path:
+    return ROOT if root is None else root
+
+
+def _module_file(name: str, root: Path | None = None) -> Path | None:
     """The file of a module ``design.x.y`` (a module or a package's __init__)."""
     parts = name.split(".")
     if parts[0] != PACKAGE:
         return None
-    base = ROOT.joinpath(*parts)
+    base = _root(root).joinpath(*parts)
     for candidate in (base.with_suffix(".py"), base / "__init__.py"):
         if candidate.is_file():
             return candidate
     return None
 
 
-@functools.lru_cache(maxsize=None)
-def _tree(path: Path) -> ast.Module:
-    return ast.parse(path.read_text(), str(path))
-
-
-@functools.lru_cache(maxsize=None)
-def _imports(path: Path) -> frozenset[Path]:
-    """Files of the ``design`` modules that ``path`` imports: ``from .x import y`` imports x
-    (and the packages above it), and x.y where that is a module."""
-    package = path.relative_to(ROOT).with_suffix("").parts[:-1]
-    found = set()
-    for node in ast.walk(_tree(path)):
+def _import_names(tree: ast.Module, package: tuple[str, ...]) -> list[str]:
+    """Module names that a module of ``package`` imports: ``from .x import y`` names x and x.y."""
+    names = set()
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            candidates = [a.name for a in node.names]
+            names.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             anchor = list(package[: len(package) - node.level + 1]) if node.level else []
             base = ".".join(anchor + ([node.module] if node.module else []))
-            candidates = [base] + [f"{base}.{a.name}" for a in node.names]
-        else:
-            continue
-        for name in candidates:  # a module and every package above it run on import
-            parts = name.split(".")
-            found.update(f for f in (_module_file(".".join(parts[:k])) for k in range(1, len(parts) + 1)) if f)
-    found.discard(path)
-    return frozenset(found)
+            names.add(base)
+            names.update(f"{base}.{a.name}" for a in node.names)
+    return sorted(names)
 
 
-def _modules(stage: str) -> list[Path]:
-    if stage not in STAGES:
-        raise KeyError(f"unknown stage {stage!r}, expected one of {sorted(STAGES)}")
-    todo = [ROOT / f for f in STAGES[stage][0]]
-    seen: set[Path] = set()
-    while todo:
-        path = todo.pop()
-        if path not in seen:
-            seen.add(path)
-            todo.extend(_imports(path) - seen)
-    return sorted(seen)
-
-
-def files(stage: str) -> list[str]:
-    """Every file the stage depends on, relative to the project root, sorted."""
-    return sorted({str(p.relative_to(ROOT)) for p in _modules(stage)} | set(STAGES[stage][1]))
-
-
-@functools.lru_cache(maxsize=None)
-def _code(path: Path) -> str:
+def _code(tree: ast.Module) -> str:
     """What a module computes: its syntax tree without docstrings (comments are not in it)."""
-    tree = ast.parse(path.read_text(), str(path))  # its own copy: the docstrings are cut from it
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
         if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
@@ -147,74 +164,333 @@ def _code(path: Path) -> str:
     return ast.dump(tree)
 
 
-def digest(stage: str) -> str:
+class _Index:
+    """Per-file facts (the digest of its code or bytes, the modules it imports), kept in
+    ``.cache/stages-index.json`` under the file's size, time and inode, so that Make's question
+    parses no file that has not changed since it last asked."""
+
+    def __init__(self, root: Path):
+        self.root, self.changed = root, False
+        try:
+            known = json.loads((root / INDEX).read_text())
+        except (OSError, ValueError):
+            known = {}
+        self.known = known if isinstance(known, dict) else {}
+
+    def facts(self, rel: str) -> tuple[str, list[str]]:
+        path = self.root / rel
+        st = path.stat()
+        stamp = [st.st_mtime_ns, st.st_size, st.st_ino]
+        entry = self.known.get(rel)
+        if isinstance(entry, list) and len(entry) == 3 and entry[0] == stamp:
+            return entry[1], entry[2]
+        data = path.read_bytes()
+        if path.suffix == ".py":
+            tree = ast.parse(data, rel)
+            names = _import_names(tree, Path(rel).with_suffix("").parts[:-1])
+            body = _code(tree).encode()
+        else:
+            names, body = [], data
+        sha = hashlib.sha256(body).hexdigest()
+        self.known[rel], self.changed = [stamp, sha, names], True
+        return sha, names
+
+    def save(self) -> None:
+        if self.changed:
+            try:
+                _atomic_write(self.root / INDEX, json.dumps(self.known, sort_keys=True))
+            except OSError:
+                pass  # a read-only tree: the next question parses again
+            self.changed = False
+
+
+@functools.cache
+def _index_of(root: Path) -> _Index:
+    return _Index(root)
+
+
+def _index(root: Path | None) -> _Index:
+    return _index_of(_root(root))
+
+
+def _imports(path: Path, root: Path | None = None) -> frozenset[Path]:
+    """Files of the ``design`` modules that ``path`` imports, with every package above them."""
+    root = _root(root)
+    found = set()
+    for name in _index(root).facts(str(path.relative_to(root)))[1]:
+        parts = name.split(".")
+        found.update(f for f in (_module_file(".".join(parts[:k]), root) for k in range(1, len(parts) + 1)) if f)
+    found.discard(path)
+    found.discard(root / BUILD_MAP)
+    return frozenset(found)
+
+
+def _modules(stage: str, root: Path | None = None) -> list[Path]:
+    if stage not in STAGES:
+        raise KeyError(f"unknown stage {stage!r}, expected one of {sorted(STAGES)}")
+    root = _root(root)
+    todo, seen = [root / STAGES[stage]], set()
+    while todo:
+        path = todo.pop()
+        if path not in seen:
+            seen.add(path)
+            todo.extend(_imports(path, root) - seen)
+    return sorted(seen)
+
+
+def files(stage: str, root: Path | None = None) -> list[str]:
+    """Every file the stage depends on, relative to the tree's root, sorted."""
+    root = _root(root)
+    return sorted(str(p.relative_to(root)) for p in _modules(stage, root))
+
+
+def digest(stage: str, root: Path | None = None) -> str:
     """SHA-256 over the code of the stage's modules (their docstrings and comments aside:
     editing those changes no result)."""
-    h = hashlib.sha256()
-    for path in _modules(stage):
-        h.update(str(path.relative_to(ROOT)).encode() + b"\0" + _code(path).encode() + b"\0")
+    index, h = _index(root), hashlib.sha256()
+    for rel in files(stage, root):
+        h.update(rel.encode() + b"\0" + index.facts(rel)[0].encode() + b"\0")
     return h.hexdigest()
 
 
-def inputs_digest(group: str, root: Path = ROOT) -> str:
-    """SHA-256 over what the outputs of ``group`` are made from: its stage's code (as
-    :func:`digest`: docstrings and comments aside; other files by their bytes) and the bytes of
-    its data files; a missing file counts as missing."""
-    _, stage, data = OUTPUTS[group]
-    h = hashlib.sha256()
-    for rel in files(stage):
-        path = root / rel
-        body = _code(path).encode() if path.suffix == ".py" else path.read_bytes()
-        h.update(rel.encode() + b"\0" + body + b"\0")
-    for rel in data:
-        path = root / rel
-        h.update(rel.encode() + b"\0" + (path.read_bytes() if path.is_file() else b"<missing>") + b"\0")
+def unit_digest(unit: str, root: Path | None = None) -> str:
+    """SHA-256 over what the outputs of ``unit`` are made from: its command, its stage's code and
+    the bytes of its data files (a missing file counts as missing)."""
+    u, root = _unit(unit), _root(root)
+    h = hashlib.sha256(json.dumps(u.command).encode() + b"\0" + digest(u.stage, root).encode())
+    for rel in u.data:
+        sha = _index(root).facts(rel)[0] if (root / rel).is_file() else "<missing>"
+        h.update(rel.encode() + b"\0" + sha.encode() + b"\0")
     return h.hexdigest()
 
 
-def _lock(root: Path) -> dict:
+def _unit(name: str) -> Unit:
+    if name not in UNITS:
+        raise LockError(f"unknown unit {name!r}; the units are: {' '.join(UNITS)}")
+    return UNITS[name]
+
+
+# --------------------------------------------------------------------------------------
+# The lock
+
+_RESTORE = "restore it (git checkout design/stages.lock) or start anew (python3 design/stages.py --new-lock; " \
+           "every output is then rebuilt)"
+
+
+def _read_lock(root: Path) -> dict[str, str]:
+    path = root / LOCK
+    if path.is_symlink() or not path.is_file():
+        raise LockError(f"{LOCK}: {'a link' if path.is_symlink() else 'missing'}; {_RESTORE}")
     try:
-        return json.loads((root / LOCK.relative_to(ROOT)).read_text())
-    except (OSError, ValueError):
-        return {}
+        lock = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise LockError(f"{LOCK}: not readable JSON ({exc}); {_RESTORE}") from None
+    if not isinstance(lock, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in lock.items()):
+        raise LockError(f"{LOCK}: expected an object of unit names and digests; {_RESTORE}")
+    return lock
 
 
-def record(group: str, root: Path = ROOT) -> None:
-    """Record that the outputs of ``group`` are made from today's inputs (atomically)."""
-    lock = _lock(root)
-    lock[group] = inputs_digest(group, root)
-    path = root / LOCK.relative_to(ROOT)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".stages.lock.")
-    with os.fdopen(fd, "w") as f:
-        json.dump(dict(sorted(lock.items())), f, indent=1)
-        f.write("\n")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+def _atomic_write(path: Path, data: str | bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)   # replaces a link itself, never the file it points to
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
-def sync(root: Path = ROOT) -> list[str]:
-    """Give every output the time Make should see (module docstring); the groups out of date."""
-    lock, stale = _lock(root), []
-    inputs = [root / f for g in OUTPUTS.values() for f in files(g[1])] + [root / f for f in _TOMLS] \
-        + [root / "design/axes/coupled.toml"]
-    newest = max(p.stat().st_mtime_ns for p in inputs if p.exists())
-    for k, (group, (outputs, _, _)) in enumerate(OUTPUTS.items()):
-        paths = [root / o for o in outputs]
-        fresh = all(p.is_file() for p in paths) and lock.get(group) == inputs_digest(group, root)
-        when = newest + (k + 1) * 1_000_000 if fresh else 0  # 1 ms apart, in build order
-        for p in paths:
-            if p.is_file():
-                os.utime(p, ns=(when, when))
-        if not fresh:
-            stale.append(group)
-    return stale
+def _write_lock(root: Path, lock: dict[str, str]) -> None:
+    known = {u: lock[u] for u in UNITS if u in lock}   # build order; units no longer made are dropped
+    _atomic_write(root / LOCK, json.dumps(known, indent=1) + "\n")
+
+
+@contextlib.contextmanager
+def _exclusive(root: Path):
+    """The lock's folder held exclusively (flock) while the lock is read, changed and written."""
+    fd = os.open(root / LOCK.parent, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)   # releases the flock
+
+
+def record(unit: str, root: Path | None = None, made_from: str | None = None) -> None:
+    """Record that the outputs of ``unit`` are made from ``made_from`` (default: today's inputs)."""
+    root = _root(root)
+    _unit(unit)
+    made_from = made_from or unit_digest(unit, root)
+    with _exclusive(root):
+        lock = _read_lock(root)
+        lock[unit] = made_from
+        _write_lock(root, lock)
+
+
+def stale(root: Path | None = None) -> list[str]:
+    """The units whose outputs are not made from today's inputs, in build order: a recorded digest
+    that is not today's, a missing output, or a unit read that is stale itself."""
+    root = _root(root)
+    lock, made_by = _read_lock(root), {o: name for name, u in UNITS.items() for o in u.outputs}
+    out: list[str] = []
+    for name, u in UNITS.items():
+        upstream = {made_by[d] for d in u.data if d in made_by}
+        if upstream & set(out) or not all((root / o).is_file() for o in u.outputs) \
+                or lock.get(name) != unit_digest(name, root):
+            out.append(name)
+    _index(root).save()
+    return out
+
+
+# --------------------------------------------------------------------------------------
+# Regenerated outputs equal within the tolerance keep the committed bytes
+
+def _difference(a, b, at: str = "", scale: float = 0.0) -> str | None:
+    """Where two JSON values first differ (a path such as ``/lookup/kp/3/1``), None when they do not;
+    numbers count as equal within :data:`TOLERANCE` of ``scale``, a list's largest magnitude."""
+    if _number(a) and _number(b):
+        return None if _close(a, b, scale) else f"{at} ({a!r} against {b!r})"
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return f"{at}/ (keys {sorted(a.keys() ^ b.keys())})"
+        parts = [(f"{at}/{k}", a[k], b[k], 0.0) for k in a]
+    elif isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return f"{at} (length {len(a)} against {len(b)})"
+        largest = max((abs(v) for v in a + b if _number(v)), default=0.0)
+        parts = [(f"{at}/{i}", x, y, largest) for i, (x, y) in enumerate(zip(a, b))]
+    else:
+        return None if type(a) is type(b) and a == b else f"{at} ({a!r} against {b!r})"
+    return next((d for where, x, y, s in parts if (d := _difference(x, y, where, s)) is not None), None)
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _close(a: float, b: float, scale: float) -> bool:
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    allowed = TOLERANCE * max(abs(a), abs(b), scale, 1e-6)
+    if (a or b) and all(isinstance(v, float) and v == float(f"{v:.{SCORE_DIGITS}g}") for v in (a, b)):
+        # both written to SCORE_DIGITS (the selection's scores): a last digit rounded the other way
+        allowed = max(allowed, 1.001 * 10.0 ** (math.floor(math.log10(max(abs(a), abs(b)))) - SCORE_DIGITS + 1))
+    return abs(a - b) <= allowed
+
+
+def _table(text: str) -> list:
+    """A CSV file as its comment lines and its columns (a column: its header, then its cells, numbers
+    where a cell reads as one), so that each number is held against its column's scale."""
+    lines = text.splitlines()
+    rows = list(csv.reader(line for line in lines if not line.startswith("#")))
+    if len({len(r) for r in rows}) > 1:
+        raise ValueError("rows of different lengths")
+    return [[line for line in lines if line.startswith("#")], [[_cell(c) for c in col] for col in zip(*rows)]]
+
+
+def _cell(text: str) -> float | str:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def difference(path: str, old: bytes, new: bytes) -> str | None:
+    """Where a regenerated output first says something else than the committed one, None when it
+    says the same: the same bytes, or for JSON and CSV the same structure and text with every number
+    within :data:`TOLERANCE` (a CSV as its comment lines, then its columns)."""
+    if old == new:
+        return None
+    try:
+        if path.endswith(".json"):
+            return _difference(json.loads(old), json.loads(new))
+        if path.endswith(".csv"):
+            return _difference(_table(old.decode()), _table(new.decode()))
+    except (ValueError, csv.Error) as e:   # UnicodeDecodeError is a ValueError
+        return f"not readable: {e}"
+    return "the bytes"
+
+
+# --------------------------------------------------------------------------------------
+# Make's two calls
+
+def _forced() -> bool:
+    """Whether Make was asked to rebuild everything (``make -B``: 'B' among MAKEFLAGS' letters)."""
+    first = os.environ.get("MAKEFLAGS", "").split(" ", 1)[0]
+    return not first.startswith("-") and "B" in first
+
+
+def run(unit: str, python: str = sys.executable, root: Path | None = None, force: bool = False) -> int:
+    """Make ``unit``: its command, then the committed bytes kept where the outputs came out equal
+    within the tolerance, then the unit recorded with the digest taken before the command ran.
+    A unit that is up to date when its turn comes (a unit it reads came out unchanged) is not run."""
+    root, u = _root(root), _unit(unit)
+    made_from = unit_digest(unit, root)
+    if not force and _read_lock(root).get(unit) == made_from and all((root / o).is_file() for o in u.outputs):
+        print(f"{unit}: up to date (what it reads came out unchanged)", file=sys.stderr)
+        return 0
+    before = {o: (root / o).read_bytes() for o in u.outputs if (root / o).is_file() and not (root / o).is_symlink()}
+    code = _call([python, "-m", "design", *u.command], root)
+    if code:
+        return code
+    missing = [o for o in u.outputs if not (root / o).is_file()]
+    if missing:
+        print(f"{unit}: the command did not write {' '.join(missing)}", file=sys.stderr)
+        return 1
+    for o, old in before.items():
+        new = (root / o).read_bytes()
+        if new == old:
+            continue
+        where = difference(o, old, new)
+        if where is None:
+            _atomic_write(root / o, old)
+            print(f"{o}: equal to the committed file within {TOLERANCE:g}; committed bytes kept", file=sys.stderr)
+        else:
+            print(f"{o}: changed, first at {where}", file=sys.stderr)
+    record(unit, root, made_from)
+    return 0
+
+
+def _call(command: list[str], cwd: Path) -> int:
+    """The command's exit code; a SIGINT or SIGTERM the runner gets is passed on to it, so that it
+    stops cleanly (its own account, exit 128 + N) instead of being killed under its writes."""
+    proc = subprocess.Popen(command, cwd=cwd)
+    passed = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s, was in passed.items():
+        if was is not signal.SIG_IGN:   # a signal the runner was started deaf to stays so
+            signal.signal(s, lambda signum, frame: proc.send_signal(signum))
+    try:
+        return proc.wait()
+    finally:
+        for s, was in passed.items():
+            signal.signal(s, was)
+
+
+def _main(argv: list[str]) -> int:
+    try:
+        if argv[:1] == ["--stale"] and len(argv) == 1:
+            print(" ".join(stale()))
+        elif argv[:1] == ["--run"] and len(argv) == 2:
+            return run(argv[1], force=_forced())
+        elif argv[:1] == ["--record"] and len(argv) > 1:
+            for name in argv[1:]:
+                record(name)
+        elif argv == ["--new-lock"]:
+            _write_lock(ROOT, {})
+        elif argv and all(a in STAGES for a in argv):
+            print(" ".join(f for stage in argv for f in files(stage)))
+        else:
+            print("usage: stages.py --stale | --run UNIT | --record UNIT... | --new-lock | STAGE...\n"
+                  f"  units: {' '.join(UNITS)}\n  stages: {' '.join(STAGES)}", file=sys.stderr)
+            return 2
+    except (LockError, SyntaxError, OSError) as exc:
+        print(f"design/stages.py: {exc}", file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["--record"]:
-        for g in sys.argv[2:]:
-            record(g)
-    elif sys.argv[1:] == ["--sync"]:
-        print(" ".join(sync()))
-    else:
-        print(" ".join(f for stage in sys.argv[1:] for f in files(stage)))
+    sys.exit(_main(sys.argv[1:]))
