@@ -236,6 +236,15 @@ def _cmd_replay(args) -> int:
     return 0 if ok else 1
 
 
+def _cmd_figures(args) -> int:
+    from .artefacts import Artefacts
+    from .pages.figures import write_figures
+
+    out = _writable(args.out, folder=False)
+    print(f"wrote {write_figures(out, Artefacts(args.surfaces, args.reports))}", file=sys.stderr)
+    return 0
+
+
 def _cmd_reproduce(args) -> int:
     from .studies import table1
 
@@ -305,6 +314,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--density", type=_count, default=2, help="validation grid: this many times denser in X2 and X3")
     p.add_argument("--jobs", type=_jobs, default=-1)
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("figures", help="write the committed outputs' figures as Markdown tables (docs/figures.md)")
+    p.add_argument("--surfaces", default="surfaces", help="folder of the surface files (default: surfaces)")
+    p.add_argument("--reports", default="reports", help="folder of the studies' JSON (default: reports)")
+    p.add_argument("--out", default="docs/figures.md", help="the page to write (default: docs/figures.md)")
+    p.set_defaults(func=_cmd_figures)
 
     p = sub.add_parser("bench", help="benchmarks: per-point solve against SciPy, sweep scaling, runtime")
     p.add_argument("--out", default="reports/bench.json")

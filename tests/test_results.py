@@ -13,6 +13,7 @@ import pandas as pd  # noqa: E402
 
 from design.model.bodies import locked_x  # noqa: E402
 from design.model.coupled import PRODUCT_ROWS  # noqa: E402
+from design.pages.plots import coupled_response, montecarlo_distributions, table2_overshoot, validation_maps  # noqa: E402
 from design.runtime.contract import AXES  # noqa: E402
 from design.studies.coupled_result import CoupledResult  # noqa: E402
 from design.studies.montecarlo import MonteCarloResult  # noqa: E402
@@ -43,7 +44,7 @@ def test_montecarlo_result_round_trips_and_tabulates_every_box():
 def test_montecarlo_plot_draws_every_box():
     mc = _montecarlo().axes["pitch"]
     fig, axes = plt.subplots(3, 2)
-    mc.plot(axes)
+    montecarlo_distributions(mc, axes)
     for col in range(2):
         overshoot = axes[0, col].patches[:40]  # the adaptive runs' 40 bins, drawn first
         assert sum(p.get_height() for p in overshoot) == mc.runs  # every box inside the 2 deg axis
@@ -59,7 +60,7 @@ def test_table2_result_selects_and_plots():
     t2 = Table2Result(rows, [], {}, {"overshoot_deg": 2.0, "settling_s": 2.45}, paper)
     assert len(t2.to_frame()) == 4 and [r["case"] for r in t2.select("pitch", "fixed")] == ["empty", "5kg"]
     assert Table2Result.from_dict(t2.to_dict()) == t2
-    ax = t2.plot("pitch")
+    ax = table2_overshoot(t2, "pitch")
     heights = [p.get_height() for p in ax.patches]
     assert heights == [1.2, 1.2, 3.0, 3.0, 1.7, 1.77]  # adaptive, fixed, the paper's measurements, per case
     plt.close(ax.figure)
@@ -71,7 +72,7 @@ def test_validation_result_maps_every_point():
                           "phase_margin_deg": [50.0, 45.0, 40.0]})
     v = ValidationResult(table, density=2, resolved=0)
     assert len(v) == 3 and v.worst(1)["x2"].tolist() == [1.0]
-    axes = v.plot()
+    axes = validation_maps(v)
     assert [len(ax.collections[0].get_offsets()) for ax in axes] == [3, 3, 3]
     plt.close(axes[0].figure)
 
@@ -83,7 +84,7 @@ def test_coupled_result_tabulates_table2_on_both_plants():
     assert len(frame) == len(r.table2) and {"one_axis_overshoot_deg", "coupled_overshoot_deg"} <= set(frame.columns)
     # each committed figure carries 9 significant digits (design.atomic.STUDY_DIGITS): the ratio of two, 1e-8
     np.testing.assert_allclose(frame["coupled_ise"] / frame["one_axis_ise"], frame["ise_ratio"], rtol=2e-8)
-    axes = r.plot()
+    axes = coupled_response(r)
     assert len(axes) == len(AXES) and all(len(ax.lines) == 2 for ax in axes)
     plt.close(axes[0].figure)
 
@@ -138,3 +139,18 @@ def test_the_products_feedforward_brings_the_coupled_loop_to_the_design_models()
         assert share[a]["base_motion"] >= COUPLED_ISE_SHARE, (a, share)
     assert share["roll"]["base_motion"] >= share["roll"]["base_motion_without_feedforward"] + 0.03, share
     assert abs(share["pitch"]["base_motion"] - share["pitch"]["base_motion_without_feedforward"]) <= 0.01, share
+
+
+def test_the_figures_page_quotes_the_committed_outputs():
+    """docs/figures.md is what design.pages.figures writes from the committed JSON today, and its
+    numbers are the JSON's (a share of the Monte Carlo, the bench's speed-up)."""
+    from design.artefacts import Artefacts
+    from design.pages.figures import figures_page
+
+    page = figures_page(Artefacts(ROOT / "surfaces", ROOT / "reports"))
+    assert (ROOT / "docs" / "figures.md").read_text() == page
+    mc = json.loads((ROOT / "reports" / "montecarlo.json").read_text())["axes"]["roll"]["summary"]["table2/noisy"]
+    row = next(line for line in page.splitlines() if line.startswith("| roll | table2/noisy |"))
+    assert f"| {100 * mc['x3_error_end_p95']:.2g} % |" in row
+    bench = json.loads((ROOT / "reports" / "bench.json").read_text())
+    assert f"({bench['speedup']:.0f}x)" in page

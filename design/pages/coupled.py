@@ -19,6 +19,7 @@ from ..studies.coupled_result import PARTS, CoupledResult
 from ..studies.table2 import settling_text
 from .pdf import A4
 from .pdf import table as report_table
+from .plots import coupled_response
 
 __all__ = ["coupled_page"]
 
@@ -210,5 +211,5 @@ def _excess_page(out, r: CoupledResult) -> None:
     text = "\n\n".join(textwrap.fill(p, 110) for p in paragraphs if p)
     fig.text(0.06, 0.945, text, fontsize=8, va="top")
     gs = fig.add_gridspec(2, 1, left=0.1, right=0.95, top=0.5, bottom=0.06, hspace=0.35)
-    r.plot([fig.add_subplot(gs[i]) for i in range(len(AXES))])
+    coupled_response(r, [fig.add_subplot(gs[i]) for i in range(len(AXES))])
     out.save(fig)

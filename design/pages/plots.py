@@ -1,4 +1,4 @@
-"""The plots of the studies' results, as their ``.plot()`` methods draw them (matplotlib).
+"""The plots of the studies' results (matplotlib), for a user's notebook and the review pages alike.
 
 Each takes a result object and matplotlib axes (made on a new figure where None) and returns the
 axes; the review pages draw with the same functions, so what a user plots is what a reviewer reads.

@@ -16,6 +16,7 @@ from ..config import GAIN_NAMES  # noqa: E402
 from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
 from .inputs import AxisInputs
 from .pdf import A4, Pdf, para, pid_text, table, table_bottom
+from .plots import montecarlo_distributions, validation_maps
 
 
 def table2_montecarlo_page(out: Pdf, r: AxisInputs) -> None:
@@ -106,7 +107,7 @@ def robustness_page(out: Pdf, r: AxisInputs) -> None:
 
     mc = r.montecarlo
     fig, axes = plt.subplots(3, 2, figsize=A4)
-    mc.plot(axes)
+    montecarlo_distributions(mc, axes)
     error = mc.summary["table2/noisy"]["x3_error_end_p95"]
     ms, x2, x3, more = robust_ms(r.cfg, r.schedule, error)
     ms3, _, _, more3 = robust_ms(r.cfg, r.schedule, 3 * error)
@@ -222,7 +223,7 @@ def _margin_maps(fig, axes, r: AxisInputs, top: float = 0.985) -> None:
 
 def validation_map_page(out: Pdf, r: AxisInputs) -> None:
     fig, axes = plt.subplots(3, 1, figsize=A4)
-    r.validation.plot(axes)
+    validation_maps(r.validation, axes)
     fig.tight_layout()
     out.save(fig)
 

@@ -81,12 +81,6 @@ class CoupledResult:
             rows.append(row)
         return pd.DataFrame(rows)
 
-    def plot(self, axes=None):
-        """One Table 2 case's box tilt on both plants, one axis per joint (matplotlib)."""
-        from ..pages.plots import coupled_response
-
-        return coupled_response(self, axes)
-
     def joint_tilt_ratios(self) -> dict:
         """(case, axis) -> ISE coupled / one-axis at the tilt the joint really cancels through the other joint
         (exact sensors): the excess less its geometric part, stated in the sign-off beside its scored ratio
@@ -244,5 +238,3 @@ def table2_row(case, axis, sensors, one, coupled, j, tol) -> dict:
     return {"case": case, "axis": axis, "sensors": sensors, "one_axis": o, "coupled": c, "ise_ratio": ratio,
             "inside": bool(c["overshoot_deg"] <= env["overshoot_deg"] and c["settling_s"] <= env["settling_s"]),
             "ise_ok": bool(abs(ratio - 1) <= tol)}
-
-

@@ -382,13 +382,6 @@ class AxisMonteCarlo:
             frame.insert(2, "offset", self.draws["offset"])
         return frame
 
-    def plot(self, axes=None):
-        """The distributions over the boxes: overshoot, settling and the X3 estimate's error of the
-        Table 2 test, with exact and with noisy sensors (matplotlib, 3 x 2 axes; made if None)."""
-        from ..pages.plots import montecarlo_distributions
-
-        return montecarlo_distributions(self, axes)
-
 
 @dataclass
 class MonteCarloResult:

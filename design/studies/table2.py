@@ -179,13 +179,6 @@ class Table2Result:
         return [r for r in self.rows if r["axis"] == axis and controller in (None, r["controller"])
                 and sensors in (None, r.get("sensors", "exact"))]
 
-    def plot(self, axis: str, ax=None):
-        """Overshoot per case and controller against the paper's envelope and measurements
-        (matplotlib, :func:`design.pages.plots.table2_overshoot`); returns the axes."""
-        from ..pages.plots import table2_overshoot
-
-        return table2_overshoot(self, axis, ax)
-
 
 def _definitions(axes) -> dict:
     cfgs = {a: load_axis(a) for a in axes}

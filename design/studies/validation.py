@@ -165,10 +165,3 @@ class ValidationResult:
     def worst(self, n: int = 8) -> pd.DataFrame:
         """The ``n`` points where the schedule costs most against the point optimum."""
         return self.table.nlargest(n, "cost_increase_pct")
-
-    def plot(self, axes=None):
-        """Maps over the domain of the cost increase, Ms and phase margin of the scheduled gains
-        (matplotlib, 3 axes; made if None)."""
-        from ..pages.plots import validation_maps
-
-        return validation_maps(self, axes)
