@@ -1,7 +1,10 @@
 """Shared fixtures: reduced configurations and one reduced `surfaces` run for the session."""
 
+import contextlib
 import dataclasses
+import io
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +15,21 @@ import pytest
 from design.config import load_axis
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def cli(*argv) -> tuple[int, str, str]:
+    """``python -m design ARGV`` in this process (its argument checks, its error lines and exit codes
+    are the command's, without starting an interpreter): (exit code, stdout, stderr). An exception
+    the command does not turn into its one line propagates, as its traceback would."""
+    from design.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as exc:   # argparse's refusals
+            code = exc.code
+    return code, out.getvalue(), err.getvalue()
 
 
 def reduced_config(axis: str, levels=(0, 2, 5), points: int = 5, surfaces: dict | None = None):
@@ -27,7 +45,8 @@ def reduced_config(axis: str, levels=(0, 2, 5), points: int = 5, surfaces: dict 
     objective = cfg.objective
     if isinstance(objective.max_sensitivity, tuple):
         objective = dataclasses.replace(objective, max_sensitivity=pick(objective.max_sensitivity))
-    limits = dataclasses.replace(cfg.motion_limits, columns=3)  # the limits at u = 0 and the edges only
+    # the limits at u = 0 and the edges only, the ramp found to 25 % (the design's: 2 %)
+    limits = dataclasses.replace(cfg.motion_limits, columns=3, resolution=0.25)
     return cfg.replace(grid=grid, physical=physical, objective=objective, surfaces={**cfg.surfaces, **(surfaces or {})},
                        motion_limits=limits)
 
@@ -90,11 +109,22 @@ def _table1_command() -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+SHARED = ("reduced_run", "coupled_table2", "table1")
+"""The session fixtures that cost most of a minute each: under pytest-xdist (make test runs a worker
+per core) the tests that use one run on one worker (its group), so it is computed once."""
+
+
 @pytest.hookimpl(trylast=True)  # after -m has deselected: no background run for a test that will not run
 def pytest_collection_modifyitems(session, config, items):
-    """The paper's section 2.4 simulation (220 s of plant, a few seconds of one core) starts
-    through its command line as soon as a collected test needs it, beside the others."""
-    if any("table1" in getattr(item, "fixturenames", ()) for item in items):
+    """Each test of a shared fixture in that fixture's xdist group; the paper's section 2.4
+    simulation (220 s of plant, a few seconds of one core) starts through its command line as soon
+    as a collected test needs it, beside the others (on the worker that has its group)."""
+    for item in items:
+        used = [name for name in SHARED if name in getattr(item, "fixturenames", ())]
+        if used:
+            item.add_marker(pytest.mark.xdist_group(used[0]))
+    xdist_worker = "PYTEST_XDIST_WORKER" in os.environ   # every worker collects: the fixture's own worker runs it
+    if not xdist_worker and any("table1" in getattr(item, "fixturenames", ()) for item in items):
         _BACKGROUND["table1"] = _table1_command()
 
 
@@ -111,6 +141,59 @@ def table1():
     out, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
     return json.loads(out)
+
+
+def coupled_table2_run(controller_class, sensors, **kwargs):
+    """Table 2's three boxes on the coupled gimbal, both platform motions at once, with a pair
+    controller class (the product's GimbalController or the C's CPairController): the CoupledLog."""
+    from design.config.coupled import load_coupled
+    from design.model.bodies import table2_boxes
+    from design.model.coupled import AXES, coupled_plant
+    from design.runtime import GainSchedule
+    from design.studies.coupled import _duration, _profiles
+    from design.studies.coupled_sim import simulate_coupled
+
+    cfgs = {a: load_axis(a) for a in AXES}
+    boxes = table2_boxes(load_coupled(), cfgs["pitch"], cfgs["roll"])
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in AXES]
+    ctrl = controller_class(schedules, cfgs["pitch"].controller.sample_time, n=boxes.n, **kwargs)
+    return simulate_coupled(coupled_plant(True), boxes, cfgs, ctrl, _profiles(cfgs, "both"), _duration(cfgs),
+                            sensors=sensors, seed=0, runs=[0] * boxes.n)
+
+
+class OneBox:
+    """A pair controller on floats (GimbalController with n None) driven as a batch of one box, as
+    design.studies.coupled_sim.simulate_coupled drives a batch: ten times faster than a batch of one
+    array, and equal to it to the bit (tests/test_pair.py::test_pair_controller_on_floats_equals_the_batch)."""
+
+    def __init__(self, controller):
+        self.controller = controller
+
+    def step(self, theta, theta_dot, alpha, alpha_dot, robot_rate, torque=(None, None)):
+        first = lambda q: tuple(None if v is None else float(np.asarray(v).reshape(-1)[0]) for v in q)  # noqa: E731
+        out = self.controller.step(*(first(q) for q in (theta, theta_dot, alpha, alpha_dot, robot_rate, torque)))
+        return tuple(np.array([v]) for v in out)
+
+    @property
+    def x_filtered(self):
+        return {a: np.array(x)[:, None] for a, x in self.controller.x_filtered.items()}
+
+
+@pytest.fixture(scope="session")
+def coupled_table2():
+    """``coupled_table2(sensors)``: the coupled Table 2 runs with the product's pair controller in
+    Python (:func:`coupled_table2_run`), each sensor set simulated once for the session (a run is
+    most of a minute of one core; exact sensors carry no noise, so each box's column is its run alone)."""
+    from design.runtime.pair import GimbalController
+
+    runs = {}
+
+    def get(sensors):
+        if sensors not in runs:
+            runs[sensors] = coupled_table2_run(GimbalController, sensors)
+        return runs[sensors]
+
+    return get
 
 
 @pytest.fixture

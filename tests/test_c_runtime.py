@@ -18,11 +18,11 @@ import math
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import cli
 
 from design.config import load_axis
 from design.firmware import driver as firmware
@@ -115,18 +115,16 @@ def test_committed_headers_are_their_json_exported(axis):
 
 @pytest.mark.slow
 def test_export_c_command_writes_the_committed_headers_and_refuses_a_bad_file(tmp_path):
-    run = subprocess.run([sys.executable, "-m", "design", "export-c", "--out", str(tmp_path), "surfaces/pitch.json",
-                          "surfaces/roll.json"], cwd=ROOT, capture_output=True, text=True)
-    assert run.returncode == 0, run.stderr
+    code, _, err = cli("export-c", "--out", tmp_path, SURFACES / "pitch.json", SURFACES / "roll.json")
+    assert code == 0, err
     for axis in ("pitch", "roll"):
         assert (tmp_path / f"{axis}.h").read_bytes() == (SURFACES / f"{axis}.h").read_bytes()
     doc = json.loads((SURFACES / "pitch.json").read_text())
     doc["controller"]["gain_bounds"]["kp"] = [0.1, 1.0]  # the surface leaves its bounds
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(doc))
-    run = subprocess.run([sys.executable, "-m", "design", "export-c", str(bad)], cwd=ROOT, capture_output=True,
-                         text=True)
-    assert run.returncode == 2 and "gains.kp" in run.stderr and not (tmp_path / "bad.h").exists(), run.stderr
+    code, _, err = cli("export-c", bad)
+    assert code == 2 and "gains.kp" in err and not (tmp_path / "bad.h").exists(), err
 
 
 # --------------------------------------------------------------------------------------

@@ -2,12 +2,11 @@
 
 import copy
 import os
-import subprocess
-import sys
 import tomllib
 
 import numpy as np
 import pytest
+from conftest import cli
 
 from design.config import CONFIG_DIR, ConfigError, config_from_dict, load_axis
 
@@ -94,11 +93,9 @@ def test_cli_bad_configuration_exits_2_before_solving(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(data)
     out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-m", "design", "surfaces", "--axis", str(path), "--out", str(out),
-                          "--no-cache"], capture_output=True, text=True, timeout=60)
-    assert run.returncode == 2
-    assert "physical.empty_mass" in run.stderr
-    assert "Traceback" not in run.stderr
+    code, _, err = cli("surfaces", "--axis", path, "--out", out, "--no-cache")
+    assert code == 2
+    assert "physical.empty_mass" in err
     assert not out.exists()
 
 
@@ -126,11 +123,10 @@ def test_unreadable_configuration_is_one_line_exit_2(tmp_path, content, says):
         path.mkdir()
     else:
         path.write_bytes(content)
-    run = subprocess.run([sys.executable, "-m", "design", "montecarlo", "--axis", str(path), "--runs", "1",
-                          "--out", str(tmp_path / "mc.json")], capture_output=True, text=True, timeout=60)
-    assert run.returncode == 2, run.stderr
-    assert run.stderr.strip().splitlines() == [f"configuration error: {path}: " + run.stderr.split(": ", 2)[2].strip()]
-    assert says in run.stderr and "Traceback" not in run.stderr
+    code, _, err = cli("montecarlo", "--axis", path, "--runs", "1", "--out", tmp_path / "mc.json")
+    assert code == 2, err
+    assert err.strip().splitlines() == [f"configuration error: {path}: " + err.split(": ", 2)[2].strip()]
+    assert says in err
 
 
 @pytest.mark.parametrize("argv, says", [
@@ -151,15 +147,14 @@ def test_bad_arguments_are_refused_before_any_work(tmp_path, argv, says):
     (tmp_path / "dangling.json").symlink_to(tmp_path / "nothing")
     (tmp_path / "file").write_text("")
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
-    run = subprocess.run([sys.executable, "-m", "design", *argv], capture_output=True, text=True, timeout=60)
-    assert run.returncode == 2, run.stderr
-    assert says in run.stderr and "Traceback" not in run.stderr
-    assert run.stderr.strip().splitlines()[-1].count("error") == 1
+    code, _, err = cli(*argv)
+    assert code == 2, err
+    assert says in err
+    assert err.strip().splitlines()[-1].count("error") == 1
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs Linux's /proc, a folder no one can write a file in")
 def test_an_output_folder_that_cannot_be_written_is_refused_first(tmp_path):
     """Writability is tried, not guessed from permission bits (root passes every os.access)."""
-    run = subprocess.run([sys.executable, "-m", "design", "coupled", "--out", "/proc/coupled.json"],
-                         capture_output=True, text=True, timeout=60)
-    assert run.returncode == 2 and "/proc cannot be written" in run.stderr, run.stderr
+    code, _, err = cli("coupled", "--out", "/proc/coupled.json")
+    assert code == 2 and "/proc cannot be written" in err, err

@@ -261,19 +261,20 @@ def test_the_joint_base_at_rest_is_the_lagrangian(setup, rng):
     assert worst <= 1e-9 * scale, (worst, scale)
 
 
-def test_coupled_table2_case_inside_envelope(setup, docs):
+def test_coupled_table2_case_inside_envelope(setup, coupled_table2):
     """Table 2's 5 kg case (the largest pitch overshoot) with both platform motions at once, exact
     sensors: both axes inside the paper's envelope (measured: pitch 1.58 deg / 1.11 s, roll
     0.97 deg / 0.57 s) and the box level again at the end."""
     cc, cfgs, _ = setup
-    boxes = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
-    j = boxes.names.index("5kg")
-    r = coupled._coupled_task(boxes.select([j]), cfgs, docs, "exact", 0, [0])
+    j = coupled.table2_boxes(cc, cfgs["pitch"], cfgs["roll"]).names.index("5kg")
+    log = coupled_table2(EXACT)   # the product's pair controller; exact sensors: each box's column is its run alone
+    profiles = coupled._profiles(cfgs, "both")
     env = TABLE2_ENVELOPE
-    for a in coupled_model.AXES:
-        assert r[a]["overshoot_deg"][0] <= env["overshoot_deg"], (a, r[a])
-        assert r[a]["settling_s"][0] <= env["settling_s"], (a, r[a])
-        assert r[a]["settled"][0], (a, r[a])
+    for i, a in enumerate(coupled_model.AXES):
+        r = coupled._metrics(cfgs[a], log.time, log.theta[:, i], profiles[a])
+        assert r["overshoot_deg"][j] <= env["overshoot_deg"], (a, r)
+        assert r["settling_s"][j] <= env["settling_s"], (a, r)
+        assert r["settled"][j], (a, r)
 
 
 def test_boxes_from_the_configuration(setup):

@@ -1,12 +1,12 @@
 """Both axes as one gimbal: the pair estimator's regressor is the coupled model's, and the pair controller
 finds the load with the robot pitching and rolling at once."""
 
-from pathlib import Path
 from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import ROOT, OneBox, coupled_table2_run
 
 from design.config import load_axis
 from design.config.coupled import load_coupled
@@ -15,8 +15,6 @@ from design.model.coupled import _rx, _ry, coupled_plant
 from design.model.plant import GRAVITY
 from design.runtime import GainSchedule
 from design.runtime.pair import GimbalController, pair_regressor
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _kinematics():
@@ -134,24 +132,9 @@ def test_pair_controller_on_floats_equals_the_batch():
                 assert tuple(float(v[j]) for v in batch.x_filtered[a]) == tuple(one.x_filtered[a])
 
 
-def _coupled_table2(controller_class, sensors, **kwargs):
-    from design.model.bodies import table2_boxes
-    from design.model.coupled import AXES
-    from design.studies.coupled import _duration, _profiles
-    from design.studies.coupled_sim import simulate_coupled
-
-    cc = load_coupled()
-    cfgs = {a: load_axis(a) for a in AXES}
-    boxes = table2_boxes(cc, cfgs["pitch"], cfgs["roll"])
-    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in AXES]
-    ctrl = controller_class(schedules, cfgs["pitch"].controller.sample_time, n=boxes.n, **kwargs)
-    return simulate_coupled(coupled_plant(True), boxes, cfgs, ctrl, _profiles(cfgs, "both"), _duration(cfgs),
-                            sensors=sensors, seed=0, runs=[0] * boxes.n)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("sensors", ["exact", "noisy"])
-def test_c_pair_controller_equals_the_python_one(sensors):
+def test_c_pair_controller_equals_the_python_one(sensors, coupled_table2):
     """The coupled Table 2 runs (both motions at once) with the C pair controller (gimbal_pair_step,
     double) and with design.runtime.pair.GimbalController: the same torques at every sample (difference
     0) and the same filtered X; in float within the one-axis runtime's tolerance."""
@@ -159,10 +142,10 @@ def test_c_pair_controller_equals_the_python_one(sensors):
     from design.studies.simulate import EXACT, NOISY
 
     s = {"exact": EXACT, "noisy": NOISY}[sensors]
-    ours, theirs = _coupled_table2(GimbalController, s), _coupled_table2(CPairController, s)
+    ours, theirs = coupled_table2(s), coupled_table2_run(CPairController, s)
     assert np.array_equal(ours.torque, theirs.torque)
     assert np.array_equal(ours.x_filtered, theirs.x_filtered)
-    single = _coupled_table2(CPairController, s, float32=True)
+    single = coupled_table2_run(CPairController, s, float32=True)
     for j, a in enumerate(("pitch", "roll")):  # the one-axis runtime's float tolerance: 1e-4 of its torque limit
         assert np.abs(single.torque[:, j] - ours.torque[:, j]).max() <= 1e-4 * load_axis(a).plant.torque_limit
 
@@ -236,7 +219,7 @@ def test_c_pair_refuses_schedules_swapped():
 
 
 @pytest.mark.slow
-def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out():
+def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out(coupled_table2):
     """Table 2's offset box (its luggage gives the inner body products of inertia, K_xy and K_xz) on the
     coupled plant, both motions at once, exact sensors: roll's ISE over the one-axis plant's on the same
     base motion (the sign-off's reference, which has no products) with the products feed-forward and
@@ -244,8 +227,9 @@ def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out():
     the design model's (measured 1.006 at PRODUCT_SPREAD 0.1, 1.001 at (0.3, 0.1)): a feed-forward of the
     wrong sign, or none, fails it."""
     from design.model.bodies import locked_x, table2_boxes
-    from design.studies.coupled import _coupled_task, _one_axis_task
-    from design.studies.coupled_sim import JointBase, JointTilt
+    from design.studies.coupled import _duration, _metrics, _one_axis_task, _profiles
+    from design.studies.coupled_sim import JointBase, JointTilt, simulate_coupled
+    from design.studies.simulate import EXACT
 
     cc = load_coupled()
     cfgs = {a: load_axis(a) for a in ("pitch", "roll")}
@@ -257,7 +241,13 @@ def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out():
     base = JointBase("roll", tilt.pitch, tilt.roll, cfgs["roll"].plant.pivot_height)
     reference = _one_axis_task(cfgs["roll"], docs["roll"], locked_x(box.params)[1], "exact", 0, [0],
                                variant="true-x", base=base)["ise"][0]
-    ratio = {ff: _coupled_task(box, cfgs, docs, "exact", 0, [0], feedforward=ff)["roll"]["ise"][0] / reference
-             for ff in (True, False)}
+    table2 = coupled_table2(EXACT)   # the product: the feed-forward on (the offset box's column is its run alone)
+    with_it = _metrics(cfgs["roll"], table2.time, table2.theta[:, 1], _profiles(cfgs, "both")["roll"])["ise"]
+    without = simulate_coupled(coupled_plant(True), box, cfgs, OneBox(GimbalController(
+        [GainSchedule(docs[a]) for a in ("pitch", "roll")], cfgs["roll"].controller.sample_time, feedforward=False)),
+        _profiles(cfgs, "both"), _duration(cfgs), sensors=EXACT, seed=0, runs=[0])
+    ratio = {True: with_it[cases.names.index("3kg-offset")] / reference,
+             False: _metrics(cfgs["roll"], without.time, without.theta[:, 1], _profiles(cfgs, "both")["roll"])["ise"][0]
+             / reference}
     assert abs(ratio[True] - 1) <= 0.01, ratio
     assert abs(ratio[False] - 1) >= 2 * abs(ratio[True] - 1) + 0.01, ratio

@@ -39,6 +39,7 @@ def _reduced_toml(tmp_path, points=5, model="auto", one_start=False) -> Path:
     text = _sub(text, "x2_points = 41", f"x2_points = {points}")
     text = _sub(text, "luggage_mass = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]", "luggage_mass = [0.0, 2.0, 5.0]")
     text = _sub(text, "columns = 11 ", "columns = 3 ")  # the motion limits at u = 0 and the edges (conftest)
+    text = _sub(text, "resolution = 0.02 ", "resolution = 0.25 ")
     path = tmp_path / "pitch_small.toml"
     path.write_text(text)
     return path
@@ -73,10 +74,17 @@ def test_solver_failure_stops_run_names_point_and_keeps_cache(tmp_path, monkeypa
     assert "15 points (0 solved now)" in err  # the 8 good points came from the cache, 5 are their mirrors
 
 
+def _signals_at_their_defaults():
+    """In the child before it starts: SIGINT and SIGTERM as a terminal's command has them, whatever
+    this process was started with (a background job, `make test &`, is handed SIGINT ignored)."""
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_DFL)
+
+
 def _start(cfg, out, cache, *extra):
     return subprocess.Popen([sys.executable, "-m", "design", "surfaces", "--axis", str(cfg), "--out", str(out),
                              "--cache", str(cache), *extra], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=_signals_at_their_defaults)
 
 
 def _alive_in_session(sid: int) -> list[str]:
@@ -164,16 +172,16 @@ LONG_COMMANDS = {"montecarlo": ["montecarlo", "--axis", "pitch", "--runs", "4", 
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="process accounting through /proc")
-@pytest.mark.parametrize("command", sorted(LONG_COMMANDS))
-@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
-def test_long_commands_stop_cleanly(tmp_path, command, how):
+@pytest.mark.parametrize("command, how", [("montecarlo", "ctrl-c"), ("coupled", "sigterm"), ("report", "ctrl-c"),
+                                          ("report", "sigterm")])  # every command, every signal, the report's
+def test_long_commands_stop_cleanly(tmp_path, command, how):       # own validation sweep both
     """Ctrl-C (SIGINT to the group) or SIGTERM to the main process while the pool works: one
     line, exit 130 / 143, no traceback or leak warning, no process left, no output written.
     The signal is sent once the workers exist (the command is running), whatever the speed."""
     argv = [a.replace("{tmp}", str(tmp_path)) for a in LONG_COMMANDS[command]]
     proc = subprocess.Popen([sys.executable, "-m", "design", *argv], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True,
-                            env={**os.environ, "PYTHONWARNINGS": "default"})
+                            preexec_fn=_signals_at_their_defaults, env={**os.environ, "PYTHONWARNINGS": "default"})
     while len(_alive_in_session(proc.pid)) < 3:  # the main process and at least two workers
         assert proc.poll() is None, f"{command} ended before its workers started: {proc.stderr.read()}"
         time.sleep(0.05)

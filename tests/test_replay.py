@@ -7,8 +7,9 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, cli
 
+from design import stages
 from design.config import load_axis
 from design.firmware.replay import LogError, read_log, replay, simulated_log, summary, write_log
 from design.runtime import GainSchedule
@@ -39,14 +40,22 @@ def test_committed_log_replays_equal_in_python_and_c_and_to_its_simulation(axis,
     assert abs(table["x3_f_python"].iloc[-1] / x3_true - 1) < 0.05
 
 
-def test_committed_log_is_what_the_simulation_writes_today():
-    """The pitch example is the simulation's own log, to the bit (make surfaces regenerates it)."""
+def test_committed_log_is_what_the_simulation_writes_today(tmp_path, monkeypatch):
+    """The pitch example is the simulation's own log (make surfaces regenerates it), to the tolerance
+    within which Make keeps a regenerated output's committed bytes (design.stages.TOLERANCE: the last
+    bits of floating point differ between machines, 1.5e-17 rad seen)."""
     cfg = load_axis("pitch")
-    columns, _, _ = simulated_log(cfg, ROOT / "surfaces" / "pitch.json", "3kg-offset", "stairs", "noisy", 0)
+    monkeypatch.chdir(ROOT)   # the log names its surfaces as make's command does
+    columns, comment, _ = simulated_log(cfg, "surfaces/pitch.json", "3kg-offset", "stairs", "noisy", 0)
+    write_log(tmp_path / "today.csv", columns, comment)
+    committed, today = LOGS["pitch"].read_bytes(), (tmp_path / "today.csv").read_bytes()
+    assert stages.difference("log.csv", committed, today) is None
     log = read_log(LOGS["pitch"])
     assert sorted(log.columns) == sorted(columns)
-    for name, values in columns.items():
-        assert np.array_equal(log.columns[name], values, equal_nan=True), name
+    theta = columns["theta"].copy()
+    theta[1234] += 1e-4   # a change a sensor resolves (0.006 deg) is not the committed log
+    write_log(tmp_path / "changed.csv", {**columns, "theta": theta}, comment)
+    assert stages.difference("log.csv", committed, (tmp_path / "changed.csv").read_bytes()) is not None
 
 
 def _short_log(tmp_path, name="log.csv", n=3000, **changes):
@@ -97,9 +106,8 @@ def test_a_log_that_cannot_be_replayed_is_refused_in_one_line(tmp_path, edit, sa
     with pytest.raises(LogError) as info:
         read_log(path)
     assert says in str(info.value), str(info.value)
-    run = subprocess.run([sys.executable, "-m", "design", "replay", str(path), "--surfaces", "surfaces/pitch.json",
-                          "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert run.returncode == 2 and run.stderr.strip().splitlines() == [f"error: {info.value}"], run.stderr
+    code, _, err = cli("replay", path, "--surfaces", ROOT / "surfaces" / "pitch.json", "--out", tmp_path / "out")
+    assert code == 2 and err.strip().splitlines() == [f"error: {info.value}"], err
     assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
 
 
@@ -109,9 +117,8 @@ def test_replay_names_the_sample_where_the_runtime_leaves_the_recording(tmp_path
     command = log.columns["command"][:500].copy()
     command[321] += 1e-3
     path = _short_log(tmp_path, n=500, command=command)
-    run = subprocess.run([sys.executable, "-m", "design", "replay", str(path), "--surfaces", "surfaces/pitch.json",
-                          "--out", str(tmp_path / "out")], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert run.returncode == 1, run.stdout + run.stderr
+    code, out, err = cli("replay", path, "--surfaces", ROOT / "surfaces" / "pitch.json", "--out", tmp_path / "out")
+    assert code == 1, out + err
     assert "differs from the recorded command at 1 samples (by more than 0 N m), first at sample 321 (t = 0.321 s)" \
-        in run.stdout, run.stdout
-    assert "Python and C equal at every one of the 500 samples" in run.stdout
+        in out, out
+    assert "Python and C equal at every one of the 500 samples" in out

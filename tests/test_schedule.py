@@ -4,13 +4,12 @@ by surfaces/schema.json alike; a file the runtime accepts is safe everywhere in 
 import copy
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import jsonschema
 import numpy as np
 import pytest
+from conftest import cli
 
 from design.runtime import (
     AdaptiveController,
@@ -194,16 +193,13 @@ def test_check_command(tmp_path):
     doc["domain"]["x3"] = doc["domain"]["x3"][::-1]
     bad.write_text(json.dumps(doc))
     good = [str(ROOT / "surfaces" / p) for p in COMMITTED]
-    ok = subprocess.run([sys.executable, "-m", "design", "check", *good], capture_output=True, text=True, cwd=ROOT)
-    assert ok.returncode == 0 and ok.stdout == "" and ok.stderr == ""
-    run = subprocess.run([sys.executable, "-m", "design", "check", good[0], str(bad)], capture_output=True, text=True,
-                         cwd=ROOT)
-    assert run.returncode == 2
-    lines = run.stdout.strip().splitlines()
+    assert cli("check", *good) == (0, "", "")
+    code, out, _ = cli("check", good[0], bad)
+    assert code == 2
+    lines = out.strip().splitlines()
     assert len(lines) == 2, lines
     assert all(line.startswith(f"{bad}: ") for line in lines)
     assert any("gains.ki.x.std" in line for line in lines) and any("domain.x3" in line for line in lines)
-    assert "Traceback" not in run.stderr
 
 
 def test_step_never_raises_and_stays_finite():

@@ -69,7 +69,8 @@ def test_gates_refuse_a_poor_model_naming_gain_point_and_figure():
     assert "gains.kd: relative error 81.2% at the grid point X2 = 0, X3 = 98.04 (optimum 0.1783) exceeds 10%" \
         in failures[0]
     assert failures[1].startswith("gains.kd: ") and "of the optima of the neighbouring levels" in failures[1]
-    surfaces = {**fit_axis(cfg, table), "kd": plane}
+    chosen = json.loads((ROOT / "surfaces" / "roll.json").read_text())["provenance"]["selection"]  # as committed
+    surfaces = {**fit_axis(cfg, table, chosen), "kd": plane}
     with pytest.raises(PipelineError, match=r"roll \(design\): gains.kd: relative error 81.2%.*not exported"):
         check_gates(cfg, table, surfaces, "roll (design)")
 

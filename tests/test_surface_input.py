@@ -11,13 +11,13 @@ import copy
 import json
 import re
 import subprocess
-import sys
 import tracemalloc
 from pathlib import Path
 from urllib.parse import unquote_to_bytes
 
 import numpy as np
 import pytest
+from conftest import cli as run_cli
 
 from design import cli
 from design.firmware import driver as firmware
@@ -119,10 +119,9 @@ def test_export_c_reads_as_check_reads_a_str_or_bytes():
 def test_check_command_checks_every_file_and_reports_each_on_one_line(tmp_path):
     bad = _write_bad(tmp_path)
     files = [COMMITTED[0], *bad.values(), COMMITTED[2]]
-    run = subprocess.run([sys.executable, "-m", "design", "check", *map(str, files)], capture_output=True, text=True,
-                         cwd=ROOT)
-    assert run.returncode == 2 and run.stderr == "", run.stderr
-    lines = run.stdout.splitlines()
+    code, out, err = run_cli("check", *files)
+    assert code == 2 and err == "", err
+    lines = out.splitlines()
     assert len(lines) == len(bad)
     for line, (name, path) in zip(lines, bad.items()):
         _one_line(line, path, EXPECTED[name])
