@@ -83,6 +83,36 @@ def test_second_run_solves_nothing_and_is_byte_identical(reduced_run, reduced_co
         assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
 
 
+def test_optima_from_another_machine_leave_the_committed_bytes(reduced_run, reduced_configs, tmp_path, monkeypatch):
+    """Another CPU or BLAS returns the points' optima a few 1e-10 apart (2.7e-10 relative seen in Kp on
+    a second 2-core machine): every output of the stage made from them says what this machine's say
+    within design.stages.TOLERANCE, so `make -B surfaces` there keeps the committed bytes (stages.run)."""
+    from design import stages
+    from design.fit import pipeline
+
+    out, cache, _ = reduced_run
+    exact = pipeline.sweep_axes
+    rng = np.random.default_rng(5)
+
+    def last_bits_apart(cfgs, **kwargs):   # an optimum at a bound or a fixed gain is the bound on any machine
+        tables = exact(cfgs, **kwargs)
+        for cfg in cfgs:
+            table = tables[cfg.axis]
+            free = (table["at_bound"].fillna("") == "").to_numpy()
+            for col in [g for g in ("kp", "ki", "kd") if cfg.gains[g].fixed is None] + ["objective"]:
+                table[col] = table[col] * (1 + 3e-10 * free * rng.choice([-1.0, 1.0], len(table)))
+        return tables
+
+    monkeypatch.setattr(pipeline, "sweep_axes", last_bits_apart)
+    run_surfaces(reduced_configs, tmp_path, cache=cache, progress=False)
+    differ = 0
+    for name in ("pitch.json", "roll.json", "pitch_points.csv", "roll_points.csv"):
+        old, new = (out / name).read_bytes(), (tmp_path / name).read_bytes()
+        differ += old != new
+        assert stages.difference(name, old, new) is None, name
+    assert differ >= 2   # the perturbation reached the files: the tolerance, not luck, keeps them
+
+
 def test_cache_never_returns_a_stale_optimum(tmp_path, monkeypatch):
     """A change to a derivation that shapes the NLP's numbers (here X1 from the physical
     table, in config.py, with the configuration file unchanged) re-solves every point (the

@@ -151,6 +151,7 @@ def test_the_figures_page_quotes_the_committed_outputs():
     assert (ROOT / "docs" / "figures.md").read_text() == page
     mc = json.loads((ROOT / "reports" / "montecarlo.json").read_text())["axes"]["roll"]["summary"]["table2/noisy"]
     row = next(line for line in page.splitlines() if line.startswith("| roll | table2/noisy |"))
-    assert f"| {100 * mc['x3_error_end_p95']:.2g} % |" in row
+    assert f"| {100 * mc['x3_error_end_p95']:.1f} % |" in row   # 2.8 %
+    assert f"| {100 * mc['inside_envelope']:.1f} % |" in row and "e+" not in page   # 100.0 %, not 1e+02 %
     bench = json.loads((ROOT / "reports" / "bench.json").read_text())
     assert f"({bench['speedup']:.0f}x)" in page

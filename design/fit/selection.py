@@ -95,13 +95,19 @@ def _band_failure(gain: str, surface, table: pd.DataFrame, domain: Domain) -> st
             f"{domain.x3[k[j] + 1]:g})")
 
 
+def _worst(values: np.ndarray) -> int:
+    """The first of the largest values, those within :data:`RANK_TOLERANCE` of the largest counting
+    as equal: of two points mirrored in X2 the same one on any machine."""
+    return int(np.argmax(values >= values.max() * (1 - RANK_TOLERANCE)))
+
+
 def gate_failures(gain: str, surface, table: pd.DataFrame, domain: Domain) -> list[str]:
     """What keeps ``surface`` of ``gain`` from export: grid error and dense band, one line each."""
     opt = table[gain].to_numpy()
     err = relative_error(surface(table["x2"].to_numpy(), table["x3"].to_numpy()), opt, np.abs(opt).max())
     out = []
     if err.max() > GRID_LIMITS[gain]:
-        j = int(np.argmax(err))
+        j = _worst(err)
         r = table.iloc[j]
         out.append(f"gains.{gain}: relative error {err[j]:.1%} at the grid point X2 = {r.x2:.4g}, X3 = {r.x3:.4g} "
                    f"(optimum {opt[j]:.4g}) exceeds {GRID_LIMITS[gain]:.0%}")
@@ -214,12 +220,19 @@ def _score(row: dict) -> tuple:
 
 
 NOISE = 1e-9
-"""Scores below this (relative errors, % of cost) are rounding noise, reported as 0."""
+"""Relative errors below this are rounding noise, reported as 0."""
+
+COST_NOISE = 1e-6
+"""Costs (% of the optimum's objective) below this are the solver's, reported as 0: each optimum's
+objective is known to about 1e-9 relative (IPOPT stops there, the axes' TOML), 1e-7 %, so a surface
+that gives the optimum's gains back scores 0 on any machine, not 3e-8 on one and 0 on another."""
 
 
 def _rounded_row(row: dict) -> dict:
     """Scores to 4 significant digits, noise as 0 (they are reported, not used to evaluate a gain)."""
-    return {k: (0.0 if abs(v) < NOISE else float(f"{v:.4g}")) if isinstance(v, float) else v for k, v in row.items()}
+    def rounded(k, v):
+        return 0.0 if abs(v) < (COST_NOISE if k.endswith("_pct") else NOISE) else float(f"{v:.4g}")
+    return {k: rounded(k, v) if isinstance(v, float) else v for k, v in row.items()}
 
 
 def select_models(cfg: AxisConfig, table: pd.DataFrame, problem: TuningProblem | None = None) -> dict:

@@ -24,7 +24,10 @@ def _read(path: Path) -> dict:
 
 
 def _pct(v) -> str:
-    return "-" if v is None else f"{100 * v:.2g} %"
+    """A share as a percentage: 100.0 %, 99.5 %, 2.8 %, 0.018 % (never 1e+02 %)."""
+    if v is None:
+        return "-"
+    return f"{100 * v:.1f} %" if abs(v) >= 0.01 else f"{100 * v:.2g} %"
 
 
 def _num(v, digits: int = 3) -> str:
