@@ -95,7 +95,7 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 
 # a pytest worker per core (pytest-xdist); the tests of one shared fixture on one worker (tests/conftest.py)
 test: $(STAMP) ## run the test suite (about 5 min on 2 cores)
-	$(PY) -m pytest -q -n auto --dist loadgroup
+	$(PY) -m pytest -q -n auto --dist loadgroup $(PYTEST_ARGS)
 
 test-fast: $(STAMP) ## the quick part of the suite (the tests not marked slow)
 	$(PY) -m pytest -q -n auto --dist loadgroup -m "not slow"

@@ -8,6 +8,7 @@ SIGTERM), with one line per problem and no traceback.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import tempfile
@@ -41,6 +42,17 @@ def _jobs(text: str) -> int:
         value = 0
     if value < 1 and value != -1:
         raise argparse.ArgumentTypeError(f"expected a number of workers >= 1 or -1 (every core), got {text!r}")
+    return value
+
+
+def _tolerance(text: str) -> float:
+    """--tolerance: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
     return value
 
 
@@ -228,7 +240,7 @@ def _cmd_replay(args) -> int:
 
     atomic_write_text(table, result.to_csv(index=False, float_format="%.17g"))
     replay_figure(result, figure, f"{args.log} through {args.surfaces}: Python and C")
-    lines, ok = summary(result, args.tolerance)
+    lines, ok = summary(result) if args.tolerance is None else summary(result, args.tolerance)
     print(f"{args.log}: {len(result)} samples at {1e3 * log.sample_time:g} ms through {args.surfaces}")
     for line in lines:
         print(f"  {line}")
@@ -268,8 +280,9 @@ def _log_commands(sub) -> None:
     p.add_argument("log", help="the sensor log (CSV, docs/replay.md)")
     p.add_argument("--surfaces", required=True, help="the surface file the device ran")
     p.add_argument("--estimator", default="identifying", choices=["identifying", "paper"])
-    p.add_argument("--tolerance", type=float, default=0.0,
-                   help="a difference to the log's recorded command up to this (N m) is agreement (default: 0)")
+    p.add_argument("--tolerance", type=_tolerance, default=None,
+                   help="a difference to the log's recorded command up to this (N m) is agreement "
+                        "(default: 1e-9, the last bits of double precision)")
     p.add_argument("--out", default="build/replay", help="folder of <log>_replay.csv and .png (default: build/replay)")
     p.set_defaults(func=_cmd_replay)
 

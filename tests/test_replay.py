@@ -11,7 +11,7 @@ from conftest import ROOT, cli
 
 from design import stages
 from design.config import load_axis
-from design.firmware.replay import LogError, read_log, replay, simulated_log, summary, write_log
+from design.firmware.replay import COMMAND_TOLERANCE, LogError, read_log, replay, simulated_log, summary, write_log
 from design.runtime import GainSchedule
 
 pytestmark = pytest.mark.slow  # C builds and 19000-sample replays: make test runs it, make test-fast does not
@@ -29,12 +29,14 @@ def test_committed_log_replays_equal_in_python_and_c_and_to_its_simulation(axis,
                          timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "Python and C equal at every one of the 19000 samples" in run.stdout, run.stdout
-    assert "equals the recorded command at every sample given (largest difference 0 N m)" in run.stdout, run.stdout
+    assert "equals the recorded command at every sample given (largest difference" in run.stdout, run.stdout
     import pandas as pd
 
     table = pd.read_csv(tmp_path / f"{axis}_stairs_3kg_replay.csv")
     assert len(table) == 19000 and not table["differ"].any()
-    assert np.array_equal(table["torque_python"].to_numpy(), table["command"].to_numpy())
+    # the simulation's commands again, to the last bits a machine or a regeneration within
+    # design.stages.TOLERANCE moves them (replay.COMMAND_TOLERANCE)
+    assert np.abs(table["torque_python"] - table["command"]).max() <= COMMAND_TOLERANCE
     assert (tmp_path / f"{axis}_stairs_3kg_replay.png").stat().st_size > 10_000
     x3_true = load_axis(axis).cases[1].x[2]  # the box identified: X3 within 5 % at the end of the run
     assert abs(table["x3_f_python"].iloc[-1] / x3_true - 1) < 0.05
@@ -111,6 +113,13 @@ def test_a_log_that_cannot_be_replayed_is_refused_in_one_line(tmp_path, edit, sa
     assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
 
 
+@pytest.mark.parametrize("tolerance", ["-1e-9", "nan", "inf", "tiny"])
+def test_replay_refuses_a_tolerance_that_is_not_a_finite_number_from_0(tolerance, tmp_path):
+    code, out, err = cli("replay", LOGS["pitch"], "--surfaces", ROOT / "surfaces" / "pitch.json",
+                         f"--tolerance={tolerance}", "--out", tmp_path)
+    assert code == 2 and f"--tolerance: expected a finite number >= 0, got '{tolerance}'" in err, err
+
+
 def test_replay_names_the_sample_where_the_runtime_leaves_the_recording(tmp_path):
     """A recorded command changed at one sample: the replay names that sample, exit 1."""
     log = read_log(LOGS["pitch"])
@@ -119,6 +128,6 @@ def test_replay_names_the_sample_where_the_runtime_leaves_the_recording(tmp_path
     path = _short_log(tmp_path, n=500, command=command)
     code, out, err = cli("replay", path, "--surfaces", ROOT / "surfaces" / "pitch.json", "--out", tmp_path / "out")
     assert code == 1, out + err
-    assert "differs from the recorded command at 1 samples (by more than 0 N m), first at sample 321 (t = 0.321 s)" \
-        in out, out
+    assert ("differs from the recorded command at 1 samples (by more than 1e-09 N m), first at sample 321 "
+            "(t = 0.321 s)") in out, out
     assert "Python and C equal at every one of the 500 samples" in out

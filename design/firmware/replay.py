@@ -45,8 +45,8 @@ import pandas as pd
 from ..runtime.controller import AdaptiveController, ControllerState
 from ..runtime.schedule import GainSchedule
 
-__all__ = ["LOG_UNITS", "REQUIRED", "INPUTS", "RECORDED", "LogError", "SensorLog", "read_log", "write_log", "replay",
-           "summary", "Recorder"]
+__all__ = ["COMMAND_TOLERANCE", "LOG_UNITS", "REQUIRED", "INPUTS", "RECORDED", "LogError", "SensorLog", "read_log",
+           "write_log", "replay", "summary", "Recorder"]
 
 LOG_UNITS = {"time": "s", "theta": "rad", "theta_dot": "rad/s", "alpha_dot": "rad/s", "theta_ddot": "rad/s^2",
              "torque": "N m", "alpha": "rad", "platform_accel": "rad/s^2", "command": "N m", "kp": "N m/rad",
@@ -57,6 +57,11 @@ INPUTS = ("theta", "theta_dot", "theta_ddot", "alpha_dot", "torque", "alpha", "p
 """The runtime's inputs in the order of ``step``."""
 RECORDED = ("command", "kp", "ki", "kd")
 PERIOD_JITTER = 1e-6
+COMMAND_TOLERANCE = 1e-9
+"""N m within which the runtime's torque is the recorded command: the same double runtime on
+another machine, or through surfaces regenerated within design.stages.TOLERANCE, gives the command
+again to about 1e-12 N m (4e-12 measured); 1e-9 N m is far below any motor driver's resolution
+(a 16-bit current command over the 1.2 N m limit: 4e-5 N m) and far above the last bits."""
 """Time steps may differ from the log's period by this much (relative): a clock's rounding."""
 
 
@@ -213,7 +218,7 @@ def replay(log: SensorLog, schedule: GainSchedule, estimator: str = "identifying
     return out
 
 
-def summary(result: pd.DataFrame, tolerance: float = 0.0) -> tuple[list[str], bool]:
+def summary(result: pd.DataFrame, tolerance: float = COMMAND_TOLERANCE) -> tuple[list[str], bool]:
     """The lines to print and whether everything agreed: Python against C (to the bit), and the
     runtime's torque against a recorded command (within ``tolerance`` N m)."""
     n = len(result)
