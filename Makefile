@@ -94,11 +94,16 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 	$(PY) -m design reproduce table2
 
 # a pytest worker per core (pytest-xdist); the tests of one shared fixture on one worker (tests/conftest.py)
-test: $(STAMP) ## run the test suite (about 5 min on 2 cores)
-	$(PY) -m pytest -q -n auto --dist loadgroup $(PYTEST_ARGS)
+# a worker per core (pytest-xdist; tests/conftest.py keeps each shared run on one worker) and one BLAS
+# thread per process: the workers are the parallelism, OpenBLAS's own threads would only spin against
+# them (measured on the 2-core machine: 546 s of CPU against 578 s, 4 min 51 s against 5 min 8 s)
+TEST_ENV := OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+
+test: $(STAMP) ## run the test suite (about 5 min on 2 cores; PYTEST_ARGS=... passes options)
+	$(TEST_ENV) $(PY) -m pytest -q -n auto --dist loadgroup $(PYTEST_ARGS)
 
 test-fast: $(STAMP) ## the quick part of the suite (the tests not marked slow)
-	$(PY) -m pytest -q -n auto --dist loadgroup -m "not slow"
+	$(TEST_ENV) $(PY) -m pytest -q -n auto --dist loadgroup -m "not slow" $(PYTEST_ARGS)
 
 bench: $(STAMP) ## benchmarks (about 10 min): reports/bench.json and a table; not part of `make test`
 	$(PY) -m design bench --out reports/bench.json

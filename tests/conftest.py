@@ -109,9 +109,10 @@ def _table1_command() -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-SHARED = ("reduced_run", "coupled_table2", "table1")
-"""The session fixtures that cost most of a minute each: under pytest-xdist (make test runs a worker
-per core) the tests that use one run on one worker (its group), so it is computed once."""
+SHARED = ("reduced_run", "coupled_table2", "table1", "interrupted")
+"""The session and module fixtures that cost most of a minute each (interrupted: test_reliability's
+four stopped sweeps): under pytest-xdist (make test runs a worker per core) the tests that use one
+run on one worker (its group), so it is computed once."""
 
 
 @pytest.hookimpl(trylast=True)  # after -m has deselected: no background run for a test that will not run
@@ -143,9 +144,10 @@ def table1():
     return json.loads(out)
 
 
-def coupled_table2_run(controller_class, sensors, **kwargs):
-    """Table 2's three boxes on the coupled gimbal, both platform motions at once, with a pair
-    controller class (the product's GimbalController or the C's CPairController): the CoupledLog."""
+def coupled_table2_run(controller_class, sensors, box: str | None = None, **kwargs):
+    """Table 2's three boxes (or the one named ``box``) on the coupled gimbal, both platform motions at
+    once, with a pair controller class (the product's GimbalController or the C's CPairController, called
+    as (schedules, sample_time, n=...)): the CoupledLog. Every box draws run 0's noise."""
     from design.config.coupled import load_coupled
     from design.model.bodies import table2_boxes
     from design.model.coupled import AXES, coupled_plant
@@ -155,6 +157,8 @@ def coupled_table2_run(controller_class, sensors, **kwargs):
 
     cfgs = {a: load_axis(a) for a in AXES}
     boxes = table2_boxes(load_coupled(), cfgs["pitch"], cfgs["roll"])
+    if box is not None:
+        boxes = boxes.select([boxes.names.index(box)])
     schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in AXES]
     ctrl = controller_class(schedules, cfgs["pitch"].controller.sample_time, n=boxes.n, **kwargs)
     return simulate_coupled(coupled_plant(True), boxes, cfgs, ctrl, _profiles(cfgs, "both"), _duration(cfgs),

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from design.config import load_axis
+from design.firmware.driver import CBatchController
 from design.model import luggage
 from design.runtime import AdaptiveController, BatchController, GainSchedule, IdentifyingEstimator
 from design.runtime.identifier import identifier_constants, identifier_start, identifier_update
@@ -207,9 +208,9 @@ def test_the_load_is_found_from_the_commands_alone(axis):
     dt = cfg.controller.sample_time
     duration = prof.end + cfg.experiment.after
 
-    def errors(schedule, sensors=NOISY):
-        log = simulate_batch(PlantSetup.from_config(cfg, draws.x), BatchController(schedule, draws.x.shape[1], dt),
-                             prof, duration, dt, sensors=sensors, seed=3)
+    def errors(schedule, sensors=NOISY):   # the C batch: the Python batch's estimates, eight times faster
+        ctrl = CBatchController(schedule, draws.x.shape[1], dt)   # (tests/test_c_runtime.py: the batches equal)
+        log = simulate_batch(PlantSetup.from_config(cfg, draws.x), ctrl, prof, duration, dt, sensors=sensors, seed=3)
         return np.abs(log.x_filtered[-1, 2] / draws.x[2] - 1)
 
     err = errors(SCHEDULES[axis])

@@ -132,20 +132,32 @@ def test_pair_controller_on_floats_equals_the_batch():
                 assert tuple(float(v[j]) for v in batch.x_filtered[a]) == tuple(one.x_filtered[a])
 
 
+def _python_on_floats(schedules, sample_time, n):
+    assert n == 1
+    return OneBox(GimbalController(schedules, sample_time))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sensors", ["exact", "noisy"])
 def test_c_pair_controller_equals_the_python_one(sensors, coupled_table2):
     """The coupled Table 2 runs (both motions at once) with the C pair controller (gimbal_pair_step,
     double) and with design.runtime.pair.GimbalController: the same torques at every sample (difference
-    0) and the same filtered X; in float within the one-axis runtime's tolerance."""
+    0) and the same filtered X; in float within the one-axis runtime's tolerance. Exact sensors: the
+    three boxes (the session's run); noisy: the box with most to learn, the 3 kg offset with its products
+    of inertia, the Python on floats (OneBox: the batch's to the bit, a third of the three boxes' time)."""
     from design.firmware.driver import CPairController
     from design.studies.simulate import EXACT, NOISY
 
+    if sensors == "exact":
+        box, ours = None, coupled_table2(EXACT)
+    else:
+        box, ours = "3kg-offset", coupled_table2_run(_python_on_floats, NOISY, box="3kg-offset")
     s = {"exact": EXACT, "noisy": NOISY}[sensors]
-    ours, theirs = coupled_table2(s), coupled_table2_run(CPairController, s)
+    theirs = coupled_table2_run(CPairController, s, box=box)
+    assert np.abs(ours.torque).max() > 0.1   # a run that holds a box
     assert np.array_equal(ours.torque, theirs.torque)
     assert np.array_equal(ours.x_filtered, theirs.x_filtered)
-    single = coupled_table2_run(CPairController, s, float32=True)
+    single = coupled_table2_run(CPairController, s, box=box, float32=True)
     for j, a in enumerate(("pitch", "roll")):  # the one-axis runtime's float tolerance: 1e-4 of its torque limit
         assert np.abs(single.torque[:, j] - ours.torque[:, j]).max() <= 1e-4 * load_axis(a).plant.torque_limit
 

@@ -104,9 +104,9 @@ def test_optima_from_another_machine_leave_the_committed_bytes(reduced_run, redu
         return tables
 
     monkeypatch.setattr(pipeline, "sweep_axes", last_bits_apart)
-    run_surfaces(reduced_configs, tmp_path, cache=cache, progress=False)
+    run_surfaces(reduced_configs[:1], tmp_path, cache=cache, progress=False)   # pitch: a stage's axes are apart
     differ = 0
-    for name in ("pitch.json", "roll.json", "pitch_points.csv", "roll_points.csv"):
+    for name in ("pitch.json", "pitch_points.csv"):
         old, new = (out / name).read_bytes(), (tmp_path / name).read_bytes()
         differ += old != new
         assert stages.difference(name, old, new) is None, name

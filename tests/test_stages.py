@@ -189,21 +189,31 @@ def test_a_unit_is_recorded_per_output_not_per_group(tmp_path):
     assert stages.stale(tree) == ["header-roll", "log-roll", "montecarlo", "coupled", "reports", "figures"]
 
 
+@pytest.fixture(scope="module")
+def one_tree(tmp_path_factory):
+    """One copy of the tree for the tests that change its lock only (and put it back)."""
+    return _tree(tmp_path_factory.mktemp("one"))
+
+
 @pytest.mark.parametrize("lock", ["[]", "null", '"x"', '{"surfaces": 1}', '{"surfaces": "ab', None])
-def test_a_bad_lock_is_one_line_naming_it_and_what_to_run(tmp_path, lock):
-    tree = _tree(tmp_path)
-    path = tree / stages.LOCK
+def test_a_bad_lock_is_one_line_naming_it_and_what_to_run(one_tree, lock):
+    path = one_tree / stages.LOCK
+    recorded = path.read_text()
     if lock is None:
         path.unlink()
     else:
         path.write_text(lock)
-    for args in (["--stale"], ["--record", "surfaces"]):
-        run = _stages(tree, *args)
-        assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
-        lines = run.stderr.strip().splitlines()
-        assert len(lines) == 1 and "design/stages.lock" in lines[0] and "git checkout design/stages.lock" in lines[0]
-    run = subprocess.run(["make", "-q", "surfaces"], cwd=tree, capture_output=True, text=True)
-    assert run.returncode == 2 and "design/stages.lock" in run.stderr
+    try:
+        for args in (["--stale"], ["--record", "surfaces"]):
+            run = _stages(one_tree, *args)
+            assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr
+            lines = run.stderr.strip().splitlines()
+            assert len(lines) == 1 and "design/stages.lock" in lines[0], run.stderr
+            assert "git checkout design/stages.lock" in lines[0], run.stderr
+        run = subprocess.run(["make", "-q", "surfaces"], cwd=one_tree, capture_output=True, text=True)
+        assert run.returncode == 2 and "design/stages.lock" in run.stderr
+    finally:
+        path.write_text(recorded)
 
 
 def test_an_unknown_unit_is_one_line(tmp_path):
