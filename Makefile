@@ -20,8 +20,9 @@ FIGURES := docs/figures.md
 
 # Up to date by content, not by file times (design/stages.py): one question, asked only when a goal
 # makes outputs, names the units whose outputs are not made from today's inputs; only those rebuild.
-# Nothing is touched by asking; each recipe runs its unit's command and records it when it succeeded.
-OFFLINE_GOALS := help test test-fast check bench reproduce clean distclean
+# Asking touches no output and no file's time; each recipe runs its unit's command and records it when
+# it succeeded. GNU Make 4.3 or later (grouped targets &:, .SHELLSTATUS).
+OFFLINE_GOALS := help test test-fast check reproduce clean distclean
 ifneq ($(if $(MAKECMDGOALS),$(filter-out $(OFFLINE_GOALS),$(MAKECMDGOALS)),all),)
 STALE := $(shell $(PYTHON) design/stages.py --stale)$(if $(filter 0,$(.SHELLSTATUS)),,$(error design/stages.py --stale failed: see above))
 endif
@@ -39,10 +40,13 @@ all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F ':.*## ' '{printf "  %-12s %s\n", $$1, $$2}'
 
+# (make -B remakes every target: the environment is kept when it is newer than what it is made from)
 $(STAMP): pyproject.toml constraints.txt
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -c constraints.txt -e '.[dev,dask,sim]'
+	@if [ -f $@ ] && [ $@ -nt pyproject.toml ] && [ $@ -nt constraints.txt ]; then exit 0; fi; \
+	echo "$(PYTHON) -m venv $(VENV) (and install -c constraints.txt)"; \
+	$(PYTHON) -m venv $(VENV) && \
+	$(PY) -m pip install --quiet --upgrade pip && \
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[dev,dask,sim]' && \
 	touch $@
 
 surfaces: $(OURS) $(PAPER) $(HEADERS) $(LOGS) ## sweep both axes, fit and export surfaces/<axis>.json and .h (cached per point), the example logs
@@ -93,10 +97,9 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 	$(PY) -m design reproduce table1
 	$(PY) -m design reproduce table2
 
-# a pytest worker per core (pytest-xdist); the tests of one shared fixture on one worker (tests/conftest.py)
 # a worker per core (pytest-xdist; tests/conftest.py keeps each shared run on one worker) and one BLAS
 # thread per process: the workers are the parallelism, OpenBLAS's own threads would only spin against
-# them (measured on the 2-core machine: 546 s of CPU against 578 s, 4 min 51 s against 5 min 8 s)
+# them (measured 2026-12-25 on the 2-core machine: 546 s of CPU against 578 s, 4 min 51 s against 5 min 8 s)
 TEST_ENV := OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 
 test: $(STAMP) ## run the test suite (about 5 min on 2 cores; PYTEST_ARGS=... passes options)

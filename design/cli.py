@@ -12,6 +12,7 @@ import math
 import os
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 from .runtime.contract import AXES
@@ -384,10 +385,16 @@ def _failures():
             (PipelineError, lambda e: 1, "error: {}"), (Stopped, lambda e: 128 + e.signum, "{}"))
 
 
+STOPPED_POOL_ADVICE = r"\d+ tasks which were still being processed by the workers have been cancelled"
+"""joblib's warning when a pool is stopped with tasks in flight: a stopped sweep says what it stopped
+in its own line (cached points, how to resume), the advice after it is noise."""
+
+
 def main(argv=None) -> int:
     from .parallel import workers
 
     args = _parser().parse_args(argv)
+    warnings.filterwarnings("ignore", message=STOPPED_POOL_ADVICE, category=UserWarning)
     try:
         with workers.stoppable():  # SIGINT, SIGTERM: one line, exit 128 + N, workers gone, nothing half-written
             return args.func(args)

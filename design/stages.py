@@ -26,12 +26,10 @@ from __future__ import annotations
 
 import ast
 import contextlib
-import csv
 import fcntl
 import functools
 import hashlib
 import json
-import math
 import os
 import signal
 import subprocess
@@ -40,6 +38,11 @@ import tempfile
 from pathlib import Path
 from typing import NamedTuple
 
+try:
+    from .tolerance import TOLERANCE, difference
+except ImportError:   # the script Make runs (python3 design/stages.py): its folder is on the path
+    from tolerance import TOLERANCE, difference
+
 __all__ = ["STAGES", "UNITS", "ROOT", "LOCK", "TOLERANCE", "LockError", "files", "digest", "unit_digest", "stale",
            "record", "run", "difference"]
 
@@ -47,7 +50,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = "design"
 LOCK = Path("design/stages.lock")   # relative to the tree's root
 INDEX = Path(".cache/stages-index.json")   # per-file facts of this checkout (not committed)
-BUILD_MAP = "design/stages.py"   # this file: the sweep asks it for the cache's key, it shapes no number
+BUILD_MAP = ("design/stages.py", "design/tolerance.py")   # the sweep asks it for the cache's key: no number
 
 STAGES = {
     "points": "design/tuning/sweep.py",        # one solved grid point: the sweep, the NLP and what they import
@@ -77,6 +80,7 @@ _COUPLED_TOML = "design/axes/coupled.toml"
 _OURS = tuple(f"surfaces/{a}{end}" for a in AXES for end in (".json", "_points.csv"))
 _PAPER = tuple(f"surfaces/paper/{a}.json" for a in AXES)
 _MC, _COUPLED = "reports/montecarlo.json", "reports/coupled.json"
+_PINS = "constraints.txt"
 
 
 def _units() -> dict[str, Unit]:
@@ -101,24 +105,15 @@ def _units() -> dict[str, Unit]:
     units["figures"] = Unit(("docs/figures.md",), "figures", tuple(f"surfaces/{a}.json" for a in AXES)
                             + (_MC, _COUPLED, "reports/bench.json"),
                             ("figures", "--surfaces", "surfaces", "--reports", "reports", "--out", "docs/figures.md"))
-    return units
+    # the versions make installs shape every number: a new pin rebuilds everything (kept where equal)
+    return {name: u._replace(data=u.data + (_PINS,)) for name, u in units.items()}
 
 
 UNITS = _units()
 """Every committed output's unit, in build order (a unit after the units whose outputs it reads)."""
 
-TOLERANCE = 1e-6
-"""Relative agreement within which a regenerated number is the committed one (IPOPT solves to 1e-8,
-the optima agree across machines to about 1e-9, the simulations to 1e-15), of the largest magnitude
-of its list or column (a coefficient near zero is held to its surface's scale), 1e-12 absolute at
-least. Two numbers both written to :data:`SCORE_DIGITS` digits or fewer may differ by one unit of the last."""
-
-SCORE_DIGITS = 4
-"""Significant digits of the numbers that are reported, not used (design.fit.selection's scores)."""
-
-
 class LockError(Exception):
-    """The lock cannot be read or names no known unit: one line, naming the file and what to run."""
+    """The lock or a source cannot be read, or a unit is unknown: one line, naming the file and what to do."""
 
 
 # --------------------------------------------------------------------------------------
@@ -166,7 +161,7 @@ def _code(tree: ast.Module) -> str:
 
 class _Index:
     """Per-file facts (the digest of its code or bytes, the modules it imports), kept in
-    ``.cache/stages-index.json`` under the file's size, time and inode, so that Make's question
+    ``.cache/stages-index.json`` under the file's size, times and inode, so that Make's question
     parses no file that has not changed since it last asked."""
 
     def __init__(self, root: Path):
@@ -180,13 +175,16 @@ class _Index:
     def facts(self, rel: str) -> tuple[str, list[str]]:
         path = self.root / rel
         st = path.stat()
-        stamp = [st.st_mtime_ns, st.st_size, st.st_ino]
+        stamp = [st.st_mtime_ns, st.st_ctime_ns, st.st_size, st.st_ino]   # ctime: an edit with its mtime put back
         entry = self.known.get(rel)
         if isinstance(entry, list) and len(entry) == 3 and entry[0] == stamp:
             return entry[1], entry[2]
         data = path.read_bytes()
         if path.suffix == ".py":
-            tree = ast.parse(data, rel)
+            try:
+                tree = ast.parse(data, rel)
+            except (SyntaxError, ValueError) as exc:   # ValueError: a null byte
+                raise LockError(f"{rel}: not readable Python ({exc}); mend it, then ask again") from None
             names = _import_names(tree, Path(rel).with_suffix("").parts[:-1])
             body = _code(tree).encode()
         else:
@@ -221,7 +219,7 @@ def _imports(path: Path, root: Path | None = None) -> frozenset[Path]:
         parts = name.split(".")
         found.update(f for f in (_module_file(".".join(parts[:k]), root) for k in range(1, len(parts) + 1)) if f)
     found.discard(path)
-    found.discard(root / BUILD_MAP)
+    found.difference_update(root / f for f in BUILD_MAP)
     return frozenset(found)
 
 
@@ -264,6 +262,17 @@ def unit_digest(unit: str, root: Path | None = None) -> str:
     return h.hexdigest()
 
 
+def _entry(unit: str, root: Path, made_from: str) -> str:
+    """The lock's record of ``unit``: the digest of its inputs and the bytes of its outputs as they are
+    now, so that an output changed by hand (or a missing one, or a link) is not taken as made."""
+    h = hashlib.sha256(made_from.encode())
+    for rel in UNITS[unit].outputs:
+        path = root / rel
+        sha = "<link>" if path.is_symlink() else _index(root).facts(rel)[0] if path.is_file() else "<missing>"
+        h.update(b"\0" + rel.encode() + b"\0" + sha.encode())
+    return h.hexdigest()
+
+
 def _unit(name: str) -> Unit:
     if name not in UNITS:
         raise LockError(f"unknown unit {name!r}; the units are: {' '.join(UNITS)}")
@@ -280,7 +289,8 @@ _RESTORE = "restore it (git checkout design/stages.lock) or start anew (python3 
 def _read_lock(root: Path) -> dict[str, str]:
     path = root / LOCK
     if path.is_symlink() or not path.is_file():
-        raise LockError(f"{LOCK}: {'a link' if path.is_symlink() else 'missing'}; {_RESTORE}")
+        what = "a link" if path.is_symlink() else "not a file" if path.exists() else "missing"
+        raise LockError(f"{LOCK}: {what}; {_RESTORE}")
     try:
         lock = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
@@ -320,98 +330,31 @@ def _exclusive(root: Path):
 
 
 def record(unit: str, root: Path | None = None, made_from: str | None = None) -> None:
-    """Record that the outputs of ``unit`` are made from ``made_from`` (default: today's inputs)."""
+    """Record that the outputs of ``unit``, as they are now, are made from ``made_from`` (the digest of
+    its inputs, :func:`unit_digest`; default: today's)."""
     root = _root(root)
     _unit(unit)
-    made_from = made_from or unit_digest(unit, root)
+    entry = _entry(unit, root, made_from or unit_digest(unit, root))
     with _exclusive(root):
         lock = _read_lock(root)
-        lock[unit] = made_from
+        lock[unit] = entry
         _write_lock(root, lock)
 
 
 def stale(root: Path | None = None) -> list[str]:
-    """The units whose outputs are not made from today's inputs, in build order: a recorded digest
-    that is not today's, a missing output, or a unit read that is stale itself."""
+    """The units whose outputs are not made from today's inputs, in build order: a record that is not
+    today's inputs and outputs (an input changed, an output changed, missing or a link), or a unit
+    read that is stale itself."""
     root = _root(root)
     lock, made_by = _read_lock(root), {o: name for name, u in UNITS.items() for o in u.outputs}
     out: list[str] = []
     for name, u in UNITS.items():
         upstream = {made_by[d] for d in u.data if d in made_by}
         if upstream & set(out) or not all((root / o).is_file() for o in u.outputs) \
-                or lock.get(name) != unit_digest(name, root):
+                or lock.get(name) != _entry(name, root, unit_digest(name, root)):
             out.append(name)
     _index(root).save()
     return out
-
-
-# --------------------------------------------------------------------------------------
-# Regenerated outputs equal within the tolerance keep the committed bytes
-
-def _difference(a, b, at: str = "", scale: float = 0.0) -> str | None:
-    """Where two JSON values first differ (a path such as ``/lookup/kp/3/1``), None when they do not;
-    numbers count as equal within :data:`TOLERANCE` of ``scale``, a list's largest magnitude."""
-    if _number(a) and _number(b):
-        return None if _close(a, b, scale) else f"{at} ({a!r} against {b!r})"
-    if isinstance(a, dict) and isinstance(b, dict):
-        if a.keys() != b.keys():
-            return f"{at}/ (keys {sorted(a.keys() ^ b.keys())})"
-        parts = [(f"{at}/{k}", a[k], b[k], 0.0) for k in a]
-    elif isinstance(a, list) and isinstance(b, list):
-        if len(a) != len(b):
-            return f"{at} (length {len(a)} against {len(b)})"
-        largest = max((abs(v) for v in a + b if _number(v)), default=0.0)
-        parts = [(f"{at}/{i}", x, y, largest) for i, (x, y) in enumerate(zip(a, b))]
-    else:
-        return None if type(a) is type(b) and a == b else f"{at} ({a!r} against {b!r})"
-    return next((d for where, x, y, s in parts if (d := _difference(x, y, where, s)) is not None), None)
-
-
-def _number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _close(a: float, b: float, scale: float) -> bool:
-    if not (math.isfinite(a) and math.isfinite(b)):
-        return a == b or (math.isnan(a) and math.isnan(b))
-    allowed = TOLERANCE * max(abs(a), abs(b), scale, 1e-6)
-    if (a or b) and all(isinstance(v, float) and v == float(f"{v:.{SCORE_DIGITS}g}") for v in (a, b)):
-        # both written to SCORE_DIGITS (the selection's scores): a last digit rounded the other way
-        allowed = max(allowed, 1.001 * 10.0 ** (math.floor(math.log10(max(abs(a), abs(b)))) - SCORE_DIGITS + 1))
-    return abs(a - b) <= allowed
-
-
-def _table(text: str) -> list:
-    """A CSV file as its comment lines and its columns (a column: its header, then its cells, numbers
-    where a cell reads as one), so that each number is held against its column's scale."""
-    lines = text.splitlines()
-    rows = list(csv.reader(line for line in lines if not line.startswith("#")))
-    if len({len(r) for r in rows}) > 1:
-        raise ValueError("rows of different lengths")
-    return [[line for line in lines if line.startswith("#")], [[_cell(c) for c in col] for col in zip(*rows)]]
-
-
-def _cell(text: str) -> float | str:
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
-def difference(path: str, old: bytes, new: bytes) -> str | None:
-    """Where a regenerated output first says something else than the committed one, None when it
-    says the same: the same bytes, or for JSON and CSV the same structure and text with every number
-    within :data:`TOLERANCE` (a CSV as its comment lines, then its columns)."""
-    if old == new:
-        return None
-    try:
-        if path.endswith(".json"):
-            return _difference(json.loads(old), json.loads(new))
-        if path.endswith(".csv"):
-            return _difference(_table(old.decode()), _table(new.decode()))
-    except (ValueError, csv.Error) as e:   # UnicodeDecodeError is a ValueError
-        return f"not readable: {e}"
-    return "the bytes"
 
 
 # --------------------------------------------------------------------------------------
@@ -433,12 +376,13 @@ def run(unit: str, python: str = sys.executable, root: Path | None = None, force
         print(f"{unit}: up to date (what it reads came out unchanged)", file=sys.stderr)
         return 0
     before = {o: (root / o).read_bytes() for o in u.outputs if (root / o).is_file() and not (root / o).is_symlink()}
+    written = {o: _written(root / o) for o in u.outputs}
     code = _call([python, "-m", "design", *u.command], root)
     if code:
         return code
-    missing = [o for o in u.outputs if not (root / o).is_file()]
+    missing = [o for o in u.outputs if not (root / o).is_file() or _written(root / o) == written[o]]
     if missing:
-        print(f"{unit}: the command did not write {' '.join(missing)}", file=sys.stderr)
+        print(f"{unit}: the command did not write {' '.join(missing)}; not recorded", file=sys.stderr)
         return 1
     for o, old in before.items():
         new = (root / o).read_bytes()
@@ -447,11 +391,20 @@ def run(unit: str, python: str = sys.executable, root: Path | None = None, force
         where = difference(o, old, new)
         if where is None:
             _atomic_write(root / o, old)
-            print(f"{o}: equal to the committed file within {TOLERANCE:g}; committed bytes kept", file=sys.stderr)
+            print(f"{o}: equal within {TOLERANCE:g} to the file before the run; its bytes kept", file=sys.stderr)
         else:
             print(f"{o}: changed, first at {where}", file=sys.stderr)
     record(unit, root, made_from)
     return 0
+
+
+def _written(path: Path):
+    """What changes when a file is written (each output is renamed over: a new inode), None if absent."""
+    try:
+        st = path.lstat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns, st.st_size
 
 
 def _call(command: list[str], cwd: Path) -> int:
@@ -463,7 +416,8 @@ def _call(command: list[str], cwd: Path) -> int:
         if was is not signal.SIG_IGN:   # a signal the runner was started deaf to stays so
             signal.signal(s, lambda signum, frame: proc.send_signal(signum))
     try:
-        return proc.wait()
+        code = proc.wait()
+        return 128 - code if code < 0 else code   # killed by signal N: 128 + N, as a shell says
     finally:
         for s, was in passed.items():
             signal.signal(s, was)
@@ -479,16 +433,20 @@ def _main(argv: list[str]) -> int:
             for name in argv[1:]:
                 record(name)
         elif argv == ["--new-lock"]:
-            _write_lock(ROOT, {})
+            with _exclusive(ROOT):
+                _write_lock(ROOT, {})
         elif argv and all(a in STAGES for a in argv):
             print(" ".join(f for stage in argv for f in files(stage)))
         else:
             print("usage: stages.py --stale | --run UNIT | --record UNIT... | --new-lock | STAGE...\n"
                   f"  units: {' '.join(UNITS)}\n  stages: {' '.join(STAGES)}", file=sys.stderr)
             return 2
-    except (LockError, SyntaxError, OSError) as exc:
+    except (LockError, SyntaxError, ValueError, OSError) as exc:   # ValueError: a source with a null byte
         print(f"design/stages.py: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("design/stages.py: stopped by SIGINT", file=sys.stderr)
+        return 130
     return 0
 
 

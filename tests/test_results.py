@@ -2,6 +2,7 @@
 box, and their JSON reads back to the same object."""
 
 import json
+import re
 from pathlib import Path
 
 import matplotlib
@@ -152,6 +153,8 @@ def test_the_figures_page_quotes_the_committed_outputs():
     mc = json.loads((ROOT / "reports" / "montecarlo.json").read_text())["axes"]["roll"]["summary"]["table2/noisy"]
     row = next(line for line in page.splitlines() if line.startswith("| roll | table2/noisy |"))
     assert f"| {100 * mc['x3_error_end_p95']:.1f} % |" in row   # 2.8 %
-    assert f"| {100 * mc['inside_envelope']:.1f} % |" in row and "e+" not in page   # 100.0 %, not 1e+02 %
+    assert f"| {round(200 * mc['inside_envelope'])}/200 ({100 * mc['inside_envelope']:.1f} %) |" in row
+    assert not re.search(r"\d[eE][+-]\d", page)   # 100.0 %, not 1e+02 %; no exponent anywhere
+    assert "| roll | outside-table2/noisy |" in page   # every test, the failing ones too
     bench = json.loads((ROOT / "reports" / "bench.json").read_text())
     assert f"({bench['speedup']:.0f}x)" in page

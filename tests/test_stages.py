@@ -29,17 +29,35 @@ def test_a_stage_lists_every_module_it_runs():
         files = set(stages.files(stage))
         assert loaded and proc.returncode == 0, stage
         for name in loaded:
-            if name == "design.stages":
+            if name in ("design.stages", "design.tolerance"):
                 continue  # the sweep asks the map for its cache key: the map shapes no number
             path = name.replace(".", "/") + ".py"
             path = path if (ROOT / path).exists() else name.replace(".", "/") + "/__init__.py"
             assert path in files, (stage, path)
 
 
+def test_no_module_imports_what_the_map_cannot_follow():
+    """design/runtime/__init__.py loads its exports lazily (importlib), which the map does not follow:
+    `from ..runtime import GainSchedule` would reach the package and not runtime/schedule.py. Every
+    module of design therefore imports from the module itself."""
+    import ast
+
+    lazy = ("design", "runtime")
+    for path in sorted((ROOT / "design").rglob("*.py")):
+        package = path.relative_to(ROOT).with_suffix("").parts[:-1]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                anchor = list(package[: len(package) - node.level + 1]) if node.level else []
+                if tuple(anchor + (node.module.split(".") if node.module else [])) == lazy:
+                    for alias in node.names:
+                        sub = ROOT.joinpath(*lazy, alias.name)
+                        assert sub.with_suffix(".py").is_file() or sub.is_dir(), (str(path), alias.name)
+
+
 def test_stages_keep_apart_what_does_not_shape_them():
     every = {s: stages.files(s) for s in stages.STAGES}
     for stage, files in every.items():   # the command line dispatches; the map and the benchmarks shape nothing
-        assert not {"design/cli.py", "design/__main__.py", "design/stages.py"} & set(files), stage
+        assert not {"design/cli.py", "design/__main__.py", *stages.BUILD_MAP} & set(files), stage
         assert stage == "bench" or "design/bench.py" not in files
     for stage in ("points", "surfaces", "headers", "logs", "montecarlo", "coupled"):   # pages shape the PDFs only
         assert not [f for f in every[stage] if f.startswith("design/pages/")], stage
@@ -176,7 +194,7 @@ def test_parallel_records_lose_nothing(tmp_path):
         procs = [subprocess.Popen([sys.executable, "-c", code, str(tree / "design"), str(at), n, str(tree)])
                  for n in names]
         assert [p.wait(timeout=120) for p in procs] == [0] * len(names)
-        assert json.loads((tree / stages.LOCK).read_text()) == {n: n * 3 for n in names}
+        assert json.loads((tree / stages.LOCK).read_text()) == {n: stages._entry(n, tree, n * 3) for n in names}
 
 
 def test_a_unit_is_recorded_per_output_not_per_group(tmp_path):
@@ -281,15 +299,64 @@ def _fake_python(tmp_path, body):
     return str(script)
 
 
+def test_an_output_changed_by_hand_is_not_taken_as_made(one_tree):
+    """The lock holds the outputs' bytes as well as the inputs': an edited header is stale itself, an
+    edited surfaces/pitch.json stale the surfaces (which make it) and everything that reads them."""
+    for rel, expected in (("surfaces/pitch.h", ["header-pitch"]),
+                          ("surfaces/pitch.json", ["surfaces", "header-pitch", "header-roll", "log-pitch", "log-roll",
+                                                   "montecarlo", "coupled", "reports", "figures"])):
+        path = one_tree / rel
+        kept = path.read_bytes()
+        try:
+            path.write_bytes(kept.replace(b"pitch", b"Pitch", 1))
+            assert stages.stale(one_tree) == expected, rel
+        finally:
+            path.write_bytes(kept)
+    assert stages.stale(one_tree) == []
+
+
+def test_an_edit_that_puts_its_time_back_is_seen(one_tree):
+    """Same size, the modification time put back (touch -r, rsync -t, tar): the file's change time
+    still tells the cached facts from the new."""
+    path = one_tree / "design" / "axes" / "pitch.toml"
+    kept, st = path.read_bytes(), path.stat()
+    try:
+        path.write_bytes(kept.replace(b"damping = 0.02 ", b"damping = 0.03 ", 1))
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+        assert path.stat().st_size == st.st_size and "surfaces" in stages.stale(one_tree)
+    finally:
+        path.write_bytes(kept)
+    assert stages.stale(one_tree) == []
+
+
+def test_a_command_that_writes_nothing_is_not_recorded(tmp_path):
+    """Exit 0 without writing its outputs: exit 1 naming them, the lock as it was; killed by a signal:
+    128 + N, as a shell says."""
+    tree = _tree(tmp_path)
+    stages.record("figures", tree, made_from="before")
+    lock = (tree / stages.LOCK).read_text()
+    assert stages.run("figures", python=_fake_python(tmp_path, "pass"), root=tree) == 1
+    assert (tree / stages.LOCK).read_text() == lock
+    killed = _fake_python(tmp_path, "import os, signal; os.kill(os.getpid(), signal.SIGKILL)")
+    assert stages.run("figures", python=killed, root=tree) == 128 + 9
+
+
 def test_a_score_rounded_the_other_way_is_the_committed_one():
     """Scores are written to 4 significant digits (design.fit.selection._rounded_row): on another
-    machine one may round the other way, a unit of its last digit; nothing else is let through."""
-    assert stages.difference("s.json", b"[0.1088, 5.0]", b"[0.1089, 5.0]") is None
-    assert stages.difference("s.json", b"[9.999, 20.0]", b"[10.0, 20.0]") is None
-    assert stages.difference("s.json", b"[0.1088, 5.0]", b"[0.109, 5.0]") == "/0 (0.1088 against 0.109)"
-    assert stages.difference("s.json", b"[0.1088, 5.0]", b"[0.10881234, 5.0]") is not None   # not a rounding
-    assert stages.difference("s.json", b"[0.0, 0.01875]", b"[3e-08, 0.01875]") is not None   # noise is written 0
-    assert stages.difference("s.json", b'{"gates": 3}', b'{"gates": 4}') == "/gates (3 against 4)"   # a count
+    machine one may round the other way, a unit of its last digit; nothing else is let through, and no
+    number outside the scores (a fixed gain, a motion limit written to 4 digits)."""
+    def differ(old, new, key="scores"):
+        return stages.difference("s.json", json.dumps({key: {"rows": [old]}}).encode(),
+                                 json.dumps({key: {"rows": [new]}}).encode())
+
+    assert differ([0.1088, 5.0], [0.1089, 5.0]) is None
+    assert differ([9.999, 20.0], [10.0, 20.0]) is None
+    assert differ([0.1088, 5.0], [0.109, 5.0]) == "/scores/rows/0/0 (0.1088 against 0.109)"
+    assert differ([0.1088, 5.0], [0.10881234, 5.0]) is not None   # not a rounding
+    assert differ([0.0, 0.01875], [3e-08, 0.01875]) is not None   # noise is written 0
+    assert differ([3, 5.0], [4, 5.0]) == "/scores/rows/0/0 (3 against 4)"   # a count
+    assert differ([1.2, 20.0], [1.201, 20.0], key="gains") is not None   # a fixed gain
+    assert differ([1.503, 3.0], [1.504, 3.0], key="motion_limits") is not None   # a ramp time
 
 
 def test_the_runner_keeps_committed_bytes_and_records_only_a_success(tmp_path, capfd):
@@ -301,7 +368,7 @@ def test_the_runner_keeps_committed_bytes_and_records_only_a_success(tmp_path, c
                         "p.write_text(json.dumps(d, indent=3))")   # other bytes, the same numbers
     assert stages.run("coupled", python=near, root=tree) == 0
     assert target.read_bytes() == old and json.loads((tree / stages.LOCK).read_text()) == {
-        "coupled": stages.unit_digest("coupled", tree)}
+        "coupled": stages._entry("coupled", tree, stages.unit_digest("coupled", tree))}
     changed = _fake_python(tmp_path, "p = pathlib.Path('reports/coupled.json'); d = json.loads(p.read_text())\n"
                            "d['changed'] = 1\np.write_text(json.dumps(d))")
     assert stages.run("coupled", python=changed, root=tree, force=True) == 0
