@@ -71,7 +71,7 @@ montecarlo: $(MC) ## Monte Carlo of the whole chain over random luggage: reports
 $(MC): $(call force,montecarlo) | $(OURS) $(STAMP)
 	$(RUN) montecarlo
 
-coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axis runs: reports/coupled.json (about 6 min)
+coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axis runs: reports/coupled.json (about 7 min)
 
 $(COUPLED): $(call force,coupled) | $(OURS) $(STAMP)
 	$(RUN) coupled

@@ -10,16 +10,17 @@ A *unit* (:data:`UNITS`) is what one command makes: its outputs, its stage, the 
 (configurations, the outputs of other units) and the command's arguments, which carry every
 value that shapes the outputs. ``design/stages.lock`` (committed) records per unit the digest of
 those inputs (:func:`unit_digest`: code as syntax, so comments and docstrings do not count; data
-by its bytes) that the outputs were made from. A unit is stale when its digest is not the
-recorded one, an output is missing, or a unit it reads is stale.
+by its bytes) with the bytes of the outputs made from them. A unit is stale when its record is not
+today's inputs and outputs, or a unit it reads is stale.
 
 Make asks once per invocation (``--stale``) and rebuilds the stale units; file times play no part.
 Each recipe is ``--run UNIT``: the command, then the unit recorded (under a lock) if it succeeded,
-with the committed bytes kept for outputs equal to them within :data:`TOLERANCE`, so that another
-machine, whose floating point differs in the last bits, leaves the tree as it was.
+with the bytes before the run kept for outputs equal to them within :data:`TOLERANCE`
+(design/tolerance.py), so that another machine, whose floating point differs in the last bits,
+leaves the tree as it was.
 
-Standard library only, and importing nothing of ``design``: Make runs it with the machine's
-python3 before any environment exists.
+Standard library only, and importing nothing of ``design`` but design/tolerance.py: Make runs it
+with the machine's python3 before any environment exists.
 """
 
 from __future__ import annotations
@@ -367,8 +368,8 @@ def _forced() -> bool:
 
 
 def run(unit: str, python: str = sys.executable, root: Path | None = None, force: bool = False) -> int:
-    """Make ``unit``: its command, then the committed bytes kept where the outputs came out equal
-    within the tolerance, then the unit recorded with the digest taken before the command ran.
+    """Make ``unit``: its command, then the bytes before the run kept where the outputs came out equal
+    to them within the tolerance, then the unit recorded with the digest taken before the command ran.
     A unit that is up to date when its turn comes (a unit it reads came out unchanged) is not run."""
     root, u = _root(root), _unit(unit)
     made_from = unit_digest(unit, root)
