@@ -113,6 +113,7 @@ def _units() -> dict[str, Unit]:
 UNITS = _units()
 """Every committed output's unit, in build order (a unit after the units whose outputs it reads)."""
 
+
 class LockError(Exception):
     """The lock or a source cannot be read, or a unit is unknown: one line, naming the file and what to do."""
 
@@ -351,11 +352,15 @@ def stale(root: Path | None = None) -> list[str]:
     out: list[str] = []
     for name, u in UNITS.items():
         upstream = {made_by[d] for d in u.data if d in made_by}
-        if upstream & set(out) or not all((root / o).is_file() for o in u.outputs) \
-                or lock.get(name) != _entry(name, root, unit_digest(name, root)):
+        if upstream & set(out) or not _made(name, root, lock, unit_digest(name, root)):
             out.append(name)
     _index(root).save()
     return out
+
+
+def _made(unit: str, root: Path, lock: dict[str, str], made_from: str) -> bool:
+    """Whether the lock records the outputs of ``unit`` as they are, made from ``made_from``."""
+    return all((root / o).is_file() for o in UNITS[unit].outputs) and lock.get(unit) == _entry(unit, root, made_from)
 
 
 # --------------------------------------------------------------------------------------
@@ -373,7 +378,7 @@ def run(unit: str, python: str = sys.executable, root: Path | None = None, force
     A unit that is up to date when its turn comes (a unit it reads came out unchanged) is not run."""
     root, u = _root(root), _unit(unit)
     made_from = unit_digest(unit, root)
-    if not force and _read_lock(root).get(unit) == made_from and all((root / o).is_file() for o in u.outputs):
+    if not force and _made(unit, root, _read_lock(root), made_from):
         print(f"{unit}: up to date (what it reads came out unchanged)", file=sys.stderr)
         return 0
     before = {o: (root / o).read_bytes() for o in u.outputs if (root / o).is_file() and not (root / o).is_symlink()}
@@ -442,7 +447,7 @@ def _main(argv: list[str]) -> int:
             print("usage: stages.py --stale | --run UNIT | --record UNIT... | --new-lock | STAGE...\n"
                   f"  units: {' '.join(UNITS)}\n  stages: {' '.join(STAGES)}", file=sys.stderr)
             return 2
-    except (LockError, SyntaxError, ValueError, OSError) as exc:   # ValueError: a source with a null byte
+    except (LockError, OSError) as exc:
         print(f"design/stages.py: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -369,13 +369,16 @@ def test_the_runner_keeps_committed_bytes_and_records_only_a_success(tmp_path, c
     assert stages.run("coupled", python=near, root=tree) == 0
     assert target.read_bytes() == old and json.loads((tree / stages.LOCK).read_text()) == {
         "coupled": stages._entry("coupled", tree, stages.unit_digest("coupled", tree))}
+    failing = _fake_python(tmp_path, "sys.exit(3)")
+    assert stages.run("coupled", python=failing, root=tree) == 0   # made from today's inputs: not run again
+    assert "coupled: up to date" in capfd.readouterr().err
     changed = _fake_python(tmp_path, "p = pathlib.Path('reports/coupled.json'); d = json.loads(p.read_text())\n"
                            "d['changed'] = 1\np.write_text(json.dumps(d))")
     assert stages.run("coupled", python=changed, root=tree, force=True) == 0
     assert json.loads(target.read_text())["changed"] == 1
     assert "reports/coupled.json: changed, first at / (keys ['changed'])" in capfd.readouterr().err
     stages._write_lock(tree, {})
-    failing = _fake_python(tmp_path, "sys.exit(3)")
+    failing = _fake_python(tmp_path, "sys.exit(3)")   # the one fake's script again (`changed` replaced it)
     assert stages.run("coupled", python=failing, root=tree) == 3
     assert json.loads((tree / stages.LOCK).read_text()) == {}
     assert json.loads(target.read_text())["changed"] == 1   # what the last success wrote
