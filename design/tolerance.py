@@ -26,7 +26,6 @@ SCORE_DIGITS, SCORES = 4, "/scores/"
 numbers under a ``scores`` key of a surface document."""
 
 
-
 def _difference(a, b, at: str = "", scale: float = 0.0) -> str | None:
     """Where two JSON values first differ (a path such as ``/lookup/kp/3/1``), None when they do not;
     numbers count as equal within :data:`TOLERANCE` of ``scale``, a list's largest magnitude."""

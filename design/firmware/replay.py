@@ -57,12 +57,12 @@ INPUTS = ("theta", "theta_dot", "theta_ddot", "alpha_dot", "torque", "alpha", "p
 """The runtime's inputs in the order of ``step``."""
 RECORDED = ("command", "kp", "ki", "kd")
 PERIOD_JITTER = 1e-6
+"""Time steps may differ from the log's period by this much (relative): a clock's rounding."""
 COMMAND_TOLERANCE = 1e-9
 """N m within which the runtime's torque is the recorded command: the same double runtime on
-another machine, or through surfaces regenerated within design.stages.TOLERANCE, gives the command
+another machine, or through surfaces regenerated within design.tolerance.TOLERANCE, gives the command
 again to about 1e-12 N m (4e-12 measured); 1e-9 N m is far below any motor driver's resolution
 (a 16-bit current command over the 1.2 N m limit: 4e-5 N m) and far above the last bits."""
-"""Time steps may differ from the log's period by this much (relative): a clock's rounding."""
 
 
 class LogError(ValueError):

@@ -16,6 +16,7 @@ from ..runtime.contract import AXES
 
 __all__ = ["figures_page", "write_figures"]
 
+
 def _read(path: Path) -> dict:
     return json.loads(Path(path).read_text())
 
