@@ -15,6 +15,7 @@ HEADERS := $(foreach a,$(AXES),surfaces/$(a).h)
 LOGS    := $(foreach a,$(AXES),examples/logs/$(a)_stairs_3kg.csv)
 MC      := reports/montecarlo.json
 COUPLED := reports/coupled.json
+CALIBRATION := reports/calibration.json
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf reports/overview.png
 FIGURES := docs/figures.md
 
@@ -30,10 +31,10 @@ force = $(if $(filter $(1),$(STALE)),FORCE)
 RUN   = $(PY) design/stages.py --run
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces montecarlo coupled reports test test-fast bench reproduce check clean distclean FORCE
+.PHONY: all help surfaces montecarlo coupled calibration reports test test-fast bench reproduce check clean distclean FORCE
 # every output is written whole (renamed over) and recorded only when its command succeeded:
 # one interrupted is kept, not deleted
-.PRECIOUS: $(OURS) $(PAPER) $(HEADERS) $(LOGS) $(MC) $(COUPLED) $(REPORTS) $(FIGURES)
+.PRECIOUS: $(OURS) $(PAPER) $(HEADERS) $(LOGS) $(MC) $(COUPLED) $(CALIBRATION) $(REPORTS) $(FIGURES)
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
@@ -76,11 +77,16 @@ coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axi
 $(COUPLED): $(call force,coupled) | $(OURS) $(STAMP)
 	$(RUN) coupled
 
+calibration: $(CALIBRATION) ## fit the plant's unknowns to the paper's Table 2: reports/calibration.json (about 12 min)
+
+$(CALIBRATION): $(call force,calibration) | $(PAPER) $(OURS) $(STAMP)
+	$(RUN) calibration
+
 reports: $(REPORTS) $(FIGURES) ## render the review PDFs (axis reports, Monte Carlo, reproduction), docs/figures.md
 
 # one process for the three PDFs: Table 2 is computed once for all of them and the validation
 # sweeps of both axes share one pool (design/pages/review.py)
-$(REPORTS) &: $(call force,reports) | $(OURS) $(PAPER) $(MC) $(COUPLED) $(STAMP)
+$(REPORTS) &: $(call force,reports) | $(OURS) $(PAPER) $(MC) $(COUPLED) $(CALIBRATION) $(STAMP)
 	$(RUN) reports
 
 # the committed outputs' figures as tables, for the docs to quote

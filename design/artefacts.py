@@ -49,6 +49,10 @@ class Artefacts:
         return self.reports / "coupled.json"
 
     @property
+    def calibration(self) -> Path:
+        return self.reports / "calibration.json"
+
+    @property
     def bench(self) -> Path:
         return self.reports / "bench.json"
 

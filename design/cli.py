@@ -201,6 +201,13 @@ def _cmd_coupled(args) -> int:
                         montecarlo=not args.no_montecarlo)
 
 
+def _cmd_calibrate(args) -> int:
+    from .studies import calibration
+
+    return calibration.main(_writable(args.out, folder=False), samples=args.samples, rounds=args.rounds,
+                            others=args.others, n_jobs=args.jobs)
+
+
 def _cmd_simulate(args) -> int:
     import numpy as np
 
@@ -288,6 +295,25 @@ def _log_commands(sub) -> None:
     p.set_defaults(func=_cmd_replay)
 
 
+def _calibrate_command(sub) -> None:
+    p = sub.add_parser("calibrate", help="fit the plant's unknowns so that the paper's controller gives its Table 2",
+                       description="Fit the plant parameters the paper does not give (torque lag, delay, "
+                                   "friction, damping, pivot height, the platform's ramp and its profile, how long "
+                                   "the box rested; the gains' angle unit and how a run starts) so that the paper's "
+                                   "surfaces and estimator on the simulated plant give the paper's measured Table 2. "
+                                   "Prints the fit per figure, the Jacobian's rank and the plausible set; writes "
+                                   "them with the cost's profiles to --out.",
+                       epilog="example: python -m design calibrate --samples 200 --rounds 1 --out /tmp/cal.json")
+    p.add_argument("--samples", type=_count, default=800,
+                   help="plants per search round of the paper's own reading (per radian, rested) (default 800)")
+    p.add_argument("--rounds", type=_count, default=3, help="rounds of the search after the first (default 3)")
+    p.add_argument("--others", type=_count, default=400,
+                   help="plants per round of each other reading of the gains and the start (default 400)")
+    p.add_argument("--out", default="reports/calibration.json", help="the result (JSON; default %(default)s)")
+    p.add_argument("--jobs", type=_jobs, default=-1, help="workers (-1: every core)")
+    p.set_defaults(func=_cmd_calibrate)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m design", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -359,6 +385,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_jobs, default=-1)
     p.set_defaults(func=_cmd_coupled)
 
+    _calibrate_command(sub)
     _log_commands(sub)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")

@@ -61,6 +61,7 @@ STAGES = {
     "logs": "design/firmware/replay.py",       # the example sensor logs: a simulated run through the runtime
     "montecarlo": "design/studies/montecarlo.py",  # the Monte Carlo of the whole chain
     "coupled": "design/studies/coupled.py",    # both axes on the coupled 2-DOF gimbal against the one-axis runs
+    "calibration": "design/studies/calibration.py",  # the plant's unknowns fitted to the paper's Table 2
     "reports": "design/pages/review.py",       # the review PDFs: validation sweeps, X1 study, Tables 1 and 2
     "figures": "design/pages/figures.py",      # docs/figures.md: the committed outputs' figures, quoted
     "bench": "design/bench.py",                # the benchmarks of `make bench` (no committed output is made by it)
@@ -80,7 +81,7 @@ _TOMLS = tuple(_TOML.values())
 _COUPLED_TOML = "design/axes/coupled.toml"
 _OURS = tuple(f"surfaces/{a}{end}" for a in AXES for end in (".json", "_points.csv"))
 _PAPER = tuple(f"surfaces/paper/{a}.json" for a in AXES)
-_MC, _COUPLED = "reports/montecarlo.json", "reports/coupled.json"
+_MC, _COUPLED, _CALIBRATION = "reports/montecarlo.json", "reports/coupled.json", "reports/calibration.json"
 _PINS = "constraints.txt"
 
 
@@ -99,8 +100,11 @@ def _units() -> dict[str, Unit]:
                                   "--profile", "stairs", "--sensors", "noisy", "--seed", "0", "--log", log))
     units["montecarlo"] = Unit((_MC,), "montecarlo", _TOMLS + _OURS, ("montecarlo", "--axis", *AXES, "--out", _MC))
     units["coupled"] = Unit((_COUPLED,), "coupled", _TOMLS + (_COUPLED_TOML,) + _OURS, ("coupled", "--out", _COUPLED))
+    units["calibration"] = Unit((_CALIBRATION,), "calibration", _TOMLS + _PAPER + _OURS,
+                                ("calibrate", "--out", _CALIBRATION))
     units["reports"] = Unit(("reports/pitch.pdf", "reports/roll.pdf", "reports/reproduction.pdf",
-                             "reports/overview.png"), "reports", _TOMLS + _OURS + _PAPER + (_MC, _COUPLED),
+                             "reports/overview.png"), "reports",
+                            _TOMLS + _OURS + _PAPER + (_MC, _COUPLED, _CALIBRATION),
                             ("report", "--axis", *AXES, "--reproduction", "--surfaces", "surfaces", "--out", "reports",
                              "--density", "2"))
     units["figures"] = Unit(("docs/figures.md",), "figures", tuple(f"surfaces/{a}.json" for a in AXES)

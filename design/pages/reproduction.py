@@ -15,6 +15,7 @@ import pandas as pd  # noqa: E402
 from ..artefacts import SURFACES  # noqa: E402
 from ..config import GAIN_NAMES  # noqa: E402
 from ..runtime.contract import AXES
+from .calibration import calibration_pages, calibration_summary, calibration_text
 from .coupled import coupled_page
 from .pdf import A4, GAIN_LABEL, MIN_FONT_PT, RC, Pdf, mark_rows, para, pid_text, table, table_bottom
 from .plots import table2_overshoot
@@ -26,13 +27,15 @@ X_AGREES = 1e-3
 
 
 def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, table2: dict,
-                        case_logs: dict, coupled: dict | None = None, surfaces: Path = SURFACES) -> int:
+                        case_logs: dict, coupled: dict | None = None, surfaces: Path = SURFACES,
+                        calibration=None) -> int:
     """A title and summary page, Figure 3 and Table 1, Figures 9-11 and Table 2 of the paper, reproduced;
-    with ``coupled`` (reports/coupled.json) the check of the decoupling assumption on the 2-DOF gimbal.
+    with ``calibration`` (:class:`design.studies.calibration.CalibrationResult`) the plant fitted to the paper's
+    Table 2, with ``coupled`` (reports/coupled.json) the check of the decoupling assumption on the 2-DOF gimbal.
     ``surfaces``: where our and the paper's surfaces are (their gains compared on the summary)."""
     with plt.rc_context(RC):
         out = Pdf(Path(path), "Reproduction of Sim & Jin (2022), Tables 1 and 2")
-        anchor = anchoring(table1, table2, Path(surfaces))
+        anchor = anchoring(table1, table2, Path(surfaces), calibration)
         _summary_page(out, table1, table2, anchor, sum(len(v) for v in case_logs.values()), coupled is not None)
         _figure3_page(out, table1, table1_series, anchor)
         _table1_page(out, table1, table1_series, anchor)
@@ -42,17 +45,21 @@ def reproduction_report(path: Path, table1: dict, table1_series: pd.DataFrame, t
                             and q["controller"] == "adaptive" and q.get("sensors", "exact") == "exact"), None)
                 _case_page(out, axis, case, log, row)
         _table2_page(out, table2, anchor)
+        if calibration is not None:
+            calibration_pages(out, calibration)
         if coupled is not None:
             coupled_page(out, coupled)
         out.close()
     return out.pages
 
 
-def anchoring(t1: dict, t2, surfaces: Path = SURFACES) -> dict:
+def anchoring(t1: dict, t2, surfaces: Path = SURFACES, calibration=None) -> dict:
     """What ties the simulated plant to the paper's, measured: per axis the paper's controller (its surfaces
     and estimator) and its fixed PID on this plant (cases inside the envelope, the worst case against the
     paper's measurement there), our Ki over the paper's (median and range over the domain, None without the
-    surface files) and where Table 1's loaded box lies against the design grid of its axis."""
+    surface files), where Table 1's loaded box lies against the design grid of its axis and, with
+    ``calibration`` (:class:`design.studies.calibration.CalibrationResult`), how close the plant fitted to the
+    paper's Table 2 comes (:func:`design.pages.calibration.calibration_summary`)."""
     from ..config import load_axis
     from ..runtime.schedule import GainSchedule
 
@@ -81,6 +88,7 @@ def anchoring(t1: dict, t2, surfaces: Path = SURFACES) -> dict:
     grid = load_axis(TABLE1_AXIS).grid.x3
     out["table1_x3"], out["grid_x3"] = float(t1["x_loaded"][2]), (float(min(grid)), float(max(grid)))
     out["table1_inside"] = out["grid_x3"][0] <= out["table1_x3"] <= out["grid_x3"][1]
+    out["calibration"] = calibration_summary(calibration) if calibration is not None else None
     return out
 
 
@@ -106,7 +114,9 @@ def anchoring_text(a: dict) -> str:
             + "; ".join(parts) + "."
             + (f" The gains optimal on this plant have Ki {' and '.join(ki)} times the paper's surfaces' (median over "
                "the domain)." if ki else "")
-            + " So the paper's plant (or the unit of its gains) is not this one. What agrees with the paper below, "
+            + " So the paper's plant (or the unit of its gains) is not this one."
+            + (" " + calibration_text(a["calibration"]) if a.get("calibration") else "")
+            + " What agrees with the paper below, "
             "the adaptive runs inside its envelope, is a property of the simulated loop: it says nothing about the "
             "gains on the hardware, which must be measured on the robot before the gains ship.")
 
@@ -153,6 +163,11 @@ def summary_rows(t1: dict, t2, a: dict) -> list[list[str]]:
                            else f"inside in all {c['cases']} cases")
                 rows.append([f"Table 2 {axis}, {name}: worst", f"{c['worst_deg']:.2f} deg ({c['worst_case']})",
                              "-" if c["paper_deg"] is None or key != "paper" else f"{c['paper_deg']:.2f} deg", verdict])
+        cal = (a.get("calibration") or {}).get("axes", {}).get(axis)
+        if cal:
+            verdict = "reproduced" if cal["within"] == cal["figures"] else "NOT reproduced: " + ", ".join(cal["off"])
+            rows.append([f"Table 2 {axis}, paper's controller, calibrated plant",
+                         f"{cal['within']} of {cal['figures']} figures within the tolerance", "all", verdict])
         if e.get("ki_ratio"):
             rows.append([f"Gains {axis}: our Ki / the paper's", f"{e['ki_ratio'][0]:.3g} ({e['ki_ratio'][1]:.3g}-"
                          f"{e['ki_ratio'][2]:.3g})", "1", "plant not the paper's"])

@@ -11,8 +11,8 @@ one process on one pool of workers, each result computed once for every report t
    points (their nominal optima the design grid's), as tasks of one pool, the longest first;
 3. the PDFs, rendered side by side on the pool.
 
-The Monte Carlo and the coupled study are stages of their own (reports/montecarlo.json,
-reports/coupled.json); the reports read them.
+The Monte Carlo, the coupled study and the calibration are stages of their own (reports/montecarlo.json,
+reports/coupled.json, reports/calibration.json); the reports read them.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from ..config import load_axis
 from ..parallel import workers
 from ..runtime.contract import AXES
 from ..runtime.schedule import GainSchedule
+from ..studies.calibration_result import CalibrationResult
 from ..studies.coupled_result import CoupledResult
 from ..studies.montecarlo import MonteCarloResult
 from ..studies.table1 import table1
@@ -91,7 +92,8 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
     t2_parts, x1_parts = results[:len(t2_cases)], results[len(t2_cases):]
     logs: dict = {}
     t2 = table2(t2_axes, surfaces, logs=logs, parts=t2_parts)
-    mc, coupled = _json(files.montecarlo), _json(files.coupled)
+    mc, coupled, calibrated = _json(files.montecarlo), _json(files.coupled), _json(files.calibration)
+    calibrated = CalibrationResult.from_dict({**calibrated, "seconds": None}) if calibrated is not None else None
     mc = MonteCarloResult.from_dict(mc) if mc is not None else None
     coupled = CoupledResult.from_dict(coupled) if coupled is not None else None
     # 3. every PDF
@@ -101,7 +103,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
         jobs.append(delayed(_render)("axis", cfg, files.report(cfg.axis), surfaces, validations[cfg.axis], x1,
                                      mc.axes.get(cfg.axis) if mc else None, t2, coupled))
     if reproduction:
-        jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled, surfaces))
+        jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled, surfaces, calibrated))
         overview_figure(files.overview, GainSchedule.load(files.surface("pitch")),
                         pd.read_csv(files.points("pitch"), keep_default_na=False), logs.get("pitch", {}))
     written, t0 = [], time.perf_counter()

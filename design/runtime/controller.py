@@ -343,6 +343,28 @@ class BatchController:
         self._pid_state = PidState(zero, zero, zero, zero != zero, zero != zero)
         self.output = self._torque = zero
 
+    def settle(self, x, integral=None):
+        """Start every box at rest with its load, on the loop's slow mode: the estimate and its filter at
+        ``x`` (3, n), the gains read there, the integrator at ``integral`` (N m, (n,); default the holding
+        torque -X2 / X3: the box settled level) within the integrator limit, and the last output and the
+        modelled torque at the torque that holds the box at rest at the angle where the integrator leaves
+        it: X1 theta + X2 + X3 (I - Kp theta) = 0 (small angles, no rate). Returns (theta, torque) of that
+        rest, (n,) each, the plant's start. The identifying estimator's own state still starts empty (it
+        learns from the data); the paper's re-estimates at every sample."""
+        x = np.broadcast_to(np.asarray(x, dtype=float), (3, self.n)).copy()
+        limit = self.constants.pid.integrator_limit
+        hold = -x[1] / x[2]
+        i0 = np.clip(hold if integral is None else np.broadcast_to(np.asarray(integral, float), (self.n,)),
+                     -limit, limit)
+        self.x_estimate, self.x_filtered = x, x.copy()
+        self.gains = self.schedule.gains_array(x[1], x[2])
+        theta = (i0 - hold) / (self.gains[0] - x[0] / x[2])
+        torque = i0 - self.gains[0] * theta
+        zero = np.zeros(self.n)
+        self._pid_state = PidState(i0, zero, torque, zero != zero, zero != zero)
+        self.output = self._torque = torque
+        return theta, torque
+
     def _estimate(self, theta, theta_dot, theta_ddot, alpha_dot, applied, alpha, platform_accel):
         if self.mode == "identifying":
             c = self.constants.identifier

@@ -386,13 +386,14 @@ class BatchLog:
 
 
 def simulate_batch(setup: PlantSetup, controller, profile, duration: float, sample_time: float, *,
-                   sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10) -> BatchLog:
+                   sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10, state0=None) -> BatchLog:
     """Simulate n boxes at once (``setup.x``: (3, n)) with a batch controller (``step`` on
     arrays (n,)); run j's noise is run ``runs[j]``'s of ``seed`` (default: 0..n-1).
 
     With ``setup.variant`` each box's gimbal is its own (torque lag and constant, damping, friction,
     pivot height) and its IMU reads ``delay`` samples late with its biases. ``profile`` is one motion
-    for all boxes or a :class:`PlannedRamp` (planned from the controller's estimate at its start)."""
+    for all boxes or a :class:`PlannedRamp` (planned from the controller's estimate at its start).
+    ``state0``: the plant's (theta, omega, torque) at t = 0, (3, n) (default: at rest, level, no torque)."""
     x_all = np.asarray(setup.x, dtype=float)
     m = x_all.shape[1]
     runs = list(range(m)) if runs is None else list(runs)
@@ -430,7 +431,8 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
             out.x_filtered[k // every] = controller.x_filtered
         return command
 
-    sampled_loop(np.zeros((3, m)), n, dt, platform, sample,
+    start = np.zeros((3, m)) if state0 is None else np.array(state0, dtype=float).reshape(3, m)
+    sampled_loop(start, n, dt, platform, sample,
                  lambda k, z, u, command: setup.rates(x_at(k), z, command, *u, ops=plant.NUMPY_OPS),
                  _without_lag(setup.plant, plant.NUMPY_OPS) if v is None else None)
     return out

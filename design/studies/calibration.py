@@ -1,0 +1,480 @@
+"""Calibration: the plant parameters the paper does not give, fitted to its measured Table 2.
+
+The paper measured its hardware once in closed loop: Table 2, its own controller (its surfaces,
+its estimator) under a motion platform, three boxes per axis, an overshoot and a settling time
+each (twelve figures). This study runs that controller on the simulated plant and fits the
+plant's unknowns so that the simulation gives those twelve figures.
+
+What is fitted (each within the range :data:`RANGES` states with its reason):
+
+* per axis: the motor's torque lag, the measurement's extra delay (the IMU's own filtering and
+  the bus: whole controller samples), the joint's Coulomb friction and viscous damping, and the
+  pivot height above the platform's rotation axis;
+* shared by the axes (one platform, one experiment): the platform's ramp time, how long the box
+  rested with its luggage before the platform moved, the share of a trapezoidal ramp spent
+  accelerating, and three discrete choices: the angle unit of the paper's gains (:data:`UNITS`), how
+  a run starts (:data:`STARTS`) and the ramp's profile (:data:`PROFILES`).
+
+The fit: least squares over the twelve figures, each residual in units of :data:`TOLERANCE`
+(0.3 deg, 0.3 s: the acceptance of the fit, so a figure off by the tolerance costs 1 whatever its
+kind). Settling times jump where a peak crosses the band's edge, so the cost is searched, not
+differentiated: Latin-hypercube samples over the ranges, then rounds of samples in a box shrunk
+about the best so far (several starts: the best few of each round are kept), then a
+finite-difference Gauss-Newton polish. Identifiability: the Jacobian of the residuals at the
+optimum (its singular values and the parameters of its weakest direction) and profiles of the
+cost (per parameter, the lowest cost among the samples with that value, in bins). Run by
+``python -m design calibrate`` (``make reports`` writes reports/calibration.json).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..artefacts import SURFACES, Artefacts
+from ..config import AxisConfig, load_axis
+from ..fit.paper import PAPER_TABLE2
+from ..model.scenario import response_metrics
+from ..model.variant import PlantVariant
+from ..parallel import workers
+from ..runtime.contract import AXES
+from ..runtime.controller import BatchController
+from ..runtime.schedule import GainSchedule
+from .calibration_result import CalibrationResult, summary_lines, write
+from .simulate import EXACT, PlannedRamp, PlantSetup, simulate_batch
+
+__all__ = ["RANGES", "RAMP", "REST", "BLEND", "PROFILES", "UNITS", "STARTS", "TOLERANCE", "Hypothesis",
+           "CalibrationResult", "trapezoid", "figures", "residuals", "conflicts", "ours_on", "calibrate", "main"]
+
+RANGES = {
+    "torque_lag": (0.002, 0.040, "s: a current loop of a few kHz bandwidth (2 ms) to a voltage-driven gimbal "
+                                 "motor whose winding and driver filter lag 40 ms"),
+    "delay": (0.0, 0.010, "s on top of the design's 1.5 ms: a MEMS IMU's internal low-pass (20-40 Hz: 4-8 ms "
+                          "of group delay) and a bus transfer; whole samples"),
+    "friction": (0.0, 0.05, "N m: the joint's Coulomb friction, bearing seals and the cable through the "
+                            "joint, up to 4 % of pitch's and 8 % of roll's torque limit"),
+    "damping": (0.005, 0.10, "N m s/rad: the paper's 0.02 is a model value; a voltage-driven motor adds "
+                             "back-EMF damping Kt Ke / R of the same order"),
+    "pivot_height": (0.0, 0.50, "m: the gimbal's axes above the platform's rotation axis, from on it to "
+                                "half a metre above a tall motion platform"),
+}
+"""Per axis: each parameter's [low, high] and why."""
+RAMP = (0.4, 2.5, "s: the platform's ramp to its tilt, not given by the paper; a brisk 0.4 s (50 deg/s at "
+                  "the quintic's peak for 20 deg) to a slow 2.5 s")
+REST = (0.0, 600.0, "s the box rested with its luggage before the platform moved (a rested start): at once to "
+                    "ten minutes; with the paper's gains per radian the integrator's slow mode takes about a minute")
+BLEND = (0.05, 0.5, "of a trapezoidal ramp spent accelerating (and as much decelerating): a point-to-point move "
+                     "of a 6-DOF platform at constant acceleration, from nearly constant speed to a triangle")
+PROFILES = ("quintic", "trapezoid")
+"""The platform's ramp: the design's quintic (zero acceleration at both ends), or a trapezoid of speed
+(constant acceleration for ``blend`` of the ramp, constant speed, constant deceleration): the paper
+speaks of "two rapid angular acceleration changes in one tilting motion" (section 4)."""
+UNITS = {"per_radian": 1.0, "per_degree": 180.0 / math.pi}
+"""The paper's gains read per radian of the box's tilt (as printed) or per degree (every coefficient
+times 180 / pi): the paper does not state the unit."""
+STARTS = ("rested", "loaded")
+"""rested: the luggage loaded and left ``rest`` s before the platform moves, the loop on its slow mode
+(the fast modes long gone; the integrator I = h (1 - exp(-rest / tau)) of the holding torque h, tau =
+(Kp + kg) / Ki with the gravity stiffness kg = -X1 / X3, the box at rest where I leaves it, the estimator
+converged: :meth:`design.runtime.BatchController.settle`); loaded: the luggage loaded at t = 0 with the
+integrator empty and simulated, the platform moving after ``experiment.settle`` (the design's Table 2
+runs; ``rest`` unused)."""
+TOLERANCE = (0.3, 0.3)
+"""deg, s: the acceptance of the fit and the unit of its residuals."""
+SHARED = ("ramp", "rest", "blend")
+NAMES = SHARED + tuple(f"{a}.{p}" for a in AXES for p in RANGES)
+"""The fitted vector: the shared ramp and rest, then each axis's parameters."""
+LEAD = 2.0
+"""s simulated before the platform moves in a rested run: at rest the paper's estimator drifts from the
+true X towards the empty box's and moves the gains (pitch's 3 kg box: the sag 4.7 -> 5.1 deg with the
+integrator empty); 2 s let it settle, as it had during the rest."""
+DELAY_STEP = 0.001
+"""s: the controller's sample, the delay's resolution (the axes' sample_time; checked in :func:`figures`)."""
+CHUNK = 600
+"""Boxes per simulation call (memory: a run's theta and torque at every sample)."""
+
+
+@dataclass(frozen=True)
+class Hypothesis:
+    """The discrete choices: the gains' angle unit, how a run starts and the ramp's profile."""
+
+    unit: str
+    start: str
+    profile: str = "quintic"
+
+    @property
+    def name(self) -> str:
+        return f"{self.unit}/{self.start}/{self.profile}"
+
+    @classmethod
+    def named(cls, name: str) -> "Hypothesis":
+        return cls(*name.split("/"))
+
+
+def trapezoid(tau, blend):
+    """A ramp at constant acceleration for ``blend`` of it, constant speed, constant deceleration: s(tau)
+    on [0, 1] and its first two derivatives in tau (arrays; ``blend`` in (0, 0.5])."""
+    tau = np.clip(tau, 0.0, 1.0)
+    k = 1.0 / (blend * (1.0 - blend))
+    up, down = tau < blend, tau > 1.0 - blend
+    middle = (tau - blend / 2) / (1 - blend)
+    s = np.where(up, 0.5 * k * tau**2, np.where(down, 1.0 - 0.5 * k * (1.0 - tau) ** 2, middle))
+    ds = np.where(up, k * tau, np.where(down, k * (1.0 - tau), 1.0 / (1.0 - blend)))
+    inside = (tau > 0.0) & (tau < 1.0)
+    dds = np.where(up & inside, k, np.where(down & inside, -k, 0.0))
+    return s, ds, dds
+
+
+class _Trapezoids(PlannedRamp):
+    """The platform test of a batch on trapezoidal ramps, per box its ramp and blend."""
+
+    def __init__(self, amplitude, start, hold, ramp, blend):
+        super().__init__(amplitude, start, hold, ramp)
+        self.blend = np.asarray(blend, dtype=float)
+
+    def __call__(self, t):
+        up = trapezoid((t - self.start) / self.ramp, self.blend)
+        down = trapezoid((t - self.start - self.ramp - self.hold) / self.ramp, self.blend)
+        a, r = self.amplitude, self.ramp
+        return a * (up[0] - down[0]), a * (up[1] - down[1]) / r, a * (up[2] - down[2]) / r**2
+
+
+def _bounds() -> tuple[np.ndarray, np.ndarray]:
+    lo = [RAMP[0], REST[0], BLEND[0]] + [RANGES[p][0] for _ in AXES for p in RANGES]
+    hi = [RAMP[1], REST[1], BLEND[1]] + [RANGES[p][1] for _ in AXES for p in RANGES]
+    return np.array(lo), np.array(hi)
+
+
+def _schedule(axis: str, unit: str, surfaces: Path) -> GainSchedule:
+    """The paper's surfaces of one axis with its gains in ``unit``."""
+    doc = json.loads(Path(Artefacts(surfaces).surface(axis, "paper")).read_text())
+    f = UNITS[unit]
+    for gain in doc["gains"].values():
+        if "terms" in gain:
+            gain["terms"] = [[i, j, c * f] for i, j, c in gain["terms"]]
+        else:
+            gain["fixed"] *= f
+    doc["controller"]["gain_bounds"] = {k: [lo * f, hi * f] for k, (lo, hi) in doc["controller"]["gain_bounds"].items()}
+    return GainSchedule(doc, source=f"paper surfaces of {axis}, {unit}")
+
+
+def _simulate(cfg: AxisConfig, doc: dict, hypothesis: Hypothesis, params: np.ndarray,
+              estimator: str = "paper") -> np.ndarray:
+    """(n, cases, 2): overshoot (deg) and settling (s) of the paper's controller on Table 2's boxes,
+    one plant per row of ``params`` ((n, 8): :data:`SHARED`, then :data:`RANGES`' parameters)."""
+    n, cases = len(params), cfg.cases
+    m = n * len(cases)
+    col = lambda j: np.tile(params[:, j], len(cases))  # noqa: E731  # box order: case-major
+    x = np.repeat(np.array([c.x for c in cases], dtype=float).T, n, axis=1)
+    dt = cfg.controller.sample_time
+    lag, delay, friction, damping, pivot = (col(len(SHARED) + j) for j in range(len(RANGES)))
+    variant = PlantVariant(lag, np.ones(m), damping, friction, pivot, np.rint(delay / dt).astype(int),
+                           np.zeros(m), np.zeros(m))
+    schedule = GainSchedule(doc)
+    ctrl = BatchController(schedule, m, dt, estimator=estimator)
+    state0 = None
+    if hypothesis.start == "rested":
+        start = LEAD
+        kp, ki, _ = schedule.gains_array(x[1], x[2])
+        rate = ki / (kp - x[0] / x[2])   # 1 / tau of the slow mode
+        theta, torque = ctrl.settle(x, -x[1] / x[2] * -np.expm1(-col(1) * rate))
+        state0 = np.vstack([theta, np.zeros(m), torque])
+    else:
+        start = cfg.experiment.settle
+    ramp, tilt = col(0), np.full(m, math.radians(cfg.scenario.tilt_deg))
+    profile = (PlannedRamp(tilt, start, cfg.scenario.hold, ramp) if hypothesis.profile == "quintic"
+               else _Trapezoids(tilt, start, cfg.scenario.hold, ramp, col(2)))
+    duration = start + 2 * float(ramp.max()) + cfg.scenario.hold + cfg.experiment.after
+    log = simulate_batch(PlantSetup.from_config(cfg, x, variant=variant), ctrl, profile, duration, dt,
+                         sensors=EXACT, state0=state0, every=1000)
+    out = np.array([response_metrics(log.time, log.theta[:, j], profile.box(j), cfg.experiment.band_fraction)
+                    for j in range(m)])
+    return out.reshape(len(cases), n, 2).transpose(1, 0, 2)
+
+
+def figures(hypothesis: Hypothesis, vectors, surfaces: Path = SURFACES, n_jobs: int = -1, ours: bool = False) -> dict:
+    """{axis: (n, cases, 2)}: Table 2's figures of the paper's controller (``ours``: our surfaces with the
+    identifying estimator, the product) on the plants ``vectors`` ((n, len(NAMES)))."""
+    from joblib import delayed, parallel_config
+
+    vectors = np.atleast_2d(np.asarray(vectors, dtype=float))
+    cfgs = {a: load_axis(a) for a in AXES}
+    if any(c.controller.sample_time != DELAY_STEP for c in cfgs.values()):
+        raise ValueError(f"calibration: the delay's resolution is a {DELAY_STEP * 1e3:g} ms sample; an axis samples "
+                         f"at {[c.controller.sample_time for c in cfgs.values()]} s")
+    docs = {a: (GainSchedule.load(Artefacts(surfaces).surface(a)) if ours else _schedule(a, hypothesis.unit, surfaces))
+            .document for a in AXES}
+    k = len(RANGES)
+    tasks, keys = [], []
+    for i, axis in enumerate(AXES):
+        lead = len(SHARED)
+        params = np.column_stack([vectors[:, :lead], vectors[:, lead + i * k: lead + (i + 1) * k]])
+        for lo in range(0, len(params), CHUNK // len(cfgs[axis].cases)):
+            part = params[lo: lo + CHUNK // len(cfgs[axis].cases)]
+            tasks.append(delayed(_simulate)(cfgs[axis], docs[axis], hypothesis, part,
+                                            "identifying" if ours else "paper"))
+            keys.append(axis)
+    with parallel_config(n_jobs=n_jobs):
+        results = workers.parallel(tasks)
+    return {a: np.concatenate([r for key, r in zip(keys, results) if key == a]) for a in AXES}
+
+
+def paper_figures() -> dict:
+    """{axis: (cases, 2)} of the paper's Table 2, in the configurations' case order."""
+    return {a: np.array([PAPER_TABLE2[a][c.name] for c in load_axis(a).cases], dtype=float) for a in AXES}
+
+
+def residuals(figs: dict) -> np.ndarray:
+    """(n, 12): (simulated - measured) / TOLERANCE, pitch's then roll's, each case's overshoot then settling."""
+    paper = paper_figures()
+    return np.concatenate([((figs[a] - paper[a]) / np.array(TOLERANCE)).reshape(len(figs[a]), -1) for a in AXES],
+                          axis=1)
+
+
+@dataclass
+class Fit:
+    """One hypothesis's fit: the best vector, its figures and residuals, its cost (sum of squares),
+    every sample with its cost (for the profiles) and residuals (n, 12), the Jacobian at the best, and
+    the run time (s)."""
+
+    hypothesis: Hypothesis
+    best: np.ndarray
+    figures: dict
+    residual: np.ndarray
+    cost: float
+    samples: np.ndarray
+    costs: np.ndarray
+    sample_residuals: np.ndarray
+    jacobian: np.ndarray | None
+    seconds: float
+
+
+def _lhs(n: int, lo, hi, rng) -> np.ndarray:
+    from scipy.stats import qmc
+
+    return lo + qmc.LatinHypercube(d=len(lo), seed=rng).random(n) * (hi - lo)
+
+
+def _jacobian(hypothesis, best, surfaces, n_jobs) -> np.ndarray:
+    """d residual / d parameter (per unit of the parameter's range), central differences of 5 % of
+    each range: wide enough to step over the settling times' small jumps."""
+    lo, hi = _bounds()
+    h = 0.05 * (hi - lo)
+    delays = [j for j, n in enumerate(NAMES) if n.endswith(".delay")]
+    h[delays] = np.maximum(h[delays], 1.5 * DELAY_STEP)  # whole samples: a step that changes one
+    points = [best]
+    for j in range(len(best)):
+        for s in (1, -1):
+            p = best.copy()
+            p[j] = np.clip(p[j] + s * h[j], lo[j], hi[j])
+            points.append(p)
+    r = residuals(figures(hypothesis, np.array(points), surfaces, n_jobs))
+    steps = np.array([(points[1 + 2 * j][j] - points[2 + 2 * j][j]) / (hi[j] - lo[j]) for j in range(len(best))])
+    return np.column_stack([(r[1 + 2 * j] - r[2 + 2 * j]) / steps[j] for j in range(len(best))])
+
+
+def fit(hypothesis: Hypothesis, samples: int = 1200, rounds: int = 3, keep: int = 4, seed: int = 20221012,
+        surfaces: Path = SURFACES, n_jobs: int = -1, polish: bool = True, progress=None) -> Fit:
+    """Least squares of the twelve figures over :data:`NAMES` for one hypothesis (see the module)."""
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    lo, hi = _bounds()
+    pts = _lhs(samples, lo, hi, rng)
+    all_p, all_c, all_r = [], [], []
+    for r in range(rounds + 1):
+        res = residuals(figures(hypothesis, pts, surfaces, n_jobs))
+        all_p.append(pts)
+        all_r.append(res)
+        all_c.append(np.sum(res ** 2, axis=1))
+        if progress:
+            progress(f"{hypothesis.name}: round {r}, best cost {np.concatenate(all_c).min():.2f}")
+        if r == rounds:
+            break
+        p, c = np.concatenate(all_p), np.concatenate(all_c)
+        starts = p[np.argsort(c)[:keep]]
+        half = (hi - lo) / 4 ** (r + 1) / 2
+        per = samples // keep
+        pts = np.concatenate([np.clip(_lhs(per, s - half, s + half, rng), lo, hi) for s in starts])
+    p, c = np.concatenate(all_p), np.concatenate(all_c)
+    best = p[np.argmin(c)]
+    jac = None
+    if polish:
+        best, jac = _polish(hypothesis, best, float(c.min()), surfaces, n_jobs)
+    figs = figures(hypothesis, best[None], surfaces, n_jobs)
+    res = residuals(figs)[0]
+    p, c, rs = np.vstack([p, best]), np.append(c, res @ res), np.vstack(all_r + [res])
+    return Fit(hypothesis, best, {a: v[0] for a, v in figs.items()}, res, float(res @ res), p, c, rs, jac,
+               time.perf_counter() - t0)
+
+
+def _polish(hypothesis, best, cost, surfaces, n_jobs, iterations: int = 4):
+    """Gauss-Newton steps (Levenberg-damped, in units of the ranges) from ``best`` while the cost falls;
+    the last Jacobian."""
+    lo, hi = _bounds()
+    span = hi - lo
+    jac, at = None, None
+    for _ in range(iterations):
+        jac, at = _jacobian(hypothesis, best, surfaces, n_jobs), best
+        r = residuals(figures(hypothesis, best[None], surfaces, n_jobs))[0]
+        trials = []
+        for mu in (1e-2, 1e-1, 1.0, 10.0):
+            step = np.linalg.solve(jac.T @ jac + mu * np.eye(len(best)), -jac.T @ r)
+            trials.append(np.clip(best + step * span, lo, hi))
+        rt = residuals(figures(hypothesis, np.array(trials), surfaces, n_jobs))
+        ct = np.sum(rt ** 2, axis=1)
+        if ct.min() >= cost:
+            break
+        best, cost = trials[int(np.argmin(ct))], float(ct.min())
+    if at is not best:
+        jac = _jacobian(hypothesis, best, surfaces, n_jobs)
+    return best, jac
+
+
+def identifiability(jac: np.ndarray) -> dict:
+    """What the twelve figures pin: the singular values of the residuals' Jacobian (per unit of each
+    parameter's range), its condition number and numerical rank (singular values above 1 % of the
+    largest), each parameter's sensitivity (the column's norm: the residual change, in tolerances, over
+    the parameter's whole range) and the weakest direction (the last right singular vector)."""
+    u, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    rank = int(np.sum(sv > 1e-2 * sv[0]))
+    return {"singular_values": sv.tolist(), "condition": float(sv[0] / max(sv[-1], 1e-300)), "rank": rank,
+            "parameters": len(sv), "sensitivity": dict(zip(NAMES, np.linalg.norm(jac, axis=0).tolist())),
+            "weakest_direction": dict(zip(NAMES, vt[-1].tolist()))}
+
+
+def profiles(samples: np.ndarray, costs: np.ndarray, bins: int = 12) -> dict:
+    """Per parameter, the lowest cost among the samples in each of ``bins`` equal bins of its range
+    (None where a bin holds none): a profile of the cost over the samples taken, the other parameters free.
+    A flat profile is a parameter the figures cannot tell."""
+    lo, hi = _bounds()
+    out = {}
+    for j, name in enumerate(NAMES):
+        edges = np.linspace(lo[j], hi[j], bins + 1)
+        idx = np.clip(np.searchsorted(edges, samples[:, j], side="right") - 1, 0, bins - 1)
+        best = [float(costs[idx == b].min()) if np.any(idx == b) else None for b in range(bins)]
+        out[name] = {"centres": ((edges[:-1] + edges[1:]) / 2).tolist(), "cost": best}
+    return out
+
+
+def conflicts(sample_residuals: np.ndarray) -> list[dict]:
+    """Per figure (Table 2's order: pitch's then roll's cases, overshoot then settling), what the plants
+    tried say about it: the range of residuals they reach, how many reproduce it within the tolerance,
+    and the lowest cost of the other eleven figures among those, against the lowest without that
+    condition. A figure some plants reproduce, but only at a much higher cost of the others, is in
+    conflict with them: no plant tried gives both."""
+    r = np.asarray(sample_residuals, dtype=float)
+    out = []
+    for i in range(r.shape[1]):
+        others = np.sum(np.delete(r, i, axis=1) ** 2, axis=1)
+        ok = np.abs(r[:, i]) <= 1.0
+        out.append({"reached": [float(r[:, i].min()), float(r[:, i].max())], "within": int(ok.sum()),
+                    "others_cost_with": float(others[ok].min()) if ok.any() else None,
+                    "others_cost_free": float(others.min())})
+    return out
+
+
+def plausible(samples: np.ndarray, costs: np.ndarray, best_cost: float, margin: float = 12.0) -> dict:
+    """Per parameter, the [low, high] of the samples whose cost is within ``margin`` of the best
+    (about one tolerance more per figure on the twelve): the plausible set, the range a parameter
+    the data cannot pin keeps."""
+    near = samples[costs <= best_cost + margin]
+    return {name: [float(near[:, j].min()), float(near[:, j].max())] for j, name in enumerate(NAMES)}
+
+
+def today(cfgs=None) -> np.ndarray:
+    """The vector of the design's own plant (``[plant]``, ``[scenario]``: no extra delay, no friction; its
+    Table 2 runs load the box ``experiment.settle`` s before the platform moves)."""
+    cfgs = cfgs or {a: load_axis(a) for a in AXES}
+    ramp = {cfgs[a].scenario.ramp for a in AXES}
+    if len(ramp) != 1:
+        raise ValueError(f"the axes' platform ramps differ ({sorted(ramp)}): one platform moves both")
+    v = [ramp.pop(), cfgs[AXES[0]].experiment.settle, BLEND[1]]
+    for a in AXES:
+        p = cfgs[a].plant
+        v += [p.torque_lag, 0.0, 0.0, p.damping, p.pivot_height]
+    return np.array(v)
+
+
+def _entry(f: Fit) -> dict:
+    return {"vector": f.best.tolist(), "cost": f.cost, "residual": f.residual.tolist(),
+            "figures": {a: v.tolist() for a, v in f.figures.items()}, "evaluations": int(len(f.costs))}
+
+
+def calibrate(samples: int = 800, rounds: int = 3, others: int = 400, seed: int = 20221012,
+              surfaces: Path = SURFACES, n_jobs: int = -1, progress=None) -> CalibrationResult:
+    """Fit the hypotheses: the paper's own reading of its gains (per radian, as printed) on runs that start
+    rested, on either ramp profile, with ``samples`` per round over ``rounds`` and the polish; each other
+    reading (per degree, loaded) on quintic ramps with ``others`` samples and one round, enough to tell how
+    far it stays. Identifiability, profiles and the plausible set are the best hypothesis's. The search
+    is seeded: the same arguments give the same result."""
+    t0 = time.perf_counter()
+    fits = {}
+    main = [Hypothesis("per_radian", "rested", p) for p in PROFILES]
+    rest = [Hypothesis(u, s) for u in UNITS for s in STARTS if (u, s) != ("per_radian", "rested")]
+    for h in main + rest:
+        full = h in main
+        fits[h.name] = fit(h, samples if full else others, rounds if full else 1, seed=seed, surfaces=surfaces,
+                           n_jobs=n_jobs, polish=full, progress=progress)
+    best = min(fits, key=lambda k: fits[k].cost)
+    f = fits[best]
+    jac = f.jacobian if f.jacobian is not None else _jacobian(f.hypothesis, f.best, surfaces, n_jobs)
+    figs_today = figures(Hypothesis("per_radian", "loaded", "quintic"), today()[None], surfaces, n_jobs)
+    res_today = residuals(figs_today)[0]
+    lo, hi = _bounds()
+    return CalibrationResult(
+        {k: _entry(v) for k, v in fits.items()}, best, identifiability(jac), profiles(f.samples, f.costs),
+        plausible(f.samples, f.costs, f.cost), conflicts(f.sample_residuals),
+        ours_on(f.best, f.hypothesis.profile, surfaces, n_jobs),
+        {"vector": today().tolist(), "figures": {a: v[0].tolist() for a, v in figs_today.items()},
+         "residual": res_today.tolist(), "cost": float(res_today @ res_today)},
+        {a: v.tolist() for a, v in paper_figures().items()}, list(NAMES),
+        {n: [float(lo[j]), float(hi[j]), _reason(n)] for j, n in enumerate(NAMES)},
+        list(TOLERANCE), {"per_round": samples, "rounds": rounds, "others": others, "seed": seed},
+        time.perf_counter() - t0)
+
+
+def ours_on(vector, profile: str, surfaces: Path = SURFACES, n_jobs: int = -1) -> dict:
+    """Our surfaces with the identifying estimator (the product) on the plant ``vector``: Table 2 in the
+    design's own protocol (the luggage loaded, ``experiment.settle`` s, then the platform) on its ramps
+    (``profile``), and Ms of our scheduled gains on its linearised loop (its damping, lag and delay on top of
+    the design's) at every point of the design grid, against the design's own loop."""
+    from ..model.loop import LoopConstants, sensitivity_peak
+
+    vector = np.asarray(vector, dtype=float)
+    figs = figures(Hypothesis("per_radian", "loaded", profile), vector[None], surfaces, n_jobs, ours=True)
+    out = {"figures": {a: v[0].tolist() for a, v in figs.items()}, "ms": {}}
+    k = len(RANGES)
+    for i, a in enumerate(AXES):
+        cfg = load_axis(a)
+        sched = GainSchedule.load(Artefacts(surfaces).surface(a))
+        lag, delay, _, damping, _ = vector[len(SHARED) + i * k: len(SHARED) + (i + 1) * k]
+        dt = cfg.controller.sample_time
+        fitted = LoopConstants(damping, lag, cfg.controller.d_filter,
+                               cfg.controller.loop_delay + round(delay / dt) * dt)
+        points = np.array([cfg.point(level, x2) for level, half in enumerate(cfg.grid.x2_halfwidth)
+                           for x2 in np.linspace(-half, half, cfg.grid.x2_points)]).T
+        gains = sched.gains_array(points[1], points[2])
+        peak = lambda c: max(sensitivity_peak(*g, x[0], x[2], c) for g, x in zip(gains.T, points.T))  # noqa: E731
+        out["ms"][a] = {"calibrated_max": peak(fitted), "design_max": peak(cfg.loop_constants),
+                        "loop": fitted._asdict()}
+    return out
+
+
+def _reason(name: str) -> str:
+    shared = {"ramp": RAMP, "rest": REST, "blend": BLEND}
+    return (shared[name] if name in shared else RANGES[name.split(".")[-1]])[2]
+
+
+def main(out: Path | None = None, samples: int = 800, rounds: int = 3, others: int = 400, n_jobs: int = -1) -> int:
+    r = calibrate(samples, rounds, others, n_jobs=n_jobs, progress=lambda s: print(s, file=sys.stderr, flush=True))
+    if out is not None:
+        write(r, out)
+    print("\n".join(summary_lines(r)))
+    print(f"calibration: {r.seconds:.0f} s")
+    return 0
