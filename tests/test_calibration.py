@@ -11,7 +11,7 @@ from design.model.scenario import PlatformProfile
 from design.model.variant import PlantVariant
 from design.runtime.controller import BatchController
 from design.studies import calibration as cal
-from design.studies.calibration_result import load
+from design.studies.calibration_result import identifiability, load, plausible, profiles
 from design.studies.simulate import EXACT, PlantSetup, simulate_batch
 
 COMMITTED = ROOT / "reports" / "calibration.json"
@@ -87,14 +87,18 @@ def test_identifiability_names_the_parameters_the_figures_cannot_tell_apart():
     rows = 2 * len(cal.NAMES)   # more figures than parameters: with Table 2's 12 the rank is at most 12
     jac = rng.normal(size=(rows, len(cal.NAMES)))
     jac[:, 3] = jac[:, 2]   # two parameters with the same effect on every figure
-    ident = cal.identifiability(jac)
-    assert ident["rank"] == len(cal.NAMES) - 1
+    ident = identifiability(jac, cal.NAMES)
+    assert ident["rank"] == len(cal.NAMES) - 1 and ident["parameters"] == len(cal.NAMES)
     weak = ident["weakest_direction"]
     assert abs(weak[cal.NAMES[2]]) == pytest.approx(abs(weak[cal.NAMES[3]]), abs=1e-9)
     assert abs(weak[cal.NAMES[2]]) == pytest.approx(math.sqrt(0.5), abs=1e-9)
-    full = cal.identifiability(rng.normal(size=(rows, len(cal.NAMES))))
+    assert ident["unidentified"][cal.NAMES[2]] == pytest.approx(math.sqrt(0.5), abs=1e-9)
+    assert ident["unidentified"][cal.NAMES[0]] < 1e-9
+    full = identifiability(rng.normal(size=(rows, len(cal.NAMES))), cal.NAMES)
     assert full["rank"] == len(cal.NAMES) and full["condition"] < 1e3
-    assert cal.identifiability(rng.normal(size=(12, len(cal.NAMES))))["rank"] == 12 < len(cal.NAMES)
+    short = identifiability(rng.normal(size=(12, len(cal.NAMES))), cal.NAMES)   # Table 2's 12 figures
+    assert short["rank"] == 12 < short["parameters"] == len(cal.NAMES)
+    assert sum(v ** 2 for v in short["unidentified"].values()) == pytest.approx(len(cal.NAMES) - 12)
 
 
 def test_profiles_and_plausible_set_follow_the_samples():
@@ -103,12 +107,12 @@ def test_profiles_and_plausible_set_follow_the_samples():
     samples = lo + rng.random((4000, len(lo))) * (hi - lo)
     u = (samples - lo) / (hi - lo)
     costs = 100 * (u[:, 0] - 0.35) ** 2 + 0.01 * u[:, 1]   # the ramp pins the cost, the rest barely does
-    prof = cal.profiles(samples, costs, bins=10)
+    prof = profiles(samples, costs, cal.NAMES, lo, hi, bins=10)
     ramp = np.array(prof["ramp"]["cost"], dtype=float)
     assert int(np.argmin(ramp)) == 3 and ramp[-1] > 20
     flat = np.array(prof[cal.NAMES[5]]["cost"])
     assert flat.max() - flat.min() < 0.05
-    box = cal.plausible(samples, costs, costs.min(), margin=1.0)
+    box = plausible(samples, costs, costs.min(), cal.NAMES, margin=1.0)
     assert box["ramp"][1] - box["ramp"][0] < 0.25 * (hi[0] - lo[0])
     assert box[cal.NAMES[5]][1] - box[cal.NAMES[5]][0] > 0.9 * (hi[5] - lo[5])
 
@@ -128,6 +132,11 @@ def test_the_committed_calibration_is_what_its_vector_gives():
     for name, (lo, hi) in r.plausible.items():
         v = r.vector()[name]
         assert lo - 1e-9 <= v <= hi + 1e-9, name
+    # where the boxes rest when the platform starts: the slow mode's sag, from the best plant's rest
+    angles = cal.rest_angles(cal.Hypothesis.named(r.best), np.array(best["vector"]), ROOT / "surfaces")
+    for a in angles:
+        np.testing.assert_allclose(angles[a], r.ours["rest_deg"][a], atol=1e-9)
+        assert angles[a][0] == 0.0   # the empty box has no holding torque
 
 
 @pytest.mark.parametrize("argv, message", [

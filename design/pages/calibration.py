@@ -30,8 +30,9 @@ def fit_rows(r, cases=_CASES) -> tuple[list[list[str]], list[int]]:
                 cal, paper = best["figures"][a][i][k], r.paper[a][i][k]
                 if abs(cal - paper) > tol[k]:
                     off.append(len(rows))
+                today = r.today["figures"][a][i][k]
                 rows.append([a, c, f"{what} ({unit})", f"{paper:.2f}", f"{cal:.2f}", f"{cal - paper:+.2f}",
-                             f"{r.today['figures'][a][i][k]:.2f}"])
+                             _settling(today) if k else f"{today:.2f}"])
     return rows, off
 
 
@@ -66,18 +67,30 @@ def _parameter(name: str) -> tuple[str, float]:
     return _UNITS[name.split(".")[-1]]
 
 
+def _settling(v: float, window: float = 4.99) -> str:
+    """A settling time as read: "none" (never left the band), "not settled" (out at the window's end)."""
+    return "none" if v == 0 else "not settled" if v >= window else f"{v:.2f}"
+
+
+def _value(name: str, v: float) -> str:
+    """A parameter in its page unit; a delay in the whole samples the simulation uses."""
+    unit, f = _parameter(name)
+    return f"{round(f * v):d}" if name.endswith(".delay") else f"{f * v:.3g}"
+
+
 def _parameter_rows(r) -> list[list[str]]:
     rows = []
     ident = r.identifiability
     for j, name in enumerate(r.names):
-        unit, f = _parameter(name)
+        unit, _ = _parameter(name)
         lo, hi, _ = r.ranges[name]
         v = r.hypotheses[r.best]["vector"][j]
         plo, phi = r.plausible[name]
         at = " (bound)" if min(v - lo, hi - v) <= 0.01 * (hi - lo) else ""
-        rows.append([name, unit, f"{f * v:.3g}{at}", f"{f * r.today['vector'][j]:.3g}",
-                     f"{f * plo:.3g} - {f * phi:.3g}", f"{f * lo:.3g} - {f * hi:.3g}",
-                     f"{ident['sensitivity'][name]:.3g}"])
+        today = "-" if name in ("rest", "blend") else _value(name, r.today["vector"][j])   # a loaded quintic run
+        rows.append([name, unit, _value(name, v) + at, today, f"{_value(name, plo)} - {_value(name, phi)}",
+                     f"{_value(name, lo)} - {_value(name, hi)}", f"{ident['sensitivity'][name]:.3g}",
+                     f"{ident['unidentified'][name]:.2f}"])
     return rows
 
 
@@ -103,7 +116,9 @@ def ours_rows(r) -> list[list[str]]:
         ms = r.ours["ms"][a]
         for i, c in enumerate(_CASES[:len(r.paper[a])]):
             o, st = r.ours["figures"][a][i]
-            rows.append([a, c, f"{o:.2f}", f"{st:.2f}", f"{ms['calibrated_max']:.2f}" if i == 0 else "",
+            above = " (> bound)" if ms["calibrated_max"] > ms["bound"] else ""
+            rows.append([a, c, f"{r.ours['rest_deg'][a][i]:.2f}", f"{o:.2f}", _settling(st),
+                         f"{ms['calibrated_max']:.2f}{above}" if i == 0 else "",
                          f"{ms['design_max']:.2f}" if i == 0 else ""])
     return rows
 
@@ -120,7 +135,11 @@ def _fit_page(out: Pdf, r) -> None:
     fig = plt.figure(figsize=A4)
     rows, off = fit_rows(r)
     best = r.hypotheses[r.best]
-    t = table(fig.add_axes([0.05, 0.6, 0.9, 0.36]),
+    verdict = ("REPRODUCED: every figure within the tolerance" if not off else
+               f"NOT REPRODUCED: {len(rows) - len(off)} of {len(rows)} figures within the tolerance; the design's "
+               "plant is kept")
+    fig.text(0.05, 0.99, verdict, fontsize=10, weight="bold", va="top", color="black" if not off else "#b00000")
+    t = table(fig.add_axes([0.05, 0.575, 0.9, 0.355]),
               ["axis", "case", "figure", "paper,\nmeasured", "calibrated\nplant", "calibrated\n- paper",
                "today's\nplant"], rows,
               f"Calibration: the paper's controller (its surfaces and estimator, exact sensors) on the simulated plant "
@@ -131,19 +150,25 @@ def _fit_page(out: Pdf, r) -> None:
     top = table_bottom(fig, t) - 0.02
     hyp = [[name, f"{h['cost']:.1f}", str(h["evaluations"])] for name, h in r.hypotheses.items()]
     t = table(fig.add_axes([0.05, top - 0.12, 0.6, 0.11]), ["gains / start / ramp profile", "cost", "plants tried"],
-              hyp + [["today's plant (per_radian/loaded/quintic)", f"{r.today['cost']:.1f}", "1"]],
+              hyp + [["today's plant (per_radian/loaded/quintic)", f"{r.today['cost']:.1f}", "1"],
+                     ["today's plant, the best fit's experiment",
+                      f"{r.today['best_protocol']['cost']:.1f}", "1"]],
               "Each reading of the gains' unit, the runs' start and the ramp's profile, fitted", size=MIN_FONT_PT,
               row_scale=1.0, widths=[0.6, 0.2, 0.2])
     top = table_bottom(fig, t) - 0.02
     t = table(fig.add_axes([0.05, top - 0.32, 0.9, 0.31]),
-              ["parameter", "unit", "calibrated", "today", "plausible set", "range searched", "sensitivity"],
+              ["parameter", "unit", "calibrated", "today", "plausible set", "range searched", "sensitivity",
+               "not pinned"],
               _parameter_rows(r), "The fitted parameters (the best reading; (bound): at the end of its range)",
               size=MIN_FONT_PT, row_scale=1.0)
     top = table_bottom(fig, t) - 0.015
     para(fig, 0.05, top, (
-        "Sensitivity: the residuals' change, in tolerances, over the whole range of the parameter. Plausible set: "
-        "every plant tried whose cost is within 12 of the best (about one tolerance more per figure); a parameter "
-        "whose set spans its range is not told by Table 2. Settling times jump where a peak crosses the band's "
+        "Sensitivity: the residuals' change, in tolerances, over the whole range of the parameter. Not pinned: the "
+        "parameter's share in the Jacobian's directions beyond its rank (0: the figures pin it; 1: not at all). "
+        "Plausible set: every plant tried whose cost is within 12 of the best (about one tolerance more per figure): "
+        "where the search sampled, not a confidence region; a parameter whose set spans its range is not told by "
+        "Table 2. Delays in whole 1 ms samples, on top of the design's 1.5 ms. Today's plant runs loaded on quintic "
+        "ramps: rest and blend do not apply. Settling times jump where a peak crosses the band's "
         "edge: the fit searches (Latin hypercube, then rounds about the best four), then takes Gauss-Newton steps "
         "of finite differences. The ranges' reasons: reports/calibration.json and docs/calibration.md."),
         size=7.5, width=130)
@@ -173,8 +198,8 @@ def _conflict_page(out: Pdf, r) -> None:
         + ", ".join(f"{n} ({v:+.2f})" for n, v in weak) + "."), size=7.5, width=130)
     top -= 0.09
     t = table(fig.add_axes([0.05, top - 0.25, 0.9, 0.24]),
-              ["axis", "case", "overshoot (deg)", "settling (s)", "Ms, calibrated\nloop (grid max)",
-               "Ms, design's\nloop (grid max)"], ours_rows(r),
+              ["axis", "case", "rested at (deg),\npaper's run", "overshoot (deg)", "settling (s)",
+               "Ms, calibrated\nloop (grid max)", "Ms, design's\nloop (grid max)"], ours_rows(r),
               "Our surfaces (identifying estimator, exact sensors) on the calibrated plant, in the design's Table 2 "
               "protocol\n(luggage loaded, 5 s, the calibrated ramps); Ms of our scheduled gains at every grid point",
               size=MIN_FONT_PT, row_scale=1.0)
@@ -182,13 +207,21 @@ def _conflict_page(out: Pdf, r) -> None:
     loop = {a: r.ours["ms"][a]["loop"] for a in AXES}
     loops = "; ".join(f"{a}: lag {1e3 * c['torque_lag']:.0f} ms, delay {1e3 * c['delay']:.1f} ms, damping "
                       f"{c['damping']:.3f}" for a, c in loop.items())
-    para(fig, 0.05, top, f"The calibrated loops: {loops} N m s/rad. The paper's envelope: overshoot <= 2 deg, "
-         "settling <= 2.45 s; the design's bound Ms <= 2.", size=7.5, width=130)
+    spread = "; ".join(
+        f"{a}: {m['plausible']['min']:.2f}-{m['plausible']['max']:.2f} (median {m['plausible']['median']:.2f}), "
+        f"{100 * m['plausible']['above_bound']:.0f} % above {m['bound']:g}, over {m['plausible']['plants']} plants"
+        for a, m in r.ours["ms"].items() if "plausible" in m)
+    para(fig, 0.05, top, f"The calibrated loops: {loops} N m s/rad (delay in total). Ms of our gains over the "
+         f"plausible set: {spread}. Rested at: the angle each box of the paper's runs sat at when the platform "
+         "started, the sag the integrator had not yet taken over (a few tenths of a degree: the fit cannot tell it "
+         "from an IMU offset or a levelling error). The paper's envelope: overshoot <= 2 deg, settling <= 2.45 s; "
+         "'none': the box never left the band (1 deg pitch, 0.75 deg roll).", size=7.5, width=130)
     out.save(fig)
 
 
 def _profile_page(out: Pdf, r) -> None:
     fig, axes = plt.subplots(4, 4, figsize=A4)
+    best = r.hypotheses[r.best]["cost"]
     for ax, name in zip(axes.flat, r.names):
         unit, f = _parameter(name)
         p = r.profiles[name]
@@ -198,14 +231,15 @@ def _profile_page(out: Pdf, r) -> None:
         ax.axvline(f * v, color="C3", lw=0.8)
         ax.set_title(name, fontsize=8)
         ax.set_xlabel(unit)
-        finite = c[np.isfinite(c)]
-        if finite.size:
-            ax.set_ylim(0, max(2 * finite.min() + 1, min(finite.max(), 6 * finite.min() + 5)))
+        ax.axhline(best + 12.0, color="0.5", lw=0.6, ls="--")
+        ax.set_ylim(0, 5 * best + 15)
     for ax in axes.flat[len(r.names):]:
         ax.axis("off")
     axes.flat[-1].text(0, 0.9, "Profiles of the cost: per\nparameter, the lowest cost\namong the plants tried with\n"
-                       "its value in each bin, the\nothers free (red: the\ncalibrated value). Flat:\nTable 2 cannot "
-                       "tell it.", va="top", fontsize=7)
+                       "its value in each bin, the\nothers free (red: the\ncalibrated value; dashed:\n"
+                       "the plausible set's cost).\nWhere the search sampled,\nnot a likelihood. Flat:\n"
+                       "Table 2 cannot tell it.",
+                       va="top", fontsize=7)
     fig.suptitle("Calibration: profiles of the cost (sum of squared residuals in tolerances)", fontsize=9)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     out.save(fig)

@@ -167,7 +167,7 @@ def summary_rows(t1: dict, t2, a: dict) -> list[list[str]]:
         if cal:
             verdict = "reproduced" if cal["within"] == cal["figures"] else "NOT reproduced: " + ", ".join(cal["off"])
             rows.append([f"Table 2 {axis}, paper's controller, calibrated plant",
-                         f"{cal['within']} of {cal['figures']} figures within the tolerance", "all", verdict])
+                         f"{cal['within']} of {cal['figures']} figures within the tolerance", "-", verdict])
         if e.get("ki_ratio"):
             rows.append([f"Gains {axis}: our Ki / the paper's", f"{e['ki_ratio'][0]:.3g} ({e['ki_ratio'][1]:.3g}-"
                          f"{e['ki_ratio'][2]:.3g})", "1", "plant not the paper's"])

@@ -46,14 +46,14 @@ from ..parallel import workers
 from ..runtime.contract import AXES
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
-from .calibration_result import CalibrationResult, summary_lines, write
+from .calibration_result import CalibrationResult, conflicts, identifiability, plausible, profiles, summary_lines, write
 from .simulate import EXACT, PlannedRamp, PlantSetup, simulate_batch
 
 __all__ = ["RANGES", "RAMP", "REST", "BLEND", "PROFILES", "UNITS", "STARTS", "TOLERANCE", "Hypothesis",
            "CalibrationResult", "trapezoid", "figures", "residuals", "conflicts", "ours_on", "calibrate", "main"]
 
 RANGES = {
-    "torque_lag": (0.002, 0.040, "s: a current loop of a few kHz bandwidth (2 ms) to a voltage-driven gimbal "
+    "torque_lag": (0.002, 0.040, "s: a current loop of 80 Hz bandwidth (2 ms) to a voltage-driven gimbal "
                                  "motor whose winding and driver filter lag 40 ms"),
     "delay": (0.0, 0.010, "s on top of the design's 1.5 ms: a MEMS IMU's internal low-pass (20-40 Hz: 4-8 ms "
                           "of group delay) and a bus transfer; whole samples"),
@@ -65,8 +65,8 @@ RANGES = {
                                 "half a metre above a tall motion platform"),
 }
 """Per axis: each parameter's [low, high] and why."""
-RAMP = (0.4, 2.5, "s: the platform's ramp to its tilt, not given by the paper; a brisk 0.4 s (50 deg/s at "
-                  "the quintic's peak for 20 deg) to a slow 2.5 s")
+RAMP = (0.4, 2.5, "s: the platform's ramp to its tilt, not given by the paper; a brisk 0.4 s (94 deg/s at "
+                  "the quintic's peak for pitch's 20 deg) to a slow 2.5 s")
 REST = (0.0, 600.0, "s the box rested with its luggage before the platform moved (a rested start): at once to "
                     "ten minutes; with the paper's gains per radian the integrator's slow mode takes about a minute")
 BLEND = (0.05, 0.5, "of a trapezoidal ramp spent accelerating (and as much decelerating): a point-to-point move "
@@ -96,6 +96,11 @@ true X towards the empty box's and moves the gains (pitch's 3 kg box: the sag 4.
 integrator empty); 2 s let it settle, as it had during the rest."""
 DELAY_STEP = 0.001
 """s: the controller's sample, the delay's resolution (the axes' sample_time; checked in :func:`figures`)."""
+PLAUSIBLE_MARGIN = 12.0
+"""The plausible set: the plants tried whose cost is within this of the best (about one tolerance more per
+figure over the twelve)."""
+PLAUSIBLE_MS = 200
+"""At most this many of the plausible set's lowest-cost plants, our gains' Ms checked on each."""
 CHUNK = 600
 """Boxes per simulation call (memory: a run's theta and torque at every sample)."""
 
@@ -181,9 +186,7 @@ def _simulate(cfg: AxisConfig, doc: dict, hypothesis: Hypothesis, params: np.nda
     state0 = None
     if hypothesis.start == "rested":
         start = LEAD
-        kp, ki, _ = schedule.gains_array(x[1], x[2])
-        rate = ki / (kp - x[0] / x[2])   # 1 / tau of the slow mode
-        theta, torque = ctrl.settle(x, -x[1] / x[2] * -np.expm1(-col(1) * rate))
+        theta, torque = ctrl.settle(x, rested_integral(schedule, x, col(1)))
         state0 = np.vstack([theta, np.zeros(m), torque])
     else:
         start = cfg.experiment.settle
@@ -196,6 +199,28 @@ def _simulate(cfg: AxisConfig, doc: dict, hypothesis: Hypothesis, params: np.nda
     out = np.array([response_metrics(log.time, log.theta[:, j], profile.box(j), cfg.experiment.band_fraction)
                     for j in range(m)])
     return out.reshape(len(cases), n, 2).transpose(1, 0, 2)
+
+
+def rested_integral(schedule: GainSchedule, x, rest) -> np.ndarray:
+    """The integrator (N m) of boxes ``x`` (3, n) ``rest`` s after their luggage was loaded with it empty, on the
+    loop's slow mode: h (1 - exp(-rest / tau)), h = -X2 / X3 the holding torque, tau = (Kp + kg) / Ki with the
+    gravity stiffness kg = -X1 / X3 (frictionless, the gains at X)."""
+    x = np.asarray(x, dtype=float)
+    kp, ki, _ = schedule.gains_array(x[1], x[2])
+    return -x[1] / x[2] * -np.expm1(-np.asarray(rest, dtype=float) * ki / (kp - x[0] / x[2]))
+
+
+def rest_angles(hypothesis: Hypothesis, vector, surfaces: Path = SURFACES) -> dict:
+    """{axis: [deg per case]}: where each of Table 2's boxes rests when the platform starts, a rested run of
+    ``vector`` (the sag the integrator has not yet taken over; before the estimator's drift in the lead)."""
+    out = {}
+    for a in AXES:
+        cfg, schedule = load_axis(a), _schedule(a, hypothesis.unit, surfaces)
+        x = np.array([c.x for c in cfg.cases], dtype=float).T
+        kp = schedule.gains_array(x[1], x[2])[0]
+        i0 = rested_integral(schedule, x, vector[NAMES.index("rest")])
+        out[a] = np.degrees((i0 + x[1] / x[2]) / (kp - x[0] / x[2])).tolist()
+    return out
 
 
 def figures(hypothesis: Hypothesis, vectors, surfaces: Path = SURFACES, n_jobs: int = -1, ours: bool = False) -> dict:
@@ -299,7 +324,7 @@ def fit(hypothesis: Hypothesis, samples: int = 1200, rounds: int = 3, keep: int 
         p, c = np.concatenate(all_p), np.concatenate(all_c)
         starts = p[np.argsort(c)[:keep]]
         half = (hi - lo) / 4 ** (r + 1) / 2
-        per = samples // keep
+        per = max(1, samples // keep)
         pts = np.concatenate([np.clip(_lhs(per, s - half, s + half, rng), lo, hi) for s in starts])
     p, c = np.concatenate(all_p), np.concatenate(all_c)
     best = p[np.argmin(c)]
@@ -334,57 +359,6 @@ def _polish(hypothesis, best, cost, surfaces, n_jobs, iterations: int = 4):
     if at is not best:
         jac = _jacobian(hypothesis, best, surfaces, n_jobs)
     return best, jac
-
-
-def identifiability(jac: np.ndarray) -> dict:
-    """What the twelve figures pin: the singular values of the residuals' Jacobian (per unit of each
-    parameter's range), its condition number and numerical rank (singular values above 1 % of the
-    largest), each parameter's sensitivity (the column's norm: the residual change, in tolerances, over
-    the parameter's whole range) and the weakest direction (the last right singular vector)."""
-    u, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    rank = int(np.sum(sv > 1e-2 * sv[0]))
-    return {"singular_values": sv.tolist(), "condition": float(sv[0] / max(sv[-1], 1e-300)), "rank": rank,
-            "parameters": len(sv), "sensitivity": dict(zip(NAMES, np.linalg.norm(jac, axis=0).tolist())),
-            "weakest_direction": dict(zip(NAMES, vt[-1].tolist()))}
-
-
-def profiles(samples: np.ndarray, costs: np.ndarray, bins: int = 12) -> dict:
-    """Per parameter, the lowest cost among the samples in each of ``bins`` equal bins of its range
-    (None where a bin holds none): a profile of the cost over the samples taken, the other parameters free.
-    A flat profile is a parameter the figures cannot tell."""
-    lo, hi = _bounds()
-    out = {}
-    for j, name in enumerate(NAMES):
-        edges = np.linspace(lo[j], hi[j], bins + 1)
-        idx = np.clip(np.searchsorted(edges, samples[:, j], side="right") - 1, 0, bins - 1)
-        best = [float(costs[idx == b].min()) if np.any(idx == b) else None for b in range(bins)]
-        out[name] = {"centres": ((edges[:-1] + edges[1:]) / 2).tolist(), "cost": best}
-    return out
-
-
-def conflicts(sample_residuals: np.ndarray) -> list[dict]:
-    """Per figure (Table 2's order: pitch's then roll's cases, overshoot then settling), what the plants
-    tried say about it: the range of residuals they reach, how many reproduce it within the tolerance,
-    and the lowest cost of the other eleven figures among those, against the lowest without that
-    condition. A figure some plants reproduce, but only at a much higher cost of the others, is in
-    conflict with them: no plant tried gives both."""
-    r = np.asarray(sample_residuals, dtype=float)
-    out = []
-    for i in range(r.shape[1]):
-        others = np.sum(np.delete(r, i, axis=1) ** 2, axis=1)
-        ok = np.abs(r[:, i]) <= 1.0
-        out.append({"reached": [float(r[:, i].min()), float(r[:, i].max())], "within": int(ok.sum()),
-                    "others_cost_with": float(others[ok].min()) if ok.any() else None,
-                    "others_cost_free": float(others.min())})
-    return out
-
-
-def plausible(samples: np.ndarray, costs: np.ndarray, best_cost: float, margin: float = 12.0) -> dict:
-    """Per parameter, the [low, high] of the samples whose cost is within ``margin`` of the best
-    (about one tolerance more per figure on the twelve): the plausible set, the range a parameter
-    the data cannot pin keeps."""
-    near = samples[costs <= best_cost + margin]
-    return {name: [float(near[:, j].min()), float(near[:, j].max())] for j, name in enumerate(NAMES)}
 
 
 def today(cfgs=None) -> np.ndarray:
@@ -426,43 +400,73 @@ def calibrate(samples: int = 800, rounds: int = 3, others: int = 400, seed: int 
     jac = f.jacobian if f.jacobian is not None else _jacobian(f.hypothesis, f.best, surfaces, n_jobs)
     figs_today = figures(Hypothesis("per_radian", "loaded", "quintic"), today()[None], surfaces, n_jobs)
     res_today = residuals(figs_today)[0]
+    protocol = today()
+    protocol[:len(SHARED)] = f.best[:len(SHARED)]   # today's plant in the best fit's experiment
+    figs_protocol = figures(f.hypothesis, protocol[None], surfaces, n_jobs)
+    res_protocol = residuals(figs_protocol)[0]
+    near = f.samples[np.argsort(f.costs)[:PLAUSIBLE_MS]]
+    near = near[np.sort(f.costs)[:PLAUSIBLE_MS] <= f.cost + PLAUSIBLE_MARGIN]
     lo, hi = _bounds()
     return CalibrationResult(
-        {k: _entry(v) for k, v in fits.items()}, best, identifiability(jac), profiles(f.samples, f.costs),
-        plausible(f.samples, f.costs, f.cost), conflicts(f.sample_residuals),
-        ours_on(f.best, f.hypothesis.profile, surfaces, n_jobs),
+        {k: _entry(v) for k, v in fits.items()}, best, identifiability(jac, NAMES),
+        profiles(f.samples, f.costs, NAMES, lo, hi), plausible(f.samples, f.costs, f.cost, NAMES, PLAUSIBLE_MARGIN),
+        conflicts(f.sample_residuals),
+        {**ours_on(f.best, f.hypothesis.profile, surfaces, n_jobs, near), "rest_deg": rest_angles(f.hypothesis, f.best,
+                                                                                                  surfaces)},
         {"vector": today().tolist(), "figures": {a: v[0].tolist() for a, v in figs_today.items()},
-         "residual": res_today.tolist(), "cost": float(res_today @ res_today)},
+         "residual": res_today.tolist(), "cost": float(res_today @ res_today),
+         "best_protocol": {"figures": {a: v[0].tolist() for a, v in figs_protocol.items()},
+                           "residual": res_protocol.tolist(), "cost": float(res_protocol @ res_protocol)}},
         {a: v.tolist() for a, v in paper_figures().items()}, list(NAMES),
         {n: [float(lo[j]), float(hi[j]), _reason(n)] for j, n in enumerate(NAMES)},
         list(TOLERANCE), {"per_round": samples, "rounds": rounds, "others": others, "seed": seed},
         time.perf_counter() - t0)
 
 
-def ours_on(vector, profile: str, surfaces: Path = SURFACES, n_jobs: int = -1) -> dict:
+def _loop(cfg: AxisConfig, vector, i: int):
+    """The linearised loop of axis ``i`` of the plant ``vector``: its damping, lag and delay (whole samples)
+    on top of the design's."""
+    from ..model.loop import LoopConstants
+
+    k, dt = len(RANGES), cfg.controller.sample_time
+    lag, delay, _, damping, _ = vector[len(SHARED) + i * k: len(SHARED) + (i + 1) * k]
+    return LoopConstants(float(damping), float(lag), cfg.controller.d_filter,
+                         cfg.controller.loop_delay + round(float(delay) / dt) * dt)
+
+
+def _grid_peak(cfg: AxisConfig, sched: GainSchedule, loop) -> float:
+    """The largest Ms of the scheduled gains over the design grid's points on ``loop``."""
+    from ..model.loop import dense_grid, loop_response
+
+    points = np.array([cfg.point(level, x2) for level, half in enumerate(cfg.grid.x2_halfwidth)
+                       for x2 in np.linspace(-half, half, cfg.grid.x2_points)]).T
+    kp, ki, kd = (g[:, None] for g in sched.gains_array(points[1], points[2]))
+    re, im = loop_response(kp, ki, kd, points[0][:, None], points[2][:, None], dense_grid()[None, :], loop)
+    return float(1 / np.sqrt(np.min((1 + re) ** 2 + im ** 2)))
+
+
+def ours_on(vector, profile: str, surfaces: Path = SURFACES, n_jobs: int = -1, plausible_set=None) -> dict:
     """Our surfaces with the identifying estimator (the product) on the plant ``vector``: Table 2 in the
     design's own protocol (the luggage loaded, ``experiment.settle`` s, then the platform) on its ramps
-    (``profile``), and Ms of our scheduled gains on its linearised loop (its damping, lag and delay on top of
-    the design's) at every point of the design grid, against the design's own loop."""
-    from ..model.loop import LoopConstants, sensitivity_peak
+    (``profile``), and Ms of our scheduled gains on its linearised loop at every point of the design grid,
+    against the design's own loop; with ``plausible_set`` ((m, len(NAMES))) the grid's largest Ms on each of
+    those plants too (lowest, median, highest, and the share above the design's service bound)."""
 
     vector = np.asarray(vector, dtype=float)
     figs = figures(Hypothesis("per_radian", "loaded", profile), vector[None], surfaces, n_jobs, ours=True)
     out = {"figures": {a: v[0].tolist() for a, v in figs.items()}, "ms": {}}
-    k = len(RANGES)
     for i, a in enumerate(AXES):
         cfg = load_axis(a)
         sched = GainSchedule.load(Artefacts(surfaces).surface(a))
-        lag, delay, _, damping, _ = vector[len(SHARED) + i * k: len(SHARED) + (i + 1) * k]
-        dt = cfg.controller.sample_time
-        fitted = LoopConstants(damping, lag, cfg.controller.d_filter,
-                               cfg.controller.loop_delay + round(delay / dt) * dt)
-        points = np.array([cfg.point(level, x2) for level, half in enumerate(cfg.grid.x2_halfwidth)
-                           for x2 in np.linspace(-half, half, cfg.grid.x2_points)]).T
-        gains = sched.gains_array(points[1], points[2])
-        peak = lambda c: max(sensitivity_peak(*g, x[0], x[2], c) for g, x in zip(gains.T, points.T))  # noqa: E731
-        out["ms"][a] = {"calibrated_max": peak(fitted), "design_max": peak(cfg.loop_constants),
-                        "loop": fitted._asdict()}
+        fitted = _loop(cfg, vector, i)
+        out["ms"][a] = {"calibrated_max": _grid_peak(cfg, sched, fitted),
+                        "design_max": _grid_peak(cfg, sched, cfg.loop_constants), "loop": fitted._asdict(),
+                        "bound": cfg.objective.service_max_sensitivity}
+        if plausible_set is not None and len(plausible_set):
+            peaks = np.array([_grid_peak(cfg, sched, _loop(cfg, v, i)) for v in plausible_set])
+            out["ms"][a]["plausible"] = {"plants": len(peaks), "min": float(peaks.min()),
+                                         "median": float(np.median(peaks)), "max": float(peaks.max()),
+                                         "above_bound": float(np.mean(peaks > out["ms"][a]["bound"]))}
     return out
 
 
