@@ -248,6 +248,7 @@ static const gimbal_schedule gimbal_schedule_pitch = {
         .fastest = GIMBAL_REAL(0.6),
         .slowest = GIMBAL_REAL(3.0),
         .ramp = {.kind = GIMBAL_TABLE, .coordinate = GIMBAL_X3, .n_u = 11, .values = gimbal_pitch_motion_limit_values},
+        .n_infeasible = 0u, .infeasible = NULL,
     },
 };
 

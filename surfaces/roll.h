@@ -148,6 +148,8 @@ static const gimbal_real gimbal_roll_motion_limit_values[6 * 11] = {
     GIMBAL_REAL(1.194), GIMBAL_REAL(1.206), GIMBAL_REAL(1.23), GIMBAL_REAL(1.221), GIMBAL_REAL(1.114),
 };
 
+/* no safe motion: the table's points where even the slowest ramp leaves the envelope, {level, column} */
+static const gimbal_node gimbal_roll_infeasible[4] = {{0u, 0u}, {0u, 1u}, {0u, 9u}, {0u, 10u}};
 static const gimbal_schedule gimbal_schedule_roll = {
     .schema = "gimbal-gain-surface/5",
     .json_sha256 = "f9100ab984dda50523d06b277f65cf9ef15697797b01ecc852a456d26c8efbb9",
@@ -196,6 +198,7 @@ static const gimbal_schedule gimbal_schedule_roll = {
         .fastest = GIMBAL_REAL(0.6),
         .slowest = GIMBAL_REAL(3.0),
         .ramp = {.kind = GIMBAL_TABLE, .coordinate = GIMBAL_X3, .n_u = 11, .values = gimbal_roll_motion_limit_values},
+        .n_infeasible = 4u, .infeasible = gimbal_roll_infeasible,
     },
 };
 

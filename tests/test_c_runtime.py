@@ -67,6 +67,7 @@ def documents(tmp_path_factory):
     out = {axis: (GainSchedule.load(SURFACES / f"{axis}.json"), SURFACES / f"{axis}.h") for axis in ("pitch", "roll")}
     texts = {f"paper_{axis}": ((SURFACES / "paper" / f"{axis}.json").read_text(), None) for axis in ("pitch", "roll")}
     texts["inverse_poly"] = (json.dumps(_inverse_poly_document()), "inverse_poly")
+    texts["infeasible"] = (json.dumps(_infeasible_document()), "infeasible")
     for name, (text, c_name) in texts.items():
         header = folder / f"{name}.h"
         header.write_text(header_text(text, name, c_name))
@@ -129,6 +130,37 @@ def test_export_c_command_writes_the_committed_headers_and_refuses_a_bad_file(tm
 
 # --------------------------------------------------------------------------------------
 # Gains
+
+INFEASIBLE = [[0, 0], [2, 5], [5, 10], [3, 10]]
+"""Points of the motion limits' table given no safe motion in a copy of pitch's document: a corner,
+the interior, the far corner and an edge."""
+
+
+def _infeasible_document() -> dict:
+    doc = json.loads((SURFACES / "pitch.json").read_text())
+    ml = doc["motion_limits"]
+    for k, c in INFEASIBLE:
+        ml["values"][k][c] = ml["slowest"]
+    ml["infeasible"] = INFEASIBLE
+    return doc
+
+
+def _limits(schedule: GainSchedule, x2, x3) -> tuple[np.ndarray, np.ndarray]:
+    """GainSchedule.motion_limit point by point: the ramps (inf where it raised NoSafeMotion) and
+    gimbal_motion_limit's flags as Python sees them (clamped 1, no safe motion 2)."""
+    from design.runtime import NoSafeMotion
+
+    ramps, flags = [], []
+    for a, b in zip(x2.tolist(), x3.tolist()):
+        clamped = int(schedule.lookup(a, b)[1])
+        try:
+            ramps.append(schedule.motion_limit(a, b))
+            flags.append(clamped)
+        except NoSafeMotion:
+            ramps.append(math.inf)
+            flags.append(clamped | 2)
+    return np.array(ramps), np.array(flags)
+
 
 def _points(schedule: GainSchedule, rng, n: int = N_POINTS):
     """(X2, X3): n random points, half inside the domain and half around and far outside
@@ -193,26 +225,67 @@ def test_gains_refuse_non_finite_input_and_leave_gains_untouched(precision, docu
 # --------------------------------------------------------------------------------------
 # Motion limits
 
-@pytest.mark.parametrize("name", ["pitch", "roll"])
+@pytest.mark.parametrize("name", ["pitch", "roll", "infeasible"])
 def test_motion_limit_equals_python_inside_and_outside_the_domain(name, documents, libraries, rng):
     """gimbal_motion_limit against GainSchedule.motion_limit at 20000 points in and around the domain
-    (the design's documents carry limits): double to 1e-12 relative, float to 1e-5, the same clamp flags."""
+    (the design's documents carry limits): double to 1e-12 relative, float to 1e-5, the same flags
+    (clamped, no safe motion) in double; inf for no safe motion in both and in motion_limit_array."""
     schedule = documents[name][0]
     assert schedule.motion_limits is not None, f"surfaces/{name}.json has no motion_limits (make surfaces)"
     x2, x3 = _points(schedule, rng, 20_000)
-    ref = np.array([schedule.motion_limit(a, b) for a, b in zip(x2.tolist(), x3.tolist())])
-    ref_flags = np.array([schedule.lookup(a, b)[1] for a, b in zip(x2.tolist(), x3.tolist())], dtype=int)
+    ref, ref_flags = _limits(schedule, x2, x3)
     np.testing.assert_allclose(schedule.motion_limit_array(x2, x3), ref, rtol=1e-12)
+    safe = np.isfinite(ref)
+    assert (~safe).any() == bool(schedule.motion_limits.infeasible), name
     for precision, tol in (("double", 1e-12), ("float", 1e-5)):
         ramps, flags = libraries[precision].motion_limits(name, x2, x3)
-        rel = np.abs(ramps - ref) / ref
-        print(f"\n{name} {precision}: motion limit max relative difference {rel.max():.3g}")
+        both = safe & np.isfinite(ramps)
+        rel = np.abs(ramps[both] - ref[both]) / ref[both]
+        print(f"\n{name} {precision}: motion limit max relative difference {rel.max():.3g}, "
+              f"no safe motion at {(~safe).sum()} points")
         assert rel.max() <= tol, f"{name} {precision}: motion limit off Python's at X2, X3 = " \
-                                 f"{x2[rel.argmax()]}, {x3[rel.argmax()]}"
+                                 f"{x2[both][rel.argmax()]}, {x3[both][rel.argmax()]}"
+        assert np.array_equal(np.isinf(ramps), flags & 2 == 2), f"{name} {precision}: inf without the flag"
         if precision == "double":
             np.testing.assert_array_equal(flags, ref_flags)
     ml = schedule.motion_limits
-    assert np.all((ref >= ml.fastest) & (ref <= ml.slowest))
+    assert np.all((ref[safe] >= ml.fastest) & (ref[safe] <= ml.slowest))
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_no_safe_motion_at_every_infeasible_point_and_in_every_cell_touching_one(precision, documents, libraries, rng):
+    """At each infeasible point, and at random points of every cell with one among its corners, Python
+    raises NoSafeMotion, motion_limit_array gives inf, C returns GIMBAL_NO_SAFE_MOTION with INFINITY;
+    in the cells touching none (sampled), a finite ramp from both."""
+    from design.runtime import NoSafeMotion
+
+    schedule, lib = documents["infeasible"][0], libraries[precision]
+    dom, n = schedule.domain, len(schedule.motion_limits.table.values[0])
+    levels, cols = len(dom.x3), np.linspace(-1, 1, n)
+    touching = {(k, i) for lk, lc in INFEASIBLE for k in (lk - 1, lk) for i in (lc - 1, lc)
+                if 0 <= k < levels - 1 and 0 <= i < n - 1}
+    assert len(touching) == 1 + 4 + 1 + 2  # the corners' one cell, the interior's four, the edge's two
+
+    def point(k, i, t, w):      # X3 linear between levels k, k + 1; u between columns i, i + 1
+        x3 = dom.x3[k] + t * (dom.x3[k + 1] - dom.x3[k])
+        return (cols[i] + w * (cols[i + 1] - cols[i])) * np.interp(x3, dom.x3, dom.x2_halfwidth), x3
+
+    inside = [point(k, i, *rng.uniform(0.02, 0.98, 2)) for k, i in sorted(touching) for _ in range(25)]
+    nodes = [(cols[c] * dom.x2_halfwidth[k], dom.x3[k]) for k, c in INFEASIBLE]
+    others = [point(k, i, *rng.uniform(0.02, 0.98, 2)) for k in range(levels - 1) for i in range(n - 1)
+              if (k, i) not in touching for _ in range(3)]
+    for group, unsafe in ((inside + nodes, True), (others, False)):
+        x2, x3 = (np.array(v, dtype=np.float32).astype(float) for v in zip(*group))
+        ramps, flags = lib.motion_limits("infeasible", x2, x3)
+        assert np.array_equal(flags & 2 == 2, np.full(len(x2), unsafe)), (precision, unsafe)
+        assert np.array_equal(np.isinf(ramps), np.full(len(x2), unsafe))
+        assert np.array_equal(np.isinf(schedule.motion_limit_array(x2, x3)), np.full(len(x2), unsafe))
+        for a, b in zip(x2.tolist(), x3.tolist()):
+            if unsafe:
+                with pytest.raises(NoSafeMotion, match="no safe motion for the box"):
+                    schedule.motion_limit(a, b)
+            else:
+                assert math.isfinite(schedule.motion_limit(a, b))
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

@@ -102,7 +102,7 @@ def test_identifiability_names_the_parameters_the_figures_cannot_tell_apart():
 
 
 def test_profiles_and_plausible_set_follow_the_samples():
-    lo, hi = cal._bounds()
+    lo, hi = cal.bounds()
     rng = np.random.default_rng(2)
     samples = lo + rng.random((4000, len(lo))) * (hi - lo)
     u = (samples - lo) / (hi - lo)

@@ -113,7 +113,11 @@ def test_committed_uncertainty_study_keeps_the_envelope_at_the_exported_limits(c
     for sensors in ("exact", "noisy"):
         assert a["summary"][f"uncertain/{sensors}"]["inside_envelope"] == 1.0, a["summary"][f"uncertain/{sensors}"]
         true_x = a["per_run"][f"uncertain/{sensors}/true-x"]
-        expected = np.maximum(true_x["requested_ramp_s"], schedule.motion_limit_array(x[1], x[2]))
+        limit = schedule.motion_limit_array(x[1], x[2])
+        # no safe motion (inf): refused, and moved at the slowest ramp all the same to show what that does
+        assert np.array_equal(np.isinf(limit), np.array(true_x["refused"]))
+        limit = np.where(np.isinf(limit), schedule.motion_limits.slowest, limit)
+        expected = np.maximum(true_x["requested_ramp_s"], limit)
         # the committed figures and draws carry 9 significant digits (design.atomic.STUDY_DIGITS): the ramp to
         # 5e-9, and the limit evaluated at X rounded so moves by its slope times that (2e-8 measured)
         np.testing.assert_allclose(true_x["ramp_s"], expected, rtol=1e-7)

@@ -137,7 +137,8 @@ def test_signoff_page_states_the_verdict_and_the_service_criteria(axis, tmp_path
     names = [c.name for c in rows]
     for sensors in ("exact", "noisy"):
         for name in (f"luggage change ({sensors}): overshoot, max",
-                     f"stairs ({sensors}): X3 error at the end of the motion, P95",
+                     f"stairs ({sensors}): X3 error at the end of the first motion, P95",
+                     f"uncertainty MC ({sensors}): boxes carried whose true X has no safe motion",
                      f"stairs ({sensors}): boxes reaching the torque limit, share",
                      f"load-change ({sensors}): boxes reaching the torque limit, share",
                      f"coupled 2-DOF, MC ({sensors}): ISE / one-axis at robot tilt, in band",

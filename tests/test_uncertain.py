@@ -108,5 +108,7 @@ def test_the_committed_surfaces_carry_motion_limits_slower_for_heavy_boxes():
         assert ml is not None and all(k == 0 and abs(c - 5) >= 4 for k, c in ml.infeasible), ml.infeasible
         heavy, empty = schedule.domain.x3[0], schedule.domain.x3[-1]
         a = schedule.domain.x2_halfwidth[0]
-        assert schedule.motion_limit(a, heavy) >= schedule.motion_limit(0.0, empty), axis
+        heavy_limit = schedule.motion_limit_array(np.array([a]), np.array([heavy]))[0]  # inf: no safe motion
+        assert heavy_limit >= schedule.motion_limit(0.0, empty), axis
+        assert math.isinf(heavy_limit) == ((0, len(ml.table.values[0]) - 1) in ml.infeasible), axis
         assert pytest.approx(ml.tilt_deg) == load_axis(axis).scenario.tilt_deg * load_axis(axis).uncertainty.tilt[1]

@@ -168,18 +168,31 @@ def _limits_tables(doc: dict, prefix: str) -> list[str]:
     return [f"/* motion limits: the shortest ramp time (s) to {float(ml['tilt_deg'])!r} deg that keeps the envelope "
             "(overshoot <= " f"{float(ml['envelope']['overshoot_deg'])!r} deg, settling <= "
             f"{float(ml['envelope']['settling_s'])!r} s); one row per level, at u = X2 / a(X3) from -1 to 1 */",
-            *_table(f"{prefix}_motion_limit_values", ml["values"], doc["domain"]["x3"])]
+            *_table(f"{prefix}_motion_limit_values", ml["values"], doc["domain"]["x3"]),
+            *_nodes(f"{prefix}_infeasible", ml.get("infeasible", []))]
+
+
+def _nodes(name: str, nodes) -> list[str]:
+    """The motion limits' infeasible points as a gimbal_node array (none: no array)."""
+    if not nodes:
+        return []
+    return ["/* no safe motion: the table's points where even the slowest ramp leaves the envelope, "
+            "{level, column} */",
+            f"static const gimbal_node {name}[{len(nodes)}] = {{"
+            + ", ".join(f"{{{int(k)}u, {int(c)}u}}" for k, c in nodes) + "};"]
 
 
 def _limits_initializer(doc: dict, prefix: str) -> list[str]:
     ml = doc.get("motion_limits")
     if ml is None:
         return ["    .motion_limits = {.present = 0},"]
+    nodes = ml.get("infeasible", [])
     return ["    .motion_limits = {",
             "        .present = 1,",
             *[f"        .{k} = {_num(ml[k])}," for k in ("tilt_deg", "fastest", "slowest")],
             f"        .ramp = {{.kind = GIMBAL_TABLE, .coordinate = GIMBAL_X3, .n_u = {len(ml['values'][0])}, "
             f".values = {prefix}_motion_limit_values}},",
+            f"        .n_infeasible = {len(nodes)}u, .infeasible = " + (f"{prefix}_infeasible," if nodes else "NULL,"),
             "    },"]
 
 

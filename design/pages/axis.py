@@ -189,7 +189,7 @@ GLOSSARY = [
      "no measured angular acceleration."),
     ("envelope", "the paper's measured worst in Table 2: overshoot <= 2 deg and settling <= 2.45 s."),
     ("P95", "95th percentile over the Monte Carlo's random boxes."),
-    ("X3 error", "|X3 estimate / X3 - 1| at the stated time (end of loading, end of the motion, end of the run)."),
+    ("X3 error", "|X3 estimate / X3 - 1| at the stated time (end of loading, end of the first motion: the tilt, or where the stairs only sway the axis the sway's end; end of the run)."),
     ("saturation", "the motor torque at its limit: samples at the limit (share of a run's samples) and boxes "
      "reaching it (share of the Monte Carlo's boxes)."),
     ("LUT", "lookup table: the gains at the grid's nodes, bilinear in (u, X3 or 1/X3) between them; exact at the "
@@ -424,6 +424,9 @@ def _run_bases(cfg: AxisConfig) -> dict[str, str]:
                   f"{100 * (math.sqrt(so.ISE_OVER_ORACLE_LIMIT) - 1):.0f} % more RMS tilt than gains made for the true"
                   " box: the most the estimate's learning may cost.",
         "inside": "requirement: every box inside the envelope.",
+        "refuse": "requirement: a box with no safe motion is refused, never moved (the motion-limit API says so in "
+                  "the table's cells touching a point where even the slowest ramp leaves the envelope): none of the "
+                  "boxes whose true X lies there may be carried on the strength of its estimate.",
         "gap": f"assumption: a tenth of the envelope's overshoot ({so.OVERSHOOT_GAP_DEG:g} of "
                f"{env['overshoot_deg']:g} deg), what the estimate may cost over the true X at P95.",
         "x3": "assumption: noisy twice exact, for the IMU's noise; that such an error is safe is measured, not "

@@ -5,6 +5,7 @@ cost's profiles."""
 from __future__ import annotations
 
 import math
+import textwrap
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -183,11 +184,18 @@ def _conflict_page(out: Pdf, r) -> None:
               "What conflicts: per figure, over every plant tried of the best reading (residuals in tolerances)",
               size=MIN_FONT_PT, row_scale=1.0)
     top = table_bottom(fig, t) - 0.015
+    names = _figure_names(r)
+    forced = "; ".join(
+        f"{names[c['figure']]}: " + (f"held, the others then cost {c['others_cost']:.1f} with "
+                                    + (", ".join(names[i] for i in c["off"]) or "none") + " off"
+                                    if c["held"] else "not held by any plant tried")
+        for c in r.constrained)
     para(fig, 0.05, top, (
         "A figure the plants tried reproduce only where the other eleven cost far more than they can is in conflict "
-        "with them: no plant tried gives both. Where the two costs are close, a longer search may reproduce it "
-        "with the rest."), size=7.5, width=130)
-    top -= 0.05
+        "with them: no plant tried gives both. Each figure the best plant leaves off, held within its tolerance by a "
+        f"search of its own (a penalty beyond it, rounds about the best so far; the best fit's others cost "
+        f"{r.hypotheses[r.best]['cost']:.1f} at most): {forced}."), size=7.5, width=130)
+    top -= 0.0108 * len(textwrap.wrap(forced, 130)) + 0.06
     ident = r.identifiability
     weak = sorted(ident["weakest_direction"].items(), key=lambda kv: -abs(kv[1]))[:3]
     para(fig, 0.05, top, (

@@ -19,7 +19,7 @@ BAND_STEPS = (0.05, 0.1, 0.2, 0.25, 0.5)
 """The colour bands of the motion-limit map (s): the finest of these that needs no more than MAX_BANDS."""
 MAX_BANDS = 10
 OVER_COLOUR = "#d62728"
-"""The map's colour where the limit lies beyond the top band: towards a point with no safe motion."""
+"""The map's colour where there is no safe motion (the runtime's limit is ``inf``)."""
 
 
 def limit_bands(values, infeasible=()) -> np.ndarray:
@@ -54,13 +54,15 @@ def _limits_map(ax, r: AxisInputs) -> None:
     edges = limit_bands(ml.table.values, ml.infeasible)
     cmap = ListedColormap(plt.get_cmap("viridis")(np.linspace(0, 1, len(edges) - 1)))
     cmap.set_over(OVER_COLOUR)
+    cmap.set_bad(OVER_COLOUR)       # inf: no safe motion (pcolormesh masks it)
     cmap.set_under("white")
     mesh = ax.pcolormesh(x2, np.repeat(x3[:, None], len(u), axis=1), ramp, shading="auto", cmap=cmap,
                          norm=BoundaryNorm(edges, cmap.N))
-    cb = plt.colorbar(mesh, ax=ax, extend="max" if ramp.max() > edges[-1] else "neither", ticks=edges)
+    finite = np.isfinite(ramp)
+    cb = plt.colorbar(mesh, ax=ax, extend="max" if ramp[finite].max() > edges[-1] else "neither", ticks=edges)
     cb.ax.set_yticklabels([f"{v:g}" for v in edges])
-    over = ramp.max() > edges[-1]
-    cb.set_label("shortest ramp time (s)" + (f"; red: longer, to {ml.slowest:g} s" if over else ""), fontsize=7)
+    over = not finite.all()
+    cb.set_label("shortest ramp time (s)" + ("; red: no safe motion" if over else ""), fontsize=7)
     n = len(ml.table.values[0])
     cols = np.linspace(-1, 1, n)
     for k, (level, half) in enumerate(zip(dom.x3, dom.x2_halfwidth)):
@@ -77,8 +79,8 @@ def _limits_map(ax, r: AxisInputs) -> None:
              f"of {edges[1] - edges[0]:g} s", f"(black dots: the table's points; {ml.fastest:g} s = the fastest ramp "
              "considered)"]
     if ml.infeasible:
-        lines.append(f"black crosses: no safe motion even at {ml.slowest:g} s, the box is refused"
-                     + ("; red: longer than the top band, next to them" if over else ""))
+        lines.append(f"black crosses: no safe motion even at {ml.slowest:g} s; red: the cells touching one, where the "
+                     "runtime says no safe motion and the box is refused")
     ax.set_title("\n".join(lines), fontsize=8, loc="left")
 
 
@@ -114,8 +116,9 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
              "the nominal tilt, either way, and its planner lengthens it to the motion limit read off the controller's "
              "estimate as the motion starts (true X: the schedule and the limit at the true X). Inside: overshoot "
              "<= 2 deg and settling <= 2.45 s (5 % band of the tilt, never narrower than the design tilt's), "
-             "of the boxes carried: a box whose limit is the slowest ramp considered has no safe motion and is "
-             f"refused ({100 * mc.summary['uncertain/exact'].get('refused_share', 0.0):.1f} % of the boxes with exact, "
+             "of the boxes carried: a box whose estimate lies in a cell of the limits' table touching a point with "
+             "no safe motion (the red cells) is refused "
+             f"({100 * mc.summary['uncertain/exact'].get('refused_share', 0.0):.1f} % of the boxes with exact, "
              f"{100 * mc.summary.get('uncertain/noisy', {}).get('refused_share', 0.0):.1f} % with noisy sensors). "
              "Slower than nominal: the boxes whose ramp (the longer of the robot's request and the limit) was longer "
              "than the paper's 1 s.",

@@ -67,7 +67,7 @@ def montecarlo_distributions(mc, axes=None):
         ax.axvline(env["settling_s"], color="r", ls=":")
         ax.set(xlabel="settling (s)", ylabel="boxes", title=f"settling, {sensors} sensors (0: never left the band)")
         ax = axes[2, col]
-        for name, label in (("end_of_loading", "end of loading"), ("end_of_motion", "end of the tilt"),
+        for name, label in (("end_of_loading", "end of loading"), ("end_of_motion", "end of the first motion"),
                             ("end", "end of the run")):
             ax.hist(100 * np.abs(run[f"x3_error_{name}"]), x3_bins, histtype="step", label=label)
         ax.set_yscale("log")  # the few boxes of the tail stay visible

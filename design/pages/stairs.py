@@ -70,7 +70,7 @@ def _cdf(ax, values, label: str, style: dict) -> None:
 
 
 def _x3_panel(ax, figs: dict) -> None:
-    """The stairs' X3 error at the end of the motion onto the flight, as the share of boxes below each
+    """The stairs' X3 error at the end of the first motion, as the share of boxes below each
     error, with P95 and the sensor sets' limits."""
     from ..studies.signoff import X3_ERROR_LIMITS
 
@@ -81,7 +81,7 @@ def _x3_panel(ax, figs: dict) -> None:
         ax.plot(f["x3_motion_p95_pct"], 95, "o", mfc="none", ms=6, **style)
     ax.axhline(95, color="0.4", lw=0.8, ls="--", label="95 % of the boxes")
     top = max(100 * max(X3_ERROR_LIMITS.values()), max(figs["stairs", s]["x3_motion_pct"].max() for s in SENSOR_STYLE))
-    _share_axes(ax, top, "|X3 estimate / X3 - 1| at the end of the motion onto the flight (%)",
+    _share_axes(ax, top, "|X3 estimate / X3 - 1| at the end of the first motion (%)",
                 "Stairs: X3 estimate error (dotted: each sensor set's limit on P95)")
 
 

@@ -118,6 +118,19 @@ class Table:
         lo, hi = self.values[k], self.values[k + 1]
         return (1.0 - t) * ((1.0 - w) * lo[i] + w * lo[i + 1]) + t * ((1.0 - w) * hi[i] + w * hi[i + 1])
 
+    def column(self, x2, a) -> int:
+        """The column i of the cell :meth:`at` reads at X2 (half-width ``a``): it interpolates
+        between columns i and i + 1 of levels k and k + 1."""
+        p = (min(max(float(x2) / a, -1.0), 1.0) + 1.0) * 0.5 * (self.n - 1)
+        return min(int(math.floor(p)), self.n - 2)
+
+    def cells_array(self, x2, x3) -> tuple[np.ndarray, np.ndarray]:
+        """(k, i) of the cell :meth:`_array` reads at each point (X3 clamped as there)."""
+        x3 = np.minimum(np.maximum(x3, self.x3[0]), self.x3[-1])
+        k, a = self.domain.locate_array(x3)
+        p = (np.minimum(np.maximum(x2 / a, -1.0), 1.0) + 1.0) * 0.5 * (self.n - 1)
+        return k, np.minimum(np.floor(p).astype(int), self.n - 2)
+
     def _array(self, x2, x3):
         s = np.array(self._s)
         x3 = np.minimum(np.maximum(x3, self.x3[0]), self.x3[-1])

@@ -3,15 +3,23 @@ the shortest platform ramp that keeps the envelope over the uncertainty box the 
 
 from __future__ import annotations
 
+import numpy as np
+
 from .contract import MOTION_QUANTITY
 from .fields import _finite, _integral, _number, _parse_table, _section
 from .models import Table
 
-__all__ = ["MotionLimits", "NoMotionLimits", "parse_motion_limits"]
+__all__ = ["MotionLimits", "NoMotionLimits", "NoSafeMotion", "parse_motion_limits"]
 
 
 class NoMotionLimits(LookupError):
     """The document carries no ``motion_limits`` (a paper surface, or a version below 4)."""
+
+
+class NoSafeMotion(Exception):
+    """No ramp keeps the box at (X2, X3) inside the envelope: the cell of the table it reads touches
+    a point where even the slowest ramp leaves it. The planner must refuse the motion (or the box).
+    Not a ValueError: an input check that catches those cannot take it for a bad number."""
 
 
 class MotionLimits:
@@ -22,15 +30,36 @@ class MotionLimits:
     fastest: the fastest ramp the design considered (a limit equal to it: no limit found);
     slowest: the slowest; envelope: the overshoot (deg) and settling (s) bounds it keeps;
     infeasible: [level, column] of the table's points where even the slowest ramp leaves the
-    envelope (their value is the slowest)."""
+    envelope (their value is the slowest). A box whose cell (the four points the interpolation
+    reads) holds one has no safe motion: :meth:`at` raises :class:`NoSafeMotion`, :meth:`array`
+    gives ``inf`` there."""
 
     def __init__(self, table: Table, tilt_deg: float, fastest: float, slowest: float, envelope: dict,
                  infeasible: tuple):
         self.table, self.tilt_deg, self.fastest, self.slowest = table, tilt_deg, fastest, slowest
         self.envelope, self.infeasible = envelope, infeasible
+        levels, n = len(table.values), table.n
+        unsafe = np.zeros((levels - 1, n - 1), dtype=bool)     # per cell (k, i): a corner is infeasible
+        for level, col in infeasible:
+            unsafe[max(level - 1, 0):min(level, levels - 2) + 1, max(col - 1, 0):min(col, n - 2) + 1] = True
+        self.unsafe_cells = unsafe
 
     def at(self, x2, x3, k, a) -> float:
+        """The limit at a point inside the domain (segment ``k``, half-width ``a``); raises
+        :class:`NoSafeMotion` where its cell touches an infeasible point."""
+        i = self.table.column(x2, a)
+        if self.unsafe_cells[k, i]:
+            raise NoSafeMotion(f"no safe motion for the box at X2 = {x2:.6g}, X3 = {x3:.6g}: the limits' cell "
+                               f"(level {k}-{k + 1}, column {i}-{i + 1}) touches a point where even the slowest "
+                               f"ramp ({self.slowest:g} s) leaves the envelope")
         return min(max(float(self.table.at(x2, x3, k, a)), self.fastest), self.slowest)
+
+    def array(self, x2c, x3c) -> np.ndarray:
+        """:meth:`at` at arrays of points inside the domain: ``inf`` (never a ramp time) where there is
+        no safe motion."""
+        ramp = np.clip(np.broadcast_to(self.table(x2c, x3c), x2c.shape), self.fastest, self.slowest)
+        k, i = self.table.cells_array(x2c, x3c)
+        return np.where(self.unsafe_cells[k, i], np.inf, ramp)
 
 
 _MOTION_KEYS = {"quantity", "unit", "tilt_deg", "fastest", "slowest", "envelope", "values", "infeasible"}

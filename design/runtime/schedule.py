@@ -394,8 +394,9 @@ class GainSchedule:
     def motion_limit(self, x2, x3) -> float:
         """The shortest platform ramp time (s) to ``motion_limits.tilt_deg`` that keeps the envelope
         for the box at (X2, X3), read off the table after clamping into the domain as the gains are
-        (never extrapolated). Raises :class:`NoMotionLimits` for a document without limits and
-        ValueError for a non-finite input."""
+        (never extrapolated). Raises :class:`NoSafeMotion` where no ramp keeps it inside (the table's
+        cell there touches a point in ``motion_limits.infeasible``), :class:`NoMotionLimits` for a
+        document without limits and ValueError for a non-finite input."""
         ml = self._limits()
         x2c, x3c, _, k, a = self.domain.place(x2, x3)
         return ml.at(x2c, x3c, k, a)
@@ -407,7 +408,8 @@ class GainSchedule:
         return self.motion_limits
 
     def motion_limit_array(self, x2, x3) -> np.ndarray:
-        """Vectorised :meth:`motion_limit` (clamped)."""
+        """Vectorised :meth:`motion_limit` (clamped): ``inf`` where there is no safe motion (a planner
+        that takes the slowest of its limits refuses the motion)."""
         ml = self._limits()
         x2c, x3c, _ = self.domain.clamp_array(np.ravel(x2), np.ravel(x3))
-        return np.clip(np.broadcast_to(ml.table(x2c, x3c), x2c.shape), ml.fastest, ml.slowest)
+        return ml.array(x2c, x3c)

@@ -46,50 +46,29 @@ from ..parallel import workers
 from ..runtime.contract import AXES
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
+from .calibration_model import (
+    BLEND,
+    NAMES,
+    PROFILES,
+    RAMP,
+    RANGES,
+    REST,
+    SHARED,
+    STARTS,
+    TOLERANCE,
+    UNITS,
+    Hypothesis,
+    Trapezoids,
+    bounds,
+    trapezoid,
+)
 from .calibration_result import CalibrationResult, conflicts, identifiability, plausible, profiles, summary_lines, write
 from .simulate import EXACT, PlannedRamp, PlantSetup, simulate_batch
 
-__all__ = ["RANGES", "RAMP", "REST", "BLEND", "PROFILES", "UNITS", "STARTS", "TOLERANCE", "Hypothesis",
-           "CalibrationResult", "trapezoid", "figures", "residuals", "conflicts", "ours_on", "calibrate", "main"]
+__all__ = ["RANGES", "RAMP", "REST", "BLEND", "PROFILES", "UNITS", "STARTS", "TOLERANCE", "NAMES", "Hypothesis",
+           "CalibrationResult", "trapezoid", "figures", "residuals", "conflicts", "constrained", "ours_on", "calibrate",
+           "main"]
 
-RANGES = {
-    "torque_lag": (0.002, 0.040, "s: a current loop of 80 Hz bandwidth (2 ms) to a voltage-driven gimbal "
-                                 "motor whose winding and driver filter lag 40 ms"),
-    "delay": (0.0, 0.010, "s on top of the design's 1.5 ms: a MEMS IMU's internal low-pass (20-40 Hz: 4-8 ms "
-                          "of group delay) and a bus transfer; whole samples"),
-    "friction": (0.0, 0.05, "N m: the joint's Coulomb friction, bearing seals and the cable through the "
-                            "joint, up to 4 % of pitch's and 8 % of roll's torque limit"),
-    "damping": (0.005, 0.10, "N m s/rad: the paper's 0.02 is a model value; a voltage-driven motor adds "
-                             "back-EMF damping Kt Ke / R of the same order"),
-    "pivot_height": (0.0, 0.50, "m: the gimbal's axes above the platform's rotation axis, from on it to "
-                                "half a metre above a tall motion platform"),
-}
-"""Per axis: each parameter's [low, high] and why."""
-RAMP = (0.4, 2.5, "s: the platform's ramp to its tilt, not given by the paper; a brisk 0.4 s (94 deg/s at "
-                  "the quintic's peak for pitch's 20 deg) to a slow 2.5 s")
-REST = (0.0, 600.0, "s the box rested with its luggage before the platform moved (a rested start): at once to "
-                    "ten minutes; with the paper's gains per radian the integrator's slow mode takes about a minute")
-BLEND = (0.05, 0.5, "of a trapezoidal ramp spent accelerating (and as much decelerating): a point-to-point move "
-                     "of a 6-DOF platform at constant acceleration, from nearly constant speed to a triangle")
-PROFILES = ("quintic", "trapezoid")
-"""The platform's ramp: the design's quintic (zero acceleration at both ends), or a trapezoid of speed
-(constant acceleration for ``blend`` of the ramp, constant speed, constant deceleration): the paper
-speaks of "two rapid angular acceleration changes in one tilting motion" (section 4)."""
-UNITS = {"per_radian": 1.0, "per_degree": 180.0 / math.pi}
-"""The paper's gains read per radian of the box's tilt (as printed) or per degree (every coefficient
-times 180 / pi): the paper does not state the unit."""
-STARTS = ("rested", "loaded")
-"""rested: the luggage loaded and left ``rest`` s before the platform moves, the loop on its slow mode
-(the fast modes long gone; the integrator I = h (1 - exp(-rest / tau)) of the holding torque h, tau =
-(Kp + kg) / Ki with the gravity stiffness kg = -X1 / X3, the box at rest where I leaves it, the estimator
-converged: :meth:`design.runtime.BatchController.settle`); loaded: the luggage loaded at t = 0 with the
-integrator empty and simulated, the platform moving after ``experiment.settle`` (the design's Table 2
-runs; ``rest`` unused)."""
-TOLERANCE = (0.3, 0.3)
-"""deg, s: the acceptance of the fit and the unit of its residuals."""
-SHARED = ("ramp", "rest", "blend")
-NAMES = SHARED + tuple(f"{a}.{p}" for a in AXES for p in RANGES)
-"""The fitted vector: the shared ramp and rest, then each axis's parameters."""
 LEAD = 2.0
 """s simulated before the platform moves in a rested run: at rest the paper's estimator drifts from the
 true X towards the empty box's and moves the gains (pitch's 3 kg box: the sag 4.7 -> 5.1 deg with the
@@ -103,57 +82,6 @@ PLAUSIBLE_MS = 200
 """At most this many of the plausible set's lowest-cost plants, our gains' Ms checked on each."""
 CHUNK = 600
 """Boxes per simulation call (memory: a run's theta and torque at every sample)."""
-
-
-@dataclass(frozen=True)
-class Hypothesis:
-    """The discrete choices: the gains' angle unit, how a run starts and the ramp's profile."""
-
-    unit: str
-    start: str
-    profile: str = "quintic"
-
-    @property
-    def name(self) -> str:
-        return f"{self.unit}/{self.start}/{self.profile}"
-
-    @classmethod
-    def named(cls, name: str) -> "Hypothesis":
-        return cls(*name.split("/"))
-
-
-def trapezoid(tau, blend):
-    """A ramp at constant acceleration for ``blend`` of it, constant speed, constant deceleration: s(tau)
-    on [0, 1] and its first two derivatives in tau (arrays; ``blend`` in (0, 0.5])."""
-    tau = np.clip(tau, 0.0, 1.0)
-    k = 1.0 / (blend * (1.0 - blend))
-    up, down = tau < blend, tau > 1.0 - blend
-    middle = (tau - blend / 2) / (1 - blend)
-    s = np.where(up, 0.5 * k * tau**2, np.where(down, 1.0 - 0.5 * k * (1.0 - tau) ** 2, middle))
-    ds = np.where(up, k * tau, np.where(down, k * (1.0 - tau), 1.0 / (1.0 - blend)))
-    inside = (tau > 0.0) & (tau < 1.0)
-    dds = np.where(up & inside, k, np.where(down & inside, -k, 0.0))
-    return s, ds, dds
-
-
-class _Trapezoids(PlannedRamp):
-    """The platform test of a batch on trapezoidal ramps, per box its ramp and blend."""
-
-    def __init__(self, amplitude, start, hold, ramp, blend):
-        super().__init__(amplitude, start, hold, ramp)
-        self.blend = np.asarray(blend, dtype=float)
-
-    def __call__(self, t):
-        up = trapezoid((t - self.start) / self.ramp, self.blend)
-        down = trapezoid((t - self.start - self.ramp - self.hold) / self.ramp, self.blend)
-        a, r = self.amplitude, self.ramp
-        return a * (up[0] - down[0]), a * (up[1] - down[1]) / r, a * (up[2] - down[2]) / r**2
-
-
-def _bounds() -> tuple[np.ndarray, np.ndarray]:
-    lo = [RAMP[0], REST[0], BLEND[0]] + [RANGES[p][0] for _ in AXES for p in RANGES]
-    hi = [RAMP[1], REST[1], BLEND[1]] + [RANGES[p][1] for _ in AXES for p in RANGES]
-    return np.array(lo), np.array(hi)
 
 
 def _schedule(axis: str, unit: str, surfaces: Path) -> GainSchedule:
@@ -192,7 +120,7 @@ def _simulate(cfg: AxisConfig, doc: dict, hypothesis: Hypothesis, params: np.nda
         start = cfg.experiment.settle
     ramp, tilt = col(0), np.full(m, math.radians(cfg.scenario.tilt_deg))
     profile = (PlannedRamp(tilt, start, cfg.scenario.hold, ramp) if hypothesis.profile == "quintic"
-               else _Trapezoids(tilt, start, cfg.scenario.hold, ramp, col(2)))
+               else Trapezoids(tilt, start, cfg.scenario.hold, ramp, col(2)))
     duration = start + 2 * float(ramp.max()) + cfg.scenario.hold + cfg.experiment.after
     log = simulate_batch(PlantSetup.from_config(cfg, x, variant=variant), ctrl, profile, duration, dt,
                          sensors=EXACT, state0=state0, every=1000)
@@ -289,7 +217,7 @@ def _lhs(n: int, lo, hi, rng) -> np.ndarray:
 def _jacobian(hypothesis, best, surfaces, n_jobs) -> np.ndarray:
     """d residual / d parameter (per unit of the parameter's range), central differences of 5 % of
     each range: wide enough to step over the settling times' small jumps."""
-    lo, hi = _bounds()
+    lo, hi = bounds()
     h = 0.05 * (hi - lo)
     delays = [j for j, n in enumerate(NAMES) if n.endswith(".delay")]
     h[delays] = np.maximum(h[delays], 1.5 * DELAY_STEP)  # whole samples: a step that changes one
@@ -309,7 +237,7 @@ def fit(hypothesis: Hypothesis, samples: int = 1200, rounds: int = 3, keep: int 
     """Least squares of the twelve figures over :data:`NAMES` for one hypothesis (see the module)."""
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    lo, hi = _bounds()
+    lo, hi = bounds()
     pts = _lhs(samples, lo, hi, rng)
     all_p, all_c, all_r = [], [], []
     for r in range(rounds + 1):
@@ -338,10 +266,40 @@ def fit(hypothesis: Hypothesis, samples: int = 1200, rounds: int = 3, keep: int 
                time.perf_counter() - t0)
 
 
+def _penalised(res: np.ndarray, index: int) -> np.ndarray:
+    """The other figures' cost, plus 100 per squared tolerance that figure ``index`` lies beyond its own."""
+    others = np.sum(np.delete(res, index, axis=1) ** 2, axis=1)
+    return others + 100.0 * np.maximum(np.abs(res[:, index]) - 1.0, 0.0) ** 2
+
+
+def constrained(f: Fit, index: int, samples: int = 400, rounds: int = 2, keep: int = 4, seed: int = 20221012,
+                surfaces: Path = SURFACES, n_jobs: int = -1) -> dict:
+    """The best the other eleven figures can do with figure ``index`` held within its tolerance: rounds of
+    samples in boxes shrunk about the best plants so far under that condition (a penalty), starting from the
+    fit's own samples. Whether it was held, the others' cost then, and which of them are then off."""
+    rng = np.random.default_rng([seed, index])
+    lo, hi = bounds()
+    p, r = f.samples, f.sample_residuals
+    c = _penalised(r, index)
+    for k in range(rounds):
+        starts = p[np.argsort(c)[:keep]]
+        half = (hi - lo) / 4 ** (k + 1) / 2
+        pts = np.concatenate([np.clip(_lhs(max(1, samples // keep), s - half, s + half, rng), lo, hi)
+                              for s in starts])
+        res = residuals(figures(f.hypothesis, pts, surfaces, n_jobs))
+        p, r, c = np.vstack([p, pts]), np.vstack([r, res]), np.append(c, _penalised(res, index))
+    j = int(np.argmin(c))
+    held = bool(abs(r[j, index]) <= 1.0)
+    others = float(np.sum(np.delete(r[j], index) ** 2))
+    return {"figure": index, "held": held, "others_cost": others,
+            "off": [int(i) for i in np.nonzero(np.abs(r[j]) > 1.0)[0] if i != index],
+            "residual": r[j].tolist(), "vector": p[j].tolist()}
+
+
 def _polish(hypothesis, best, cost, surfaces, n_jobs, iterations: int = 4):
     """Gauss-Newton steps (Levenberg-damped, in units of the ranges) from ``best`` while the cost falls;
     the last Jacobian."""
-    lo, hi = _bounds()
+    lo, hi = bounds()
     span = hi - lo
     jac, at = None, None
     for _ in range(iterations):
@@ -404,13 +362,15 @@ def calibrate(samples: int = 800, rounds: int = 3, others: int = 400, seed: int 
     protocol[:len(SHARED)] = f.best[:len(SHARED)]   # today's plant in the best fit's experiment
     figs_protocol = figures(f.hypothesis, protocol[None], surfaces, n_jobs)
     res_protocol = residuals(figs_protocol)[0]
+    forced = [constrained(f, int(i), others, seed=seed, surfaces=surfaces, n_jobs=n_jobs)
+              for i in np.nonzero(np.abs(f.residual) > 1.0)[0]]
     near = f.samples[np.argsort(f.costs)[:PLAUSIBLE_MS]]
     near = near[np.sort(f.costs)[:PLAUSIBLE_MS] <= f.cost + PLAUSIBLE_MARGIN]
-    lo, hi = _bounds()
+    lo, hi = bounds()
     return CalibrationResult(
         {k: _entry(v) for k, v in fits.items()}, best, identifiability(jac, NAMES),
         profiles(f.samples, f.costs, NAMES, lo, hi), plausible(f.samples, f.costs, f.cost, NAMES, PLAUSIBLE_MARGIN),
-        conflicts(f.sample_residuals),
+        conflicts(f.sample_residuals), forced,
         {**ours_on(f.best, f.hypothesis.profile, surfaces, n_jobs, near), "rest_deg": rest_angles(f.hypothesis, f.best,
                                                                                                   surfaces)},
         {"vector": today().tolist(), "figures": {a: v[0].tolist() for a, v in figs_today.items()},

@@ -22,7 +22,9 @@ __all__ = ["CalibrationResult", "write", "load", "summary_lines", "identifiabili
 @dataclass
 class CalibrationResult:
     """``hypotheses``: per discrete choice its best vector, figures, residuals and cost; ``best``: the
-    name of the lowest; ``identifiability``, ``profiles``, ``plausible`` and ``conflicts`` of the best one;
+    name of the lowest; ``identifiability``, ``profiles``, ``plausible`` and ``conflicts`` of the best one,
+    ``constrained``: per figure it leaves off, the best of the others with that figure held
+    (:func:`design.studies.calibration.constrained`);
     ``ours``: our surfaces on the best plant (:func:`ours_on`);
     ``today``: the paper's controller on the design's plant (its Table 2 runs: loaded, per radian);
     ``paper``: the measured figures; ``names``, ``ranges`` (with reasons), ``tolerance``; ``seconds``."""
@@ -33,6 +35,7 @@ class CalibrationResult:
     profiles: dict
     plausible: dict
     conflicts: list
+    constrained: list
     ours: dict
     today: dict
     paper: dict

@@ -11,7 +11,8 @@ Then, on the sampled loop the limits were searched with (:class:`design.model.sa
   a function of (X2, X3): it stands for every box with that X2 and X3, whatever the depth of its
   luggage's centre of gravity (X1, which the schedule does not use), so the count searches X1 over
   that range too; the count at each box's own X1 is kept beside it. Boxes whose limit is the
-  fastest ramp considered are left out of the counts.
+  fastest ramp considered are left out of the counts; boxes with no safe motion are refused, counted
+  and not checked.
 """
 
 from __future__ import annotations
@@ -40,8 +41,10 @@ def check_limits(cfg: AxisConfig, doc: dict, n_boxes: int = 20, seed: int | None
     case's violation of the envelope (> 1: outside), at the box's own X1 and over its depth range."""
     schedule = GainSchedule(doc)
     draws = draw_luggage(cfg, n_boxes, (cfg.montecarlo.seed if seed is None else seed) * 1000 + LIMIT_SEED)
-    x = draws.x
-    limit = schedule.motion_limit_array(x[1], x[2])
+    limit = schedule.motion_limit_array(draws.x[1], draws.x[2])
+    carried = np.isfinite(limit)        # the others have no safe motion: refused, nothing to check
+    refused, n_boxes = int(n_boxes - carried.sum()), int(carried.sum())
+    x, limit, mass, offset = draws.x[:, carried], limit[carried], draws.mass[carried], draws.offset[carried]
     gains = schedule.gains_array(x[1], x[2])
     search = _Search(cfg)
     # every case of the uncertainty box (the box's own X1: the X1 case is moot)
@@ -65,7 +68,7 @@ def check_limits(cfg: AxisConfig, doc: dict, n_boxes: int = 20, seed: int | None
 
     v_faster = outside_faster(x4)                       # the box itself
     # the boxes the limit stands for: this X2 and X3 with the luggage's centre of gravity anywhere in its range
-    depth = [boxes(cfg, draws.mass, np.full(n_boxes, d), draws.offset)[0] for d in cfg.montecarlo.cg_depth]
+    depth = [boxes(cfg, mass, np.full(n_boxes, d), offset)[0] for d in cfg.montecarlo.cg_depth]
     v_faster_x1 = outside_faster(np.vstack([depth[0], x[1:], depth[1]]))
     at_fastest = limit <= schedule.motion_limits.fastest * (1 + 1e-9)
     return {"boxes": n_boxes, "x": x.T.tolist(), "limit_s": limit.tolist(),
@@ -78,6 +81,6 @@ def check_limits(cfg: AxisConfig, doc: dict, n_boxes: int = 20, seed: int | None
                         else None,
                         "faster_outside_share_own_depth": float(np.mean(v_faster[~at_fastest] > 1))
                         if (~at_fastest).any() else None,
-                        "boxes_at_fastest": int(at_fastest.sum()),
+                        "boxes_at_fastest": int(at_fastest.sum()), "boxes_refused": refused,
                         "worst_overshoot_deg": float(worst_ov.max()), "worst_settling_s": float(worst_st.max())}}
 

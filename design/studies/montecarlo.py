@@ -112,7 +112,11 @@ def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: 
 
 
 def _first_motion_end(prof) -> float:
-    """The end of the platform's first motion (the tilt; onto the flight)."""
+    """The end of the first motion the axis makes (the one instant the pages call "the end of the first
+    motion"): the platform's tilt (Table 2's, or onto the flight); where the stairs do not tilt the axis
+    (``tilt`` 0: roll sways), the end of the sway, before the robot leaves the flight."""
+    if getattr(prof, "tilt", None) == 0.0:
+        return prof.start + prof.ramp + prof.climb
     return prof.start + prof.ramp
 
 
@@ -304,13 +308,14 @@ def summary(per_run: dict, cfg: AxisConfig | None = None) -> dict:
                     boxes_at_torque_limit=float(np.mean(np.asarray(r["torque_limit_share"]) > 0)))
         if f"uncertain/{sensors}/adaptive" in per_run:
             r, t = per_run[f"uncertain/{sensors}/adaptive"], per_run[f"uncertain/{sensors}/true-x"]
-            # a box whose limit is the slowest ramp considered has no safe motion: the robot refuses it
-            slowest = cfg.motion_limits.slowest * (1 - 1e-9)
-            kept, kept_t = np.asarray(r["ramp_s"]) < slowest, np.asarray(t["ramp_s"]) < slowest
+            # a box the limit gives no safe motion (GainSchedule.motion_limit): the robot refuses it
+            kept, kept_t = ~np.asarray(r["refused"], bool), ~np.asarray(t["refused"], bool)
             out[f"uncertain/{sensors}"] = {
                 "inside_envelope": float(inside_envelope(r)[kept].mean()) if kept.any() else 1.0,
                 "inside_envelope_true_x": float(inside_envelope(t)[kept_t].mean()) if kept_t.any() else 1.0,
                 "refused_share": float(1 - kept.mean()), "refused_share_true_x": float(1 - kept_t.mean()),
+                # moved although its true X has no safe motion: the estimate put it where the limits have one
+                "carried_without_safe_motion": float(np.mean(kept & ~kept_t)),
                 "inside_envelope_all": float(inside_envelope(r).mean()),
                 "overshoot_max_deg": float(np.max(r["overshoot_deg"])),
                 "overshoot_p95_deg": _pct(r["overshoot_deg"], 95),

@@ -354,8 +354,13 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         if f"uncertain/{sensors}" not in s:
             continue
         u = s[f"uncertain/{sensors}"]
-        _row(out, f"uncertainty MC ({montecarlo.runs} boxes, {sensors}, ramp >= limit): inside, boxes carried",
+        _row(out, f"uncertainty MC ({montecarlo.runs} boxes, {sensors}, ramp >= limit): inside, of the boxes carried",
              INSIDE, u["inside_envelope"], f"{_pc(u['inside_envelope'])} (true X {_pc(u['inside_envelope_true_x'])})")
+        if "carried_without_safe_motion" in u:
+            _row(out, f"uncertainty MC ({sensors}): boxes carried whose true X has no safe motion",
+                 Limit("==", 0.0, text="none", basis="refuse"), u["carried_without_safe_motion"],
+                 f"{_pc(u['carried_without_safe_motion'])} (refused {_pc(u['refused_share'])}, at the true X "
+                 f"{_pc(u['refused_share_true_x'])})")
     if "uncertain/exact" in s:
         u, v = s["uncertain/exact"], s.get("uncertain/noisy", s["uncertain/exact"])
         _stated(out, "uncertainty MC: boxes moved slower than the 1 s ramp (exact / noisy)",
@@ -367,7 +372,7 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         _row(out, f"stairs ({sensors}): overshoot, max", OVERSHOOT, st["overshoot_max_deg"],
              _deg(st["overshoot_max_deg"]))
         if "x3_error_end_of_motion_p95" in st:
-            _row(out, f"stairs ({sensors}): X3 error at the end of the motion, P95", _share(x3_limit, "x3"),
+            _row(out, f"stairs ({sensors}): X3 error at the end of the first motion, P95", _share(x3_limit, "x3"),
                  st["x3_error_end_of_motion_p95"], _pc(st["x3_error_end_of_motion_p95"]))
         if "overshoot_max_deg" in lc:
             _row(out, f"luggage change ({sensors}): overshoot, max", OVERSHOOT, lc["overshoot_max_deg"],

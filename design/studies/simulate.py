@@ -189,16 +189,24 @@ class PlannedRamp:
     starts: tilt ``amplitude`` (rad, (n,)) from ``start`` s, held ``hold`` s, and back, each ramp
     ``max(requested, limit(x_filtered))`` s, ``limit`` the planner's rule on the controller's
     estimate at that moment (``GainSchedule.motion_limit_array``; None: the requested ramp).
-    ``ramp`` holds the ramps once planned; ``PlatformProfile`` per box by :meth:`box`."""
+    ``ramp`` holds the ramps once planned; ``PlatformProfile`` per box by :meth:`box`.
+    ``refused`` marks the boxes the limit gave no safe motion (``inf``): the robot would not move
+    them; the study moves them at ``refused_ramp`` s all the same, to show what that would do."""
 
-    def __init__(self, amplitude, start: float, hold: float, requested, limit=None):
+    def __init__(self, amplitude, start: float, hold: float, requested, limit=None, refused_ramp: float = math.inf):
         self.amplitude, self.requested = np.asarray(amplitude, float), np.asarray(requested, float)
-        self.start, self.hold, self.limit = float(start), float(hold), limit
+        self.start, self.hold, self.limit, self.refused_ramp = float(start), float(hold), limit, float(refused_ramp)
         self.ramp = self.requested.copy()
+        self.refused = np.zeros(len(self.requested), dtype=bool)
 
     def plan(self, x_filtered) -> None:
         if self.limit is not None:
-            self.ramp = np.maximum(self.requested, self.limit(x_filtered[1], x_filtered[2]))
+            limit = self.limit(x_filtered[1], x_filtered[2])
+            self.refused = np.isinf(limit)
+            if self.refused.any() and not math.isfinite(self.refused_ramp):
+                raise ValueError("PlannedRamp: the limit gives no safe motion for some boxes and no refused_ramp "
+                                 "is set to move them with")
+            self.ramp = np.maximum(self.requested, np.where(self.refused, self.refused_ramp, limit))
 
     __call__ = PlatformProfile.__call__  # the same tilt and return, on arrays of amplitudes and ramps
 

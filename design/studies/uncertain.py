@@ -51,12 +51,15 @@ def simulate_uncertain(cfg: AxisConfig, doc: dict, sensors, controller: str, x, 
     """One batch of the uncertainty Monte Carlo: ``controller`` "adaptive" (the product, the limit
     read off its estimate) or "true-x" (the schedule and the limit at the true X); per box the
     overshoot (deg), settling (s), the ramp the robot moved with (s), the requested one, whether the
-    torque reached its limit and the share of samples there."""
+    torque reached its limit and the share of samples there, and whether the limit gave it no safe
+    motion (refused: moved at the slowest ramp all the same)."""
     schedule = GainSchedule(doc)
     dt, n = cfg.controller.sample_time, x.shape[1]
     ctrl = BatchController(schedule, n, dt) if controller == "adaptive" else GivenGainsBatch(schedule, n, dt, x=x)
     start, hold = cfg.experiment.settle, cfg.scenario.hold
-    profile = PlannedRamp(plants["tilt"], start, hold, plants["ramp"], schedule.motion_limit_array)
+    # a box with no safe motion is moved at the slowest ramp all the same, and recorded as refused
+    profile = PlannedRamp(plants["tilt"], start, hold, plants["ramp"], schedule.motion_limit_array,
+                          refused_ramp=schedule.motion_limits.slowest)
     slowest = max(float(schedule.motion_limits.slowest), float(np.max(plants["ramp"])))
     duration = start + 2 * slowest + hold + cfg.experiment.after
     setup = PlantSetup.from_config(cfg, x, variant=PlantVariant.from_rows(plants["variant"]))
@@ -72,6 +75,7 @@ def simulate_uncertain(cfg: AxisConfig, doc: dict, sensors, controller: str, x, 
     at_limit = np.abs(log.torque) >= cfg.plant.torque_limit * (1 - TORQUE_AT_LIMIT)
     return {"overshoot_deg": np.degrees(np.abs(log.theta[after]).max(axis=0)).tolist(),
             "settling_s": settling, "ramp_s": profile.ramp.tolist(), "requested_ramp_s": plants["ramp"].tolist(),
+            "refused": profile.refused.tolist(),
             "torque_limit_share": at_limit[after].mean(axis=0).tolist()}
 
 

@@ -91,18 +91,28 @@ static gimbal_real poly(const gimbal_gain_model *m, gimbal_real x2, gimbal_real 
 }
 
 /* bilinear in (u = X2 / a(X3), s) at a clamped point (Table.__call__) */
+/* Table.at's position p along a row (0 .. n_u - 1) at X2 with half-width a, and the column i of
+ * the cell it reads (between columns i and i + 1) */
+static gimbal_real table_position(const gimbal_gain_model *m, gimbal_real a, gimbal_real x2)
+{
+    return (py_min(py_max(x2 / a, -ONE), ONE) + ONE) * GIMBAL_REAL(0.5) * (gimbal_real)(m->n_u - 1);
+}
+
+static size_t table_column(const gimbal_gain_model *m, gimbal_real p)
+{
+    const size_t i = (size_t)FLOOR(p);
+    return i > m->n_u - 2 ? m->n_u - 2 : i;
+}
+
 static gimbal_real table(const gimbal_gain_model *m, const gimbal_domain *d, size_t k, gimbal_real a,
                          gimbal_real x2, gimbal_real x3)
 {
     const gimbal_real s0 = coordinate(m->coordinate, d->x3[k]), s1 = coordinate(m->coordinate, d->x3[k + 1]);
     const gimbal_real t = (coordinate(m->coordinate, x3) - s0) / (s1 - s0);
-    const gimbal_real p = (py_min(py_max(x2 / a, -ONE), ONE) + ONE) * GIMBAL_REAL(0.5) * (gimbal_real)(m->n_u - 1);
-    size_t i = (size_t)FLOOR(p);
-    gimbal_real w;
+    const gimbal_real p = table_position(m, a, x2);
+    const size_t i = table_column(m, p);
+    const gimbal_real w = p - (gimbal_real)i;
     const gimbal_real *lo = m->values + k * m->n_u, *hi = lo + m->n_u;
-    if (i > m->n_u - 2)
-        i = m->n_u - 2;
-    w = p - (gimbal_real)i;
     return (ONE - t) * ((ONE - w) * lo[i] + w * lo[i + 1]) + t * ((ONE - w) * hi[i] + w * hi[i + 1]);
 }
 
@@ -135,18 +145,37 @@ int gimbal_gains(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimba
     return (x2c != x2 || x3c != x3) ? 1 : 0;
 }
 
-/* GainSchedule.motion_limit: clamp, read the table, keep inside [fastest, slowest] */
+/* MotionLimits.at: whether the cell (k, i) has an infeasible point among its four corners */
+static bool unsafe_cell(const gimbal_motion_limits *m, size_t k, size_t i)
+{
+    size_t n;
+    for (n = 0; n < m->n_infeasible; n++) {
+        const gimbal_node *p = &m->infeasible[n];
+        if ((p->level == k || p->level == k + 1) && (p->column == i || p->column == i + 1))
+            return true;
+    }
+    return false;
+}
+
+/* GainSchedule.motion_limit: clamp, read the table, keep inside [fastest, slowest]; no safe motion
+ * where the cell read touches an infeasible point (motion_limit_array's inf) */
 int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *ramp)
 {
     const gimbal_motion_limits *m;
     gimbal_real x3c, x2c, a;
     size_t k;
+    int flags;
     if (s == NULL || ramp == NULL || !s->motion_limits.present || !(isfinite(x2) && isfinite(x3)))
         return -1;
     m = &s->motion_limits;
     place(&s->domain, x2, x3, &x2c, &x3c, &k, &a);
+    flags = (x2c != x2 || x3c != x3) ? GIMBAL_CLAMPED : 0;
+    if (unsafe_cell(m, k, table_column(&m->ramp, table_position(&m->ramp, a, x2c)))) {
+        *ramp = (gimbal_real)INFINITY;
+        return flags | GIMBAL_NO_SAFE_MOTION;
+    }
     *ramp = py_min(py_max(table(&m->ramp, &s->domain, k, a, x2c, x3c), m->fastest), m->slowest);
-    return (x2c != x2 || x3c != x3) ? 1 : 0;
+    return flags;
 }
 
 /* ------------------------------------------------------------------------------------
@@ -172,6 +201,18 @@ static bool domain_ok(const gimbal_domain *d)
         return false;
     for (k = 0; k < d->levels; k++)
         if (!(positive(d->x3[k]) && positive(d->x2_halfwidth[k]) && (k == 0 || d->x3[k] > d->x3[k - 1])))
+            return false;
+    return true;
+}
+
+/* every infeasible point a point of the motion limits' table */
+static bool nodes_ok(const gimbal_motion_limits *m, size_t levels)
+{
+    size_t n;
+    if (m->n_infeasible > 0 && m->infeasible == NULL)
+        return false;
+    for (n = 0; n < m->n_infeasible; n++)
+        if (m->infeasible[n].level >= levels || m->infeasible[n].column >= m->ramp.n_u)
             return false;
     return true;
 }
@@ -214,7 +255,8 @@ int gimbal_schedule_check(const gimbal_schedule *s)
     if (s->motion_limits.present
         && !(s->motion_limits.ramp.kind == GIMBAL_TABLE && model_ok(&s->motion_limits.ramp, s->domain.levels)
              && positive(s->motion_limits.fastest) && s->motion_limits.fastest <= s->motion_limits.slowest
-             && positive(s->motion_limits.tilt_deg)))
+             && positive(s->motion_limits.tilt_deg)
+             && nodes_ok(&s->motion_limits, s->domain.levels)))
         return -1;
     p = &s->plant;
     e = &s->estimator;

@@ -192,14 +192,23 @@ typedef struct {
     gimbal_real integrator_limit;   /* N m */
 } gimbal_controller_settings;
 
+/* A point of a table: its level (row, domain.x3) and column (u from -1 to 1) */
+typedef struct {
+    size_t level, column;
+} gimbal_node;
+
 /* The safe motion limits (motion_limits, schema version 4): the shortest platform ramp time (s)
  * to tilt_deg that keeps the envelope over the uncertainty box, per box; a table like a gain's
- * (GIMBAL_TABLE in X3), kept inside [fastest, slowest]. present = 0: the document has none. */
+ * (GIMBAL_TABLE in X3), kept inside [fastest, slowest]. present = 0: the document has none.
+ * infeasible: the table's points where even the slowest ramp leaves the envelope; a box whose
+ * cell touches one has no safe motion (gimbal_motion_limit). */
 typedef struct {
     int present;
     gimbal_real tilt_deg;           /* deg, the platform tilt the ramp goes to */
     gimbal_real fastest, slowest;   /* s, the ramps the design considered */
     gimbal_gain_model ramp;         /* GIMBAL_TABLE, GIMBAL_X3 */
+    size_t n_infeasible;
+    const gimbal_node *infeasible;  /* n_infeasible points (NULL when none) */
 } gimbal_motion_limits;
 
 typedef struct {
@@ -235,11 +244,16 @@ int gimbal_schedule_check(const gimbal_schedule *s);
  * pointer. */
 int gimbal_gains(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real gains[3]);
 
+/* gimbal_motion_limit's flags (a non-negative return is a combination of them) */
+#define GIMBAL_CLAMPED 1            /* (X2, X3) lay outside the domain and was clamped into it */
+#define GIMBAL_NO_SAFE_MOTION 2     /* no ramp keeps this box inside: the planner must refuse it */
+
 /* The shortest platform ramp time (s) to motion_limits.tilt_deg that keeps the envelope for the
  * box at (X2 (1/s^2), X3 (1/(kg m^2))), read off after clamping into the domain as the gains
- * are (GainSchedule.motion_limit), kept inside [fastest, slowest]. Returns 1 if it clamped, 0
- * if (X2, X3) was inside, and -1 with `ramp` untouched for a non-finite input, a NULL pointer
- * or a schedule without motion limits. */
+ * are (GainSchedule.motion_limit), kept inside [fastest, slowest]. Returns the flags: 0 (inside
+ * the domain, a safe ramp), GIMBAL_CLAMPED, and GIMBAL_NO_SAFE_MOTION where the table's cell
+ * there touches an infeasible point (then `ramp` is INFINITY, never a ramp time); -1 with `ramp`
+ * untouched for a non-finite input, a NULL pointer or a schedule without motion limits. */
 int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *ramp);
 
 /* ------------------------------------------------------------------------------------
