@@ -68,6 +68,7 @@ def documents(tmp_path_factory):
     texts = {f"paper_{axis}": ((SURFACES / "paper" / f"{axis}.json").read_text(), None) for axis in ("pitch", "roll")}
     texts["inverse_poly"] = (json.dumps(_inverse_poly_document()), "inverse_poly")
     texts["infeasible"] = (json.dumps(_infeasible_document()), "infeasible")
+    texts["stairs_infeasible"] = (json.dumps(_infeasible_document("stair_limits", 0.0)), "stairs_infeasible")
     for name, (text, c_name) in texts.items():
         header = folder / f"{name}.h"
         header.write_text(header_text(text, name, c_name))
@@ -136,30 +137,32 @@ INFEASIBLE = [[0, 0], [2, 5], [5, 10], [3, 10]]
 the interior, the far corner and an edge."""
 
 
-def _infeasible_document() -> dict:
+def _infeasible_document(section: str = "motion_limits", value=None) -> dict:
     doc = json.loads((SURFACES / "pitch.json").read_text())
-    ml = doc["motion_limits"]
+    ml = doc[section]
     for k, c in INFEASIBLE:
-        ml["values"][k][c] = ml["slowest"]
+        ml["values"][k][c] = ml["slowest"] if value is None else value
     ml["infeasible"] = INFEASIBLE
     return doc
 
 
-def _limits(schedule: GainSchedule, x2, x3) -> tuple[np.ndarray, np.ndarray]:
-    """GainSchedule.motion_limit point by point: the ramps (inf where it raised NoSafeMotion) and
-    gimbal_motion_limit's flags as Python sees them (clamped 1, no safe motion 2)."""
+def _limits(schedule: GainSchedule, x2, x3, which: str = "motion") -> tuple[np.ndarray, np.ndarray]:
+    """GainSchedule.motion_limit (or stair_limit) point by point: the values (inf, or 0 Hz, where it raised
+    NoSafeMotion) and gimbal_motion_limit's (gimbal_stair_limit's) flags as Python sees them (clamped 1, no
+    safe motion 2)."""
     from design.runtime import NoSafeMotion
 
-    ramps, flags = [], []
+    read, never = (schedule.motion_limit, math.inf) if which == "motion" else (schedule.stair_limit, 0.0)
+    values, flags = [], []
     for a, b in zip(x2.tolist(), x3.tolist()):
         clamped = int(schedule.lookup(a, b)[1])
         try:
-            ramps.append(schedule.motion_limit(a, b))
+            values.append(read(a, b))
             flags.append(clamped)
         except NoSafeMotion:
-            ramps.append(math.inf)
+            values.append(never)
             flags.append(clamped | 2)
-    return np.array(ramps), np.array(flags)
+    return np.array(values), np.array(flags)
 
 
 def _points(schedule: GainSchedule, rng, n: int = N_POINTS):
@@ -252,15 +255,48 @@ def test_motion_limit_equals_python_inside_and_outside_the_domain(name, document
     assert np.all((ref[safe] >= ml.fastest) & (ref[safe] <= ml.slowest))
 
 
+@pytest.mark.parametrize("name", ["pitch", "roll", "stairs_infeasible"])
+def test_stair_limit_equals_python_inside_and_outside_the_domain(name, documents, libraries, rng):
+    """gimbal_stair_limit against GainSchedule.stair_limit at 20000 points: double to 1e-12 relative, float to
+    1e-5, the same flags in double; 0 Hz and the flag where there is no safe climb, in both and in
+    stair_limit_array."""
+    schedule = documents[name][0]
+    assert schedule.stair_limits is not None, f"surfaces/{name}.json has no stair_limits (make surfaces)"
+    x2, x3 = _points(schedule, rng, 20_000)
+    ref, ref_flags = _limits(schedule, x2, x3, "stairs")
+    np.testing.assert_allclose(schedule.stair_limit_array(x2, x3), ref, rtol=1e-12)
+    safe = ref_flags & 2 == 0
+    assert (~safe).any() == bool(schedule.stair_limits.infeasible), name
+    for precision, tol in (("double", 1e-12), ("float", 1e-5)):
+        values, flags = libraries[precision].stair_limits(name, x2, x3)
+        both = safe & (flags & 2 == 0)
+        scale = schedule.stair_limits.frequency       # the frequencies run down to 0: relative to the climb's
+        diff = np.abs(values[both] - ref[both]) / scale
+        print(f"\n{name} {precision}: stair limit max difference {diff.max():.3g} of the climb, "
+              f"no safe climb at {(~safe).sum()} points")
+        assert diff.max() <= tol, f"{name} {precision}: stair limit off Python's"
+        assert np.all(values[flags & 2 == 2] == 0.0)
+        if precision == "double":
+            np.testing.assert_array_equal(flags, ref_flags)
+
+
+@pytest.mark.parametrize("which", ["motion", "stairs"])
 @pytest.mark.parametrize("precision", PRECISIONS)
-def test_no_safe_motion_at_every_infeasible_point_and_in_every_cell_touching_one(precision, documents, libraries, rng):
+def test_no_safe_motion_at_every_infeasible_point_and_in_every_cell_touching_one(precision, which, documents, libraries,
+                                                                                   rng):
     """At each infeasible point, and at random points of every cell with one among its corners, Python
-    raises NoSafeMotion, motion_limit_array gives inf, C returns GIMBAL_NO_SAFE_MOTION with INFINITY;
-    in the cells touching none (sampled), a finite ramp from both."""
+    raises NoSafeMotion, motion_limit_array gives inf (stair_limit_array 0 Hz), C returns GIMBAL_NO_SAFE_MOTION
+    with INFINITY (0 Hz); in the cells touching none (sampled), a ramp (a frequency above 0) from both."""
     from design.runtime import NoSafeMotion
 
-    schedule, lib = documents["infeasible"][0], libraries[precision]
-    dom, n = schedule.domain, len(schedule.motion_limits.table.values[0])
+    name = "infeasible" if which == "motion" else "stairs_infeasible"
+    schedule, lib = documents[name][0], libraries[precision]
+    limits = schedule.motion_limits if which == "motion" else schedule.stair_limits
+    read, read_array, c_read = ((schedule.motion_limit, schedule.motion_limit_array, lib.motion_limits)
+                                if which == "motion" else
+                                (schedule.stair_limit, schedule.stair_limit_array, lib.stair_limits))
+    never = limits.never
+    dom, n = schedule.domain, len(limits.table.values[0])
     levels, cols = len(dom.x3), np.linspace(-1, 1, n)
     touching = {(k, i) for lk, lc in INFEASIBLE for k in (lk - 1, lk) for i in (lc - 1, lc)
                 if 0 <= k < levels - 1 and 0 <= i < n - 1}
@@ -276,16 +312,16 @@ def test_no_safe_motion_at_every_infeasible_point_and_in_every_cell_touching_one
               if (k, i) not in touching for _ in range(3)]
     for group, unsafe in ((inside + nodes, True), (others, False)):
         x2, x3 = (np.array(v, dtype=np.float32).astype(float) for v in zip(*group))
-        ramps, flags = lib.motion_limits("infeasible", x2, x3)
+        values, flags = c_read(name, x2, x3)
         assert np.array_equal(flags & 2 == 2, np.full(len(x2), unsafe)), (precision, unsafe)
-        assert np.array_equal(np.isinf(ramps), np.full(len(x2), unsafe))
-        assert np.array_equal(np.isinf(schedule.motion_limit_array(x2, x3)), np.full(len(x2), unsafe))
+        assert np.array_equal(values == never, np.full(len(x2), unsafe))
+        assert np.array_equal(read_array(x2, x3) == never, np.full(len(x2), unsafe))
         for a, b in zip(x2.tolist(), x3.tolist()):
             if unsafe:
                 with pytest.raises(NoSafeMotion, match="no safe motion for the box"):
-                    schedule.motion_limit(a, b)
+                    read(a, b)
             else:
-                assert math.isfinite(schedule.motion_limit(a, b))
+                assert read(a, b) != never
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from conftest import cli
 
+from design.config import load_axis
 from design.runtime import (
     AdaptiveController,
     GainSchedule,
@@ -288,3 +289,65 @@ def test_torque_lag_from_version_5_and_zero_before():
     old["schema"] = "gimbal-gain-surface/4"
     old["plant"].pop("torque_lag")
     assert GainSchedule(old).torque_lag == 0.0
+
+
+# --------------------------------------------------------------------------------------
+# Stair limits (schema version 6)
+
+def _with_stairs(values=None, **changes):
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    sl = doc["stair_limits"]
+    if values is not None:
+        sl["values"] = values
+    sl.update(changes)
+    return doc
+
+
+def test_stair_limit_reads_the_table_like_a_gain_clamped_and_within_the_configured_climb():
+    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
+    schedule = GainSchedule(doc)
+    sl, dom = schedule.stair_limits, schedule.domain
+    rows, n = doc["stair_limits"]["values"], len(doc["stair_limits"]["values"][0])
+    assert sl.frequency == load_axis("pitch").stairs.frequency
+    for k, (x3, a) in enumerate(zip(dom.x3, dom.x2_halfwidth)):
+        for i, u in enumerate(np.linspace(-1, 1, n)):
+            if not sl.unsafe_cells[min(k, len(dom.x3) - 2), min(i, n - 2)]:
+                assert schedule.stair_limit(u * a, x3) == pytest.approx(rows[k][i], abs=1e-12)
+    assert schedule.stair_limit(0.0, dom.x3[-1]) == sl.frequency       # the empty box climbs as configured
+    assert schedule.stair_limit(0.0, dom.x3[-1] * 10) == sl.frequency  # outside: the clamped point's
+    x2, x3 = dom.samples(4)
+    f = schedule.stair_limit_array(x2, x3)
+    assert np.all((f >= 0) & (f <= sl.frequency)) and (f < sl.frequency).any()   # some boxes climb slower
+    with pytest.raises(ValueError):
+        schedule.stair_limit(math.nan, 8.0)
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(quantity="speed"), "stair_limits.quantity/unit"),
+    (dict(unit="s"), "stair_limits.quantity/unit"),
+    (dict(amplitude_deg=0.0), "stair_limits.amplitude_deg"),
+    (dict(tilt_deg=-1.0), "stair_limits.tilt_deg"),
+    (dict(torque_share=1.5), "stair_limits.torque_share"),
+    (dict(frequency=math.inf), "stair_limits.frequency"),
+    (dict(infeasible=[[0, 99]]), "stair_limits.infeasible"),
+    (dict(extra=1), "stair_limits.extra: unknown key"),
+])
+def test_bad_stair_limits_are_refused_by_name(change, message):
+    with pytest.raises(SurfaceFileError, match=message):
+        GainSchedule(_with_stairs(**change))
+
+
+def test_stair_limits_beyond_the_configured_climb_are_refused_and_only_in_version_6():
+    rows = _with_stairs()["stair_limits"]["values"]
+    with pytest.raises(SurfaceFileError, match=r"stair_limits.values: every frequency must lie in"):
+        GainSchedule(_with_stairs([[9.0] * len(r) for r in rows]))
+    with pytest.raises(SurfaceFileError, match=r"stair_limits.values: every frequency must lie in"):
+        GainSchedule(_with_stairs([[-0.1] * len(r) for r in rows]))
+    doc = _with_stairs()
+    doc["schema"] = "gimbal-gain-surface/5"
+    with pytest.raises(SurfaceFileError, match="stair_limits: not part of schema version 5"):
+        GainSchedule(doc)
+    del doc["stair_limits"]
+    schedule = GainSchedule(doc)   # a version-5 file still loads, without stair limits
+    with pytest.raises(NoMotionLimits, match="no stair_limits"):
+        schedule.stair_limit(0.0, 8.0)

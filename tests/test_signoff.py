@@ -139,13 +139,14 @@ def test_signoff_page_states_the_verdict_and_the_service_criteria(axis, tmp_path
         for name in (f"luggage change ({sensors}): overshoot, max",
                      f"stairs ({sensors}): X3 error at the end of the first motion, P95",
                      f"uncertainty MC ({sensors}): boxes carried whose true X has no safe motion",
+                     f"stairs ({sensors}): boxes carried beyond the motor, at the stair limit",
                      f"stairs ({sensors}): boxes reaching the torque limit, share",
                      f"load-change ({sensors}): boxes reaching the torque limit, share",
                      f"coupled 2-DOF, MC ({sensors}): ISE / one-axis at robot tilt, in band",
                      f"coupled 2-DOF, Table 2 ({sensors}): X3 error at the end, every case",
                      "coupled 2-DOF, MC (exact): ISE / one-axis, at joint tilt, in band",
                      "coupled 2-DOF, MC (exact): ISE / one-axis, same base motion, in band"):
-            assert name in names, name
+            assert any(n == name or n.startswith(name + " (") for n in names), name
     mc = _inputs(axis)[4].summary
     lc = next(c for c in rows if c.name == "luggage change (noisy): overshoot, max")
     assert lc.value == f"{mc['load-change/noisy']['overshoot_max_deg']:.2f} deg"

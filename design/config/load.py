@@ -321,6 +321,9 @@ def _check_motion_limits(cfg: AxisConfig) -> None:
         number(getattr(ml, name), f"motion_limits.{name}", nonneg=True)
     if not 0 < number(ml.resolution, "motion_limits.resolution") < 0.5:
         raise ConfigError(f"motion_limits.resolution: expected 0 < resolution < 0.5, got {ml.resolution!r}")
+    if not 0 < number(ml.stairs_torque_share, "motion_limits.stairs_torque_share") <= 1:
+        raise ConfigError("motion_limits.stairs_torque_share: expected 0 < share <= 1 (of plant.torque_limit), "
+                          f"got {ml.stairs_torque_share!r}")
 
 
 def _validate(cfg: AxisConfig) -> None:

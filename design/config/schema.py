@@ -269,13 +269,16 @@ class MotionLimitsConfig:
     columns: points per level at u = X2 / a(X3) = linspace(-1, 1, columns) where the limit is
     computed (the exported table's); slowest (s): the slowest ramp considered; overshoot_margin
     (deg) and settling_margin (s): how far inside the envelope the limit keeps a grid point, for
-    the boxes between; resolution: the relative precision of the ramp found."""
+    the boxes between; resolution: the relative precision of the ramp found; stairs_torque_share:
+    the share of ``plant.torque_limit`` the torque that holds a box level on the stairs may take at
+    the stair limits' points (:mod:`design.fit.stairs`)."""
 
     columns: int
     slowest: float
     overshoot_margin: float
     settling_margin: float
     resolution: float
+    stairs_torque_share: float
 
 
 @dataclass(frozen=True)

@@ -115,6 +115,15 @@ void gimbal_py_motion_limit_many(const gimbal_schedule *s, size_t n, const gimba
         flags[k] = gimbal_motion_limit(s, x2[k], x3[k], ramps + k);
 }}
 
+/* gimbal_stair_limit at n points: frequencies n, flags n */
+void gimbal_py_stair_limit_many(const gimbal_schedule *s, size_t n, const gimbal_real *x2, const gimbal_real *x3,
+                                gimbal_real *frequencies, int *flags)
+{{
+    size_t k;
+    for (k = 0; k < n; k++)
+        flags[k] = gimbal_stair_limit(s, x2[k], x3[k], frequencies + k);
+}}
+
 /* one controller through n samples */
 void gimbal_py_run(gimbal_controller *c, size_t n, const gimbal_inputs *in, gimbal_real *out)
 {{
@@ -208,9 +217,11 @@ class CLibrary:
                               ("gimbal_py_estimator", [size], ctypes.c_int),
                               ("gimbal_py_gains_many", [vp, size, vp, vp, vp, vp], None),
                               ("gimbal_py_motion_limit_many", [vp, size, vp, vp, vp, vp], None),
+                              ("gimbal_py_stair_limit_many", [vp, size, vp, vp, vp, vp], None),
                               ("gimbal_py_run", [vp, size, vp, vp], None),
                               ("gimbal_gains", [vp, real, real, vp], ctypes.c_int),
                               ("gimbal_motion_limit", [vp, real, real, vp], ctypes.c_int),
+                              ("gimbal_stair_limit", [vp, real, real, vp], ctypes.c_int),
                               ("gimbal_schedule_check", [vp], ctypes.c_int),
                               ("gimbal_controller_init", [vp, vp, real], ctypes.c_int),
                               ("gimbal_controller_init_estimator", [vp, vp, real, ctypes.c_int], ctypes.c_int),
@@ -248,12 +259,19 @@ class CLibrary:
     def motion_limits(self, name: str, x2, x3) -> tuple[np.ndarray, np.ndarray]:
         """``gimbal_motion_limit`` of schedule ``name`` at every point: ramps (n,) and flags (n,);
         NaN where it refuses (flag -1)."""
+        return self._many(self.lib.gimbal_py_motion_limit_many, name, x2, x3)
+
+    def stair_limits(self, name: str, x2, x3) -> tuple[np.ndarray, np.ndarray]:
+        """``gimbal_stair_limit`` of schedule ``name`` at every point: frequencies (n,) and flags (n,);
+        NaN where it refuses (flag -1)."""
+        return self._many(self.lib.gimbal_py_stair_limit_many, name, x2, x3)
+
+    def _many(self, fn, name: str, x2, x3) -> tuple[np.ndarray, np.ndarray]:
         x2, x3 = (np.ascontiguousarray(v, dtype=self.dtype) for v in (x2, x3))
-        ramps = np.full(len(x2), np.nan, dtype=self.dtype)
+        values = np.full(len(x2), np.nan, dtype=self.dtype)
         flags = np.empty(len(x2), dtype=np.intc)
-        self.lib.gimbal_py_motion_limit_many(self.schedules[name], len(x2), x2.ctypes.data, x3.ctypes.data,
-                                             ramps.ctypes.data, flags.ctypes.data)
-        return ramps, flags
+        fn(self.schedules[name], len(x2), x2.ctypes.data, x3.ctypes.data, values.ctypes.data, flags.ctypes.data)
+        return values, flags
 
 
 @functools.lru_cache(maxsize=None)

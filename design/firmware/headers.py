@@ -161,39 +161,55 @@ def _preamble(doc: dict, name: str, label: str, digest: str) -> list[str]:
 
 
 def _limits_tables(doc: dict, prefix: str) -> list[str]:
-    """The motion limits' table (none for a document without them)."""
-    ml = doc.get("motion_limits")
-    if ml is None:
-        return []
-    return [f"/* motion limits: the shortest ramp time (s) to {float(ml['tilt_deg'])!r} deg that keeps the envelope "
-            "(overshoot <= " f"{float(ml['envelope']['overshoot_deg'])!r} deg, settling <= "
-            f"{float(ml['envelope']['settling_s'])!r} s); one row per level, at u = X2 / a(X3) from -1 to 1 */",
-            *_table(f"{prefix}_motion_limit_values", ml["values"], doc["domain"]["x3"]),
-            *_nodes(f"{prefix}_infeasible", ml.get("infeasible", []))]
+    """The motion limits' and the stair limits' tables (none for a document without them)."""
+    out, ml, sl = [], doc.get("motion_limits"), doc.get("stair_limits")
+    if ml is not None:
+        out += [f"/* motion limits: the shortest ramp time (s) to {float(ml['tilt_deg'])!r} deg that keeps the "
+                "envelope (overshoot <= " f"{float(ml['envelope']['overshoot_deg'])!r} deg, settling <= "
+                f"{float(ml['envelope']['settling_s'])!r} s); one row per level, at u = X2 / a(X3) from -1 to 1 */",
+                *_table(f"{prefix}_motion_limit_values", ml["values"], doc["domain"]["x3"]),
+                *_nodes(f"{prefix}_infeasible", ml.get("infeasible", []), "even the slowest ramp leaves the envelope")]
+    if sl is not None:
+        out += [f"/* stair limits: the highest step frequency (Hz) of the stairs' +-{float(sl['amplitude_deg'])!r} deg "
+                f"rocking at which the motor holds the box level ({float(sl['torque_share'])!r} of its torque); one "
+                "row per level, at u = X2 / a(X3) from -1 to 1 */",
+                *_table(f"{prefix}_stair_limit_values", sl["values"], doc["domain"]["x3"]),
+                *_nodes(f"{prefix}_stair_infeasible", sl.get("infeasible", []), "no climb lets the motor hold the box")]
+    return out
 
 
-def _nodes(name: str, nodes) -> list[str]:
-    """The motion limits' infeasible points as a gimbal_node array (none: no array)."""
+def _nodes(name: str, nodes, why: str) -> list[str]:
+    """A limits table's infeasible points as a gimbal_node array (none: no array)."""
     if not nodes:
         return []
-    return ["/* no safe motion: the table's points where even the slowest ramp leaves the envelope, "
-            "{level, column} */",
+    return [f"/* no safe motion: the table's points where {why}, {{level, column}} */",
             f"static const gimbal_node {name}[{len(nodes)}] = {{"
             + ", ".join(f"{{{int(k)}u, {int(c)}u}}" for k, c in nodes) + "};"]
 
 
 def _limits_initializer(doc: dict, prefix: str) -> list[str]:
-    ml = doc.get("motion_limits")
-    if ml is None:
-        return ["    .motion_limits = {.present = 0},"]
-    nodes = ml.get("infeasible", [])
-    return ["    .motion_limits = {",
-            "        .present = 1,",
-            *[f"        .{k} = {_num(ml[k])}," for k in ("tilt_deg", "fastest", "slowest")],
-            f"        .ramp = {{.kind = GIMBAL_TABLE, .coordinate = GIMBAL_X3, .n_u = {len(ml['values'][0])}, "
-            f".values = {prefix}_motion_limit_values}},",
-            f"        .n_infeasible = {len(nodes)}u, .infeasible = " + (f"{prefix}_infeasible," if nodes else "NULL,"),
-            "    },"]
+    ml, sl = doc.get("motion_limits"), doc.get("stair_limits")
+    out = ["    .motion_limits = {.present = 0},"] if ml is None else [
+        "    .motion_limits = {",
+        "        .present = 1,",
+        *[f"        .{k} = {_num(ml[k])}," for k in ("tilt_deg", "fastest", "slowest")],
+        f"        .ramp = {{.kind = GIMBAL_TABLE, .coordinate = GIMBAL_X3, .n_u = {len(ml['values'][0])}, "
+        f".values = {prefix}_motion_limit_values}},",
+        *_node_fields(ml, f"{prefix}_infeasible"),
+        "    },"]
+    return out + (["    .stair_limits = {.present = 0},"] if sl is None else [
+        "    .stair_limits = {",
+        "        .present = 1,",
+        *[f"        .{k} = {_num(sl[k])}," for k in ("amplitude_deg", "tilt_deg", "frequency", "torque_share")],
+        f"        .steps = {{.kind = GIMBAL_TABLE, .coordinate = GIMBAL_X3, .n_u = {len(sl['values'][0])}, "
+        f".values = {prefix}_stair_limit_values}},",
+        *_node_fields(sl, f"{prefix}_stair_infeasible"),
+        "    },"])
+
+
+def _node_fields(section: dict, name: str) -> list[str]:
+    nodes = section.get("infeasible", [])
+    return [f"        .n_infeasible = {len(nodes)}u, .infeasible = " + (f"{name}," if nodes else "NULL,")]
 
 
 def _initializer(doc: dict, name: str, prefix: str, digest: str, models: list[str]) -> list[str]:

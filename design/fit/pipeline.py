@@ -24,6 +24,7 @@ from ..tuning.sweep import DEFAULT_CACHE, sweep_axes
 from .export import surface_document, tool_versions, write_document
 from .limits import axis_limits
 from .selection import gate_failures, select_models
+from .stairs import stair_limits
 from .surface import Surface, TableSurface, fit_model
 
 __all__ = ["PipelineError", "fit_axis", "check_positive", "check_gates", "VOLATILE", "write_points", "run_surfaces"]
@@ -121,6 +122,7 @@ def _export_axis(cfg: AxisConfig, table: pd.DataFrame, out_dir: Path, progress: 
     try:  # what is exported is what the runtime loads: within the gain bounds everywhere in the domain
         schedule = GainSchedule(doc, source=f"{cfg.axis} (design)")
         limits, doc["motion_limits"] = axis_limits(cfg, schedule)   # with the gains the runtime applies
+        doc["stair_limits"] = stair_limits(cfg)                      # the motor's, whatever the gains
         GainSchedule(doc, source=f"{cfg.axis} (design)")
     except (SurfaceFileError, ValueError) as exc:
         raise PipelineError(f"{exc}; not exported") from None

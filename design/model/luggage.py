@@ -15,7 +15,7 @@ import numpy as np
 from ..config import AxisConfig
 from .plant import GRAVITY, PendulumParams, x_from_physical
 
-__all__ = ["Draws", "boxes", "draw_luggage", "changed_luggage", "outside_luggage"]
+__all__ = ["Draws", "boxes", "draw_luggage", "changed_luggage", "outside_luggage", "x1_ratios", "x1_range"]
 
 
 @dataclass(frozen=True)
@@ -95,3 +95,16 @@ def changed_luggage(cfg: AxisConfig, d: Draws) -> np.ndarray:
     return boxes(cfg, np.clip(mass, 0.0, hi), d.cg_depth, d.offset)
 
 
+def x1_ratios(cfg: AxisConfig) -> np.ndarray:
+    """X1 over its nominal value at each of the grid's levels when the luggage's CG sits at either end of
+    the Monte Carlo's ``cg_depth`` range instead of ``physical.luggage_cg_depth`` (J as the level's):
+    (2, levels), 1 at a level without luggage."""
+    ph, mass = cfg.physical, np.asarray(cfg.physical.luggage_mass, dtype=float)
+    nominal = ph.empty_mass * ph.empty_cp + mass * np.asarray(ph.luggage_cg_depth, dtype=float)
+    return np.array([(ph.empty_mass * ph.empty_cp + mass * d) / nominal for d in cfg.montecarlo.cg_depth])
+
+
+def x1_range(cfg: AxisConfig) -> tuple[float, float]:
+    """The smallest and largest of :func:`x1_ratios` over the levels."""
+    ratios = x1_ratios(cfg)
+    return float(ratios.min()), float(ratios.max())

@@ -89,8 +89,9 @@ class StairProfile:
         """Time at which the robot is off the flight."""
         return self.start + 2 * self.ramp + self.climb
 
-    def __call__(self, t):
-        """Platform angle, rate and acceleration (rad, rad/s, rad/s^2) at times ``t``."""
+    def __call__(self, t, frequency=None):
+        """Platform angle, rate and acceleration (rad, rad/s, rad/s^2) at times ``t``; ``frequency``
+        (Hz, an array broadcast against ``t``: one climb per box) instead of the profile's."""
         t = np.asarray(t, dtype=float)
         climb0 = self.start + self.ramp
         up = quintic((t - self.start) / self.ramp)
@@ -105,7 +106,7 @@ class StairProfile:
         env = fi[0] - fo[0]
         denv = (fi[1] - fo[1]) / self.fade
         ddenv = (fi[2] - fo[2]) / self.fade**2
-        w = 2 * np.pi * self.frequency
+        w = 2 * np.pi * (self.frequency if frequency is None else np.asarray(frequency, dtype=float))
         sn, cs = np.sin(w * (t - climb0)), np.cos(w * (t - climb0))
         amp = self.amplitude
         phi = phi + amp * env * sn

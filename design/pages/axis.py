@@ -17,6 +17,7 @@ import pandas as pd  # noqa: E402
 from ..artefacts import SURFACES  # noqa: E402
 from ..config import CONFIG_DIR, GAIN_NAMES, AxisConfig  # noqa: E402
 from ..runtime.pair import PAIR_FILTER  # noqa: E402
+from .capacity import capacity_page
 from .envelope import envelope_page
 from .inputs import AxisInputs
 from .pdf import A4, RC, Pdf, mark_rows, para, pid_text, table, text_pages
@@ -61,6 +62,8 @@ def axis_report(cfg: AxisConfig, path: Path, surfaces: Path = SURFACES, validati
         if montecarlo is not None:
             robustness_page(out, r)
             stairs_page(out, r)
+            if r.montecarlo.draws is not None:
+                capacity_page(out, r)
             if montecarlo.summary.get("uncertain/exact") is not None:
                 envelope_page(out, r)
         margins_page(out, r)
@@ -189,7 +192,8 @@ GLOSSARY = [
      "no measured angular acceleration."),
     ("envelope", "the paper's measured worst in Table 2: overshoot <= 2 deg and settling <= 2.45 s."),
     ("P95", "95th percentile over the Monte Carlo's random boxes."),
-    ("X3 error", "|X3 estimate / X3 - 1| at the stated time (end of loading, end of the first motion: the tilt, or where the stairs only sway the axis the sway's end; end of the run)."),
+    ("X3 error", "|X3 estimate / X3 - 1| at the stated time (end of loading, end of the first motion: the tilt, or "
+                  "where the stairs only sway the axis the sway's end; end of the run)."),
     ("saturation", "the motor torque at its limit: samples at the limit (share of a run's samples) and boxes "
      "reaching it (share of the Monte Carlo's boxes)."),
     ("LUT", "lookup table: the gains at the grid's nodes, bilinear in (u, X3 or 1/X3) between them; exact at the "
@@ -444,6 +448,12 @@ def _run_bases(cfg: AxisConfig) -> dict[str, str]:
         "faster": f"assumption: tight when 10 % faster leaves the envelope for most "
                   f"(> {100 * so.FASTER_OUTSIDE_SHARE:g} %) of the boxes checked: a looser limit slows the robot "
                   "for nothing.",
+        "capacity": "derived: the torque that holds each box level through the run at the step frequency it "
+                    "climbed (the plant's equation with theta = 0, design/studies/capacity.py: holding torque, pivot "
+                    "acceleration, joint damping) against plant.torque_limit. Where it exceeds the motor no gain "
+                    "holds the box (a 2 deg tilt relieves sin 2 deg of the gravity torque): the torque rows score "
+                    "the gains on the other boxes, and the product must slow the climb for these (the stair "
+                    "limits) or refuse them: none may be carried beyond the motor.",
         "safe": "requirement: outside the domain the scheduler's clamp keeps the torque finite and within "
                 "plant.torque_limit.",
         "stated": "stated, not scored: what the product does where no requirement holds it (the planner's slower "

@@ -96,22 +96,29 @@ def _share_axes(ax, top: float, xlabel: str, title: str) -> None:
 
 
 def _torque_panel(ax, r: AxisInputs, figs: dict, test: str, what: str) -> None:
-    """Each box's share of samples at the torque limit against its holding torque, with the limits."""
+    """Each box's share of samples at the torque limit against the torque that holds it level through the
+    run (design/studies/capacity.py), with the limits and the motor's torque."""
+    from ..studies.capacity import service_peaks
     from ..studies.signoff import SATURATED_BOXES_SHARE, TORQUE_LIMIT_SHARE
 
-    x = np.asarray(r.montecarlo.draws["x"], dtype=float)
-    holding = -x[:, 1] / x[:, 2]  # N m: the torque that holds the box level (before a change)
+    motor = r.cfg.plant.torque_limit
+    ax.axvline(motor, color="k", ls="--", lw=0.8)
+    ax.text(motor, 0.98, " motor", transform=ax.get_xaxis_transform(), fontsize=7, va="top")
     for (sensors, style), marker in zip(SENSOR_STYLE.items(), ("o", "x")):
         f = figs[test, sensors]
-        ax.plot(holding, f["at_limit_pct"], marker, ms=3.5, mfc="none", ls="none", **style,
+        runs = ("stairs", "load-change")
+        climbed = {run: r.montecarlo.figures(run, sensors).get("step_frequency_hz") for run in runs}
+        needed = service_peaks(r.cfg, r.montecarlo.draws,       # N m, the nominal gimbal's, at the climb's speed
+                               climbed if all(v is not None for v in climbed.values()) else None)[test]
+        ax.plot(needed, f["at_limit_pct"], marker, ms=3.5, mfc="none", ls="none", **style,
                 label=f"{sensors}: max {f['at_limit_max_pct']:.2f} %, boxes reaching it "
                       f"{f['boxes_at_limit_pct']:.1f} %")
     _limit(ax, 100 * TORQUE_LIMIT_SHARE, f"limits: max <= {100 * TORQUE_LIMIT_SHARE:g} % of a run's samples, "
                                          f"<= {100 * SATURATED_BOXES_SHARE:g} % of the boxes", vertical=False)
     top = max(100 * TORQUE_LIMIT_SHARE, max(figs[test, s]["at_limit_max_pct"] for s in SENSOR_STYLE))
     ax.set_ylim(-0.04 * top, 1.8 * top)  # the legend above the boxes at the limit
-    ax.set_xlabel("the box's holding torque -X2/X3 (N m)" + (", before the change" if test != "stairs" else ""),
-                  fontsize=FONT)
+    ax.set_xlabel("torque that holds the box level through the run as climbed, peak (N m)"
+                  + (", the larger box" if test != "stairs" else ""), fontsize=FONT)
     ax.set_ylabel("samples at the torque limit (%)", fontsize=FONT)
     ax.set_title(f"{what}: torque at its limit (+-{r.cfg.plant.torque_limit:g} N m)", fontsize=FONT, loc="left")
     ax.legend(loc="upper center", fontsize=7)
@@ -184,7 +191,8 @@ def stairs_page(out: Pdf, r: AxisInputs) -> None:
     para(fig, 0.06, 0.952, f"Stair profile (reports/montecarlo.json, as [stairs] gives it): after the luggage "
          f"settles, {onto}, the steps rock it "
          f"+-{st.get('amplitude_deg', 0):g} deg at "
-         f"{st.get('frequency', 0):g} Hz for {st.get('climb', 0):g} s (faded in and out over {st.get('fade', 0):g} "
+         f"{st.get('frequency', 0):g} Hz (or slower: the stair limit read off the controller's estimate as the "
+         f"motion starts, the capacity page) for {st.get('climb', 0):g} s (faded in and out over {st.get('fade', 0):g} "
          f"s), it leaves the flight as it came and {st.get('after', 0):g} s are simulated after. Luggage change: "
          f"the same climb, {sm.get('change_mass', cfg.montecarlo.change_mass):g} kg added mid-climb (removed from a "
          f"box carrying more than {sm.get('mass', cfg.montecarlo.mass)[1] - sm.get('change_mass', 0):g} kg). Each "

@@ -32,7 +32,7 @@ _EXPORTS = {
     "Domain": "domain",
     "GainSchedule": "schedule", "SurfaceFileError": "schedule", "check_document": "schedule",
     "check_file": "schedule", "read_document": "schedule",
-    "MotionLimits": "motion", "NoMotionLimits": "motion", "NoSafeMotion": "motion",
+    "MotionLimits": "motion", "NoMotionLimits": "motion", "NoSafeMotion": "motion", "StairLimits": "motion",
     "MATH_OPS": "estimator", "estimate": "estimator", "estimate_batch": "estimator",
     "SmoothingFilter": "smoothing", "ESTIMATE_BOX": "smoothing",
     "regressor": "estimator", "weight_factors": "estimator", "weights": "estimator",

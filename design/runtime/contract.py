@@ -1,14 +1,15 @@
 """Names of the surface-file contract (``surfaces/schema.json``), defined once."""
 
 __all__ = ["SCHEMA_ID", "SCHEMA_IDS", "GAIN_NAMES", "GAIN_UNITS", "GAIN_LABELS", "AXES", "UNITS", "MAX_DEGREE",
-           "MOTION_QUANTITY"]
+           "MOTION_QUANTITY", "STAIR_QUANTITY"]
 
 SCHEMA_IDS = ("gimbal-gain-surface/1", "gimbal-gain-surface/2", "gimbal-gain-surface/3", "gimbal-gain-surface/4",
-               "gimbal-gain-surface/5")
+               "gimbal-gain-surface/5", "gimbal-gain-surface/6")
 """Every version the runtime reads; version 2 adds what the identifying estimator needs, version 3
 the scheduling coordinate of every model and the lookup-table model, version 4 the safe motion
 limits (``motion_limits``, optional: the paper's surfaces have none), version 5 the motor's torque
-lag (``plant.torque_lag``: the estimators' model of the torque that acted when it is not measured)."""
+lag (``plant.torque_lag``: the estimators' model of the torque that acted when it is not measured),
+version 6 the stair limits (``stair_limits``, optional: the highest step frequency per box)."""
 SCHEMA_ID = SCHEMA_IDS[-1]
 """The version written."""
 GAIN_NAMES = ("kp", "ki", "kd")
@@ -24,3 +25,6 @@ runtime's ``GIMBAL_MAX_DEGREE`` sizes its power buffers by it)."""
 MOTION_QUANTITY = "ramp_time"
 """What ``motion_limits`` limits: the platform's ramp time (s) to its tilt, the shortest that keeps
 the envelope; a robot that takes longer for the same tilt is inside too."""
+STAIR_QUANTITY = "step_frequency"
+"""What ``stair_limits`` limits: the stairs' step frequency (Hz) at their amplitude, the highest at which
+the motor holds the box level; a robot that climbs slower is inside too."""

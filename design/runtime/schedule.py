@@ -26,12 +26,13 @@ from .estimator import weight_factors
 from .fields import MAX_LEVELS, MAX_POINTS, _finite, _integral, _number, _parse_table, _section
 from .identifier import IdentifierSettings
 from .models import COORDINATES, Fixed, Poly
-from .motion import MotionLimits, NoMotionLimits, parse_motion_limits
+from .motion import MotionLimits, NoMotionLimits, NoSafeMotion, StairLimits, parse_motion_limits, parse_stair_limits
 from .reading import SurfaceFileError, copied, loads_document, read_bytes, read_document, shown
 from .terms import poly_terms
 
 __all__ = ["SCHEMA_ID", "GAIN_NAMES", "AXES", "SurfaceFileError", "GainSchedule", "MotionLimits", "check_document",
-           "check_file", "read_document", "read_bytes", "loads_document", "shown", "NoMotionLimits"]
+           "check_file", "read_document", "read_bytes", "loads_document", "shown", "NoMotionLimits",
+           "NoSafeMotion", "StairLimits"]
 
 SOURCES = ("design", "paper")
 
@@ -279,8 +280,8 @@ def _parse_document(doc, problems: list):
     domain = _parse_domain(doc, problems, version)
     parts = (domain, _parse_gains(doc, problems, version, domain)) + tuple(
         parse(doc, problems, version) for parse in (_parse_plant, _parse_estimator, _parse_controller))
-    limits = parse_motion_limits(doc, problems, version, domain)
-    return None if problems or None in parts else (*parts, limits)
+    limits = parse_motion_limits(doc, problems, version, domain), parse_stair_limits(doc, problems, version, domain)
+    return None if problems or None in parts else (*parts, *limits)
 
 
 def check_document(doc, source: str = "<document>") -> list[str]:
@@ -328,7 +329,8 @@ class GainSchedule:
     integrator_limit, gain_bounds,
     weight_factors (the paper estimator's), smoothing_time_constant, identifying (the
     identifying estimator's :class:`IdentifierSettings`; None in a version-1 document),
-    motion_limits (:class:`MotionLimits`; None where the document has none)
+    motion_limits (:class:`MotionLimits`; None where the document has none), stair_limits
+    (:class:`StairLimits`; None where it has none)
     """
 
     def __init__(self, doc: dict, source: str = "<document>"):
@@ -340,7 +342,7 @@ class GainSchedule:
             raise SurfaceFileError(f"{source}: {problems[0]}" + (f" (and {len(problems) - 1} more)"
                                                                  if len(problems) > 1 else ""))
         self.document, self.source, self.axis = doc, source, doc["axis"]
-        self.domain, self._gains, plant, estimator, controller, self.motion_limits = parsed
+        self.domain, self._gains, plant, estimator, controller, self.motion_limits, self.stair_limits = parsed
         self.version = SCHEMA_IDS.index(doc["schema"]) + 1
         self.x_empty = np.array(plant[0])
         self.damping, self.torque_limit, self.pivot_height, self.gravity, self.torque_lag = plant[1:]
@@ -406,6 +408,28 @@ class GainSchedule:
             raise NoMotionLimits(f"{self.source}: no motion_limits (schema version {self.version}, source "
                                  f"{self.document['source']!r}); design surfaces of version 4 carry them")
         return self.motion_limits
+
+    def stair_limit(self, x2, x3) -> float:
+        """The highest step frequency (Hz) of the stairs (``stair_limits.amplitude_deg``, onto a flight of
+        ``stair_limits.tilt_deg``) at which the motor holds the box at (X2, X3) level, read off the table
+        after clamping into the domain as the gains are. Raises :class:`NoSafeMotion` where no climb does
+        (the table's cell there touches a point in ``stair_limits.infeasible``), :class:`NoMotionLimits`
+        for a document without stair limits and ValueError for a non-finite input."""
+        sl = self._stairs()
+        x2c, x3c, _, k, a = self.domain.place(x2, x3)
+        return sl.at(x2c, x3c, k, a)
+
+    def stair_limit_array(self, x2, x3) -> np.ndarray:
+        """Vectorised :meth:`stair_limit` (clamped): 0 Hz where there is no safe climb."""
+        sl = self._stairs()
+        x2c, x3c, _ = self.domain.clamp_array(np.ravel(x2), np.ravel(x3))
+        return sl.array(x2c, x3c)
+
+    def _stairs(self) -> StairLimits:
+        if self.stair_limits is None:
+            raise NoMotionLimits(f"{self.source}: no stair_limits (schema version {self.version}, source "
+                                 f"{self.document['source']!r}); design surfaces of version 6 carry them")
+        return self.stair_limits
 
     def motion_limit_array(self, x2, x3) -> np.ndarray:
         """Vectorised :meth:`motion_limit` (clamped): ``inf`` where there is no safe motion (a planner

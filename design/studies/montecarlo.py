@@ -40,7 +40,7 @@ from ..runtime.contract import AXES
 from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from .limit_check import check_limits
-from .simulate import COLOURED, EXACT, NOISY, GivenGainsBatch, Luggage, PlantSetup, simulate_batch
+from .simulate import COLOURED, EXACT, NOISY, GivenGainsBatch, Luggage, PlannedStairs, PlantSetup, simulate_batch
 from .uncertain import TORQUE_AT_LIMIT, draw_plants, simulate_uncertain
 from .uncertain import inside as inside_envelope
 
@@ -85,6 +85,8 @@ def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: 
     else:
         ctrl = batch(schedule, x.shape[1], dt)
     prof, duration = _profile(cfg, scenario)
+    if scenario == "stairs" and schedule.stair_limits is not None:  # the climb at the stair limit read off the estimate
+        prof = PlannedStairs(prof, x.shape[1], schedule.stair_limit_array)
     setup = PlantSetup.from_config(cfg, x, None if change is None else Luggage(change[0], change[1]))
     log = simulate_batch(setup, ctrl, prof, duration, dt, sensors=SENSOR_SETS[sensors], seed=seed, runs=runs)
     after = log.time >= prof.start
@@ -93,6 +95,8 @@ def _simulate(cfg: AxisConfig, doc: dict, scenario: str, sensors: str, variant: 
            "max_torque": np.abs(log.torque).max(axis=0),
            "torque_limit_share": np.mean(np.abs(log.torque[after]) >= cfg.plant.torque_limit * (1 - TORQUE_AT_LIMIT),
                                          axis=0)}
+    if isinstance(prof, PlannedStairs):
+        out["step_frequency_hz"], out["stairs_refused"] = prof.frequency, prof.refused
     if scenario == "table2":
         out["settling_s"] = np.array([response_metrics(log.time, log.theta[:, j], prof, cfg.experiment.band_fraction)[1]
                                       for j in range(x.shape[1])])

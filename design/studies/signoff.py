@@ -5,7 +5,6 @@ pass). The report prints :func:`criteria` on its first page; the tests read them
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +15,7 @@ from ..fit.paper import TABLE2_ENVELOPE
 from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
 from ..model.loop import DiskMargin, margins, sensitivity_peak
 from ..runtime.schedule import GainSchedule
+from .capacity import service_peaks
 from .x1 import in_range, x1_range
 
 __all__ = ["Criterion", "Limit", "causes", "KNOWN_CAUSES", "MS_TOLERANCE", "COST_LIMIT_PCT",
@@ -377,13 +377,7 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         if "overshoot_max_deg" in lc:
             _row(out, f"luggage change ({sensors}): overshoot, max", OVERSHOOT, lc["overshoot_max_deg"],
                  _deg(lc["overshoot_max_deg"]))
-        for scenario, (key, what, limit, digits) in itertools.product(("stairs", "load-change"), (
-                ("torque_limit_share_max", "samples at the torque limit, max", _share(TORQUE_LIMIT_SHARE, "torque"), 2),
-                ("boxes_at_torque_limit", "boxes reaching the torque limit, share",
-                 _share(SATURATED_BOXES_SHARE, "p95"), 1))):
-            if key in s[f"{scenario}/{sensors}"]:
-                v = s[f"{scenario}/{sensors}"][key]
-                _row(out, f"{scenario} ({sensors}): {what}", limit, v, _pc(v, digits))
+        _torque_criteria(cfg, montecarlo, sensors, out)
     lc = montecarlo.limit_check
     if lc:
         sm = lc["summary"]
@@ -395,6 +389,39 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
              -1.0 if faster is None else faster,
              "-" if faster is None else f"{100 * faster:.0f} % ({100 * (own or 0):.0f} %)")
     return out
+
+
+def _torque_criteria(cfg: AxisConfig, montecarlo, sensors: str, out: list) -> None:
+    """The service runs' torque rows: the gains scored on the boxes the motor can hold level through the
+    run at the step frequency each climbed (:func:`design.studies.capacity.service_peaks` within
+    ``plant.torque_limit``); the boxes it cannot are the hardware's, and the product's answer there
+    (the stair limit the planner climbs at, or a refusal) is scored on its own row: none carried
+    beyond the motor."""
+    if montecarlo.draws is None or "torque_limit_share" not in montecarlo.figures("stairs", sensors):
+        return
+    limit, runs = cfg.plant.torque_limit, ("stairs", "load-change")
+    figures = {run: montecarlo.figures(run, sensors) for run in runs}
+    planned = all("step_frequency_hz" in figures[run] for run in runs)
+    peaks = service_peaks(cfg, montecarlo.draws,
+                          {run: figures[run]["step_frequency_hz"] for run in runs} if planned else None)
+    for scenario, peak in peaks.items():
+        f = figures[scenario]
+        share = np.asarray(f["torque_limit_share"], dtype=float)
+        refused = np.asarray(f.get("stairs_refused", np.zeros(len(share), bool)), dtype=bool)
+        level = (peak <= limit) & ~refused
+        n = f" ({int(level.sum())} of {len(level)} boxes the motor can hold level)"
+        for what, value, bound, digits in (
+                ("samples at the torque limit, max", float(share[level].max()) if level.any() else 0.0,
+                 _share(TORQUE_LIMIT_SHARE, "torque"), 2),
+                ("boxes reaching the torque limit, share", float(np.mean(share[level] > 0)) if level.any() else 0.0,
+                 _share(SATURATED_BOXES_SHARE, "p95"), 1)):
+            _row(out, f"{scenario} ({sensors}): {what}{n}", bound, value, _pc(value, digits))
+        beyond = float(np.mean((peak > limit) & ~refused))
+        how = "at the stair limit" if planned else "at full speed (no stair limit)"
+        _row(out, f"{scenario} ({sensors}): boxes carried beyond the motor, {how}",
+             Limit("==", 0.0, text="none", basis="capacity"), beyond,
+             f"{_pc(beyond)} (need up to {peak[~refused].max() if (~refused).any() else 0.0:.2f} of {limit:g} N m; "
+             f"refused {_pc(float(refused.mean()))})")
 
 
 def _beyond_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:

@@ -33,7 +33,7 @@ from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
 
 __all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "COLOURED", "FixedGainController", "GivenGainsBatch",
-           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp"]
+           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp", "PlannedStairs"]
 
 
 @dataclass(frozen=True)
@@ -212,6 +212,33 @@ class PlannedRamp:
 
     def box(self, j: int) -> PlatformProfile:
         return PlatformProfile(float(self.amplitude[j]), self.start, float(self.ramp[j]), self.hold)
+
+
+class PlannedStairs:
+    """The stair profile of a batch whose step frequency the robot's planner sets per box when the motion
+    starts: ``min(profile.frequency, limit(x_filtered))`` Hz, ``limit`` the planner's rule on the
+    controller's estimate at ``profile.start`` (``GainSchedule.stair_limit_array``). ``frequency``
+    holds the frequencies once planned; ``refused`` the boxes the limit gave no safe climb (0 Hz): the
+    robot would not climb with them; the study climbs at the configured frequency all the same, to show
+    what that would do."""
+
+    def __init__(self, profile, n: int, limit):
+        self.profile, self.limit = profile, limit
+        self.frequency = np.full(n, float(profile.frequency))
+        self.refused = np.zeros(n, dtype=bool)
+
+    def __getattr__(self, name):          # start, ramp, climb, tilt, end: the profile's
+        if name == "profile":
+            raise AttributeError(name)
+        return getattr(self.profile, name)
+
+    def plan(self, x_filtered) -> None:
+        limit = np.asarray(self.limit(x_filtered[1], x_filtered[2]), dtype=float)
+        self.refused = limit <= 0.0
+        self.frequency = np.where(self.refused, self.profile.frequency, np.minimum(self.profile.frequency, limit))
+
+    def __call__(self, t):
+        return self.profile(t, self.frequency)
 
 
 class _LazyPlatform:
@@ -400,14 +427,15 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
 
     With ``setup.variant`` each box's gimbal is its own (torque lag and constant, damping, friction,
     pivot height) and its IMU reads ``delay`` samples late with its biases. ``profile`` is one motion
-    for all boxes or a :class:`PlannedRamp` (planned from the controller's estimate at its start).
+    for all boxes, a :class:`PlannedRamp` or a :class:`PlannedStairs` (planned from the controller's
+    estimate at its start).
     ``state0``: the plant's (theta, omega, torque) at t = 0, (3, n) (default: at rest, level, no torque)."""
     x_all = np.asarray(setup.x, dtype=float)
     m = x_all.shape[1]
     runs = list(range(m)) if runs is None else list(runs)
     n, dt = int(round(duration / sample_time)), sample_time
     noise_theta, noise_omega = sensors.noise(n, seed, runs)
-    planned = isinstance(profile, PlannedRamp)
+    planned = isinstance(profile, (PlannedRamp, PlannedStairs))
     platform = _LazyPlatform(profile, dt) if planned else _platform_samples(profile, n, dt)
     k_plan = int(math.ceil(profile.start / dt - 1e-9)) if planned else -1
     out = BatchLog(np.arange(n) * dt, np.empty((n, m)), np.empty((n, m)), np.arange(0, n, every) * dt,

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ..config import GAIN_NAMES, AxisConfig
+from ..model.luggage import x1_range
 from ..parallel import workers
 from ..tuning.problem import PointResult, TuningProblem
 from .validation import POINT_FIELDS
@@ -24,15 +25,6 @@ __all__ = ["x1_point", "x1_sensitivity", "x1_range", "study_factors", "in_range"
 
 X1_FACTORS, X1_LEVELS, X1_FRACTIONS = (0.5, 1.0, 1.5), (0, 2, 5), (0.0, 0.5, 1.0)
 """The X1 study's defaults: X1 scaled by each factor, at these levels and X2 = fraction x half-width."""
-
-
-def x1_range(cfg: AxisConfig) -> tuple[float, float]:
-    """X1 over its nominal value at the grid's levels when the luggage's CG sits anywhere in the Monte
-    Carlo's ``cg_depth`` range instead of ``physical.luggage_cg_depth`` (J as the level's): (min, max)."""
-    ph, mass = cfg.physical, np.asarray(cfg.physical.luggage_mass, dtype=float)
-    nominal = ph.empty_mass * ph.empty_cp + mass * np.asarray(ph.luggage_cg_depth, dtype=float)
-    ratios = np.array([(ph.empty_mass * ph.empty_cp + mass * d) / nominal for d in cfg.montecarlo.cg_depth])
-    return float(ratios.min()), float(ratios.max())
 
 
 def study_factors(cfg: AxisConfig) -> tuple[float, ...]:

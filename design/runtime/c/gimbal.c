@@ -145,12 +145,12 @@ int gimbal_gains(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimba
     return (x2c != x2 || x3c != x3) ? 1 : 0;
 }
 
-/* MotionLimits.at: whether the cell (k, i) has an infeasible point among its four corners */
-static bool unsafe_cell(const gimbal_motion_limits *m, size_t k, size_t i)
+/* _Limits.at: whether the cell (k, i) has one of the n infeasible points among its four corners */
+static bool unsafe_cell(const gimbal_node *infeasible, size_t count, size_t k, size_t i)
 {
     size_t n;
-    for (n = 0; n < m->n_infeasible; n++) {
-        const gimbal_node *p = &m->infeasible[n];
+    for (n = 0; n < count; n++) {
+        const gimbal_node *p = &infeasible[n];
         if ((p->level == k || p->level == k + 1) && (p->column == i || p->column == i + 1))
             return true;
     }
@@ -170,11 +170,32 @@ int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3
     m = &s->motion_limits;
     place(&s->domain, x2, x3, &x2c, &x3c, &k, &a);
     flags = (x2c != x2 || x3c != x3) ? GIMBAL_CLAMPED : 0;
-    if (unsafe_cell(m, k, table_column(&m->ramp, table_position(&m->ramp, a, x2c)))) {
+    if (unsafe_cell(m->infeasible, m->n_infeasible, k, table_column(&m->ramp, table_position(&m->ramp, a, x2c)))) {
         *ramp = (gimbal_real)INFINITY;
         return flags | GIMBAL_NO_SAFE_MOTION;
     }
     *ramp = py_min(py_max(table(&m->ramp, &s->domain, k, a, x2c, x3c), m->fastest), m->slowest);
+    return flags;
+}
+
+/* GainSchedule.stair_limit: clamp, read the table, keep inside [0, frequency]; no safe climb where the
+ * cell read touches an infeasible point (stair_limit_array's 0) */
+int gimbal_stair_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *frequency)
+{
+    const gimbal_stair_limits *m;
+    gimbal_real x3c, x2c, a;
+    size_t k;
+    int flags;
+    if (s == NULL || frequency == NULL || !s->stair_limits.present || !(isfinite(x2) && isfinite(x3)))
+        return -1;
+    m = &s->stair_limits;
+    place(&s->domain, x2, x3, &x2c, &x3c, &k, &a);
+    flags = (x2c != x2 || x3c != x3) ? GIMBAL_CLAMPED : 0;
+    if (unsafe_cell(m->infeasible, m->n_infeasible, k, table_column(&m->steps, table_position(&m->steps, a, x2c)))) {
+        *frequency = ZERO;
+        return flags | GIMBAL_NO_SAFE_MOTION;
+    }
+    *frequency = py_min(py_max(table(&m->steps, &s->domain, k, a, x2c, x3c), ZERO), m->frequency);
     return flags;
 }
 
@@ -205,14 +226,14 @@ static bool domain_ok(const gimbal_domain *d)
     return true;
 }
 
-/* every infeasible point a point of the motion limits' table */
-static bool nodes_ok(const gimbal_motion_limits *m, size_t levels)
+/* every infeasible point a point of its limits' table (levels x n_u) */
+static bool nodes_ok(const gimbal_node *infeasible, size_t count, size_t levels, size_t n_u)
 {
     size_t n;
-    if (m->n_infeasible > 0 && m->infeasible == NULL)
+    if (count > 0 && infeasible == NULL)
         return false;
-    for (n = 0; n < m->n_infeasible; n++)
-        if (m->infeasible[n].level >= levels || m->infeasible[n].column >= m->ramp.n_u)
+    for (n = 0; n < count; n++)
+        if (infeasible[n].level >= levels || infeasible[n].column >= n_u)
             return false;
     return true;
 }
@@ -256,7 +277,16 @@ int gimbal_schedule_check(const gimbal_schedule *s)
         && !(s->motion_limits.ramp.kind == GIMBAL_TABLE && model_ok(&s->motion_limits.ramp, s->domain.levels)
              && positive(s->motion_limits.fastest) && s->motion_limits.fastest <= s->motion_limits.slowest
              && positive(s->motion_limits.tilt_deg)
-             && nodes_ok(&s->motion_limits, s->domain.levels)))
+             && nodes_ok(s->motion_limits.infeasible, s->motion_limits.n_infeasible, s->domain.levels,
+                         s->motion_limits.ramp.n_u)))
+        return -1;
+    if (s->stair_limits.present
+        && !(s->stair_limits.steps.kind == GIMBAL_TABLE && model_ok(&s->stair_limits.steps, s->domain.levels)
+             && positive(s->stair_limits.amplitude_deg) && non_negative(s->stair_limits.tilt_deg)
+             && positive(s->stair_limits.frequency) && positive(s->stair_limits.torque_share)
+             && s->stair_limits.torque_share <= ONE
+             && nodes_ok(s->stair_limits.infeasible, s->stair_limits.n_infeasible, s->domain.levels,
+                         s->stair_limits.steps.n_u)))
         return -1;
     p = &s->plant;
     e = &s->estimator;

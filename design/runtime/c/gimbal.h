@@ -111,7 +111,7 @@ typedef double gimbal_wide;
 
 /* ------------------------------------------------------------------------------------
  * The schedule of one axis: every number of surfaces/<axis>.json that the runtime reads
- * (schema gimbal-gain-surface/5, surfaces/schema.json). Generated; never written by hand.
+ * (schema gimbal-gain-surface/6, surfaces/schema.json). Generated; never written by hand.
  */
 
 enum { GIMBAL_KP, GIMBAL_KI, GIMBAL_KD, GIMBAL_GAINS };
@@ -211,8 +211,25 @@ typedef struct {
     const gimbal_node *infeasible;  /* n_infeasible points (NULL when none) */
 } gimbal_motion_limits;
 
+/* The stair limits (stair_limits, schema version 6): the highest step frequency (Hz) of the stairs'
+ * rocking (amplitude_deg, onto a flight of tilt_deg) at which the motor holds the box level with
+ * torque_share of its torque, per box; a table like a gain's (GIMBAL_TABLE in X3), kept inside
+ * [0, frequency] (frequency: the climb the design assumes). infeasible: the points where no climb
+ * fits (their value 0); a box whose cell touches one has no safe climb (gimbal_stair_limit).
+ * present = 0: the document has none. */
 typedef struct {
-    const char *schema;         /* "gimbal-gain-surface/5" */
+    int present;
+    gimbal_real amplitude_deg;      /* deg, the stairs' rocking */
+    gimbal_real tilt_deg;           /* deg, the flight's tilt about this axis (0: it only sways) */
+    gimbal_real frequency;          /* Hz, the climb the design assumes: the highest limit */
+    gimbal_real torque_share;       /* of plant.torque_limit, at the table's points */
+    gimbal_gain_model steps;        /* GIMBAL_TABLE, GIMBAL_X3 */
+    size_t n_infeasible;
+    const gimbal_node *infeasible;  /* n_infeasible points (NULL when none) */
+} gimbal_stair_limits;
+
+typedef struct {
+    const char *schema;         /* "gimbal-gain-surface/6" */
     const char *json_sha256;    /* SHA-256 of the JSON file the header was generated from */
     const char *axis;           /* "pitch" or "roll" */
     const char *source;         /* "design" or "paper" */
@@ -223,6 +240,7 @@ typedef struct {
     gimbal_estimator_settings estimator;
     gimbal_controller_settings controller;
     gimbal_motion_limits motion_limits;
+    gimbal_stair_limits stair_limits;
 } gimbal_schedule;
 
 /* ------------------------------------------------------------------------------------
@@ -255,6 +273,14 @@ int gimbal_gains(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimba
  * there touches an infeasible point (then `ramp` is INFINITY, never a ramp time); -1 with `ramp`
  * untouched for a non-finite input, a NULL pointer or a schedule without motion limits. */
 int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *ramp);
+
+/* The highest step frequency (Hz) on the stairs (stair_limits.amplitude_deg) at which the motor holds
+ * the box at (X2 (1/s^2), X3 (1/(kg m^2))) level, read off after clamping into the domain as the
+ * gains are (GainSchedule.stair_limit), kept inside [0, stair_limits.frequency]. Returns the flags
+ * as gimbal_motion_limit does: GIMBAL_NO_SAFE_MOTION where the table's cell touches an infeasible
+ * point (then `frequency` is 0: the robot must not climb with this box); -1 with `frequency`
+ * untouched for a non-finite input, a NULL pointer or a schedule without stair limits. */
+int gimbal_stair_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *frequency);
 
 /* ------------------------------------------------------------------------------------
  * The adaptive controller
