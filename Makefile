@@ -16,6 +16,7 @@ LOGS    := $(foreach a,$(AXES),examples/logs/$(a)_stairs_3kg.csv)
 MC      := reports/montecarlo.json
 COUPLED := reports/coupled.json
 CALIBRATION := reports/calibration.json
+FRONT   := reports/front.json
 REPORTS := reports/pitch.pdf reports/roll.pdf reports/reproduction.pdf reports/overview.png
 FIGURES := docs/figures.md
 
@@ -31,10 +32,10 @@ force = $(if $(filter $(1),$(STALE)),FORCE)
 RUN   = $(PY) design/stages.py --run
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces montecarlo coupled calibration reports test test-fast bench reproduce check clean distclean FORCE
+.PHONY: all help surfaces montecarlo coupled calibration front reports test test-fast bench reproduce check clean distclean FORCE
 # every output is written whole (renamed over) and recorded only when its command succeeded:
 # one interrupted is kept, not deleted
-.PRECIOUS: $(OURS) $(PAPER) $(HEADERS) $(LOGS) $(MC) $(COUPLED) $(CALIBRATION) $(REPORTS) $(FIGURES)
+.PRECIOUS: $(OURS) $(PAPER) $(HEADERS) $(LOGS) $(MC) $(COUPLED) $(CALIBRATION) $(FRONT) $(REPORTS) $(FIGURES)
 
 all: surfaces ## regenerate the gain surfaces (same as `make surfaces`)
 
@@ -82,11 +83,16 @@ calibration: $(CALIBRATION) ## fit the plant's unknowns to the paper's Table 2: 
 $(CALIBRATION): $(call force,calibration) | $(PAPER) $(OURS) $(STAMP)
 	$(RUN) calibration
 
+front: $(FRONT) ## the loading sag against the corner Ms over a grid of PIDs: reports/front.json (about 1 min)
+
+$(FRONT): $(call force,front) | $(OURS) $(STAMP)
+	$(RUN) front
+
 reports: $(REPORTS) $(FIGURES) ## render the review PDFs (axis reports, Monte Carlo, reproduction), docs/figures.md
 
 # one process for the three PDFs: Table 2 is computed once for all of them and the validation
 # sweeps of both axes share one pool (design/pages/review.py)
-$(REPORTS) &: $(call force,reports) | $(OURS) $(PAPER) $(MC) $(COUPLED) $(CALIBRATION) $(STAMP)
+$(REPORTS) &: $(call force,reports) | $(OURS) $(PAPER) $(MC) $(COUPLED) $(CALIBRATION) $(FRONT) $(STAMP)
 	$(RUN) reports
 
 # the committed outputs' figures as tables, for the docs to quote

@@ -85,6 +85,8 @@ def _writable(path: str, folder: bool) -> Path:
             raise UsageError(f"--out {path}: is a folder, expected a file")
         if p.is_symlink() and not p.exists():
             raise UsageError(f"--out {path}: a link to nothing")
+        if p.exists() and not p.is_file():   # a device, a FIFO, a socket: the atomic rename would replace it
+            raise UsageError(f"--out {path}: not a regular file")
         if not p.parent.is_dir():
             raise UsageError(f"--out {path}: no folder {p.parent}")
         probe = p.parent
@@ -208,6 +210,12 @@ def _cmd_calibrate(args) -> int:
                             others=args.others, n_jobs=args.jobs)
 
 
+def _cmd_front(args) -> int:
+    from .studies import front
+
+    return front.main(_writable(args.out, folder=False), n_jobs=args.jobs)
+
+
 def _cmd_simulate(args) -> int:
     import numpy as np
 
@@ -293,6 +301,18 @@ def _log_commands(sub) -> None:
                         "(default: 1e-9, the last bits of double precision)")
     p.add_argument("--out", default="build/replay", help="folder of <log>_replay.csv and .png (default: build/replay)")
     p.set_defaults(func=_cmd_replay)
+
+
+def _front_command(sub) -> None:
+    p = sub.add_parser("front", help="the loading sag against the corner Ms over a grid of PIDs (the loading front)",
+                       description="Every PID of a log grid of gains meets Table 2's worst loading case of each axis "
+                                   "from the start (the true X, exact sensors); its Ms at the 16 loop corners on the "
+                                   "loaded and the empty box. Prints per Ms bound the smallest sag any PID reaches "
+                                   "and writes every PID's figures and both fronts to --out.",
+                       epilog="example: python -m design front --out /tmp/front.json")
+    p.add_argument("--out", default="reports/front.json", help="the result (JSON; default %(default)s)")
+    p.add_argument("--jobs", type=_jobs, default=2, help="workers, one per axis (default 2)")
+    p.set_defaults(func=_cmd_front)
 
 
 def _calibrate_command(sub) -> None:
@@ -386,6 +406,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_coupled)
 
     _calibrate_command(sub)
+    _front_command(sub)
     _log_commands(sub)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's tables")

@@ -62,6 +62,7 @@ STAGES = {
     "montecarlo": "design/studies/montecarlo.py",  # the Monte Carlo of the whole chain
     "coupled": "design/studies/coupled.py",    # both axes on the coupled 2-DOF gimbal against the one-axis runs
     "calibration": "design/studies/calibration.py",  # the plant's unknowns fitted to the paper's Table 2
+    "front": "design/studies/front.py",  # the loading sag against the corner Ms over a grid of PIDs
     "reports": "design/pages/review.py",       # the review PDFs: validation sweeps, X1 study, Tables 1 and 2
     "figures": "design/pages/figures.py",      # docs/figures.md: the committed outputs' figures, quoted
     "bench": "design/bench.py",                # the benchmarks of `make bench` (no committed output is made by it)
@@ -82,6 +83,7 @@ _COUPLED_TOML = "design/axes/coupled.toml"
 _OURS = tuple(f"surfaces/{a}{end}" for a in AXES for end in (".json", "_points.csv"))
 _PAPER = tuple(f"surfaces/paper/{a}.json" for a in AXES)
 _MC, _COUPLED, _CALIBRATION = "reports/montecarlo.json", "reports/coupled.json", "reports/calibration.json"
+_FRONT = "reports/front.json"
 _PINS = "constraints.txt"
 
 
@@ -102,9 +104,10 @@ def _units() -> dict[str, Unit]:
     units["coupled"] = Unit((_COUPLED,), "coupled", _TOMLS + (_COUPLED_TOML,) + _OURS, ("coupled", "--out", _COUPLED))
     units["calibration"] = Unit((_CALIBRATION,), "calibration", _TOMLS + _PAPER + _OURS,
                                 ("calibrate", "--out", _CALIBRATION))
+    units["front"] = Unit((_FRONT,), "front", _TOMLS + _OURS, ("front", "--out", _FRONT))
     units["reports"] = Unit(("reports/pitch.pdf", "reports/roll.pdf", "reports/reproduction.pdf",
                              "reports/overview.png"), "reports",
-                            _TOMLS + _OURS + _PAPER + (_MC, _COUPLED, _CALIBRATION),
+                            _TOMLS + _OURS + _PAPER + (_MC, _COUPLED, _CALIBRATION, _FRONT),
                             ("report", "--axis", *AXES, "--reproduction", "--surfaces", "surfaces", "--out", "reports",
                              "--density", "2"))
     units["figures"] = Unit(("docs/figures.md",), "figures", tuple(f"surfaces/{a}.json" for a in AXES)

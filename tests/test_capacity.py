@@ -70,13 +70,47 @@ def test_the_stair_speed_share_is_where_the_peak_meets_the_motor():
 
 
 @pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_the_boxes_at_the_torque_limit_on_the_stairs_are_the_ones_near_the_motor(axis):
-    """The committed Monte Carlo: every box whose stairs run reaches the torque limit needs at least 90 % of
-    the motor to be held level (the limit is the hardware's there, not the gains')."""
+def test_the_stair_limits_take_the_boxes_near_the_motor_off_the_torque_limit(axis):
+    """The committed Monte Carlo: some boxes need more than the motor at the configured climb (at full speed
+    they reached the torque limit, every one of them needing 0.98-1.1 of the motor); climbing at the stair
+    limit read off the estimate, every box the limit slows is off the torque limit on the stairs, and any
+    box still at it (in the luggage change, the box after the change) needs at least 90 % of the motor at
+    the climb it made."""
     mc = MonteCarloResult.from_dict(json.loads((ROOT / "reports" / "montecarlo.json").read_text())).axes[axis]
     cfg = load_axis(axis)
-    needed = service_peaks(cfg, mc.draws)["stairs"]
+    assert (service_peaks(cfg, mc.draws)["stairs"] > cfg.plant.torque_limit).any()
     for sensors in ("exact", "noisy"):
-        at_limit = np.asarray(mc.figures("stairs", sensors)["torque_limit_share"]) > 0
-        assert at_limit.any()
-        assert needed[at_limit].min() >= 0.9 * cfg.plant.torque_limit, (sensors, needed[at_limit])
+        runs = ("stairs", "load-change")
+        climbed = {run: mc.figures(run, sensors)["step_frequency_hz"] for run in runs}
+        needed = service_peaks(cfg, mc.draws, climbed)
+        slowed = np.asarray(climbed["stairs"]) < cfg.stairs.frequency
+        assert slowed.any()
+        assert np.all(np.asarray(mc.figures("stairs", sensors)["torque_limit_share"])[slowed] == 0)
+        for run in runs:
+            at_limit = np.asarray(mc.figures(run, sensors)["torque_limit_share"]) > 0
+            assert np.all(needed[run][at_limit] >= 0.9 * cfg.plant.torque_limit), (run, sensors)
+
+
+@pytest.mark.parametrize("axis", ["pitch", "roll"])
+def test_the_committed_stair_limits_hold_the_torque_the_motor_has(axis):
+    """At 400 random boxes (their own centre of gravity), climbing at the stair limit read at their X: the
+    torque that holds them level within the motor in the nominal gimbal; in the gimbals the limits are
+    searched in, within it at the table's points and at most 10 % beyond it for at most 2 % of the boxes
+    between them (the bilinear reading: design/fit/stairs.py states the figures); a refused box none."""
+    from design.model.levelling import SAMPLE, estimated_gimbals
+    from design.model.luggage import draw_luggage
+    from design.runtime import GainSchedule
+
+    cfg = load_axis(axis)
+    schedule = GainSchedule.load(ROOT / "surfaces" / f"{axis}.json")
+    x = draw_luggage(cfg, 400, 99).x
+    f = schedule.stair_limit_array(x[1], x[2])
+    carried = f > 0
+    prof, motor = cfg.stairs_profile(), cfg.plant.torque_limit
+    t = np.arange(prof.start, prof.end + SAMPLE / 2, SAMPLE)[:, None]
+    p = prof(t, f[None, :])
+    nominal = np.abs(levelling_torque(x, p, gimbals(cfg)[0])).max(axis=0)
+    worst = np.max([np.abs(levelling_torque(x, p, g)).max(axis=0) for g in estimated_gimbals(cfg)], axis=0)
+    assert (f < prof.frequency).any()                    # the heavy, offset boxes climb slower
+    assert nominal[carried].max() <= motor
+    assert worst[carried].max() <= 1.1 * motor and np.mean(worst[carried] > motor) <= 0.02

@@ -140,12 +140,15 @@ def test_unreadable_configuration_is_one_line_exit_2(tmp_path, content, says):
     (["coupled", "--out", "{tmp}/dangling.json"], "a link to nothing"),
     (["coupled", "--out", "{tmp}/file/mc.json"], "no folder"),
     (["surfaces", "--out", "{tmp}/file"], "not a folder"),
+    (["front", "--out", "/dev/null"], "--out /dev/null: not a regular file"),   # renamed over, it would be gone
+    (["calibrate", "--out", "{tmp}/fifo"], "not a regular file"),
 ])
 def test_bad_arguments_are_refused_before_any_work(tmp_path, argv, says):
     """Counts, workers, seeds and outputs are checked before the work starts (a study that found
     out at its end would lose its results): one line, exit 2."""
     (tmp_path / "dangling.json").symlink_to(tmp_path / "nothing")
     (tmp_path / "file").write_text("")
+    os.mkfifo(tmp_path / "fifo")
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     code, _, err = cli(*argv)
     assert code == 2, err

@@ -16,7 +16,7 @@ from design.config import Physical, load_axis
 from design.fit.export import dumps, write_document
 from design.fit.pipeline import PipelineError, check_positive, fit_axis, run_surfaces
 from design.model.loop import dense_grid, loop_response, sensitivity_peak
-from design.runtime import GainSchedule
+from design.runtime import GainSchedule, NoSafeMotion
 from design.tuning.sweep import sweep
 
 pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
@@ -68,10 +68,14 @@ def test_exported_motion_limits_are_the_searched_ones_at_their_points(reduced_ru
         assert len(ml.infeasible) == 2 * np.sum(~limits.feasible & (limits.x[1] != 0)) + np.sum(~limits.feasible
                                                                                               & (limits.x[1] == 0))
         expected = np.ceil(limits.ramp * 1000 - 1e-9) / 1000
+        table = lambda a, b: float(np.clip(ml.table(a, b), ml.fastest, ml.slowest))  # noqa: E731  the table as exported
         for j in range(limits.x.shape[1]):
             x2, x3 = limits.x[1, j], limits.x[2, j]
-            assert schedule.motion_limit(x2, x3) == pytest.approx(expected[j], abs=1e-12), (cfg.axis, x2, x3)
-            assert schedule.motion_limit(-x2, x3) == pytest.approx(expected[j], abs=1e-12)
+            assert table(x2, x3) == pytest.approx(expected[j], abs=1e-12), (cfg.axis, x2, x3)
+            assert table(-x2, x3) == pytest.approx(expected[j], abs=1e-12)
+            if not limits.feasible[j]:      # the runtime says so there, whatever the table holds
+                with pytest.raises(NoSafeMotion):
+                    schedule.motion_limit(x2, x3)
         assert schedule.motion_limits.tilt_deg == pytest.approx(cfg.scenario.tilt_deg * cfg.uncertainty.tilt[1])
 
 

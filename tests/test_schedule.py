@@ -270,6 +270,7 @@ def test_motion_limits_outside_fastest_slowest_or_of_the_wrong_shape_are_refused
 def test_motion_limits_only_in_version_4_and_absent_is_a_clear_error():
     doc = _with_limits()
     doc["schema"] = "gimbal-gain-surface/3"
+    del doc["stair_limits"]
     with pytest.raises(SurfaceFileError, match="not part of schema version 3"):
         GainSchedule(doc)
     del doc["motion_limits"]
@@ -288,6 +289,7 @@ def test_torque_lag_from_version_5_and_zero_before():
     old = copy.deepcopy(doc)
     old["schema"] = "gimbal-gain-surface/4"
     old["plant"].pop("torque_lag")
+    old.pop("stair_limits")
     assert GainSchedule(old).torque_lag == 0.0
 
 

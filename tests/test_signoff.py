@@ -146,7 +146,7 @@ def test_signoff_page_states_the_verdict_and_the_service_criteria(axis, tmp_path
                      f"coupled 2-DOF, Table 2 ({sensors}): X3 error at the end, every case",
                      "coupled 2-DOF, MC (exact): ISE / one-axis, at joint tilt, in band",
                      "coupled 2-DOF, MC (exact): ISE / one-axis, same base motion, in band"):
-            assert any(n == name or n.startswith(name + " (") for n in names), name
+            assert name in names, name
     mc = _inputs(axis)[4].summary
     lc = next(c for c in rows if c.name == "luggage change (noisy): overshoot, max")
     assert lc.value == f"{mc['load-change/noisy']['overshoot_max_deg']:.2f} deg"

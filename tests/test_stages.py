@@ -204,8 +204,8 @@ def test_a_unit_is_recorded_per_output_not_per_group(tmp_path):
     _append(tree / "surfaces" / "roll.json", " ")
     stages.record("surfaces", tree)   # as if the surfaces had been remade, with a new roll.json
     stages.record("header-pitch", tree)
-    assert stages.stale(tree) == ["header-roll", "log-roll", "montecarlo", "coupled", "calibration", "reports",
-                                  "figures"]
+    assert stages.stale(tree) == ["header-roll", "log-roll", "montecarlo", "coupled", "calibration", "front",
+                                  "reports", "figures"]
 
 
 @pytest.fixture(scope="module")
@@ -305,7 +305,8 @@ def test_an_output_changed_by_hand_is_not_taken_as_made(one_tree):
     edited surfaces/pitch.json stale the surfaces (which make it) and everything that reads them."""
     for rel, expected in (("surfaces/pitch.h", ["header-pitch"]),
                           ("surfaces/pitch.json", ["surfaces", "header-pitch", "header-roll", "log-pitch", "log-roll",
-                                                   "montecarlo", "coupled", "calibration", "reports", "figures"])):
+                                                   "montecarlo", "coupled", "calibration", "front", "reports",
+                                                   "figures"])):
         path = one_tree / rel
         kept = path.read_bytes()
         try:

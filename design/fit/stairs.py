@@ -14,7 +14,11 @@ range (X1, which the schedule does not know): the torque is affine in the pivot 
 its peak over those ranges is at their ends.
 A point where even a robot that does not rock (the tilt onto the flight and the holding torque alone)
 needs more, or that allows less than :data:`MIN_SHARE` of the climb, has no safe stair climb
-(``infeasible``, its value 0).
+(``infeasible``, its value 0). Between the points the bilinear reading is not searched: on 400 random
+boxes it let the torque reach up to 1.06 (pitch) and 1.10 (roll) of the motor in those gimbals, for
+1-2 % of the boxes (tests/test_capacity.py holds it there); a table that is never above the limit
+inside its cells (each point the lowest limit of the cells around it, searched 4 times finer) slowed
+48 % and 76 % of the Monte Carlo's boxes instead of 20 % and 45 %.
 """
 
 from __future__ import annotations
@@ -47,8 +51,8 @@ def stair_limits(cfg: AxisConfig) -> dict:
         for r in np.unique(ratios[:, k]):
             boxes = base * np.array([[r], [1.0], [1.0]])
             share = np.minimum(share, stair_speed_share(prof, boxes, estimated_gimbals(cfg), limit))
-        values.append([round(float(prof.frequency * s), 6) for s in share])
         share = np.where(share < MIN_SHARE, 0.0, share)
+        values.append([round(float(prof.frequency * s), 6) for s in share])
         infeasible += [[row, int(c)] for c in np.flatnonzero(share == 0.0)]
     return {"quantity": STAIR_QUANTITY, "unit": "Hz", "amplitude_deg": float(cfg.stairs.amplitude_deg),
             "tilt_deg": float(cfg.stairs.tilt_deg), "frequency": float(cfg.stairs.frequency),

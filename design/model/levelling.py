@@ -8,8 +8,9 @@ theta'' = 0 at every instant) follows from the plant's own equation
 
 the holding torque, the pivot's acceleration (a_x, a_z: the pivot ``h`` above the platform's axis)
 and the joint's damping and friction dragged by the platform's rate. Its peak over the motion is what
-the motor must deliver for the box to stay level; a loop that lets the box tilt by up to 2 deg needs
-nearly as much (a 2 deg tilt relieves sin 2 deg of the gravity torque). The stairs' rocking
+the motor must deliver for the box to stay level; a loop that lets the box tilt by up to 2 deg is helped
+by the pendulum's restoring torque |X1| sin 2 deg / X3 (up to 0.15 N m on pitch, 0.13 on roll), so the
+peak is the safe side of what it needs. The stairs' rocking
 (amplitude A at f Hz) needs h A (2 pi f)^2 of pivot acceleration, so a slower climb (a lower step
 frequency) needs less.
 """

@@ -34,8 +34,11 @@ def capacity_page(out: Pdf, r: AxisInputs) -> None:
         "0 (design/studies/capacity.py): the holding torque -X2/X3, scaled by the pivot's vertical acceleration, "
         "plus the pivot's horizontal acceleration on X1, plus the joint's damping and friction dragged by the "
         f"platform's rate, over the torque constant. Its peak is what the motor ({motor:g} N m, plant.torque_limit) "
-        "must deliver: a loop that lets the box tilt 2 deg needs nearly as much (a 2 deg tilt relieves sin 2 deg "
-        "of the gravity torque). Where it exceeds the motor no gain keeps the box in place: the robot must move "
+        "must deliver to hold the box level; a loop that lets it tilt by the envelope's 2 deg is helped by the "
+        "pendulum's restoring torque, |X1| sin 2 deg / X3 (up to "
+        f"{_relief(cfg):.2f} N m here), so a box beyond the motor by less than that may still stay inside: the "
+        "sign-off counts it as beyond (the safe side). Where the peak exceeds the motor no gain holds the box: the "
+        "robot must move "
         "slower with it or the motor must be larger; the stairs' rocking needs the pivot height times "
         "amplitude times (2 pi f)^2 of acceleration, so a lower step frequency needs less. Boxes: the Monte "
         f"Carlo's {x.shape[1]}. Table 2's test at its configured ramp ({cfg.scenario.ramp:g} s; the exported "
@@ -88,6 +91,11 @@ def capacity_page(out: Pdf, r: AxisInputs) -> None:
         a.title.set_horizontalalignment("left")
         a.title.set_position((0, 1))
     out.save(fig)
+
+
+def _relief(cfg) -> float:
+    """N m: the largest pendulum restoring torque |X1| sin 2 deg / X3 over the grid's levels."""
+    return max(abs(x1) / x3 for x1, x3 in zip(cfg.x1_levels, cfg.grid.x3)) * float(np.sin(np.radians(2.0)))
 
 
 def _slowed(schedule, x) -> float:

@@ -150,10 +150,9 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
         lines.append(f"Margins at the 16 corners of the loop's uncertainty (torque lag, delay, damping and torque "
                      f"constant at their ends) over the validation grid ({len(v)} points): Ms at most "
                      f"{v['ms_corners'].max():.3f}, balanced disk margin at least {v['disk_corners'].min():.3f}.")
-    from ..studies.signoff import causes, criteria
+    from ..studies.signoff import causes
 
-    failing = causes(criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo,
-                              r.sensitivity, r.coupled))
+    failing = causes(r.criteria())
     if failing:
         lines.append("The sign-off's failing rows and their causes: " + "; ".join(failing) + ".")
     y = 0.37

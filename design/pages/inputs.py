@@ -30,16 +30,24 @@ class AxisInputs:
     montecarlo: dict | None = None
     table2: dict | None = None
     coupled: dict | None = None
+    front: dict | None = None
 
     @classmethod
     def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None,
-             table2=None, coupled=None) -> "AxisInputs":
+             table2=None, coupled=None, front=None) -> "AxisInputs":
         files = Artefacts(surfaces)
         doc_path = files.surface(cfg.axis)
         schedule = GainSchedule.load(doc_path)
         return cls(cfg, doc_path, schedule.document, schedule, GainSchedule.load(files.surface(cfg.axis, "paper")),
                    pd.read_csv(files.points(cfg.axis), keep_default_na=False), validation, sensitivity,
-                   montecarlo, table2, coupled)
+                   montecarlo, table2, coupled, front)
+
+    def criteria(self) -> list:
+        """The sign-off's criteria of these inputs (:func:`design.studies.signoff.criteria`)."""
+        from ..studies.signoff import criteria
+
+        return criteria(self.cfg, self.doc, self.schedule, self.points, self.validation, self.table2,
+                        self.montecarlo, self.sensitivity, self.coupled, self.front)
 
     @property
     def scheduled(self) -> list[str]:

@@ -93,6 +93,7 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
     logs: dict = {}
     t2 = table2(t2_axes, surfaces, logs=logs, parts=t2_parts)
     mc, coupled, calibrated = _json(files.montecarlo), _json(files.coupled), _json(files.calibration)
+    front = _json(files.reports / "front.json") or {"axes": {}}   # design.studies.front, its own stage
     calibrated = CalibrationResult.from_dict({**calibrated, "seconds": None}) if calibrated is not None else None
     mc = MonteCarloResult.from_dict(mc) if mc is not None else None
     coupled = CoupledResult.from_dict(coupled) if coupled is not None else None
@@ -101,7 +102,8 @@ def review(axes=AXES, surfaces: Path = SURFACES, out: Path = REPORTS,
     for cfg in cfgs:
         x1 = pd.DataFrame([row for (c, _, _), part in zip(x1_tasks, x1_parts) if c is cfg for row in part])
         jobs.append(delayed(_render)("axis", cfg, files.report(cfg.axis), surfaces, validations[cfg.axis], x1,
-                                     mc.axes.get(cfg.axis) if mc else None, t2, coupled))
+                                     mc.axes.get(cfg.axis) if mc else None, t2, coupled,
+                                     front["axes"].get(cfg.axis)))
     if reproduction:
         jobs.append(delayed(_render)("reproduction", files.reproduction, *t1, t2, logs, coupled, surfaces, calibrated))
         overview_figure(files.overview, GainSchedule.load(files.surface("pitch")),

@@ -95,7 +95,7 @@ def _montecarlo_table(fig, r: AxisInputs, top: float) -> None:
         s = mc.summary[f"load-change/{sensors}"]
         lines.append(f"Load change mid-climb ({st['change_mass']:g} kg), {sensors} sensors: X3 estimate within 5 % "
                      f"after P95 {s['x3_settle_p95_s']:.2f} s, at most {s['x3_settle_max_s']:.2f} s; "
-                     f"{100 * s['settled_share']:.0f} % of the runs within 5 % at the end.")
+                     f"{100 * s['settled_share']:.1f} % of the runs within 5 % at the end.")
     y = top - height + 0.02
     for line in lines:
         para(fig, 0.06, y, line, size=7.5, width=130)

@@ -111,7 +111,7 @@ def _torque_panel(ax, r: AxisInputs, figs: dict, test: str, what: str) -> None:
         needed = service_peaks(r.cfg, r.montecarlo.draws,       # N m, the nominal gimbal's, at the climb's speed
                                climbed if all(v is not None for v in climbed.values()) else None)[test]
         ax.plot(needed, f["at_limit_pct"], marker, ms=3.5, mfc="none", ls="none", **style,
-                label=f"{sensors}: max {f['at_limit_max_pct']:.2f} %, boxes reaching it "
+                label=f"{sensors}, all boxes: max {f['at_limit_max_pct']:.2f} %, boxes reaching it "
                       f"{f['boxes_at_limit_pct']:.1f} %")
     _limit(ax, 100 * TORQUE_LIMIT_SHARE, f"limits: max <= {100 * TORQUE_LIMIT_SHARE:g} % of a run's samples, "
                                          f"<= {100 * SATURATED_BOXES_SHARE:g} % of the boxes", vertical=False)
@@ -142,10 +142,7 @@ def _settle_panel(ax, figs: dict) -> None:
 
 def _rows(r: AxisInputs) -> list:
     """The sign-off's criteria of the stair profile and the luggage change, as the sign-off page states them."""
-    from ..studies.signoff import criteria
-
-    rows = criteria(r.cfg, r.doc, r.schedule, r.points, r.validation, r.table2, r.montecarlo, r.sensitivity,
-                    r.coupled)
+    rows = r.criteria()
     stairs = [c for c in rows if c.name.startswith("stairs")]
     return stairs + [c for c in rows if c.name.startswith(("luggage change", "load-change"))]
 

@@ -13,9 +13,12 @@ import pandas as pd
 from ..config import GAIN_NAMES, AxisConfig
 from ..fit.paper import TABLE2_ENVELOPE
 from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
-from ..model.loop import DiskMargin, margins, sensitivity_peak
+from ..model.loop import DiskMargin
 from ..runtime.schedule import GainSchedule
 from .capacity import service_peaks
+from .causes import KNOWN_CAUSES
+from .front import front_limit
+from .margins import domain_margins, level_margins, robust_ms
 from .x1 import in_range, x1_range
 
 __all__ = ["Criterion", "Limit", "causes", "KNOWN_CAUSES", "MS_TOLERANCE", "COST_LIMIT_PCT",
@@ -48,51 +51,6 @@ class Criterion:
     def result(self) -> str:
         """What the page prints in the result column: pass, FAIL or stated."""
         return "stated" if self.stated else ("pass" if self.ok else "FAIL")
-
-
-ROBUST_X2_POSITIONS = 5
-"""True plants per luggage level at which the estimate's error is tried: X2 from -a to a."""
-
-
-def robust_ms(cfg: AxisConfig, schedule: GainSchedule, error: float, x2_share: float | None = None) -> tuple:
-    """Largest Ms on the true plant when the scheduler is given X wrong: X3 off by +-``error`` (relative) and
-    X2 off by +-``x2_share`` of the level's half-width a (default ``error``), alone and together, at every grid
-    level and :data:`ROBUST_X2_POSITIONS` true X2 from -a to a, the estimate clamped as in service. Returns (Ms,
-    X2, X3 of that plant, the largest increase of Ms over the right estimate's: what the error costs)."""
-    share = error if x2_share is None else x2_share
-    worst, increase = (0.0, 0.0, 0.0), 0.0
-    for k, (level, a) in enumerate(zip(schedule.domain.x3, schedule.domain.x2_halfwidth)):
-        for x2 in np.linspace(-a, a, ROBUST_X2_POSITIONS):
-            x1 = cfg.point(cfg.grid.x3.index(level), x2)[0]
-            right = sensitivity_peak(*schedule.gains(x2, level), x1, level, cfg.loop_constants)
-            for d2, d3 in ((0, -1), (0, 1), (-1, 0), (1, 0), (-1, -1), (-1, 1), (1, -1), (1, 1)):
-                gains = schedule.gains(x2 + d2 * share * a, level * (1 + d3 * error))
-                ms = sensitivity_peak(*gains, x1, level, cfg.loop_constants)
-                worst, increase = max(worst, (ms, float(x2), level)), max(increase, ms - right)
-    return (*worst, increase)
-
-
-def level_margins(cfg: AxisConfig, schedule: GainSchedule) -> pd.DataFrame:
-    """Classical margins of the scheduled gains at each luggage level, X2 = 0."""
-    rows = []
-    for k, level in enumerate(cfg.grid.x3):
-        x1 = cfg.point(k, 0.0)[0]
-        gains = schedule.gains(0.0, level)
-        m = margins(*gains, x1, level, cfg.loop_constants)
-        rows.append({"level": k, "mass_kg": cfg.physical.luggage_mass[k], "x1": x1, "x3": level,
-                     "kp": gains[0], "ki": gains[1], "kd": gains[2], **m._asdict()})
-    return pd.DataFrame(rows)
-
-
-def domain_margins(cfg: AxisConfig, schedule: GainSchedule, pts: pd.DataFrame) -> pd.DataFrame:
-    """Gain margin (dB), smallest |phase margin| over the crossovers (deg) and delay margin (s) of the scheduled
-    gains at every point of ``pts`` (x1, x2, x3: the validation or the design grid, as the margin maps)."""
-    x1, x2, x3 = (pts[k].to_numpy(dtype=float) for k in ("x1", "x2", "x3"))
-    gains = schedule.gains_array(x2, x3)
-    m = [margins(*gains[:, k], x1[k], x3[k], cfg.loop_constants) for k in range(len(x2))]
-    return pd.DataFrame({"x2": x2, "x3": x3, "gain_margin_db": [q.gain_margin_db for q in m],
-                         "phase_margin_deg": [abs(q.phase_margin_deg) for q in m],
-                         "delay_margin_s": [q.delay_margin_s for q in m]})
 
 
 def floors(cfg: AxisConfig) -> dict[str, float]:
@@ -159,23 +117,6 @@ this share of the boxes reach the torque limit at all; more, and the scenario ne
 FASTER_OUTSIDE_SHARE = 0.5
 """Assumption: the motion limit is tight when 10 % faster leaves the envelope for more (most) boxes than this."""
 
-KNOWN_CAUSES = {
-    "samples at the torque limit": "the heaviest offset boxes need nearly all of the motor to hold their luggage "
-    "through the stair profile's motion (its tilt and sway), beyond the ramps the motion limits cover: the stair "
-    "profile needs its own limit, or a stronger motor",
-    "luggage sag while loaded": "the design's objective counts its loading channel (c) far below the platform test "
-    "(objective.tilt_weight), so the optima spend little on the sag, and the estimator finds the box only as it "
-    "sags: the loading needs its own weight or limit in the design",
-    "X3 within 5 % after, P95": "with noisy sensors the filtered estimate of a heavy roll box needs a little over 2 s "
-    "to find a luggage change",
-    "X1 off by": "the robust gains are farther from each X1's nominal optimum than the nominal design's were",
-    "same base motion": "a gate on the design model, not on the gains (halved or doubled they move it little): the "
-    "luggage's products of inertia, which the one-axis model leaves out and the pair controller's feed-forward cancels "
-    "as far as its estimator finds them (reports/coupled.json, split); every box keeps the envelope",
-    "coloured and biased IMU noise": "the identifying estimator takes the IMU's noise for white: noise correlated over "
-    "20 ms and a constant bias enter its regression as a signal, and X3 is found less well than with white noise",
-}
-"""Why a criterion that fails today fails, by a part of its name: printed under the failing rows."""
 
 
 def scored(rows) -> list[Criterion]:
@@ -290,7 +231,19 @@ def _margin_criteria(cfg: AxisConfig, schedule: GainSchedule, validation, points
     return out
 
 
-def _table2_criteria(cfg: AxisConfig, schedule: GainSchedule, table2) -> list[Criterion]:
+def sag_limit(cfg: AxisConfig, front: dict | None) -> Limit:
+    """The loading sag's limit: the envelope's overshoot, or where the loading front
+    (:mod:`design.studies.front`) shows that no scheduled gain within the service Ms reaches it, the
+    front's sag there (derived: the best any PID does with the box known from the start)."""
+    if front is None:
+        return OVERSHOOT
+    best = front_limit(front, cfg.objective.service_max_sensitivity)
+    if best is None or best <= OVERSHOOT.bound:
+        return Limit("<=", OVERSHOOT.bound, " deg", basis="front")
+    return Limit("<=", round(best, 2), " deg", basis="front")
+
+
+def _table2_criteria(cfg: AxisConfig, schedule: GainSchedule, table2, front: dict | None = None) -> list[Criterion]:
     out: list[Criterion] = []
     rows = table2.select(cfg.axis, "adaptive")
     ovs, settle = max(r["overshoot_deg"] for r in rows), max(r["settling_s"] for r in rows)
@@ -300,7 +253,7 @@ def _table2_criteria(cfg: AxisConfig, schedule: GainSchedule, table2) -> list[Cr
          settle if settled else np.inf, f"{settle:.2f} s" if settled else "not settled")
     case, sensors, sag = max(loading_sag(cfg, table2), key=lambda s: s[2])
     _row(out, "Table 2 cases, adaptive: luggage sag while loaded, max",
-         OVERSHOOT, sag, f"{_deg(sag)} ({case}, {sensors})")
+         sag_limit(cfg, front), sag, f"{_deg(sag)} ({case}, {sensors})")
     ise = max(q["ise_adaptive_over_oracle"] for q in table2.ise_ratio if q["axis"] == cfg.axis)
     _row(out, "Table 2 (exact sensors): ISE adaptive / oracle, max",
          Limit("<=", ISE_OVER_ORACLE_LIMIT, basis="oracle"), ise, f"{ise:.3f}")
@@ -359,8 +312,7 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
         if "carried_without_safe_motion" in u:
             _row(out, f"uncertainty MC ({sensors}): boxes carried whose true X has no safe motion",
                  Limit("==", 0.0, text="none", basis="refuse"), u["carried_without_safe_motion"],
-                 f"{_pc(u['carried_without_safe_motion'])} (refused {_pc(u['refused_share'])}, at the true X "
-                 f"{_pc(u['refused_share_true_x'])})")
+                 f"{_pc(u['carried_without_safe_motion'])} ({_pc(u['refused_share'])} refused)")
     if "uncertain/exact" in s:
         u, v = s["uncertain/exact"], s.get("uncertain/noisy", s["uncertain/exact"])
         _stated(out, "uncertainty MC: boxes moved slower than the 1 s ramp (exact / noisy)",
@@ -409,19 +361,18 @@ def _torque_criteria(cfg: AxisConfig, montecarlo, sensors: str, out: list) -> No
         share = np.asarray(f["torque_limit_share"], dtype=float)
         refused = np.asarray(f.get("stairs_refused", np.zeros(len(share), bool)), dtype=bool)
         level = (peak <= limit) & ~refused
-        n = f" ({int(level.sum())} of {len(level)} boxes the motor can hold level)"
+        n = f" (of {int(level.sum())} held level)"     # the boxes the motor can hold level at their climb
         for what, value, bound, digits in (
                 ("samples at the torque limit, max", float(share[level].max()) if level.any() else 0.0,
                  _share(TORQUE_LIMIT_SHARE, "torque"), 2),
                 ("boxes reaching the torque limit, share", float(np.mean(share[level] > 0)) if level.any() else 0.0,
                  _share(SATURATED_BOXES_SHARE, "p95"), 1)):
-            _row(out, f"{scenario} ({sensors}): {what}{n}", bound, value, _pc(value, digits))
+            _row(out, f"{scenario} ({sensors}): {what}", bound, value, _pc(value, digits) + n)
         beyond = float(np.mean((peak > limit) & ~refused))
         how = "at the stair limit" if planned else "at full speed (no stair limit)"
         _row(out, f"{scenario} ({sensors}): boxes carried beyond the motor, {how}",
              Limit("==", 0.0, text="none", basis="capacity"), beyond,
-             f"{_pc(beyond)} (need up to {peak[~refused].max() if (~refused).any() else 0.0:.2f} of {limit:g} N m; "
-             f"refused {_pc(float(refused.mean()))})")
+             f"{_pc(beyond)} (peak {peak[~refused].max() if (~refused).any() else 0.0:.2f} N m)")
 
 
 def _beyond_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
@@ -511,17 +462,18 @@ def _x1_criteria(cfg: AxisConfig, sensitivity: pd.DataFrame) -> list[Criterion]:
 
 
 def criteria(cfg: AxisConfig, doc: dict, schedule: GainSchedule, points: pd.DataFrame, validation, table2, montecarlo,
-             sensitivity: pd.DataFrame | None = None, coupled=None) -> list[Criterion]:
+             sensitivity: pd.DataFrame | None = None, coupled=None, front: dict | None = None) -> list[Criterion]:
     """Every release criterion of the axis its inputs allow (an input None: its rows left out; the margins over
     the validation grid, else the design grid): ``validation`` a ValidationResult, ``table2`` a Table2Result
     (its adaptive rows' sag while loaded too, :func:`loading_sag`), ``montecarlo`` this axis's AxisMonteCarlo,
-    ``sensitivity`` the X1 study (:func:`design.studies.x1.x1_sensitivity`), ``coupled`` a CoupledResult."""
+    ``sensitivity`` the X1 study (:func:`design.studies.x1.x1_sensitivity`), ``coupled`` a CoupledResult,
+    ``front`` this axis's loading front (:func:`design.studies.front.loading_front`)."""
     out = _grid_criteria(cfg, doc, schedule, points)
     if validation is not None:
         out += _validation_criteria(cfg, validation)
     out += _margin_criteria(cfg, schedule, validation, points)
     if table2 is not None:
-        out += _table2_criteria(cfg, schedule, table2)
+        out += _table2_criteria(cfg, schedule, table2, front)
     if montecarlo is not None:
         out += _montecarlo_criteria(cfg, schedule, montecarlo) + _service_criteria(cfg, montecarlo) \
             + _beyond_criteria(cfg, montecarlo)
