@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -31,6 +31,7 @@ class AxisInputs:
     table2: dict | None = None
     coupled: dict | None = None
     front: dict | None = None
+    _criteria: list | None = field(default=None, init=False, repr=False, compare=False)
 
     @classmethod
     def load(cls, cfg: AxisConfig, surfaces: Path, validation=None, sensitivity=None, montecarlo=None,
@@ -43,11 +44,14 @@ class AxisInputs:
                    montecarlo, table2, coupled, front)
 
     def criteria(self) -> list:
-        """The sign-off's criteria of these inputs (:func:`design.studies.signoff.criteria`)."""
+        """The sign-off's criteria of these inputs (:func:`design.studies.signoff.criteria`), computed once (the
+        sign-off, service and envelope pages print them)."""
         from ..studies.signoff import criteria
 
-        return criteria(self.cfg, self.doc, self.schedule, self.points, self.validation, self.table2,
-                        self.montecarlo, self.sensitivity, self.coupled, self.front)
+        if self._criteria is None:
+            self._criteria = criteria(self.cfg, self.doc, self.schedule, self.points, self.validation, self.table2,
+                                      self.montecarlo, self.sensitivity, self.coupled, self.front)
+        return self._criteria
 
     @property
     def scheduled(self) -> list[str]:

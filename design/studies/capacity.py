@@ -7,12 +7,10 @@ limit no gain keeps the box in place: the robot must move slower with that box (
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from ..config import AxisConfig
-from ..model.levelling import gimbals, peak_torque
+from ..model.levelling import SAMPLE, gimbals, levelling_torque, peak_torque
 from ..model.luggage import Draws, changed_luggage
 
 __all__ = ["capacity", "service_peaks", "draws_of"]
@@ -63,13 +61,11 @@ def service_peaks(cfg: AxisConfig, draws: dict, frequency=None) -> dict:
     (default: the configured one)."""
     d = draws_of(draws)
     prof, nominal = cfg.stairs_profile(), gimbals(cfg)[0]
+    t = np.arange(prof.start, prof.end + SAMPLE / 2, SAMPLE)[:, None]   # before it, the holding torque alone
     out = {}
     for run, boxes in (("stairs", (d.x,)), ("load-change", (d.x, changed_luggage(cfg, d)))):
-        f = None if frequency is None else np.asarray(frequency[run], dtype=float)
-        if f is None or np.all(f == prof.frequency):
-            out[run] = np.max([peak_torque(x, prof, prof.end, nominal) for x in boxes], axis=0)
-            continue
-        out[run] = np.array([max(peak_torque(x[:, j:j + 1], dataclasses.replace(prof, frequency=float(f[j])),
-                                             prof.end, nominal)[0] for x in boxes) for j in range(d.x.shape[1])])
+        f = prof.frequency if frequency is None else np.asarray(frequency[run], dtype=float)[None, :]
+        platform = prof(t, f)
+        out[run] = np.max([np.abs(levelling_torque(x, platform, nominal)).max(axis=0) for x in boxes], axis=0)
     return out
 
