@@ -78,7 +78,7 @@ coupled: $(COUPLED) ## both axes on the coupled 2-DOF gimbal against the one-axi
 $(COUPLED): $(call force,coupled) | $(OURS) $(STAMP)
 	$(RUN) coupled
 
-calibration: $(CALIBRATION) ## fit the plant's unknowns to the paper's Table 2: reports/calibration.json (about 12 min)
+calibration: $(CALIBRATION) ## fit the plant's unknowns to the paper's Table 2: reports/calibration.json (about 16 min)
 
 $(CALIBRATION): $(call force,calibration) | $(PAPER) $(OURS) $(STAMP)
 	$(RUN) calibration
