@@ -146,7 +146,8 @@ def _cmd_export_c(args) -> int:
     from .firmware.headers import plan_headers
 
     # every file read and checked, and no two writing one header, before anything is written
-    planned, problems = plan_headers(args.files, None if args.out is None else Path(args.out))
+    out = None if args.out is None else _writable(args.out, folder=True)
+    planned, problems = plan_headers(args.files, out)
     for p in problems:
         print(f"error: {p}", file=sys.stderr)
     if problems:
@@ -226,7 +227,10 @@ def _cmd_simulate(args) -> int:
     log = _writable(args.log, folder=False) if args.log else None
     cfg = load_axis(args.axis)
     surfaces = Path(args.surfaces or f"surfaces/{cfg.axis}.json")
-    GainSchedule.load(surfaces)  # a surface file the runtime refuses stops here, by name
+    schedule = GainSchedule.load(surfaces)  # a surface file the runtime refuses stops here, by name
+    if schedule.axis != cfg.axis:
+        raise UsageError(f"--surfaces {surfaces}: the {schedule.axis} axis's surfaces, not the {cfg.axis} axis's "
+                         "(--axis)")
     columns, comment, run = simulated_log(cfg, surfaces, args.case, args.profile, args.sensors, args.seed)
     theta = np.degrees(run["theta"].to_numpy())
     print(f"{cfg.axis}, {args.case}, {args.profile}, {args.sensors} sensors: {len(run)} samples, box tilt within "

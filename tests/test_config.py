@@ -142,6 +142,9 @@ def test_unreadable_configuration_is_one_line_exit_2(tmp_path, content, says):
     (["surfaces", "--out", "{tmp}/file"], "not a folder"),
     (["front", "--out", "/dev/null"], "--out /dev/null: not a regular file"),   # renamed over, it would be gone
     (["calibrate", "--out", "{tmp}/fifo"], "not a regular file"),
+    (["export-c", "surfaces/pitch.json", "--out", "/dev/null"], "--out /dev/null: not a folder"),
+    (["simulate", "--axis", "roll", "--surfaces", "surfaces/pitch.json", "--case", "empty"],
+     "the pitch axis's surfaces, not the roll axis's"),
 ])
 def test_bad_arguments_are_refused_before_any_work(tmp_path, argv, says):
     """Counts, workers, seeds and outputs are checked before the work starts (a study that found
