@@ -217,13 +217,17 @@ def test_step_never_raises_and_stays_finite():
 # --------------------------------------------------------------------------------------
 # Motion limits (schema version 4)
 
-def _with_limits(values=None, **changes):
+def _with_section(section, values=None, **changes):
+    """pitch.json with its ``section`` (motion_limits, stair_limits) changed: its values and other keys."""
     doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
-    ml = doc["motion_limits"]
     if values is not None:
-        ml["values"] = values
-    ml.update(changes)
+        doc[section]["values"] = values
+    doc[section].update(changes)
     return doc
+
+
+def _with_limits(values=None, **changes):
+    return _with_section("motion_limits", values, **changes)
 
 
 def test_motion_limit_reads_the_table_like_a_gain_clamped_and_bilinear():
@@ -297,12 +301,7 @@ def test_torque_lag_from_version_5_and_zero_before():
 # Stair limits (schema version 6)
 
 def _with_stairs(values=None, **changes):
-    doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
-    sl = doc["stair_limits"]
-    if values is not None:
-        sl["values"] = values
-    sl.update(changes)
-    return doc
+    return _with_section("stair_limits", values, **changes)
 
 
 def test_stair_limit_reads_the_table_like_a_gain_clamped_and_within_the_configured_climb():

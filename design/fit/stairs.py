@@ -27,8 +27,8 @@ import numpy as np
 
 from ..config import AxisConfig
 from ..model.levelling import estimated_gimbals, stair_speed_share
-from ..model.luggage import x1_ratios
 from ..runtime.contract import STAIR_QUANTITY
+from .limits import x1_range
 
 __all__ = ["stair_limits", "MIN_SHARE"]
 
@@ -41,15 +41,14 @@ def stair_limits(cfg: AxisConfig) -> dict:
     """The ``stair_limits`` section of the axis's surface document."""
     prof, ml, g = cfg.stairs_profile(), cfg.motion_limits, cfg.grid
     cols = np.linspace(-1.0, 1.0, ml.columns)
-    ratios = x1_ratios(cfg)
     limit = ml.stairs_torque_share * cfg.plant.torque_limit
     values, infeasible = [], []
     for row, x3 in enumerate(g.domain.x3):          # the table's rows: the domain's X3, ascending
         k = list(g.x3).index(x3)
         base = np.array([cfg.point(k, u * g.x2_halfwidth[k]) for u in cols]).T
         share = np.ones(len(cols))
-        for r in np.unique(ratios[:, k]):
-            boxes = base * np.array([[r], [1.0], [1.0]])
+        for x1 in np.unique(x1_range(cfg, [k])):    # the luggage's CG at either end of its depth range
+            boxes = np.vstack([np.full(len(cols), x1), base[1:]])
             share = np.minimum(share, stair_speed_share(prof, boxes, estimated_gimbals(cfg), limit))
         share = np.where(share < MIN_SHARE, 0.0, share)
         values.append([round(float(prof.frequency * s), 6) for s in share])

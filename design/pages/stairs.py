@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..fit.paper import TABLE2_ENVELOPE  # noqa: E402
+from ..studies.capacity import climbed_peaks  # noqa: E402
 from .inputs import AxisInputs
 from .pdf import A4, Pdf, mark_rows, para, table
 
@@ -95,10 +96,10 @@ def _share_axes(ax, top: float, xlabel: str, title: str) -> None:
     ax.legend(loc="lower right", fontsize=7)
 
 
-def _torque_panel(ax, r: AxisInputs, figs: dict, test: str, what: str) -> None:
+def _torque_panel(ax, r: AxisInputs, figs: dict, needed: dict, test: str, what: str) -> None:
     """Each box's share of samples at the torque limit against the torque that holds it level through the
-    run (design/studies/capacity.py), with the limits and the motor's torque."""
-    from ..studies.capacity import service_peaks
+    run as climbed (``needed``: per sensor set :func:`design.studies.capacity.climbed_peaks`), with the
+    limits and the motor's torque."""
     from ..studies.signoff import SATURATED_BOXES_SHARE, TORQUE_LIMIT_SHARE
 
     motor = r.cfg.plant.torque_limit
@@ -106,11 +107,7 @@ def _torque_panel(ax, r: AxisInputs, figs: dict, test: str, what: str) -> None:
     ax.text(motor, 0.98, " motor", transform=ax.get_xaxis_transform(), fontsize=7, va="top")
     for (sensors, style), marker in zip(SENSOR_STYLE.items(), ("o", "x")):
         f = figs[test, sensors]
-        runs = ("stairs", "load-change")
-        climbed = {run: r.montecarlo.figures(run, sensors).get("step_frequency_hz") for run in runs}
-        needed = service_peaks(r.cfg, r.montecarlo.draws,       # N m, the nominal gimbal's, at the climb's speed
-                               climbed if all(v is not None for v in climbed.values()) else None)[test]
-        ax.plot(needed, f["at_limit_pct"], marker, ms=3.5, mfc="none", ls="none", **style,
+        ax.plot(needed[sensors][test], f["at_limit_pct"], marker, ms=3.5, mfc="none", ls="none", **style,
                 label=f"{sensors}, all boxes: max {f['at_limit_max_pct']:.2f} %, boxes reaching it "
                       f"{f['boxes_at_limit_pct']:.1f} %")
     _limit(ax, 100 * TORQUE_LIMIT_SHARE, f"limits: max <= {100 * TORQUE_LIMIT_SHARE:g} % of a run's samples, "
@@ -198,8 +195,9 @@ def stairs_page(out: Pdf, r: AxisInputs) -> None:
     axes = [[fig.add_subplot(grid[k, j]) for j in range(2)] for k in range(3)]
     _peak_panel(axes[0][0], figs, "stairs", "Stairs")
     _x3_panel(axes[0][1], figs)
-    _torque_panel(axes[1][0], r, figs, "stairs", "Stairs")
-    _torque_panel(axes[1][1], r, figs, "load-change", "Luggage change")
+    needed = {s: climbed_peaks(cfg, mc, s) for s in SENSOR_STYLE}   # N m, the nominal gimbal's, as climbed
+    _torque_panel(axes[1][0], r, figs, needed, "stairs", "Stairs")
+    _torque_panel(axes[1][1], r, figs, needed, "load-change", "Luggage change")
     _peak_panel(axes[2][0], figs, "load-change", "Luggage change")
     _settle_panel(axes[2][1], figs)
     for ax in np.ravel(axes):

@@ -13,7 +13,7 @@ from ..config import AxisConfig
 from ..model.levelling import SAMPLE, gimbals, levelling_torque, peak_torque
 from ..model.luggage import Draws, changed_luggage
 
-__all__ = ["capacity", "service_peaks", "draws_of"]
+__all__ = ["capacity", "service_peaks", "climbed_peaks", "draws_of", "RUNS"]
 
 
 def _domain_nodes(cfg: AxisConfig) -> np.ndarray:
@@ -63,9 +63,19 @@ def service_peaks(cfg: AxisConfig, draws: dict, frequency=None) -> dict:
     prof, nominal = cfg.stairs_profile(), gimbals(cfg)[0]
     t = np.arange(prof.start, prof.end + SAMPLE / 2, SAMPLE)[:, None]   # before it, the holding torque alone
     out = {}
-    for run, boxes in (("stairs", (d.x,)), ("load-change", (d.x, changed_luggage(cfg, d)))):
+    for run, boxes in zip(RUNS, ((d.x,), (d.x, changed_luggage(cfg, d)))):
         f = prof.frequency if frequency is None else np.asarray(frequency[run], dtype=float)[None, :]
         platform = prof(t, f)
         out[run] = np.max([np.abs(levelling_torque(x, platform, nominal)).max(axis=0) for x in boxes], axis=0)
     return out
 
+
+RUNS = ("stairs", "load-change")
+"""The Monte Carlo's service runs :func:`service_peaks` covers."""
+
+
+def climbed_peaks(cfg: AxisConfig, montecarlo, sensors: str) -> dict:
+    """:func:`service_peaks` of a Monte Carlo's runs with ``sensors`` at the step frequency each box climbed
+    (``step_frequency_hz``; the configured one for a study made before the stair limits)."""
+    climbed = {run: montecarlo.figures(run, sensors).get("step_frequency_hz") for run in RUNS}
+    return service_peaks(cfg, montecarlo.draws, None if any(v is None for v in climbed.values()) else climbed)

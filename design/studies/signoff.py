@@ -15,7 +15,7 @@ from ..fit.paper import TABLE2_ENVELOPE
 from ..fit.selection import GRID_LIMITS, gate_failures, relative_error
 from ..model.loop import DiskMargin
 from ..runtime.schedule import GainSchedule
-from .capacity import service_peaks
+from .capacity import RUNS, climbed_peaks
 from .causes import KNOWN_CAUSES
 from .front import front_limit
 from .margins import domain_margins, level_margins, robust_ms
@@ -351,13 +351,10 @@ def _torque_criteria(cfg: AxisConfig, montecarlo, sensors: str, out: list) -> No
     beyond the motor."""
     if montecarlo.draws is None or "torque_limit_share" not in montecarlo.figures("stairs", sensors):
         return
-    limit, runs = cfg.plant.torque_limit, ("stairs", "load-change")
-    figures = {run: montecarlo.figures(run, sensors) for run in runs}
-    planned = all("step_frequency_hz" in figures[run] for run in runs)
-    peaks = service_peaks(cfg, montecarlo.draws,
-                          {run: figures[run]["step_frequency_hz"] for run in runs} if planned else None)
-    for scenario, peak in peaks.items():
-        f = figures[scenario]
+    limit = cfg.plant.torque_limit
+    planned = all("step_frequency_hz" in montecarlo.figures(run, sensors) for run in RUNS)
+    for scenario, peak in climbed_peaks(cfg, montecarlo, sensors).items():
+        f = montecarlo.figures(scenario, sensors)
         share = np.asarray(f["torque_limit_share"], dtype=float)
         refused = np.asarray(f.get("stairs_refused", np.zeros(len(share), bool)), dtype=bool)
         level = (peak <= limit) & ~refused

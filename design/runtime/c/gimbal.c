@@ -157,46 +157,45 @@ static bool unsafe_cell(const gimbal_node *infeasible, size_t count, size_t k, s
     return false;
 }
 
-/* GainSchedule.motion_limit: clamp, read the table, keep inside [fastest, slowest]; no safe motion
- * where the cell read touches an infeasible point (motion_limit_array's inf) */
-int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *ramp)
+/* _Limits.at: clamp, read the limit's table, keep it inside [lo, hi]; `never` with GIMBAL_NO_SAFE_MOTION
+ * where the cell read touches one of the n infeasible points. The caller has checked its inputs. */
+static int read_limit(const gimbal_schedule *s, const gimbal_gain_model *model, const gimbal_node *infeasible,
+                      size_t count, gimbal_real lo, gimbal_real hi, gimbal_real never, gimbal_real x2, gimbal_real x3,
+                      gimbal_real *out)
 {
-    const gimbal_motion_limits *m;
     gimbal_real x3c, x2c, a;
     size_t k;
     int flags;
-    if (s == NULL || ramp == NULL || !s->motion_limits.present || !(isfinite(x2) && isfinite(x3)))
-        return -1;
-    m = &s->motion_limits;
     place(&s->domain, x2, x3, &x2c, &x3c, &k, &a);
     flags = (x2c != x2 || x3c != x3) ? GIMBAL_CLAMPED : 0;
-    if (unsafe_cell(m->infeasible, m->n_infeasible, k, table_column(&m->ramp, table_position(&m->ramp, a, x2c)))) {
-        *ramp = (gimbal_real)INFINITY;
+    if (unsafe_cell(infeasible, count, k, table_column(model, table_position(model, a, x2c)))) {
+        *out = never;
         return flags | GIMBAL_NO_SAFE_MOTION;
     }
-    *ramp = py_min(py_max(table(&m->ramp, &s->domain, k, a, x2c, x3c), m->fastest), m->slowest);
+    *out = py_min(py_max(table(model, &s->domain, k, a, x2c, x3c), lo), hi);
     return flags;
 }
 
-/* GainSchedule.stair_limit: clamp, read the table, keep inside [0, frequency]; no safe climb where the
- * cell read touches an infeasible point (stair_limit_array's 0) */
+/* GainSchedule.motion_limit: kept inside [fastest, slowest]; no safe motion: INFINITY
+ * (motion_limit_array's inf) */
+int gimbal_motion_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *ramp)
+{
+    const gimbal_motion_limits *m;
+    if (s == NULL || ramp == NULL || !s->motion_limits.present || !(isfinite(x2) && isfinite(x3)))
+        return -1;
+    m = &s->motion_limits;
+    return read_limit(s, &m->ramp, m->infeasible, m->n_infeasible, m->fastest, m->slowest, (gimbal_real)INFINITY,
+                      x2, x3, ramp);
+}
+
+/* GainSchedule.stair_limit: kept inside [0, frequency]; no safe climb: 0 (stair_limit_array's 0) */
 int gimbal_stair_limit(const gimbal_schedule *s, gimbal_real x2, gimbal_real x3, gimbal_real *frequency)
 {
     const gimbal_stair_limits *m;
-    gimbal_real x3c, x2c, a;
-    size_t k;
-    int flags;
     if (s == NULL || frequency == NULL || !s->stair_limits.present || !(isfinite(x2) && isfinite(x3)))
         return -1;
     m = &s->stair_limits;
-    place(&s->domain, x2, x3, &x2c, &x3c, &k, &a);
-    flags = (x2c != x2 || x3c != x3) ? GIMBAL_CLAMPED : 0;
-    if (unsafe_cell(m->infeasible, m->n_infeasible, k, table_column(&m->steps, table_position(&m->steps, a, x2c)))) {
-        *frequency = ZERO;
-        return flags | GIMBAL_NO_SAFE_MOTION;
-    }
-    *frequency = py_min(py_max(table(&m->steps, &s->domain, k, a, x2c, x3c), ZERO), m->frequency);
-    return flags;
+    return read_limit(s, &m->steps, m->infeasible, m->n_infeasible, ZERO, m->frequency, ZERO, x2, x3, frequency);
 }
 
 /* ------------------------------------------------------------------------------------
