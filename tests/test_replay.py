@@ -13,10 +13,13 @@ from design import stages
 from design.config import load_axis
 from design.firmware.replay import COMMAND_TOLERANCE, LogError, read_log, replay, simulated_log, summary, write_log
 from design.runtime import GainSchedule
+from design.studies.simulate import POWER_ON
 
 pytestmark = pytest.mark.slow  # C builds and 19000-sample replays: make test runs it, make test-fast does not
 
 LOGS = {axis: ROOT / "examples" / "logs" / f"{axis}_stairs_3kg.csv" for axis in ("pitch", "roll")}
+SAMPLES = 19000 + round(POWER_ON / 0.001)
+"""The stair run's 19 s at 1 kHz, after the half second the controller ran on the empty box before it."""
 
 
 @pytest.mark.parametrize("axis", sorted(LOGS))
@@ -28,12 +31,12 @@ def test_committed_log_replays_equal_in_python_and_c_and_to_its_simulation(axis,
                           f"surfaces/{axis}.json", "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
                          timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "Python and C equal at every one of the 19000 samples" in run.stdout, run.stdout
+    assert f"Python and C equal at every one of the {SAMPLES} samples" in run.stdout, run.stdout
     assert "equals the recorded command at every sample given (largest difference" in run.stdout, run.stdout
     import pandas as pd
 
     table = pd.read_csv(tmp_path / f"{axis}_stairs_3kg_replay.csv")
-    assert len(table) == 19000 and not table["differ"].any()
+    assert len(table) == SAMPLES and not table["differ"].any()
     # the simulation's commands again, to the last bits a machine or a regeneration within
     # design.stages.TOLERANCE moves them (replay.COMMAND_TOLERANCE)
     assert np.abs(table["torque_python"] - table["command"]).max() <= COMMAND_TOLERANCE

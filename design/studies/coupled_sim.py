@@ -13,7 +13,7 @@ from ..model import plant
 from ..model.bodies import GimbalBoxes
 from ..model.coupled import AXES, CoupledPlant, _rx, _ry
 from ..model.scenario import PlatformProfile
-from .simulate import EXACT, BatchLog, PlantSetup, _without_lag, sampled_loop
+from .simulate import EXACT, POWER_ON, BatchLog, PlantSetup, _without_lag, power_on, sampled_loop
 
 
 @dataclass
@@ -49,7 +49,7 @@ def robot_rates(pl) -> np.ndarray:
 
 def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, controllers, profiles: dict,
                      duration: float, *, sensors=EXACT, seed: int = 0, runs=None, lock: str | None = None,
-                     every: int = 10) -> CoupledLog:
+                     every: int = 10, lead: float = POWER_ON) -> CoupledLog:
     """Simulate ``boxes`` on the coupled gimbal for ``duration`` s, both axes at once.
 
     Parameters
@@ -68,6 +68,8 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
         one-axis run draws (``sensors.noise(steps, seed, runs)``).
     lock : str, optional
         Hold that joint at its start (0) throughout: the other axis alone.
+    lead : float
+        s the controllers run before t = 0 on the box at rest (design.studies.simulate.power_on).
 
     Like :func:`design.studies.simulate.simulate_batch`: the box starts level and at rest with the
     motors off, the command is held over each period (zero-order hold), RK4 in between.
@@ -119,7 +121,13 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
             state[[j, 2 + j]] = 0.0
         return state
 
-    sampled_loop(np.zeros((6, n_box)), steps, dt, pl, sample, rates, after_step)
+    rest = np.zeros((6, n_box))   # the box at rest, level, the motors off: what the controllers read before t = 0
+    s0 = model.sense(rest, pl[0], 0 * model.accelerations(rest, pl[0], params, lock))  # still: no acceleration
+    zero = [np.zeros(n_box)] * 2
+    power_on((lambda: _step_pair(controllers, s0, rest, zero, zero, robot_rates(pl[0])[:, None] + 0 * rest[:3], sensors))
+             if pair else (lambda: _step_axes(controllers, s0, rest, 0, {a: (zero, zero) for a in AXES}, sensors)),
+             dt, lead)
+    sampled_loop(rest, steps, dt, pl, sample, rates, after_step)
     return log
 
 

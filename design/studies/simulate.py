@@ -33,7 +33,21 @@ from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
 
 __all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "COLOURED", "FixedGainController", "GivenGainsBatch",
-           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp", "PlannedStairs"]
+           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp", "PlannedStairs",
+           "POWER_ON", "power_on"]
+
+POWER_ON = 0.5
+"""s the controller has run before t = 0, reading the box at rest in its start state (a loading run's: the
+empty box, level, the motor off). A robot is switched on long before a courier loads it: its estimator's
+filters are warm when the luggage goes in. 0.5 s covers their warm-up (design.runtime.identifier:
+WARMUP_TAUS filter time constants, 0.2 s on roll) with room; the estimate stays at the prior, since a
+level box at rest with no torque is what the prior's empty box does."""
+
+
+def power_on(step, sample_time: float, lead: float = POWER_ON) -> None:
+    """Call ``step()`` (one controller period on the readings of the box at rest) for ``lead`` s."""
+    for _ in range(int(round(lead / sample_time))):
+        step()
 
 
 @dataclass(frozen=True)
@@ -332,7 +346,7 @@ def _platform_samples(profile, n: int, dt: float) -> list:
 
 def simulate(setup: PlantSetup, controller, profile, duration: float, sample_time: float,
              *, theta0: float = 0.0, torque0: float = 0.0, sensors: Sensors = EXACT, faults: Faults | None = None,
-             seed: int = 0, run: int = 0) -> pd.DataFrame:
+             seed: int = 0, run: int = 0, lead: float = POWER_ON) -> pd.DataFrame:
     """Simulate one box for ``duration`` s; one row per controller sample.
 
     Parameters
@@ -349,6 +363,9 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
         What the controller is given; its noise is run ``run``'s of ``seed``.
     faults : Faults, optional
         IMU samples replaced by NaN, encoder rate stuck at its last value.
+    lead : float
+        s the controller runs before t = 0 on the box at rest at ``theta0`` with ``torque0``
+        (:func:`power_on`; no noise).
 
     Returns
     -------
@@ -374,6 +391,10 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
         log.record(k, t, x, th, om, tm, phi, dphi, acc, command, alpha_dot)
         return command
 
+    phi0 = platform[0][0]
+    power_on(lambda: controller.step(theta0, 0.0, 0.0 if sensors.theta_ddot else None, 0.0,
+                                     torque=readings.torque(torque0), alpha=(theta0 - phi0) if sensors.alpha else None,
+                                     platform_accel=0.0 if sensors.platform_accel else None), dt, lead)
     sampled_loop(np.array([theta0, 0.0, torque0]), n, dt, platform, sample,
                  lambda k, z, pl, command: setup.rates(setup.x_at(k * dt), z, command, *pl), _without_lag(p))
     return log.frame()
@@ -421,7 +442,8 @@ class BatchLog:
 
 
 def simulate_batch(setup: PlantSetup, controller, profile, duration: float, sample_time: float, *,
-                   sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10, state0=None) -> BatchLog:
+                   sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10, state0=None,
+                   lead: float = POWER_ON) -> BatchLog:
     """Simulate n boxes at once (``setup.x``: (3, n)) with a batch controller (``step`` on
     arrays (n,)); run j's noise is run ``runs[j]``'s of ``seed`` (default: 0..n-1).
 
@@ -429,7 +451,9 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
     pivot height) and its IMU reads ``delay`` samples late with its biases. ``profile`` is one motion
     for all boxes, a :class:`PlannedRamp` or a :class:`PlannedStairs` (planned from the controller's
     estimate at its start).
-    ``state0``: the plant's (theta, omega, torque) at t = 0, (3, n) (default: at rest, level, no torque)."""
+    ``state0``: the plant's (theta, omega, torque) at t = 0, (3, n) (default: at rest, level, no torque);
+    ``lead``: s the controller runs before t = 0 on the box at rest in that state (:func:`power_on`; its
+    IMU's biases, no noise)."""
     x_all = np.asarray(setup.x, dtype=float)
     m = x_all.shape[1]
     runs = list(range(m)) if runs is None else list(runs)
@@ -468,6 +492,11 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
         return command
 
     start = np.zeros((3, m)) if state0 is None else np.array(state0, dtype=float).reshape(3, m)
+    phi0 = platform[0][0]
+    power_on(lambda: controller.step(start[0] + bias[0], 0 * start[0] + bias[1], 0 * start[0] if sensors.theta_ddot else None,
+                                     0 * start[0], torque=start[2] if sensors.torque else None,
+                                     alpha=(start[0] - phi0) if sensors.alpha else None,
+                                     platform_accel=0 * start[0] if sensors.platform_accel else None), dt, lead)
     sampled_loop(start, n, dt, platform, sample,
                  lambda k, z, u, command: setup.rates(x_at(k), z, command, *u, ops=plant.NUMPY_OPS),
                  _without_lag(setup.plant, plant.NUMPY_OPS) if v is None else None)
