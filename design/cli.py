@@ -71,32 +71,58 @@ def _seed(text: str) -> int:
     return value
 
 
-def _writable(path: str, folder: bool) -> Path:
+def _writable(path: str, folder: bool, option: str = "--out") -> Path:
     """``path`` as an output the command can write, checked before any work (a study that finds
     out at its end loses its results): a folder that exists or can be made, or a file whose
     folder exists and is writable and that is not a folder or a dangling link."""
     p = Path(path)
     if folder:
         if p.exists() and not p.is_dir():
-            raise UsageError(f"--out {path}: not a folder")
+            raise UsageError(f"{option} {path}: not a folder")
         probe = next((q for q in (p, *p.parents) if q.exists()), Path("."))
     else:
         if p.is_dir():
-            raise UsageError(f"--out {path}: is a folder, expected a file")
+            raise UsageError(f"{option} {path}: is a folder, expected a file")
         if p.is_symlink() and not p.exists():
-            raise UsageError(f"--out {path}: a link to nothing")
+            raise UsageError(f"{option} {path}: a link to nothing")
         if p.exists() and not p.is_file():   # a device, a FIFO, a socket: the atomic rename would replace it
-            raise UsageError(f"--out {path}: not a regular file")
+            raise UsageError(f"{option} {path}: not a regular file")
         if not p.parent.is_dir():
-            raise UsageError(f"--out {path}: no folder {p.parent}")
+            raise UsageError(f"{option} {path}: no folder {p.parent}")
         probe = p.parent
     try:  # the one sure test: write a file there (permissions, read-only mounts, /proc)
         fd, tmp = tempfile.mkstemp(dir=probe, prefix=".write-test.")
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
-        raise UsageError(f"--out {path}: {probe} cannot be written ({exc.strerror})") from None
+        raise UsageError(f"{option} {path}: {probe} cannot be written ({exc.strerror})") from None
     return p
+
+
+INPUT_LIMITS = {"configuration": 1 << 20, "surface file": 16 << 20, "sensor log": 256 << 20}
+"""The largest file (bytes) each kind of input may be: a configuration is a few kB, a surface file about
+100 kB, a sensor log about 1 MB per 5000 samples (an hour at 1 kHz is about 700 MB; the limit is some
+20 minutes, and reading a log takes about 18 times its size in memory)."""
+
+
+def _readable(path: str, kind: str, option: str) -> str:
+    """``path`` as an input of ``kind`` (a key of :data:`INPUT_LIMITS`), checked before it is read: a
+    regular file (not a device, a FIFO or a folder, which would never end or fill the memory) within
+    the kind's size limit. A path that does not exist is left to the reader, which names it."""
+    p = Path(path)
+    if not p.exists():
+        return path
+    if not p.is_file():
+        raise UsageError(f"{option}{path}: not a regular file")
+    size, limit = p.stat().st_size, INPUT_LIMITS[kind]
+    if size > limit:
+        raise UsageError(f"{option}{path}: {size / 2**20:.1f} MB, more than the {limit >> 20} MB a {kind} may be")
+    return path
+
+
+def _axis(text: str) -> str:
+    """An axis name, or the path of its configuration (checked as :func:`_readable`)."""
+    return text if text in AXES else _readable(text, "configuration", "--axis ")
 
 
 def _dask_client(args):
@@ -118,7 +144,7 @@ def _cmd_surfaces(args) -> int:
     from .tuning.sweep import DEFAULT_CACHE
 
     out = _writable(args.out, folder=True)
-    cfgs = [load_axis(a) for a in args.axis]  # every configuration is checked before any solve
+    cfgs = [load_axis(_axis(a)) for a in args.axis]  # every configuration is checked before any solve
     client = _dask_client(args)
     try:
         run_surfaces(cfgs, out, n_jobs=args.jobs, backend=args.backend,
@@ -136,7 +162,7 @@ def _cmd_paper(args) -> int:
 
     out = _writable(args.out, folder=True)
     for axis in args.axis:
-        path = write_paper_surfaces(load_axis(axis), out)
+        path = write_paper_surfaces(load_axis(_axis(axis)), out)
         print(f"wrote {path}", file=sys.stderr)
     return 0
 
@@ -147,7 +173,7 @@ def _cmd_export_c(args) -> int:
 
     # every file read and checked, and no two writing one header, before anything is written
     out = None if args.out is None else _writable(args.out, folder=True)
-    planned, problems = plan_headers(args.files, out)
+    planned, problems = plan_headers([_readable(f, "surface file", "") for f in args.files], out)
     for p in problems:
         print(f"error: {p}", file=sys.stderr)
     if problems:
@@ -163,7 +189,10 @@ def _cmd_check(args) -> int:
 
     bad = 0
     for path in args.files:
-        problems = check_file(path)
+        try:
+            problems = check_file(_readable(path, "surface file", ""))
+        except UsageError as exc:
+            problems = [str(exc)]
         for p in problems:
             print(p)
         bad += bool(problems)
@@ -190,7 +219,7 @@ def _cmd_montecarlo(args) -> int:
     out = _writable(args.out, folder=False)
     client = _dask_client(args)
     try:
-        return montecarlo.main(out, runs=args.runs, seed=args.seed, n_jobs=args.jobs, axes=tuple(args.axis),
+        return montecarlo.main(out, runs=args.runs, seed=args.seed, n_jobs=args.jobs, axes=tuple(map(_axis, args.axis)),
                                backend=args.backend)
     finally:
         if client is not None:
@@ -224,9 +253,10 @@ def _cmd_simulate(args) -> int:
     from .firmware.replay import simulated_log, write_log
     from .runtime.schedule import GainSchedule
 
-    log = _writable(args.log, folder=False) if args.log else None
-    cfg = load_axis(args.axis)
-    surfaces = Path(args.surfaces or f"surfaces/{cfg.axis}.json")
+    log = _writable(args.log, folder=False, option="--log") if args.log else None
+    cfg = load_axis(_axis(args.axis))
+    surfaces = Path(_readable(args.surfaces, "surface file", "--surfaces ") if args.surfaces
+                    else f"surfaces/{cfg.axis}.json")
     schedule = GainSchedule.load(surfaces)  # a surface file the runtime refuses stops here, by name
     if schedule.axis != cfg.axis:
         raise UsageError(f"--surfaces {surfaces}: the {schedule.axis} axis's surfaces, not the {cfg.axis} axis's "
@@ -247,9 +277,9 @@ def _cmd_replay(args) -> int:
     from .pages.replay import replay_figure
     from .runtime.schedule import GainSchedule
 
-    log = read_log(args.log)
+    log = read_log(_readable(args.log, "sensor log", ""))
     out = _writable(args.out, folder=True)
-    schedule = GainSchedule.load(args.surfaces)
+    schedule = GainSchedule.load(_readable(args.surfaces, "surface file", "--surfaces "))
     try:
         result = replay(log, schedule, args.estimator)
     except ValueError as exc:  # a period the surfaces were not designed for
@@ -285,7 +315,9 @@ def _cmd_reproduce(args) -> int:
 
 def _log_commands(sub) -> None:
     """The sensor log's commands: simulate (--log writes one), replay (steps one through both runtimes)."""
-    p = sub.add_parser("simulate", help="simulate one box through the runtime; --log writes the sensor log it got")
+    p = sub.add_parser("simulate", help="simulate one box through the runtime; --log writes the sensor log it got",
+                       epilog="example: python -m design simulate --axis roll --case 5kg --profile table2 "
+                              "--log /tmp/roll_5kg.csv")
     p.add_argument("--axis", default="pitch", help="axis name or TOML path (default: pitch)")
     p.add_argument("--surfaces", help="surface file (default: surfaces/<axis>.json)")
     p.add_argument("--case", default="3kg-offset", help="a Table 2 case of the configuration (default: 3kg-offset)")
@@ -296,10 +328,13 @@ def _log_commands(sub) -> None:
     p.add_argument("--log", help="write the sensor log (CSV, docs/replay.md) here")
     p.set_defaults(func=_cmd_simulate)
 
-    p = sub.add_parser("replay", help="step a sensor log through the Python and the C runtime side by side")
+    p = sub.add_parser("replay", help="step a sensor log through the Python and the C runtime side by side",
+                       epilog="example: python -m design replay examples/logs/pitch_stairs_3kg.csv "
+                              "--surfaces surfaces/pitch.json --out /tmp/replay")
     p.add_argument("log", help="the sensor log (CSV, docs/replay.md)")
     p.add_argument("--surfaces", required=True, help="the surface file the device ran")
-    p.add_argument("--estimator", default="identifying", choices=["identifying", "paper"])
+    p.add_argument("--estimator", default="identifying", choices=["identifying", "paper"],
+                   help="the estimator the device ran: the identifying one (the runtime's default) or the paper's")
     p.add_argument("--tolerance", type=_tolerance, default=None,
                    help="a difference to the log's recorded command up to this (N m) is agreement "
                         "(default: 1e-9, the last bits of double precision)")
@@ -334,20 +369,25 @@ def _calibrate_command(sub) -> None:
     p.add_argument("--others", type=_count, default=400,
                    help="plants per round of each other reading of the gains and the start (default 400)")
     p.add_argument("--out", default="reports/calibration.json", help="the result (JSON; default %(default)s)")
-    p.add_argument("--jobs", type=_jobs, default=-1, help="workers (-1: every core)")
+    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_calibrate)
+
+
+JOBS_HELP = "parallel workers (-1, the default: every core)"
+BACKEND_HELP = "where the tasks run: loky (local processes, the default), sequential (this process), dask (--scheduler)"
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m design", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("surfaces", help="sweep, fit and export the gain surfaces")
+    p = sub.add_parser("surfaces", help="sweep, fit and export the gain surfaces",
+                       epilog="example: python -m design surfaces --axis roll --out /tmp/surfaces --jobs 2")
     p.add_argument("--axis", nargs="+", default=list(AXES),
                    help="axis names or TOML paths (default: pitch roll)")
     p.add_argument("--out", default="surfaces", help="output folder (default: surfaces)")
-    p.add_argument("--jobs", type=_jobs, default=-1, help="parallel workers (default: all cores)")
-    p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"])
+    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"], help=BACKEND_HELP)
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.add_argument("--cache", help="per-point cache folder (default: .cache/points)")
     p.add_argument("--no-cache", action="store_true", help="solve every point, cache nothing")
@@ -355,66 +395,77 @@ def _parser() -> argparse.ArgumentParser:
                    help="fit without points that failed; they are listed in the JSON")
     p.set_defaults(func=_cmd_surfaces)
 
-    p = sub.add_parser("paper-surfaces", help="export the paper's published surfaces (surfaces/paper/<axis>.json)")
-    p.add_argument("--axis", nargs="+", default=list(AXES))
-    p.add_argument("--out", default="surfaces")
+    p = sub.add_parser("paper-surfaces", help="export the paper's published surfaces (surfaces/paper/<axis>.json)",
+                       epilog="example: python -m design paper-surfaces --axis pitch --out /tmp/surfaces")
+    p.add_argument("--axis", nargs="+", default=list(AXES), help="axis names or TOML paths (default: pitch roll)")
+    p.add_argument("--out", default="surfaces", help="folder; the files go to its paper/ (default: surfaces)")
     p.set_defaults(func=_cmd_paper)
 
-    p = sub.add_parser("export-c", help="write the C header of each surface file (<file>.h) for the C runtime")
+    p = sub.add_parser("export-c", help="write the C header of each surface file (<file>.h) for the C runtime",
+                       epilog="example: python -m design export-c surfaces/pitch.json --out /tmp/headers")
     p.add_argument("files", nargs="*", default=["surfaces/pitch.json", "surfaces/roll.json"],
                    help="surface files (default: surfaces/pitch.json surfaces/roll.json)")
     p.add_argument("--out", help="output folder (default: beside each file)")
     p.set_defaults(func=_cmd_export_c)
 
-    p = sub.add_parser("check", help="validate surface JSON files (exit 2 on any problem)")
-    p.add_argument("files", nargs="+")
+    p = sub.add_parser("check", help="validate surface JSON files (exit 2 on any problem)",
+                       epilog="example: python -m design check surfaces/pitch.json surfaces/roll.json")
+    p.add_argument("files", nargs="+", help="surface files (JSON); one line per problem found")
     p.set_defaults(func=_cmd_check)
 
-    p = sub.add_parser("report", help="render the review PDFs into reports/")
+    p = sub.add_parser("report", help="render the review PDFs into reports/",
+                       epilog="example: python -m design report --axis pitch --out /tmp/reports")
     p.add_argument("--axis", nargs="*", default=list(AXES), help="axes to report (default: pitch roll)")
     p.add_argument("--reproduction", action="store_true", help="also reports/reproduction.pdf")
-    p.add_argument("--surfaces", default="surfaces")
-    p.add_argument("--out", default="reports")
+    p.add_argument("--surfaces", default="surfaces", help="folder of the surface files (default: surfaces)")
+    p.add_argument("--out", default="reports",
+                   help="folder of the PDFs; the studies' JSON are read from it too (default: reports)")
     p.add_argument("--density", type=_count, default=2, help="validation grid: this many times denser in X2 and X3")
-    p.add_argument("--jobs", type=_jobs, default=-1)
+    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_report)
 
-    p = sub.add_parser("figures", help="write the committed outputs' figures as Markdown tables (docs/figures.md)")
+    p = sub.add_parser("figures", help="write the committed outputs' figures as Markdown tables (docs/figures.md)",
+                       epilog="example: python -m design figures --out /tmp/figures.md")
     p.add_argument("--surfaces", default="surfaces", help="folder of the surface files (default: surfaces)")
     p.add_argument("--reports", default="reports", help="folder of the studies' JSON (default: reports)")
     p.add_argument("--out", default="docs/figures.md", help="the page to write (default: docs/figures.md)")
     p.set_defaults(func=_cmd_figures)
 
-    p = sub.add_parser("bench", help="benchmarks: per-point solve against SciPy, sweep scaling, runtime")
-    p.add_argument("--out", default="reports/bench.json")
+    p = sub.add_parser("bench", help="benchmarks: per-point solve against SciPy, sweep scaling, runtime",
+                       epilog="example: python -m design bench --only surfaces --out /tmp/bench.json")
+    p.add_argument("--out", default="reports/bench.json", help="the figures (JSON; default %(default)s)")
     p.add_argument("--only", choices=["surfaces"], help="only the cold `surfaces` stage, its figures updated in --out")
-    p.add_argument("--jobs", type=_jobs, default=-1)
+    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_bench)
 
-    p = sub.add_parser("montecarlo", help="Monte Carlo of the whole chain over random luggage")
-    p.add_argument("--axis", nargs="+", default=list(AXES))
+    p = sub.add_parser("montecarlo", help="Monte Carlo of the whole chain over random luggage",
+                       epilog="example: python -m design montecarlo --axis roll --runs 20 --out /tmp/mc.json")
+    p.add_argument("--axis", nargs="+", default=list(AXES), help="axis names or TOML paths (default: pitch roll)")
     p.add_argument("--runs", type=_count, help="boxes per axis (default: the configuration's [montecarlo] runs)")
     p.add_argument("--seed", type=_seed, help="(default: the configuration's [montecarlo] seed)")
-    p.add_argument("--out", default="reports/montecarlo.json")
-    p.add_argument("--jobs", type=_jobs, default=-1)
-    p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"])
+    p.add_argument("--out", default="reports/montecarlo.json", help="the result (JSON; default %(default)s)")
+    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"], help=BACKEND_HELP)
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.set_defaults(func=_cmd_montecarlo)
 
-    p = sub.add_parser("coupled", help="both axes on a coupled 2-DOF gimbal model against the one-axis plants")
+    p = sub.add_parser("coupled", help="both axes on a coupled 2-DOF gimbal model against the one-axis plants",
+                       epilog="example: python -m design coupled --runs 10 --out /tmp/coupled.json")
     p.add_argument("--runs", type=_count, help="Monte Carlo boxes (default: the configuration's [montecarlo] runs)")
     p.add_argument("--seed", type=_seed, help="(default: the configuration's [montecarlo] seed)")
     p.add_argument("--no-montecarlo", action="store_true", help="Table 2 and its decomposition only")
-    p.add_argument("--out", default="reports/coupled.json")
-    p.add_argument("--jobs", type=_jobs, default=-1)
+    p.add_argument("--out", default="reports/coupled.json", help="the result (JSON; default %(default)s)")
+    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_coupled)
 
     _calibrate_command(sub)
     _front_command(sub)
     _log_commands(sub)
 
-    p = sub.add_parser("reproduce", help="reproduce the paper's tables")
-    p.add_argument("table", choices=["table1", "table2"])
+    p = sub.add_parser("reproduce", help="reproduce the paper's tables",
+                       epilog="example: python -m design reproduce table1 --json")
+    p.add_argument("table", choices=["table1", "table2"],
+                   help="table1: the paper's estimator on Table 1's boxes; table2: every controller on Table 2's cases")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=_cmd_reproduce)
     return parser

@@ -1,5 +1,6 @@
 """Bad configuration stops before any solve, with a message that names the key."""
 
+import argparse
 import copy
 import os
 import tomllib
@@ -148,6 +149,19 @@ def test_unreadable_configuration_is_one_line_exit_2(tmp_path, content, says):
     (["export-c", "surfaces/pitch.json", "--out", "/dev/null"], "--out /dev/null: not a folder"),
     (["simulate", "--axis", "roll", "--surfaces", "surfaces/pitch.json", "--case", "empty"],
      "the pitch axis's surfaces, not the roll axis's"),
+    (["simulate", "--log", "{tmp}"], "--log {tmp}: is a folder, expected a file"),
+    # inputs: a device or a FIFO would never end or fill the memory; a file beyond its kind's size limit
+    (["export-c", "/dev/zero", "--out", "{tmp}"], "/dev/zero: not a regular file"),
+    (["replay", "/dev/zero", "--surfaces", "surfaces/pitch.json", "--out", "{tmp}"], "/dev/zero: not a regular file"),
+    (["replay", "{tmp}/fifo", "--surfaces", "surfaces/pitch.json", "--out", "{tmp}"], "not a regular file"),
+    (["replay", "{tmp}/huge.json", "--surfaces", "surfaces/pitch.json", "--out", "{tmp}"],
+     "300.0 MB, more than the 256 MB a sensor log may be"),
+    (["replay", "examples/logs/pitch_stairs_3kg.csv", "--surfaces", "/dev/zero", "--out", "{tmp}"],
+     "--surfaces /dev/zero: not a regular file"),
+    (["simulate", "--axis", "/dev/zero"], "--axis /dev/zero: not a regular file"),
+    (["simulate", "--surfaces", "{tmp}/fifo"], "--surfaces {tmp}/fifo: not a regular file"),
+    (["montecarlo", "--axis", "{tmp}/huge.json", "--out", "{tmp}/mc.json"],
+     "300.0 MB, more than the 1 MB a configuration may be"),
 ])
 def test_bad_arguments_are_refused_before_any_work(tmp_path, argv, says):
     """Counts, workers, seeds and outputs are checked before the work starts (a study that found
@@ -155,10 +169,12 @@ def test_bad_arguments_are_refused_before_any_work(tmp_path, argv, says):
     (tmp_path / "dangling.json").symlink_to(tmp_path / "nothing")
     (tmp_path / "file").write_text("")
     os.mkfifo(tmp_path / "fifo")
+    with open(tmp_path / "huge.json", "wb") as f:   # sparse: 300 MB on paper, nothing on the disk
+        f.truncate(300 << 20)
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     code, _, err = cli(*argv)
     assert code == 2, err
-    assert says in err
+    assert says.replace("{tmp}", str(tmp_path)) in err
     assert err.strip().splitlines()[-1].count("error") == 1
 
 
@@ -167,3 +183,24 @@ def test_an_output_folder_that_cannot_be_written_is_refused_first(tmp_path):
     """Writability is tried, not guessed from permission bits (root passes every os.access)."""
     code, _, err = cli("coupled", "--out", "/proc/coupled.json")
     assert code == 2 and "/proc cannot be written" in err, err
+
+
+def test_every_option_has_its_help_and_every_command_an_example():
+    from design.cli import _parser
+
+    commands = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
+    for name, p in commands.items():
+        assert [a.dest for a in p._actions if not a.help] == [], name
+        assert p.epilog and p.epilog.startswith(f"example: python -m design {name}"), name
+
+
+def test_check_refuses_a_device_a_fifo_and_a_huge_file_each_in_one_line(tmp_path):
+    """check reports one line per problem on its output; a file it must not read is one of them."""
+    os.mkfifo(tmp_path / "fifo")
+    with open(tmp_path / "huge.json", "wb") as f:
+        f.truncate(300 << 20)
+    code, out, _ = cli("check", "/dev/zero", tmp_path / "fifo", tmp_path / "huge.json", "surfaces/pitch.json")
+    assert code == 2
+    assert out.strip().splitlines() == [
+        "/dev/zero: not a regular file", f"{tmp_path / 'fifo'}: not a regular file",
+        f"{tmp_path / 'huge.json'}: 300.0 MB, more than the 16 MB a surface file may be"]

@@ -41,7 +41,8 @@ def test_the_front_falls_with_the_bound_and_each_point_keeps_its_bound(small):
     assert all(b is None or a <= b for a, b in zip(loaded, boxed))  # the gain bounds only take PIDs away
     for p in r["fronts"]["design_box"]:     # within the configuration's gain bounds
         if p["gains"] is not None:
-            assert all(cfg.gains[g].bounds[0] <= v <= cfg.gains[g].bounds[1] for g, v in zip(("kp", "ki", "kd"), p["gains"]))
+            bounds = [cfg.gains[g].bounds for g in ("kp", "ki", "kd")]
+            assert all(lo <= v <= hi for (lo, hi), v in zip(bounds, p["gains"]))
 
 
 def test_a_front_point_is_what_its_pid_gives_recomputed_independently(small):

@@ -104,6 +104,9 @@ def test_gaps_and_missing_optional_columns_are_not_given(tmp_path):
      "column 'theta_dot': its unit must be given"),
     (lambda t: t.replace("\n0.002,", "\n0.0025,", 1), "line 4, column 'time': 0.0025 s after 0.001 s, not one period"),
     (lambda t: t.replace("\n0.001,", "\n0.001,abc", 1), "is not a number"),
+    (lambda t: t.replace("\n0.001,", "\n0.001," + "x" * 200000, 1), "'" + "x" * 40 + "' is not a number"),  # > csv's
+    (lambda t: t.replace("\n0.001,", "\n0.001,1_0", 1), "'1_00.0' is not a number"),     # Python's float() takes 1_0
+    (lambda t: t.replace("\n0.001,", "\n0.001,\u0661", 1), "is not a number"),            # an Arabic-Indic one
 ])
 def test_a_log_that_cannot_be_replayed_is_refused_in_one_line(tmp_path, edit, says):
     path = _short_log(tmp_path, n=50)
@@ -134,3 +137,25 @@ def test_replay_names_the_sample_where_the_runtime_leaves_the_recording(tmp_path
     assert ("differs from the recorded command at 1 samples (by more than 1e-09 N m), first at sample 321 "
             "(t = 0.321 s)") in out, out
     assert "Python and C equal at every one of the 500 samples" in out
+
+
+def test_a_log_timed_in_unix_epoch_seconds_replays(tmp_path):
+    """A clock in epoch seconds at 1 kHz: its steps jitter by the last place of a double at 1.7e9 s
+    (0.24 us), finer than the period's rounding allows, and the log is read."""
+    log = read_log(LOGS["pitch"])
+    path = _short_log(tmp_path, n=1000, time=1.7e9 + log.columns["time"][:1000])
+    assert read_log(path).sample_time == pytest.approx(1e-3, rel=1e-6)
+    code, out, err = cli("replay", path, "--surfaces", ROOT / "surfaces" / "pitch.json", "--out", tmp_path / "out")
+    assert code == 0, out + err
+
+
+def test_a_log_run_through_other_surfaces_is_told_by_its_gains(tmp_path):
+    """A pitch log with its gains but no command, replayed through roll's surfaces: the gains differ
+    from the recorded ones, exit 1, the first sample named."""
+    path = _short_log(tmp_path, n=1000, command=None)
+    code, out, err = cli("replay", path, "--surfaces", ROOT / "surfaces" / "roll.json", "--out", tmp_path / "out")
+    assert code == 1, out + err
+    assert "the runtime's kp differs from the recorded one at 1000 samples, first at sample 0" in out, out
+    assert "np.float64" not in out
+    code, out, _ = cli("replay", path, "--surfaces", ROOT / "surfaces" / "pitch.json", "--out", tmp_path / "out")
+    assert code == 0 and "differs" not in out, out

@@ -99,7 +99,8 @@ def test_nan_imu_samples_never_give_a_non_finite_torque(axis):
     # entered the design, moves the box further in 50 ms of held torque than the Kp 1.2 loop did: +0.007 deg then)
     assert row["overshoot_deg"] <= clean["overshoot_deg"] + 0.1
     assert row["settling_s"] <= max(clean["settling_s"] + 0.5, 0.05)
-    assert row["overshoot_deg"] <= TABLE2_ENVELOPE["overshoot_deg"] and row["settling_s"] <= TABLE2_ENVELOPE["settling_s"]
+    env = TABLE2_ENVELOPE
+    assert row["overshoot_deg"] <= env["overshoot_deg"] and row["settling_s"] <= env["settling_s"]
 
 
 def test_a_controller_powered_on_before_loading_identifies_the_luggage_sooner():

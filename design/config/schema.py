@@ -167,7 +167,7 @@ class ObjectiveConfig:
     variant_weight: float          # the platform test in the worst gimbal of the uncertainty box, a share of w_tilt
     corner_max_sensitivity: float  # the Ms bound at every corner of the uncertainty box (lag, delay, Kt, damping)
     service_max_sensitivity: float = 2.0  # the Ms every scheduled gain must keep, between grid points too
-    loading_weight: float = 1.0    # the loading channel (luggage placed, integrator empty) against the sag's unit weight
+    loading_weight: float = 1.0    # the loading channel (luggage placed, integrator empty), against the unit weight
 
     def frequencies(self) -> np.ndarray:
         """The log-spaced frequencies (rad/s) at which the Ms constraint is imposed."""

@@ -34,9 +34,9 @@ difference to them (plotted by :func:`design.pages.replay.replay_figure`).
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +57,13 @@ INPUTS = ("theta", "theta_dot", "theta_ddot", "alpha_dot", "torque", "alpha", "p
 """The runtime's inputs in the order of ``step``."""
 RECORDED = ("command", "kp", "ki", "kd")
 PERIOD_JITTER = 1e-6
-"""Time steps may differ from the log's period by this much (relative): a clock's rounding."""
+"""Time steps may differ from the log's period by this much (relative): a clock's rounding; and by a
+few units of the last place of the times themselves (a clock in Unix epoch seconds resolves 0.24 us)."""
+GAIN_TOLERANCE = 1e-9
+"""Relative difference within which the runtime's gains are the recorded ones (as COMMAND_TOLERANCE)."""
+NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?inf(?:inity)?", re.IGNORECASE | re.ASCII)
+"""A number as a log writes it: decimal ASCII digits, a point, an exponent; inf. Not Python's other
+spellings (1_0, non-ASCII digits), which no logger writes and which would be read as some other number."""
 COMMAND_TOLERANCE = 1e-9
 """N m within which the runtime's torque is the recorded command: the same double runtime on
 another machine, or through surfaces regenerated within design.tolerance.TOLERANCE, gives the command
@@ -109,10 +115,9 @@ def _number(path, row: int, name: str, cell: str) -> float:
     text = cell.strip()
     if text == "" or text.lower() == "nan":
         return math.nan
-    try:
-        return float(text)  # an inf too: a sensor's garbage, which the runtimes read as not given
-    except ValueError:
-        raise LogError(f"{path}: line {row}, column {name!r}: {text[:40]!r} is not a number") from None
+    if not NUMBER.fullmatch(text):
+        raise LogError(f"{path}: line {row}, column {name!r}: {text[:40]!r} is not a number")
+    return float(text)  # an inf too: a sensor's garbage, which the runtimes read as not given
 
 
 def read_log(path) -> SensorLog:
@@ -125,7 +130,7 @@ def read_log(path) -> SensorLog:
     except UnicodeDecodeError:
         raise LogError(f"{path}: not UTF-8 text") from None
     numbered = [(k, line) for k, line in enumerate(text.splitlines(), start=1) if not line.startswith("#")]
-    rows = list(csv.reader(line for _, line in numbered))  # one line per row: a log has no quoted newlines
+    rows = [line.split(",") if line.strip() else [] for _, line in numbered]  # a log quotes nothing
     if not rows:
         raise LogError(f"{path}: no header row")
     names = _header(path, rows[0])
@@ -147,12 +152,14 @@ def read_log(path) -> SensorLog:
         raise LogError(f"{path}: line {line_of[int(np.argmin(np.isfinite(t)))]}, column 'time': not a time")
     dt = (t[-1] - t[0]) / (len(t) - 1)
     steps = np.diff(t)
-    bad = np.flatnonzero(~(np.abs(steps - dt) <= PERIOD_JITTER * dt))
+    jitter = PERIOD_JITTER * dt + 4 * float(np.spacing(np.max(np.abs(t))))
+    bad = np.flatnonzero(~(np.abs(steps - dt) <= jitter))
     if not dt > 0 or len(bad):
         k = int(bad[0]) if len(bad) else 0
         raise LogError(f"{path}: line {line_of[k + 1]}, column 'time': {float(t[k + 1])!r} s after {float(t[k])!r} s, "
                        f"not one period ({dt:.6g} s) later: the runtime runs at a fixed period")
-    return SensorLog(columns, float(dt))
+    whole = round(dt * 1e6) / 1e6   # a controller's period is a whole number of microseconds: the one the log's
+    return SensorLog(columns, whole if abs(whole - dt) <= jitter else float(dt))   # times round to, if they do
 
 
 def _cell(v: float) -> str:
@@ -219,8 +226,9 @@ def replay(log: SensorLog, schedule: GainSchedule, estimator: str = "identifying
 
 
 def summary(result: pd.DataFrame, tolerance: float = COMMAND_TOLERANCE) -> tuple[list[str], bool]:
-    """The lines to print and whether everything agreed: Python against C (to the bit), and the
-    runtime's torque against a recorded command (within ``tolerance`` N m)."""
+    """The lines to print and whether everything agreed: Python against C (to the bit), the
+    runtime's torque against a recorded command (within ``tolerance`` N m) and its gains against
+    recorded gains (within :data:`GAIN_TOLERANCE`, relative: a log run through other surfaces)."""
     n = len(result)
     lines, ok = [], True
     differ = np.flatnonzero(result["differ"].to_numpy())
@@ -231,8 +239,8 @@ def summary(result: pd.DataFrame, tolerance: float = COMMAND_TOLERANCE) -> tuple
         fields = [c.removesuffix("_python") for c in result.columns if c.endswith("_python")
                   and row[c] != row[c.removesuffix("_python") + "_c"]]
         lines.append(f"Python and C differ at {len(differ)} of {n} samples, first at sample {k} (t = {row['time']:.6g} "
-                     f"s): " + ", ".join(f"{f} {row[f + '_python']!r} (Python) against {row[f + '_c']!r} (C)"
-                                         for f in fields[:3]))
+                     "s): " + ", ".join(f"{f} {_shown(row[f + '_python'])} (Python) against "
+                                        f"{_shown(row[f + '_c'])} (C)" for f in fields[:3]))
     else:
         lines.append(f"Python and C equal at every one of the {n} samples (torque, gains, X, clamp, saturation, "
                      "hold counts: difference 0)")
@@ -246,12 +254,29 @@ def summary(result: pd.DataFrame, tolerance: float = COMMAND_TOLERANCE) -> tuple
             k = int(off[0])
             lines.append(f"the runtime's torque differs from the recorded command at {len(off)} samples (by more than "
                          f"{tolerance:g} N m), first at sample {k} (t = {result['time'].iloc[k]:.6g} s): "
-                         f"{result['torque_python'].iloc[k]!r} against {result['command'].iloc[k]!r} N m; largest "
-                         f"difference {largest:.3g} N m")
+                         f"{_shown(result['torque_python'].iloc[k])} against {_shown(result['command'].iloc[k])} N m; "
+                         f"largest difference {largest:.3g} N m")
         else:
             lines.append(f"the runtime's torque equals the recorded command at every sample given (largest difference "
                          f"{largest:.3g} N m)")
+    for g in ("kp", "ki", "kd"):
+        if f"{g}_recorded" not in result:
+            continue
+        recorded, applied = result[f"{g}_recorded"].to_numpy(), result[f"{g}_python"].to_numpy()
+        given = np.isfinite(recorded)
+        off = np.flatnonzero(given & ~(np.abs(applied - recorded) <= GAIN_TOLERANCE * np.abs(recorded)))
+        if len(off):
+            ok = False
+            k = int(off[0])
+            lines.append(f"the runtime's {g} differs from the recorded one at {len(off)} samples, first at sample {k} "
+                         f"(t = {result['time'].iloc[k]:.6g} s): {_shown(applied[k])} against {_shown(recorded[k])}: "
+                         "was the log run through other surfaces?")
     return lines, ok
+
+
+def _shown(v) -> str:
+    """A value as printed: a float's repr (every digit), not numpy's ``np.float64(...)``."""
+    return repr(float(v)) if isinstance(v, (float, np.floating)) else repr(v)
 
 
 class Recorder:

@@ -124,9 +124,9 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
     rest = np.zeros((6, n_box))   # the box at rest, level, the motors off: what the controllers read before t = 0
     s0 = model.sense(rest, pl[0], 0 * model.accelerations(rest, pl[0], params, lock))  # still: no acceleration
     zero = [np.zeros(n_box)] * 2
-    power_on((lambda: _step_pair(controllers, s0, rest, zero, zero, robot_rates(pl[0])[:, None] + 0 * rest[:3], sensors))
-             if pair else (lambda: _step_axes(controllers, s0, rest, 0, {a: (zero, zero) for a in AXES}, sensors)),
-             dt, lead)
+    still = robot_rates(pl[0])[:, None] + 0 * rest[:3]
+    power_on((lambda: _step_pair(controllers, s0, rest, zero, zero, still, sensors)) if pair
+             else (lambda: _step_axes(controllers, s0, rest, 0, {a: (zero, zero) for a in AXES}, sensors)), dt, lead)
     sampled_loop(rest, steps, dt, pl, sample, rates, after_step)
     return log
 

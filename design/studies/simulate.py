@@ -493,7 +493,8 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
 
     start = np.zeros((3, m)) if state0 is None else np.array(state0, dtype=float).reshape(3, m)
     phi0 = platform[0][0]
-    power_on(lambda: controller.step(start[0] + bias[0], 0 * start[0] + bias[1], 0 * start[0] if sensors.theta_ddot else None,
+    power_on(lambda: controller.step(start[0] + bias[0], 0 * start[0] + bias[1],
+                                     0 * start[0] if sensors.theta_ddot else None,
                                      0 * start[0], torque=start[2] if sensors.torque else None,
                                      alpha=(start[0] - phi0) if sensors.alpha else None,
                                      platform_accel=0 * start[0] if sensors.platform_accel else None), dt, lead)
