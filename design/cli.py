@@ -474,6 +474,7 @@ def _parser() -> argparse.ArgumentParser:
 def _failures():
     """(exception type, exit code, line printed): how a stage's refusal reaches the user."""
     from .config import ConfigError
+    from .firmware.driver import CompilerError
     from .firmware.replay import LogError
     from .fit.pipeline import PipelineError
     from .parallel.workers import Stopped
@@ -485,7 +486,8 @@ def _failures():
             (SurfaceFileError, lambda e: 2, "error: {}"),
             (SweepFailed, lambda e: 1, "error: {}\nno surface written; solved points are kept in the cache "
                                        "(--allow-failures fits without the failed ones)"),
-            (PipelineError, lambda e: 1, "error: {}"), (Stopped, lambda e: 128 + e.signum, "{}"))
+            (PipelineError, lambda e: 1, "error: {}"), (CompilerError, lambda e: 1, "error: {}"),
+            (Stopped, lambda e: 128 + e.signum, "{}"))
 
 
 STOPPED_POOL_ADVICE = r"\d+ tasks which were still being processed by the workers have been cancelled"
