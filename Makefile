@@ -32,7 +32,7 @@ force = $(if $(filter $(1),$(STALE)),FORCE)
 RUN   = $(PY) design/stages.py --run
 
 .DEFAULT_GOAL := all
-.PHONY: all help surfaces montecarlo coupled calibration front reports test test-fast bench reproduce check clean distclean FORCE
+.PHONY: all help surfaces montecarlo coupled calibration front reports test test-fast bench reproduce check example example-c clean distclean FORCE
 # every output is written whole (renamed over) and recorded only when its command succeeded:
 # one interrupted is kept, not deleted
 .PRECIOUS: $(OURS) $(PAPER) $(HEADERS) $(LOGS) $(MC) $(COUPLED) $(CALIBRATION) $(FRONT) $(REPORTS) $(FIGURES)
@@ -119,6 +119,16 @@ test: $(STAMP) ## run the test suite (about 5 min on 2 cores; PYTEST_ARGS=... pa
 
 test-fast: $(STAMP) ## the quick part of the suite (the tests not marked slow)
 	$(TEST_ENV) $(PY) -m pytest -q -n auto --dist loadgroup -m "not slow" $(PYTEST_ARGS)
+
+example: $(STAMP) ## the Python runtime in a closed loop: a 3 kg box loaded onto pitch, then the robot tilts
+	$(PY) examples/closed_loop.py
+
+CC ?= cc
+example-c: ## compile, link and run the C runtime's closed-loop example against surfaces/pitch.h
+	@mkdir -p build
+	$(CC) -std=c99 -O2 -Wall -Wextra -pedantic -Idesign/runtime/c -Isurfaces -o build/closed_loop \
+	    examples/c/closed_loop.c design/runtime/c/gimbal.c -lm
+	./build/closed_loop
 
 bench: $(STAMP) ## benchmarks (about 10 min): reports/bench.json and a table; not part of `make test`
 	$(PY) -m design bench --out reports/bench.json

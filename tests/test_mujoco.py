@@ -104,19 +104,23 @@ def test_table2_on_mujoco_is_the_coupled_plants():
 
 
 @pytest.mark.slow
-def test_the_example_runs_the_exported_surfaces_in_mujoco():
-    """examples/mujoco_gimbal.py: one line per axis and Table 2 box, inside the envelope, X3 found
-    within 5 % (exact sensors)."""
+def test_the_example_runs_the_exported_surfaces_in_mujoco(tmp_path):
+    """examples/mujoco_gimbal.py, run from another folder: what it does first, one line per axis and
+    Table 2 box, inside the envelope, X3 found within 5 % (exact sensors); --help runs nothing."""
     import re
     import subprocess
     import sys
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
-    out = subprocess.run([sys.executable, "examples/mujoco_gimbal.py"], cwd=root, capture_output=True, text=True,
+    example = Path(__file__).resolve().parents[1] / "examples" / "mujoco_gimbal.py"
+    usage = subprocess.run([sys.executable, example, "--help"], cwd=tmp_path, capture_output=True, text=True,
+                           check=True, timeout=60).stdout
+    assert usage.startswith("usage:") and "--noisy" in usage
+    out = subprocess.run([sys.executable, example], cwd=tmp_path, capture_output=True, text=True,
                          check=True).stdout.splitlines()
-    rows = [re.search(r"overshoot ([\d.]+) deg, settling ([\d.]+) s, .*\(box [\d.]+, ([-+\d.]+) %\)", line)
-            for line in out]
+    assert out[0].startswith("simulating 3 boxes") and out[1].startswith("done in"), out
+    rows = [re.search(r"overshoot ([\d.]+) deg, (?:settling ([\d.]+) s|never left the 5 % band), "
+                      r".*\(box [\d.]+, ([-+\d.]+) %\)", line) for line in out[2:]]
     assert len(rows) == 6 and all(rows), out
     for m in rows:
-        assert float(m[1]) <= 1.9 and float(m[2]) <= 2.35 and abs(float(m[3])) <= 5.0, m[0]
+        assert float(m[1]) <= 1.9 and float(m[2] or 0) <= 2.35 and abs(float(m[3])) <= 5.0, m[0]
