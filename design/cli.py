@@ -8,121 +8,15 @@ SIGTERM), with one line per problem and no traceback.
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import sys
-import tempfile
 import warnings
 from pathlib import Path
 
+from . import arguments as arg
+from .arguments import UsageError
 from .runtime.contract import AXES
 
 __all__ = ["main"]
-
-
-class UsageError(Exception):
-    """The command line asks for something that cannot be done (exit 2)."""
-
-
-def _count(text: str) -> int:
-    """An argument that counts something: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
-
-
-def _jobs(text: str) -> int:
-    """--jobs: a number of workers >= 1, or -1 for every core (joblib's convention)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1 and value != -1:
-        raise argparse.ArgumentTypeError(f"expected a number of workers >= 1 or -1 (every core), got {text!r}")
-    return value
-
-
-def _tolerance(text: str) -> float:
-    """--tolerance: a finite number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
-    return value
-
-
-SEED_MAX = 2**32 - 1
-
-
-def _seed(text: str) -> int:
-    """--seed: an integer in [0, 2**32 - 1] (numpy's seed range)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= SEED_MAX:
-        raise argparse.ArgumentTypeError(f"expected an integer in [0, {SEED_MAX}], got {text!r}")
-    return value
-
-
-def _writable(path: str, folder: bool, option: str = "--out") -> Path:
-    """``path`` as an output the command can write, checked before any work (a study that finds
-    out at its end loses its results): a folder that exists or can be made, or a file whose
-    folder exists and is writable and that is not a folder or a dangling link."""
-    p = Path(path)
-    if folder:
-        if p.exists() and not p.is_dir():
-            raise UsageError(f"{option} {path}: not a folder")
-        probe = next((q for q in (p, *p.parents) if q.exists()), Path("."))
-    else:
-        if p.is_dir():
-            raise UsageError(f"{option} {path}: is a folder, expected a file")
-        if p.is_symlink() and not p.exists():
-            raise UsageError(f"{option} {path}: a link to nothing")
-        if p.exists() and not p.is_file():   # a device, a FIFO, a socket: the atomic rename would replace it
-            raise UsageError(f"{option} {path}: not a regular file")
-        if not p.parent.is_dir():
-            raise UsageError(f"{option} {path}: no folder {p.parent}")
-        probe = p.parent
-    try:  # the one sure test: write a file there (permissions, read-only mounts, /proc)
-        fd, tmp = tempfile.mkstemp(dir=probe, prefix=".write-test.")
-        os.close(fd)
-        os.unlink(tmp)
-    except OSError as exc:
-        raise UsageError(f"{option} {path}: {probe} cannot be written ({exc.strerror})") from None
-    return p
-
-
-INPUT_LIMITS = {"configuration": 1 << 20, "surface file": 16 << 20, "sensor log": 256 << 20}
-"""The largest file (bytes) each kind of input may be: a configuration is a few kB, a surface file about
-100 kB, a sensor log about 1 MB per 5000 samples (an hour at 1 kHz is about 700 MB; the limit is some
-20 minutes, and reading a log takes about 18 times its size in memory)."""
-
-
-def _readable(path: str, kind: str, option: str) -> str:
-    """``path`` as an input of ``kind`` (a key of :data:`INPUT_LIMITS`), checked before it is read: a
-    regular file (not a device, a FIFO or a folder, which would never end or fill the memory) within
-    the kind's size limit. A path that does not exist is left to the reader, which names it."""
-    p = Path(path)
-    if not p.exists():
-        return path
-    if not p.is_file():
-        raise UsageError(f"{option}{path}: not a regular file")
-    size, limit = p.stat().st_size, INPUT_LIMITS[kind]
-    if size > limit:
-        raise UsageError(f"{option}{path}: {size / 2**20:.1f} MB, more than the {limit >> 20} MB a {kind} may be")
-    return path
-
-
-def _axis(text: str) -> str:
-    """An axis name, or the path of its configuration (checked as :func:`_readable`)."""
-    return text if text in AXES else _readable(text, "configuration", "--axis ")
 
 
 def _dask_client(args):
@@ -143,8 +37,8 @@ def _cmd_surfaces(args) -> int:
     from .fit.pipeline import run_surfaces
     from .tuning.sweep import DEFAULT_CACHE
 
-    out = _writable(args.out, folder=True)
-    cfgs = [load_axis(_axis(a)) for a in args.axis]  # every configuration is checked before any solve
+    out = arg.writable(args.out, folder=True)
+    cfgs = [load_axis(arg.axis(a)) for a in args.axis]  # every configuration is checked before any solve
     client = _dask_client(args)
     try:
         run_surfaces(cfgs, out, n_jobs=args.jobs, backend=args.backend,
@@ -160,9 +54,9 @@ def _cmd_paper(args) -> int:
     from .config import load_axis
     from .fit.paper import write_paper_surfaces
 
-    out = _writable(args.out, folder=True)
+    out = arg.writable(args.out, folder=True)
     for axis in args.axis:
-        path = write_paper_surfaces(load_axis(_axis(axis)), out)
+        path = write_paper_surfaces(load_axis(arg.axis(axis)), out)
         print(f"wrote {path}", file=sys.stderr)
     return 0
 
@@ -172,8 +66,10 @@ def _cmd_export_c(args) -> int:
     from .firmware.headers import plan_headers
 
     # every file read and checked, and no two writing one header, before anything is written
-    out = None if args.out is None else _writable(args.out, folder=True)
-    planned, problems = plan_headers([_readable(f, "surface file", "") for f in args.files], out)
+    out = None if args.out is None else arg.writable(args.out, folder=True)
+    refused = [arg.unreadable(f, "surface file") for f in args.files]
+    planned, problems = plan_headers([f for f, r in zip(args.files, refused) if r is None], out)
+    problems = [r for r in refused if r] + problems
     for p in problems:
         print(f"error: {p}", file=sys.stderr)
     if problems:
@@ -189,10 +85,8 @@ def _cmd_check(args) -> int:
 
     bad = 0
     for path in args.files:
-        try:
-            problems = check_file(_readable(path, "surface file", ""))
-        except UsageError as exc:
-            problems = [str(exc)]
+        refused = arg.unreadable(path, "surface file")
+        problems = [refused] if refused else check_file(path)
         for p in problems:
             print(p)
         bad += bool(problems)
@@ -202,7 +96,7 @@ def _cmd_check(args) -> int:
 def _cmd_report(args) -> int:
     from .pages.review import review
 
-    out = _writable(args.out, folder=True)
+    out = arg.writable(args.out, folder=True)
     review(tuple(args.axis), Path(args.surfaces), out, args.reproduction, args.density, args.jobs)
     return 0
 
@@ -210,17 +104,17 @@ def _cmd_report(args) -> int:
 def _cmd_bench(args) -> int:
     from . import bench
 
-    return bench.main(_writable(args.out, folder=False), n_jobs=args.jobs, only=args.only)
+    return bench.main(arg.writable(args.out, folder=False), n_jobs=args.jobs, only=args.only)
 
 
 def _cmd_montecarlo(args) -> int:
     from .studies import montecarlo
 
-    out = _writable(args.out, folder=False)
+    out = arg.writable(args.out, folder=False)
     client = _dask_client(args)
     try:
-        return montecarlo.main(out, runs=args.runs, seed=args.seed, n_jobs=args.jobs, axes=tuple(map(_axis, args.axis)),
-                               backend=args.backend)
+        return montecarlo.main(out, runs=args.runs, seed=args.seed, n_jobs=args.jobs,
+                               axes=tuple(map(arg.axis, args.axis)), backend=args.backend)
     finally:
         if client is not None:
             client.close()
@@ -229,21 +123,21 @@ def _cmd_montecarlo(args) -> int:
 def _cmd_coupled(args) -> int:
     from .studies import coupled
 
-    return coupled.main(_writable(args.out, folder=False), runs=args.runs, seed=args.seed, n_jobs=args.jobs,
+    return coupled.main(arg.writable(args.out, folder=False), runs=args.runs, seed=args.seed, n_jobs=args.jobs,
                         montecarlo=not args.no_montecarlo)
 
 
 def _cmd_calibrate(args) -> int:
     from .studies import calibration
 
-    return calibration.main(_writable(args.out, folder=False), samples=args.samples, rounds=args.rounds,
+    return calibration.main(arg.writable(args.out, folder=False), samples=args.samples, rounds=args.rounds,
                             others=args.others, n_jobs=args.jobs)
 
 
 def _cmd_front(args) -> int:
     from .studies import front
 
-    return front.main(_writable(args.out, folder=False), n_jobs=args.jobs)
+    return front.main(arg.writable(args.out, folder=False), n_jobs=args.jobs)
 
 
 def _cmd_simulate(args) -> int:
@@ -253,9 +147,9 @@ def _cmd_simulate(args) -> int:
     from .firmware.replay import simulated_log, write_log
     from .runtime.schedule import GainSchedule
 
-    log = _writable(args.log, folder=False, option="--log") if args.log else None
-    cfg = load_axis(_axis(args.axis))
-    surfaces = Path(_readable(args.surfaces, "surface file", "--surfaces ") if args.surfaces
+    log = arg.writable(args.log, folder=False, option="--log") if args.log else None
+    cfg = load_axis(arg.axis(args.axis))
+    surfaces = Path(arg.readable(args.surfaces, "surface file", "--surfaces ") if args.surfaces
                     else f"surfaces/{cfg.axis}.json")
     schedule = GainSchedule.load(surfaces)  # a surface file the runtime refuses stops here, by name
     if schedule.axis != cfg.axis:
@@ -277,9 +171,9 @@ def _cmd_replay(args) -> int:
     from .pages.replay import replay_figure
     from .runtime.schedule import GainSchedule
 
-    log = read_log(_readable(args.log, "sensor log", ""))
-    out = _writable(args.out, folder=True)
-    schedule = GainSchedule.load(_readable(args.surfaces, "surface file", "--surfaces "))
+    log = read_log(arg.readable(args.log, "sensor log", ""))
+    out = arg.writable(args.out, folder=True)
+    schedule = GainSchedule.load(arg.readable(args.surfaces, "surface file", "--surfaces "))
     try:
         result = replay(log, schedule, args.estimator)
     except ValueError as exc:  # a period the surfaces were not designed for
@@ -302,7 +196,7 @@ def _cmd_figures(args) -> int:
     from .artefacts import Artefacts
     from .pages.figures import write_figures
 
-    out = _writable(args.out, folder=False)
+    out = arg.writable(args.out, folder=False)
     print(f"wrote {write_figures(out, Artefacts(args.surfaces, args.reports))}", file=sys.stderr)
     return 0
 
@@ -324,7 +218,7 @@ def _log_commands(sub) -> None:
     p.add_argument("--profile", default="stairs", choices=["stairs", "table2"], help="the robot's motion")
     p.add_argument("--sensors", default="noisy", choices=["noisy", "exact"],
                    help="noisy: what a robot has (IMU, gyro, encoders, the command); exact: every signal")
-    p.add_argument("--seed", type=_seed, default=0, help="the sensor noise's seed (default: 0)")
+    p.add_argument("--seed", type=arg.seed, default=0, help="the sensor noise's seed (default: 0)")
     p.add_argument("--log", help="write the sensor log (CSV, docs/replay.md) here")
     p.set_defaults(func=_cmd_simulate)
 
@@ -335,7 +229,7 @@ def _log_commands(sub) -> None:
     p.add_argument("--surfaces", required=True, help="the surface file the device ran")
     p.add_argument("--estimator", default="identifying", choices=["identifying", "paper"],
                    help="the estimator the device ran: the identifying one (the runtime's default) or the paper's")
-    p.add_argument("--tolerance", type=_tolerance, default=None,
+    p.add_argument("--tolerance", type=arg.tolerance, default=None,
                    help="a difference to the log's recorded command up to this (N m) is agreement "
                         "(default: 1e-9, the last bits of double precision)")
     p.add_argument("--out", default="build/replay", help="folder of <log>_replay.csv and .png (default: build/replay)")
@@ -350,7 +244,7 @@ def _front_command(sub) -> None:
                                    "and writes every PID's figures and both fronts to --out.",
                        epilog="example: python -m design front --out /tmp/front.json")
     p.add_argument("--out", default="reports/front.json", help="the result (JSON; default %(default)s)")
-    p.add_argument("--jobs", type=_jobs, default=2, help="workers, one per axis (default 2)")
+    p.add_argument("--jobs", type=arg.jobs, default=2, help="workers, one per axis (default 2)")
     p.set_defaults(func=_cmd_front)
 
 
@@ -363,13 +257,13 @@ def _calibrate_command(sub) -> None:
                                    "Prints the fit per figure, the Jacobian's rank and the plausible set; writes "
                                    "them with the cost's profiles to --out.",
                        epilog="example: python -m design calibrate --samples 200 --rounds 1 --out /tmp/cal.json")
-    p.add_argument("--samples", type=_count, default=800,
+    p.add_argument("--samples", type=arg.count, default=800,
                    help="plants per search round of the paper's own reading (per radian, rested) (default 800)")
-    p.add_argument("--rounds", type=_count, default=3, help="rounds of the search after the first (default 3)")
-    p.add_argument("--others", type=_count, default=400,
+    p.add_argument("--rounds", type=arg.count, default=3, help="rounds of the search after the first (default 3)")
+    p.add_argument("--others", type=arg.count, default=400,
                    help="plants per round of each other reading of the gains and the start (default 400)")
     p.add_argument("--out", default="reports/calibration.json", help="the result (JSON; default %(default)s)")
-    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--jobs", type=arg.jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_calibrate)
 
 
@@ -377,16 +271,14 @@ JOBS_HELP = "parallel workers (-1, the default: every core)"
 BACKEND_HELP = "where the tasks run: loky (local processes, the default), sequential (this process), dask (--scheduler)"
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m design", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _design_commands(sub) -> None:
+    """The commands that make and check the surfaces: surfaces, paper-surfaces, export-c, check."""
     p = sub.add_parser("surfaces", help="sweep, fit and export the gain surfaces",
                        epilog="example: python -m design surfaces --axis roll --out /tmp/surfaces --jobs 2")
     p.add_argument("--axis", nargs="+", default=list(AXES),
                    help="axis names or TOML paths (default: pitch roll)")
     p.add_argument("--out", default="surfaces", help="output folder (default: surfaces)")
-    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--jobs", type=arg.jobs, default=-1, help=JOBS_HELP)
     p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"], help=BACKEND_HELP)
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.add_argument("--cache", help="per-point cache folder (default: .cache/points)")
@@ -413,6 +305,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("files", nargs="+", help="surface files (JSON); one line per problem found")
     p.set_defaults(func=_cmd_check)
 
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m design", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    _design_commands(sub)
+
     p = sub.add_parser("report", help="render the review PDFs into reports/",
                        epilog="example: python -m design report --axis pitch --out /tmp/reports")
     p.add_argument("--axis", nargs="*", default=list(AXES), help="axes to report (default: pitch roll)")
@@ -420,8 +318,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--surfaces", default="surfaces", help="folder of the surface files (default: surfaces)")
     p.add_argument("--out", default="reports",
                    help="folder of the PDFs; the studies' JSON are read from it too (default: reports)")
-    p.add_argument("--density", type=_count, default=2, help="validation grid: this many times denser in X2 and X3")
-    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--density", type=arg.count, default=2, help="validation grid: this many times denser in X2 and X3")
+    p.add_argument("--jobs", type=arg.jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("figures", help="write the committed outputs' figures as Markdown tables (docs/figures.md)",
@@ -435,27 +333,27 @@ def _parser() -> argparse.ArgumentParser:
                        epilog="example: python -m design bench --only surfaces --out /tmp/bench.json")
     p.add_argument("--out", default="reports/bench.json", help="the figures (JSON; default %(default)s)")
     p.add_argument("--only", choices=["surfaces"], help="only the cold `surfaces` stage, its figures updated in --out")
-    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--jobs", type=arg.jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("montecarlo", help="Monte Carlo of the whole chain over random luggage",
                        epilog="example: python -m design montecarlo --axis roll --runs 20 --out /tmp/mc.json")
     p.add_argument("--axis", nargs="+", default=list(AXES), help="axis names or TOML paths (default: pitch roll)")
-    p.add_argument("--runs", type=_count, help="boxes per axis (default: the configuration's [montecarlo] runs)")
-    p.add_argument("--seed", type=_seed, help="(default: the configuration's [montecarlo] seed)")
+    p.add_argument("--runs", type=arg.count, help="boxes per axis (default: the configuration's [montecarlo] runs)")
+    p.add_argument("--seed", type=arg.seed, help="(default: the configuration's [montecarlo] seed)")
     p.add_argument("--out", default="reports/montecarlo.json", help="the result (JSON; default %(default)s)")
-    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--jobs", type=arg.jobs, default=-1, help=JOBS_HELP)
     p.add_argument("--backend", default="loky", choices=["loky", "sequential", "dask"], help=BACKEND_HELP)
     p.add_argument("--scheduler", help="dask.distributed scheduler address, with --backend dask")
     p.set_defaults(func=_cmd_montecarlo)
 
     p = sub.add_parser("coupled", help="both axes on a coupled 2-DOF gimbal model against the one-axis plants",
                        epilog="example: python -m design coupled --runs 10 --out /tmp/coupled.json")
-    p.add_argument("--runs", type=_count, help="Monte Carlo boxes (default: the configuration's [montecarlo] runs)")
-    p.add_argument("--seed", type=_seed, help="(default: the configuration's [montecarlo] seed)")
+    p.add_argument("--runs", type=arg.count, help="Monte Carlo boxes (default: the configuration's [montecarlo] runs)")
+    p.add_argument("--seed", type=arg.seed, help="(default: the configuration's [montecarlo] seed)")
     p.add_argument("--no-montecarlo", action="store_true", help="Table 2 and its decomposition only")
     p.add_argument("--out", default="reports/coupled.json", help="the result (JSON; default %(default)s)")
-    p.add_argument("--jobs", type=_jobs, default=-1, help=JOBS_HELP)
+    p.add_argument("--jobs", type=arg.jobs, default=-1, help=JOBS_HELP)
     p.set_defaults(func=_cmd_coupled)
 
     _calibrate_command(sub)

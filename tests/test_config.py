@@ -78,10 +78,7 @@ def test_shipped_configurations_load():
     # roll empty box is Table 1's (paper §2.4): X1 = -M g CP / J = -44.333, X3 = 98.039
     roll = load_axis("roll")
     assert roll.x_empty[0] == pytest.approx(-44.333, abs=5e-4)
-    assert roll.gains["kp"].fixed is None          # scheduled; the paper's fixed 1.2 is a configuration choice:
-    data = _data("roll")
-    data["gains"]["kp"], data["surfaces"]["kp"] = {"fixed": 1.2, "typical": 1.2}, "fixed"
-    assert config_from_dict(data).gains["kp"].bounds == (1.2, 1.2)
+    assert roll.gains["kp"].fixed == 1.2 and roll.gains["kp"].bounds == (1.2, 1.2)   # paper §3.1
 
 
 def test_digest_changes_with_content():

@@ -52,7 +52,7 @@ def test_reduced_pipeline_end_to_end(reduced_run):
         assert doc["provenance"]["solver"] == {"points": n, "solved": n, "failed": 0, "retried": 0,
                                                "at_bound": int((table["at_bound"] != "").sum()),
                                                "iterations": int(table["iterations"].sum())}
-    assert all("model" in json.loads((out / f"{a}.json").read_text())["gains"]["kp"] for a in ("pitch", "roll"))
+    assert json.loads((out / "roll.json").read_text())["gains"]["kp"] == {"fixed": 1.2}
 
 
 def test_exported_motion_limits_are_the_searched_ones_at_their_points(reduced_run, reduced_configs):

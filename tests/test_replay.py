@@ -162,7 +162,10 @@ def test_a_log_run_through_other_surfaces_is_told_by_its_gains(tmp_path):
 
 
 def test_replay_without_a_c_compiler_says_so_in_one_line(tmp_path, monkeypatch):
+    from design.firmware import driver
+
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setattr(driver, "_library", driver._library.__wrapped__)   # none built before in this process
     code, _, err = cli("replay", _short_log(tmp_path, n=100), "--surfaces", ROOT / "surfaces" / "pitch.json",
                        "--out", tmp_path / "out")
     assert code == 1 and len(err.strip().splitlines()) == 1 and "no C compiler" in err, err

@@ -57,7 +57,7 @@ def test_no_module_imports_what_the_map_cannot_follow():
 def test_stages_keep_apart_what_does_not_shape_them():
     every = {s: stages.files(s) for s in stages.STAGES}
     for stage, files in every.items():   # the command line dispatches; the map and the benchmarks shape nothing
-        assert not {"design/cli.py", "design/__main__.py", *stages.BUILD_MAP} & set(files), stage
+        assert not {"design/cli.py", "design/arguments.py", "design/__main__.py", *stages.BUILD_MAP} & set(files), stage
         assert stage == "bench" or "design/bench.py" not in files
     for stage in ("points", "surfaces", "headers", "logs", "montecarlo", "coupled"):   # pages shape the PDFs only
         assert not [f for f in every[stage] if f.startswith("design/pages/")], stage

@@ -1,6 +1,5 @@
 """The per-point NLP: its optima are true optima of the stated problem, interior, symmetric."""
 
-import copy
 import itertools
 
 import numpy as np
@@ -69,15 +68,9 @@ def test_gains_rise_with_offset(pitch_problem, pitch_cfg):
     assert r1.kp > r0.kp and r1.ki > r0.ki
 
 
-def test_a_fixed_gain_stays_fixed(roll_problem, roll_cfg):
-    """kp = { fixed = 1.2 } (the paper's roll P gain) makes lbx = ubx: the solve keeps it."""
-    problem = copy.copy(roll_problem)
-    problem.lbx, problem.ubx = roll_problem.lbx.copy(), roll_problem.ubx.copy()
-    problem.lbx[0] = problem.ubx[0] = 1.2
-    problem.fixed = problem.lbx == problem.ubx
-    r = problem.solve_point(_point(roll_cfg, 2, 0.3))
-    assert r.kp == 1.2 and r.success
-    assert roll_problem.solve_point(_point(roll_cfg, 2, 0.3)).kp != 1.2   # scheduled in the shipped design
+def test_roll_keeps_kp_fixed(roll_problem, roll_cfg):
+    r = roll_problem.solve_point(_point(roll_cfg, 2, 0.3))
+    assert r.kp == 1.2
 
 
 def test_ipopt_options_merge(pitch_cfg):

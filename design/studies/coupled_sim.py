@@ -121,14 +121,20 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
             state[[j, 2 + j]] = 0.0
         return state
 
-    rest = np.zeros((6, n_box))   # the box at rest, level, the motors off: what the controllers read before t = 0
-    s0 = model.sense(rest, pl[0], 0 * model.accelerations(rest, pl[0], params, lock))  # still: no acceleration
-    zero = [np.zeros(n_box)] * 2
-    still = robot_rates(pl[0])[:, None] + 0 * rest[:3]
-    power_on((lambda: _step_pair(controllers, s0, rest, zero, zero, still, sensors)) if pair
-             else (lambda: _step_axes(controllers, s0, rest, 0, {a: (zero, zero) for a in AXES}, sensors)), dt, lead)
+    rest = np.zeros((6, n_box))
+    _power_on(model, params, lock, pl[0], controllers, pair, sensors, rest, dt, lead)
     sampled_loop(rest, steps, dt, pl, sample, rates, after_step)
     return log
+
+
+def _power_on(model, params, lock, platform, controllers, pair: bool, sensors, rest, dt: float, lead: float) -> None:
+    """The controllers run ``lead`` s before t = 0 on the box at rest (``rest``: level, the motors off),
+    the robot still and no noise (design.studies.simulate.power_on)."""
+    s0 = model.sense(rest, platform, 0 * model.accelerations(rest, platform, params, lock))  # still: no acceleration
+    zero = [np.zeros(rest.shape[1])] * 2
+    still = robot_rates(platform)[:, None] + 0 * rest[:3]
+    power_on((lambda: _step_pair(controllers, s0, rest, zero, zero, still, sensors)) if pair
+             else (lambda: _step_axes(controllers, s0, rest, 0, {a: (zero, zero) for a in AXES}, sensors)), dt, lead)
 
 
 def _step_pair(pair, s, state, noise_theta, noise_rate, robot_rate, sensors) -> np.ndarray:

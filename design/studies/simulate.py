@@ -25,12 +25,12 @@ import pandas as pd
 from ..config import PlantConfig
 from ..model import plant
 from ..model.integrate import rk4_step
-from ..model.scenario import PlatformProfile
 from ..model.variant import PlantVariant
 from ..runtime.controller import controller_constants
 from ..runtime.estimator import MATH_OPS
 from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
+from .planned import PlannedRamp, PlannedStairs
 
 __all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "COLOURED", "FixedGainController", "GivenGainsBatch",
            "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp", "PlannedStairs",
@@ -196,63 +196,6 @@ class GivenGainsBatch:
     def step(self, theta, theta_dot, theta_ddot, alpha_dot, torque=None, **sensors):
         self._state, out, _, _ = pid_update(self._state, theta, theta_dot, *self.gains, self._pid, ops=ARRAY)
         return out
-
-
-class PlannedRamp:
-    """The platform test of a batch whose ramp time the robot's planner sets per box when the motion
-    starts: tilt ``amplitude`` (rad, (n,)) from ``start`` s, held ``hold`` s, and back, each ramp
-    ``max(requested, limit(x_filtered))`` s, ``limit`` the planner's rule on the controller's
-    estimate at that moment (``GainSchedule.motion_limit_array``; None: the requested ramp).
-    ``ramp`` holds the ramps once planned; ``PlatformProfile`` per box by :meth:`box`.
-    ``refused`` marks the boxes the limit gave no safe motion (``inf``): the robot would not move
-    them; the study moves them at ``refused_ramp`` s all the same, to show what that would do."""
-
-    def __init__(self, amplitude, start: float, hold: float, requested, limit=None, refused_ramp: float = math.inf):
-        self.amplitude, self.requested = np.asarray(amplitude, float), np.asarray(requested, float)
-        self.start, self.hold, self.limit, self.refused_ramp = float(start), float(hold), limit, float(refused_ramp)
-        self.ramp = self.requested.copy()
-        self.refused = np.zeros(len(self.requested), dtype=bool)
-
-    def plan(self, x_filtered) -> None:
-        if self.limit is not None:
-            limit = self.limit(x_filtered[1], x_filtered[2])
-            self.refused = np.isinf(limit)
-            if self.refused.any() and not math.isfinite(self.refused_ramp):
-                raise ValueError("PlannedRamp: the limit gives no safe motion for some boxes and no refused_ramp "
-                                 "is set to move them with")
-            self.ramp = np.maximum(self.requested, np.where(self.refused, self.refused_ramp, limit))
-
-    __call__ = PlatformProfile.__call__  # the same tilt and return, on arrays of amplitudes and ramps
-
-    def box(self, j: int) -> PlatformProfile:
-        return PlatformProfile(float(self.amplitude[j]), self.start, float(self.ramp[j]), self.hold)
-
-
-class PlannedStairs:
-    """The stair profile of a batch whose step frequency the robot's planner sets per box when the motion
-    starts: ``min(profile.frequency, limit(x_filtered))`` Hz, ``limit`` the planner's rule on the
-    controller's estimate at ``profile.start`` (``GainSchedule.stair_limit_array``). ``frequency``
-    holds the frequencies once planned; ``refused`` the boxes the limit gave no safe climb (0 Hz): the
-    robot would not climb with them; the study climbs at the configured frequency all the same, to show
-    what that would do."""
-
-    def __init__(self, profile, n: int, limit):
-        self.profile, self.limit = profile, limit
-        self.frequency = np.full(n, float(profile.frequency))
-        self.refused = np.zeros(n, dtype=bool)
-
-    def __getattr__(self, name):          # start, ramp, climb, tilt, end: the profile's
-        if name == "profile":
-            raise AttributeError(name)
-        return getattr(self.profile, name)
-
-    def plan(self, x_filtered) -> None:
-        limit = np.asarray(self.limit(x_filtered[1], x_filtered[2]), dtype=float)
-        self.refused = limit <= 0.0
-        self.frequency = np.where(self.refused, self.profile.frequency, np.minimum(self.profile.frequency, limit))
-
-    def __call__(self, t):
-        return self.profile(t, self.frequency)
 
 
 class _LazyPlatform:
