@@ -145,7 +145,7 @@ def _excited_box(axis: str, controller, sensors, duration=None, estimate=None):
     before = tuple(controller.tee.python.x_estimate["pitch"] if pair else controller.state.x_estimate)
     rocking = dataclasses.replace(cfg.stairs_profile(), start=0.0)
     log = simulate(PlantSetup.from_config(cfg, case.x), controller, rocking, duration or SETTLE[axis] + 0.5, DT,
-                   sensors=sensors)
+                   sensors=sensors, lead=0.0)   # the controller as the garbage left it: no power-on in between
     t = log["time"].to_numpy()
     estimate = np.array(controller.x) if pair else log[["x1_est", "x2_est", "x3_est"]].to_numpy()
     filtered = np.array(controller.x3_f) if pair else log["x3_f"].to_numpy()

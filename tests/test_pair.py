@@ -238,8 +238,8 @@ def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out(cou
     base motion (the sign-off's reference, which has no products) with the products feed-forward and
     without it. Without, the products' torque is left to the PID; with it the loop comes nearer the design
     model's: measured 0.971 without and 1.006 with (PRODUCT_SPREAD 0.1) when the smoothing of X was 0.3 s;
-    0.915 and 0.954 since it is 0.02 s (and every run starts powered on), the gains now following each
-    estimator's own transient in the tilt, where the pair's and the one-axis estimator differ. A
+    0.738 and 0.945 since it is 0.05 s (and every run starts powered on), the gains now following more of
+    each estimator's own transient in the tilt, where the pair's and the one-axis estimator differ. A
     feed-forward of the wrong sign, or none, fails it."""
     from design.model.bodies import locked_x, table2_boxes
     from design.studies.coupled import _duration, _metrics, _one_axis_task, _profiles
@@ -264,6 +264,8 @@ def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out(cou
     ratio = {True: with_it[cases.names.index("3kg-offset")] / reference,
              False: _metrics(cfgs["roll"], without.time, without.theta[:, 1], _profiles(cfgs, "both")["roll"])["ise"][0]
              / reference}
+    print(f"\n3 kg offset, roll ISE over the one-axis plant's: with the feed-forward {ratio[True]:.3f}, without "
+          f"{ratio[False]:.3f}")
     assert abs(ratio[True] - 1) <= 0.06, ratio
     assert abs(ratio[False] - 1) >= abs(ratio[True] - 1) + 0.025, ratio
 
