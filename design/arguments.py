@@ -124,5 +124,9 @@ def readable(path: str, kind: str, option: str = "") -> str:
 
 
 def axis(text: str) -> str:
-    """An axis name, or the path of its configuration (checked as :func:`_readable`)."""
-    return text if text in AXES else readable(text, "configuration", "--axis ")
+    """An axis name, or the path of its configuration (checked as :func:`readable`)."""
+    if text in AXES:
+        return text
+    if not Path(text).exists() and not text.endswith(".toml") and "/" not in text:
+        raise UsageError(f"--axis {text}: not an axis ({', '.join(AXES)}) nor a configuration file")
+    return readable(text, "configuration", "--axis ")

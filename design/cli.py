@@ -146,6 +146,7 @@ def _cmd_simulate(args) -> int:
     from .config import load_axis
     from .firmware.replay import simulated_log, write_log
     from .runtime.schedule import GainSchedule
+    from .studies.simulate import POWER_ON
 
     log = arg.writable(args.log, folder=False, option="--log") if args.log else None
     cfg = load_axis(arg.axis(args.axis))
@@ -157,7 +158,8 @@ def _cmd_simulate(args) -> int:
                          "(--axis)")
     columns, comment, run = simulated_log(cfg, surfaces, args.case, args.profile, args.sensors, args.seed)
     theta = np.degrees(run["theta"].to_numpy())
-    print(f"{cfg.axis}, {args.case}, {args.profile}, {args.sensors} sensors: {len(run)} samples, box tilt within "
+    print(f"{cfg.axis}, {args.case}, {args.profile}, {args.sensors} sensors: {len(run)} samples (after "
+          f"{POWER_ON:g} s powered on with the box empty, in the log too), box tilt within "
           f"[{theta.min():.3f}, {theta.max():.3f}] deg, X3 at the end {run['x3_f'].iloc[-1]:.5g} (true "
           f"{run['x3_true'].iloc[-1]:.5g})")
     if log is not None:
@@ -188,8 +190,22 @@ def _cmd_replay(args) -> int:
     print(f"{args.log}: {len(result)} samples at {1e3 * log.sample_time:g} ms through {args.surfaces}")
     for line in lines:
         print(f"  {line}")
+    named = _logged_surfaces(args.log)
+    if not ok and named and Path(named).name != Path(args.surfaces).name:
+        print(f"  the log's head names the surfaces it ran: {named}")
     print(f"wrote {table} and {figure}", file=sys.stderr)
     return 0 if ok else 1
+
+
+def _logged_surfaces(path: str) -> str | None:
+    """The surface file a log's head names (its ``# surfaces: ...`` comment, as ``simulate --log`` writes it)."""
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for line in f:
+            if not line.startswith("#"):
+                return None
+            if line.startswith("# surfaces:"):
+                return line.removeprefix("# surfaces:").strip() or None
+    return None
 
 
 def _cmd_figures(args) -> int:

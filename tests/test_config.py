@@ -147,6 +147,7 @@ def test_unreadable_configuration_is_one_line_exit_2(tmp_path, content, says):
     (["simulate", "--axis", "roll", "--surfaces", "surfaces/pitch.json", "--case", "empty"],
      "the pitch axis's surfaces, not the roll axis's"),
     (["simulate", "--log", "{tmp}"], "--log {tmp}: is a folder, expected a file"),
+    (["simulate", "--axis", "Pitch"], "--axis Pitch: not an axis (pitch, roll) nor a configuration file"),
     # inputs: a device or a FIFO would never end or fill the memory; a file beyond its kind's size limit
     (["export-c", "/dev/zero", "--out", "{tmp}"], "/dev/zero: not a regular file"),
     (["replay", "/dev/zero", "--surfaces", "surfaces/pitch.json", "--out", "{tmp}"], "/dev/zero: not a regular file"),

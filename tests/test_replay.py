@@ -156,7 +156,11 @@ def test_a_log_run_through_other_surfaces_is_told_by_its_gains(tmp_path):
     code, out, err = cli("replay", path, "--surfaces", ROOT / "surfaces" / "roll.json", "--out", tmp_path / "out")
     assert code == 1, out + err
     assert "the runtime's kp differs from the recorded one at 1000 samples, first at sample 0" in out, out
-    assert "np.float64" not in out
+    assert "np.float64" not in out and "the log's head names" not in out   # this log's head names none
+    head = tmp_path / "named.csv"
+    head.write_text("# surfaces: surfaces/pitch.json\n" + path.read_text())
+    code, out, _ = cli("replay", head, "--surfaces", ROOT / "surfaces" / "roll.json", "--out", tmp_path / "out")
+    assert code == 1 and "the log's head names the surfaces it ran: surfaces/pitch.json" in out, out
     code, out, _ = cli("replay", path, "--surfaces", ROOT / "surfaces" / "pitch.json", "--out", tmp_path / "out")
     assert code == 0 and "differs" not in out, out
 
