@@ -146,7 +146,6 @@ def _cmd_simulate(args) -> int:
     from .config import load_axis
     from .firmware.replay import simulated_log, write_log
     from .runtime.schedule import GainSchedule
-    from .studies.simulate import POWER_ON
 
     log = arg.writable(args.log, folder=False, option="--log") if args.log else None
     cfg = load_axis(arg.axis(args.axis))
@@ -158,8 +157,7 @@ def _cmd_simulate(args) -> int:
                          "(--axis)")
     columns, comment, run = simulated_log(cfg, surfaces, args.case, args.profile, args.sensors, args.seed)
     theta = np.degrees(run["theta"].to_numpy())
-    print(f"{cfg.axis}, {args.case}, {args.profile}, {args.sensors} sensors: {len(run)} samples (after "
-          f"{POWER_ON:g} s powered on with the box empty, in the log too), box tilt within "
+    print(f"{cfg.axis}, {args.case}, {args.profile}, {args.sensors} sensors: {len(run)} samples, box tilt within "
           f"[{theta.min():.3f}, {theta.max():.3f}] deg, X3 at the end {run['x3_f'].iloc[-1]:.5g} (true "
           f"{run['x3_true'].iloc[-1]:.5g})")
     if log is not None:

@@ -391,10 +391,7 @@ def _tee_run(cfg, documents, libraries, axis, run, case, faults=None):
     doc, estimator, sensors = RUNS[run]
     tee = _Tee(*_controllers(documents, libraries, doc.format(axis=axis), cfg.controller.sample_time, estimator))
     log = _run(cfg, tee, case, sensors, faults)
-    run = slice(len(tee.python_states) - len(log), None)   # the samples after the power-on (equal there too)
-    for c in tee.commands:
-        np.testing.assert_array_equal(np.array(c)[:run.start], 0.0)   # the empty box at rest: no torque
-    return (log, *(np.array(c)[run] for c in tee.commands), tee.python_states[run])
+    return (log, *(np.array(c) for c in tee.commands), tee.python_states)
 
 
 @pytest.mark.slow

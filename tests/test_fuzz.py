@@ -145,7 +145,7 @@ def _excited_box(axis: str, controller, sensors, duration=None, estimate=None):
     before = tuple(controller.tee.python.x_estimate["pitch"] if pair else controller.state.x_estimate)
     rocking = dataclasses.replace(cfg.stairs_profile(), start=0.0)
     log = simulate(PlantSetup.from_config(cfg, case.x), controller, rocking, duration or SETTLE[axis] + 0.5, DT,
-                   sensors=sensors, lead=0.0)   # the controller as the garbage left it: no power-on in between
+                   sensors=sensors)
     t = log["time"].to_numpy()
     estimate = np.array(controller.x) if pair else log[["x1_est", "x2_est", "x3_est"]].to_numpy()
     filtered = np.array(controller.x3_f) if pair else log["x3_f"].to_numpy()
@@ -259,7 +259,7 @@ def test_the_pair_reads_anything_that_is_not_a_finite_number_as_not_given():
         assert _bits(u) == _bits(floats.step(*plain)) == _bits([float(v[0]) for v in c.step(*weird)]), k
         for a in AXES:
             assert _bits(py.x_filtered[a]) == _bits(floats.x_filtered[a]) == _bits(c.x_filtered[a][:, 0]), k
-    with pytest.raises(ValueError, match="robot_rate: expected 3 values, got 2"):
+    with pytest.raises(ValueError, match="robot_rate has 3 values, got 2"):
         py.step((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
 
 

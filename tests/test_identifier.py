@@ -186,7 +186,7 @@ def test_torque_not_measured_is_the_command_through_the_motors_lag(axis):
     log = simulate(PlantSetup.from_config(cfg, x), rec, prof, prof.start + 2.0, cfg.controller.sample_time,
                    sensors=NOISY, seed=2)
     torque, command = log["torque"].to_numpy(), log["command"].to_numpy()
-    model = np.array(rec.applied)[-len(log):]   # the run's samples, after the power-on
+    model = np.array(rec.applied)
     assert np.abs(model - torque).max() < 1e-6
     assert np.abs(np.r_[0.0, command[:-1]] - torque).max() > 1e-2  # what the model is needed for
 

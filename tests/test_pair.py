@@ -1,7 +1,6 @@
 """Both axes as one gimbal: the pair estimator's regressor is the coupled model's, and the pair controller
 finds the load with the robot pitching and rolling at once."""
 
-import math
 from types import SimpleNamespace
 
 import casadi as ca
@@ -236,11 +235,9 @@ def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out(cou
     """Table 2's offset box (its luggage gives the inner body products of inertia, K_xy and K_xz) on the
     coupled plant, both motions at once, exact sensors: roll's ISE over the one-axis plant's on the same
     base motion (the sign-off's reference, which has no products) with the products feed-forward and
-    without it. Without, the products' torque is left to the PID; with it the loop comes nearer the design
-    model's: measured 0.971 without and 1.006 with (PRODUCT_SPREAD 0.1) when the smoothing of X was 0.3 s;
-    0.738 and 0.945 since it is 0.05 s (and every run starts powered on), the gains now following more of
-    each estimator's own transient in the tilt, where the pair's and the one-axis estimator differ. A
-    feed-forward of the wrong sign, or none, fails it."""
+    without it. Without, the products' torque is left to the PID (measured 0.971); with it the loop is
+    the design model's (measured 1.006 at PRODUCT_SPREAD 0.1, 1.001 at (0.3, 0.1)): a feed-forward of the
+    wrong sign, or none, fails it."""
     from design.model.bodies import locked_x, table2_boxes
     from design.studies.coupled import _duration, _metrics, _one_axis_task, _profiles
     from design.studies.coupled_sim import JointBase, JointTilt, simulate_coupled
@@ -264,30 +261,5 @@ def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out(cou
     ratio = {True: with_it[cases.names.index("3kg-offset")] / reference,
              False: _metrics(cfgs["roll"], without.time, without.theta[:, 1], _profiles(cfgs, "both")["roll"])["ise"][0]
              / reference}
-    print(f"\n3 kg offset, roll ISE over the one-axis plant's: with the feed-forward {ratio[True]:.3f}, without "
-          f"{ratio[False]:.3f}")
-    assert abs(ratio[True] - 1) <= 0.06, ratio
-    assert abs(ratio[False] - 1) >= abs(ratio[True] - 1) + 0.025, ratio
-
-
-BAD_QUANTITIES = [math.nan, 1.0, True, np.array(0.0), {0: 0.1, 1: 0.2}, {0.1, 0.2}, (v for v in (0.1, 0.2)),
-                  (0.1, 0.2, 0.3), "ab"]
-"""What a caller may pass in place of a pair of values: a number, a 0-d array, a dict, a set, an iterator,
-three values, a string."""
-
-
-@pytest.mark.parametrize("bad", BAD_QUANTITIES, ids=lambda v: type(v).__name__)
-def test_a_quantity_that_is_not_a_pair_is_refused_alike_in_python_and_c(bad):
-    """GimbalController.step and the C pair's driver take a list, a tuple or an array of the quantity's
-    values or None; anything else is one ValueError naming it in both (before, a scalar raised TypeError in
-    Python, which read a dict or a set where the driver read other values or none)."""
-    from design.firmware.driver import CPairController
-
-    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in ("pitch", "roll")]
-    rest = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0))
-    messages = []
-    for pair in (GimbalController(schedules, 0.001), CPairController(schedules, 0.001, 1)):
-        with pytest.raises(ValueError) as info:
-            pair.step(bad if not hasattr(bad, "__next__") else (v for v in (0.1, 0.2)), *rest)
-        messages.append(str(info.value))
-    assert messages[0] == messages[1] and messages[0].startswith("GimbalController.step: theta: expected 2 values")
+    assert abs(ratio[True] - 1) <= 0.01, ratio
+    assert abs(ratio[False] - 1) >= 2 * abs(ratio[True] - 1) + 0.01, ratio

@@ -13,13 +13,12 @@ from design import stages
 from design.config import load_axis
 from design.firmware.replay import COMMAND_TOLERANCE, LogError, read_log, replay, simulated_log, summary, write_log
 from design.runtime import GainSchedule
-from design.studies.simulate import POWER_ON
 
 pytestmark = pytest.mark.slow  # C builds and 19000-sample replays: make test runs it, make test-fast does not
 
 LOGS = {axis: ROOT / "examples" / "logs" / f"{axis}_stairs_3kg.csv" for axis in ("pitch", "roll")}
-SAMPLES = 19000 + round(POWER_ON / 0.001)
-"""The stair run's 19 s at 1 kHz, after the half second the controller ran on the empty box before it."""
+SAMPLES = 19000
+"""The stair run's 19 s at 1 kHz."""
 
 
 @pytest.mark.parametrize("axis", sorted(LOGS))
@@ -105,7 +104,7 @@ def test_gaps_and_missing_optional_columns_are_not_given(tmp_path):
     (lambda t: t.replace("\n0.002,", "\n0.0025,", 1), "line 4, column 'time': 0.0025 s after 0.001 s, not one period"),
     (lambda t: t.replace("\n0.001,", "\n0.001,abc", 1), "is not a number"),
     (lambda t: t.replace("\n0.001,", "\n0.001," + "x" * 200000, 1), "'" + "x" * 40 + "' is not a number"),  # > csv's
-    (lambda t: t.replace("\n0.001,", "\n0.001,1_0", 1), "'1_00.0' is not a number"),     # Python's float() takes 1_0
+    (lambda t: t.replace("\n0.001,", "\n0.001,1_0", 1), "line 3, column 'theta': '1_0"),   # Python's float() takes 1_0
     (lambda t: t.replace("\n0.001,", "\n0.001,\u0661", 1), "is not a number"),            # an Arabic-Indic one
 ])
 def test_a_log_that_cannot_be_replayed_is_refused_in_one_line(tmp_path, edit, says):

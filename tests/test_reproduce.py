@@ -9,7 +9,7 @@ import pytest
 from design.config import load_axis
 from design.fit.paper import TABLE2_ENVELOPE
 from design.studies import table1 as reproduce
-from design.studies.simulate import NOISY, Faults
+from design.studies.simulate import Faults
 from design.studies.table2 import run_case
 
 pytestmark = pytest.mark.slow  # the whole module: make test runs it, make test-fast does not
@@ -94,27 +94,6 @@ def test_nan_imu_samples_never_give_a_non_finite_torque(axis):
     assert np.all(held == held[0])  # the last safe output is held through the dropout
     clean, _ = run_case(cfg, case, "adaptive", ROOT / "surfaces")
     assert abs(np.degrees(log["theta"].iloc[-1])) < 0.01       # recovered: level again
-    # 50 ms blind in the middle of the tilt costs little and stays inside the envelope. Measured: pitch +0.012 deg,
-    # settling unchanged; roll +0.070 deg and 0.64 -> 1.09 s (its loop, Kp scheduled and Ki up to 60 since the loading
-    # entered the design, moves the box further in 50 ms of held torque than the Kp 1.2 loop did: +0.007 deg then)
-    assert row["overshoot_deg"] <= clean["overshoot_deg"] + 0.1
-    assert row["settling_s"] <= max(clean["settling_s"] + 0.5, 0.05)
-    env = TABLE2_ENVELOPE
-    assert row["overshoot_deg"] <= env["overshoot_deg"] and row["settling_s"] <= env["settling_s"]
-
-
-def test_a_controller_powered_on_before_loading_identifies_the_luggage_sooner():
-    """Every simulation runs the controller POWER_ON s on the empty box at rest before the luggage goes in
-    (design.studies.simulate.power_on). With the robot's sensors (no theta'') the identifying estimator's
-    filtered form needs its warm-up (5 filter time constants, 0.2 s on roll) before it learns: started cold
-    with the luggage, the estimate stays at the prior through the sag; warm, it leaves it within 0.1 s, and
-    the prior is where power-on left it (a level box at rest with no torque is the prior's empty box)."""
-    cfg = load_axis("roll")
-    case = next(c for c in cfg.cases if c.name == "3kg-offset")
-    at = lambda log, t: log.iloc[int(np.searchsorted(log["time"], t))]  # noqa: E731
-    _, warm = run_case(cfg, case, "adaptive", ROOT / "surfaces", sensors=NOISY)
-    _, cold = run_case(cfg, case, "adaptive", ROOT / "surfaces", sensors=NOISY, lead=0.0)
-    empty = cfg.x_empty
-    assert at(warm, 0.0)["x2_f"] == pytest.approx(empty[1], abs=0.05)
-    assert at(cold, 0.15)["x2_est"] == pytest.approx(empty[1], abs=0.05)     # cold: not learning yet
-    assert abs(at(warm, 0.15)["x3_est"] - empty[2]) > 0.5 * abs(case.x[2] - empty[2])  # warm: well on its way
+    # 50 ms blind in the middle of the tilt costs little (measured: +0.001 deg pitch, +0.007 roll)
+    assert row["overshoot_deg"] <= clean["overshoot_deg"] + 0.05
+    assert row["settling_s"] <= clean["settling_s"] + 0.05

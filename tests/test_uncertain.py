@@ -57,7 +57,7 @@ def test_each_box_reads_its_imu_late_and_biased_and_has_its_own_motor():
     variant = PlantVariant.from_rows(np.array([rows[p] for p in PARAMETERS]))
     ctrl = _Recorder(3, x)
     log = simulate_batch(PlantSetup.from_config(cfg, x, variant=variant), ctrl, cfg.experiment_profile(), 0.2,
-                         cfg.controller.sample_time, sensors=EXACT, lead=0.0)   # the run's samples only
+                         cfg.controller.sample_time, sensors=EXACT)
     theta = log.theta
     seen = np.array([s[0] for s in ctrl.seen])
     np.testing.assert_array_equal(seen[:, 0], theta[:, 0])

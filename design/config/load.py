@@ -214,8 +214,8 @@ def _check_estimator(es: EstimatorConfig) -> None:
         number(pair[0], key)
         number(pair[1], key, positive=True)
     number(es.w2_cos_factor, "estimator.w2_cos_factor")
-    for key in ("smoothing_time_constant", "paper_smoothing_time_constant", "memory", "filter", "noise", "prior_spread",
-                "change_window", "change_threshold"):
+    for key in ("smoothing_time_constant", "memory", "filter", "noise", "prior_spread", "change_window",
+                "change_threshold"):
         number(getattr(es, key), f"estimator.{key}", positive=True)
 
 

@@ -126,7 +126,6 @@ class EstimatorConfig:
     w2_cos_factor: float
     w3: tuple[float, float]
     smoothing_time_constant: float
-    paper_smoothing_time_constant: float  # the smoothing in the paper's surfaces file (its per-sample estimator)
     memory: float          # the identifying estimator: forgetting time constant (s)
     filter: float          # its filtered form's tau (s)
     noise: float           # the acceleration noise its data are weighted with (rad/s^2)
@@ -167,7 +166,6 @@ class ObjectiveConfig:
     variant_weight: float          # the platform test in the worst gimbal of the uncertainty box, a share of w_tilt
     corner_max_sensitivity: float  # the Ms bound at every corner of the uncertainty box (lag, delay, Kt, damping)
     service_max_sensitivity: float = 2.0  # the Ms every scheduled gain must keep, between grid points too
-    loading_weight: float = 1.0    # the loading channel (luggage placed, integrator empty), against the unit weight
 
     def frequencies(self) -> np.ndarray:
         """The log-spaced frequencies (rad/s) at which the Ms constraint is imposed."""

@@ -101,8 +101,7 @@ def surface_document(cfg: AxisConfig, gains: dict[str, Surface | TableSurface | 
         },
         "estimator": {
             "weights": {"w1": list(es.w1), "w2_cos_factor": es.w2_cos_factor, "w3": list(es.w3)},
-            "smoothing_time_constant": es.paper_smoothing_time_constant if source == "paper"
-            else es.smoothing_time_constant,
+            "smoothing_time_constant": es.smoothing_time_constant,
             "identifying": ident,
         },
         "controller": {

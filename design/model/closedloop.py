@@ -151,7 +151,7 @@ def closed_loop_rhs(z, pl, k, p, d0, cfg: AxisConfig, ops, layout: StateLayout =
     The cost integrands::
 
         theta:   w_tilt [(1 - r)(theta_a^2 + theta_b^2) + r (theta_e^2 + theta_f^2)] / 2
-                 + w_load theta_c^2 + theta_d^2
+                 + theta_c^2 + theta_d^2
         effort:  [(1 - r)(e_a^2 + e_b^2) + r (e_e^2 + e_f^2)] / 2,  e = (Tc - T_hold) / T_max
         variant: (theta_g^2 + theta_h^2) / 2
 
@@ -178,7 +178,7 @@ def closed_loop_rhs(z, pl, k, p, d0, cfg: AxisConfig, ops, layout: StateLayout =
     costs = {}
     if "a" in err:
         costs["cost_theta"] = ob.tilt_weight * ((1 - r) * (err["a"] + err["b"]) + r * (err["e"] + err["f"])) / 2 \
-            + ob.loading_weight * err["c"] + err["d"]
+            + err["c"] + err["d"]
         costs["cost_effort"] = ((1 - r) * (eff["a"] + eff["b"]) + r * (eff["e"] + eff["f"])) / 2
     if "g" in err:
         costs["cost_variant"] = (err["g"] + err["h"]) / 2

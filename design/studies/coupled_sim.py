@@ -13,7 +13,7 @@ from ..model import plant
 from ..model.bodies import GimbalBoxes
 from ..model.coupled import AXES, CoupledPlant, _rx, _ry
 from ..model.scenario import PlatformProfile
-from .simulate import EXACT, POWER_ON, BatchLog, PlantSetup, _without_lag, power_on, sampled_loop
+from .simulate import EXACT, BatchLog, PlantSetup, _without_lag, sampled_loop
 
 
 @dataclass
@@ -49,7 +49,7 @@ def robot_rates(pl) -> np.ndarray:
 
 def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, controllers, profiles: dict,
                      duration: float, *, sensors=EXACT, seed: int = 0, runs=None, lock: str | None = None,
-                     every: int = 10, lead: float = POWER_ON) -> CoupledLog:
+                     every: int = 10) -> CoupledLog:
     """Simulate ``boxes`` on the coupled gimbal for ``duration`` s, both axes at once.
 
     Parameters
@@ -68,8 +68,6 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
         one-axis run draws (``sensors.noise(steps, seed, runs)``).
     lock : str, optional
         Hold that joint at its start (0) throughout: the other axis alone.
-    lead : float
-        s the controllers run before t = 0 on the box at rest (design.studies.simulate.power_on).
 
     Like :func:`design.studies.simulate.simulate_batch`: the box starts level and at rest with the
     motors off, the command is held over each period (zero-order hold), RK4 in between.
@@ -121,20 +119,8 @@ def simulate_coupled(model: CoupledPlant, boxes: GimbalBoxes, cfgs: dict, contro
             state[[j, 2 + j]] = 0.0
         return state
 
-    rest = np.zeros((6, n_box))
-    _power_on(model, params, lock, pl[0], controllers, pair, sensors, rest, dt, lead)
-    sampled_loop(rest, steps, dt, pl, sample, rates, after_step)
+    sampled_loop(np.zeros((6, n_box)), steps, dt, pl, sample, rates, after_step)
     return log
-
-
-def _power_on(model, params, lock, platform, controllers, pair: bool, sensors, rest, dt: float, lead: float) -> None:
-    """The controllers run ``lead`` s before t = 0 on the box at rest (``rest``: level, the motors off),
-    the robot still and no noise (design.studies.simulate.power_on)."""
-    s0 = model.sense(rest, platform, 0 * model.accelerations(rest, platform, params, lock))  # still: no acceleration
-    zero = [np.zeros(rest.shape[1])] * 2
-    still = robot_rates(platform)[:, None] + 0 * rest[:3]
-    power_on((lambda: _step_pair(controllers, s0, rest, zero, zero, still, sensors)) if pair
-             else (lambda: _step_axes(controllers, s0, rest, 0, {a: (zero, zero) for a in AXES}, sensors)), dt, lead)
 
 
 def _step_pair(pair, s, state, noise_theta, noise_rate, robot_rate, sensors) -> np.ndarray:

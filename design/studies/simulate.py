@@ -25,29 +25,15 @@ import pandas as pd
 from ..config import PlantConfig
 from ..model import plant
 from ..model.integrate import rk4_step
+from ..model.scenario import PlatformProfile
 from ..model.variant import PlantVariant
 from ..runtime.controller import controller_constants
 from ..runtime.estimator import MATH_OPS
 from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
-from .planned import PlannedRamp, PlannedStairs
 
 __all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "COLOURED", "FixedGainController", "GivenGainsBatch",
-           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp", "PlannedStairs",
-           "POWER_ON", "power_on"]
-
-POWER_ON = 0.5
-"""s the controller has run before t = 0, reading the box at rest in its start state (a loading run's: the
-empty box, level, the motor off). A robot is switched on long before a courier loads it: its estimator's
-filters are warm when the luggage goes in. 0.5 s covers their warm-up (design.runtime.identifier:
-WARMUP_TAUS filter time constants, 0.2 s on roll) with room; the estimate stays at the prior, since a
-level box at rest with no torque is what the prior's empty box does."""
-
-
-def power_on(step, sample_time: float, lead: float = POWER_ON) -> None:
-    """Call ``step()`` (one controller period on the readings of the box at rest) for ``lead`` s."""
-    for _ in range(int(round(lead / sample_time))):
-        step()
+           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp", "PlannedStairs"]
 
 
 @dataclass(frozen=True)
@@ -198,6 +184,63 @@ class GivenGainsBatch:
         return out
 
 
+class PlannedRamp:
+    """The platform test of a batch whose ramp time the robot's planner sets per box when the motion
+    starts: tilt ``amplitude`` (rad, (n,)) from ``start`` s, held ``hold`` s, and back, each ramp
+    ``max(requested, limit(x_filtered))`` s, ``limit`` the planner's rule on the controller's
+    estimate at that moment (``GainSchedule.motion_limit_array``; None: the requested ramp).
+    ``ramp`` holds the ramps once planned; ``PlatformProfile`` per box by :meth:`box`.
+    ``refused`` marks the boxes the limit gave no safe motion (``inf``): the robot would not move
+    them; the study moves them at ``refused_ramp`` s all the same, to show what that would do."""
+
+    def __init__(self, amplitude, start: float, hold: float, requested, limit=None, refused_ramp: float = math.inf):
+        self.amplitude, self.requested = np.asarray(amplitude, float), np.asarray(requested, float)
+        self.start, self.hold, self.limit, self.refused_ramp = float(start), float(hold), limit, float(refused_ramp)
+        self.ramp = self.requested.copy()
+        self.refused = np.zeros(len(self.requested), dtype=bool)
+
+    def plan(self, x_filtered) -> None:
+        if self.limit is not None:
+            limit = self.limit(x_filtered[1], x_filtered[2])
+            self.refused = np.isinf(limit)
+            if self.refused.any() and not math.isfinite(self.refused_ramp):
+                raise ValueError("PlannedRamp: the limit gives no safe motion for some boxes and no refused_ramp "
+                                 "is set to move them with")
+            self.ramp = np.maximum(self.requested, np.where(self.refused, self.refused_ramp, limit))
+
+    __call__ = PlatformProfile.__call__  # the same tilt and return, on arrays of amplitudes and ramps
+
+    def box(self, j: int) -> PlatformProfile:
+        return PlatformProfile(float(self.amplitude[j]), self.start, float(self.ramp[j]), self.hold)
+
+
+class PlannedStairs:
+    """The stair profile of a batch whose step frequency the robot's planner sets per box when the motion
+    starts: ``min(profile.frequency, limit(x_filtered))`` Hz, ``limit`` the planner's rule on the
+    controller's estimate at ``profile.start`` (``GainSchedule.stair_limit_array``). ``frequency``
+    holds the frequencies once planned; ``refused`` the boxes the limit gave no safe climb (0 Hz): the
+    robot would not climb with them; the study climbs at the configured frequency all the same, to show
+    what that would do."""
+
+    def __init__(self, profile, n: int, limit):
+        self.profile, self.limit = profile, limit
+        self.frequency = np.full(n, float(profile.frequency))
+        self.refused = np.zeros(n, dtype=bool)
+
+    def __getattr__(self, name):          # start, ramp, climb, tilt, end: the profile's
+        if name == "profile":
+            raise AttributeError(name)
+        return getattr(self.profile, name)
+
+    def plan(self, x_filtered) -> None:
+        limit = np.asarray(self.limit(x_filtered[1], x_filtered[2]), dtype=float)
+        self.refused = limit <= 0.0
+        self.frequency = np.where(self.refused, self.profile.frequency, np.minimum(self.profile.frequency, limit))
+
+    def __call__(self, t):
+        return self.profile(t, self.frequency)
+
+
 class _LazyPlatform:
     """A planned profile's (phi, phi', phi'') at half periods, evaluated when the loop asks."""
 
@@ -289,7 +332,7 @@ def _platform_samples(profile, n: int, dt: float) -> list:
 
 def simulate(setup: PlantSetup, controller, profile, duration: float, sample_time: float,
              *, theta0: float = 0.0, torque0: float = 0.0, sensors: Sensors = EXACT, faults: Faults | None = None,
-             seed: int = 0, run: int = 0, lead: float = POWER_ON) -> pd.DataFrame:
+             seed: int = 0, run: int = 0) -> pd.DataFrame:
     """Simulate one box for ``duration`` s; one row per controller sample.
 
     Parameters
@@ -306,9 +349,6 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
         What the controller is given; its noise is run ``run``'s of ``seed``.
     faults : Faults, optional
         IMU samples replaced by NaN, encoder rate stuck at its last value.
-    lead : float
-        s the controller runs before t = 0 on the box at rest at ``theta0`` with ``torque0``
-        (:func:`power_on`; no noise).
 
     Returns
     -------
@@ -334,10 +374,6 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
         log.record(k, t, x, th, om, tm, phi, dphi, acc, command, alpha_dot)
         return command
 
-    phi0 = platform[0][0]
-    power_on(lambda: controller.step(theta0, 0.0, 0.0 if sensors.theta_ddot else None, 0.0,
-                                     torque=readings.torque(torque0), alpha=(theta0 - phi0) if sensors.alpha else None,
-                                     platform_accel=0.0 if sensors.platform_accel else None), dt, lead)
     sampled_loop(np.array([theta0, 0.0, torque0]), n, dt, platform, sample,
                  lambda k, z, pl, command: setup.rates(setup.x_at(k * dt), z, command, *pl), _without_lag(p))
     return log.frame()
@@ -385,8 +421,7 @@ class BatchLog:
 
 
 def simulate_batch(setup: PlantSetup, controller, profile, duration: float, sample_time: float, *,
-                   sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10, state0=None,
-                   lead: float = POWER_ON) -> BatchLog:
+                   sensors: Sensors = EXACT, seed: int = 0, runs=None, every: int = 10, state0=None) -> BatchLog:
     """Simulate n boxes at once (``setup.x``: (3, n)) with a batch controller (``step`` on
     arrays (n,)); run j's noise is run ``runs[j]``'s of ``seed`` (default: 0..n-1).
 
@@ -394,9 +429,7 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
     pivot height) and its IMU reads ``delay`` samples late with its biases. ``profile`` is one motion
     for all boxes, a :class:`PlannedRamp` or a :class:`PlannedStairs` (planned from the controller's
     estimate at its start).
-    ``state0``: the plant's (theta, omega, torque) at t = 0, (3, n) (default: at rest, level, no torque);
-    ``lead``: s the controller runs before t = 0 on the box at rest in that state (:func:`power_on`; its
-    IMU's biases, no noise)."""
+    ``state0``: the plant's (theta, omega, torque) at t = 0, (3, n) (default: at rest, level, no torque)."""
     x_all = np.asarray(setup.x, dtype=float)
     m = x_all.shape[1]
     runs = list(range(m)) if runs is None else list(runs)
@@ -435,12 +468,6 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
         return command
 
     start = np.zeros((3, m)) if state0 is None else np.array(state0, dtype=float).reshape(3, m)
-    phi0 = platform[0][0]
-    power_on(lambda: controller.step(start[0] + bias[0], 0 * start[0] + bias[1],
-                                     0 * start[0] if sensors.theta_ddot else None,
-                                     0 * start[0], torque=start[2] if sensors.torque else None,
-                                     alpha=(start[0] - phi0) if sensors.alpha else None,
-                                     platform_accel=0 * start[0] if sensors.platform_accel else None), dt, lead)
     sampled_loop(start, n, dt, platform, sample,
                  lambda k, z, u, command: setup.rates(x_at(k), z, command, *u, ops=plant.NUMPY_OPS),
                  _without_lag(setup.plant, plant.NUMPY_OPS) if v is None else None)

@@ -5,7 +5,7 @@ The problem at a plant X = [X1, X2, X3] (docs/method.md §11)::
     min_K  J(K) = error + effort_weight * effort + noise      (design.model.closedloop)
     s.t.   |1 + L(jw_i)|^2 >= 1 / Ms^2   on a log grid of w_i   (design.model.loop)
            |1 + Kt L_c(jw_i)|^2 >= 1 / Ms_c^2   at every corner c of the uncertainty box
-           K_lower <= K <= K_upper        (a gain may be fixed: the paper fixes roll's Kp at 1.2)
+           K_lower <= K <= K_upper        (roll: Kp fixed at 1.2, paper §3.1)
 
 The error and effort integrals come from the eight channels of :mod:`design.model.closedloop`
 integrated over the design scenario; the noise term is the torque variance that IMU noise
