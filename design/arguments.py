@@ -19,37 +19,31 @@ class UsageError(Exception):
     """The command line asks for something that cannot be done (exit 2)."""
 
 
+def _number(text: str, convert, ok, expected: str):
+    """``text`` converted (int or float), if that succeeds and ``ok`` holds of the value; else argparse's
+    refusal "expected <expected>, got <text>"."""
+    try:
+        value = convert(text)
+    except ValueError:
+        value = None
+    if value is None or not ok(value):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+    return value
+
+
 def count(text: str) -> int:
     """An argument that counts something: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
+    return _number(text, int, lambda v: v >= 1, "an integer >= 1")
 
 
 def jobs(text: str) -> int:
     """--jobs: a number of workers >= 1, or -1 for every core (joblib's convention)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1 and value != -1:
-        raise argparse.ArgumentTypeError(f"expected a number of workers >= 1 or -1 (every core), got {text!r}")
-    return value
+    return _number(text, int, lambda v: v >= 1 or v == -1, "a number of workers >= 1 or -1 (every core)")
 
 
 def tolerance(text: str) -> float:
     """--tolerance: a finite number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
-    return value
+    return _number(text, float, lambda v: math.isfinite(v) and v >= 0, "a finite number >= 0")
 
 
 SEED_MAX = 2**32 - 1
@@ -57,13 +51,7 @@ SEED_MAX = 2**32 - 1
 
 def seed(text: str) -> int:
     """--seed: an integer in [0, 2**32 - 1] (numpy's seed range)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= SEED_MAX:
-        raise argparse.ArgumentTypeError(f"expected an integer in [0, {SEED_MAX}], got {text!r}")
-    return value
+    return _number(text, int, lambda v: 0 <= v <= SEED_MAX, f"an integer in [0, {SEED_MAX}]")
 
 
 def writable(path: str, folder: bool, option: str = "--out") -> Path:
@@ -104,14 +92,14 @@ def unreadable(path: str, kind: str, option: str = "") -> str | None:
     """Why ``path`` may not be read as an input of ``kind`` (a key of :data:`INPUT_LIMITS`), or None: not
     a regular file (a device or a FIFO would never end or fill the memory), or beyond the kind's size
     limit. A path that does not exist, or a folder, is left to the reader, which names it."""
-    p = Path(path)
+    p, named = Path(path), f"{option} {path}" if option else str(path)
     if not p.exists() or p.is_dir():
         return None
     if not p.is_file():
-        return f"{option}{path}: not a regular file"
+        return f"{named}: not a regular file"
     size, limit = p.stat().st_size, INPUT_LIMITS[kind]
     if size > limit:
-        return f"{option}{path}: {size / 2**20:.1f} MB, more than the {limit >> 20} MB a {kind} may be"
+        return f"{named}: {size / 2**20:.1f} MB, more than the {limit >> 20} MB a {kind} may be"
     return None
 
 
@@ -129,4 +117,4 @@ def axis(text: str) -> str:
         return text
     if not Path(text).exists() and not text.endswith(".toml") and "/" not in text:
         raise UsageError(f"--axis {text}: not an axis ({', '.join(AXES)}) nor a configuration file")
-    return readable(text, "configuration", "--axis ")
+    return readable(text, "configuration", "--axis")

@@ -149,7 +149,7 @@ def _cmd_simulate(args) -> int:
 
     log = arg.writable(args.log, folder=False, option="--log") if args.log else None
     cfg = load_axis(arg.axis(args.axis))
-    surfaces = Path(arg.readable(args.surfaces, "surface file", "--surfaces ") if args.surfaces
+    surfaces = Path(arg.readable(args.surfaces, "surface file", "--surfaces") if args.surfaces
                     else f"surfaces/{cfg.axis}.json")
     schedule = GainSchedule.load(surfaces)  # a surface file the runtime refuses stops here, by name
     if schedule.axis != cfg.axis:
@@ -171,9 +171,9 @@ def _cmd_replay(args) -> int:
     from .pages.replay import replay_figure
     from .runtime.schedule import GainSchedule
 
-    log = read_log(arg.readable(args.log, "sensor log", ""))
+    log = read_log(arg.readable(args.log, "sensor log"))
     out = arg.writable(args.out, folder=True)
-    schedule = GainSchedule.load(arg.readable(args.surfaces, "surface file", "--surfaces "))
+    schedule = GainSchedule.load(arg.readable(args.surfaces, "surface file", "--surfaces"))
     try:
         result = replay(log, schedule, args.estimator)
     except ValueError as exc:  # a period the surfaces were not designed for
@@ -188,22 +188,10 @@ def _cmd_replay(args) -> int:
     print(f"{args.log}: {len(result)} samples at {1e3 * log.sample_time:g} ms through {args.surfaces}")
     for line in lines:
         print(f"  {line}")
-    named = _logged_surfaces(args.log)
-    if not ok and named and Path(named).name != Path(args.surfaces).name:
-        print(f"  the log's head names the surfaces it ran: {named}")
+    if not ok and log.surfaces and Path(log.surfaces).name != Path(args.surfaces).name:
+        print(f"  the log's head names the surfaces it ran: {log.surfaces}")
     print(f"wrote {table} and {figure}", file=sys.stderr)
     return 0 if ok else 1
-
-
-def _logged_surfaces(path: str) -> str | None:
-    """The surface file a log's head names (its ``# surfaces: ...`` comment, as ``simulate --log`` writes it)."""
-    with open(path, encoding="utf-8", errors="replace") as f:
-        for line in f:
-            if not line.startswith("#"):
-                return None
-            if line.startswith("# surfaces:"):
-                return line.removeprefix("# surfaces:").strip() or None
-    return None
 
 
 def _cmd_figures(args) -> int:

@@ -15,24 +15,21 @@ import argparse
 import math
 from pathlib import Path
 
+from design.config import load_axis
 from design.model.plant import box_acceleration
 from design.model.scenario import PlatformProfile
 from design.runtime import AdaptiveController, NoSafeMotion
+from design.runtime.contract import AXES
 
 ROOT = Path(__file__).resolve().parents[1]
-BOXES = {  # Table 2's 3 kg offset box (design/axes/<axis>.toml, [cases.3kg-offset]): X1, X2, X3
-    "pitch": (-24.665522, -4.91428, 8.190008),
-    "roll": (-83.880608, -10.134973, 33.783784),
-}
-
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("--axis", choices=sorted(BOXES), default="pitch", help="the axis (default: pitch)")
+parser.add_argument("--axis", choices=AXES, default="pitch", help="the axis (default: pitch)")
 args = parser.parse_args()
 
 dt, substeps = 0.001, 10
 ctrl = AdaptiveController.from_json(ROOT / "surfaces" / f"{args.axis}.json", sample_time=dt)
 s = ctrl.schedule
-x1, x2, x3 = BOXES[args.axis]
+x1, x2, x3 = next(c for c in load_axis(args.axis).cases if c.name == "3kg-offset").x   # Table 2's 3 kg offset box
 robot = PlatformProfile(math.radians(15.0), 3.0, 1.0, 1.0)   # from t = 3 s: 1 s up, 1 s held, 1 s down
 for _ in range(500):                            # the robot switched on, the box empty, level and still
     ctrl.step(0.0, 0.0, None, 0.0, alpha=0.0)

@@ -78,10 +78,17 @@ class LogError(ValueError):
 @dataclasses.dataclass(frozen=True)
 class SensorLog:
     """A log's columns as float arrays (NaN: not given at that sample); absent optional
-    columns are not in ``columns``."""
+    columns are not in ``columns``; ``comments`` its ``#`` lines, the mark taken off."""
 
     columns: dict
     sample_time: float
+    comments: tuple = ()
+
+    @property
+    def surfaces(self) -> str | None:
+        """The surface file the log's comments name (``# surfaces: ...``, as ``simulate --log`` writes it)."""
+        return next((c.removeprefix("surfaces:").strip() or None for c in self.comments if c.startswith("surfaces:")),
+                    None)
 
     def __len__(self) -> int:
         return len(self.columns["time"])
@@ -129,7 +136,9 @@ def read_log(path) -> SensorLog:
         raise LogError(f"{path}: cannot be read ({exc.strerror})") from None
     except UnicodeDecodeError:
         raise LogError(f"{path}: not UTF-8 text") from None
-    numbered = [(k, line) for k, line in enumerate(text.splitlines(), start=1) if not line.startswith("#")]
+    lines = text.splitlines()
+    comments = tuple(line[1:].strip() for line in lines if line.startswith("#"))
+    numbered = [(k, line) for k, line in enumerate(lines, start=1) if not line.startswith("#")]
     rows = [line.split(",") if line.strip() else [] for _, line in numbered]  # a log quotes nothing
     if not rows:
         raise LogError(f"{path}: no header row")
@@ -158,8 +167,9 @@ def read_log(path) -> SensorLog:
         k = int(bad[0]) if len(bad) else 0
         raise LogError(f"{path}: line {line_of[k + 1]}, column 'time': {float(t[k + 1])!r} s after {float(t[k])!r} s, "
                        f"not one period ({dt:.6g} s) later: the runtime runs at a fixed period")
-    whole = round(dt * 1e6) / 1e6   # a controller's period is a whole number of microseconds: the one the log's
-    return SensorLog(columns, whole if abs(whole - dt) <= jitter else float(dt))   # times round to, if they do
+    # a controller's period is a whole number of microseconds: the one the log's times round to, if they do
+    whole = round(dt * 1e6) / 1e6
+    return SensorLog(columns, whole if abs(whole - dt) <= jitter else float(dt), comments)
 
 
 def _cell(v: float) -> str:
