@@ -259,7 +259,7 @@ def test_the_pair_reads_anything_that_is_not_a_finite_number_as_not_given():
         assert _bits(u) == _bits(floats.step(*plain)) == _bits([float(v[0]) for v in c.step(*weird)]), k
         for a in AXES:
             assert _bits(py.x_filtered[a]) == _bits(floats.x_filtered[a]) == _bits(c.x_filtered[a][:, 0]), k
-    with pytest.raises(ValueError, match="robot_rate has 3 values, got 2"):
+    with pytest.raises(ValueError, match="robot_rate: expected 3 values, got 2"):
         py.step((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
 
 

@@ -1,6 +1,7 @@
 """Both axes as one gimbal: the pair estimator's regressor is the coupled model's, and the pair controller
 finds the load with the robot pitching and rolling at once."""
 
+import math
 from types import SimpleNamespace
 
 import casadi as ca
@@ -263,3 +264,26 @@ def test_the_products_feedforward_cancels_what_the_one_axis_model_leaves_out(cou
              / reference}
     assert abs(ratio[True] - 1) <= 0.01, ratio
     assert abs(ratio[False] - 1) >= 2 * abs(ratio[True] - 1) + 0.01, ratio
+
+
+BAD_QUANTITIES = [math.nan, 1.0, True, np.array(0.0), {0: 0.1, 1: 0.2}, {0.1, 0.2}, (v for v in (0.1, 0.2)),
+                  (0.1, 0.2, 0.3), "ab"]
+"""What a caller may pass in place of a pair of values: a number, a 0-d array, a dict, a set, an iterator,
+three values, a string."""
+
+
+@pytest.mark.parametrize("bad", BAD_QUANTITIES, ids=lambda v: type(v).__name__)
+def test_a_quantity_that_is_not_a_pair_is_refused_alike_in_python_and_c(bad):
+    """GimbalController.step and the C pair's driver take a list, a tuple or an array of the quantity's
+    values or None; anything else is one ValueError naming it in both (before, a scalar raised TypeError in
+    Python, which read a dict or a set where the driver read other values or none)."""
+    from design.firmware.driver import CPairController
+
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in ("pitch", "roll")]
+    rest = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0))
+    messages = []
+    for pair in (GimbalController(schedules, 0.001), CPairController(schedules, 0.001, 1)):
+        with pytest.raises(ValueError) as info:
+            pair.step(bad if not hasattr(bad, "__next__") else (v for v in (0.1, 0.2)), *rest)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1] and messages[0].startswith("GimbalController.step: theta: expected 2 values")

@@ -261,6 +261,38 @@ def test_pid_non_finite_measurement_keeps_state():
         pid.set_gains(1.0, math.nan, 0.0)
 
 
+def test_a_tilt_beyond_pi_is_no_reading_in_python_and_c_one_axis_batch_and_pair():
+    """An IMU reports its angles within +-pi: 4 rad held the command as 1e308 does (before, 4 rad
+    commanded the full torque), in the one-axis, batch and pair controllers, Python and C, the held
+    samples counted; 1e308 raises no overflow warning in the batch forms (run under -W error)."""
+    import subprocess
+    import sys
+
+    script = """
+import numpy as np
+from design.firmware.driver import CController
+from design.runtime import AdaptiveController, BatchController, GainSchedule, GimbalController
+s = GainSchedule.load("surfaces/pitch.json")
+r = GainSchedule.load("surfaces/roll.json")
+for ctrl in (AdaptiveController(s, 0.001), CController(s, 0.001)):
+    u = ctrl.step(0.1, 0.0, None, 0.0, alpha=0.1)
+    assert [ctrl.step(v, 0.0, None, 0.0, alpha=0.1) for v in (4.0, -3.2, 1e308)] == [u] * 3
+    assert ctrl.state.held_samples == 3
+b = BatchController(s, 3, 0.001)
+u = b.step(np.full(3, 0.1), np.zeros(3), None, np.zeros(3), alpha=np.full(3, 0.1))
+assert np.array_equal(b.step(np.array([4.0, 1e308, -1e308]), np.zeros(3), None, np.zeros(3), alpha=np.zeros(3)), u)
+p = GimbalController([s, r], 0.001, n=2)
+z = np.zeros(2)
+first = p.step((np.full(2, 0.1), z), (z, z), (z, z), (z, z), (z, z, z))
+held = p.step((np.array([4.0, 1e308]), z), (z, z), (z, z), (z, z), (z, z, z))
+assert np.array_equal(held[0], first[0]) and np.array_equal(held[1], first[1])
+print("ok")
+"""
+    run = subprocess.run([sys.executable, "-W", "error", "-c", script], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stdout + run.stderr
+
+
 # --------------------------------------------------------------------------------------
 # Domain and scheduler
 

@@ -94,7 +94,8 @@ def test_held_samples_count_the_unusable_imu_samples_in_a_row(seq):
     run = 0
     for theta, rate in seq:
         ctrl.step(theta, rate, 0.0, 0.0)
-        run = 0 if math.isfinite(theta) and math.isfinite(rate) else run + 1  # |theta| <= 1e6: no overflow
+        # a tilt beyond pi (ANGLE_FULL_SCALE) is no reading either; |theta| <= 1e6: no overflow
+        run = 0 if abs(theta) <= math.pi and math.isfinite(rate) else run + 1
         assert ctrl.state.held_samples == run
 
 

@@ -4,6 +4,7 @@ by surfaces/schema.json alike; a file the runtime accepts is safe everywhere in 
 import copy
 import json
 import math
+import re
 from pathlib import Path
 
 import jsonschema
@@ -352,3 +353,19 @@ def test_stair_limits_beyond_the_configured_climb_are_refused_and_only_in_versio
     schedule = GainSchedule(doc)   # a version-5 file still loads, without stair limits
     with pytest.raises(NoMotionLimits, match="no stair_limits"):
         schedule.stair_limit(0.0, 8.0)
+
+
+@pytest.mark.parametrize("bad, says", [("1", "X2 = '1': expected a real number"), (True, "X2 = True: expected a real"),
+                                       (10**400, "non-finite input X2 = inf"), (math.nan, "non-finite input")])
+def test_a_planner_asking_with_what_is_no_number_gets_one_clear_error(bad, says):
+    """motion_limit, stair_limit and the gains take real numbers: a string or a bool is refused (before, '1'
+    and True returned a limit), an int beyond the doubles reads as infinite (before, OverflowError), each one
+    ValueError naming it; the array forms likewise."""
+    s = GainSchedule.load(ROOT / "surfaces" / "pitch.json")
+    for ask in (s.motion_limit, s.stair_limit, s.gains):
+        with pytest.raises(ValueError, match=re.escape(says)):
+            ask(bad, 8.0)
+    with pytest.raises(ValueError, match="X2: expected real numbers"):
+        s.motion_limit_array(np.array(["1", "2"]), np.array([8.0, 8.0]))
+    with pytest.raises(ValueError, match="X3: expected real numbers"):
+        s.gains_array(np.zeros(2), np.array([True, False]))

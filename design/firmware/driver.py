@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..runtime.controller import ESTIMATORS, AdaptiveController, ControllerState, reading
+from ..runtime.pair import quantity
 from .headers import c_name, header_text
 
 __all__ = ["C_DIR", "WARNINGS", "CompilerError", "compiler", "build", "CLibrary", "library_for", "CController",
@@ -468,7 +469,8 @@ class CPairController:
         GimbalController.step reads it on floats (:func:`design.runtime.controller.reading`: NaN,
         not given, for anything that is not a finite number), the same for every pair."""
         cols, k = self._in, 0
-        for (_, width), values in zip(PAIR_INPUTS, (theta, theta_dot, alpha, alpha_dot, robot_rate, torque)):
+        for (name, width), values in zip(PAIR_INPUTS, (theta, theta_dot, alpha, alpha_dot, robot_rate, torque)):
+            values = quantity(values, width, name)   # what GimbalController.step takes, no other
             for i in range(width):
                 v = None if values is None else values[i]
                 cols[:, k] = v if isinstance(v, np.ndarray) else reading(v)

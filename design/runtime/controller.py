@@ -68,7 +68,7 @@ from .identifier import (
     identifier_update,
 )
 from .ops import ARRAY, FLOAT
-from .pid import PidConstants, PidState, pid_constants, pid_update
+from .pid import ANGLE_FULL_SCALE, PidConstants, PidState, pid_constants, pid_update
 from .schedule import GainSchedule
 from .smoothing import ESTIMATE_BOX, SmoothingConstants, smooth, smooth_step, smoothing_constants
 
@@ -272,7 +272,7 @@ class AdaptiveController:
             self._id_state, ok = identifier_update(self._id_state, c, theta, theta_dot, alpha_dot, applied,
                                                    theta_ddot, alpha, platform_accel)
             return identifier_estimate(self._id_state, c), ok, self._id_state.restarted
-        ok = all(math.isfinite(v) for v in (theta, theta_dot, theta_ddot, alpha_dot))
+        ok = all(math.isfinite(v) for v in (theta, theta_dot, theta_ddot, alpha_dot)) and abs(theta) <= ANGLE_FULL_SCALE
         if not ok:
             return tuple(self.state.x_estimate), False, False
         n = regressor(theta, applied, alpha_dot, self.schedule.damping, ops=MATH_OPS)
@@ -285,7 +285,8 @@ class AdaptiveController:
         Every input is read by :func:`reading`: anything that is not a finite number (None,
         NaN, +-inf, an int beyond the doubles, a bool, a string) reads as not given, as NaN in
         the C runtime. A sample the estimator cannot use leaves the estimate, the filtered X
-        and the gains as they are. A theta or theta_dot not given also leaves the PID
+        and the gains as they are. A theta or theta_dot not given (or a theta beyond +-pi,
+        :data:`.pid.ANGLE_FULL_SCALE`, which no IMU reports) also leaves the PID
         untouched and returns the last torque (``state.held_samples`` counts such samples in
         a row); the identifying estimator still runs on it: it learns nothing from it, but its
         filtered form's filters restart, and with ``alpha`` not given an ``alpha_dot`` that is a
@@ -373,7 +374,8 @@ class BatchController:
             return np.array(identifier_estimate(self._id_state, c)), ok
         if theta_ddot is None:  # the paper's estimator needs the measured acceleration
             return self.x_estimate, np.zeros(self.n, dtype=bool)
-        ok = np.isfinite(theta) & np.isfinite(theta_dot) & np.isfinite(theta_ddot) & np.isfinite(alpha_dot)
+        ok = (abs(theta) <= ANGLE_FULL_SCALE) & np.isfinite(theta_dot) & np.isfinite(theta_ddot) \
+            & np.isfinite(alpha_dot)
         n = np.column_stack(regressor(theta, applied, alpha_dot, self.schedule.damping))
         w = np.column_stack(weights(self.schedule.weight_factors, theta, applied, ops=np)) if self.refine else None
         x = estimate_batch(self.schedule.x_empty, n, theta_ddot, w).T

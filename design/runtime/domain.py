@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bisect
 import math
+import numbers
 
 import numpy as np
 
@@ -22,6 +23,26 @@ def refine_levels(values, density: int) -> np.ndarray:
     values = np.asarray(values, dtype=float)
     n = len(values)
     return np.interp(np.linspace(0, n - 1, (n - 1) * density + 1), np.arange(n), values)
+
+
+def coordinate(value, name: str) -> float:
+    """A coordinate of the domain given as one number: a real number (an int, a float, a numpy number;
+    not a bool or a string) as a float, one beyond the doubles as inf. ValueError for anything else."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} = {value!r}: expected a real number")
+    try:
+        return float(value)
+    except OverflowError:   # an int of 400 digits: beyond the doubles
+        return math.inf if value > 0 else -math.inf
+
+
+def coordinates(values, name: str) -> np.ndarray:
+    """Coordinates given as an array (or anything numpy reads as one) of real numbers, as floats;
+    ValueError for booleans, strings or objects."""
+    a = np.asarray(values)
+    if a.dtype.kind not in "fiu":
+        raise ValueError(f"{name}: expected real numbers, got an array of {a.dtype}")
+    return a.astype(float)
 
 
 class Domain:
@@ -112,7 +133,7 @@ class Domain:
     def place(self, x2, x3) -> tuple[float, float, bool, int, float]:
         """:meth:`clamp`, with the clamped point's segment and half-width (:meth:`locate`), which
         every model interpolated between levels reads: (X2, X3, clamped, k, a)."""
-        x2, x3 = float(x2), float(x3)
+        x2, x3 = coordinate(x2, "X2"), coordinate(x3, "X3")
         if not (math.isfinite(x2) and math.isfinite(x3)):
             raise ValueError(f"Domain.clamp: non-finite input X2 = {x2!r}, X3 = {x3!r}")
         x3c = self.clamp_x3(x3)
@@ -122,7 +143,7 @@ class Domain:
 
     def clamp_array(self, x2, x3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`clamp` for arrays (broadcast together): clamped X2, X3 and the flags."""
-        x2, x3 = np.broadcast_arrays(np.asarray(x2, dtype=float), np.asarray(x3, dtype=float))
+        x2, x3 = np.broadcast_arrays(coordinates(x2, "X2"), coordinates(x3, "X3"))
         if not (np.all(np.isfinite(x2)) and np.all(np.isfinite(x3))):
             raise ValueError("Domain.clamp_array: non-finite input")
         x3c = np.minimum(np.maximum(x3, self._x3[0]), self._x3[-1])

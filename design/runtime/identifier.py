@@ -60,6 +60,7 @@ import math
 from typing import NamedTuple
 
 from .ops import FLOAT
+from .pid import ANGLE_FULL_SCALE
 from .smoothing import ESTIMATE_BOX
 
 __all__ = ["TINY", "WARMUP_TAUS", "RATE_FULL_SCALE", "ESTIMATE_LIMIT", "IdentifierSettings", "IdentifierConstants",
@@ -225,7 +226,7 @@ def identifier_update(s: IdentifierState, c: IdentifierConstants, theta, theta_d
     would not stay positive definite)."""
     direct = theta_ddot is not None and platform_accel is not None
     # the rates within the full scale: readings (false for NaN and inf too)
-    ok = ops.isfinite(theta) & (abs(theta_dot) <= RATE_FULL_SCALE) & (abs(alpha_dot) <= RATE_FULL_SCALE) \
+    ok = (abs(theta) <= ANGLE_FULL_SCALE) & (abs(theta_dot) <= RATE_FULL_SCALE) & (abs(alpha_dot) <= RATE_FULL_SCALE) \
         & ops.isfinite(torque)
     for v in (theta_ddot if direct else None, platform_accel if direct else None, alpha):
         if v is not None:

@@ -81,7 +81,7 @@ from .contract import AXES
 from .controller import COUNT_MAX, controller_constants, gyro_rate, reading, sound_output, torque_model
 from .identifier import RATE_FULL_SCALE, TINY, _lowpass2, filter_constants
 from .ops import ARRAY, FLOAT
-from .pid import PidState, pid_update
+from .pid import ANGLE_FULL_SCALE, PidState, pid_update
 from .schedule import GainSchedule
 from .smoothing import smooth_step
 
@@ -387,13 +387,16 @@ class GimbalController:
         (N m, finite, each within its torque limit) out. On floats each quantity is a sequence of
         its values (2 per axis quantity, 3 robot rates) or None (none given), every value read by
         :func:`.controller.reading`, and this never raises for any value; a sequence of another
-        length is refused (ValueError). On arrays (``n``) the values are float arrays (NaN: not given)."""
+        length, or anything but a list, a tuple or an array of them, is refused (ValueError, :func:`quantity`).
+        On arrays (``n``) the values are float arrays (NaN: not given)."""
         ops = self.ops
+        given = ((theta, 2, "theta"), (theta_dot, 2, "theta_dot"), (alpha, 2, "alpha"), (alpha_dot, 2, "alpha_dot"),
+                 (robot_rate, 3, "robot_rate"), (torque, 2, "torque"))
         if self.n is None:
-            theta, theta_dot, alpha, alpha_dot, robot_rate, torque = (
-                _readings(v, k, name) for v, k, name in ((theta, 2, "theta"), (theta_dot, 2, "theta_dot"),
-                                                         (alpha, 2, "alpha"), (alpha_dot, 2, "alpha_dot"),
-                                                         (robot_rate, 3, "robot_rate"), (torque, 2, "torque")))
+            theta, theta_dot, alpha, alpha_dot, robot_rate, torque = (_readings(v, k, name) for v, k, name in given)
+        else:
+            theta, theta_dot, alpha, alpha_dot, robot_rate, torque = (quantity(v, k, name) for v, k, name in given)
+            torque = (None, None) if torque is None else torque
         th, om, al, ad = (tuple(v) for v in (theta, theta_dot, alpha, alpha_dot))
         wx, wy, wz = robot_rate
         fin = ops.isfinite
@@ -403,7 +406,7 @@ class GimbalController:
         for v in (wx, wy, wz) + om + ad:  # physically possible readings only (RATE_FULL_SCALE)
             ok = ok & (abs(v) <= RATE_FULL_SCALE)
         for v in th + al:
-            ok = ok & (abs(v) <= math.pi)
+            ok = ok & (abs(v) <= ANGLE_FULL_SCALE)
         safe = lambda v: ops.where(ok, v, 0.0)  # noqa: E731
         reg = pair_regressor(*(safe(v) for v in th + al), safe(ad[0]), safe(ad[1]), safe(om[1]), safe(om[0]),
                              safe(wx), safe(wy), safe(wz), self.k, ops)
@@ -466,12 +469,25 @@ def _pair_constants(c):
     return c._replace(identifier=c.identifier._replace(a=a, warmup=warmup))
 
 
+def quantity(values, width: int, name: str):
+    """One quantity of :meth:`GimbalController.step` as given, checked: None (none given), or a list, a
+    tuple or an array whose first axis has ``width`` entries. ValueError naming the quantity for
+    anything else (a number, a string, a dict, a set, an iterator: what no two readers read alike), so
+    that the Python runtime and the C driver read the same values."""
+    if values is None:
+        return None
+    if isinstance(values, (list, tuple)) or (isinstance(values, np.ndarray) and values.ndim >= 1):
+        if len(values) != width:
+            raise ValueError(f"GimbalController.step: {name}: expected {width} values, got {len(values)}")
+        return values
+    raise ValueError(f"GimbalController.step: {name}: expected {width} values (a list, a tuple or an array) or "
+                     f"None, got {type(values).__name__}")
+
+
 def _readings(values, width: int, name: str) -> tuple:
     """One quantity of :meth:`GimbalController.step` on floats: ``width`` floats (NaN: not given)."""
+    values = quantity(values, width, name)
     if values is None:
         return (math.nan,) * width
-    values = tuple(values)
-    if len(values) != width:
-        raise ValueError(f"GimbalController.step: {name} has {width} values, got {len(values)}")
     return tuple(reading(v) for v in values)
 

@@ -16,7 +16,12 @@ from typing import NamedTuple
 
 from .ops import FLOAT
 
-__all__ = ["PID", "PidConstants", "PidState", "pid_update"]
+__all__ = ["PID", "PidConstants", "PidState", "pid_update", "ANGLE_FULL_SCALE"]
+
+ANGLE_FULL_SCALE = math.pi
+"""rad: an IMU reports its angles within +-pi; a tilt beyond it is no reading (the C runtime's
+``GIMBAL_PI``). Like a value that is not finite it leaves the PID as it was (the command held) and
+teaches the estimators nothing: a tilt of 4 rad no longer commands the full torque that 1e308 never did."""
 
 
 class PidConstants(NamedTuple):
@@ -45,9 +50,9 @@ def pid_update(s: PidState, theta, rate, kp, ki, kd, c: PidConstants, ops=FLOAT,
     u = Kp e + I - Kd rate_f with e = setpoint - theta; I += Ki e dt within +-integrator
     limit, and while the output saturates I may shrink but not grow; the output is clamped
     to +-output limit. A non-finite theta or rate, or terms that overflow, leave the state
-    as it was and return the last output.
+    as it was and return the last output; so does a theta beyond :data:`ANGLE_FULL_SCALE`.
     """
-    ok = ops.both(ops.isfinite(theta), ops.isfinite(rate))
+    ok = ops.both(abs(theta) <= ANGLE_FULL_SCALE, ops.isfinite(rate))   # false for NaN too
     theta, rate = ops.where(ok, theta, 0.0), ops.where(ok, rate, 0.0)
     rate_f = ops.where(s.started, s.rate_f + c.alpha * (rate - s.rate_f), rate)
     e = setpoint - theta

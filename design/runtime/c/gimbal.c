@@ -316,7 +316,8 @@ static bool paper_estimate(gimbal_controller *c, const gimbal_inputs *in, gimbal
     gimbal_real n[3], w[3], d[3], e, wn, s0, s1, s2, norm2, k = ZERO;
     bool refined = false;
     int i;
-    if (!(isfinite(in->theta_ddot) && isfinite(in->theta) && isfinite(in->theta_dot) && isfinite(in->alpha_dot))) {
+    if (!(isfinite(in->theta_ddot) && FABS(in->theta) <= GIMBAL_REAL(GIMBAL_PI) && isfinite(in->theta_dot)
+          && isfinite(in->alpha_dot))) {
         for (i = 0; i < 3; i++)
             x[i] = c->x_estimate[i];
         return false;
@@ -390,7 +391,7 @@ static bool identify(gimbal_controller *c, const gimbal_inputs *in, gimbal_real 
     const gimbal_real threshold = c->schedule->estimator.identifying.change_threshold;
     const bool direct = isfinite(in->theta_ddot) && isfinite(in->platform_accel);
     /* the rates within the full scale: readings (false for NaN and inf too) */
-    const bool ok = isfinite(in->theta) && FABS(in->theta_dot) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE)
+    const bool ok = FABS(in->theta) <= GIMBAL_REAL(GIMBAL_PI) && FABS(in->theta_dot) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE)
                     && FABS(in->alpha_dot) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE) && isfinite(torque);
     /* a reading (false for NaN and inf too): the integrated angle stays finite */
     const bool rate_ok = FABS(in->alpha_dot) <= GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE);
@@ -532,7 +533,7 @@ static gimbal_real pid_update(gimbal_controller *c, gimbal_real theta, gimbal_re
     const gimbal_real limit = c->schedule->controller.integrator_limit;
     const gimbal_real out_limit = c->schedule->plant.torque_limit;
     const gimbal_real kp = c->gains[GIMBAL_KP], ki = c->gains[GIMBAL_KI], kd = c->gains[GIMBAL_KD];
-    bool ok = isfinite(theta) && isfinite(rate);
+    bool ok = FABS(theta) <= GIMBAL_REAL(GIMBAL_PI) && isfinite(rate);   /* an angle beyond pi is no reading */
     /* the rate within the gyro's full scale, as a gyro clips it (controller.gyro_rate) */
     const gimbal_real th = ok ? theta : ZERO;
     const gimbal_real om = ok ? py_min(py_max(rate, -GIMBAL_REAL(GIMBAL_RATE_FULL_SCALE)),
