@@ -77,6 +77,28 @@ def test_the_cycle_check_finds_a_circle(tmp_path, monkeypatch):
     assert _cycles() == [["design/a.py", "design/b.py"]]
 
 
+
+def _private_imports(modules, root=ROOT) -> list[str]:
+    """Each ``from <a design module> import _name`` (a name private to the module it comes from), as
+    "path:line name"."""
+    found = []
+    for path in modules:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.level > 0 or (node.module or "").startswith("design")):
+                found += [f"{path.relative_to(root)}:{node.lineno} {a.name}" for a in node.names
+                          if a.name.startswith("_") and not a.name.startswith("__")]
+    return found
+
+
+def test_no_module_imports_another_modules_private_name(tmp_path):
+    """A name with a leading underscore is its module's own: no other module of design/ imports it (a
+    helper two modules share is public, in its module's __all__). The check finds one planted."""
+    assert _private_imports(MODULES) == []
+    planted = tmp_path / "design" / "x.py"
+    planted.parent.mkdir()
+    planted.write_text("from .identifier import _lowpass2, __version__\nfrom design.model import _rx\n")
+    assert _private_imports([planted], tmp_path) == ["design/x.py:1 _lowpass2", "design/x.py:2 _rx"]
+
 def test_no_module_or_function_too_long_to_read_in_one_sitting():
     long_modules = [(str(p.relative_to(ROOT)), n) for p in MODULES
                     if (n := len(p.read_text().splitlines())) > MODULE_LINES]

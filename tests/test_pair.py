@@ -12,7 +12,7 @@ from conftest import ROOT, OneBox, coupled_table2_run
 from design.config import load_axis
 from design.config.coupled import load_coupled
 from design.model.bodies import montecarlo_boxes
-from design.model.coupled import _rx, _ry, coupled_plant
+from design.model.coupled import coupled_plant, rot_x, rot_y
 from design.model.plant import GRAVITY
 from design.runtime import GainSchedule
 from design.runtime.pair import GimbalController, pair_regressor
@@ -22,8 +22,8 @@ def _kinematics():
     """(q, q', q'') -> the robot's body rates and their rates, the box frame's Euler pitch and roll
     and its x rate's rate: what the sensors read, from the coupled model's geometry."""
     q, qd, qdd = ca.SX.sym("q", 4), ca.SX.sym("qd", 4), ca.SX.sym("qdd", 4)
-    r_p = _ry(q[0]) @ _rx(q[1])
-    r_b = r_p @ _ry(q[2]) @ _rx(q[3])
+    r_p = rot_y(q[0]) @ rot_x(q[1])
+    r_b = r_p @ rot_y(q[2]) @ rot_x(q[3])
 
     def rate(r):
         w = r.T @ ca.reshape(ca.jtimes(ca.vec(r), q, qd), 3, 3)

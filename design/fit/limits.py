@@ -38,8 +38,8 @@ from ..model.variant import PARAMETERS, ranges
 from ..runtime.contract import MOTION_QUANTITY
 from .paper import TABLE2_ENVELOPE
 
-__all__ = ["LimitResult", "limit_points", "motion_limits", "CASE_NAMES", "envelope_violation", "limits_section",
-           "axis_limits", "x1_range"]
+__all__ = ["LimitSearch", "worst_case", "LimitResult", "limit_points", "motion_limits", "CASE_NAMES",
+           "envelope_violation", "limits_section", "axis_limits", "x1_range"]
 
 CASE_NAMES = (*PARAMETERS, "x1", "tilt", "direction")
 """A case: one end of each parameter of the uncertainty box, of X1 (the luggage's centre of gravity,
@@ -85,7 +85,7 @@ def envelope_violation(overshoot, settling, cfg: AxisConfig, margins: bool = Tru
                       np.asarray(settling) / (TABLE2_ENVELOPE["settling_s"] - st_m))
 
 
-class _Search:
+class LimitSearch:
     """The runs of one axis: cases (binary rows, :data:`CASE_NAMES`) -> the sampled loop's parameters.
     Two compiled loops: one for ramps up to a little over the uncertainty box's slowest (most runs),
     one for ramps up to the slowest considered (a longer horizon)."""
@@ -168,7 +168,7 @@ def _starts(n: int) -> list[np.ndarray]:
     return [np.tile(base, (n, 1)), np.tile(other, (n, 1))]
 
 
-def _worst_case(search: _Search, gains, x, ramp, pools=None) -> tuple[np.ndarray, np.ndarray]:
+def worst_case(search: LimitSearch, gains, x, ramp, pools=None) -> tuple[np.ndarray, np.ndarray]:
     """The ascent from the worst case of each point's pool (n, k, 10), or without pools from both
     :func:`_starts`: the worst case found for each point and its violation."""
     n = x.shape[1]
@@ -184,7 +184,7 @@ def _worst_case(search: _Search, gains, x, ramp, pools=None) -> tuple[np.ndarray
     return best_c, best_v
 
 
-def _pools(search: _Search, gains, x, pool: np.ndarray, ramps) -> np.ndarray:
+def _pools(search: LimitSearch, gains, x, pool: np.ndarray, ramps) -> np.ndarray:
     """Per point, the :data:`POOL_SIZE` cases of the axis's ``pool`` (k, 10) that are worst for it at
     the ``ramps`` (each (n,)) given, in one array (n, POOL_SIZE, 10)."""
     n, k = x.shape[1], len(pool)
@@ -211,7 +211,7 @@ def _ladder(lo, cfg: AxisConfig) -> list[np.ndarray]:
     return out
 
 
-def _bisect(search: _Search, gains, x, pools, lo, hi, tol: float) -> np.ndarray:
+def _bisect(search: LimitSearch, gains, x, pools, lo, hi, tol: float) -> np.ndarray:
     """Per point, the shortest ramp in (lo, hi] at which its pool keeps the envelope, to ``tol``
     (inside at hi, outside at lo assumed)."""
     lo, hi = lo.copy(), hi.copy()
@@ -224,7 +224,7 @@ def _bisect(search: _Search, gains, x, pools, lo, hi, tol: float) -> np.ndarray:
     return hi
 
 
-def _shortest_safe(search: _Search, gains, x, pools, lo, cfg: AxisConfig) -> tuple[np.ndarray, np.ndarray]:
+def _shortest_safe(search: LimitSearch, gains, x, pools, lo, cfg: AxisConfig) -> tuple[np.ndarray, np.ndarray]:
     """Per point, the shortest ramp r >= ``lo`` at which every case of its pool keeps the envelope,
     at r and at every ramp of :func:`_ladder` above it; (ramp, found): the slowest considered and
     False where none is inside."""
@@ -272,9 +272,9 @@ def motion_limits(cfg: AxisConfig, gains, x, x1_range=None) -> LimitResult:
     ends = np.vstack([x3[0], x3[0]]) if x1_range is None else np.asarray(x1_range, float).reshape(2, -1)
     x = np.vstack([ends[0], x3[1:], ends[1]])
     n = x.shape[1]
-    search = _Search(cfg)
+    search = LimitSearch(cfg)
     fastest, careful = cfg.uncertainty.ramp[0], cfg.uncertainty.ramp[1]
-    first = _worst_case(search, gains, x, np.full(n, fastest))[0]
+    first = worst_case(search, gains, x, np.full(n, fastest))[0]
     pool = np.unique(first, axis=0)
     limit = np.full(n, fastest)
     todo = np.ones(n, bool)
@@ -286,8 +286,8 @@ def motion_limits(cfg: AxisConfig, gains, x, x1_range=None) -> LimitResult:
         pools = _pools(search, g, xx, pool, (limit[idx], np.sqrt(limit[idx] * careful), np.full(idx.size, careful)))
         limit[idx], found = _shortest_safe(search, g, xx, pools, limit[idx], cfg)
         # the ascent at the limit and at the careful ramp: a worse case joins the pool ...
-        c1, v1 = _worst_case(search, g, xx, limit[idx], pools)
-        c2, v2 = _worst_case(search, g, xx, np.maximum(limit[idx], careful), pools)
+        c1, v1 = worst_case(search, g, xx, limit[idx], pools)
+        c2, v2 = worst_case(search, g, xx, np.maximum(limit[idx], careful), pools)
         new = np.vstack([c1[v1 > 1], c2[v2 > 1]])
         known = {tuple(c) for c in pool}
         new = np.unique(np.array([c for c in new if tuple(c) not in known], dtype=np.int8).reshape(-1, pool.shape[1]),

@@ -21,7 +21,7 @@ from ..runtime.contract import AXES
 from ..tuning.jit import compiled
 from .plant import GRAVITY
 
-__all__ = ["AXES", "N_PARAMS", "PIVOT_ROW", "PRODUCT_ROWS", "CoupledPlant", "coupled_plant"]
+__all__ = ["rot_x", "rot_y", "AXES", "N_PARAMS", "PIVOT_ROW", "PRODUCT_ROWS", "CoupledPlant", "coupled_plant"]
 
 
 N_PARAMS = 23
@@ -35,12 +35,12 @@ PRODUCT_ROWS = (7, 8, 9, 17, 18, 19)
 inner body."""
 
 
-def _rx(a):
+def rot_x(a):
     c, s = ca.cos(a), ca.sin(a)
     return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
 
 
-def _ry(a):
+def rot_y(a):
     c, s = ca.cos(a), ca.sin(a)
     return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
 
@@ -60,9 +60,9 @@ class CoupledPlant:
     def __init__(self, jit: bool = True):
         q, qd, qdd = ca.SX.sym("q", 4), ca.SX.sym("qd", 4), ca.SX.sym("qdd", 4)   # phi_p, phi_r, alpha_p, alpha_r
         p, tm = ca.SX.sym("p", N_PARAMS), ca.SX.sym("tm", 2)
-        r_p = _ry(q[0]) @ _rx(q[1])
-        r_o = r_p @ _ry(q[2])
-        r_b = r_o @ _rx(q[3])
+        r_p = rot_y(q[0]) @ rot_x(q[1])
+        r_o = r_p @ rot_y(q[2])
+        r_b = r_o @ rot_x(q[3])
 
         def rate(r):  # body angular velocity, vee(R^T dR/dt)
             w = r.T @ ca.reshape(ca.jtimes(ca.vec(r), q, qd), 3, 3)

@@ -8,7 +8,8 @@ import math
 
 from .models import Table
 
-__all__ = ["_finite", "_integral", "_section", "_number", "_parse_table", "MAX_LEVELS", "MAX_POINTS", "MAX_DEPTH"]
+__all__ = ["finite_number", "integral_number", "read_section", "read_number", "read_table", "MAX_LEVELS",
+           "MAX_POINTS", "MAX_DEPTH"]
 
 MAX_LEVELS = 1000
 """The most X3 levels a surface file may have (``domain.x3``, and so the rows of every table). The
@@ -29,16 +30,16 @@ leaves room for any such record and keeps every walk of a document far from Pyth
 limit."""
 
 
-def _finite(value) -> bool:
+def finite_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _integral(value) -> bool:
+def integral_number(value) -> bool:
     """An integer as JSON Schema reads one: 41 or 41.0."""
-    return _finite(value) and float(value).is_integer()
+    return finite_number(value) and float(value).is_integer()
 
 
-def _section(doc, key, problems):
+def read_section(doc, key, problems):
     value = doc.get(key)
     if not isinstance(value, dict):
         problems.append(f"{key}: missing (expected an object)")
@@ -46,9 +47,9 @@ def _section(doc, key, problems):
     return value
 
 
-def _number(section, key, where, problems, *, minimum=None, positive=False):
+def read_number(section, key, where, problems, *, minimum=None, positive=False):
     value = section.get(key)
-    if not _finite(value):
+    if not finite_number(value):
         problems.append(f"{where}.{key}: expected a finite number, got {value!r}")
         return None
     if positive and not value > 0:
@@ -60,7 +61,7 @@ def _number(section, key, where, problems, *, minimum=None, positive=False):
     return float(value)
 
 
-def _parse_table(where, entry, problems, coord, domain):
+def read_table(where, entry, problems, coord, domain):
     """A lookup table: one row of values per level of the domain, at u = linspace(-1, 1, n)."""
     values = entry.get("values")
     if domain is None:
@@ -77,7 +78,7 @@ def _parse_table(where, entry, problems, coord, domain):
         problems.append(f"{where}.values: rows of {n} values, more than the {MAX_POINTS} a row may have")
         return None
     for k, row in enumerate(values):
-        if not all(_finite(v) for v in row):
+        if not all(finite_number(v) for v in row):
             problems.append(f"{where}.values[{k}]: expected finite numbers")
             return None
     return Table(domain.x3, domain.x2_halfwidth, values, coord)

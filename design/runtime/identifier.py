@@ -63,9 +63,9 @@ from .ops import FLOAT
 from .pid import ANGLE_FULL_SCALE
 from .smoothing import ESTIMATE_BOX
 
-__all__ = ["TINY", "WARMUP_TAUS", "RATE_FULL_SCALE", "ESTIMATE_LIMIT", "IdentifierSettings", "IdentifierConstants",
-           "IdentifierState", "filter_constants", "identifier_constants", "identifier_start", "identifier_update",
-           "identifier_estimate", "IdentifyingEstimator"]
+__all__ = ["lowpass2", "TINY", "WARMUP_TAUS", "RATE_FULL_SCALE", "ESTIMATE_LIMIT", "IdentifierSettings",
+           "IdentifierConstants", "IdentifierState", "filter_constants", "identifier_constants", "identifier_start",
+           "identifier_update", "identifier_estimate", "IdentifyingEstimator"]
 
 TINY = 1e-300
 """The smallest pivot of the Cholesky solve and the smallest excitation the forgetting divides by
@@ -165,7 +165,7 @@ def identifier_start(zero=0.0) -> IdentifierState:
                            restarted=zero != zero)
 
 
-def _lowpass2(state_pair, x, a, started, ops):
+def lowpass2(state_pair, x, a, started, ops):
     """Two first-order stages y1 += a (x - y1), y2 += a (y1 - y2); both start at x."""
     y1, y2 = state_pair
     y1 = ops.where(started, y1 + a * (x - y1), x)
@@ -248,7 +248,7 @@ def identifier_update(s: IdentifierState, c: IdentifierConstants, theta, theta_d
         filt, last, learn = s.filt, s.last, ok
     else:
         mid = tuple(ops.where(started, 0.5 * (b + p), b) for b, p in zip(base, s.last))
-        pairs = [_lowpass2(s.filt[2 * j:2 * j + 2], x, c.a, started, ops) for j, x in enumerate((om, ad) + mid)]
+        pairs = [lowpass2(s.filt[2 * j:2 * j + 2], x, c.a, started, ops) for j, x in enumerate((om, ad) + mid)]
         y = ops.where(started, (pairs[0][1] - s.filt[1]) / c.dt, 0.0)                 # F[theta'']
         fpdd = y - ops.where(started, (pairs[1][1] - s.filt[3]) / c.dt, 0.0)          # F[phi'']
         f = (pairs[2][1] - c.k * ca * fpdd, pairs[3][1] + c.k * sa * fpdd, pairs[4][1])

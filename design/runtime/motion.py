@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .contract import MOTION_QUANTITY, STAIR_QUANTITY
-from .fields import _finite, _integral, _number, _parse_table, _section
+from .fields import finite_number, integral_number, read_number, read_section, read_table
 from .models import Table
 
 __all__ = ["MotionLimits", "StairLimits", "NoMotionLimits", "NoSafeMotion", "parse_motion_limits",
@@ -104,7 +104,7 @@ class StairLimits(_Limits):
 
 def _infeasible(section, where, problems, domain, table):
     bad = section.get("infeasible", [])
-    if not (isinstance(bad, list) and all(isinstance(p, list) and len(p) == 2 and all(_integral(i) for i in p)
+    if not (isinstance(bad, list) and all(isinstance(p, list) and len(p) == 2 and all(integral_number(i) for i in p)
                                           and 0 <= p[0] < len(domain.x3) and 0 <= p[1] < table.n for p in bad)):
         problems.append(f"{where}.infeasible: expected [level, column] pairs of the table")
         return None
@@ -121,7 +121,7 @@ def parse_motion_limits(doc, problems, version, domain):
     if version < 4:
         problems.append(f"motion_limits: not part of schema version {version} (version 4 adds it)")
         return None
-    ml = _section(doc, "motion_limits", problems)
+    ml = read_section(doc, "motion_limits", problems)
     if ml is None or domain is None:
         return None
     extra = sorted(set(ml) - _MOTION_KEYS)
@@ -132,7 +132,8 @@ def parse_motion_limits(doc, problems, version, domain):
         problems.append(f"motion_limits.quantity/unit: expected {MOTION_QUANTITY!r} in 's', "
                         f"got {ml.get('quantity')!r} in {ml.get('unit')!r}")
         return None
-    numbers = [_number(ml, key, "motion_limits", problems, positive=True) for key in ("tilt_deg", "fastest", "slowest")]
+    numbers = [read_number(ml, key, "motion_limits", problems, positive=True)
+               for key in ("tilt_deg", "fastest", "slowest")]
     if None in numbers:
         return None
     tilt, fastest, slowest = numbers
@@ -141,10 +142,10 @@ def parse_motion_limits(doc, problems, version, domain):
         return None
     env = ml.get("envelope")
     if not (isinstance(env, dict) and set(env) == {"overshoot_deg", "settling_s"}
-            and all(_finite(v) and v > 0 for v in env.values())):
+            and all(finite_number(v) and v > 0 for v in env.values())):
         problems.append("motion_limits.envelope: expected {overshoot_deg, settling_s}, positive numbers")
         return None
-    table = _parse_table("motion_limits", ml, problems, "x3", domain)
+    table = read_table("motion_limits", ml, problems, "x3", domain)
     if table is None:
         return None
     if any(not fastest <= v <= slowest for row in table.values for v in row):
@@ -166,7 +167,7 @@ def parse_stair_limits(doc, problems, version, domain):
     if version < 6:
         problems.append(f"stair_limits: not part of schema version {version} (version 6 adds it)")
         return None
-    sl = _section(doc, "stair_limits", problems)
+    sl = read_section(doc, "stair_limits", problems)
     if sl is None or domain is None:
         return None
     extra = sorted(set(sl) - _STAIR_KEYS)
@@ -177,16 +178,16 @@ def parse_stair_limits(doc, problems, version, domain):
         problems.append(f"stair_limits.quantity/unit: expected {STAIR_QUANTITY!r} in 'Hz', "
                         f"got {sl.get('quantity')!r} in {sl.get('unit')!r}")
         return None
-    numbers = [_number(sl, key, "stair_limits", problems, positive=True)
+    numbers = [read_number(sl, key, "stair_limits", problems, positive=True)
                for key in ("amplitude_deg", "frequency", "torque_share")]
-    tilt = _number(sl, "tilt_deg", "stair_limits", problems, minimum=0.0)
+    tilt = read_number(sl, "tilt_deg", "stair_limits", problems, minimum=0.0)
     if None in numbers or tilt is None:
         return None
     amplitude, frequency, share = numbers
     if share > 1:
         problems.append(f"stair_limits.torque_share: must be <= 1 (of the torque limit), got {share!r}")
         return None
-    table = _parse_table("stair_limits", sl, problems, "x3", domain)
+    table = read_table("stair_limits", sl, problems, "x3", domain)
     if table is None:
         return None
     if any(not 0 <= v <= frequency for row in table.values for v in row):

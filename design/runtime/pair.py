@@ -79,7 +79,7 @@ import numpy as np
 
 from .contract import AXES
 from .controller import COUNT_MAX, controller_constants, gyro_rate, reading, sound_output, torque_model
-from .identifier import RATE_FULL_SCALE, TINY, _lowpass2, filter_constants
+from .identifier import RATE_FULL_SCALE, TINY, filter_constants, lowpass2
 from .ops import ARRAY, FLOAT
 from .pid import ANGLE_FULL_SCALE, PidState, pid_update
 from .schedule import GainSchedule
@@ -266,7 +266,7 @@ def pair_update(s: PairState, c, spread, rates, bases, coefficients, torque, alp
     b = (safe(bases[0]), safe(bases[1]), safe(torque) - c.damping * safe(alpha_dot)) + tuple(safe(v) for v in bases[2:])
     started = s.count > 0
     mid = tuple(ops.where(started, 0.5 * (v + o), v) for v, o in zip(b, s.last))
-    pairs = [_lowpass2(s.filt[2 * j:2 * j + 2], x, c.a, started, ops)
+    pairs = [lowpass2(s.filt[2 * j:2 * j + 2], x, c.a, started, ops)
              for j, x in enumerate(tuple(safe(r) for r in rates) + mid)]
     d = [ops.where(started, (pairs[j][1] - s.filt[2 * j + 1]) / c.dt, 0.0) for j in range(PAIR_RATES)]
     f = [pairs[PAIR_RATES + i][1] for i in range(N_PAIR)]

@@ -23,7 +23,7 @@ from .bounds import check_gain
 from .contract import AXES, GAIN_NAMES, SCHEMA_ID, SCHEMA_IDS, UNITS
 from .domain import Domain
 from .estimator import weight_factors
-from .fields import MAX_LEVELS, MAX_POINTS, _finite, _integral, _number, _parse_table, _section
+from .fields import MAX_LEVELS, MAX_POINTS, finite_number, integral_number, read_number, read_section, read_table
 from .identifier import IdentifierSettings
 from .models import COORDINATES, Fixed, Poly
 from .motion import MotionLimits, NoMotionLimits, NoSafeMotion, StairLimits, parse_motion_limits, parse_stair_limits
@@ -38,14 +38,14 @@ SOURCES = ("design", "paper")
 
 
 def _parse_domain(doc, problems, version):
-    dom = _section(doc, "domain", problems)
+    dom = read_section(doc, "domain", problems)
     if dom is None:
         return None
     x3, x2h, n = dom.get("x3"), dom.get("x2_halfwidth"), dom.get("x2_points")
     if isinstance(x3, list) and len(x3) > MAX_LEVELS:
         problems.append(f"domain.x3: {len(x3)} levels, more than the {MAX_LEVELS} a surface file may have")
         return None
-    if not (isinstance(x3, list) and len(x3) >= 2 and all(_finite(v) and v > 0 for v in x3)):
+    if not (isinstance(x3, list) and len(x3) >= 2 and all(finite_number(v) and v > 0 for v in x3)):
         problems.append("domain.x3: expected at least two finite positive levels")
         return None
     if any(b <= a for a, b in zip(x3, x3[1:])):
@@ -54,10 +54,10 @@ def _parse_domain(doc, problems, version):
     if isinstance(x2h, list) and len(x2h) != len(x3):
         problems.append(f"domain.x2_halfwidth: {len(x2h)} values for {len(x3)} levels of domain.x3")
         return None
-    if not (isinstance(x2h, list) and all(_finite(v) and v > 0 for v in x2h)):
+    if not (isinstance(x2h, list) and all(finite_number(v) and v > 0 for v in x2h)):
         problems.append("domain.x2_halfwidth: expected finite positive half-widths")
         return None
-    if not (_integral(n) and 2 <= n <= MAX_POINTS):
+    if not (integral_number(n) and 2 <= n <= MAX_POINTS):
         problems.append(f"domain.x2_points: expected an integer from 2 to {MAX_POINTS}, got {n!r}")
         return None
     return Domain(x3, x2h, int(n))
@@ -89,8 +89,8 @@ def _parse_poly(where, entry, problems, coord):
         if not isinstance(part, dict):
             problems.append(f"{where}.{axis}: missing normalisation {{mean, std}}")
             return None
-        mean = _number(part, "mean", f"{where}.{axis}", problems)
-        std = _number(part, "std", f"{where}.{axis}", problems, positive=True)
+        mean = read_number(part, "mean", f"{where}.{axis}", problems)
+        std = read_number(part, "std", f"{where}.{axis}", problems, positive=True)
         if mean is None or std is None:
             return None
         norm += [mean, std]
@@ -103,10 +103,10 @@ def _parse_poly(where, entry, problems, coord):
         return None
     parsed = []
     for k, t in enumerate(terms):
-        if not (isinstance(t, list) and len(t) == 3 and all(_integral(p) and p >= 0 for p in t[:2])):
+        if not (isinstance(t, list) and len(t) == 3 and all(integral_number(p) and p >= 0 for p in t[:2])):
             problems.append(f"{where}.terms[{k}]: expected [i, j, c] with integer powers >= 0")
             return None
-        if not _finite(t[2]):
+        if not finite_number(t[2]):
             problems.append(f"{where}.terms[{k}]: coefficient must be a finite number, got {t[2]!r}")
             return None
         parsed.append((int(t[0]), int(t[1]), float(t[2])))
@@ -139,7 +139,7 @@ def _parse_gain(gain: str, entry, problems, version, domain):
         problems.append(f"{where}.{extra[0]}: unknown key (a gain is {forms})")
         return None
     if "fixed" in entry:
-        value = _number(entry, "fixed", where, problems, minimum=0)
+        value = read_number(entry, "fixed", where, problems, minimum=0)
         return None if value is None else Fixed(value)
     if "model" not in entry:
         problems.append(f"{where}.model: missing (and no 'fixed' value)")
@@ -148,12 +148,12 @@ def _parse_gain(gain: str, entry, problems, version, domain):
     if coord is None:
         return None
     if table:
-        return _parse_table(where, entry, problems, coord, domain)
+        return read_table(where, entry, problems, coord, domain)
     return _parse_poly(where, entry, problems, coord)
 
 
 def _parse_gains(doc, problems, version, domain):
-    gains = _section(doc, "gains", problems)
+    gains = read_section(doc, "gains", problems)
     if gains is None:
         return None
     for extra in sorted(set(gains) - set(GAIN_NAMES)):
@@ -168,7 +168,7 @@ def _parse_gains(doc, problems, version, domain):
     return None if None in parsed else tuple(parsed)
 
 
-def _triple(section, key, where, problems, check=_finite, what="finite numbers"):
+def _triple(section, key, where, problems, check=finite_number, what="finite numbers"):
     v = section.get(key)
     if not (isinstance(v, list) and len(v) == 3 and all(check(x) for x in v)):
         problems.append(f"{where}.{key}: expected three {what}, got {v!r}")
@@ -177,19 +177,19 @@ def _triple(section, key, where, problems, check=_finite, what="finite numbers")
 
 
 def _parse_plant(doc, problems, version):
-    plant = _section(doc, "plant", problems)
+    plant = read_section(doc, "plant", problems)
     if plant is None:
         return None
     xe = _triple(plant, "x_empty", "plant", problems)
-    damping = _number(plant, "damping", "plant", problems, minimum=0)
-    limit = _number(plant, "torque_limit", "plant", problems, positive=True)
+    damping = read_number(plant, "damping", "plant", problems, minimum=0)
+    limit = read_number(plant, "torque_limit", "plant", problems, positive=True)
     if version >= 2:  # the pivot above the robot's axis: the identifying estimator's regressor
-        pivot = _number(plant, "pivot_height", "plant", problems)
-        gravity = _number(plant, "gravity", "plant", problems, positive=True)
+        pivot = read_number(plant, "pivot_height", "plant", problems)
+        gravity = read_number(plant, "gravity", "plant", problems, positive=True)
     else:
         pivot = gravity = math.nan
     # the current loop's first-order lag: the torque that acted when it is not measured (0: the command)
-    lag = _number(plant, "torque_lag", "plant", problems, minimum=0) if version >= 5 else 0.0
+    lag = read_number(plant, "torque_lag", "plant", problems, minimum=0) if version >= 5 else 0.0
     if None in (xe, damping, limit, pivot, gravity, lag):
         return None
     return xe, damping, limit, pivot, gravity, lag
@@ -202,19 +202,19 @@ def _parse_identifying(est, problems):
         problems.append(f"{where}: missing (expected {{memory, filter, prior_std, noise, x1_max, x3_min, "
                         "change_window, change_threshold}})")
         return None
-    values = (_number(ident, "memory", where, problems, positive=True),
-              _number(ident, "filter", where, problems, positive=True),
-              _triple(ident, "prior_std", where, problems, lambda v: _finite(v) and v > 0, "positive numbers"),
-              _number(ident, "noise", where, problems, positive=True),
-              _number(ident, "x1_max", where, problems),
-              _number(ident, "x3_min", where, problems, positive=True),
-              _number(ident, "change_window", where, problems, positive=True),
-              _number(ident, "change_threshold", where, problems, positive=True))
+    values = (read_number(ident, "memory", where, problems, positive=True),
+              read_number(ident, "filter", where, problems, positive=True),
+              _triple(ident, "prior_std", where, problems, lambda v: finite_number(v) and v > 0, "positive numbers"),
+              read_number(ident, "noise", where, problems, positive=True),
+              read_number(ident, "x1_max", where, problems),
+              read_number(ident, "x3_min", where, problems, positive=True),
+              read_number(ident, "change_window", where, problems, positive=True),
+              read_number(ident, "change_threshold", where, problems, positive=True))
     return None if None in values else IdentifierSettings(*values)
 
 
 def _parse_estimator(doc, problems, version):
-    est = _section(doc, "estimator", problems)
+    est = read_section(doc, "estimator", problems)
     if est is None:
         return None
     ident = _parse_identifying(est, problems) if version >= 2 else ()  # () : the document has no settings
@@ -225,22 +225,22 @@ def _parse_estimator(doc, problems, version):
     ok = True
     for key in ("w1", "w3"):
         pair = w.get(key)
-        if not (isinstance(pair, list) and len(pair) == 2 and all(_finite(v) for v in pair) and pair[1] > 0):
+        if not (isinstance(pair, list) and len(pair) == 2 and all(finite_number(v) for v in pair) and pair[1] > 0):
             problems.append(f"estimator.weights.{key}: expected [c, T_scale] with T_scale > 0, got {pair!r}")
             ok = False
-    ok &= _number(w, "w2_cos_factor", "estimator.weights", problems) is not None
-    tau = _number(est, "smoothing_time_constant", "estimator", problems, positive=True)
+    ok &= read_number(w, "w2_cos_factor", "estimator.weights", problems) is not None
+    tau = read_number(est, "smoothing_time_constant", "estimator", problems, positive=True)
     return (weight_factors(est), tau, ident or None) if ok and tau is not None and ident is not None else None
 
 
 def _parse_controller(doc, problems, version):
-    ctrl = _section(doc, "controller", problems)
+    ctrl = read_section(doc, "controller", problems)
     if ctrl is None:
         return None
-    sample_time = _number(ctrl, "sample_time", "controller", problems, positive=True)
-    delay = _number(ctrl, "loop_delay", "controller", problems, minimum=0)
-    d_filter = _number(ctrl, "d_filter", "controller", problems, minimum=0)
-    limit = _number(ctrl, "integrator_limit", "controller", problems, positive=True)
+    sample_time = read_number(ctrl, "sample_time", "controller", problems, positive=True)
+    delay = read_number(ctrl, "loop_delay", "controller", problems, minimum=0)
+    d_filter = read_number(ctrl, "d_filter", "controller", problems, minimum=0)
+    limit = read_number(ctrl, "integrator_limit", "controller", problems, positive=True)
     bounds = ctrl.get("gain_bounds")
     if not isinstance(bounds, dict):
         problems.append("controller.gain_bounds: missing (expected {kp, ki, kd: [lower, upper]})")
@@ -251,7 +251,7 @@ def _parse_controller(doc, problems, version):
     parsed = []
     for g in GAIN_NAMES:
         b = bounds.get(g)
-        if not (isinstance(b, list) and len(b) == 2 and all(_finite(v) for v in b) and 0 <= b[0] <= b[1]):
+        if not (isinstance(b, list) and len(b) == 2 and all(finite_number(v) for v in b) and 0 <= b[0] <= b[1]):
             problems.append(f"controller.gain_bounds.{g}: expected [lower, upper] with 0 <= lower <= upper, got {b!r}")
             return None
         parsed.append((float(b[0]), float(b[1])))

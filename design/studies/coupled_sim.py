@@ -11,9 +11,9 @@ import numpy as np
 
 from ..model import plant
 from ..model.bodies import GimbalBoxes
-from ..model.coupled import AXES, CoupledPlant, _rx, _ry
+from ..model.coupled import AXES, CoupledPlant, rot_x, rot_y
 from ..model.scenario import PlatformProfile
-from .simulate import EXACT, BatchLog, PlantSetup, _without_lag, sampled_loop
+from .simulate import EXACT, BatchLog, PlantSetup, sampled_loop, without_lag
 
 
 @dataclass
@@ -186,8 +186,8 @@ def _base_function(axis: str) -> ca.Function:
     """(phi, phi', phi'' of (pitch, roll), each (2,); pivot height) -> the joint's base (:class:`JointBase`)."""
     q, qd, qdd, h = ca.SX.sym("q", 2), ca.SX.sym("qd", 2), ca.SX.sym("qdd", 2), ca.SX.sym("h")
     d = lambda e: ca.jtimes(e, ca.vertcat(q, qd), ca.vertcat(qd, qdd))  # noqa: E731  d/dt along the motion
-    r_p = _ry(q[0]) @ _rx(q[1])
-    base = r_p if axis == "pitch" else r_p @ _ry(-_tilt_function("pitch")(q)[0])  # the outer frame held level
+    r_p = rot_y(q[0]) @ rot_x(q[1])
+    base = r_p if axis == "pitch" else r_p @ rot_y(-_tilt_function("pitch")(q)[0])  # the outer frame held level
     centre = r_p @ ca.vertcat(0, 0, h)
     force = base.T @ (d(ca.jtimes(centre, q, qd)) + ca.vertcat(0, 0, plant.GRAVITY)) / plant.GRAVITY
     w = base.T @ ca.reshape(ca.jtimes(ca.vec(base), q, qd), 3, 3)
@@ -267,5 +267,5 @@ def simulate_base(setup: PlantSetup, controller, base: JointBase, duration: floa
         dtm = plant.torque_rate(z[2], command, p.torque_limit, p.torque_lag) if p.torque_lag > 0 else 0.0 * z[2]
         return np.array([z[1], base_acceleration(x, z[0], z[1], z[2], row, p.damping), dtm])
 
-    sampled_loop(np.zeros((3, x.shape[1])), steps, dt, u, sample, rates, _without_lag(p, plant.NUMPY_OPS))
+    sampled_loop(np.zeros((3, x.shape[1])), steps, dt, u, sample, rates, without_lag(p, plant.NUMPY_OPS))
     return log

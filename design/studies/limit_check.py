@@ -22,7 +22,7 @@ import itertools
 import numpy as np
 
 from ..config import AxisConfig
-from ..fit.limits import CASE_NAMES, X1_CASE, _Search, _worst_case, envelope_violation
+from ..fit.limits import CASE_NAMES, X1_CASE, LimitSearch, envelope_violation, worst_case
 from ..fit.paper import TABLE2_ENVELOPE
 from ..model.luggage import boxes, draw_luggage
 from ..runtime.schedule import GainSchedule
@@ -46,7 +46,7 @@ def check_limits(cfg: AxisConfig, doc: dict, n_boxes: int = 20, seed: int | None
     refused, n_boxes = int(n_boxes - carried.sum()), int(carried.sum())
     x, limit, mass, offset = draws.x[:, carried], limit[carried], draws.mass[carried], draws.offset[carried]
     gains = schedule.gains_array(x[1], x[2])
-    search = _Search(cfg)
+    search = LimitSearch(cfg)
     # every case of the uncertainty box (the box's own X1: the X1 case is moot)
     cases = np.insert(np.array(list(itertools.product((0, 1), repeat=len(CASE_NAMES) - 1)), dtype=np.int8),
                       X1_CASE, 0, axis=1)
@@ -62,7 +62,7 @@ def check_limits(cfg: AxisConfig, doc: dict, n_boxes: int = 20, seed: int | None
     faster = FASTER * limit
 
     def outside_faster(xs):
-        found, _ = _worst_case(search, gains, xs, faster)
+        found, _ = worst_case(search, gains, xs, faster)
         _, ov_f, st_f = search.violation(gains, xs, found, faster)
         return envelope_violation(ov_f, st_f, cfg, margins=False)   # > 1: outside the envelope
 

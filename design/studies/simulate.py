@@ -32,8 +32,9 @@ from ..runtime.estimator import MATH_OPS
 from ..runtime.ops import ARRAY
 from ..runtime.pid import PID, PidState, pid_update
 
-__all__ = ["PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "COLOURED", "FixedGainController", "GivenGainsBatch",
-           "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp", "PlannedStairs"]
+__all__ = ["without_lag", "PlantSetup", "Luggage", "Sensors", "EXACT", "NOISY", "COLOURED", "FixedGainController",
+           "GivenGainsBatch", "Faults", "simulate", "simulate_batch", "sampled_loop", "BatchLog", "PlannedRamp",
+           "PlannedStairs"]
 
 
 @dataclass(frozen=True)
@@ -375,11 +376,11 @@ def simulate(setup: PlantSetup, controller, profile, duration: float, sample_tim
         return command
 
     sampled_loop(np.array([theta0, 0.0, torque0]), n, dt, platform, sample,
-                 lambda k, z, pl, command: setup.rates(setup.x_at(k * dt), z, command, *pl), _without_lag(p))
+                 lambda k, z, pl, command: setup.rates(setup.x_at(k * dt), z, command, *pl), without_lag(p))
     return log.frame()
 
 
-def _without_lag(p: PlantConfig, ops=MATH_OPS):
+def without_lag(p: PlantConfig, ops=MATH_OPS):
     """With no torque lag the motor's torque is the saturated command: the step after each period."""
     if p.torque_lag > 0:
         return None
@@ -470,5 +471,5 @@ def simulate_batch(setup: PlantSetup, controller, profile, duration: float, samp
     start = np.zeros((3, m)) if state0 is None else np.array(state0, dtype=float).reshape(3, m)
     sampled_loop(start, n, dt, platform, sample,
                  lambda k, z, u, command: setup.rates(x_at(k), z, command, *u, ops=plant.NUMPY_OPS),
-                 _without_lag(setup.plant, plant.NUMPY_OPS) if v is None else None)
+                 without_lag(setup.plant, plant.NUMPY_OPS) if v is None else None)
     return out
