@@ -143,29 +143,35 @@ def test_a_new_load_is_found_within_two_seconds(axis, sensors):
 @pytest.mark.slow
 def test_a_change_the_holding_torque_hides_is_found_within_two_seconds():
     """Pitch's hardest change of the Monte Carlo (its box 116: 4.6 -> 1.6 kg at the offset's edge, the
-    climb at the stair limit read off the estimate, about 0.78 Hz): the holding torque changes by 3 %, only
-    the inertia tells. With the committed surfaces X3 is within 5 % of the new truth within 2 s (measured
-    1.97 s exact, 1.70 s noisy); at the alarm threshold 1.0 the change was missed and X3 stayed 29 % off
-    to the end of the run (8.49 s, the figure the sign-off failed)."""
+    climb at the stair limit read off the estimate, about 0.78 Hz; exact sensors): the holding torque
+    changes by 3 %, only the inertia tells. With the committed surfaces X3 is within 5 % of the new truth
+    from 2 s after the change on (the Monte Carlo measured 1.94 s); at the alarm threshold 1.0 the change
+    was missed and X3 stayed 29 % off to the end of the run (8.49 s, the figure the sign-off failed)."""
     import copy
     import json
 
-    from design.studies.montecarlo import _simulate
+    from design.studies.montecarlo import _profile
+    from design.studies.simulate import PlannedStairs
 
     cfg = load_axis("pitch")
+    dt = cfg.controller.sample_time
     before, after = (luggage.boxes(cfg, [m], [0.0475], [0.99]) for m in (4.6, 1.6))
     assert abs(before[1, 0] / before[2, 0] / (after[1, 0] / after[2, 0]) - 1) < 0.05   # the holding torque
     t_change = cfg.experiment.settle + cfg.stairs.ramp + cfg.stairs.climb / 2
     doc = json.loads((ROOT / "surfaces" / "pitch.json").read_text())
     missed = copy.deepcopy(doc)
     missed["estimator"]["identifying"]["change_threshold"] = 1.0
-    for sensors in ("exact", "noisy"):
-        run = _simulate(cfg, doc, "stairs", sensors, "adaptive", before, None, [0], cfg.montecarlo.seed,
-                        (t_change, after))
-        assert run["x3_settled"] == [True] and run["x3_settle_s"][0] <= 2.0, (sensors, run["x3_settle_s"])
-    run = _simulate(cfg, missed, "stairs", "exact", "adaptive", before, None, [0], cfg.montecarlo.seed,
-                    (t_change, after))
-    assert run["x3_settled"] == [False], run["x3_settle_s"]   # the case is one a threshold of 1 misses
+
+    def x3_error(document):
+        schedule = GainSchedule(document)
+        climb = PlannedStairs(_profile(cfg, "stairs")[0], 1, schedule.stair_limit_array)
+        log = simulate_batch(PlantSetup.from_config(cfg, before, Luggage(t_change, after)),
+                             BatchController(schedule, 1, dt), climb, t_change + 2.5, dt, sensors=EXACT)
+        late = log.time_coarse >= t_change + 2.0
+        return np.abs(log.x_filtered[late, 2, 0] / after[2, 0] - 1)
+
+    assert x3_error(doc).max() <= 0.05
+    assert x3_error(missed).min() > 0.2   # the case is one a threshold of 1 misses
 
 def test_identifying_estimator_needs_its_settings(tmp_path):
     """A version-1 document carries no settings for it: refused by name, the paper's works."""

@@ -108,7 +108,10 @@ def _check_rows(axis, page, numbered=True):
     assert f"{summary['load-change/exact']['x3_settle_max_s']:.2f} s" in page
     flat = " ".join(page.split())  # the verdict paragraph is wrapped
     failed = [c.name for c in scored(rows) if not c.ok]
-    if failed:
+    # the rows computed here leave Table 2's out (the report simulates it); the verdict covers the page's rows
+    failing_on_page = [line for line in lines if " FAIL [" in line]
+    assert all(any(line.startswith(name) for line in failing_on_page) for name in failed), (failed, failing_on_page)
+    if failing_on_page:
         assert "criteria FAIL" in flat and "NOT RELEASABLE" in flat and "Signed:" not in flat
     else:  # all pass: the page says so and carries the signature line, and nothing says FAIL
         assert "criteria pass" in flat and "Signed:" in flat and "NOT RELEASABLE" not in flat and " FAIL" not in flat
