@@ -112,3 +112,27 @@ def test_the_committed_surfaces_carry_motion_limits_slower_for_heavy_boxes():
         assert heavy_limit >= schedule.motion_limit(0.0, empty), axis
         assert math.isinf(heavy_limit) == ((0, len(ml.table.values[0]) - 1) in ml.infeasible), axis
         assert pytest.approx(ml.tilt_deg) == load_axis(axis).scenario.tilt_deg * load_axis(axis).uncertainty.tilt[1]
+
+
+
+def test_the_x3_error_is_taken_against_the_effective_x3():
+    """The uncertainty Monte Carlo's X3 error is the filtered X3 against the box's X3 times its gimbal's
+    torque constant factor (a motor 15 % strong moves the box as a box of 15 % more X3: the estimator finds
+    that, measured 1.2 % from it with exact sensors), at the last coarse sample before the motion starts
+    and at the end."""
+    from types import SimpleNamespace
+
+    from design.studies.uncertain import x3_errors
+
+    x = np.array([[-20.0, -30.0], [1.0, -2.0], [10.0, 5.0]])
+    rows = np.ones((len(PARAMETERS), 2))
+    rows[PARAMETERS.index("torque_constant")] = (1.0, 1.15)
+    rows[PARAMETERS.index("damping")] = (3.0, 0.5)   # no other row is read
+    time = np.array([0.0, 0.5, 1.0, 1.5])
+    x3 = np.array([[8.0, 5.0], [10.0, 5.75], [10.5, 5.5], [10.0, 5.75]])
+    log = SimpleNamespace(time_coarse=time, x_filtered=np.stack([0 * x3, 0 * x3, x3], axis=1))
+    err = x3_errors(log, x, {"variant": rows}, loaded=1.0)
+    np.testing.assert_allclose(err["x3_error_end"], [0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(err["x3_error_end_of_loading"], [0.0, 0.0], atol=1e-15)   # t = 0.5, not 1.0
+    err = x3_errors(log, x, {"variant": rows}, loaded=1.2)
+    np.testing.assert_allclose(err["x3_error_end_of_loading"], [0.05, 5.5 / 5.75 - 1], rtol=1e-12)

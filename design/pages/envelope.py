@@ -99,14 +99,15 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
         rows.append([sensors, f"{100 * s['inside_envelope']:.1f}", f"{100 * s['inside_envelope_true_x']:.1f}",
                      s["overshoot_p95_deg"], s["overshoot_max_deg"], s["overshoot_max_true_x_deg"],
                      s["settling_max_s"], f"{100 * s['slower_than_nominal_share']:.0f}",
-                     f"{100 * s['torque_limit_share_max']:.2f}"])
+                     f"{100 * s['torque_limit_share_max']:.2f}",
+                     f"{100 * s['x3_error_end_p95']:.1f}" if "x3_error_end_p95" in s else "-"])
     if rows:
         table(fig.add_axes([0.04, 0.39, 0.92, 0.13]),
               ["sensors", "inside\n(%)", "inside,\ntrue X (%)", "P95 overshoot\n(deg)", "max overshoot\n(deg)",
                "max overshoot,\ntrue X (deg)", "max settling\n(s)", "slower than\nnominal (%)",
-               "samples at the\ntorque limit, max (%)"], rows,
+               "at the torque\nlimit, max (%)", "X3 error,\nend, P95 (%)"], rows,
               f"Uncertainty Monte Carlo: {mc.runs} random boxes, each on a random gimbal and motion", size=7,
-              widths=[0.08, 0.08, 0.1, 0.11, 0.11, 0.12, 0.1, 0.12, 0.18])
+              widths=[0.08, 0.07, 0.09, 0.1, 0.1, 0.11, 0.09, 0.1, 0.12, 0.14])
     lines = [f"Each box's gimbal drawn uniformly from [uncertainty]: torque lag {1e3 * un.torque_lag[0]:g}-"
              f"{1e3 * un.torque_lag[1]:g} ms, extra delay {1e3 * un.loop_delay[0]:g}-{1e3 * un.loop_delay[1]:g} ms "
              f"(whole samples), torque constant x{un.torque_constant[0]:g}-{un.torque_constant[1]:g}, damping "
@@ -121,7 +122,8 @@ def envelope_page(out: Pdf, r: AxisInputs) -> None:
              f"({100 * mc.summary['uncertain/exact'].get('refused_share', 0.0):.1f} % of the boxes with exact, "
              f"{100 * mc.summary.get('uncertain/noisy', {}).get('refused_share', 0.0):.1f} % with noisy sensors). "
              "Slower than nominal: the boxes whose ramp (the longer of the robot's request and the limit) was longer "
-             "than the paper's 1 s.",
+             "than the paper's 1 s. X3 error: the filtered X3 at the end of the run against the box's effective X3 "
+             "(its X3 times its gimbal's torque constant factor), with which the gains and the limit are read.",
              "Terms: a box is one load of luggage (its X); a level is a luggage level of the design grid (a row of "
              "domain.x3); u = X2 / a(X3), a the domain's half-width at that X3; overshoot: the largest |theta| of the "
              "box (its tilt in the world) from the platform's start; the band: |theta| within 5 % of the platform's "

@@ -328,6 +328,11 @@ def summary(per_run: dict, cfg: AxisConfig | None = None) -> dict:
                 "slower_than_nominal_share": float(np.mean(np.asarray(r["ramp_s"]) > cfg.scenario.ramp * (1 + 1e-9))),
                 "limited_share": float(np.mean(np.asarray(r["ramp_s"]) > np.asarray(r["requested_ramp_s"]))),
                 "torque_limit_share_max": float(np.max(r["torque_limit_share"]))}
+            if "x3_error_end" in r:   # against the effective X3 (design.studies.uncertain.x3_errors)
+                out[f"uncertain/{sensors}"].update(
+                    x3_error_end_median=_pct(np.abs(r["x3_error_end"]), 50),
+                    x3_error_end_p95=_pct(np.abs(r["x3_error_end"]), 95),
+                    x3_error_end_of_loading_p95=_pct(np.abs(r["x3_error_end_of_loading"]), 95))
     for scenario, sensors, which in EXTRA_RUNS:
         name = f"{scenario}/{sensors}" if which == "in" else f"outside-{scenario}/{sensors}"
         if f"{name}/adaptive" in per_run:

@@ -319,6 +319,9 @@ def _service_criteria(cfg: AxisConfig, montecarlo) -> list[Criterion]:
                 f"{100 * u['slower_than_nominal_share']:.0f} / {100 * v['slower_than_nominal_share']:.0f} %")
         _stated(out, "uncertainty MC: boxes refused, no safe motion (exact / noisy)",
                 f"{100 * u.get('refused_share', 0.0):.1f} / {100 * v.get('refused_share', 0.0):.1f} %")
+        if "x3_error_end_p95" in u:   # the gains and limits read there: what it costs is scored above (inside)
+            _stated(out, "uncertainty MC: X3 error against the effective X3 at the end, P95 (exact / noisy)",
+                    f"{_pc(u['x3_error_end_p95'])} / {_pc(v['x3_error_end_p95'])}")
     for sensors, x3_limit in X3_ERROR_LIMITS.items():
         st, lc = s[f"stairs/{sensors}"], s[f"load-change/{sensors}"]
         _row(out, f"stairs ({sensors}): overshoot, max", OVERSHOOT, st["overshoot_max_deg"],

@@ -24,7 +24,7 @@ from ..runtime.controller import BatchController
 from ..runtime.schedule import GainSchedule
 from .simulate import GivenGainsBatch, PlannedRamp, PlantSetup, simulate_batch
 
-__all__ = ["draw_plants", "simulate_uncertain", "inside", "MOTION_SEED", "TORQUE_AT_LIMIT"]
+__all__ = ["draw_plants", "simulate_uncertain", "x3_errors", "inside", "MOTION_SEED", "TORQUE_AT_LIMIT"]
 
 TORQUE_AT_LIMIT = 1e-3
 """A sample is at the torque limit when |torque| is within this share of it."""
@@ -73,10 +73,23 @@ def simulate_uncertain(cfg: AxisConfig, doc: dict, sensors, controller: str, x, 
         fraction = cfg.experiment.band_fraction * max(abs(box.amplitude), design_tilt) / abs(box.amplitude)
         settling.append(response_metrics(log.time, log.theta[:, j], box, fraction)[1])
     at_limit = np.abs(log.torque) >= cfg.plant.torque_limit * (1 - TORQUE_AT_LIMIT)
-    return {"overshoot_deg": np.degrees(np.abs(log.theta[after]).max(axis=0)).tolist(),
-            "settling_s": settling, "ramp_s": profile.ramp.tolist(), "requested_ramp_s": plants["ramp"].tolist(),
-            "refused": profile.refused.tolist(),
-            "torque_limit_share": at_limit[after].mean(axis=0).tolist()}
+    out = {"overshoot_deg": np.degrees(np.abs(log.theta[after]).max(axis=0)).tolist(),
+           "settling_s": settling, "ramp_s": profile.ramp.tolist(), "requested_ramp_s": plants["ramp"].tolist(),
+           "refused": profile.refused.tolist(),
+           "torque_limit_share": at_limit[after].mean(axis=0).tolist()}
+    if controller == "adaptive":
+        out.update(x3_errors(log, x, plants, start))
+    return out
+
+
+def x3_errors(log, x, plants: dict, loaded: float) -> dict:
+    """The filtered X3 against the box's effective X3 (its X3 times its gimbal's torque constant factor:
+    what the loop's torque does to the box), per box, signed: at the end of the loading (``loaded``, s)
+    and at the end of the run."""
+    effective = x[2] * plants["variant"][PARAMETERS.index("torque_constant")]
+    err = log.x_filtered[:, 2, :] / effective - 1
+    k = max(int(np.searchsorted(log.time_coarse, loaded, side="left")) - 1, 0)
+    return {"x3_error_end_of_loading": err[k].tolist(), "x3_error_end": err[-1].tolist()}
 
 
 def inside(per_run: dict) -> np.ndarray:
