@@ -112,7 +112,10 @@ reproduce: $(STAMP) ## print the paper's Table 1 and Table 2 as reproduced here
 # a worker per core (pytest-xdist; tests/conftest.py keeps each shared run on one worker) and one BLAS
 # thread per process: the workers are the parallelism, OpenBLAS's own threads would only spin against
 # them (measured 2026-12-25 on the 2-core machine: 546 s of CPU against 578 s, 4 min 51 s against 5 min 8 s)
-TEST_ENV := OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+# PYTHONDONTWRITEBYTECODE empty: Python caches what it compiles and pytest its rewritten test modules
+# (__pycache__, ignored by git); with it set, as some shells do, every worker and every `python -m design`
+# a test starts compiled the package again (collection 12 s against 3 s here)
+TEST_ENV := OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 PYTHONDONTWRITEBYTECODE=
 
 test: $(STAMP) ## run the test suite (about 5 min on 2 cores; PYTEST_ARGS=... passes options)
 	$(TEST_ENV) $(PY) -m pytest -q -n auto --dist loadgroup $(PYTEST_ARGS)
