@@ -42,6 +42,33 @@ def test_montecarlo_result_round_trips_and_tabulates_every_box():
     assert set(summary["axis"]) == set(AXES) and "inside_envelope" in summary.columns
 
 
+
+def test_the_committed_montecarlo_json_meets_its_schema_and_a_renamed_metric_does_not():
+    """reports/montecarlo.json against docs/schemas/montecarlo.schema.json (JSON Schema 2020-12): the
+    committed file passes; a metric the sign-off reads renamed, a run under a name no study writes, a
+    figure written as text and a digest cut short each fail it."""
+    import copy
+
+    import jsonschema
+
+    schema = json.loads((ROOT / "docs" / "schemas" / "montecarlo.schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    check = jsonschema.Draft202012Validator(schema)
+    data = json.loads((ROOT / "reports" / "montecarlo.json").read_text())
+    assert list(check.iter_errors(data)) == []
+
+    def broken(change):
+        bad = copy.deepcopy(data)
+        change(bad["axes"]["pitch"])
+        return [e.message for e in check.iter_errors(bad)]
+
+    lc = "load-change/exact"
+    assert any("x3_settle_max_s" in m for m in broken(lambda a: a["summary"][lc].update(
+        x3_settle_max=a["summary"][lc].pop("x3_settle_max_s"))))
+    assert broken(lambda a: a["per_run"].update({"table2/exact/perfect": a["per_run"]["table2/exact/oracle"]}))
+    assert broken(lambda a: a["summary"]["table2/noisy"].update(x3_error_end_p95="1.7 %"))
+    assert broken(lambda a: a.update(surfaces_sha256=a["surfaces_sha256"][:16]))
+
 def test_montecarlo_plot_draws_every_box():
     mc = _montecarlo().axes["pitch"]
     fig, axes = plt.subplots(3, 2)
