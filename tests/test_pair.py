@@ -2,6 +2,7 @@
 finds the load with the robot pitching and rolling at once."""
 
 import math
+import re
 from types import SimpleNamespace
 
 import casadi as ca
@@ -287,3 +288,26 @@ def test_a_quantity_that_is_not_a_pair_is_refused_alike_in_python_and_c(bad):
             pair.step(bad if not hasattr(bad, "__next__") else (v for v in (0.1, 0.2)), *rest)
         messages.append(str(info.value))
     assert messages[0] == messages[1] and messages[0].startswith("GimbalController.step: theta: expected 2 values")
+
+
+@pytest.mark.parametrize("bad, says", [(np.array([True]), "array of bool"), (np.array(["0.3"]), "array of <U3"),
+                                       (np.array([0.3 + 1j]), "array of complex128"),
+                                       (np.array([0.3], dtype=object), "array of object"),
+                                       (np.array([0.3, 0.1]), "got one of shape (2,)")],
+                         ids=["bool", "str", "complex", "object", "size"])
+def test_the_c_pair_driver_refuses_an_array_that_is_no_reading(bad, says):
+    """An array value of a pair quantity is a real array of one value per gimbal: the C driver refuses a bool,
+    string, complex or object array and one of another size with one ValueError naming the value (before,
+    numpy's cast read True as 1 rad and "0.3" as 0.3, or raised a broadcasting error naming nothing); a
+    masked value reads as not given (the axis's torque held), a real array as its values."""
+    from design.firmware.driver import CPairController
+
+    schedules = [GainSchedule.load(ROOT / "surfaces" / f"{a}.json") for a in ("pitch", "roll")]
+    pair = CPairController(schedules, 0.001, 1)
+    rest = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match=re.escape("GimbalController.step: theta[0]: ") + ".*" + re.escape(says)):
+        pair.step((bad, 0.2), *rest)
+    first = pair.step((0.01, 0.0), *rest)
+    held = pair.step((np.ma.array([0.3], mask=[True]), 0.0), *rest)
+    assert held[0][0] == first[0][0] and pair.held_samples["pitch"][0] == 1
+    assert pair.step((np.array([0.3]), 0.0), *rest)[0][0] != first[0][0]

@@ -419,6 +419,28 @@ class CBatchController:
         return self.output
 
 
+
+def _column(value, name: str, n: int) -> np.ndarray | float:
+    """One value of a pair quantity for every pair, as the C driver's input column: a number read by
+    :func:`reading` (the same for every pair), or a real array (floats or integers) of one value or ``n``
+    values, as they are (a masked value, or one beyond the doubles: NaN or inf, not given). Any other
+    array (bool, string, complex, objects, another size) is one ValueError naming the value: numpy's cast
+    read True as 1 rad and "0.3" as 0.3, or raised a message naming no quantity."""
+    if not isinstance(value, np.ndarray):
+        return reading(value)
+    if value.dtype.kind not in "fiu":
+        raise ValueError(f"GimbalController.step: {name}: expected real numbers, got an array of {value.dtype}")
+    with np.errstate(over="ignore"):   # a long double beyond the doubles: inf, which reads as not given
+        column = np.asarray(value, dtype=float)
+    if np.ma.isMaskedArray(value):
+        column = np.where(np.ma.getmaskarray(value), np.nan, column)
+    if column.size == 1:
+        return float(column.reshape(()))
+    if column.shape != (n,):
+        raise ValueError(f"GimbalController.step: {name}: expected an array of one value per gimbal ({n}) or of one "
+                         f"for all, got one of shape {value.shape}")
+    return column
+
 class CPairController:
     """``n`` C pair controllers (``gimbal_pair``) with :class:`design.runtime.pair.GimbalController`'s
     batch interface: ``step`` on arrays (2, n) per axis quantity; per axis, read in place,
@@ -467,13 +489,13 @@ class CPairController:
         """One period of every pair (GimbalController.step on arrays); the torques (pitch, roll),
         arrays (n,). A value that is not an array, and a whole quantity None, is read as
         GimbalController.step reads it on floats (:func:`design.runtime.controller.reading`: NaN,
-        not given, for anything that is not a finite number), the same for every pair."""
+        not given, for anything that is not a finite number), the same for every pair; an array
+        value is a real array of one value per pair (or one for all; :func:`_column`)."""
         cols, k = self._in, 0
         for (name, width), values in zip(PAIR_INPUTS, (theta, theta_dot, alpha, alpha_dot, robot_rate, torque)):
             values = quantity(values, width, name)   # what GimbalController.step takes, no other
             for i in range(width):
-                v = None if values is None else values[i]
-                cols[:, k] = v if isinstance(v, np.ndarray) else reading(v)
+                cols[:, k] = _column(None if values is None else values[i], f"{name}[{i}]", self.n)
                 k += 1
         self.library.lib.gimbal_py_pair_step_many(self._address, self.n, cols.ctypes.data, self._out.ctypes.data)
         out = self._out.astype(float)
