@@ -421,11 +421,8 @@ class CBatchController:
 
 
 def _column(value, name: str, n: int) -> np.ndarray | float:
-    """One value of a pair quantity for every pair, as the C driver's input column: a number read by
-    :func:`reading` (the same for every pair), or a real array (floats or integers) of one value or ``n``
-    values, as they are (a masked value, or one beyond the doubles: NaN or inf, not given). Any other
-    array (bool, string, complex, objects, another size) is one ValueError naming the value: numpy's cast
-    read True as 1 rad and "0.3" as 0.3, or raised a message naming no quantity."""
+    """One value of a pair quantity as the driver's input column: a number read by :func:`reading`, or a real
+    array of one or ``n`` values (masked, or beyond the doubles: not given); any other array is one ValueError."""
     if not isinstance(value, np.ndarray):
         return reading(value)
     if value.dtype.kind not in "fiu":
