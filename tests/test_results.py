@@ -69,6 +69,32 @@ def test_the_committed_montecarlo_json_meets_its_schema_and_a_renamed_metric_doe
     assert broken(lambda a: a["summary"]["table2/noisy"].update(x3_error_end_p95="1.7 %"))
     assert broken(lambda a: a.update(surfaces_sha256=a["surfaces_sha256"][:16]))
 
+
+def test_the_committed_coupled_json_meets_its_schema_and_a_renamed_figure_does_not():
+    """reports/coupled.json against docs/schemas/coupled.schema.json: the committed file passes; a figure the
+    sign-off reads renamed, a Table 2 row of an unknown axis and a Monte Carlo summary under a name no study
+    writes each fail it."""
+    import copy
+
+    import jsonschema
+
+    schema = json.loads((ROOT / "docs" / "schemas" / "coupled.schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    check = jsonschema.Draft202012Validator(schema)
+    data = json.loads((ROOT / "reports" / "coupled.json").read_text())
+    assert list(check.iter_errors(data)) == []
+
+    def broken(change):
+        bad = copy.deepcopy(data)
+        change(bad)
+        return [e.message for e in check.iter_errors(bad)]
+
+    pitch = "exact/pitch"
+    assert any("x3_error_end_p95_coupled" in m for m in broken(lambda d: d["montecarlo"]["summary"][pitch].update(
+        x3_error_p95_coupled=d["montecarlo"]["summary"][pitch].pop("x3_error_end_p95_coupled"))))
+    assert broken(lambda d: d["table2"][0].update(axis="yaw"))
+    assert broken(lambda d: d["montecarlo"]["summary"].update({"exact/yaw": {}}))
+
 def test_montecarlo_plot_draws_every_box():
     mc = _montecarlo().axes["pitch"]
     fig, axes = plt.subplots(3, 2)
