@@ -77,7 +77,6 @@ def test_the_cycle_check_finds_a_circle(tmp_path, monkeypatch):
     assert _cycles() == [["design/a.py", "design/b.py"]]
 
 
-
 def _private_imports(modules, root=ROOT) -> list[str]:
     """Each ``from <a design module> import _name`` (a name private to the module it comes from), as
     "path:line name"."""
@@ -98,6 +97,7 @@ def test_no_module_imports_another_modules_private_name(tmp_path):
     planted.parent.mkdir()
     planted.write_text("from .identifier import _lowpass2, __version__\nfrom design.model import _rx\n")
     assert _private_imports([planted], tmp_path) == ["design/x.py:1 _lowpass2", "design/x.py:2 _rx"]
+
 
 def test_no_module_or_function_too_long_to_read_in_one_sitting():
     long_modules = [(str(p.relative_to(ROOT)), n) for p in MODULES

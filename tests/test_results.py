@@ -42,26 +42,34 @@ def test_montecarlo_result_round_trips_and_tabulates_every_box():
     assert set(summary["axis"]) == set(AXES) and "inside_envelope" in summary.columns
 
 
+def _schema_check(name: str):
+    """The messages of docs/schemas/<name>.schema.json (JSON Schema 2020-12) on a copy of reports/<name>.json,
+    altered in place by ``change`` if one is given."""
+    import copy
+
+    import jsonschema
+
+    schema = json.loads((ROOT / "docs" / "schemas" / f"{name}.schema.json").read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    check = jsonschema.Draft202012Validator(schema)
+    data = json.loads((ROOT / "reports" / f"{name}.json").read_text())
+
+    def errors(change=None):
+        bad = copy.deepcopy(data)
+        if change is not None:
+            change(bad)
+        return [e.message for e in check.iter_errors(bad)]
+
+    return errors
+
 
 def test_the_committed_montecarlo_json_meets_its_schema_and_a_renamed_metric_does_not():
     """reports/montecarlo.json against docs/schemas/montecarlo.schema.json (JSON Schema 2020-12): the
     committed file passes; a metric the sign-off reads renamed, a run under a name no study writes, a
     figure written as text and a digest cut short each fail it."""
-    import copy
-
-    import jsonschema
-
-    schema = json.loads((ROOT / "docs" / "schemas" / "montecarlo.schema.json").read_text())
-    jsonschema.Draft202012Validator.check_schema(schema)
-    check = jsonschema.Draft202012Validator(schema)
-    data = json.loads((ROOT / "reports" / "montecarlo.json").read_text())
-    assert list(check.iter_errors(data)) == []
-
-    def broken(change):
-        bad = copy.deepcopy(data)
-        change(bad["axes"]["pitch"])
-        return [e.message for e in check.iter_errors(bad)]
-
+    errors = _schema_check("montecarlo")
+    assert errors() == []
+    broken = lambda change: errors(lambda d: change(d["axes"]["pitch"]))  # noqa: E731
     lc = "load-change/exact"
     assert any("x3_settle_max_s" in m for m in broken(lambda a: a["summary"][lc].update(
         x3_settle_max=a["summary"][lc].pop("x3_settle_max_s"))))
@@ -74,26 +82,14 @@ def test_the_committed_coupled_json_meets_its_schema_and_a_renamed_figure_does_n
     """reports/coupled.json against docs/schemas/coupled.schema.json: the committed file passes; a figure the
     sign-off reads renamed, a Table 2 row of an unknown axis and a Monte Carlo summary under a name no study
     writes each fail it."""
-    import copy
-
-    import jsonschema
-
-    schema = json.loads((ROOT / "docs" / "schemas" / "coupled.schema.json").read_text())
-    jsonschema.Draft202012Validator.check_schema(schema)
-    check = jsonschema.Draft202012Validator(schema)
-    data = json.loads((ROOT / "reports" / "coupled.json").read_text())
-    assert list(check.iter_errors(data)) == []
-
-    def broken(change):
-        bad = copy.deepcopy(data)
-        change(bad)
-        return [e.message for e in check.iter_errors(bad)]
-
+    broken = _schema_check("coupled")
+    assert broken() == []
     pitch = "exact/pitch"
     assert any("x3_error_end_p95_coupled" in m for m in broken(lambda d: d["montecarlo"]["summary"][pitch].update(
         x3_error_p95_coupled=d["montecarlo"]["summary"][pitch].pop("x3_error_end_p95_coupled"))))
     assert broken(lambda d: d["table2"][0].update(axis="yaw"))
     assert broken(lambda d: d["montecarlo"]["summary"].update({"exact/yaw": {}}))
+
 
 def test_montecarlo_plot_draws_every_box():
     mc = _montecarlo().axes["pitch"]

@@ -419,7 +419,6 @@ class CBatchController:
         return self.output
 
 
-
 def _column(value, name: str, n: int) -> np.ndarray | float:
     """One value of a pair quantity as the driver's input column: a number read by :func:`reading`, or a real
     array of one or ``n`` values (masked, or beyond the doubles: not given); any other array is one ValueError."""
@@ -437,6 +436,7 @@ def _column(value, name: str, n: int) -> np.ndarray | float:
         raise ValueError(f"GimbalController.step: {name}: expected an array of one value per gimbal ({n}) or of one "
                          f"for all, got one of shape {value.shape}")
     return column
+
 
 class CPairController:
     """``n`` C pair controllers (``gimbal_pair``) with :class:`design.runtime.pair.GimbalController`'s
